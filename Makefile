@@ -1,0 +1,49 @@
+# Two commands do everything on a fresh machine: `make paper` and `make test`.
+PYTHON ?= python3.11
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.gimbal-setup-stamp
+PTH := $(VENV)/lib/python3.11/site-packages/gimbal_ament_prefix.pth
+OUT ?= out/paper
+
+.PHONY: setup paper test lint bench colcon clean
+
+setup: $(STAMP)
+
+$(STAMP): requirements.lock pyproject.toml src/*/setup.py src/*/package.xml
+	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r requirements.lock
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation \
+		-e src/gimbal_plant -e src/gimbal_sensors -e src/gimbal_control -e .
+	@# Editable installs skip data_files: register each package in the venv's ament index by hand,
+	@# linking its package.xml and config/ so `get_package_share_directory` finds the live files.
+	@for p in gimbal_plant gimbal_sensors gimbal_control; do \
+		mkdir -p $(VENV)/share/ament_index/resource_index/packages $(VENV)/share/$$p; \
+		touch $(VENV)/share/ament_index/resource_index/packages/$$p; \
+		ln -sfn $(CURDIR)/src/$$p/package.xml $(VENV)/share/$$p/package.xml; \
+		ln -sfn $(CURDIR)/src/$$p/config $(VENV)/share/$$p/config; \
+	done
+	@# The venv is the ament prefix: every Python started from it finds the ament index.
+	@echo "import os, sys; os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)" > $(PTH)
+	@grep -q AMENT_PREFIX_PATH $(BIN)/activate || \
+		echo 'export AMENT_PREFIX_PATH="$$VIRTUAL_ENV"' >> $(BIN)/activate
+	@touch $(STAMP)
+
+paper: setup
+	$(BIN)/gimbal-ws paper --out $(OUT)
+
+test: setup
+	$(BIN)/python -m pytest
+
+lint: setup
+	$(BIN)/ruff check gimbal_ws src tests bench
+	$(BIN)/ruff format --check gimbal_ws src tests bench
+
+bench: setup
+	$(BIN)/python bench/run_bench.py --out bench/results.json
+
+colcon: setup
+	cd src && ../$(BIN)/colcon build --base-paths . --build-base ../build --install-base ../install
+
+clean:
+	rm -rf build install log out

@@ -1,0 +1,13 @@
+"""User-facing errors: the CLI prints their message on one line and exits non-zero, no traceback."""
+
+
+class UserError(Exception):
+    """A mistake in the user's input (file, field, value), reported without a traceback."""
+
+    exit_code = 2
+
+
+class RunFailed(Exception):
+    """A run that started but did not complete correctly (a node died, counts mismatch, timeout)."""
+
+    exit_code = 1

@@ -1,0 +1,1 @@
+"""gimbal_control: model core (no rclpy) and thin ROS 2 node adapters."""

@@ -1,0 +1,1 @@
+"""gimbal_plant: model core (no rclpy) and thin ROS 2 node adapters."""
