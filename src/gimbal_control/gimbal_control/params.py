@@ -1,0 +1,104 @@
+"""Controller parameters: the traditional (Fig 2) and cascade (Fig 6) loops and the tracking loop (Fig 12).
+
+SI inside: rates rad/s, voltages V. The paper's PI gains read as V per rad/s (traditional, and the
+cascade's inner PI) and (rad/s) per (rad/s) (the cascade's outer PI). config/controller.yaml holds
+exactly these defaults; docs/control.md explains each.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from gimbal_sensors.params import PickoffParams
+from gimbal_sensors.paramtools import FlatParams, ParameterError, nested, param
+
+__all__ = [
+    "ChannelGains",
+    "ControllerParams",
+    "ElevationGains",
+    "AzimuthGains",
+    "PIGains",
+    "ParameterError",
+    "TrackingParams",
+    "load_controller_params",
+]
+
+STRUCTURES = ("cascade", "traditional")
+MODES = ("stabilization", "tracking")
+CHANNELS = ("both", "elevation", "azimuth")
+FEEDBACKS = ("inertial", "relative")
+DISCRETIZATIONS = ("tustin", "backward_euler")
+ANTI_WINDUP = ("back_calculation", "conditional", "none")
+
+
+@dataclass(frozen=True)
+class PIGains(FlatParams):
+    kp: float = param(0.0, rule="nonnegative")
+    ki: float = param(0.0, rule="nonnegative")
+
+
+def _outer(kp: float) -> PIGains:
+    return PIGains(kp=kp, ki=12.5)
+
+
+@dataclass(frozen=True)
+class ElevationGains(FlatParams):
+    # eq (16): K_EL = 0.09 + 12.5/s; eq (19): G_PI = 40 + 5/s (inner, cascade only)
+    outer: PIGains = nested(lambda: _outer(0.09))
+    inner: PIGains = nested(lambda: PIGains(kp=40.0, ki=5.0))
+
+
+@dataclass(frozen=True)
+class AzimuthGains(FlatParams):
+    # eq (16): K_AZ = 0.5 + 12.5/s; eq (19): G_PI = 40 + 5/s (inner, cascade only)
+    outer: PIGains = nested(lambda: _outer(0.5))
+    inner: PIGains = nested(lambda: PIGains(kp=40.0, ki=5.0))
+
+
+ChannelGains = ElevationGains | AzimuthGains
+
+
+@dataclass(frozen=True)
+class TrackingParams(FlatParams):
+    time_constant: float = param(0.08, rule="positive", doc="s; Fig 12: tracking gain 1/T, T = 0.08 s")
+
+
+@dataclass(frozen=True)
+class ControllerParams(FlatParams):
+    structure: str = param("cascade", choices=STRUCTURES)
+    mode: str = param("stabilization", choices=MODES)
+    channels: str = param("both", choices=CHANNELS)
+    inner_feedback: str = param("inertial", choices=FEEDBACKS, doc="pick-off source of the inner loop")
+    pickoff_noise_dps: float = param(0.0, rule="nonnegative", doc="deg/s per sample; 0 = ideal")
+    pickoff_quantization_dps: float = param(0.0, rule="nonnegative", doc="deg/s LSB; 0 = off")
+    discretization: str = param("tustin", choices=DISCRETIZATIONS)
+    anti_windup: str = param("back_calculation", choices=ANTI_WINDUP)
+    back_calculation_gain: float = param(100.0, rule="positive", doc="1/s, tracking gain Kb = 1/Tt")
+    voltage_limit: float = param(27.0, rule="positive", doc="V; Table 1 nominal voltage")
+    rate_reference_limit: float = param(31.7, rule="positive", doc="rad/s; Table 1 no-load 303 rpm")
+    elevation: ElevationGains = nested(ElevationGains)
+    azimuth: AzimuthGains = nested(AzimuthGains)
+    tracking: TrackingParams = nested(TrackingParams)
+
+    def gains(self, channel: str) -> ElevationGains | AzimuthGains:
+        if channel not in ("elevation", "azimuth"):
+            raise ParameterError("channel", f"must be one of elevation, azimuth; got {channel!r}")
+        return self.elevation if channel == "elevation" else self.azimuth
+
+    def served(self) -> tuple[str, ...]:
+        """The channels this controller drives, in (elevation, azimuth) order."""
+        return ("elevation", "azimuth") if self.channels == "both" else (self.channels,)
+
+    def pickoff_params(self) -> PickoffParams:
+        """The inner loop's rate pick-off (gimbal_sensors.pickoff.RatePickoff) these params select."""
+        return PickoffParams(
+            source=self.inner_feedback,
+            noise_dps=self.pickoff_noise_dps,
+            quantization_dps=self.pickoff_quantization_dps,
+        )
+
+
+def load_controller_params(path: str | Path) -> ControllerParams:
+    """ControllerParams from a ROS 2 parameter YAML (e.g. config/controller.yaml)."""
+    return ControllerParams.load(path)

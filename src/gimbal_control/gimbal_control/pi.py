@@ -1,0 +1,86 @@
+"""Discrete PI controller u = Kp e + Ki/s e, with output saturation and anti-windup.
+
+The integral *term* I (in output units) is the state, so set_gains() with a new Ki changes only the
+slope of I, never its value: the output does not jump (bumpless). Discretizations of Ki/s:
+  tustin:          I_k = I_{k-1} + Ki dt/2 (e_k + e_{k-1})   (trapezoid, zero phase error; default)
+  backward_euler:  I_k = I_{k-1} + Ki dt e_k
+with e_{-1} = 0 after reset (the z-transform convention). u_k = sat(Kp e_k + I_k). Anti-windup:
+  back_calculation: I_k += Kb dt (sat(u) - u), Kb = 1/Tt (Astrom & Hagglund; control_toolbox's
+                    "back calculation");
+  conditional:      I_k keeps I_{k-1} when u saturates and the increment would push it further out
+                    (conditional integration / clamping);
+  none:             the integral winds up.
+"""
+
+from __future__ import annotations
+
+import math
+
+DISCRETIZATIONS = ("tustin", "backward_euler")
+ANTI_WINDUP = ("back_calculation", "conditional", "none")
+
+
+class PIController:
+    def __init__(
+        self,
+        kp: float,
+        ki: float,
+        dt: float,
+        *,
+        limit: float = math.inf,
+        discretization: str = "tustin",
+        anti_windup: str = "back_calculation",
+        back_calculation_gain: float = 100.0,
+    ) -> None:
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt: must be a finite period > 0, got {dt!r}")
+        if discretization not in DISCRETIZATIONS:
+            raise ValueError(f"discretization: must be one of {', '.join(DISCRETIZATIONS)}")
+        if anti_windup not in ANTI_WINDUP:
+            raise ValueError(f"anti_windup: must be one of {', '.join(ANTI_WINDUP)}")
+        if not limit > 0:
+            raise ValueError(f"limit: must be > 0, got {limit!r}")
+        if not (math.isfinite(back_calculation_gain) and back_calculation_gain > 0):
+            raise ValueError(f"back_calculation_gain: must be finite and > 0, got {back_calculation_gain!r}")
+        self.dt = dt
+        self.limit = limit
+        self.discretization = discretization
+        self.anti_windup = anti_windup
+        self.kb = back_calculation_gain
+        self.set_gains(kp, ki)
+        self.reset()
+
+    def set_gains(self, kp: float, ki: float) -> None:
+        """New gains from the next step on; the integral term is kept (bumpless in Ki)."""
+        for name, v in (("kp", kp), ("ki", ki)):
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name}: must be finite and >= 0, got {v!r}")
+        self.kp = float(kp)
+        self.ki = float(ki)
+
+    def reset(self, integral: float = 0.0) -> None:
+        self.integral = float(integral)
+        self._e_prev = 0.0
+        self.saturated = False
+
+    def step(self, error: float) -> float:
+        """Output for the error sampled at this step (direct feedthrough through Kp)."""
+        e = float(error)
+        if not math.isfinite(e):
+            raise ValueError(f"PI error input must be finite, got {e!r}")
+        if self.discretization == "tustin":
+            delta = self.ki * self.dt * 0.5 * (e + self._e_prev)
+        else:
+            delta = self.ki * self.dt * e
+        self._e_prev = e
+        integral = self.integral + delta
+        u_raw = self.kp * e + integral
+        u = min(max(u_raw, -self.limit), self.limit)
+        self.saturated = u != u_raw
+        if self.saturated:
+            if self.anti_windup == "back_calculation":
+                integral += self.kb * self.dt * (u - u_raw)
+            elif self.anti_windup == "conditional" and delta * u_raw > 0:
+                integral = self.integral
+        self.integral = integral
+        return u
