@@ -1,0 +1,71 @@
+"""QoS profiles as rosbag2 stores them (metadata.yaml version 9 and the MCAP channel metadata)."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import yaml
+
+_NS = 1_000_000_000
+
+
+def _duration(ns: int) -> dict[str, int]:
+    return {"sec": ns // _NS, "nsec": ns % _NS}
+
+
+@dataclass(frozen=True)
+class Qos:
+    """One offered QoS profile (policy names as rosbag2 spells them in version 9)."""
+
+    reliability: str = "reliable"  # reliable | best_effort
+    durability: str = "volatile"  # volatile | transient_local
+    history: str = "keep_last"  # keep_last | keep_all
+    depth: int = 1000
+    deadline_ns: int = 0  # 0: unspecified (no deadline)
+    lifespan_ns: int = 0
+    liveliness: str = "automatic"
+    liveliness_lease_duration_ns: int = 0
+    avoid_ros_namespace_conventions: bool = False
+
+    @classmethod
+    def from_rclpy(cls, profile: Any) -> Qos:
+        """From an ``rclpy.qos.QoSProfile`` (e.g. ``TopicEndpointInfo.qos_profile``)."""
+        return cls(
+            reliability=profile.reliability.name.lower(),
+            durability=profile.durability.name.lower(),
+            history=profile.history.name.lower(),
+            depth=int(profile.depth),
+            deadline_ns=int(profile.deadline.nanoseconds),
+            lifespan_ns=int(profile.lifespan.nanoseconds),
+            liveliness=profile.liveliness.name.lower(),
+            liveliness_lease_duration_ns=int(profile.liveliness_lease_duration.nanoseconds),
+            avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions),
+        )
+
+    def to_rosbag2(self) -> dict[str, Any]:
+        return {
+            "history": self.history,
+            "depth": self.depth,
+            "reliability": self.reliability,
+            "durability": self.durability,
+            "deadline": _duration(self.deadline_ns),
+            "lifespan": _duration(self.lifespan_ns),
+            "liveliness": self.liveliness,
+            "liveliness_lease_duration": _duration(self.liveliness_lease_duration_ns),
+            "avoid_ros_namespace_conventions": self.avoid_ros_namespace_conventions,
+        }
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+# What the gimbal graph offers on its loop topics: reliable, deep history (lockstep drops nothing).
+LOOP_QOS = Qos()
+
+
+def qos_yaml(profiles: list[Qos]) -> str:
+    """The ``offered_qos_profiles`` string of an MCAP channel (rosbag2's YAML list form)."""
+    if not profiles:
+        return ""
+    return yaml.safe_dump([p.to_rosbag2() for p in profiles], sort_keys=False, default_flow_style=False)
