@@ -1,0 +1,181 @@
+"""controller_node: the traditional or cascade stabilization loop(s), optionally inside the tracking loop.
+
+Inputs: /gimbal/gyro (outer loop), /gimbal/joint_states and /gimbal/los_rate (the cascade inner
+loop's rate pick-off, gimbal_sensors.pickoff, applied here with no delay as a drive's front end is),
+/gimbal/cmd/los_rate (stabilization) or /gimbal/cmd/los_angle with /gimbal/los_angle (tracking: the
+unity angle receiver). Output: /gimbal/motor/voltage (JointState, effort = V) for the served joints.
+
+Lockstep: computes voltage(k) once every input of step k is in. Realtime: a timer at
+``control_rate`` uses the latest inputs. Gains change at run time (``ros2 param set``, bumpless);
+structural parameters (structure, mode, channels, feedback) are fixed while the node runs.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+from gimbal_plant.ros import messages, qos, topics
+from gimbal_plant.ros.hygiene import InputGuard
+from gimbal_plant.ros.lockstep import StepJoin, period_ns, step_index
+from gimbal_plant.ros.parameters import CoreParameters, declare
+from gimbal_plant.ros.runtime import GimbalNode, NodeConfigError, run_nodes
+
+from gimbal_control.controller import GimbalController
+from gimbal_control.inputs import ControllerInputs, outer_axis_rate
+from gimbal_control.params import ControllerParams
+
+RUNTIME_TUNABLE = ("elevation.", "azimuth.", "tracking.")
+CORE_RENAME = {"mode": "loop_mode"}  # the node's own ``mode`` is realtime/lockstep (DESIGN.md)
+
+
+class ControllerNode(GimbalNode):
+    def __init__(self, name: str = "controller", **kwargs) -> None:
+        super().__init__(name, **kwargs)
+        self.mode = declare(self, "mode", "realtime", "realtime (timer) or lockstep (answers each step)")
+        if self.mode not in ("realtime", "lockstep"):
+            raise NodeConfigError(
+                f"{name}: parameter mode must be 'realtime' or 'lockstep', got {self.mode!r}"
+            )
+        rate = declare(self, "control_rate", 1000.0, "control rate, Hz")
+        if not rate > 0:
+            raise NodeConfigError(f"{name}: parameter control_rate must be > 0 Hz, got {rate!r}")
+        self.dt_ns = period_ns(rate)
+        self.dt = self.dt_ns / 1e9
+        self.seed = declare(self, "seed", 0, "pick-off noise seed")
+        self.max_rate = declare(self, "max_input_rate", 100.0, "refuse |rate| inputs above this, rad/s")
+        self.max_angle = declare(
+            self, "max_input_angle", 2 * math.pi, "refuse |angle| inputs above this, rad"
+        )
+        declare(self, "executor", "events", "events or single_threaded")
+        self.cfg = CoreParameters(
+            self,
+            "",
+            ControllerParams().to_flat(),
+            lambda d: ControllerParams.from_flat(d, source=f"{name} parameters"),
+            on_change=self._on_params,
+            rename=CORE_RENAME,
+        )
+        p = self.cfg.value
+        self.controller = GimbalController(p, self.dt)
+        self.pickoff = self.controller.make_pickoff(self.seed)
+        self.joints = [j for j in topics.JOINTS if j in p.served()]
+        self.inputs = ControllerInputs()
+        self.guard = InputGuard(self)
+        self.tracking = p.mode == "tracking"
+        need = {"gyro", "joints", "los_rate"}
+        need |= {"angle_cmd", "los_angle"} if self.tracking else {"rate_cmd"}
+        self.join = StepJoin(frozenset(need))
+        self.k = 0
+
+        self.pub = self.create_publisher(messages.JointState, topics.MOTOR_VOLTAGE, qos.LOOP)
+        self.pub_diag = self.create_publisher(messages.DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
+        sub = self.create_subscription
+        sub(messages.Imu, topics.GYRO, self._on_gyro, qos.LOOP)
+        sub(messages.JointState, topics.JOINT_STATES, self._on_joints, qos.LOOP)
+        sub(messages.Vector3Stamped, topics.LOS_RATE, self._on_los_rate, qos.LOOP)
+        if self.tracking:
+            sub(messages.Vector3Stamped, topics.CMD_LOS_ANGLE, self._on_angle_cmd, qos.LOOP)
+            sub(messages.Vector3Stamped, topics.LOS_ANGLE, self._on_los_angle, qos.LOOP)
+        else:
+            sub(messages.Vector3Stamped, topics.CMD_LOS_RATE, self._on_rate_cmd, qos.LOOP)
+        if self.mode == "realtime":
+            self.create_timer(self.dt, self._on_timer)
+            self.create_timer(1.0, self._publish_diag)
+
+    # ------------------------------------------------------------ parameters
+    def _on_params(self, value: ControllerParams, changed: set[str]) -> str | None:
+        fixed = sorted(k for k in changed if not k.startswith(RUNTIME_TUNABLE))
+        if fixed:
+            return f"{', '.join(fixed)}: fixed while the node runs (only gains and tracking.* change live)"
+        for ch in self.controller.loops:
+            g = value.gains(ch)
+            inner = (g.inner.kp, g.inner.ki) if self.controller.loops[ch].inner is not None else None
+            self.controller.set_gains(ch, outer=(g.outer.kp, g.outer.ki), inner=inner)
+        if self.controller.tracking is not None:
+            self.controller.tracking.time_constant = value.tracking.time_constant
+        self.get_logger().info(f"gains updated: {', '.join(sorted(changed))}")
+        return None
+
+    # ---------------------------------------------------------------- inputs
+    def _input(self, stamp, key: str, topic: str, values: tuple, limit: float, what: str) -> None:
+        if self.guard.accept(topic, values, limit, what):
+            self.inputs.set(key, values)
+        if self.mode == "lockstep":
+            k = step_index(messages.stamp_ns(stamp), self.dt_ns)
+            held = self.inputs.get(key)
+            self.join.add(k, key, held if held is not None else tuple(0.0 for _ in values))
+            if k == self.k:
+                self._lockstep_step()
+
+    def _on_gyro(self, msg) -> None:
+        w = msg.angular_velocity
+        self._input(msg.header.stamp, "gyro", topics.GYRO, (w.x, w.y, w.z), self.max_rate, "gyro rate")
+
+    def _on_joints(self, msg) -> None:
+        if len(msg.position) < 2 or len(msg.velocity) < 2:
+            self.guard.refused[topics.JOINT_STATES] += 1
+            return
+        values = (msg.position[0], msg.position[1], msg.velocity[0], msg.velocity[1])
+        self._input(msg.header.stamp, "joints", topics.JOINT_STATES, values, self.max_rate, "joint state")
+
+    def _on_los_rate(self, msg) -> None:
+        v = msg.vector
+        self._input(msg.header.stamp, "los_rate", topics.LOS_RATE, (v.x, v.y, v.z), self.max_rate, "LOS rate")
+
+    def _on_rate_cmd(self, msg) -> None:
+        v = msg.vector
+        self._input(
+            msg.header.stamp, "rate_cmd", topics.CMD_LOS_RATE, (v.y, v.z), self.max_rate, "rate command"
+        )
+
+    def _on_angle_cmd(self, msg) -> None:
+        v = msg.vector
+        self._input(
+            msg.header.stamp, "angle_cmd", topics.CMD_LOS_ANGLE, (v.y, v.z), self.max_angle, "angle command"
+        )
+
+    def _on_los_angle(self, msg) -> None:
+        v = msg.vector
+        self._input(msg.header.stamp, "los_angle", topics.LOS_ANGLE, (v.y, v.z), 1e6, "LOS angle")
+
+    # --------------------------------------------------------------- compute
+    def _compute(self, t_ns: int, x: dict) -> None:
+        eta, eps, eta_d, eps_d = x["joints"]
+        w_ar, w_ae, w_ad = x["los_rate"]
+        pick_az, pick_el = self.pickoff.measure(eta_d, eps_d, outer_axis_rate(eps, w_ar, w_ad), w_ae)
+        rate_el, rate_az = x.get("rate_cmd", (math.nan, math.nan))
+        angle_el, angle_az = x.get("angle_cmd", (math.nan, math.nan))
+        los_el, los_az = x.get("los_angle", (math.nan, math.nan))
+        v_az, v_el = self.controller.step(
+            rate_el, rate_az, angle_el, angle_az, x["gyro"], pick_az, pick_el, los_el, los_az
+        )
+        volts = {"azimuth": v_az, "elevation": v_el}
+        self.pub.publish(messages.motor_voltage(t_ns, self.joints, [volts[j] for j in self.joints]))
+
+    def _lockstep_step(self) -> None:
+        while (x := self.join.take(self.k)) is not None:
+            self._compute(self.k * self.dt_ns, x)
+            self.k += 1
+
+    def _on_timer(self) -> None:
+        x = self.inputs.snapshot()
+        if x is None or not all(key in x for key in self.join.required):
+            return  # not every input has arrived yet
+        self._compute(self.get_clock().now().nanoseconds, x)
+
+    def _publish_diag(self) -> None:
+        level = "WARN" if self.guard.total else "OK"
+        text = f"{self.guard.total} input(s) refused" if self.guard.total else "running"
+        values = {"structure": self.cfg.value.structure, "mode": self.cfg.value.mode, **self.guard.summary()}
+        self.pub_diag.publish(
+            messages.diagnostics(self.get_clock().now().nanoseconds, self.get_name(), level, text, values)
+        )
+
+
+def main(argv: list[str] | None = None) -> None:
+    sys.exit(run_nodes([ControllerNode], argv))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,144 @@
+"""base_motion_node: replays a scenario's base motion and LOS command profiles.
+
+Profiles come from the ``motion`` parameter (JSON: ``{"base": BaseMotion spec, "commands":
+CommandProfile spec}``, SI units, as the runner writes it) or, for a node started by hand, from the
+constant parameters ``base_rate``, ``linear_accel``, ``cmd_los_rate`` (and ``cmd_los_angle``).
+
+Lockstep: its signals are functions of time only, so it runs one step ahead of the plant: on /clock
+t_0 it publishes steps 0 and 1, on /clock t_k step k+1 (docs/architecture.md). Realtime: a timer at
+``publish_rate`` on the node's clock (ROS time: wall, or /clock with use_sim_time).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+
+from gimbal_plant.base import BaseMotion, CommandProfile
+from gimbal_plant.profiles import Constant
+from gimbal_plant.ros import messages, qos, topics
+from gimbal_plant.ros.lockstep import period_ns, step_index
+from gimbal_plant.ros.parameters import declare
+from gimbal_plant.ros.runtime import GimbalNode, NodeConfigError, run_nodes
+from gimbal_plant.timebase import step_count, step_time
+
+
+def profiles_from_parameters(node_name: str, motion: str, base_rate, linear_accel, cmd_rate, cmd_angle):
+    """Build (BaseMotion, CommandProfile) from the JSON spec, or from the constant parameters."""
+    if motion:
+        try:
+            spec = json.loads(motion)
+            return BaseMotion.from_spec(spec["base"]), CommandProfile.from_spec(spec["commands"])
+        except (ValueError, KeyError, TypeError) as exc:
+            raise NodeConfigError(f"{node_name}: parameter motion is not a valid motion spec: {exc}") from exc
+    for name, value in (("base_rate", base_rate), ("linear_accel", linear_accel)):
+        if len(value) != 3 or not all(math.isfinite(v) for v in value):
+            raise NodeConfigError(
+                f"{node_name}: parameter {name} must be 3 finite numbers (i, j, k), got {value}"
+            )
+    for name, value in (("cmd_los_rate", cmd_rate), ("cmd_los_angle", cmd_angle)):
+        if len(value) not in (0, 2) or not all(math.isfinite(v) for v in value):
+            raise NodeConfigError(
+                f"{node_name}: parameter {name} must be [] or 2 finite numbers "
+                f"(elevation, azimuth), got {value}"
+            )
+    base = BaseMotion([Constant(v) for v in base_rate], [Constant(v) for v in linear_accel])
+    rate = [Constant(v) for v in cmd_rate] if cmd_rate else [None, None]
+    angle = [Constant(v) for v in cmd_angle] if cmd_angle else [None, None]
+    return base, CommandProfile(rate[0], rate[1], angle[0], angle[1])
+
+
+class BaseMotionNode(GimbalNode):
+    def __init__(self, name: str = "base_motion", **kwargs) -> None:
+        super().__init__(name, **kwargs)
+        self.mode = declare(
+            self, "mode", "realtime", "realtime (timer) or lockstep (one step ahead of /clock)"
+        )
+        if self.mode not in ("realtime", "lockstep"):
+            raise NodeConfigError(
+                f"{name}: parameter mode must be 'realtime' or 'lockstep', got {self.mode!r}"
+            )
+        rate = declare(self, "control_rate", 1000.0, "publication rate (realtime) / step rate (lockstep), Hz")
+        if not rate > 0:
+            raise NodeConfigError(f"{name}: parameter control_rate must be > 0 Hz, got {rate!r}")
+        self.dt_ns = period_ns(rate)
+        self.dt = self.dt_ns / 1e9
+        duration = declare(self, "duration", 0.0, "lockstep: simulated seconds (0 = unbounded)")
+        self.n_steps = step_count(duration, self.dt) if duration > 0 else 0
+        motion = declare(self, "motion", "", "JSON motion spec {base, commands} in SI units (runner)")
+        base_rate = declare(self, "base_rate", [0.0, 0.0, 0.0], "constant base rate about i, j, k, rad/s")
+        linear = declare(
+            self, "linear_accel", [0.0, 0.0, 0.0], "constant base acceleration along i, j, k, m/s^2"
+        )
+        cmd_rate = declare(
+            self, "cmd_los_rate", [0.0, 0.0], "constant LOS rate command [elevation, azimuth], rad/s"
+        )
+        cmd_angle = declare(
+            self, "cmd_los_angle", [0.0], "constant LOS angle command [elevation, azimuth], rad"
+        )
+        if cmd_angle == [0.0]:  # declared as a double array; one element means "not given"
+            cmd_angle = []
+        declare(self, "executor", "events", "events or single_threaded")
+        self.base, self.commands = profiles_from_parameters(
+            name, motion, base_rate, linear, cmd_rate, cmd_angle
+        )
+        c = self.commands
+        self.has_rates = c.rate_el is not None or c.rate_az is not None
+        self.has_angles = c.has_angles
+
+        self.pub_twist = self.create_publisher(messages.TwistStamped, topics.BASE_TWIST, qos.LOOP)
+        self.pub_accel = self.create_publisher(messages.AccelStamped, topics.BASE_ACCEL, qos.LOOP)
+        self.pub_rate = (
+            self.create_publisher(messages.Vector3Stamped, topics.CMD_LOS_RATE, qos.LOOP)
+            if self.has_rates
+            else None
+        )
+        self.pub_angle = (
+            self.create_publisher(messages.Vector3Stamped, topics.CMD_LOS_ANGLE, qos.LOOP)
+            if self.has_angles
+            else None
+        )
+        self.next_k = 0
+        if self.mode == "lockstep":
+            self.create_subscription(messages.Clock, topics.CLOCK, self._on_clock, qos.CLOCK)
+        else:
+            self.t_start_ns: int | None = None
+            self.create_timer(self.dt, self._on_timer)
+
+    def publish_step(self, k: int, t_ns: int, t: float) -> None:
+        sample = self.base.sample(t)
+        self.pub_twist.publish(messages.base_twist(t_ns, sample.omega))
+        self.pub_accel.publish(messages.base_accel(t_ns, sample.omega_dot, sample.linear_accel))
+        rate_el, rate_az, angle_el, angle_az = self.commands.sample(t)
+        if self.pub_rate is not None:
+            self.pub_rate.publish(messages.los_command(t_ns, _or_zero(rate_el), _or_zero(rate_az)))
+        if self.pub_angle is not None:
+            self.pub_angle.publish(messages.los_command(t_ns, _or_zero(angle_el), _or_zero(angle_az)))
+
+    def _on_clock(self, msg) -> None:
+        k = step_index(messages.stamp_ns(msg.clock), self.dt_ns)
+        # Publish every step up to k + 1 not yet published (step 0 and 1 on the first clock).
+        while self.next_k <= k + 1 and (self.n_steps == 0 or self.next_k < self.n_steps):
+            j = self.next_k
+            self.publish_step(j, j * self.dt_ns, step_time(j, self.dt))
+            self.next_k += 1
+
+    def _on_timer(self) -> None:
+        now_ns = self.get_clock().now().nanoseconds
+        if self.t_start_ns is None:
+            self.t_start_ns = now_ns
+        self.publish_step(self.next_k, now_ns, (now_ns - self.t_start_ns) / 1e9)
+        self.next_k += 1
+
+
+def _or_zero(v: float) -> float:
+    return 0.0 if math.isnan(v) else v
+
+
+def main(argv: list[str] | None = None) -> None:
+    sys.exit(run_nodes([BaseMotionNode], argv))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,344 @@
+"""plant_node: integrates the two-axis gimbal (gimbal_plant.plant) and owns simulation time.
+
+Lockstep (the runner's mode): publish /clock(t_k); once base(k) is in, publish the plant outputs of
+step k; once every served joint's voltage(k) is in, integrate [t_k, t_k+1] with those voltages held
+and go on with k+1 (docs/architecture.md). A missing input is reported by topic and by the node that
+should send it after ``input_timeout`` seconds, and the node exits 1: never a hang.
+
+Realtime (the default, as on hardware): a steady wall-clock timer at ``control_rate``; each tick
+integrates one period with the latest voltage and base motion and publishes the new outputs and
+/clock. The watchdog applies 0 V when no voltage arrived for ``watchdog_periods`` periods.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+from rclpy.clock import Clock, ClockType
+
+from gimbal_plant.base import BaseSample
+from gimbal_plant.params import PlantParams
+from gimbal_plant.plant import GimbalPlant
+from gimbal_plant.ros import messages, qos, topics
+from gimbal_plant.ros.hygiene import InputGuard
+from gimbal_plant.ros.lockstep import StepJoin, period_ns, step_index
+from gimbal_plant.ros.parameters import CoreParameters, declare
+from gimbal_plant.ros.runtime import GimbalNode, NodeConfigError, run_nodes
+from gimbal_plant.timebase import step_count
+
+# Which node is expected to publish each input (for error messages naming the culprit).
+EXPECTED_PUBLISHER = {
+    topics.BASE_TWIST: "base_motion_node",
+    topics.BASE_ACCEL: "base_motion_node",
+    topics.MOTOR_VOLTAGE: "controller_node",
+}
+DEFAULT_AWAIT = [
+    f"{topics.CLOCK}=1",
+    f"{topics.LOS_RATE}=2",
+    f"{topics.JOINT_STATES}=1",
+    f"{topics.GYRO}=1",
+    f"{topics.CMD_LOS_RATE}=1",
+]
+
+
+class PlantNode(GimbalNode):
+    def __init__(self, name: str = "plant", **kwargs) -> None:
+        super().__init__(name, **kwargs)
+        self.mode = declare(self, "mode", "realtime", "realtime (wall-clock timer) or lockstep (runner)")
+        if self.mode not in ("realtime", "lockstep"):
+            raise NodeConfigError(
+                f"{name}: parameter mode must be 'realtime' or 'lockstep', got {self.mode!r}"
+            )
+        rate = declare(self, "control_rate", 1000.0, "control / publication rate, Hz")
+        if not rate > 0:
+            raise NodeConfigError(f"{name}: parameter control_rate must be > 0 Hz, got {rate!r}")
+        self.dt_ns = period_ns(rate)
+        self.dt = self.dt_ns / 1e9
+        duration = declare(self, "duration", 0.0, "lockstep: simulated seconds to run (0 = until stopped)")
+        self.n_steps = step_count(duration, self.dt) if duration > 0 else 0
+        self.input_timeout = declare(self, "input_timeout", 5.0, "lockstep: s to wait for a step's inputs")
+        self.startup_timeout = declare(self, "startup_timeout", 30.0, "lockstep: s to wait for the graph")
+        self.await_subscribers = declare(
+            self, "await_subscribers", DEFAULT_AWAIT, "lockstep: 'topic=count' subscriptions needed to start"
+        )
+        self.voltage_joints = declare(
+            self, "voltage_joints", list(topics.JOINTS), "joints whose voltage each step waits for"
+        )
+        self.watchdog_periods = declare(
+            self, "watchdog_periods", 20, "realtime: periods without voltage -> 0 V"
+        )
+        self.max_input_voltage = declare(self, "max_input_voltage", 100.0, "refuse |voltage| above this, V")
+        self.max_base_rate = declare(self, "max_base_rate", 50.0, "refuse |base rate| above this, rad/s")
+        self.max_base_accel = declare(self, "max_base_accel", 1.0e6, "refuse |base accel| above this")
+        self.diag_period = declare(self, "diagnostics_period", 1.0, "s between /diagnostics messages")
+        declare(self, "executor", "events", "events or single_threaded")
+        self.cfg = CoreParameters(
+            self,
+            "",
+            PlantParams().to_flat(),
+            lambda d: PlantParams.from_flat(d, source=f"{name} parameters"),
+            on_change=lambda _v, _c: (
+                "plant parameters are fixed while the node runs; restart it to change them"
+            ),
+        )
+        self.plant = GimbalPlant(self.cfg.value)
+        self.guard = InputGuard(self)
+
+        self.pub_clock = self.create_publisher(messages.Clock, topics.CLOCK, qos.CLOCK)
+        self.pub_joints = self.create_publisher(messages.JointState, topics.JOINT_STATES, qos.LOOP)
+        self.pub_rate = self.create_publisher(messages.Vector3Stamped, topics.LOS_RATE, qos.LOOP)
+        self.pub_angle = self.create_publisher(messages.Vector3Stamped, topics.LOS_ANGLE, qos.LOOP)
+        self.pub_dist = self.create_publisher(messages.JointState, topics.DISTURBANCE, qos.LOOP)
+        self.pub_diag = self.create_publisher(messages.DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
+        self.create_subscription(messages.TwistStamped, topics.BASE_TWIST, self._on_twist, qos.LOOP)
+        self.create_subscription(messages.AccelStamped, topics.BASE_ACCEL, self._on_accel, qos.LOOP)
+        self.create_subscription(messages.JointState, topics.MOTOR_VOLTAGE, self._on_voltage, qos.LOOP)
+
+        self.k = 0
+        self.published = 0
+        self.base = BaseSample.still()
+        self.voltage = {j: 0.0 for j in topics.JOINTS}
+        self.base_join = StepJoin(frozenset({"twist", "accel"}))
+        self.volt_join = StepJoin(frozenset(f"v:{j}" for j in self.voltage_joints))
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.last_progress = time.monotonic()
+        self.started = False
+        self.done = False
+        self.outputs_sent = False
+        self.step_base: BaseSample | None = None
+        if self.mode == "lockstep":
+            self.create_timer(0.05, self._lockstep_supervise, clock=self.steady)
+            self.diag_every = max(1, round(self.diag_period / self.dt))
+            self.start_wall = time.monotonic()
+            self.last_print = 0.0
+        else:
+            self.last_voltage_step = -(10**9)
+            self.watchdog_active = False
+            self.create_timer(self.dt, self._realtime_tick, clock=self.steady)
+            self.create_timer(self.diag_period, self._publish_diag, clock=self.steady)
+            self._publish_outputs(self.base)
+
+    # ---------------------------------------------------------------- inputs
+    def _on_twist(self, msg) -> None:
+        w = (msg.twist.angular.x, msg.twist.angular.y, msg.twist.angular.z)
+        ok = self.guard.accept(topics.BASE_TWIST, w, self.max_base_rate, "base rate")
+        self._base_input(msg.header.stamp, "twist", w if ok else None)
+
+    def _on_accel(self, msg) -> None:
+        wd = (msg.accel.angular.x, msg.accel.angular.y, msg.accel.angular.z)
+        lin = (msg.accel.linear.x, msg.accel.linear.y, msg.accel.linear.z)
+        ok = self.guard.accept(topics.BASE_ACCEL, wd + lin, self.max_base_accel, "base acceleration")
+        self._base_input(msg.header.stamp, "accel", (wd, lin) if ok else None)
+
+    def _base_input(self, stamp, key: str, value) -> None:
+        if value is None:  # refused: hold the last good value
+            value = self.base.omega if key == "twist" else (self.base.omega_dot, self.base.linear_accel)
+        if self.mode == "realtime":
+            if key == "twist":
+                self.base = BaseSample(value, self.base.omega_dot, self.base.linear_accel)
+            else:
+                self.base = BaseSample(self.base.omega, value[0], value[1])
+            return
+        k = step_index(messages.stamp_ns(stamp), self.dt_ns)
+        self.base_join.add(k, key, value)
+        if k == self.k:
+            self._lockstep_advance()
+
+    def _on_voltage(self, msg) -> None:
+        if len(msg.name) != len(msg.effort):
+            self.guard.refused[topics.MOTOR_VOLTAGE] += 1
+            self.get_logger().warn(
+                "refused voltage message: name and effort lengths differ", throttle_duration_sec=1.0
+            )
+            return
+        k = step_index(messages.stamp_ns(msg.header.stamp), self.dt_ns)
+        for joint, volts in zip(msg.name, msg.effort, strict=True):
+            if joint not in self.voltage:
+                self.guard.refused[topics.MOTOR_VOLTAGE] += 1
+                continue
+            if self.guard.accept(topics.MOTOR_VOLTAGE, (volts,), self.max_input_voltage, f"{joint} voltage"):
+                self.voltage[joint] = float(volts)
+            if self.mode == "lockstep":
+                self.volt_join.add(k, f"v:{joint}", self.voltage[joint])
+        if self.mode == "realtime":
+            self.last_voltage_step = self.k
+        elif k == self.k:
+            self._lockstep_advance()
+
+    # -------------------------------------------------------------- outputs
+    def _publish_outputs(self, base: BaseSample) -> None:
+        t_ns = self.k * self.dt_ns
+        out = self.plant.outputs(base)
+        self.pub_joints.publish(
+            messages.joint_states(
+                t_ns,
+                (out.eta, out.eps),
+                (out.eta_d, out.eps_d),
+                (out.torque_motor_az, out.torque_motor_el),
+            )
+        )
+        self.pub_rate.publish(messages.los_rate(t_ns, out.omega_A))
+        self.pub_angle.publish(messages.los_angle(t_ns, out.los_angle_e, out.los_angle_d))
+        self.pub_dist.publish(
+            messages.disturbance(
+                t_ns,
+                out.disturbance_dynamic_az,
+                out.disturbance_dynamic_el,
+                out.disturbance_static_az,
+                out.disturbance_static_el,
+            )
+        )
+        self.published += 1
+
+    def _diag_values(self) -> dict[str, object]:
+        values: dict[str, object] = {"step": self.k, "sim_time_s": f"{self.k * self.dt:.6f}"}
+        values["published_steps"] = self.published
+        values.update(self.guard.summary())
+        if self.mode == "realtime":
+            values["watchdog"] = "engaged (0 V applied)" if self.watchdog_active else "ok"
+        return values
+
+    def _publish_diag(self) -> None:
+        level, text = "OK", "running"
+        if self.mode == "realtime" and self.watchdog_active:
+            level, text = "WARN", "watchdog: no voltage command, applying 0 V"
+        elif self.guard.total:
+            level, text = "WARN", f"{self.guard.total} input(s) refused"
+        if self.done:
+            text = "run complete"
+        self.pub_diag.publish(
+            messages.diagnostics(self.k * self.dt_ns, self.get_name(), level, text, self._diag_values())
+        )
+
+    # ------------------------------------------------------------- lockstep
+    def _graph_ready(self) -> list[str]:
+        """What the graph still lacks before step 0: topics without enough subscribers or publishers."""
+        lacking = []
+        for item in self.await_subscribers:
+            topic, _, count = item.partition("=")
+            need = int(count or 1)
+            have = self.count_subscribers(topic)
+            if have < need:
+                lacking.append(f"{topic} has {have}/{need} subscribers")
+        for topic in (topics.BASE_TWIST, topics.BASE_ACCEL, topics.MOTOR_VOLTAGE):
+            if self.count_publishers(topic) == 0:
+                lacking.append(f"{topic} has no publisher ({EXPECTED_PUBLISHER[topic]} missing)")
+        return lacking
+
+    def _lockstep_supervise(self) -> None:
+        now = time.monotonic()
+        if self.done:
+            return
+        if not self.started:
+            lacking = self._graph_ready()
+            if not lacking:
+                self.started = True
+                self.last_progress = now
+                self._begin_step(0)
+            elif now - self.start_wall > self.startup_timeout:
+                self._fail(f"graph incomplete after {self.startup_timeout:.1f} s: " + "; ".join(lacking))
+            return
+        if now - self.last_print > 0.5:
+            self.last_print = now
+            print(f"GIMBAL_PROGRESS {self.k} {self.n_steps}", flush=True)
+        if now - self.last_progress > self.input_timeout:
+            self._fail(self._describe_stall())
+
+    def _describe_stall(self) -> str:
+        missing = []
+        if not self.outputs_sent:
+            keys = self.base_join.missing(self.k)
+            if "twist" in keys:
+                missing.append(topics.BASE_TWIST)
+            if "accel" in keys:
+                missing.append(topics.BASE_ACCEL)
+        else:
+            missing += [f"{topics.MOTOR_VOLTAGE} ({k[2:]})" for k in self.volt_join.missing(self.k)]
+        parts = []
+        for item in missing:
+            topic = item.split(" ")[0]
+            pubs = sorted({i.node_name for i in self.get_publishers_info_by_topic(topic)})
+            who = ", ".join(pubs) if pubs else f"no publisher: {EXPECTED_PUBLISHER[topic]} is not running"
+            parts.append(f"{item} from {who}")
+        return (
+            f"step {self.k} (t = {self.k * self.dt:.3f} s) stalled for {self.input_timeout:g} s waiting for "
+            + "; ".join(parts)
+        )
+
+    def _fail(self, reason: str) -> None:
+        self.get_logger().error(reason)
+        print(f"GIMBAL_FAILED {reason}", flush=True)
+        self.pub_diag.publish(
+            messages.diagnostics(self.k * self.dt_ns, self.get_name(), "ERROR", reason, self._diag_values())
+        )
+        self.request_stop(1)
+
+    def _begin_step(self, k: int) -> None:
+        self.k = k
+        self.outputs_sent = False
+        self.pub_clock.publish(messages.clock(k * self.dt_ns))
+        self._lockstep_advance()
+
+    def _lockstep_advance(self) -> None:
+        """Do whatever step k's inputs now allow (outputs, then integration); loop into later steps."""
+        while self.started and not self.done:
+            if not self.outputs_sent:
+                joined = self.base_join.take(self.k)
+                if joined is None:
+                    return
+                omega_dot, linear = joined["accel"]
+                self.step_base = BaseSample(tuple(joined["twist"]), tuple(omega_dot), tuple(linear))
+                self.base = self.step_base
+                self._publish_outputs(self.step_base)
+                self.outputs_sent = True
+                self.last_progress = time.monotonic()
+                if self.k % self.diag_every == 0:
+                    self._publish_diag()
+            volts = self.volt_join.take(self.k)
+            if volts is None:
+                return
+            self.plant.step(
+                volts.get("v:azimuth", 0.0), volts.get("v:elevation", 0.0), self.step_base, self.dt
+            )
+            self.last_progress = time.monotonic()
+            if self.n_steps and self.k + 1 >= self.n_steps:
+                self.done = True
+                self._publish_diag()
+                wall = time.monotonic() - self.start_wall
+                print(f"GIMBAL_DONE {self.n_steps} {wall:.3f}", flush=True)
+                return
+            self.k += 1
+            self.outputs_sent = False
+            self.pub_clock.publish(messages.clock(self.k * self.dt_ns))
+
+    # ------------------------------------------------------------- realtime
+    def _realtime_tick(self) -> None:
+        starved = self.k - self.last_voltage_step > self.watchdog_periods
+        if starved != self.watchdog_active:
+            self.watchdog_active = starved
+            if starved:
+                self.get_logger().warn(
+                    f"watchdog: no voltage for {self.watchdog_periods} periods, applying 0 V"
+                )
+            else:
+                self.get_logger().info("watchdog: voltage commands are back")
+            self._publish_diag()
+        v_az = 0.0 if starved else self.voltage["azimuth"]
+        v_el = 0.0 if starved else self.voltage["elevation"]
+        self.plant.step(v_az, v_el, self.base, self.dt)
+        self.k += 1
+        self.pub_clock.publish(messages.clock(self.k * self.dt_ns))
+        self._publish_outputs(self.base)
+
+    def finish(self) -> None:
+        if self.mode == "lockstep" and not self.done and self.exit_code == 0 and self.n_steps:
+            print(f"GIMBAL_INTERRUPTED {self.k} {self.n_steps}", flush=True)
+
+
+def main(argv: list[str] | None = None) -> None:
+    sys.exit(run_nodes([PlantNode], argv))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,36 @@
+"""Input hygiene: a NaN, infinite or out-of-range input is refused, counted and logged; the last
+good value is held. Nothing refused ever reaches the model."""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from collections.abc import Sequence
+
+from rclpy.node import Node
+
+
+class InputGuard:
+    def __init__(self, node: Node) -> None:
+        self.node = node
+        self.refused: Counter[str] = Counter()
+
+    def accept(self, topic: str, values: Sequence[float], limit: float, what: str) -> bool:
+        """True if every value is finite and |value| <= limit; otherwise count, log (throttled), refuse."""
+        bad = next((v for v in values if not math.isfinite(v) or abs(v) > limit), None)
+        if bad is None:
+            return True
+        self.refused[topic] += 1
+        self.node.get_logger().warn(
+            f"refused {what} on {topic}: {bad!r} is not finite or exceeds {limit:g}; "
+            "holding the last good value",
+            throttle_duration_sec=1.0,
+        )
+        return False
+
+    def summary(self) -> dict[str, int]:
+        return {f"refused {topic}": n for topic, n in sorted(self.refused.items())}
+
+    @property
+    def total(self) -> int:
+        return sum(self.refused.values())

@@ -1,0 +1,109 @@
+"""Process life cycle shared by every node: init, executor, SIGINT/SIGTERM, exit code.
+
+rclpy's own signal handlers are replaced by ours: SIGINT and SIGTERM set a flag, the spin loop sees
+it within one ``spin_once`` timeout, the node finalizes (``GimbalNode.finish``), and the process
+exits 0. A node that fails (e.g. a lockstep input timed out) sets ``exit_code`` and stops.
+
+Executor: ``rclpy.experimental.EventsExecutor`` driven by ``spin_once`` (measured on this machine:
+218 µs per two-process round trip against 560 µs with SingleThreadedExecutor; bench/ reports it).
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+from collections.abc import Callable, Sequence
+
+import rclpy
+from rclpy.executors import Executor, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+EXECUTORS = ("events", "single_threaded")
+
+
+class GimbalNode(Node):
+    """A node that can ask the process to stop, with an exit code."""
+
+    def __init__(self, name: str, **kwargs) -> None:
+        super().__init__(name, **kwargs)
+        self.stop_requested = False
+        self.exit_code = 0
+
+    def request_stop(self, exit_code: int = 0) -> None:
+        self.stop_requested = True
+        self.exit_code = max(self.exit_code, exit_code)
+
+    def finish(self) -> None:
+        """Called once before the node is destroyed (flush files, publish a last status)."""
+
+
+def make_executor(kind: str = "events") -> Executor:
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor()
+    if kind == "single_threaded":
+        return SingleThreadedExecutor()
+    raise ValueError(f"executor must be one of {EXECUTORS}, got {kind!r}")
+
+
+class StopFlag:
+    def __init__(self) -> None:
+        self.signalled = 0
+
+    def install(self) -> None:
+        signal.signal(signal.SIGINT, self._handler)
+        signal.signal(signal.SIGTERM, self._handler)
+
+    def _handler(self, signum: int, _frame) -> None:
+        self.signalled = signum
+
+
+def spin_nodes(nodes: Sequence[GimbalNode], executor: Executor, stop: StopFlag, poll_s: float = 0.1) -> int:
+    """Spin until a signal or until any node asks to stop; finalize every node; return the exit code."""
+    for node in nodes:
+        executor.add_node(node)
+    try:
+        while not stop.signalled and not any(n.stop_requested for n in nodes) and rclpy.ok():
+            executor.spin_once(timeout_sec=poll_s)
+    finally:
+        for node in nodes:
+            try:
+                node.finish()
+            except Exception as exc:  # finalize the others regardless
+                print(f"{node.get_name()}: error while finishing: {exc}", file=sys.stderr)
+                node.exit_code = max(node.exit_code, 1)
+    return max((n.exit_code for n in nodes), default=0)
+
+
+def run_nodes(factories: Sequence[Callable[[], GimbalNode]], argv: Sequence[str] | None = None) -> int:
+    """Entry point body: init rclpy, build the nodes, spin, shut down cleanly, return the exit code."""
+    stop = StopFlag()
+    stop.install()
+    rclpy.init(args=list(sys.argv if argv is None else argv), signal_handler_options=SignalHandlerOptions.NO)
+    nodes: list[GimbalNode] = []
+    code = 0
+    try:
+        executor_kind = "events"
+        for factory in factories:
+            nodes.append(factory())
+        for node in nodes:
+            if node.has_parameter("executor"):
+                executor_kind = node.get_parameter("executor").value
+        executor = make_executor(executor_kind)
+        code = spin_nodes(nodes, executor, stop)
+        executor.shutdown()
+    except NodeConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        code = 2
+    finally:
+        for node in nodes:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return code
+
+
+class NodeConfigError(Exception):
+    """Bad parameters given to a node at start: printed as one line, exit code 2."""

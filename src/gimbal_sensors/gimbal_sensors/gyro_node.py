@@ -1,0 +1,94 @@
+"""gyro_node: the rate gyro on the inner gimbal (gimbal_sensors.gyro, eq 18).
+
+Subscribes to the plant's true LOS rate (/gimbal/los_rate) and publishes the measurement on
+/gimbal/gyro (sensor_msgs/Imu, angular_velocity in frame gimbal_inner).
+
+Lockstep: the exact ZOH discretization is strictly proper, so on los_rate(k) the node advances its
+filter and publishes gyro(k+1) at once (and gyro(0) before that on the first step): the gyro's hop
+overlaps the controller's instead of adding to the critical path (docs/architecture.md).
+Realtime: a timer at ``sample_rate`` advances the filter with the latest true rate.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from gimbal_plant.ros import messages, qos, topics
+from gimbal_plant.ros.hygiene import InputGuard
+from gimbal_plant.ros.lockstep import period_ns, step_index
+from gimbal_plant.ros.parameters import CoreParameters, declare
+from gimbal_plant.ros.runtime import GimbalNode, NodeConfigError, run_nodes
+from gimbal_plant.timebase import step_count
+
+from gimbal_sensors.gyro import RateGyro
+from gimbal_sensors.params import GyroParams
+
+
+class GyroNode(GimbalNode):
+    def __init__(self, name: str = "gyro", **kwargs) -> None:
+        super().__init__(name, **kwargs)
+        self.mode = declare(self, "mode", "realtime", "realtime (timer) or lockstep (answers los_rate)")
+        if self.mode not in ("realtime", "lockstep"):
+            raise NodeConfigError(
+                f"{name}: parameter mode must be 'realtime' or 'lockstep', got {self.mode!r}"
+            )
+        rate = declare(self, "sample_rate", 1000.0, "gyro sample rate, Hz (the control rate in lockstep)")
+        if not rate > 0:
+            raise NodeConfigError(f"{name}: parameter sample_rate must be > 0 Hz, got {rate!r}")
+        self.dt_ns = period_ns(rate)
+        self.dt = self.dt_ns / 1e9
+        duration = declare(self, "duration", 0.0, "lockstep: simulated seconds (0 = unbounded)")
+        self.n_steps = step_count(duration, self.dt) if duration > 0 else 0
+        self.seed = declare(self, "seed", 0, "noise seed: the same seed repeats the same noise")
+        self.max_rate = declare(self, "max_input_rate", 100.0, "refuse |true rate| above this, rad/s")
+        declare(self, "executor", "events", "events or single_threaded")
+        self.cfg = CoreParameters(
+            self,
+            "",
+            GyroParams().to_flat(),
+            lambda d: GyroParams.from_flat(d, source=f"{name} parameters"),
+            on_change=lambda _v, _c: (
+                "gyro parameters are fixed while the node runs; restart it to change them"
+            ),
+        )
+        self.gyro = RateGyro(self.cfg.value, self.dt, seed=self.seed)
+        self.guard = InputGuard(self)
+        self.true_rate = (0.0, 0.0, 0.0)
+        self.started = False
+        self.pub = self.create_publisher(messages.Imu, topics.GYRO, qos.LOOP)
+        self.create_subscription(messages.Vector3Stamped, topics.LOS_RATE, self._on_rate, qos.LOOP)
+        if self.mode == "realtime":
+            self.create_timer(self.dt, self._on_timer)
+
+    def _publish(self, t_ns: int, y) -> None:
+        self.pub.publish(messages.gyro(t_ns, y))
+
+    def _on_rate(self, msg) -> None:
+        w = (msg.vector.x, msg.vector.y, msg.vector.z)
+        if self.guard.accept(topics.LOS_RATE, w, self.max_rate, "true LOS rate"):
+            self.true_rate = w
+        if self.mode != "lockstep":
+            return
+        k = step_index(messages.stamp_ns(msg.header.stamp), self.dt_ns)
+        if not self.started:
+            self.started = True
+            self._publish(k * self.dt_ns, self.gyro.initial_output(self.true_rate))
+        y = self.gyro.step(self.true_rate)
+        if self.n_steps == 0 or k + 1 < self.n_steps:
+            self._publish((k + 1) * self.dt_ns, y)
+
+    def _on_timer(self) -> None:
+        now_ns = self.get_clock().now().nanoseconds
+        if not self.started:
+            self.started = True
+            self._publish(now_ns, self.gyro.initial_output(self.true_rate))
+            return
+        self._publish(now_ns, self.gyro.step(self.true_rate))
+
+
+def main(argv: list[str] | None = None) -> None:
+    sys.exit(run_nodes([GyroNode], argv))
+
+
+if __name__ == "__main__":
+    main()
