@@ -1,0 +1,471 @@
+"""Linear analysis of the stabilization and tracking loops (python-control), from the parameter files.
+
+Per channel, linearized at rest with a balanced gimbal, the motor and its load (eq 17):
+  J w' = K_t i - b (w - w_b) + T_d,   L i' = V - R i - K_e (w - w_b)
+w: the gimbal's inertial rate about the motor axis (at rest = the LOS rate w_Ae / w_Ad), w_b: the base
+rate about that axis (w_pj for elevation, w_pk for azimuth; it enters through the back-EMF of the
+relative rate q = w - w_b), T_d: disturbance torque. J is the effective inertia the plant's
+rigid-body dynamics give at rest (gimbal_plant: J* = 0.0115 kg m^2 by default).
+Gyro: eq (18). Traditional (Fig 2): V = K(s)(r - G w). Cascade (Fig 6): w_ref = K(s)(r - G w),
+V = G_PI(s)(w_ref - p), pick-off p = w (inertial) or q (relative). Saturations are not modelled.
+Discrete versions: plant and gyro ZOH at the control period, PIs as the controller discretizes them,
+signals sampled in the step order of docs/architecture.md.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+from typing import Any
+
+import control
+import numpy as np
+from gimbal_control.params import ControllerParams
+from gimbal_sensors.params import GyroParams
+
+CHANNELS = ("elevation", "azimuth")
+STRUCTURES = ("traditional", "cascade")
+FEEDBACKS = ("inertial", "relative")
+
+
+@dataclass(frozen=True)
+class AxisPlant:
+    """One axis's motor and load at rest (eq 17): SI units."""
+
+    inertia: float  # J*, kg m^2
+    resistance: float  # R_a, ohm
+    inductance: float  # L_a, H
+    torque_constant: float  # K_TM, N m / A
+    back_emf_constant: float  # K_e, V s / rad
+    viscous_friction: float = 0.0  # a_m*, N m s / rad
+    source: str = "Table 1"
+
+
+def axis_plants(plant_params: Any = None) -> dict[str, AxisPlant]:
+    """Per-channel AxisPlant from gimbal_plant's parameters (its defaults when None).
+
+    The effective inertia is 1 / (joint acceleration per unit torque) from the plant's own
+    rigid_body_accelerations at rest, so the analysis uses exactly the plant's inertias.
+    """
+    from gimbal_plant.dynamics import rigid_body_accelerations
+    from gimbal_plant.params import PlantParams
+
+    p = plant_params if plant_params is not None else PlantParams()
+    a, b = p.body_inertias()
+    z = np.zeros(3)
+    acc_az = rigid_body_accelerations(a, b, 0.0, 0.0, 0.0, 0.0, z, z, 1.0, 0.0)
+    acc_el = rigid_body_accelerations(a, b, 0.0, 0.0, 0.0, 0.0, z, z, 0.0, 1.0)
+    if abs(acc_az[1]) > 1e-9 * abs(acc_az[0]) or abs(acc_el[0]) > 1e-9 * abs(acc_el[1]):
+        raise ValueError(
+            "the plant's axes are inertially coupled at rest: the per-axis analysis does not apply"
+        )
+    out = {}
+    for ch, acc, m in (
+        ("azimuth", acc_az[0], p.motor_azimuth),
+        ("elevation", acc_el[1], p.motor_elevation),
+    ):
+        out[ch] = AxisPlant(
+            inertia=1.0 / acc,
+            resistance=m.resistance,
+            inductance=m.inductance,
+            torque_constant=m.torque_constant,
+            back_emf_constant=m.back_emf_constant,
+            viscous_friction=m.viscous_friction,
+            source="gimbal_plant parameters",
+        )
+    return out
+
+
+def plant_ss(ax: AxisPlant) -> control.StateSpace:
+    """States [w, i]; inputs [V, Td, wb]; outputs [w, q = w - wb]."""
+    j, r, l_, kt, ke, bv = (
+        ax.inertia,
+        ax.resistance,
+        ax.inductance,
+        ax.torque_constant,
+        ax.back_emf_constant,
+        ax.viscous_friction,
+    )
+    a = [[-bv / j, kt / j], [-ke / l_, -r / l_]]
+    b = [[0.0, 1.0 / j, bv / j], [1.0 / l_, 0.0, ke / l_]]
+    c = [[1.0, 0.0], [1.0, 0.0]]
+    d = [[0.0, 0.0, 0.0], [0.0, 0.0, -1.0]]
+    return control.ss(a, b, c, d, inputs=["V", "Td", "wb"], outputs=["w", "q"], name="plant")
+
+
+def gyro_tf(g: GyroParams) -> control.TransferFunction:
+    """Eq (18): wn^2 / (s^2 + 2 zeta wn s + wn^2)."""
+    wn, z = g.natural_frequency, g.damping_ratio
+    return control.tf([wn**2], [1.0, 2 * z * wn, wn**2])
+
+
+def pi_tf(kp: float, ki: float, dt: float | None = None, discretization: str = "tustin") -> Any:
+    """Kp + Ki/s, or its discrete form at period dt (as gimbal_control.pi implements it)."""
+    if dt is None:
+        return control.tf([kp, ki], [1.0, 0.0])
+    if discretization == "tustin":  # Kp + Ki dt/2 (z + 1)/(z - 1)
+        return control.tf([kp + ki * dt / 2, -kp + ki * dt / 2], [1.0, -1.0], dt)
+    return control.tf([kp + ki * dt, -kp], [1.0, -1.0], dt)  # Kp + Ki dt z/(z - 1)
+
+
+@dataclass(frozen=True)
+class Model:
+    """Everything the loops need, from the three parameter sets."""
+
+    controller: ControllerParams
+    gyro: GyroParams
+    plants: dict[str, AxisPlant]
+    dt: float = 1e-3
+
+
+def default_model(
+    controller: ControllerParams | None = None,
+    gyro: GyroParams | None = None,
+    plant_params: Any = None,
+    dt: float = 1e-3,
+) -> Model:
+    return Model(controller or ControllerParams(), gyro or GyroParams(), axis_plants(plant_params), dt)
+
+
+def _loop(model: Model, channel: str, structure: str, feedback: str, discrete: bool) -> control.StateSpace:
+    """Closed loop with inputs [r, Td, wb] and outputs [w, V, e]."""
+    if channel not in CHANNELS:
+        raise ValueError(f"channel must be one of {CHANNELS}, got {channel!r}")
+    if structure not in STRUCTURES:
+        raise ValueError(f"structure must be one of {STRUCTURES}, got {structure!r}")
+    if feedback not in FEEDBACKS:
+        raise ValueError(f"feedback must be one of {FEEDBACKS}, got {feedback!r}")
+    gains = model.controller.gains(channel)
+    dt = model.dt if discrete else None
+    disc = model.controller.discretization
+    plant = plant_ss(model.plants[channel])
+    gyro = control.tf2ss(gyro_tf(model.gyro))
+    if discrete:
+        plant = control.c2d(plant, dt, "zoh")
+        gyro = control.c2d(gyro, dt, "zoh")
+    plant = control.ss(plant, inputs=["V", "Td", "wb"], outputs=["w", "q"], name="plant")
+    gyro = control.ss(gyro, inputs="w", outputs="wg", name="gyro")
+    outer_out = "V" if structure == "traditional" else "wref"
+    outer = control.tf2ss(pi_tf(gains.outer.kp, gains.outer.ki, dt, disc))
+    outer = control.ss(outer, inputs="e", outputs=outer_out, name="outer")
+    err = control.summing_junction(inputs=["r", "-wg"], output="e", name="err", dt=dt if discrete else 0)
+    systems = [plant, gyro, outer, err]
+    if structure == "cascade":
+        inner = control.tf2ss(pi_tf(gains.inner.kp, gains.inner.ki, dt, disc))
+        systems.append(control.ss(inner, inputs="ei", outputs="V", name="inner"))
+        p = "w" if feedback == "inertial" else "q"
+        systems.append(
+            control.summing_junction(
+                inputs=["wref", f"-{p}"], output="ei", name="ierr", dt=dt if discrete else 0
+            )
+        )
+    with warnings.catch_warnings():  # the unused pick-off output q is expected
+        warnings.simplefilter("ignore", UserWarning)
+        return control.interconnect(systems, inputs=["r", "Td", "wb"], outputs=["w", "V", "e"])
+
+
+def _siso(sys: control.StateSpace, out: str, inp: str) -> control.TransferFunction:
+    o = ["w", "V", "e"].index(out)
+    i = ["r", "Td", "wb"].index(inp)
+    return control.minreal(control.ss2tf(sys[o, i]), tol=1e-9, verbose=False)
+
+
+def closed_loop_rate_response(
+    channel: str,
+    structure: str,
+    feedback: str = "inertial",
+    model: Model | None = None,
+    discrete: bool = False,
+) -> control.TransferFunction:
+    """LOS-rate command (rad/s) -> LOS rate (rad/s), continuous unless discrete=True."""
+    return _siso(_loop(model or default_model(), channel, structure, feedback, discrete), "w", "r")
+
+
+def isolation_response(
+    channel: str,
+    structure: str,
+    feedback: str = "inertial",
+    model: Model | None = None,
+    discrete: bool = False,
+) -> control.TransferFunction:
+    """Base rate about the channel's axis (rad/s) -> LOS rate (rad/s), zero command."""
+    return _siso(_loop(model or default_model(), channel, structure, feedback, discrete), "w", "wb")
+
+
+def disturbance_response(
+    channel: str,
+    structure: str,
+    feedback: str = "inertial",
+    model: Model | None = None,
+    discrete: bool = False,
+) -> control.TransferFunction:
+    """Disturbance torque (N m) -> LOS rate (rad/s), zero command."""
+    return _siso(_loop(model or default_model(), channel, structure, feedback, discrete), "w", "Td")
+
+
+def open_loops(
+    channel: str, structure: str, model: Model | None = None, discrete: bool = False
+) -> dict[str, control.TransferFunction]:
+    """Loop gains broken at the error of each PI: 'outer' (gyro loop) and, for cascade, 'inner'.
+
+    The pick-off choice does not change them (with w_b = 0, q = w).
+    """
+    m = model or default_model()
+    gains = m.controller.gains(channel)
+    dt = m.dt if discrete else None
+    disc = m.controller.discretization
+    p = plant_ss(m.plants[channel])
+    gyro: Any = gyro_tf(m.gyro)
+    if discrete:
+        p = control.c2d(p, dt, "zoh")
+        gyro = control.c2d(gyro, dt, "zoh")
+    p_wv = control.ss2tf(p[0, 0])
+    k_outer = pi_tf(gains.outer.kp, gains.outer.ki, dt, disc)
+    if structure == "traditional":
+        return {"outer": control.minreal(k_outer * gyro * p_wv, verbose=False)}
+    k_inner = pi_tf(gains.inner.kp, gains.inner.ki, dt, disc)
+    l_inner = control.minreal(k_inner * p_wv, verbose=False)
+    t_inner = control.feedback(l_inner, 1)
+    return {
+        "outer": control.minreal(k_outer * gyro * t_inner, verbose=False),
+        "inner": l_inner,
+    }
+
+
+def tracking_closed_loop(
+    channel: str, structure: str, feedback: str = "inertial", model: Model | None = None
+) -> control.TransferFunction:
+    """Fig 12: LOS angle command -> LOS angle, unity receiver, rate command (lambda_cmd - lambda)/T."""
+    m = model or default_model()
+    t_cl = closed_loop_rate_response(channel, structure, feedback, m)
+    forward = t_cl * control.tf([1.0], [m.controller.tracking.time_constant, 0.0])
+    return control.feedback(forward, 1)
+
+
+def _margins(loop: Any) -> dict[str, float | None]:
+    with warnings.catch_warnings():  # python-control's fallback to its FRD method is fine here
+        warnings.simplefilter("ignore", UserWarning)
+        gm, pm, _sm, wpc, wgc, _wms = control.stability_margins(loop)
+
+    def fin(x: float) -> float | None:
+        return float(x) if x is not None and np.isfinite(x) else None
+
+    return {
+        "gain_margin_db": fin(20 * math.log10(gm)) if gm and np.isfinite(gm) and gm > 0 else None,
+        "phase_margin_deg": fin(pm),
+        "phase_crossover_rad_s": fin(wpc),
+        "gain_crossover_rad_s": fin(wgc),
+    }
+
+
+def _max_pole(sys: Any) -> float:
+    poles = sys.poles()
+    if sys.isdtime(strict=True):
+        return float(np.max(np.abs(poles)))
+    return float(np.max(poles.real))
+
+
+def _db(sys: Any, w: float) -> float:
+    mag = abs(complex(sys(1j * w) if sys.isctime() else sys(np.exp(1j * w * sys.dt))))
+    return 20 * math.log10(mag) if mag > 0 else -math.inf
+
+
+def summarize(model: Model | None = None) -> dict[str, Any]:
+    """All the numbers: per channel, structure and pick-off (cascade), continuous and 1 kHz discrete."""
+    m = model or default_model()
+    rows = []
+    for ch in CHANNELS:
+        for st in STRUCTURES:
+            for fb in ("inertial", "relative") if st == "cascade" else ("inertial",):
+                row: dict[str, Any] = {"channel": ch, "structure": st}
+                row["pickoff"] = fb if st == "cascade" else None
+                for label, disc in (("continuous", False), ("discrete", True)):
+                    loop = _loop(m, ch, st, fb, disc)
+                    cl = _siso(loop, "w", "r")
+                    ol = open_loops(ch, st, m, disc)
+                    iso = isolation_response(ch, st, fb, m, disc)
+                    dist = disturbance_response(ch, st, fb, m, disc)
+                    entry: dict[str, Any] = {
+                        "outer": _margins(ol["outer"]),
+                        "inner": _margins(ol["inner"]) if "inner" in ol else None,
+                        "closed_loop_dc_gain": float(np.real(control.dcgain(loop[0, 0]))),
+                        "closed_loop_bandwidth_rad_s": _bandwidth(cl),
+                        "closed_loop_stable": _stable(cl),
+                        "closed_loop_max_pole": _max_pole(cl),
+                        "isolation_db": {f"{f:g}Hz": _db(iso, 2 * math.pi * f) for f in (0.5, 1, 5, 10)},
+                        "disturbance_db": {f"{f:g}Hz": _db(dist, 2 * math.pi * f) for f in (0.5, 1, 5, 10)},
+                    }
+                    row[label] = entry
+                trk = tracking_closed_loop(ch, st, fb, m)
+                poles = trk.poles()
+                row["tracking"] = {
+                    "time_constant_s": m.controller.tracking.time_constant,
+                    "poles": [[float(p.real), float(p.imag)] for p in sorted(poles, key=lambda p: p.real)],
+                    "stable": bool(np.all(poles.real < 0)),
+                    "bandwidth_rad_s": _bandwidth(trk),
+                }
+                rows.append(row)
+    return {
+        "dt_s": m.dt,
+        "plants": {ch: vars(m.plants[ch]) for ch in CHANNELS},
+        "gyro": {"natural_frequency_rad_s": m.gyro.natural_frequency, "damping_ratio": m.gyro.damping_ratio},
+        "rows": rows,
+    }
+
+
+def _stable(sys: Any) -> bool:
+    mp = _max_pole(sys)
+    return bool(mp < 1.0) if sys.isdtime(strict=True) else bool(mp < 0.0)
+
+
+def _bandwidth(sys: Any) -> float | None:
+    if not _stable(sys):
+        return None
+    if sys.isdtime(strict=True):  # -3 dB from DC by a frequency sweep up to Nyquist
+        w = np.logspace(-1, math.log10(math.pi / sys.dt), 4000)
+        mag = np.abs(sys(np.exp(1j * w * sys.dt)))
+        below = np.nonzero(mag < abs(control.dcgain(sys)) / math.sqrt(2))[0]
+        return float(w[below[0]]) if below.size else None
+    bw = control.bandwidth(sys)
+    return float(bw) if np.isfinite(bw) else None
+
+
+def _fmt(x: Any, spec: str = ".3g", none: str = "∞") -> str:
+    if x is None:
+        return none
+    return format(x, spec)
+
+
+def markdown(summary: dict[str, Any]) -> str:
+    """The summary as markdown tables (continuous and 1 kHz discrete side by side)."""
+    lines = [
+        "# Linear analysis of the stabilization and tracking loops",
+        "",
+        "At rest, balanced gimbal, saturations off. `∞`: no crossover (infinite margin).",
+        f"Discrete: plant and gyro ZOH at dt = {summary['dt_s']} s, PIs as implemented.",
+        "",
+        "## Plants (eq 17) and gyro (eq 18)",
+        "",
+        "| channel | J* (kg m²) | R (Ω) | L (H) | Kt (N m/A) | Ke (V s/rad) | source |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for ch, p in summary["plants"].items():
+        lines.append(
+            f"| {ch} | {p['inertia']:.5g} | {p['resistance']:g} | {p['inductance']:g} | "
+            f"{p['torque_constant']:g} | {p['back_emf_constant']:g} | {p['source']} |"
+        )
+    g = summary["gyro"]
+    lines += ["", f"Gyro: ωn = {g['natural_frequency_rad_s']:g} rad/s, ζ = {g['damping_ratio']:g}.", ""]
+    lines += [
+        "## Rate loops",
+        "",
+        "| channel | loop | pick-off | GM (dB) c/d | PM (deg) c/d | crossover (rad/s) | "
+        "inner PM (deg) | CL bandwidth (rad/s) c/d | CL DC gain | stable c/d |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in summary["rows"]:
+        c, d = r["continuous"], r["discrete"]
+        inner = _fmt(c["inner"]["phase_margin_deg"], ".1f") if c["inner"] else "–"
+        lines.append(
+            f"| {r['channel']} | {r['structure']} | {r['pickoff'] or '–'} | "
+            f"{_fmt(c['outer']['gain_margin_db'], '.2f')} / {_fmt(d['outer']['gain_margin_db'], '.2f')} | "
+            f"{_fmt(c['outer']['phase_margin_deg'], '.1f')} / "
+            f"{_fmt(d['outer']['phase_margin_deg'], '.1f')} | "
+            f"{_fmt(c['outer']['gain_crossover_rad_s'], '.2f')} | {inner} | "
+            f"{_fmt(c['closed_loop_bandwidth_rad_s'], '.2f', 'n/a')} / "
+            f"{_fmt(d['closed_loop_bandwidth_rad_s'], '.2f', 'n/a')} | "
+            f"{c['closed_loop_dc_gain']:.6f} | {c['closed_loop_stable']} / {d['closed_loop_stable']} |"
+        )
+    freqs = list(summary["rows"][0]["continuous"]["isolation_db"])
+    lines += [
+        "",
+        "## Isolation: base rate about the axis → LOS rate (dB, continuous)",
+        "",
+        "| channel | loop | pick-off | " + " | ".join(freqs) + " |",
+        "|---|---|---|" + "---|" * len(freqs),
+    ]
+    for r in summary["rows"]:
+        vals = " | ".join(f"{r['continuous']['isolation_db'][f]:.1f}" for f in freqs)
+        lines.append(f"| {r['channel']} | {r['structure']} | {r['pickoff'] or '–'} | {vals} |")
+    lines += [
+        "",
+        "## Disturbance torque → LOS rate (dB re 1 (rad/s)/(N m), continuous)",
+        "",
+        "| channel | loop | pick-off | " + " | ".join(freqs) + " |",
+        "|---|---|---|" + "---|" * len(freqs),
+    ]
+    for r in summary["rows"]:
+        vals = " | ".join(f"{r['continuous']['disturbance_db'][f]:.1f}" for f in freqs)
+        lines.append(f"| {r['channel']} | {r['structure']} | {r['pickoff'] or '–'} | {vals} |")
+    lines += [
+        "",
+        "## Tracking loop (Fig 12) around each rate loop",
+        "",
+        "| channel | loop | pick-off | T (s) | stable | dominant poles (1/s) | bandwidth (rad/s) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in summary["rows"]:
+        t = r["tracking"]
+        dom = sorted(t["poles"], key=lambda p: -p[0])[:3]
+        poles = ", ".join(f"{re:.3g}{im:+.3g}j" if im else f"{re:.3g}" for re, im in dom)
+        verdict = "yes" if t["stable"] else "**NO (unstable)**"
+        lines.append(
+            f"| {r['channel']} | {r['structure']} | {r['pickoff'] or '–'} | {t['time_constant_s']:g} | "
+            f"{verdict} | {poles} | {_fmt(t['bandwidth_rad_s'], '.2f', 'n/a')} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def bode_plots(model: Model, out_dir: Any) -> list[Any]:
+    """Bode plots (PNG) of open loops, closed loops, disturbance and isolation; returns the paths."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from pathlib import Path
+
+    import matplotlib.pyplot as plt
+
+    out = Path(out_dir)
+    w = np.logspace(-1, 3.5, 600)
+    combos = [("traditional", "inertial"), ("cascade", "inertial"), ("cascade", "relative")]
+
+    def bode(path: Path, title: str, curves: list[tuple[str, Any]], unit: str) -> Path:
+        fig, (ax_m, ax_p) = plt.subplots(2, 1, sharex=True, figsize=(8, 6.5))
+        for label, sys in curves:
+            resp = sys(1j * w)
+            ax_m.semilogx(w, 20 * np.log10(np.maximum(np.abs(resp), 1e-300)), label=label)
+            ax_p.semilogx(w, np.degrees(np.unwrap(np.angle(resp))), label=label)
+        ax_m.set_ylabel(f"magnitude (dB re {unit})")
+        ax_p.set_ylabel("phase (deg)")
+        ax_p.set_xlabel("frequency (rad/s)")
+        ax_m.set_title(title)
+        for ax in (ax_m, ax_p):
+            ax.grid(True, which="both", alpha=0.3)
+        ax_m.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        return path
+
+    paths = []
+    ol_curves = []
+    for ch in CHANNELS:
+        for st in STRUCTURES:
+            for name, sys in open_loops(ch, st, model).items():
+                ol_curves.append((f"{ch} {st} {name}", sys))
+    paths.append(bode(out / "open_loops.png", "Open loops (broken at each PI's error)", ol_curves, "1"))
+    for fname, title, fn, unit in (
+        ("closed_loops.png", "LOS-rate command → LOS rate", closed_loop_rate_response, "1"),
+        ("disturbance.png", "Disturbance torque → LOS rate", disturbance_response, "1 (rad/s)/(N m)"),
+        ("isolation.png", "Base rate → LOS rate (isolation)", isolation_response, "1"),
+    ):
+        curves = []
+        for ch in CHANNELS:
+            for st, fb in combos:
+                if fname != "isolation.png" and fb == "relative":
+                    continue  # identical to the inertial pick-off without base motion
+                label = f"{ch} {st}" + (f" ({fb} pick-off)" if st == "cascade" else "")
+                curves.append((label, fn(ch, st, fb, model)))
+        paths.append(bode(out / fname, title, curves, unit))
+    return paths
