@@ -1,0 +1,172 @@
+"""The recorder node: every topic of the graph, as the serialized CDR received, into one run bag.
+
+Topics are discovered by polling the graph (``get_topic_names_and_types``), not listed. Each is
+subscribed with ``raw=True`` (no deserialization, no re-encoding) and this QoS, on purpose:
+reliable (best effort only if a publisher offers only that, as a reliable reader would not match
+it), volatile (matches every publisher), KEEP_ALL history, so in lockstep nothing the DDS layer
+delivered is dropped by the reader. Log and publish time = the header stamp (simulation time) of
+messages whose first field is a ``std_msgs/Header`` (or ``builtin_interfaces/Time``: ``/clock``),
+else the node's clock. SIGINT/SIGTERM close the bag (summary, index, metadata.yaml) and exit 0.
+
+Run: ``python -m gimbal_ws.recording.recorder_node --out DIR [--meta run.loop=cascade] ...``;
+on exit it prints one JSON line ``{"counts": {topic: n}}``. Or compose ``RecorderNode`` in a
+process of your own and call ``close()``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import struct
+import sys
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from gimbal_ws.recording import msgdefs
+from gimbal_ws.recording.qos import Qos
+from gimbal_ws.recording.writer import RunWriter
+
+DEFAULT_EXCLUDE = ("/rosout", "/parameter_events")
+
+
+def stamp_ns(cdr: bytes) -> int:
+    """The stamp of a CDR message whose first field is a Header or Time (sec, nanosec)."""
+    fmt = "<iI" if cdr[1] & 1 else ">iI"  # encapsulation kind: odd = little endian
+    sec, nanosec = struct.unpack_from(fmt, cdr, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+class RecorderNode(Node):
+    """Subscribes to every topic it discovers and writes it to ``RunWriter(out, metadata)``."""
+
+    def __init__(
+        self,
+        out: Path,
+        metadata: Mapping[str, Mapping[str, str]] | None = None,
+        *,
+        node_name: str = "gimbal_recorder",
+        poll_period_s: float = 0.1,
+        exclude: Iterable[str] = DEFAULT_EXCLUDE,
+        **node_kwargs,
+    ) -> None:
+        super().__init__(node_name, **node_kwargs)
+        self.writer = RunWriter(Path(out), metadata)
+        self._exclude = set(exclude)
+        self._stamped: dict[str, bool] = {}
+        self._subs: dict[str, object] = {}
+        self._timer = self.create_timer(poll_period_s, self._on_timer)
+        self.poll_topics()
+
+    @property
+    def subscribed(self) -> set[str]:
+        return set(self._subs)
+
+    def counts(self) -> dict[str, int]:
+        return self.writer.counts()
+
+    def poll_topics(self) -> None:
+        """Subscribe to every topic with a publisher that is not subscribed yet."""
+        if self.writer.closed:
+            return
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._subs or topic in self._exclude or not types:
+                continue
+            pubs = self.get_publishers_info_by_topic(topic)
+            if not pubs:
+                continue
+            type_name = types[0]
+            if len(types) > 1:
+                self.get_logger().warning(f"{topic} has several types {types}; recording {type_name}")
+            try:
+                self._stamped[topic] = msgdefs.first_field_is_stamp(type_name)
+            except msgdefs.DefinitionNotFound as exc:
+                self.get_logger().error(f"not recording {topic}: {exc}")
+                self._exclude.add(topic)
+                continue
+            offered = [Qos.from_rclpy(p.qos_profile) for p in pubs]
+            reliable = all(q.reliability == "reliable" for q in offered)
+            qos = QoSProfile(
+                history=HistoryPolicy.KEEP_ALL,
+                reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                durability=DurabilityPolicy.VOLATILE,
+            )
+            self.writer.add_topic(topic, type_name, offered)
+            msg_type = _import_type(type_name)
+            self._subs[topic] = self.create_subscription(
+                msg_type, topic, lambda raw, topic=topic: self._on_message(topic, raw), qos, raw=True
+            )
+
+    def _on_message(self, topic: str, raw: bytes) -> None:
+        if self.writer.closed:
+            return
+        t = stamp_ns(raw) if self._stamped[topic] else self.get_clock().now().nanoseconds
+        self.writer.write(topic, raw, t, t)
+
+    def _on_timer(self) -> None:
+        self.poll_topics()
+        if not self.writer.closed:
+            self.writer.maybe_flush()
+
+    def close(self) -> dict[str, int]:
+        """Finalize the bag (idempotent); returns the per-topic message counts."""
+        return self.writer.close()
+
+
+def _import_type(type_name: str) -> type:
+    import importlib
+
+    pkg, ns, name = msgdefs.normalize_type(type_name).split("/")
+    return getattr(importlib.import_module(f"{pkg}.{ns}"), name)
+
+
+def _parse_meta(items: list[str], from_file: bool) -> dict[str, dict[str, str]]:
+    out: dict[str, dict[str, str]] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        name, dot, field = key.partition(".")
+        if not sep or not dot or not name or not field:
+            raise SystemExit(f"recorder: bad --meta {item!r}: expected NAME.KEY=VALUE")
+        out.setdefault(name, {})[field] = Path(value).read_text() if from_file else value
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description="Record every topic of the ROS graph to one MCAP bag.")
+    parser.add_argument("--out", required=True, type=Path, help="bag directory to create")
+    parser.add_argument("--meta", action="append", default=[], help="metadata NAME.KEY=VALUE")
+    parser.add_argument("--meta-file", action="append", default=[], help="metadata NAME.KEY=FILE")
+    parser.add_argument("--exclude", action="append", default=list(DEFAULT_EXCLUDE), help="topic to skip")
+    parser.add_argument("--poll-period", type=float, default=0.1, help="discovery period, s")
+    args = parser.parse_args(argv)
+    metadata = _parse_meta(args.meta, False)
+    for name, data in _parse_meta(args.meta_file, True).items():
+        metadata.setdefault(name, {}).update(data)
+
+    stop = False
+
+    def on_signal(signum: int, _frame: object) -> None:
+        nonlocal stop
+        stop = True
+
+    rclpy.init(signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    node = RecorderNode(args.out, metadata, poll_period_s=args.poll_period, exclude=args.exclude)
+    try:
+        while not stop:
+            rclpy.spin_once(node, timeout_sec=0.05)
+    finally:
+        counts = node.close()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    print(json.dumps({"counts": counts}), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,122 @@
+"""The recorder node as a real process in the test session's private domain."""
+
+from __future__ import annotations
+
+import json
+import signal
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import rclpy
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+from mcap.stream_reader import StreamReader
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosbags.highlevel import AnyReader
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from gimbal_ws.recording.synthetic import stamp
+
+pytestmark = [pytest.mark.ros, pytest.mark.timeout(60)]
+N = 200
+QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+
+
+@pytest.fixture
+def publisher(ros_domain):
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node("test_publisher", context=ctx)
+    pubs = {
+        "/gimbal/joint_states": node.create_publisher(JointState, "/gimbal/joint_states", QOS),
+        "/clock": node.create_publisher(Clock, "/clock", QOS),
+    }
+    try:
+        yield node, pubs
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+
+
+def _start(ros_procs, bag: Path):
+    return ros_procs.start(
+        [sys.executable, "-m", "gimbal_ws.recording.recorder_node", "--out", str(bag), "--meta",
+         "run.scenario=recorder_test", "--poll-period", "0.05"]
+    )  # fmt: skip
+
+
+def _wait_subscribed(pubs, proc, timeout=10.0) -> None:
+    deadline = time.monotonic() + timeout
+    while any(p.get_subscription_count() < 1 for p in pubs.values()):
+        assert proc.poll() is None, proc.stdout.read()
+        assert time.monotonic() < deadline, "recorder did not subscribe"
+        time.sleep(0.05)
+
+
+def _publish(pubs, ks) -> None:
+    for k in ks:
+        t = k * 1_000_000
+        js = JointState(name=["azimuth", "elevation"], position=[0.001 * k, 0.0], velocity=[0.0, 0.0])
+        js.header.stamp = stamp(t)
+        pubs["/gimbal/joint_states"].publish(js)
+        pubs["/clock"].publish(Clock(clock=stamp(t)))
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_records_and_finalizes_on_signal(ros_procs, publisher, tmp_path, sig):
+    _node, pubs = publisher
+    bag = tmp_path / "rec"
+    proc = _start(ros_procs, bag)
+    _wait_subscribed(pubs, proc)
+    _publish(pubs, range(N))
+    time.sleep(0.5)  # delivery to the reader (reliable, keep-all)
+    proc.send_signal(sig)
+    out, _ = proc.communicate(timeout=10)
+    assert proc.returncode == 0, out
+    counts = json.loads(out.strip().splitlines()[-1])["counts"]
+    assert counts == {"/gimbal/joint_states": N, "/clock": N}
+    # Finalized: summary present, rosbags and mcap read every message, log time = header stamp.
+    mcap_file = bag / "rec_0.mcap"
+    with mcap_file.open("rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics.message_count == 2 * N
+        times = [(c.topic, m.log_time) for _s, c, m in reader.iter_messages()]
+    for topic in counts:
+        assert [t for tp, t in times if tp == topic] == [k * 1_000_000 for k in range(N)]
+    with AnyReader([bag]) as r:
+        assert {c.topic: c.msgcount for c in r.connections} == counts
+        for c, _t, raw in r.messages():
+            r.deserialize(raw, c.msgtype)
+        # The publishers' offered QoS as discovery reports it (history/depth are not advertised).
+        qos = r.connections[0].ext.offered_qos_profiles
+        assert len(qos) == 1 and qos[0].reliability.name == "RELIABLE"
+
+
+def test_sigkill_leaves_file_readable_up_to_last_chunk(ros_procs, publisher, tmp_path):
+    _node, pubs = publisher
+    bag = tmp_path / "killed"
+    proc = _start(ros_procs, bag)
+    _wait_subscribed(pubs, proc)
+    _publish(pubs, range(N))
+    time.sleep(1.6)  # > FLUSH_INTERVAL_S: the recorder's timer closes and flushes that chunk
+    _publish(pubs, range(N, 2 * N))
+    time.sleep(0.2)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=5)
+    assert not (bag / "metadata.yaml").exists()
+    stamps = []
+    with (bag / "killed_0.mcap").open("rb") as f:
+        try:
+            for record in StreamReader(f, skip_magic=False).records:
+                if type(record).__name__ == "Message":
+                    stamps.append(record.log_time)
+        except (McapError, EOFError, ValueError):
+            pass  # the open chunk after the last flush is lost
+    js = sorted(stamps)
+    # Every message of the first batch survived; nothing after the kill was invented.
+    assert len(js) >= 2 * N
+    assert js[: 2 * N : 2] == [k * 1_000_000 for k in range(N)]
