@@ -1,0 +1,35 @@
+"""``gimbal-ws validate FILE [FILE ...]``: check scenario files; print OK or the one-line error per file.
+
+Exit 0 when every file is valid, 2 otherwise. Nothing is written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from gimbal_ws.errors import UserError
+from gimbal_ws.scenario import load_scenario
+
+HELP = "check scenario files against the schema (file, line, field and what was expected on error)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("files", nargs="+", metavar="SCENARIO.yaml", help="scenario files to check")
+
+
+def run(args: argparse.Namespace) -> int:
+    failed = 0
+    for file in args.files:
+        try:
+            sc = load_scenario(file)
+        except UserError as exc:
+            failed += 1
+            print(f"gimbal-ws validate: error: {exc}", file=sys.stderr)
+            continue
+        loops = "+".join(sc.loops)
+        rate = sc.spec.control_rate
+        print(f"OK {file}: {sc.name} ({sc.spec.mode}, {loops}, {sc.duration:g} s at {rate:g} Hz)")
+    if failed and len(args.files) > 1:
+        print(f"gimbal-ws validate: {failed} of {len(args.files)} files refused", file=sys.stderr)
+    return 2 if failed else 0

@@ -1,0 +1,330 @@
+"""Load and validate scenario files; every user mistake becomes one ``UserError`` line:
+
+``<file>:<line>: <field.path>: <what was expected>``
+"""
+
+from __future__ import annotations
+
+import difflib
+import typing
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from gimbal_plant.base import BaseMotion, CommandProfile
+from gimbal_plant.profiles import Constant
+from pydantic import BaseModel, ValidationError
+
+from gimbal_ws.errors import UserError
+from gimbal_ws.scenario import overrides as ovr
+from gimbal_ws.scenario import replay, units
+from gimbal_ws.scenario.schema import SCHEMA_VERSION, ScenarioSpec
+from gimbal_ws.scenario.yamlsrc import YamlSourceError, format_path, line_of, load_with_lines
+
+REPO = Path(__file__).resolve().parents[2]
+SCENARIO_DIR = REPO / "scenarios"
+PAPER_SCENARIOS = (
+    *(f"test1_S{i}" for i in range(1, 5)),
+    *(f"test2_a{i}" for i in range(1, 5)),
+    *(f"tracking_a{i}" for i in range(1, 5)),
+)
+
+
+class ScenarioError(UserError):
+    """A scenario file refused: ``file``, ``line`` (or None), ``field`` (dotted path), ``expected``."""
+
+    def __init__(self, file: str, line: int | None, field: str, expected: str) -> None:
+        self.file, self.line, self.field, self.expected = file, line, field, expected
+        where = f"{file}:{line}" if line else file
+        super().__init__(f"{where}: {field}: {expected}" if field else f"{where}: {expected}")
+
+
+@dataclass
+class Scenario:
+    """A validated scenario: the schema model, the raw text, resolved SI core objects."""
+
+    spec: ScenarioSpec
+    text: str
+    path: Path | None
+    overrides: dict[str, dict[str, Any]]  # section -> {flat name: value}, as written
+    _base: BaseMotion = field(repr=False)
+
+    @property
+    def name(self) -> str:
+        return self.spec.name
+
+    @property
+    def duration(self) -> float:
+        return self.spec.duration
+
+    @property
+    def dt(self) -> float:
+        return 1.0 / self.spec.control_rate
+
+    @property
+    def n_steps(self) -> int:
+        return round(self.spec.duration * self.spec.control_rate)
+
+    @property
+    def loops(self) -> list[str]:
+        """Loops to run: ['traditional', 'cascade'] for ``loop: both``."""
+        return ["traditional", "cascade"] if self.spec.loop == "both" else [self.spec.loop]
+
+    @property
+    def kind(self) -> str:
+        """``rate`` (stabilization runs) or ``angle`` (tracking runs): what the metrics judge."""
+        return "angle" if self.spec.mode == "tracking" else "rate"
+
+    def base_motion(self) -> BaseMotion:
+        return self._base
+
+    def commands(self) -> CommandProfile:
+        """Per channel: the given profile, or zero when the channel has no command."""
+        c = self.spec.commands
+        if self.spec.mode == "tracking":
+            el = c.elevation.angle.signal() if c.elevation.angle else Constant(0.0)
+            az = c.azimuth.angle.signal() if c.azimuth.angle else Constant(0.0)
+            return CommandProfile(angle_el=el, angle_az=az)
+        el = c.elevation.rate.signal() if c.elevation.rate else Constant(0.0)
+        az = c.azimuth.rate.signal() if c.azimuth.rate else Constant(0.0)
+        return CommandProfile(rate_el=el, rate_az=az)
+
+    def resolved_overrides(self, loop: str) -> dict[str, dict[str, Any]]:
+        """Overrides plus what the scenario's own fields set (loop, mode, inner feedback, seeds)."""
+        if loop not in ("cascade", "traditional"):
+            raise ValueError(f"loop must be cascade or traditional, got {loop!r}")
+        out = {k: dict(v) for k, v in self.overrides.items()}
+        out["controller"].update(structure=loop, mode=self.spec.mode)
+        if self.spec.inner_feedback is not None:
+            out["controller"]["inner_feedback"] = self.spec.inner_feedback
+            out["pickoff"]["source"] = self.spec.inner_feedback
+        return out
+
+    def motion_spec(self) -> dict[str, Any]:
+        """JSON-able {base, commands} in SI: the base_motion_node's ``motion`` parameter."""
+        return {"base": self._base.to_spec(), "commands": self.commands().to_spec()}
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise ScenarioError(str(path), None, "", f"cannot read: {exc.strerror or exc}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ScenarioError(str(path), None, "", "not a text file (not UTF-8): expected YAML") from None
+    return load_scenario_text(text, source=str(path), base_dir=path.parent, path=path)
+
+
+def load_scenario_text(
+    text: str, source: str = "<text>", base_dir: Path | None = None, path: Path | None = None
+) -> Scenario:
+    """Validate scenario YAML ``text``; relative replay paths resolve against ``base_dir``."""
+    try:
+        data, lines = load_with_lines(text)
+    except YamlSourceError as exc:
+        raise ScenarioError(source, exc.line, "", exc.message) from None
+
+    def fail(loc: tuple, message: str) -> ScenarioError:
+        return ScenarioError(source, line_of(lines, loc), format_path(loc), message)
+
+    if data is None:
+        raise ScenarioError(source, None, "", "empty file: expected a mapping with 'version: 1', name, ...")
+    if not isinstance(data, dict):
+        raise ScenarioError(
+            source, 1, "", f"the top level must be a mapping (version: 1, ...); got a {type(data).__name__}"
+        )
+    if "version" in data and data["version"] != SCHEMA_VERSION:
+        raise fail(("version",), f"unsupported version {data['version']!r}; this tool reads version 1")
+    try:
+        spec = ScenarioSpec.model_validate(data)
+    except ValidationError as exc:
+        errors = sorted(
+            exc.errors(),
+            key=lambda e: (line_of(lines, _clean_loc(e["loc"], lines)) or 0, e["type"] != "extra_forbidden"),
+        )
+        first = errors[0]
+        loc = _clean_loc(first["loc"], lines)
+        more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
+        raise fail(loc, _describe(first, loc) + more) from None
+
+    _semantic_checks(spec, fail)
+    resolved: dict[str, dict[str, Any]] = {}
+    for section in ovr.SECTIONS:
+        tree = getattr(spec.overrides, section)
+        try:
+            resolved[section] = ovr.check_section(section, ovr.flatten(section, tree))
+        except ovr.OverrideError as exc:
+            raise fail(exc.path, exc.message) from None
+    base = _base_motion(spec, base_dir or Path.cwd(), fail)
+    return Scenario(spec=spec, text=text, path=path, overrides=resolved, _base=base)
+
+
+def load_scenario_set(paths: Iterable[str | Path]) -> list[Scenario]:
+    """Load files and directories (every ``*.yaml`` in a directory, sorted); names must be unique."""
+    out: list[Scenario] = []
+    for p in paths:
+        p = Path(p)
+        files = list_scenarios(p) if p.is_dir() else [p]
+        out.extend(load_scenario(f) for f in files)
+    seen: dict[str, Path | None] = {}
+    for sc in out:
+        if sc.name in seen:
+            raise UserError(f"{sc.path}: name: scenario name '{sc.name}' is also used by {seen[sc.name]}")
+        seen[sc.name] = sc.path
+    return out
+
+
+def list_scenarios(directory: str | Path = SCENARIO_DIR) -> list[Path]:
+    directory = Path(directory)
+    if not directory.is_dir():
+        raise UserError(f"{directory}: not a directory of scenarios")
+    return sorted(directory.glob("*.yaml"))
+
+
+def paper_scenario_paths(directory: str | Path = SCENARIO_DIR) -> list[Path]:
+    """The paper's runs (DESIGN names), in order; a missing one is a UserError."""
+    paths = [Path(directory) / f"{name}.yaml" for name in PAPER_SCENARIOS]
+    missing = [p.name for p in paths if not p.is_file()]
+    if missing:
+        raise UserError(f"{directory}: missing paper scenarios: {', '.join(missing)}")
+    return paths
+
+
+# --- errors -------------------------------------------------------------------------------------
+
+
+def _clean_loc(loc: tuple, lines: dict) -> tuple:
+    """Drop pydantic's synthetic parts: the 'constant' of a shorthand profile, union tags."""
+    parts = [p for p in loc if not (isinstance(p, str) and ("[" in p or p.startswith("function-")))]
+    if parts and parts[-1] == "constant" and tuple(parts) not in lines:
+        parts.pop()
+    return tuple(parts)
+
+
+def _describe(err: dict[str, Any], loc: tuple) -> str:
+    kind = err["type"]
+    got = err.get("input")
+    if kind == "missing":
+        return "missing (required)"
+    if kind == "extra_forbidden":
+        allowed = _allowed_keys(loc[:-1])
+        key = loc[-1]
+        close = difflib.get_close_matches(str(key), allowed, n=1, cutoff=0.5)
+        hint = f"; did you mean '{close[0]}'?" if close else ""
+        return f"unknown key '{key}'{hint} (allowed: {', '.join(allowed)})"
+    msg = err["msg"]
+    for prefix in ("Value error, ", "Assertion failed, "):
+        if msg.startswith(prefix):
+            return msg[len(prefix) :]
+    if kind == "literal_error":
+        return f"expected {msg.removeprefix('Input should be ')}; got {got!r}"
+    if kind in ("model_type", "model_attributes_type", "dict_type"):
+        return f"expected a mapping; got {type(got).__name__} {got!r}"
+    if kind == "string_pattern_mismatch":
+        return f"expected letters, digits, '_', '-' or '.' only; got {got!r}"
+    text = msg[0].lower() + msg[1:]
+    return f"{text.replace('input should be', 'expected')}; got {got!r}"
+
+
+def _allowed_keys(loc: tuple) -> list[str]:
+    """Field names (aliases) of the model at ``loc`` in the schema."""
+    tp: Any = ScenarioSpec
+    for part in loc:
+        tp = _step(tp, part)
+        if tp is None:
+            return []
+    model = _model_in(tp)
+    if model is None:
+        return []
+    return [f.alias or name for name, f in model.model_fields.items() if not name.startswith("scale")]
+
+
+def _model_in(tp: Any) -> type[BaseModel] | None:
+    if isinstance(tp, type) and issubclass(tp, BaseModel):
+        return tp
+    for arg in typing.get_args(tp):
+        m = _model_in(arg)
+        if m is not None:
+            return m
+    return None
+
+
+def _step(tp: Any, part: str | int) -> Any:
+    model = _model_in(tp)
+    if isinstance(part, int):
+        for arg in typing.get_args(tp) or ():
+            if typing.get_origin(arg) is list:
+                return typing.get_args(arg)[0]
+        if typing.get_origin(tp) is list:
+            return typing.get_args(tp)[0]
+        return _list_item(tp)
+    if model is None:
+        return None
+    for name, f in model.model_fields.items():
+        if part in (name, f.alias):
+            return f.annotation
+    return None
+
+
+def _list_item(tp: Any) -> Any:
+    for arg in typing.get_args(tp):
+        if typing.get_origin(arg) is list:
+            return typing.get_args(arg)[0]
+        inner = _list_item(arg)
+        if inner is not None:
+            return inner
+    return None
+
+
+# --- semantic checks and resolution ---------------------------------------------------------------
+
+
+def _semantic_checks(spec: ScenarioSpec, fail) -> None:
+    steps = spec.duration * spec.control_rate
+    if not 10 <= steps <= 10_000_000:
+        raise fail(("duration",), f"duration x control_rate = {steps:g} steps; must be between 10 and 1e7")
+    if abs(steps - round(steps)) > 1e-6 * max(1.0, steps):
+        raise fail(("duration",), f"{spec.duration:g} s is not a whole number of control periods")
+    for name in ("elevation", "azimuth"):
+        ch = getattr(spec.commands, name)
+        if spec.mode == "stabilization" and ch.angle is not None:
+            raise fail(("commands", name, "angle"), "angle commands need 'mode: tracking'")
+        if spec.mode == "tracking" and ch.rate is not None:
+            raise fail(("commands", name, "rate"), "a tracking run ('mode: tracking') takes angle commands")
+    if spec.inner_feedback is not None and spec.loop == "traditional":
+        raise fail(("inner_feedback",), "only the cascade loop has an inner loop: remove it")
+
+
+def _base_motion(spec: ScenarioSpec, base_dir: Path, fail) -> BaseMotion:
+    b = spec.base
+    if b.replay is None:
+        return BaseMotion(
+            [p.signal() if p else None for p in (b.angular_rate.i, b.angular_rate.j, b.angular_rate.k)],
+            [p.signal() if p else None for p in (b.linear_accel.i, b.linear_accel.j, b.linear_accel.k)],
+        )
+    r = b.replay
+    key = "csv" if r.csv is not None else "mcap"
+    file = base_dir / (r.csv or r.mcap or "")
+    try:
+        if r.csv is not None:
+            log = replay.read_imu_csv(file)
+            omega_scale = units.parse_unit(r.angular_velocity_unit)[1]
+            accel_scale = units.parse_unit(r.linear_acceleration_unit)[1]
+        else:
+            log = replay.read_imu_mcap(file, r.topic or "")
+            omega_scale = accel_scale = 1.0
+        return replay.motion_from_log(
+            log,
+            omega_scale=omega_scale,
+            accel_scale=accel_scale,
+            frame=r.frame,
+            start=r.start,
+            duration=spec.duration,
+            source=str(file),
+        )
+    except replay.ReplayError as exc:
+        raise fail(("base", "replay", key), str(exc)) from None

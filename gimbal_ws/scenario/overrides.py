@@ -1,0 +1,100 @@
+"""Parameter overrides: flatten, and check names and values against the core packages' params.
+
+Each section maps to a params class with ``from_flat`` / ``to_flat`` (flat dotted ROS parameter
+names). When the class cannot be imported the overrides are only type-checked (scalars or lists of
+numbers), so a scenario still loads while a core package is missing or being rebuilt.
+"""
+
+from __future__ import annotations
+
+import difflib
+import importlib
+from collections.abc import Mapping
+from typing import Any
+
+SECTIONS: dict[str, tuple[str, str]] = {
+    "plant": ("gimbal_plant.params", "PlantParams"),
+    "gyro": ("gimbal_sensors.params", "GyroParams"),
+    "pickoff": ("gimbal_sensors.params", "PickoffParams"),
+    "controller": ("gimbal_control.params", "ControllerParams"),
+}
+
+# Set by the scenario's own fields, not by overrides.
+RESERVED = {"controller": {"structure": "loop", "mode": "mode"}}
+
+Path = tuple[str | int, ...]
+
+
+class OverrideError(ValueError):
+    def __init__(self, path: Path, message: str) -> None:
+        self.path = path
+        self.message = message
+        super().__init__(message)
+
+
+def flatten(section: str, tree: Mapping[str, Any]) -> dict[str, tuple[Any, Path]]:
+    """{flat name: (value, path in the file)}; nested mappings become dotted prefixes."""
+    out: dict[str, tuple[Any, Path]] = {}
+
+    def walk(node: Mapping[str, Any], prefix: str, path: Path) -> None:
+        for key, value in node.items():
+            name = f"{prefix}{key}"
+            here = (*path, key)
+            if isinstance(value, Mapping):
+                walk(value, f"{name}.", here)
+            else:
+                if name in out:
+                    raise OverrideError(here, f"'{name}' is given twice")
+                out[name] = (value, here)
+
+    walk(tree, "", ("overrides", section))
+    return out
+
+
+def params_class(section: str) -> type | None:
+    module_name, class_name = SECTIONS[section]
+    try:
+        cls = getattr(importlib.import_module(module_name), class_name)
+    except (ImportError, AttributeError):
+        return None
+    return cls if hasattr(cls, "from_flat") and hasattr(cls, "to_flat") else None
+
+
+def _type_check(name: str, value: Any, path: Path) -> None:
+    scalar = (bool, int, float, str)
+    if isinstance(value, scalar):
+        return
+    if isinstance(value, list) and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value):
+        return
+    raise OverrideError(path, f"expected a number, boolean, string or list of numbers; got {value!r}")
+
+
+def check_section(section: str, flat: dict[str, tuple[Any, Path]]) -> dict[str, Any]:
+    """Validate one section; return {flat name: value}."""
+    values = {name: value for name, (value, _) in flat.items()}
+    for name, (value, path) in flat.items():
+        _type_check(name, value, path)
+        reserved = RESERVED.get(section, {}).get(name)
+        if reserved:
+            raise OverrideError(path, f"'{name}' is set by the scenario's '{reserved}:' field")
+    cls = params_class(section)
+    if cls is None or not flat:
+        return values
+    try:
+        defaults = cls().to_flat()
+    except Exception:  # a class without usable defaults: names cannot be checked
+        return values
+    for name, (_, path) in flat.items():
+        if name not in defaults:
+            close = difflib.get_close_matches(name, list(defaults), n=1, cutoff=0.6)
+            hint = f"; did you mean '{close[0]}'?" if close else f" (known: {', '.join(sorted(defaults))})"
+            raise OverrideError(path, f"unknown {section} parameter '{name}'{hint}")
+    try:
+        cls.from_flat({**defaults, **values}, source=f"overrides.{section}")
+    except ValueError as exc:
+        field = getattr(exc, "field", None)
+        rule = getattr(exc, "rule", str(exc))
+        base_field = field.split("[")[0] if isinstance(field, str) else None
+        path = flat[base_field][1] if base_field in flat else ("overrides", section)
+        raise OverrideError(path, f"{rule}") from None
+    return values

@@ -1,0 +1,274 @@
+"""Scenario file schema, version 1 (pydantic v2). Quantities are parsed to SI on validation.
+
+See docs/scenarios.md for the format. Profiles come in three families that differ only in the
+dimension of their quantities: angular rate (rate commands, base rates), angle (angle commands) and
+linear acceleration (base acceleration).
+"""
+
+from __future__ import annotations
+
+import math
+from functools import cache
+from typing import Annotated, Any, Literal, Self
+
+from gimbal_plant.profiles import Constant, Ramp, Signal, Sinusoid, Step, Sum, Tabulated
+from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, model_validator
+
+from gimbal_ws.scenario import units
+from gimbal_ws.scenario.units import ANGLE, ANGULAR_RATE, FREQUENCY, LINEAR_ACCEL, TIME, Dim
+
+SCHEMA_VERSION = 1
+
+
+def _quantity(dim: Dim) -> Any:
+    return Annotated[float, BeforeValidator(lambda v: units.to_si(v, dim))]
+
+
+def _check(rule: str, ok: Any) -> Any:
+    def check(v: float) -> float:
+        if not ok(v):
+            raise ValueError(f"must be {rule}; got {v:g}")
+        return v
+
+    return AfterValidator(check)
+
+
+def _number(v: Any) -> float:
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        raise ValueError(f"expected a number; got {type(v).__name__} {v!r}")
+    if not math.isfinite(v):
+        raise ValueError(f"expected a finite number; got {v!r}")
+    return float(v)
+
+
+def _int(v: Any) -> int:
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise ValueError(f"expected an integer; got {type(v).__name__} {v!r}")
+    return v
+
+
+Number = Annotated[float, BeforeValidator(_number)]
+Time0 = Annotated[_quantity(TIME), _check(">= 0 s", lambda v: v >= 0)]
+PositiveTime = Annotated[_quantity(TIME), _check("> 0 s", lambda v: v > 0)]
+PositiveFrequency = Annotated[_quantity(FREQUENCY), _check("> 0 Hz", lambda v: v > 0)]
+Angle = _quantity(ANGLE)
+Seed = Annotated[int, BeforeValidator(_int), _check(">= 0", lambda v: v >= 0)]
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
+
+
+@cache
+def profile_model(dim: Dim) -> type[BaseModel]:
+    """The profile model whose quantities have dimension ``dim`` (slopes: ``dim`` per second)."""
+    Q = _quantity(dim)
+    Slope = _quantity(units.derivative_dim(dim))
+
+    class StepSpec(Strict):
+        at: Time0 = 0.0
+        from_: Q = Field(0.0, alias="from")
+        to: Q
+
+    class RampSpec(Strict):
+        start: Time0 = 0.0
+        slope: Slope
+        end: Time0 | None = None
+        initial: Q = 0.0
+
+        @model_validator(mode="after")
+        def _end_after_start(self) -> Self:
+            if self.end is not None and self.end < self.start:
+                raise ValueError(f"end ({self.end:g} s) must not be before start ({self.start:g} s)")
+            return self
+
+    class SinusoidSpec(Strict):
+        amplitude: Q
+        frequency: PositiveFrequency
+        phase: Angle = 0.0
+        offset: Q = 0.0
+
+    class TableSpec(Strict):
+        unit: str
+        points: Annotated[list[tuple[Number, Number]], Field(min_length=1)]
+        scale: float = 1.0  # SI per table unit, filled in from ``unit``
+
+        @model_validator(mode="before")
+        @classmethod
+        def _unit(cls, data: Any) -> Any:
+            if isinstance(data, dict) and isinstance(data.get("unit"), str) and "scale" not in data:
+                got, factor = units.parse_unit(data["unit"])
+                if got != dim:
+                    raise ValueError(
+                        f"wrong unit {data['unit']!r} ({units.dimension_name(got)}): "
+                        f"expected {units.expected(dim)}"
+                    )
+                data = {**data, "scale": factor}
+            return data
+
+        @model_validator(mode="after")
+        def _increasing(self) -> Self:
+            times = [p[0] for p in self.points]
+            for k in range(1, len(times)):
+                if not times[k] > times[k - 1]:
+                    raise ValueError(f"points[{k}]: time {times[k]:g} s must be after {times[k - 1]:g} s")
+            return self
+
+    class Profile(Strict):
+        constant: Q | None = None
+        step: StepSpec | None = None
+        ramp: RampSpec | None = None
+        sinusoid: SinusoidSpec | None = None
+        sum: Annotated[list[Self], Field(min_length=1)] | None = None
+        table: TableSpec | None = None
+
+        @model_validator(mode="before")
+        @classmethod
+        def _shorthand(cls, data: Any) -> Any:
+            # "10 deg/s" or {value: 10, unit: deg/s} is a constant.
+            if not isinstance(data, dict) or set(data) == {"value", "unit"}:
+                return {"constant": data}
+            return data
+
+        @model_validator(mode="after")
+        def _exactly_one(self) -> Self:
+            kinds = [k for k in PROFILE_KINDS if getattr(self, k) is not None]
+            if len(kinds) != 1:
+                got = ", ".join(kinds) or "none"
+                raise ValueError(f"a profile needs exactly one of {', '.join(PROFILE_KINDS)}; got {got}")
+            return self
+
+        def signal(self) -> Signal:
+            if self.constant is not None:
+                return Constant(self.constant)
+            if self.step is not None:
+                return Step(self.step.at, self.step.from_, self.step.to)
+            if self.ramp is not None:
+                r = self.ramp
+                return Ramp(r.start, r.slope, r.end, r.initial)
+            if self.sinusoid is not None:
+                s = self.sinusoid
+                return Sinusoid(s.amplitude, s.frequency, s.phase, s.offset)
+            if self.sum is not None:
+                return Sum(tuple(term.signal() for term in self.sum))
+            assert self.table is not None
+            tab = self.table
+            return Tabulated([p[0] for p in tab.points], [p[1] * tab.scale for p in tab.points])
+
+    Profile.__name__ = Profile.__qualname__ = f"Profile[{units.dimension_name(dim)}]"
+    return Profile
+
+
+PROFILE_KINDS = ("constant", "step", "ramp", "sinusoid", "sum", "table")
+RateProfile = profile_model(ANGULAR_RATE)
+AngleProfile = profile_model(ANGLE)
+AccelProfile = profile_model(LINEAR_ACCEL)
+
+
+class ChannelCommand(Strict):
+    rate: RateProfile | None = None  # type: ignore[valid-type]
+    angle: AngleProfile | None = None  # type: ignore[valid-type]
+
+
+class Commands(Strict):
+    elevation: ChannelCommand = ChannelCommand()
+    azimuth: ChannelCommand = ChannelCommand()
+
+
+class RateAxes(Strict):
+    i: RateProfile | None = None  # type: ignore[valid-type]
+    j: RateProfile | None = None  # type: ignore[valid-type]
+    k: RateProfile | None = None  # type: ignore[valid-type]
+
+
+class AccelAxes(Strict):
+    i: AccelProfile | None = None  # type: ignore[valid-type]
+    j: AccelProfile | None = None  # type: ignore[valid-type]
+    k: AccelProfile | None = None  # type: ignore[valid-type]
+
+
+def _unit_of(dim: Dim) -> Any:
+    def check(unit: str) -> str:
+        got, _ = units.parse_unit(unit)
+        if got != dim:
+            name = units.dimension_name(got)
+            raise ValueError(f"wrong unit {unit!r} ({name}): expected {units.expected(dim)}")
+        return unit
+
+    return Annotated[str, AfterValidator(check)]
+
+
+class Replay(Strict):
+    """A recorded IMU log: CSV (columns in docs/scenarios.md) or an MCAP sensor_msgs/Imu topic."""
+
+    csv: str | None = None
+    mcap: str | None = None
+    topic: str | None = None
+    frame: Literal["frd", "flu"] = "frd"
+    start: Time0 = 0.0  # skip this much of the log
+    angular_velocity_unit: _unit_of(ANGULAR_RATE) = "rad/s"  # CSV only
+    linear_acceleration_unit: _unit_of(LINEAR_ACCEL) = "m/s^2"  # CSV only
+
+    @model_validator(mode="after")
+    def _one_source(self) -> Self:
+        if (self.csv is None) == (self.mcap is None):
+            raise ValueError("a replay needs exactly one of 'csv' or 'mcap'")
+        if self.mcap is not None and not self.topic:
+            raise ValueError("an mcap replay needs 'topic' (a sensor_msgs/msg/Imu topic)")
+        if self.csv is not None and self.topic is not None:
+            raise ValueError("'topic' is only for mcap replays")
+        return self
+
+
+class Base(Strict):
+    angular_rate: RateAxes = RateAxes()
+    linear_accel: AccelAxes = AccelAxes()
+    replay: Replay | None = None
+
+    @model_validator(mode="after")
+    def _replay_alone(self) -> Self:
+        if self.replay is not None and (self.angular_rate != RateAxes() or self.linear_accel != AccelAxes()):
+            raise ValueError("'replay' gives the rates and accelerations: remove angular_rate/linear_accel")
+        return self
+
+
+OverrideValue = Any
+
+
+class Overrides(Strict):
+    """Flat ROS parameter names (``motor.R``) or nested mappings of them, per core package."""
+
+    plant: dict[str, OverrideValue] = {}
+    gyro: dict[str, OverrideValue] = {}
+    pickoff: dict[str, OverrideValue] = {}
+    controller: dict[str, OverrideValue] = {}
+
+
+class Seeds(Strict):
+    gyro: Seed = 0
+    pickoff: Seed = 0
+
+
+Channel = Literal["elevation", "azimuth"]
+
+
+class MetricSettings(Strict):
+    channels: Annotated[list[Channel], Field(min_length=1)] = ["elevation", "azimuth"]
+    settling_band: Annotated[Number, _check("in (0, 1)", lambda v: 0 < v < 1)] = 0.02
+    steady_state_window: Annotated[Number, _check("in (0, 1]", lambda v: 0 < v <= 1)] = 0.1
+
+
+class ScenarioSpec(Strict):
+    version: Literal[1]
+    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]+$", min_length=1, max_length=100)]
+    description: str = ""
+    duration: PositiveTime
+    control_rate: PositiveFrequency = 1000.0
+    loop: Literal["cascade", "traditional", "both"] = "both"
+    mode: Literal["stabilization", "tracking"] = "stabilization"
+    inner_feedback: Literal["inertial", "relative"] | None = None
+    commands: Commands = Commands()
+    base: Base = Base()
+    overrides: Overrides = Overrides()
+    seeds: Seeds = Seeds()
+    metrics: MetricSettings = MetricSettings()

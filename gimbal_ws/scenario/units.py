@@ -1,0 +1,145 @@
+"""Physical quantities with explicit units, converted to SI.
+
+Canonical form in scenario files: a string ``"<number> <unit>"`` (``"10 deg/s"``, ``"100 g"``). The
+mapping form ``{value: 10, unit: deg/s}`` is accepted too. A dimension is (base, power of time):
+``deg/s`` is (angle, -1), ``g`` and ``m/s^2`` are (length, -2), ``Hz`` is (none, -1), ``s`` (none, 1).
+Times and frequencies may also be bare numbers (s, Hz); angles, rates and accelerations may not
+(a bare ``10`` could be deg or rad).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from typing import Any
+
+G0 = 9.80665  # standard gravity, m/s^2
+
+Dim = tuple[str, int]
+
+ANGLE: Dim = ("angle", 0)
+ANGULAR_RATE: Dim = ("angle", -1)
+ANGULAR_ACCEL: Dim = ("angle", -2)
+LENGTH: Dim = ("length", 0)
+LINEAR_ACCEL: Dim = ("length", -2)
+TIME: Dim = ("none", 1)
+FREQUENCY: Dim = ("none", -1)
+
+_NUMERATORS: dict[str, tuple[str, float, int]] = {
+    # name: (base, factor to SI, extra time power)
+    "rad": ("angle", 1.0, 0),
+    "mrad": ("angle", 1e-3, 0),
+    "urad": ("angle", 1e-6, 0),
+    "deg": ("angle", math.pi / 180.0, 0),
+    "m": ("length", 1.0, 0),
+    "mm": ("length", 1e-3, 0),
+    "um": ("length", 1e-6, 0),
+    "g": ("length", G0, -2),
+    "s": ("none", 1.0, 1),
+    "ms": ("none", 1e-3, 1),
+    "Hz": ("none", 1.0, -1),
+}
+_TIME_DENOMINATORS = {"s": 1.0, "ms": 1e-3}
+
+_NAMES = {
+    ANGLE: "an angle",
+    ANGULAR_RATE: "an angular rate",
+    ANGULAR_ACCEL: "an angular acceleration",
+    LENGTH: "a length",
+    ("length", -1): "a speed",
+    LINEAR_ACCEL: "a linear acceleration",
+    ("length", -3): "a jerk",
+    TIME: "a time",
+    FREQUENCY: "a frequency",
+}
+EXAMPLES = {
+    ANGLE: ("deg", "rad", "mrad"),
+    ANGULAR_RATE: ("deg/s", "rad/s"),
+    ANGULAR_ACCEL: ("deg/s^2", "rad/s^2"),
+    LENGTH: ("m", "mm"),
+    LINEAR_ACCEL: ("m/s^2", "g"),
+    ("length", -3): ("m/s^3", "g/s"),
+    TIME: ("s", "ms"),
+    FREQUENCY: ("Hz",),
+}
+
+_QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([^\s].*?)?\s*$")
+_POWER = re.compile(r"^(?P<base>[A-Za-z]+)(?:(?:\^|\*\*)(?P<p>\d)|(?P<u>[²³]))?$")
+
+
+class UnitError(ValueError):
+    """A quantity that is missing its unit, has an unknown unit, or one of the wrong dimension."""
+
+
+def dimension_name(dim: Dim) -> str:
+    return _NAMES.get(dim, f"a quantity of dimension {dim}")
+
+
+def expected(dim: Dim) -> str:
+    units = EXAMPLES.get(dim, ())
+    example = f'"10 {units[0]}"' if units else ""
+    return f"{dimension_name(dim)} with a unit ({' or '.join(units)}), e.g. {example}"
+
+
+def parse_unit(unit: str) -> tuple[Dim, float]:
+    """``"deg/s^2"`` -> ((angle, -2), pi/180). Raises UnitError for an unknown unit."""
+    parts = [p.strip() for p in unit.strip().split("/")]
+    if not parts[0] or parts[0] not in _NUMERATORS:
+        raise UnitError(f"unknown unit {unit!r}")
+    base, factor, tpow = _NUMERATORS[parts[0]]
+    for denom in parts[1:]:
+        m = _POWER.match(denom)
+        if not m or m.group("base") not in _TIME_DENOMINATORS:
+            raise UnitError(f"unknown unit {unit!r} (only time may divide: /s, /s^2, /ms)")
+        power = int(m.group("p")) if m.group("p") else {"²": 2, "³": 3}.get(m.group("u") or "", 1)
+        factor /= _TIME_DENOMINATORS[m.group("base")] ** power
+        tpow -= power
+    return (base, tpow), factor
+
+
+def to_si(raw: Any, dim: Dim) -> float:
+    """Parse a quantity of dimension ``dim`` into SI. Bare numbers are allowed for time and frequency."""
+    if isinstance(raw, bool):
+        raise UnitError(f"expected {expected(dim)}; got {raw!r}")
+    if isinstance(raw, int | float):
+        if dim in (TIME, FREQUENCY):
+            return _finite(float(raw), dim)
+        raise UnitError(f"missing unit: expected {expected(dim)}; got the bare number {raw!r}")
+    if isinstance(raw, dict):
+        if set(raw) != {"value", "unit"}:
+            raise UnitError(f"a quantity mapping has exactly the keys 'value' and 'unit'; got {sorted(raw)}")
+        value, unit = raw["value"], raw["unit"]
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise UnitError(f"'value' must be a number; got {value!r}")
+        if not isinstance(unit, str):
+            raise UnitError(f"'unit' must be a string such as {EXAMPLES.get(dim, ('s',))[0]!r}; got {unit!r}")
+        return _convert(float(value), unit, dim)
+    if isinstance(raw, str):
+        m = _QUANTITY.match(raw)
+        if not m:
+            raise UnitError(f"expected {expected(dim)}; got {raw!r}")
+        value, unit = float(m.group(1)), m.group(2)
+        if unit is None:
+            if dim in (TIME, FREQUENCY):
+                return _finite(value, dim)
+            raise UnitError(f"missing unit: expected {expected(dim)}; got {raw!r}")
+        return _convert(value, unit, dim)
+    raise UnitError(f"expected {expected(dim)}; got {type(raw).__name__} {raw!r}")
+
+
+def _convert(value: float, unit: str, dim: Dim) -> float:
+    got, factor = parse_unit(unit)
+    if got != dim:
+        raise UnitError(f"wrong unit {unit!r} ({dimension_name(got)}): expected {expected(dim)}")
+    return _finite(value * factor, dim)
+
+
+def _finite(value: float, dim: Dim) -> float:
+    if not math.isfinite(value):
+        raise UnitError(f"expected {dimension_name(dim)} that is finite; got {value!r}")
+    return value
+
+
+def derivative_dim(dim: Dim) -> Dim:
+    """The dimension of d/dt of a quantity (a ramp's slope)."""
+    return (dim[0], dim[1] - 1)
