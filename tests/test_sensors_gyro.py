@@ -35,7 +35,8 @@ def test_step_response_equals_continuous_at_sample_instants() -> None:
 
 def test_frequency_response_matches_eq18() -> None:
     """Discrete response of the gyro = exact ZOH equivalent of 2500/(s^2+70s+2500); within 0.1 % of
-    the continuous eq (18) once the hold's half-sample delay e^{-jw dt/2} is removed, up to 4 % of Nyquist (126 rad/s = 2.5 wn, where |G| is already -16 dB)."""
+    the continuous eq (18) once the hold's half-sample delay e^{-jw dt/2} is removed,
+    up to 4 % of Nyquist (126 rad/s = 2.5 wn, where |G| is already -16 dB)."""
     g = RateGyro(GyroParams(), DT)
     phi, gam = g._phi, g._gam
     w = np.logspace(0, math.log10(0.04 * math.pi / DT), 50)
