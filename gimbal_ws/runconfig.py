@@ -1,0 +1,148 @@
+"""One run, fully resolved: a scenario with one loop, as both the engine and the node graph take it.
+
+``RunConfig`` holds the core parameters as flat dicts (the ROS parameter names the nodes declare),
+the seeds, the motion spec (SI) and the step grid. ``node_parameters()`` gives each node's ROS
+parameters, so the graph is configured with exactly the values the engine uses.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from typing import Any
+
+from gimbal_control.params import ControllerParams
+from gimbal_plant.params import PlantParams
+from gimbal_plant.ros.lockstep import period_ns
+from gimbal_plant.timebase import step_count
+from gimbal_sensors.params import GyroParams
+
+from gimbal_ws.errors import UserError
+
+# The scenario's ``pickoff`` section sets the controller's pick-off fields (the pick-off model runs
+# in the controller node: docs/architecture.md).
+PICKOFF_TO_CONTROLLER = {
+    "source": "inner_feedback",
+    "noise_dps": "pickoff_noise_dps",
+    "quantization_dps": "pickoff_quantization_dps",
+}
+# Controller core names that the controller node declares under another ROS name.
+CONTROLLER_ROS_NAMES = {"mode": "loop_mode"}
+
+
+@dataclass
+class RunConfig:
+    scenario: str
+    loop: str  # cascade | traditional
+    kind: str  # rate | angle
+    control_rate: float
+    duration: float
+    plant: dict[str, Any]
+    gyro: dict[str, Any]
+    controller: dict[str, Any]
+    motion: dict[str, Any]
+    gyro_seed: int = 0
+    pickoff_seed: int = 0
+    split_controllers: bool = False  # one controller node per channel
+    scenario_text: str = ""
+    metric_settings: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def dt_ns(self) -> int:
+        return period_ns(self.control_rate)
+
+    @property
+    def dt(self) -> float:
+        return self.dt_ns / 1e9
+
+    @property
+    def n_steps(self) -> int:
+        return step_count(self.duration, self.dt)
+
+    @property
+    def run_name(self) -> str:
+        return f"{self.scenario}__{self.loop}"
+
+    def controller_configs(self) -> list[dict[str, Any]]:
+        """Flat controller parameters per controller node (one, or one per channel)."""
+        if not self.split_controllers:
+            return [dict(self.controller)]
+        return [{**self.controller, "channels": ch} for ch in ("elevation", "azimuth")]
+
+    def core_objects(self) -> tuple[PlantParams, GyroParams, list[ControllerParams]]:
+        try:
+            return (
+                PlantParams.from_flat(dict(self.plant), source=f"{self.scenario}: plant"),
+                GyroParams.from_flat(dict(self.gyro), source=f"{self.scenario}: gyro"),
+                [
+                    ControllerParams.from_flat(c, source=f"{self.scenario}: controller")
+                    for c in self.controller_configs()
+                ],
+            )
+        except ValueError as exc:
+            raise UserError(f"{self.scenario}: {exc}") from exc
+
+    def node_parameters(self, mode: str = "lockstep") -> dict[str, dict[str, Any]]:
+        """ROS parameters per node name (plant, base_motion, gyro, controller[_elevation|_azimuth])."""
+        common = {"mode": mode, "duration": self.duration}
+        nodes: dict[str, dict[str, Any]] = {
+            "plant": {**common, "control_rate": self.control_rate, **self.plant},
+            "base_motion": {**common, "control_rate": self.control_rate, "motion": json.dumps(self.motion)},
+            "gyro": {**common, "sample_rate": self.control_rate, "seed": self.gyro_seed, **self.gyro},
+        }
+        joints: list[str] = []
+        for flat in self.controller_configs():
+            name = (
+                "controller" if flat.get("channels", "both") == "both" else f"controller_{flat['channels']}"
+            )
+            ros = {CONTROLLER_ROS_NAMES.get(k, k): v for k, v in flat.items()}
+            nodes[name] = {"mode": mode, "control_rate": self.control_rate, "seed": self.pickoff_seed, **ros}
+            served = (
+                ("azimuth", "elevation") if flat.get("channels", "both") == "both" else (flat["channels"],)
+            )
+            joints += [j for j in served if j not in joints]
+        nodes["plant"]["voltage_joints"] = [j for j in ("azimuth", "elevation") if j in joints]
+        return nodes
+
+    def metadata(self) -> dict[str, dict[str, str]]:
+        """MCAP metadata records: the run, the scenario text, each node's resolved parameters."""
+        run = {
+            "scenario": self.scenario,
+            "loop": self.loop,
+            "kind": self.kind,
+            "control_rate_hz": repr(self.control_rate),
+            "duration_s": repr(self.duration),
+            "n_steps": str(self.n_steps),
+            "gyro_seed": str(self.gyro_seed),
+            "pickoff_seed": str(self.pickoff_seed),
+            "torque_constant_az": repr(float(self.plant.get("motor.azimuth.torque_constant", 0.85))),
+            "torque_constant_el": repr(float(self.plant.get("motor.elevation.torque_constant", 0.85))),
+            "metric_settings": json.dumps(self.metric_settings),
+        }
+        params = {name: json.dumps(p, sort_keys=True) for name, p in self.node_parameters().items()}
+        return {"run": run, "scenario": {"text": self.scenario_text}, "parameters": params}
+
+
+def from_scenario(scenario: Any, loop: str, split_controllers: bool = False) -> RunConfig:
+    """Resolve a loaded ``gimbal_ws.scenario.Scenario`` for one loop (overrides over the defaults)."""
+    overrides = scenario.resolved_overrides(loop)
+    controller = {**ControllerParams().to_flat(), **overrides.get("controller", {})}
+    for key, value in overrides.get("pickoff", {}).items():
+        controller[PICKOFF_TO_CONTROLLER.get(key, key)] = value
+    spec = scenario.spec
+    return RunConfig(
+        scenario=scenario.name,
+        loop=loop,
+        kind=scenario.kind,
+        control_rate=float(spec.control_rate),
+        duration=float(spec.duration),
+        plant={**PlantParams().to_flat(), **overrides.get("plant", {})},
+        gyro={**GyroParams().to_flat(), **overrides.get("gyro", {})},
+        controller=controller,
+        motion=scenario.motion_spec(),
+        gyro_seed=int(spec.seeds.gyro),
+        pickoff_seed=int(spec.seeds.pickoff),
+        split_controllers=split_controllers,
+        scenario_text=scenario.text,
+        metric_settings=spec.metrics.model_dump(),
+    )
