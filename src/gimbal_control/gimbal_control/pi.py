@@ -77,7 +77,7 @@ class PIController:
         u_raw = self.kp * e + integral
         u = min(max(u_raw, -self.limit), self.limit)
         self.saturated = u != u_raw
-        if self.saturated:
+        if self.saturated and self.ki > 0.0:  # no integral action: nothing to wind up
             if self.anti_windup == "back_calculation":
                 integral += self.kb * self.dt * (u - u_raw)
             elif self.anti_windup == "conditional" and delta * u_raw > 0:
