@@ -1,0 +1,186 @@
+"""Step-response and error metrics of a run, per channel (definitions in docs/scenarios.md#metrics).
+
+Rate runs judge the true inertial LOS rate (ω_Ae for elevation, ω_Ad for azimuth) against the LOS-rate
+command; tracking runs judge the integrated LOS angle against the angle command. Reported in deg/s or
+deg. Step metrics refer to the command's final value r_f and its last change t_s (0 for a step at t = 0):
+
+- overshoot_pct: largest excursion beyond r_f on the far side from the response's value at t_s, in %
+  of |r_f| (0 when it never passes r_f).
+- rise_time_s: 10 % -> 90 % of the way from y(t_s) to r_f (first crossings, linearly interpolated);
+  NaN if 90 % is never reached.
+- settling_time_s: from t_s to the last exit from the band |y - r_f| <= band * |r_f| (interpolated);
+  NaN when the response is outside the band at the end of the run (never settled).
+- steady_state_error: mean of r - y over the last ``window`` fraction of the run (signed).
+- rms_error: sqrt(mean((r - y)^2)) over the whole run.
+Step metrics are NaN when r_f = 0 (e.g. vibration runs: judge rms_error), when the command keeps
+changing (last change after the first half of the run), or when y(t_s) already equals r_f.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gimbal_ws.traces import RunTraces
+
+DEFAULT_KT = 0.85  # N m/A, Table 1, used when the traces' metadata carry no torque constant
+RAD2DEG = 180.0 / math.pi
+NAN = math.nan
+
+
+def _crossing(t: np.ndarray, y: np.ndarray, level: float, sign: float) -> float:
+    """First time s*(y - level) >= 0, interpolated between samples; NaN if never."""
+    above = sign * (y - level) >= 0
+    if not above.any():
+        return NAN
+    k = int(np.argmax(above))
+    if k == 0:
+        return float(t[0])
+    y0, y1 = y[k - 1], y[k]
+    return float(t[k - 1] + (level - y0) / (y1 - y0) * (t[k] - t[k - 1]))
+
+
+def step_metrics(
+    t: np.ndarray,
+    y: np.ndarray,
+    target: float,
+    *,
+    t_step: float = 0.0,
+    band: float = 0.02,
+) -> dict[str, float]:
+    """Overshoot (%), 10-90 % rise time and settling time (s) of ``y`` towards ``target`` from ``t_step``."""
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    out = {"overshoot_pct": NAN, "rise_time_s": NAN, "settling_time_s": NAN}
+    if not math.isfinite(target) or abs(target) < 1e-12:
+        return out
+    sel = t >= t_step - 1e-12
+    t, y = t[sel], y[sel]
+    if t.size < 2:
+        return out
+    y0 = float(y[0])
+    delta = target - y0
+    if abs(delta) < 1e-12 * abs(target):
+        return out
+    s = 1.0 if delta > 0 else -1.0
+    out["overshoot_pct"] = float(max(0.0, np.max(s * (y - target))) / abs(target) * 100.0)
+    t10 = _crossing(t, y, y0 + 0.1 * delta, s)
+    t90 = _crossing(t, y, y0 + 0.9 * delta, s)
+    out["rise_time_s"] = t90 - t10 if math.isfinite(t90) else NAN
+    tol = band * abs(target)
+    outside = np.abs(y - target) > tol
+    if outside[-1]:
+        return out
+    if not outside.any():
+        out["settling_time_s"] = 0.0
+        return out
+    k = int(np.nonzero(outside)[0][-1])  # last sample outside; k + 1 is inside
+    e0, e1 = abs(y[k] - target), abs(y[k + 1] - target)
+    frac = (e0 - tol) / (e0 - e1) if e0 != e1 else 1.0
+    out["settling_time_s"] = float(t[k] + frac * (t[k + 1] - t[k]) - t[0])
+    return out
+
+
+def error_metrics(t: np.ndarray, y: np.ndarray, r: np.ndarray, window: float = 0.1) -> dict[str, float]:
+    """Steady-state error (mean of r - y over the last ``window`` of the run) and RMS error."""
+    t = np.asarray(t, dtype=float)
+    e = np.asarray(r, dtype=float) - np.asarray(y, dtype=float)
+    t_from = t[-1] - window * (t[-1] - t[0])
+    tail = e[t >= t_from - 1e-12]
+    return {"steady_state_error": float(np.mean(tail)), "rms_error": float(np.sqrt(np.mean(e**2)))}
+
+
+def _last_change(t: np.ndarray, r: np.ndarray) -> float | None:
+    """Time of the command's last change (t[0] if constant), None if it changes in the second half."""
+    changes = np.nonzero(np.abs(np.diff(r)) > 1e-12 * max(1.0, float(np.max(np.abs(r)))))[0]
+    if changes.size == 0:
+        return float(t[0])
+    t_s = float(t[changes[-1] + 1])
+    return t_s if t_s <= t[0] + 0.5 * (t[-1] - t[0]) else None
+
+
+# channel -> (column in LOS arrays [el, az], column in los_rate [r, e, d], joint column [az, el])
+_COLUMNS = {"elevation": (0, 1, 1), "azimuth": (1, 2, 0)}
+
+
+def _torque_constant(meta: dict[str, Any], channel: str) -> tuple[float, str]:
+    for key in (f"motor.{channel}.torque_constant", "torque_constant", "kt"):
+        for src in (
+            meta,
+            meta.get("params", {}).get("plant", {}) if isinstance(meta.get("params"), dict) else {},
+        ):
+            value = src.get(key) if isinstance(src, dict) else None
+            if isinstance(value, int | float) and value > 0:
+                return float(value), "metadata"
+    return DEFAULT_KT, "default (Table 1)"
+
+
+def compute_metrics(
+    traces: RunTraces,
+    *,
+    channels: list[str] | None = None,
+    band: float | None = None,
+    window: float | None = None,
+) -> list[dict[str, Any]]:
+    """One dict per judged channel; settings default to ``traces.metadata['metrics']``, then 2 % / 10 %."""
+    meta = traces.metadata or {}
+    settings = meta.get("metrics") if isinstance(meta.get("metrics"), dict) else {}
+    channels = channels or settings.get("channels") or ["elevation", "azimuth"]
+    band = band if band is not None else float(settings.get("settling_band", 0.02))
+    window = window if window is not None else float(settings.get("steady_state_window", 0.1))
+    mode = meta.get("mode")
+    kind = "angle" if mode == "tracking" else "rate"
+    if (
+        mode is None
+        and np.isfinite(traces.cmd_los_angle).any()
+        and not np.isfinite(traces.cmd_los_rate).any()
+    ):
+        kind = "angle"
+    t = traces.t
+    rows = []
+    for channel in channels:
+        los, rate_col, joint = _COLUMNS[channel]
+        if kind == "angle":
+            y, r, unit = traces.los_angle[:, los] * RAD2DEG, traces.cmd_los_angle[:, los] * RAD2DEG, "deg"
+        else:
+            y, r, unit = (
+                traces.los_rate[:, rate_col] * RAD2DEG,
+                traces.cmd_los_rate[:, los] * RAD2DEG,
+                "deg/s",
+            )
+        row: dict[str, Any] = {
+            "scenario": meta.get("scenario", meta.get("name", "")),
+            "loop": meta.get("loop", ""),
+            "channel": channel,
+            "kind": kind,
+            "unit": unit,
+        }
+        t_s = _last_change(t, r)
+        if t_s is None:
+            row.update(overshoot_pct=NAN, rise_time_s=NAN, settling_time_s=NAN)
+        else:
+            row.update(step_metrics(t, y, float(r[-1]), t_step=t_s, band=band))
+        row.update(error_metrics(t, y, r, window))
+        row["max_abs_error"] = float(np.max(np.abs(r - y)))
+        kt, kt_source = _torque_constant(meta, channel)
+        row["peak_voltage_V"] = float(np.max(np.abs(traces.voltage[:, joint])))
+        row["peak_current_A"] = float(np.max(np.abs(traces.motor_torque[:, joint])) / kt)
+        row["kt_source"] = kt_source
+        rows.append(row)
+    return rows
+
+
+def to_jsonable(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """NaN and infinities become None (JSON null): JSON has no NaN."""
+    return [
+        {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in row.items()}
+        for row in rows
+    ]
+
+
+def write_metrics_json(rows: list[dict[str, Any]], path: str | Path) -> None:
+    Path(path).write_text(json.dumps(to_jsonable(rows), indent=2, allow_nan=False) + "\n", encoding="utf-8")

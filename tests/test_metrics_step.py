@@ -1,0 +1,134 @@
+"""Metrics against analytic first- and second-order step responses, and on RunTraces."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from gimbal_ws.metrics import compute_metrics, error_metrics, step_metrics, to_jsonable
+from gimbal_ws.traces import RunTraces
+
+DT = 1e-3
+
+
+def second_order(t: np.ndarray, zeta: float, wn: float) -> np.ndarray:
+    wd = wn * math.sqrt(1 - zeta**2)
+    phi = math.acos(zeta)
+    return 1 - np.exp(-zeta * wn * t) * np.sin(wd * t + phi) / math.sqrt(1 - zeta**2)
+
+
+@pytest.mark.parametrize("tau", [0.05, 0.2])
+def test_first_order(tau: float) -> None:
+    t = np.arange(0, 3.0 + DT / 2, DT)
+    y = 10.0 * (1 - np.exp(-t / tau))
+    m = step_metrics(t, y, 10.0)
+    assert m["overshoot_pct"] == 0.0
+    assert m["rise_time_s"] == pytest.approx(tau * math.log(9.0), abs=DT)
+    assert m["settling_time_s"] == pytest.approx(-tau * math.log(0.02), abs=DT)
+
+
+@pytest.mark.parametrize(("zeta", "wn"), [(0.3, 20.0), (0.5, 14.0), (0.7, 50.0)])
+def test_second_order(zeta: float, wn: float) -> None:
+    t = np.arange(0, 3.0 + DT / 2, DT)
+    y = 10.0 * second_order(t, zeta, wn)
+    m = step_metrics(t, y, 10.0)
+    assert m["overshoot_pct"] == pytest.approx(
+        100 * math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2)), abs=0.05
+    )
+    # Reference times from a 100x finer grid (root of the analytic response).
+    tf = np.arange(0, 3.0, DT / 100)
+    yf = second_order(tf, zeta, wn)
+    t10, t90 = tf[np.argmax(yf >= 0.1)], tf[np.argmax(yf >= 0.9)]
+    assert m["rise_time_s"] == pytest.approx(t90 - t10, abs=DT)
+    ts = tf[np.nonzero(np.abs(yf - 1) > 0.02)[0][-1]]
+    assert m["settling_time_s"] == pytest.approx(ts, abs=DT)
+
+
+def test_downward_step_and_undershoot() -> None:
+    t = np.arange(0, 2.0, DT)
+    y = 10.0 + 5.0 * np.exp(-t / 0.1)  # starts at 15, settles to 10 from above: no overshoot
+    m = step_metrics(t, y, 10.0)
+    assert m["overshoot_pct"] == 0.0
+    assert m["rise_time_s"] == pytest.approx(0.1 * math.log(9.0), abs=DT)
+    assert m["settling_time_s"] == pytest.approx(0.1 * math.log(5.0 / 0.2), abs=DT)
+
+
+def test_never_settled_and_never_risen_are_nan() -> None:
+    t = np.arange(0, 1.0, DT)
+    m = step_metrics(t, 8.0 * (1 - np.exp(-t / 0.05)), 10.0)  # stalls at 80 %
+    assert math.isnan(m["rise_time_s"]) and math.isnan(m["settling_time_s"]) and m["overshoot_pct"] == 0.0
+    z = step_metrics(t, np.sin(t), 0.0)
+    assert all(math.isnan(v) for v in z.values())
+
+
+def test_error_metrics() -> None:
+    t = np.arange(0, 1.0 + DT / 2, DT)
+    r = np.full_like(t, 10.0)
+    y = np.where(t < 0.5, 0.0, 9.0)
+    e = error_metrics(t, y, r, window=0.1)
+    assert e["steady_state_error"] == pytest.approx(1.0)
+    assert e["rms_error"] == pytest.approx(math.sqrt((500 * 100 + 501 * 1) / t.size))
+
+
+def _traces(kind: str) -> RunTraces:
+    t = np.arange(0, 2.0 + DT / 2, DT)
+    tr = RunTraces.empty(t.size)
+    tr.t = t
+    cmd = math.radians(10.0)
+    resp = cmd * second_order(t, 0.5, 14.0)
+    if kind == "rate":
+        tr.cmd_los_rate[:] = cmd
+        tr.los_rate[:, 0] = 0.0
+        tr.los_rate[:, 1] = resp
+        tr.los_rate[:, 2] = cmd * (1 - np.exp(-t / 0.1))
+    else:
+        tr.cmd_los_angle[:] = cmd
+        tr.los_angle[:, 0] = resp
+        tr.los_angle[:, 1] = resp
+    tr.voltage[:, 0] = 3.0 * np.sin(t)  # azimuth
+    tr.voltage[:, 1] = -5.0 * np.exp(-t)  # elevation
+    tr.motor_torque[:, 0] = 0.17
+    tr.motor_torque[:, 1] = -0.425
+    tr.metadata = {
+        "scenario": "s",
+        "loop": "cascade",
+        "mode": "stabilization" if kind == "rate" else "tracking",
+    }
+    return tr
+
+
+def test_compute_metrics_rate_run() -> None:
+    rows = compute_metrics(_traces("rate"))
+    assert [r["channel"] for r in rows] == ["elevation", "azimuth"]
+    el, az = rows
+    assert (
+        el["kind"] == "rate" and el["unit"] == "deg/s" and el["loop"] == "cascade" and el["scenario"] == "s"
+    )
+    assert el["overshoot_pct"] == pytest.approx(100 * math.exp(-0.5 * math.pi / math.sqrt(0.75)), abs=0.05)
+    assert az["overshoot_pct"] == 0.0
+    assert az["rise_time_s"] == pytest.approx(0.1 * math.log(9), abs=DT)
+    assert abs(el["steady_state_error"]) < 1e-3
+    assert el["peak_voltage_V"] == pytest.approx(5.0) and az["peak_voltage_V"] == pytest.approx(3.0, abs=1e-6)
+    assert el["peak_current_A"] == pytest.approx(0.5) and az["peak_current_A"] == pytest.approx(0.2)
+    assert el["kt_source"].startswith("default")
+
+
+def test_compute_metrics_angle_run_and_kt_from_metadata() -> None:
+    tr = _traces("angle")
+    tr.metadata["params"] = {"plant": {"motor.elevation.torque_constant": 0.425}}
+    el, az = compute_metrics(tr)
+    assert el["kind"] == "angle" and el["unit"] == "deg"
+    assert el["rise_time_s"] == pytest.approx(az["rise_time_s"])
+    assert el["peak_current_A"] == pytest.approx(1.0) and el["kt_source"] == "metadata"
+
+
+def test_zero_command_reports_rms_only() -> None:
+    tr = _traces("rate")
+    tr.cmd_los_rate[:] = 0.0
+    tr.los_rate[:, 1] = math.radians(1.0) * np.sin(2 * np.pi * 2 * tr.t)
+    el = compute_metrics(tr, channels=["elevation"])[0]
+    assert math.isnan(el["overshoot_pct"]) and math.isnan(el["settling_time_s"])
+    assert el["rms_error"] == pytest.approx(1 / math.sqrt(2), rel=1e-3)
+    assert to_jsonable([el])[0]["overshoot_pct"] is None
