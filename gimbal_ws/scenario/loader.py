@@ -126,7 +126,9 @@ def load_scenario_text(
     try:
         data, lines = load_with_lines(text)
     except YamlSourceError as exc:
-        raise ScenarioError(source, exc.line, "", exc.message) from None
+        raise ScenarioError(
+            source, exc.line, format_path(exc.path) if exc.path else "", exc.message
+        ) from None
 
     def fail(loc: tuple, message: str) -> ScenarioError:
         return ScenarioError(source, line_of(lines, loc), format_path(loc), message)
@@ -144,7 +146,12 @@ def load_scenario_text(
     except ValidationError as exc:
         errors = sorted(
             exc.errors(),
-            key=lambda e: (line_of(lines, _clean_loc(e["loc"], lines)) or 0, e["type"] != "extra_forbidden"),
+            # A misspelt required key gives 'unknown' and 'missing': the unknown key says more.
+            key=lambda e: (
+                e["type"] == "missing",
+                line_of(lines, _clean_loc(e["loc"], lines)) or 0,
+                e["type"] != "extra_forbidden",
+            ),
         )
         first = errors[0]
         loc = _clean_loc(first["loc"], lines)

@@ -10,8 +10,9 @@ Path = tuple[str | int, ...]
 
 
 class YamlSourceError(ValueError):
-    def __init__(self, line: int | None, message: str) -> None:
+    def __init__(self, line: int | None, message: str, path: Path = ()) -> None:
         self.line = line
+        self.path = path
         self.message = message
         super().__init__(message)
 
@@ -49,8 +50,7 @@ def _walk(node: yaml.Node, path: Path, lines: dict[Path, int]) -> None:
             key = key_node.value if isinstance(key_node, yaml.ScalarNode) else str(key_node.value)
             line = key_node.start_mark.line + 1
             if key in seen:
-                where = ".".join(str(p) for p in (*path, key))
-                raise YamlSourceError(line, f"{where}: duplicate key (first on line {seen[key]})")
+                raise YamlSourceError(line, f"duplicate key (first on line {seen[key]})", (*path, key))
             seen[key] = line
             lines[(*path, key)] = line
             _walk(value_node, (*path, key), lines)
