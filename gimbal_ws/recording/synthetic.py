@@ -62,7 +62,7 @@ def write_synthetic_run(
             "steps": str(steps),
         },
         "scenario": {"name": scenario, "text": f"name: {scenario}\nsteps: {steps}\n"},
-        "parameters": {"/controller_node": f"loop: {loop}\n"},
+        "parameters": {"controller": f"loop: {loop}\n", "plant": "kt: 0.85\n"},
     }
     cmd_el, cmd_az = math.radians(10.0), math.radians(5.0)
     with RunWriter(path, meta) as w:

@@ -1,0 +1,33 @@
+"""``gimbal-ws plot FILE [MORE ...] -o OUT.png``: LOS rate against command, error, voltage,
+disturbance torques and joint angles of one or more recorded runs, overlaid with legends."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from gimbal_ws.errors import UserError
+from gimbal_ws.loader import load_traces
+from gimbal_ws.plotting import plot_runs, run_label
+
+HELP = "plot recorded runs (LOS rate vs command, error, voltage, disturbance, joint angles) to a PNG"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("files", nargs="+", metavar="FILE.mcap|BAGDIR", help="recorded runs to overlay")
+    parser.add_argument("-o", "--out", required=True, type=Path, metavar="OUT.png", help="output PNG")
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.out.suffix.lower() != ".png":
+        raise UserError(f"{args.out}: output must be a .png file")
+    runs = []
+    for file in args.files:
+        traces = load_traces(file)
+        runs.append((run_label(traces, Path(file).stem), traces))
+    try:
+        plot_runs(runs, args.out)
+    except OSError as exc:
+        raise UserError(f"{args.out}: cannot write ({exc.strerror})") from None
+    print(args.out)
+    return 0

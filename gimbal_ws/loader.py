@@ -1,0 +1,216 @@
+"""Load a recorded run back: ``load_traces`` (numpy, ``RunTraces``) and pandas helpers for notebooks.
+
+Row k of the traces is control step k, found from each message's header stamp
+(k = round((stamp - t_0) / dt), t_0 = the first ``/gimbal/joint_states`` stamp, dt from the ``run``
+metadata or else the median stamp spacing of that topic). Per-joint voltage messages are merged
+by joint name. Messages stamped beyond the plant's last step (the base-motion node runs one step
+ahead, the gyro publishes y_{k+1}) are dropped.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from gimbal_ws.errors import UserError
+from gimbal_ws.recording.reader import iter_decoded, read_summary, require_gimbal_run
+from gimbal_ws.recording.topics import STEP_TOPIC, TOPICS
+from gimbal_ws.traces import RunTraces
+
+
+def _stamp_ns(msg: Any) -> int:
+    t = msg.clock if hasattr(msg, "clock") else msg.header.stamp
+    return int(t.sec) * 1_000_000_000 + int(t.nanosec)
+
+
+def _xyz(v: Any) -> list[float]:
+    return [v.x, v.y, v.z]
+
+
+def _named(msg: Any, attr: str) -> dict[str, float]:
+    return dict(zip(msg.name, getattr(msg, attr), strict=False))
+
+
+def _rows(topic: str, msg: Any) -> dict[str, list[tuple[int, float]]]:
+    """Trace field -> [(column, value)] carried by one message."""
+    if topic in ("/gimbal/cmd/los_rate", "/gimbal/cmd/los_angle", "/gimbal/los_angle"):
+        name = {"/gimbal/cmd/los_rate": "cmd_los_rate", "/gimbal/cmd/los_angle": "cmd_los_angle"}.get(
+            topic, "los_angle"
+        )
+        return {name: [(0, msg.vector.y), (1, msg.vector.z)]}
+    if topic == "/gimbal/los_rate":
+        return {"los_rate": list(enumerate(_xyz(msg.vector)))}
+    if topic == "/gimbal/gyro":
+        return {"gyro": list(enumerate(_xyz(msg.angular_velocity)))}
+    if topic == "/base/twist":
+        return {"base_omega": list(enumerate(_xyz(msg.twist.angular)))}
+    if topic == "/base/accel":
+        return {
+            "base_omega_dot": list(enumerate(_xyz(msg.accel.angular))),
+            "base_linear_accel": list(enumerate(_xyz(msg.accel.linear))),
+        }
+    if topic == "/gimbal/joint_states":
+        out = {}
+        for field, attr in (
+            ("joint_position", "position"),
+            ("joint_velocity", "velocity"),
+            ("motor_torque", "effort"),
+        ):
+            values = _named(msg, attr)
+            out[field] = [(i, values[j]) for i, j in enumerate(("azimuth", "elevation")) if j in values]
+        return out
+    if topic == "/gimbal/motor/voltage":
+        values = _named(msg, "effort")
+        return {"voltage": [(i, values[j]) for i, j in enumerate(("azimuth", "elevation")) if j in values]}
+    if topic == "/gimbal/disturbance":
+        values = _named(msg, "effort")
+        out = {}
+        for kind in ("dynamic", "static"):
+            out[f"disturbance_{kind}"] = [
+                (i, values[f"{j}/{kind}"])
+                for i, j in enumerate(("azimuth", "elevation"))
+                if f"{j}/{kind}" in values
+            ]
+        return out
+    return {}
+
+
+def load_traces(path: Path | str) -> RunTraces:
+    """Decode a recorded gimbal run into ``RunTraces`` (one row per control step)."""
+    summary = read_summary(path)
+    require_gimbal_run(summary)
+    present = [
+        t.name for t in summary.topics if t.name in TOPICS and t.name not in ("/clock", "/diagnostics")
+    ]
+    samples: dict[str, list[tuple[int, int, float]]] = defaultdict(list)  # field -> (stamp, col, value)
+    step_stamps: list[int] = []
+    for topic, _t, msg in iter_decoded(summary.path, present):
+        s = _stamp_ns(msg)
+        if topic == STEP_TOPIC:
+            step_stamps.append(s)
+        for field, cols in _rows(topic, msg).items():
+            samples[field].extend((s, c, v) for c, v in cols)
+    stamps = np.unique(np.asarray(step_stamps, dtype=np.int64))
+    dt_ns = _dt_ns(summary.metadata, stamps, summary.path)
+    t0 = int(stamps[0])
+    n = int(round((int(stamps[-1]) - t0) / dt_ns)) + 1
+    traces = RunTraces.empty(n)
+    traces.t = (t0 + np.arange(n) * dt_ns) / 1e9
+    for field, rows in samples.items():
+        arr = np.asarray(rows, dtype=float)
+        k = np.rint((arr[:, 0] - t0) / dt_ns).astype(np.int64)
+        keep = (k >= 0) & (k < n)
+        getattr(traces, field)[k[keep], arr[keep, 1].astype(int)] = arr[keep, 2]
+    traces.metadata = run_metadata(summary.metadata)
+    traces.metadata["source"] = {"path": str(summary.path), "dt_ns": dt_ns}
+    return traces
+
+
+def _value(text: str) -> Any:
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError:
+        return text
+
+
+def run_metadata(records: dict[str, dict[str, str]]) -> dict[str, Any]:
+    """``RunTraces.metadata`` from the MCAP metadata records (layout in docs/recording.md).
+
+    The ``run`` record's keys become top-level keys (YAML-parsed: ``dt: 0.001`` is a float);
+    ``metrics`` is YAML-parsed per key; ``parameters`` (component -> YAML text) becomes ``params``;
+    ``scenario`` (its ``text``) becomes ``scenario_text``; every record stays under ``mcap``.
+    """
+    meta: dict[str, Any] = {k: _value(v) for k, v in records.get("run", {}).items()}
+    if "metrics" in records:
+        meta["metrics"] = {k: _value(v) for k, v in records["metrics"].items()}
+    if "parameters" in records:
+        meta["params"] = {k: _value(v) for k, v in records["parameters"].items()}
+    if "text" in records.get("scenario", {}):
+        meta["scenario_text"] = records["scenario"]["text"]
+    meta["mcap"] = {k: dict(v) for k, v in records.items() if k != "rosbag2"}
+    return meta
+
+
+def _dt_ns(metadata: dict[str, dict[str, str]], stamps: np.ndarray, path: Path) -> int:
+    dt = metadata.get("run", {}).get("dt")
+    if dt is not None:
+        try:
+            return int(round(float(dt) * 1e9))
+        except ValueError:
+            raise UserError(f"{path}: metadata run.dt = {dt!r} is not a number (s)") from None
+    if stamps.size < 2:
+        raise UserError(f"{path}: one {STEP_TOPIC} message and no run.dt metadata: step unknown")
+    return int(np.median(np.diff(stamps)))
+
+
+def traces_frame(traces: RunTraces):
+    """One pandas DataFrame of a run: index t (s), columns ``field.column`` (e.g. voltage.azimuth)."""
+    import pandas as pd
+
+    from gimbal_ws.traces import BASE_COLUMNS, JOINT_COLUMNS, LOS_COLUMNS, RATE_COLUMNS
+
+    names = {
+        "cmd_los_rate": LOS_COLUMNS, "cmd_los_angle": LOS_COLUMNS, "los_angle": LOS_COLUMNS,
+        "los_rate": RATE_COLUMNS, "gyro": RATE_COLUMNS,
+        "base_omega": BASE_COLUMNS, "base_omega_dot": BASE_COLUMNS, "base_linear_accel": BASE_COLUMNS,
+    }  # fmt: skip
+    data = {}
+    for field, arr in traces.arrays().items():
+        if field == "t":
+            continue
+        for i, col in enumerate(names.get(field, JOINT_COLUMNS)):
+            data[f"{field}.{col}"] = arr[:, i]
+    return pd.DataFrame(data, index=pd.Index(traces.t, name="t"))
+
+
+def load_frame(path: Path | str):
+    """``traces_frame(load_traces(path))``: the run as one DataFrame for notebooks."""
+    return traces_frame(load_traces(path))
+
+
+# -- generic flattening (export) ---------------------------------------------------------------
+def flatten(msg: Any, prefix: str = "") -> dict[str, Any]:
+    """A decoded message as flat ``a.b.c`` columns: stamps in seconds, JointState arrays by name."""
+    out: dict[str, Any] = {}
+    slots = getattr(type(msg), "__slots__", None)
+    if slots is None:
+        out[prefix or "value"] = msg
+        return out
+    if list(slots) == ["sec", "nanosec"]:
+        out[prefix] = msg.sec + msg.nanosec * 1e-9
+        return out
+    names = getattr(msg, "name", None) if "name" in slots and "effort" in slots else None
+    for slot in slots:
+        key = f"{prefix}.{slot}" if prefix else slot
+        value = getattr(msg, slot)
+        if names is not None and slot in ("position", "velocity", "effort"):
+            for joint, v in zip(names, value, strict=False):
+                out[f"{key}.{joint}"] = v
+        elif slot == "name" and names is not None:
+            continue
+        elif isinstance(value, (bytes, bytearray)):
+            out[key] = value.hex()
+        elif isinstance(value, (list, tuple, np.ndarray)):
+            for i, item in enumerate(value):
+                out.update(flatten(item, f"{key}.{i}"))
+        elif hasattr(type(value), "__slots__"):
+            out.update(flatten(value, key))
+        else:
+            out[key] = value
+    return out
+
+
+def load_topic_frames(path: Path | str) -> dict[str, Any]:
+    """Every topic of a gimbal run as a pandas DataFrame (column ``time_s`` = log time, s)."""
+    import pandas as pd
+
+    summary = read_summary(path)
+    require_gimbal_run(summary)
+    rows: dict[str, list[dict[str, Any]]] = defaultdict(list)
+    for topic, t, msg in iter_decoded(summary.path):
+        rows[topic].append({"time_s": t / 1e9, **flatten(msg)})
+    return {topic: pd.DataFrame(r) for topic, r in rows.items()}

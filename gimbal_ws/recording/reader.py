@@ -1,0 +1,151 @@
+"""Open a recorded run (an ``.mcap`` file or its bag directory) and read its summary, streaming.
+
+Every failure a user can cause (missing path, not an MCAP, truncated file, not a gimbal run) is a
+``UserError`` naming the file and what is wrong.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
+from gimbal_ws.errors import UserError
+from gimbal_ws.recording.topics import STEP_TOPIC, TOPICS
+
+MAGIC = b"\x89MCAP0\r\n"
+
+
+@dataclass
+class TopicRow:
+    name: str
+    type: str
+    count: int
+    encoding: str
+
+
+@dataclass
+class RunSummary:
+    path: Path
+    profile: str
+    library: str
+    start_ns: int
+    end_ns: int
+    message_count: int
+    chunk_count: int
+    compression: list[str]
+    topics: list[TopicRow] = field(default_factory=list)
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+
+    @property
+    def duration_s(self) -> float:
+        return (self.end_ns - self.start_ns) / 1e9 if self.message_count else 0.0
+
+    def rate_hz(self, count: int) -> float | None:
+        """Mean message rate over the run (messages after the first / duration)."""
+        return (count - 1) / self.duration_s if self.duration_s > 0 and count > 1 else None
+
+
+def resolve_mcap(path: Path | str) -> Path:
+    """The ``.mcap`` file of ``path`` (a file, or a bag directory with metadata.yaml or one .mcap)."""
+    p = Path(path)
+    if not p.exists():
+        raise UserError(f"{p}: no such file or directory")
+    if p.is_dir():
+        meta = p / "metadata.yaml"
+        if meta.is_file():
+            try:
+                info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
+                files = [p / f for f in info["relative_file_paths"]]
+            except (yaml.YAMLError, KeyError, TypeError) as exc:
+                raise UserError(f"{meta}: not a rosbag2 metadata file ({exc})") from None
+            mcaps = [f for f in files if f.suffix == ".mcap"]
+        else:
+            mcaps = sorted(p.glob("*.mcap"))
+        if len(mcaps) != 1:
+            raise UserError(f"{p}: expected one .mcap file in the bag directory, found {len(mcaps)}")
+        p = mcaps[0]
+        if not p.is_file():
+            raise UserError(f"{p}: listed in metadata.yaml but missing")
+    with p.open("rb") as f:
+        if f.read(8) != MAGIC:
+            raise UserError(f"{p}: not an MCAP file (bad magic)")
+    return p
+
+
+def read_summary(path: Path | str) -> RunSummary:
+    """Topics, counts, time range and metadata from the summary section (no message is read)."""
+    p = resolve_mcap(path)
+    try:
+        with p.open("rb") as f:
+            reader = make_reader(f)
+            header = reader.get_header()
+            summary = reader.get_summary()
+            if summary is None or summary.statistics is None:
+                raise UserError(f"{p}: MCAP has no summary/statistics (was the writer killed?)")
+            metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+    except UserError:
+        raise
+    except (McapError, EOFError, ValueError, OSError) as exc:
+        raise UserError(
+            f"{p}: truncated or corrupt MCAP ({type(exc).__name__}: {exc}); an interrupted recording "
+            "is readable up to its last chunk by a streaming reader"
+        ) from None
+    stats = summary.statistics
+    topics = []
+    for cid, channel in sorted(summary.channels.items()):
+        schema = summary.schemas.get(channel.schema_id)
+        topics.append(
+            TopicRow(
+                channel.topic,
+                schema.name if schema else "",
+                int(stats.channel_message_counts.get(cid, 0)),
+                channel.message_encoding,
+            )
+        )
+    return RunSummary(
+        path=p,
+        profile=header.profile,
+        library=header.library,
+        start_ns=stats.message_start_time,
+        end_ns=stats.message_end_time,
+        message_count=stats.message_count,
+        chunk_count=stats.chunk_count,
+        compression=sorted({c.compression or "none" for c in summary.chunk_indexes}),
+        topics=topics,
+        metadata=metadata,
+    )
+
+
+def require_gimbal_run(summary: RunSummary) -> None:
+    """A ``UserError`` unless the file is a ros2/cdr recording holding the gimbal's step topic."""
+    if summary.profile != "ros2":
+        raise UserError(f"{summary.path}: MCAP profile is {summary.profile!r}, expected 'ros2'")
+    names = {t.name: t for t in summary.topics}
+    step = names.get(STEP_TOPIC)
+    if step is None or step.count == 0:
+        found = ", ".join(sorted(names)) or "no topics"
+        raise UserError(f"{summary.path}: not a gimbal run: no {STEP_TOPIC} messages (found {found})")
+    for name, row in names.items():
+        expected = TOPICS.get(name)
+        if expected and row.type != expected:
+            raise UserError(f"{summary.path}: topic {name} has type {row.type}, expected {expected}")
+
+
+def iter_decoded(path: Path, topics: Iterable[str] | None = None) -> Iterator[tuple[str, int, Any]]:
+    """``(topic, log_time_ns, message)`` in log-time order, decoded with the file's own schemas."""
+    try:
+        with path.open("rb") as f:
+            reader = make_reader(f, decoder_factories=[DecoderFactory()])
+            for _schema, channel, message, decoded in reader.iter_decoded_messages(
+                topics=list(topics) if topics is not None else None
+            ):
+                yield channel.topic, message.log_time, decoded
+    except (McapError, EOFError, ValueError) as exc:
+        raise UserError(f"{path}: cannot decode messages ({type(exc).__name__}: {exc})") from None
