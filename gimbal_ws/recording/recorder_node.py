@@ -20,10 +20,12 @@ import json
 import signal
 import struct
 import sys
+import time
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 import rclpy
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -32,6 +34,7 @@ from gimbal_ws.recording.qos import Qos
 from gimbal_ws.recording.writer import RunWriter
 
 DEFAULT_EXCLUDE = ("/rosout", "/parameter_events")
+DRAIN_S = 0.3
 
 
 def stamp_ns(cdr: bytes) -> int:
@@ -142,8 +145,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--meta-file", action="append", default=[], help="metadata NAME.KEY=FILE")
     parser.add_argument("--exclude", action="append", default=list(DEFAULT_EXCLUDE), help="topic to skip")
     parser.add_argument("--poll-period", type=float, default=0.1, help="discovery period, s")
+    parser.add_argument("--metadata-json", type=Path, help="JSON file {record name: {key: value}}")
+    parser.add_argument("--drain", type=float, default=DRAIN_S, help="s of quiet to wait for at stop")
     args = parser.parse_args(argv)
     metadata = _parse_meta(args.meta, False)
+    if args.metadata_json is not None:
+        for name, data in json.loads(args.metadata_json.read_text()).items():
+            metadata.setdefault(name, {}).update({str(k): str(v) for k, v in data.items()})
     for name, data in _parse_meta(args.meta_file, True).items():
         metadata.setdefault(name, {}).update(data)
 
@@ -157,9 +165,19 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     node = RecorderNode(args.out, metadata, poll_period_s=args.poll_period, exclude=args.exclude)
+    # EventsExecutor driven by spin_once: the fastest way this rclpy takes messages (bench/).
+    executor = EventsExecutor()
+    executor.add_node(node)
     try:
         while not stop:
-            rclpy.spin_once(node, timeout_sec=0.05)
+            executor.spin_once(timeout_sec=0.05)
+        # Drain: what was published before the stop request is still in flight; take it all.
+        before, quiet_since = -1, time.monotonic()
+        while time.monotonic() - quiet_since < args.drain:
+            executor.spin_once(timeout_sec=0.02)
+            total = sum(node.counts().values())
+            if total != before:
+                before, quiet_since = total, time.monotonic()
     finally:
         counts = node.close()
         node.destroy_node()
