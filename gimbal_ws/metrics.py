@@ -108,7 +108,8 @@ _COLUMNS = {"elevation": (0, 1, 1), "azimuth": (1, 2, 0)}
 
 
 def _torque_constant(meta: dict[str, Any], channel: str) -> tuple[float, str]:
-    for key in (f"motor.{channel}.torque_constant", "torque_constant", "kt"):
+    short = {"azimuth": "az", "elevation": "el"}[channel]
+    for key in (f"motor.{channel}.torque_constant", f"torque_constant_{short}", "torque_constant", "kt"):
         for src in (
             meta,
             meta.get("params", {}).get("plant", {}) if isinstance(meta.get("params"), dict) else {},
@@ -133,7 +134,7 @@ def compute_metrics(
     band = band if band is not None else float(settings.get("settling_band", 0.02))
     window = window if window is not None else float(settings.get("steady_state_window", 0.1))
     mode = meta.get("mode")
-    kind = "angle" if mode == "tracking" else "rate"
+    kind = "angle" if mode == "tracking" or meta.get("kind") == "angle" else "rate"
     if (
         mode is None
         and np.isfinite(traces.cmd_los_angle).any()
