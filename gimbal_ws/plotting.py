@@ -42,7 +42,7 @@ def plot_runs(runs: list[tuple[str, RunTraces]], out: Path) -> Path:
     for i, (label, tr) in enumerate(runs):
         c = colors[i % len(colors)]
         t = tr.t
-        for col, (channel, (los, rate, joint)) in enumerate(CHANNELS.items()):
+        for col, (los, rate, joint) in enumerate(CHANNELS.values()):
             ax = {r: axes[j][col] for j, r in enumerate(rows)}
             cmd = tr.cmd_los_rate[:, los] * DEG
             meas = tr.los_rate[:, rate] * DEG

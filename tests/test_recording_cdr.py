@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
+from geometry_msgs.msg import Vector3Stamped
 from mcap_ros2._dynamic import serialize_dynamic
 from rclpy.serialization import deserialize_message
-from geometry_msgs.msg import Vector3Stamped
 from sensor_msgs.msg import JointState
 
 from gimbal_ws.recording import cdr, msgdefs

@@ -61,7 +61,8 @@ def _text(rep: dict[str, Any]) -> str:
     lines = [
         f"file        {rep['file']}",
         f"duration    {rep['duration_s']:.6g} s  ({rep['start_s']:.6g} .. {rep['end_s']:.6g} s)",
-        f"messages    {rep['message_count']} in {rep['chunk_count']} chunks ({', '.join(rep['compression'])})",
+        f"messages    {rep['message_count']} in {rep['chunk_count']} chunks "
+        f"({', '.join(rep['compression'])})",
         "",
     ]
     w = max([len(t["topic"]) for t in rep["topics"]] + [5])

@@ -47,9 +47,9 @@ def _fields(type_name: str) -> list[tuple[str, str]]:
         if "=" in line.split(None, 1)[1].split()[0] or "=" in name:
             continue  # constant
         base = _ARRAY.match(ftype).group("base")  # type: ignore[union-attr]
-        if base.split("<=")[0] not in _PRIM_SIZE and base.split("<=")[0] not in ("string", "wstring"):
-            if "/" not in base:
-                ftype = f"{pkg}/{ftype}" if base != "Header" else f"std_msgs/{ftype}"
+        plain = base.split("<=")[0]
+        if plain not in _PRIM_SIZE and plain not in ("string", "wstring") and "/" not in base:
+            ftype = f"{pkg}/{ftype}" if base != "Header" else f"std_msgs/{ftype}"
         out.append((ftype, name))
     return out
 
