@@ -136,7 +136,15 @@ def run_metadata(records: dict[str, dict[str, str]]) -> dict[str, Any]:
 
 
 def _dt_ns(metadata: dict[str, dict[str, str]], stamps: np.ndarray, path: Path) -> int:
-    dt = metadata.get("run", {}).get("dt")
+    run = metadata.get("run", {})
+    dt = run.get("dt")
+    if dt is None and "control_rate_hz" in run:
+        try:
+            dt = repr(1.0 / float(run["control_rate_hz"]))
+        except (ValueError, ZeroDivisionError):
+            raise UserError(
+                f"{path}: metadata run.control_rate_hz = {run['control_rate_hz']!r} is not a rate"
+            ) from None
     if dt is not None:
         try:
             return int(round(float(dt) * 1e9))
