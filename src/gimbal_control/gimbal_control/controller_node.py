@@ -68,8 +68,8 @@ class ControllerNode(GimbalNode):
         self.join = StepJoin(frozenset(need))
         self.k = 0
 
-        self.pub = self.create_publisher(messages.JointState, topics.MOTOR_VOLTAGE, qos.LOOP)
-        self.pub_diag = self.create_publisher(messages.DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
+        self.pub = self.counted_publisher(messages.JointState, topics.MOTOR_VOLTAGE, qos.LOOP)
+        self.pub_diag = self.counted_publisher(messages.DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
         sub = self.create_subscription
         sub(messages.Imu, topics.GYRO, self._on_gyro, qos.LOOP)
         sub(messages.JointState, topics.JOINT_STATES, self._on_joints, qos.LOOP)

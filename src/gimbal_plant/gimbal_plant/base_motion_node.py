@@ -87,15 +87,15 @@ class BaseMotionNode(GimbalNode):
         self.has_rates = c.rate_el is not None or c.rate_az is not None
         self.has_angles = c.has_angles
 
-        self.pub_twist = self.create_publisher(messages.TwistStamped, topics.BASE_TWIST, qos.LOOP)
-        self.pub_accel = self.create_publisher(messages.AccelStamped, topics.BASE_ACCEL, qos.LOOP)
+        self.pub_twist = self.counted_publisher(messages.TwistStamped, topics.BASE_TWIST, qos.LOOP)
+        self.pub_accel = self.counted_publisher(messages.AccelStamped, topics.BASE_ACCEL, qos.LOOP)
         self.pub_rate = (
-            self.create_publisher(messages.Vector3Stamped, topics.CMD_LOS_RATE, qos.LOOP)
+            self.counted_publisher(messages.Vector3Stamped, topics.CMD_LOS_RATE, qos.LOOP)
             if self.has_rates
             else None
         )
         self.pub_angle = (
-            self.create_publisher(messages.Vector3Stamped, topics.CMD_LOS_ANGLE, qos.LOOP)
+            self.counted_publisher(messages.Vector3Stamped, topics.CMD_LOS_ANGLE, qos.LOOP)
             if self.has_angles
             else None
         )

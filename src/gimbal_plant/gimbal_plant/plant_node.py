@@ -85,12 +85,12 @@ class PlantNode(GimbalNode):
         self.plant = GimbalPlant(self.cfg.value)
         self.guard = InputGuard(self)
 
-        self.pub_clock = self.create_publisher(messages.Clock, topics.CLOCK, qos.CLOCK)
-        self.pub_joints = self.create_publisher(messages.JointState, topics.JOINT_STATES, qos.LOOP)
-        self.pub_rate = self.create_publisher(messages.Vector3Stamped, topics.LOS_RATE, qos.LOOP)
-        self.pub_angle = self.create_publisher(messages.Vector3Stamped, topics.LOS_ANGLE, qos.LOOP)
-        self.pub_dist = self.create_publisher(messages.JointState, topics.DISTURBANCE, qos.LOOP)
-        self.pub_diag = self.create_publisher(messages.DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
+        self.pub_clock = self.counted_publisher(messages.Clock, topics.CLOCK, qos.CLOCK)
+        self.pub_joints = self.counted_publisher(messages.JointState, topics.JOINT_STATES, qos.LOOP)
+        self.pub_rate = self.counted_publisher(messages.Vector3Stamped, topics.LOS_RATE, qos.LOOP)
+        self.pub_angle = self.counted_publisher(messages.Vector3Stamped, topics.LOS_ANGLE, qos.LOOP)
+        self.pub_dist = self.counted_publisher(messages.JointState, topics.DISTURBANCE, qos.LOOP)
+        self.pub_diag = self.counted_publisher(messages.DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
         self.create_subscription(messages.TwistStamped, topics.BASE_TWIST, self._on_twist, qos.LOOP)
         self.create_subscription(messages.AccelStamped, topics.BASE_ACCEL, self._on_accel, qos.LOOP)
         self.create_subscription(messages.JointState, topics.MOTOR_VOLTAGE, self._on_voltage, qos.LOOP)
@@ -235,6 +235,7 @@ class PlantNode(GimbalNode):
             if not lacking:
                 self.started = True
                 self.last_progress = now
+                self.start_wall = now  # GIMBAL_DONE reports the stepping time, start-up excluded
                 self._begin_step(0)
             elif now - self.start_wall > self.startup_timeout:
                 self._fail(f"graph incomplete after {self.startup_timeout:.1f} s: " + "; ".join(lacking))

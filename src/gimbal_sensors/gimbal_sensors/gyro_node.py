@@ -55,7 +55,7 @@ class GyroNode(GimbalNode):
         self.guard = InputGuard(self)
         self.true_rate = (0.0, 0.0, 0.0)
         self.started = False
-        self.pub = self.create_publisher(messages.Imu, topics.GYRO, qos.LOOP)
+        self.pub = self.counted_publisher(messages.Imu, topics.GYRO, qos.LOOP)
         self.create_subscription(messages.Vector3Stamped, topics.LOS_RATE, self._on_rate, qos.LOOP)
         if self.mode == "realtime":
             self.create_timer(self.dt, self._on_timer)

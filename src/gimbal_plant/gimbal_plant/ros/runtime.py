@@ -10,8 +10,10 @@ Executor: ``rclpy.experimental.EventsExecutor`` driven by ``spin_once`` (measure
 
 from __future__ import annotations
 
+import json
 import signal
 import sys
+from collections import Counter
 from collections.abc import Callable, Sequence
 
 import rclpy
@@ -29,6 +31,25 @@ class GimbalNode(Node):
         super().__init__(name, **kwargs)
         self.stop_requested = False
         self.exit_code = 0
+        self.sent: Counter[str] = Counter()
+
+    def counted_publisher(self, msg_type, topic: str, qos_profile):
+        """A publisher whose messages are counted per topic (the runner checks them against the
+        recorder's counts: in lockstep nothing may be lost)."""
+        pub = self.create_publisher(msg_type, topic, qos_profile)
+        raw_publish = pub.publish
+        sent = self.sent
+
+        def publish(msg) -> None:
+            raw_publish(msg)
+            sent[topic] += 1
+
+        pub.publish = publish
+        return pub
+
+    def report_counts(self) -> None:
+        """Print the per-topic publish counts as one machine-readable line."""
+        print("GIMBAL_SENT " + json.dumps({"node": self.get_name(), "sent": dict(self.sent)}), flush=True)
 
     def request_stop(self, exit_code: int = 0) -> None:
         self.stop_requested = True
@@ -71,6 +92,7 @@ def spin_nodes(nodes: Sequence[GimbalNode], executor: Executor, stop: StopFlag, 
         for node in nodes:
             try:
                 node.finish()
+                node.report_counts()
             except Exception as exc:  # finalize the others regardless
                 print(f"{node.get_name()}: error while finishing: {exc}", file=sys.stderr)
                 node.exit_code = max(node.exit_code, 1)

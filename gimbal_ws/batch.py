@@ -1,0 +1,126 @@
+"""Many runs at once: each through the node graph (its own private domain) or the in-process engine,
+``jobs`` in parallel, with one progress bar; every run's metrics are computed from its recording."""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+import traceback
+from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from gimbal_ws.errors import RunFailed, UserError
+from gimbal_ws.runconfig import RunConfig
+
+
+@dataclass
+class RunOutcome:
+    config: RunConfig
+    bag: Path
+    wall_s: float = float("nan")
+    error: str | None = None
+    metrics: list[dict[str, Any]] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return self.error is None
+
+    @property
+    def real_time_factor(self) -> float:
+        return self.config.duration / self.wall_s if self.wall_s > 0 else float("nan")
+
+
+def default_jobs() -> int:
+    return max(1, os.cpu_count() or 1)
+
+
+def _engine_job(config: RunConfig, bag: Path) -> float:
+    from gimbal_ws.engine import run_engine
+
+    t0 = time.perf_counter()
+    run_engine(config, record=bag)
+    return time.perf_counter() - t0
+
+
+class _Progress:
+    def __init__(self, total: int, enabled: bool) -> None:
+        self.lock = threading.Lock()
+        self.bar = None
+        self.done: dict[str, int] = {}
+        if enabled:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, unit="step", unit_scale=True, dynamic_ncols=True, leave=True)
+
+    def update(self, key: str, k: int) -> None:
+        with self.lock:
+            delta = k - self.done.get(key, 0)
+            if delta > 0:
+                self.done[key] = k
+                if self.bar is not None:
+                    self.bar.update(delta)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def execute(
+    configs: list[RunConfig],
+    out_dir: Path,
+    *,
+    engine: str = "graph",
+    jobs: int | None = None,
+    composed: bool = False,
+    localhost_only: bool = True,
+    timeout: float = 5.0,
+    executor: str = "events",
+    show_progress: bool = True,
+) -> list[RunOutcome]:
+    """Run every config; never raises for a failed run (its outcome carries the error)."""
+    from gimbal_ws.graph import run_graph
+    from gimbal_ws.loader import load_traces
+    from gimbal_ws.metrics import compute_metrics
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for config in configs:
+        if (out_dir / config.run_name).exists():
+            raise UserError(f"{out_dir / config.run_name} exists: choose another --out or remove it")
+    jobs = jobs or default_jobs()
+    outcomes = [RunOutcome(c, out_dir / c.run_name) for c in configs]
+    progress = _Progress(sum(c.n_steps for c in configs), show_progress)
+    pool_cls = ThreadPoolExecutor if engine == "graph" else ProcessPoolExecutor
+    futures: list[tuple[RunOutcome, Future]] = []
+    with pool_cls(max_workers=jobs) as pool:
+        for outcome in outcomes:
+            c = outcome.config
+            if engine == "graph":
+                fut = pool.submit(
+                    run_graph, c, out_dir, composed=composed, localhost_only=localhost_only,
+                    timeout=timeout, executor=executor,
+                    progress=lambda k, _n, key=c.run_name: progress.update(key, k),
+                )  # fmt: skip
+            else:
+                fut = pool.submit(_engine_job, c, outcome.bag)
+            futures.append((outcome, fut))
+        for outcome, fut in futures:
+            try:
+                result = fut.result()
+                outcome.wall_s = result.wall_s if engine == "graph" else float(result)
+            except (RunFailed, UserError) as exc:
+                outcome.error = str(exc)
+            except Exception as exc:  # a bug, not a user mistake: keep the trace in the outcome
+                outcome.error = f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}"
+            progress.update(outcome.config.run_name, outcome.config.n_steps)
+    progress.close()
+    for outcome in outcomes:
+        if outcome.ok:
+            try:
+                outcome.metrics = compute_metrics(load_traces(outcome.bag))
+            except Exception as exc:
+                outcome.error = f"recorded, but its metrics failed: {type(exc).__name__}: {exc}"
+    return outcomes

@@ -1,0 +1,87 @@
+"""gimbal-ws run: one scenario, one or both loops, through the node graph (default) or the engine."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from pathlib import Path
+
+from gimbal_ws.batch import RunOutcome, default_jobs, execute
+from gimbal_ws.errors import RunFailed, UserError
+
+HELP = "run a scenario through the ROS 2 node graph (or the in-process engine) and record it to MCAP"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", type=Path, help="scenario YAML file (docs/scenarios.md)")
+    p.add_argument("--loop", choices=("cascade", "traditional", "both"), help="override the scenario's loop")
+    p.add_argument("--out", type=Path, help="output directory (default runs/<scenario>-<time>)")
+    p.add_argument("--engine", choices=("graph", "core"), default="graph", help="node graph or in-process")
+    p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep", help="graph time mode")
+    p.add_argument("--jobs", type=int, default=default_jobs(), help="runs in parallel (default: cores)")
+    p.add_argument("--composed", action="store_true", help="all nodes in one process, one executor")
+    p.add_argument("--split-controllers", action="store_true", help="one controller node per channel")
+    p.add_argument("--timeout", type=float, default=5.0, help="s a node may stay silent before failing")
+    p.add_argument("--executor", choices=("events", "single_threaded"), default="events")
+    p.add_argument(
+        "--open-network", action="store_true", help="discovery beyond localhost (hardware in the loop)"
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def load_configs(path: Path, loop: str | None, split: bool) -> list:
+    from gimbal_ws.runconfig import from_scenario
+    from gimbal_ws.scenario.loader import load_scenario
+
+    scenario = load_scenario(path)
+    if loop is None:
+        loops = scenario.loops
+    else:
+        loops = ["traditional", "cascade"] if loop == "both" else [loop]
+    return [from_scenario(scenario, lp, split_controllers=split) for lp in loops]
+
+
+def _fmt(v: float, digits: int = 3) -> str:
+    return "—" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.{digits}f}"
+
+
+def summary_table(outcomes: list[RunOutcome]) -> str:
+    head = f"{'run':34} {'channel':9} {'OS %':>7} {'rise s':>7} {'settle s':>8} {'ss err':>8} {'rms':>8} {'RTF':>6}"
+    rows = [head, "-" * len(head)]
+    for o in outcomes:
+        if not o.ok:
+            rows.append(f"{o.config.run_name:34} FAILED: {o.error.splitlines()[0]}")
+            continue
+        for m in o.metrics:
+            rows.append(
+                f"{o.config.run_name:34} {m['channel']:9} {_fmt(m['overshoot_pct'], 1):>7} "
+                f"{_fmt(m['rise_time_s']):>7} {_fmt(m['settling_time_s']):>8} "
+                f"{_fmt(m['steady_state_error']):>8} {_fmt(m['rms_error']):>8} {_fmt(o.real_time_factor, 1):>6}"
+            )
+    return "\n".join(rows)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.jobs < 1:
+        raise UserError("--jobs must be at least 1")
+    if args.mode == "realtime" and args.engine == "core":
+        raise UserError("--mode realtime needs --engine graph (the engine has no wall clock)")
+    if args.mode == "realtime":
+        raise UserError(
+            "--mode realtime is for nodes started by hand (README: 'Running the nodes by hand'); "
+            "the runner's recorded, comparable runs are lockstep"
+        )
+    configs = load_configs(args.scenario, args.loop, args.split_controllers)
+    out = args.out or Path("runs") / f"{configs[0].scenario}-{time.strftime('%Y%m%d-%H%M%S')}"
+    outcomes = execute(
+        configs, out, engine=args.engine, jobs=args.jobs, composed=args.composed,
+        localhost_only=not args.open_network, timeout=args.timeout, executor=args.executor,
+        show_progress=not args.no_progress,
+    )  # fmt: skip
+    print(summary_table(outcomes))
+    print(f"recordings: {out}")
+    failed = [o for o in outcomes if not o.ok]
+    if failed:
+        raise RunFailed(f"{len(failed)} of {len(outcomes)} run(s) failed")
+    return 0

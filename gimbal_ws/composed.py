@@ -1,0 +1,86 @@
+"""Every node of the graph and the recorder in one process, on one executor (``--composed``).
+
+Started by the runner as ``python -m gimbal_ws.composed --params-dir DIR --out BAG``; each node
+reads its own parameter file from DIR, exactly as the separate processes do. On SIGINT/SIGTERM the
+executor keeps spinning until no message has arrived for ``DRAIN_S`` (what is in flight is recorded),
+then the bag is finalized and the process exits 0.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import rclpy
+from gimbal_control.controller_node import ControllerNode
+from gimbal_plant.base_motion_node import BaseMotionNode
+from gimbal_plant.plant_node import PlantNode
+from gimbal_plant.ros.runtime import NodeConfigError, StopFlag, make_executor
+from gimbal_sensors.gyro_node import GyroNode
+from rclpy.signals import SignalHandlerOptions
+
+from gimbal_ws.recording.recorder_node import RecorderNode
+
+NODE_CLASSES = {
+    "plant": PlantNode,
+    "base_motion": BaseMotionNode,
+    "gyro": GyroNode,
+    "controller": ControllerNode,
+}
+DRAIN_S = 0.3
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description="Run the gimbal graph and its recorder in one process.")
+    parser.add_argument("--params-dir", type=Path, required=True)
+    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--metadata-json", type=Path)
+    parser.add_argument("--executor", default="events")
+    args = parser.parse_args(argv)
+    metadata = json.loads(args.metadata_json.read_text()) if args.metadata_json else {}
+    stop = StopFlag()
+    stop.install()
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    executor = make_executor(args.executor)
+    nodes = []
+    code = 0
+    try:
+        recorder = RecorderNode(args.out, metadata)
+        executor.add_node(recorder)
+        for param_file in sorted(args.params_dir.glob("*.yaml")):
+            name = param_file.stem
+            cls = NODE_CLASSES["controller" if name.startswith("controller") else name]
+            cli = ["--ros-args", "--params-file", str(param_file)]
+            node = cls(name, cli_args=cli)
+            nodes.append(node)
+            executor.add_node(node)
+        while not stop.signalled and not any(n.stop_requested for n in nodes):
+            executor.spin_once(timeout_sec=0.1)
+        code = max((n.exit_code for n in nodes), default=0)
+        before = -1
+        last_change = time.monotonic()
+        while time.monotonic() - last_change < DRAIN_S:
+            executor.spin_once(timeout_sec=0.05)
+            total = sum(recorder.counts().values())
+            if total != before:
+                before, last_change = total, time.monotonic()
+        counts = recorder.close()
+        for node in nodes:
+            node.finish()
+            node.report_counts()
+        print(json.dumps({"counts": counts}), flush=True)
+    except NodeConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        code = 2
+    finally:
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

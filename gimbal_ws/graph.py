@@ -1,0 +1,321 @@
+"""The graph runner: one run of the node graph, each node its own process, no ros2 launch.
+
+1. claims a private ROS domain (``gimbal_ws.isolation``; LOCALHOST discovery unless opened);
+2. writes each node's parameters to a ROS 2 parameter file, starts the recorder, then the nodes;
+3. the plant waits until every topic has its subscribers (recorder included) and runs lockstep;
+4. on the plant's ``GIMBAL_DONE`` it stops the recorder (SIGINT: it drains and finalizes the bag),
+   then every node (SIGINT, each must exit 0), and checks the recorder's per-topic counts against the
+   publishers' own counts: a lost message fails the run.
+
+A node that exits early, a plant that reports a stall (naming the silent node), or no progress for
+``timeout`` seconds ends the run with ``RunFailed``; the recording so far is finalized and readable.
+``composed=True`` runs every node and the recorder in one process on one executor.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import queue
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from gimbal_ws.errors import RunFailed
+from gimbal_ws.isolation import claim_domain, isolated_env
+from gimbal_ws.runconfig import RunConfig
+
+EXECUTABLES = {
+    "plant": "plant_node",
+    "base_motion": "base_motion_node",
+    "gyro": "gyro_node",
+    "controller": "controller_node",
+}
+STOP_GRACE_S = 10.0
+
+
+@dataclass
+class GraphResult:
+    bag: Path
+    wall_s: float
+    n_steps: int
+    recorded: dict[str, int]
+    sent: dict[str, int]
+    exit_codes: dict[str, int]
+    domain_id: int
+    log_dir: Path
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    sim_s: float = 0.0
+
+    @property
+    def real_time_factor(self) -> float:
+        """Simulated seconds per wall second of the stepping (start-up and shutdown excluded)."""
+        return self.sim_s / self.wall_s if self.wall_s > 0 else float("nan")
+
+
+def _executable(name: str) -> str:
+    """The node executable next to this Python (the venv's console scripts), else on PATH."""
+    candidate = Path(sys.executable).parent / name
+    return str(candidate) if candidate.exists() else name
+
+
+def await_subscribers(config: RunConfig, n_controllers: int, recorded: bool) -> list[str]:
+    """Subscriptions the plant must see before step 0, so no first message is lost."""
+    r = 1 if recorded else 0
+    tracking = config.kind == "angle"
+    need = {
+        "/clock": 1 + r,
+        "/base/twist": 1 + r,
+        "/base/accel": 1 + r,
+        "/gimbal/los_rate": 1 + n_controllers + r,
+        "/gimbal/joint_states": n_controllers + r,
+        "/gimbal/gyro": n_controllers + r,
+        "/gimbal/motor/voltage": 1 + r,
+        "/gimbal/disturbance": r,
+        "/gimbal/los_angle": (n_controllers if tracking else 0) + r,
+        "/diagnostics": r,
+    }
+    commands = config.motion["commands"]
+    if any(commands.get(k) for k in ("rate_el", "rate_az")):
+        need["/gimbal/cmd/los_rate"] = (0 if tracking else n_controllers) + r
+    if any(commands.get(k) for k in ("angle_el", "angle_az")):
+        need["/gimbal/cmd/los_angle"] = (n_controllers if tracking else 0) + r
+    return [f"{topic}={count}" for topic, count in need.items() if count > 0]
+
+
+def node_parameter_sets(config: RunConfig, mode: str, timeout: float, recorded: bool) -> dict[str, dict]:
+    params = config.node_parameters(mode)
+    n_ctl = sum(1 for name in params if name.startswith("controller"))
+    params["plant"]["await_subscribers"] = await_subscribers(config, n_ctl, recorded)
+    params["plant"]["input_timeout"] = float(timeout)
+    return params
+
+
+def _write_params(path: Path, node: str, params: dict[str, Any]) -> None:
+    path.write_text(yaml.safe_dump({f"/{node}": {"ros__parameters": params}}, sort_keys=True))
+
+
+class _Proc:
+    def __init__(
+        self, name: str, argv: list[str], env: dict[str, str], log: Path, lines: queue.Queue
+    ) -> None:
+        self.name = name
+        self.log_path = log
+        self.log = open(log, "w")  # noqa: SIM115 (closed in close())
+        self.popen = subprocess.Popen(
+            argv,
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=self.log,
+            stdin=subprocess.DEVNULL,
+            text=True,
+            start_new_session=True,
+        )
+        self.sent: dict[str, int] = {}
+        self.result: dict[str, Any] = {}
+        self.thread = threading.Thread(target=self._pump, args=(lines,), daemon=True)
+        self.thread.start()
+
+    def _pump(self, lines: queue.Queue) -> None:
+        assert self.popen.stdout is not None
+        for line in self.popen.stdout:
+            self.log.write(line)
+            if line.startswith("GIMBAL_SENT "):
+                info = json.loads(line[len("GIMBAL_SENT ") :])
+                for topic, n in info["sent"].items():
+                    self.sent[topic] = self.sent.get(topic, 0) + n
+            elif line.startswith('{"counts"'):
+                self.result = json.loads(line)
+            lines.put((self.name, line.rstrip("\n")))
+
+    def signal(self, signum: int) -> None:
+        if self.popen.poll() is None:
+            try:
+                os.killpg(self.popen.pid, signum)
+            except ProcessLookupError:
+                pass
+
+    def wait(self, timeout: float) -> int | None:
+        try:
+            code = self.popen.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            return None
+        self.thread.join(timeout=2.0)
+        return code
+
+    def kill(self) -> None:
+        self.signal(signal.SIGKILL)
+        self.wait(5.0)
+
+    def tail(self, n: int = 5) -> str:
+        self.log.flush()
+        try:
+            text = self.log_path.read_text().strip().splitlines()
+        except OSError:
+            return ""
+        return " | ".join(text[-n:])
+
+    def close(self) -> None:
+        self.log.close()
+
+
+def run_graph(
+    config: RunConfig,
+    out_dir: Path,
+    *,
+    mode: str = "lockstep",
+    composed: bool = False,
+    localhost_only: bool = True,
+    timeout: float = 5.0,
+    executor: str = "events",
+    progress: Callable[[int, int], None] | None = None,
+    kill_after_steps: tuple[str, int] | None = None,
+) -> GraphResult:
+    """Run ``config`` through the node graph; the bag goes to ``out_dir / config.run_name``."""
+    if mode != "lockstep":
+        raise ValueError("the runner drives lockstep runs; realtime nodes are started by hand (README)")
+    out_dir = Path(out_dir)
+    bag = out_dir / config.run_name
+    log_dir = out_dir / "logs" / config.run_name
+    param_dir = log_dir / "params"
+    param_dir.mkdir(parents=True, exist_ok=True)
+    params = node_parameter_sets(config, mode, timeout, recorded=True)
+    for p in params.values():
+        p["executor"] = executor
+    for name, p in params.items():
+        _write_params(param_dir / f"{name}.yaml", name, p)
+    meta_file = log_dir / "metadata.json"
+    meta_file.write_text(json.dumps(config.metadata()))
+
+    claim = claim_domain()
+    env = isolated_env(claim.domain_id, localhost_only=localhost_only)
+    lines: queue.Queue = queue.Queue()
+    procs: dict[str, _Proc] = {}
+    t_start = time.monotonic()
+    try:
+        rec_argv = [sys.executable, "-m", "gimbal_ws.recording.recorder_node", "--out", str(bag)]
+        rec_argv += ["--metadata-json", str(meta_file)]
+        if composed:
+            argv = [
+                sys.executable,
+                "-m",
+                "gimbal_ws.composed",
+                "--params-dir",
+                str(param_dir),
+                "--out",
+                str(bag),
+            ]
+            argv += ["--metadata-json", str(meta_file), "--executor", executor]
+            procs["composed"] = _Proc("composed", argv, env, log_dir / "composed.log", lines)
+        else:
+            procs["recorder"] = _Proc("recorder", rec_argv, env, log_dir / "recorder.log", lines)
+            for name in params:
+                exe = _executable(EXECUTABLES[name.split("_")[0] if name.startswith("controller") else name])
+                argv = [
+                    exe,
+                    "--ros-args",
+                    "-r",
+                    f"__node:={name}",
+                    "--params-file",
+                    str(param_dir / f"{name}.yaml"),
+                ]
+                procs[name] = _Proc(name, argv, env, log_dir / f"{name}.log", lines)
+        plant = "composed" if composed else "plant"
+        done, failure = _supervise(procs, plant, lines, config.n_steps, timeout, progress, kill_after_steps)
+        wall = time.monotonic() - t_start
+        return _shutdown(procs, plant, bag, config, done, failure, wall, claim.domain_id, log_dir)
+    finally:
+        for proc in procs.values():
+            if proc.popen.poll() is None:
+                proc.kill()
+            proc.close()
+        claim.release()
+
+
+def _supervise(procs, plant, lines, n_steps, timeout, progress, kill_after_steps):
+    """Follow the run until the plant is done; return (wall seconds of the run, failure text)."""
+    startup_deadline = time.monotonic() + 60.0
+    last_progress = time.monotonic()
+    started = False
+    while True:
+        try:
+            name, line = lines.get(timeout=0.2)
+        except queue.Empty:
+            name, line = None, ""
+        now = time.monotonic()
+        if name == plant and line.startswith("GIMBAL_PROGRESS"):
+            k = int(line.split()[1])
+            started, last_progress = True, now
+            if progress is not None:
+                progress(k, n_steps)
+            if kill_after_steps is not None and k >= kill_after_steps[1] and kill_after_steps[0] in procs:
+                procs[kill_after_steps[0]].signal(signal.SIGKILL)
+                kill_after_steps = None
+        elif name == plant and line.startswith("GIMBAL_DONE"):
+            if progress is not None:
+                progress(n_steps, n_steps)
+            return float(line.split()[2]), None
+        elif name == plant and line.startswith("GIMBAL_FAILED"):
+            return None, line[len("GIMBAL_FAILED ") :]
+        for pname, proc in procs.items():
+            code = proc.popen.poll()
+            if code is not None:
+                culprit = f"{pname} ({Path(proc.popen.args[0]).name})"
+                return None, f"node {culprit} exited with code {code} during the run: {proc.tail(3)}"
+        if not started and now > startup_deadline:
+            return None, "the graph did not start within 60 s"
+        if started and now - last_progress > timeout + 5.0:
+            return None, f"no progress for {timeout + 5.0:.0f} s (plant silent)"
+
+
+def _stop(proc: _Proc, signum: int = signal.SIGINT) -> int:
+    proc.signal(signum)
+    code = proc.wait(STOP_GRACE_S)
+    if code is None:
+        proc.kill()
+        return -9
+    return code
+
+
+def _shutdown(procs, plant, bag, config, done, failure, wall, domain_id, log_dir) -> GraphResult:
+    exit_codes: dict[str, int] = {}
+    # The recorder first: it drains what is in flight and finalizes the bag.
+    rec_name = "recorder" if "recorder" in procs else plant
+    exit_codes[rec_name] = _stop(procs[rec_name])
+    for name, proc in procs.items():
+        if name not in exit_codes:
+            exit_codes[name] = proc.popen.poll() if proc.popen.poll() is not None else _stop(proc)
+    recorded = procs[rec_name].result.get("counts", {})
+    sent: dict[str, int] = {}
+    for proc in procs.values():
+        for topic, n in proc.sent.items():
+            sent[topic] = sent.get(topic, 0) + n
+    if failure is not None:
+        raise RunFailed(f"{config.run_name}: {failure} (logs: {log_dir}; recording so far: {bag})")
+    bad = {n: c for n, c in exit_codes.items() if c != 0}
+    if bad:
+        raise RunFailed(f"{config.run_name}: nodes did not exit cleanly: {bad} (logs: {log_dir})")
+    lost = {t: (n, recorded.get(t, 0)) for t, n in sent.items() if recorded.get(t, 0) != n}
+    if lost:
+        detail = ", ".join(f"{t}: sent {s}, recorded {r}" for t, (s, r) in sorted(lost.items()))
+        raise RunFailed(f"{config.run_name}: recorder counts differ from the publishers': {detail}")
+    return GraphResult(
+        bag,
+        float(done),
+        config.n_steps,
+        recorded,
+        sent,
+        exit_codes,
+        domain_id,
+        log_dir,
+        sim_s=config.duration,
+    )
