@@ -105,7 +105,7 @@ InertiaFlat = tuple[float, float, float, float, float, float]
 def flat_inertia(J: ArrayLike) -> InertiaFlat:
     """(xx, yy, zz, xy, xz, yz) of a symmetric 3x3 tensor: for A (A_r, A_e, A_d, A_re, A_rd, A_de)."""
     J = np.asarray(J, dtype=float)
-    return (J[0, 0], J[1, 1], J[2, 2], J[0, 1], J[0, 2], J[1, 2])
+    return (float(J[0, 0]), float(J[1, 1]), float(J[2, 2]), float(J[0, 1]), float(J[0, 2]), float(J[1, 2]))
 
 
 def accelerations_fast(

@@ -1,0 +1,380 @@
+"""The gimbal plant: rigid body (dynamics.py) + DC motors (motor.py) + static unbalance (eq (15)),
+advanced one control step at a time with zero-order-hold voltages.
+
+State x = (eta, eps, eta_d, eps_d, i_az, i_el, los_e, los_d), los_e/los_d the integrated inertial
+LOS angles (d los_e/dt = w_Ae, d los_d/dt = w_Ad: the angle receiver's truth).
+
+Integrator: exponential RK4 of Cox and Matthews (ETDRK4). With z = (eta, eps, eta_d, eps_d, i_az, i_el)
+  dz/dt = L(eps_g) z + (0, 0, n(x, t), u/L_a)
+where L(eps_g) holds the motors exactly (L_a di/dt = u - R i - K_e q_dot) and the joint accelerations
+M(eps_g)^-1 (K_t i - b q_dot) with the 2x2 mass matrix M of dynamics.mass_matrix frozen at the grid
+point eps_g nearest to the step's initial elevation (grid of 2 pi / 1024; its matrix exponentials
+and phi-functions are computed once per grid point and cached). The remainder
+n = q_dd(exact rigid body) - M(eps_g)^-1 (K_t i - b q_dot) carries base motion, gyroscopic coupling,
+unbalance, Coulomb friction and the tiny mass-matrix change within the step, so the stiff electrical
+pole (-1486 rad/s) is integrated exactly. The LOS angles use classical RK4 (the same scheme with L = 0).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from gimbal_plant.base import BaseSample
+from gimbal_plant.dynamics import accelerations_fast, flat_inertia, mass_matrix
+from gimbal_plant.motor import applied_voltage, friction_torque
+from gimbal_plant.params import PlantParams
+from gimbal_plant.unbalance import plane_components
+
+
+class PlantState(NamedTuple):
+    eta: float
+    eps: float
+    eta_d: float
+    eps_d: float
+    i_az: float
+    i_el: float
+    los_e: float
+    los_d: float
+
+
+@dataclass(frozen=True)
+class PlantOutputs:
+    """Plant outputs for one instant (rad, rad/s, A, N m). omega_A = (w_Ar, w_Ae, w_Ad) in frame A,
+    omega_B = (w_Bn, w_Be, w_Bk) in frame B. Disturbances: dynamic (cross coupling, B.5 / A.5) and
+    static unbalance (eq (15)), about k (azimuth) and e (elevation)."""
+
+    eta: float
+    eps: float
+    eta_d: float
+    eps_d: float
+    omega_A: tuple[float, float, float]
+    omega_B: tuple[float, float, float]
+    current_az: float
+    current_el: float
+    torque_motor_az: float
+    torque_motor_el: float
+    disturbance_dynamic_az: float
+    disturbance_dynamic_el: float
+    disturbance_static_az: float
+    disturbance_static_el: float
+    los_angle_e: float
+    los_angle_d: float
+
+
+def _mv6(m: tuple[float, ...], x: tuple[float, ...]) -> tuple[float, ...]:
+    """6x6 row-major matrix times vector, unrolled for speed."""
+    x0, x1, x2, x3, x4, x5 = x
+    return (
+        m[0] * x0 + m[1] * x1 + m[2] * x2 + m[3] * x3 + m[4] * x4 + m[5] * x5,
+        m[6] * x0 + m[7] * x1 + m[8] * x2 + m[9] * x3 + m[10] * x4 + m[11] * x5,
+        m[12] * x0 + m[13] * x1 + m[14] * x2 + m[15] * x3 + m[16] * x4 + m[17] * x5,
+        m[18] * x0 + m[19] * x1 + m[20] * x2 + m[21] * x3 + m[22] * x4 + m[23] * x5,
+        m[24] * x0 + m[25] * x1 + m[26] * x2 + m[27] * x3 + m[28] * x4 + m[29] * x5,
+        m[30] * x0 + m[31] * x1 + m[32] * x2 + m[33] * x3 + m[34] * x4 + m[35] * x5,
+    )
+
+
+def _mv_q(m: tuple[float, ...], n2: float, n3: float) -> tuple[float, ...]:
+    """6x6 matrix times (0, 0, n2, n3, 0, 0): the nonlinear part lives in the rate rows only."""
+    return (
+        m[2] * n2 + m[3] * n3,
+        m[8] * n2 + m[9] * n3,
+        m[14] * n2 + m[15] * n3,
+        m[20] * n2 + m[21] * n3,
+        m[26] * n2 + m[27] * n3,
+        m[32] * n2 + m[33] * n3,
+    )
+
+
+GRID = 1024  # elevation grid points per turn for the frozen mass matrix of the linear part
+
+
+def _inv2(m: np.ndarray) -> np.ndarray:
+    det = m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]
+    return np.array([[m[1, 1], -m[0, 1]], [-m[1, 0], m[0, 0]]]) / det
+
+
+def linear_matrix(params: PlantParams, eps_g: float) -> np.ndarray:
+    """6x6 linear part L(eps_g) for z = (eta, eps, eta_d, eps_d, i_az, i_el)."""
+    a, b = params.body_inertias()
+    minv = _inv2(mass_matrix(a, b, eps_g))
+    ma, me = params.motor_azimuth, params.motor_elevation
+    lin = np.zeros((6, 6))
+    lin[0, 2] = lin[1, 3] = 1.0
+    lin[2:4, 4:6] = minv @ np.diag([ma.torque_constant, me.torque_constant])
+    lin[2:4, 2:4] = -minv @ np.diag([ma.viscous_friction, me.viscous_friction])
+    lin[4, 2] = -ma.back_emf_constant / ma.inductance
+    lin[4, 4] = -ma.resistance / ma.inductance
+    lin[5, 3] = -me.back_emf_constant / me.inductance
+    lin[5, 5] = -me.resistance / me.inductance
+    return lin
+
+
+def _expm(a: np.ndarray) -> np.ndarray:
+    """Matrix exponential by scaling and squaring of a degree-18 Taylor polynomial (matmuls only:
+    scipy's expm calls threaded LAPACK, ~100x slower on a loaded 2-core machine for these sizes)."""
+    norm = float(np.abs(a).sum(axis=0).max())
+    s = max(0, math.ceil(math.log2(norm / 0.25))) if norm > 0.25 else 0
+    x = a / 2.0**s
+    term = np.eye(a.shape[0])
+    out = term.copy()
+    for k in range(1, 19):
+        term = term @ x / k
+        out += term
+    for _ in range(s):
+        out = out @ out
+    return out
+
+
+def _phi(lin: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """e^{hL}, h phi1(hL), h phi2(hL), h phi3(hL) from one augmented matrix exponential."""
+    n = lin.shape[0]
+    aug = np.zeros((4 * n, 4 * n))
+    aug[:n, :n] = lin * h
+    for k in range(3):
+        aug[k * n : (k + 1) * n, (k + 1) * n : (k + 2) * n] = np.eye(n)
+    ex = _expm(aug)
+    blocks = [ex[:n, k * n : (k + 1) * n] for k in range(4)]
+    return blocks[0], h * blocks[1], h * blocks[2], h * blocks[3]
+
+
+class EtdCoefficients(NamedTuple):
+    """Row-major 6x6 floats for one (h, eps_g): E(h/2), P = (h/2) phi1(hL/2), E(h), F1, F2, F3 and
+    Phi = h phi1(hL) (weight of a constant forcing)."""
+
+    e2: tuple[float, ...]
+    p2: tuple[float, ...]
+    e: tuple[float, ...]
+    f1: tuple[float, ...]
+    f2: tuple[float, ...]
+    f3: tuple[float, ...]
+    phi: tuple[float, ...]
+
+
+def etd_coefficients(lin: np.ndarray, h: float) -> EtdCoefficients:
+    e2, p2, _, _ = _phi(lin, h / 2.0)
+    e, p1, p2h, p3h = _phi(lin, h)
+    # Cox & Matthews (2002): z+ = E z + F1 N(z) + F2 (N(a) + N(b)) + F3 N(c) with
+    # F1 = h (phi1 - 3 phi2 + 4 phi3), F2 = 2 h (phi2 - 2 phi3), F3 = h (4 phi3 - phi2)
+    f1 = p1 - 3.0 * p2h + 4.0 * p3h
+    f2 = 2.0 * (p2h - 2.0 * p3h)
+    f3 = 4.0 * p3h - p2h
+    return EtdCoefficients(*(tuple(float(v) for v in m.ravel()) for m in (e2, p2, e, f1, f2, f3, p1)))
+
+
+class GimbalPlant:
+    """Two-axis gimbal plant core (no ROS). ``step`` advances one control step with ZOH voltages."""
+
+    def __init__(self, params: PlantParams | None = None) -> None:
+        self.params = params if params is not None else PlantParams()
+        p = self.params
+        a, b = p.body_inertias()
+        self.inertia_A = a
+        self.inertia_B = b
+        self._a = flat_inertia(a)
+        self._b = flat_inertia(b)
+        self._cache: dict[tuple[float, int], tuple[EtdCoefficients, tuple[float, ...], float, float]] = {}
+        self.last_applied_voltage = (0.0, 0.0)
+        self.reset()
+
+    # --- state ----------------------------------------------------------------------------
+    def reset(
+        self,
+        eta: float | None = None,
+        eps: float | None = None,
+        eta_d: float | None = None,
+        eps_d: float | None = None,
+        i_az: float = 0.0,
+        i_el: float = 0.0,
+        los_e: float = 0.0,
+        los_d: float = 0.0,
+    ) -> None:
+        """Set the state; joint values default to params.initial, currents and LOS angles to 0."""
+        ini = self.params.initial
+        self.state = PlantState(
+            float(ini.azimuth if eta is None else eta),
+            float(ini.elevation if eps is None else eps),
+            float(ini.azimuth_rate if eta_d is None else eta_d),
+            float(ini.elevation_rate if eps_d is None else eps_d),
+            float(i_az),
+            float(i_el),
+            float(los_e),
+            float(los_d),
+        )
+        self.last_applied_voltage = (0.0, 0.0)
+
+    # --- right-hand side ------------------------------------------------------------------
+    def _torques(
+        self, eta: float, eps: float, eta_d: float, eps_d: float, i_az: float, i_el: float, acc: tuple
+    ) -> tuple[float, float, float, float, float, float]:
+        """Motor, friction and static-unbalance torques: (t_az, t_el, tm_az, tm_el, ts_az, ts_el)."""
+        p = self.params
+        ma, me = p.motor_azimuth, p.motor_elevation
+        a_v, theta_m, a_h, psi_m = acc
+        tm_az = ma.torque_constant * i_az
+        tm_el = me.torque_constant * i_el
+        # eq (15)
+        ts_el = p.inner.mass * a_v * p.inner.cg_offset * math.cos(theta_m + eps + p.inner.cg_angle)
+        ts_az = p.outer.mass * a_h * p.outer.cg_offset * math.cos(psi_m + eta + p.outer.cg_angle)
+        t_az = tm_az + ts_az + friction_torque(ma, eta_d)
+        t_el = tm_el + ts_el + friction_torque(me, eps_d)
+        return t_az, t_el, tm_az, tm_el, ts_az, ts_el
+
+    def derivative(
+        self, x: tuple[float, ...], u_az: float, u_el: float, w_p: tuple, w_p_dot: tuple, lin_acc: tuple
+    ) -> list[float]:
+        """Full state derivative (for reference integrators and tests); voltages as applied."""
+        eta, eps, eta_d, eps_d, i_az, i_el = x[:6]
+        acc = plane_components(lin_acc)
+        t_az, t_el, *_ = self._torques(eta, eps, eta_d, eps_d, i_az, i_el, acc)
+        hdd, edd, _, wae, wad, _, _ = accelerations_fast(
+            self._a, self._b, eta, eps, eta_d, eps_d, *w_p, *w_p_dot, t_az, t_el
+        )
+        ma, me = self.params.motor_azimuth, self.params.motor_elevation
+        di_az = (u_az - ma.resistance * i_az - ma.back_emf_constant * eta_d) / ma.inductance
+        di_el = (u_el - me.resistance * i_el - me.back_emf_constant * eps_d) / me.inductance
+        return [eta_d, eps_d, hdd, edd, di_az, di_el, wae, wad]
+
+    # --- outputs --------------------------------------------------------------------------
+    def outputs(self, base: BaseSample) -> PlantOutputs:
+        """Outputs for the current state and the base sample of the same instant."""
+        eta, eps, eta_d, eps_d, i_az, i_el, los_e, los_d = self.state
+        acc = plane_components(base.linear_accel)
+        t_az, t_el, tm_az, tm_el, ts_az, ts_el = self._torques(eta, eps, eta_d, eps_d, i_az, i_el, acc)
+        wpi, wpj, wpk = base.omega
+        dpi, dpj, dpk = base.omega_dot
+        hdd, edd, war, wae, wad, wbn, wbe = accelerations_fast(
+            self._a, self._b, eta, eps, eta_d, eps_d, wpi, wpj, wpk, dpi, dpj, dpk, t_az, t_el
+        )
+        a, b = self._a, self._b
+        se, ce = math.sin(eps), math.cos(eps)
+        j_eq = b[2] + a[0] * se * se + a[2] * ce * ce - a[4] * math.sin(2.0 * eps)  # (A.6)
+        wbk = wpk + eta_d
+        dw_bk = dpk + hdd  # (4c)
+        ch, sh = math.cos(eta), math.sin(eta)
+        dw_ae = -sh * dpi + ch * dpj - wbn * eta_d + edd  # (5b) differentiated
+        return PlantOutputs(
+            eta=eta,
+            eps=eps,
+            eta_d=eta_d,
+            eps_d=eps_d,
+            omega_A=(war, wae, wad),
+            omega_B=(wbn, wbe, wbk),
+            current_az=i_az,
+            current_el=i_el,
+            torque_motor_az=tm_az,
+            torque_motor_el=tm_el,
+            disturbance_dynamic_az=j_eq * dw_bk - t_az,  # T_d of (A.5)
+            disturbance_dynamic_el=a[1] * dw_ae - t_el,  # T_D-EL of (B.4)/(B.5)
+            disturbance_static_az=ts_az,
+            disturbance_static_el=ts_el,
+            los_angle_e=los_e,
+            los_angle_d=los_d,
+        )
+
+    # --- integration ----------------------------------------------------------------------
+    def _coeffs(self, h: float, g: int) -> tuple[EtdCoefficients, tuple[float, ...], float, float]:
+        """Coefficients for substep h at grid point g, with M(eps_g)^-1 (row-major) and K_t."""
+        key = (h, g)
+        c = self._cache.get(key)
+        if c is None:
+            eps_g = 2.0 * math.pi * g / GRID
+            lin = linear_matrix(self.params, eps_g)
+            minv = _inv2(mass_matrix(self.inertia_A, self.inertia_B, eps_g))
+            c = (etd_coefficients(lin, h), tuple(float(v) for v in minv.ravel()), 0.0, 0.0)
+            self._cache[key] = c
+        return c
+
+    def step(self, v_az: float, v_el: float, base: BaseSample, dt: float) -> PlantState:
+        """Advance one control step of dt seconds: ZOH voltages, base rate w_k + w_dot_k (t - t_k)."""
+        if not (dt > 0.0 and math.isfinite(dt)):
+            raise ValueError(f"dt must be positive and finite, got {dt!r}")
+        p = self.params
+        ma, me = p.motor_azimuth, p.motor_elevation
+        x = self.state
+        u_az = applied_voltage(ma, float(v_az), x.i_az, x.eta_d)
+        u_el = applied_voltage(me, float(v_el), x.i_el, x.eps_d)
+        self.last_applied_voltage = (u_az, u_el)
+        n = p.integrator.substeps
+        h = dt / n
+        hh = 0.5 * h
+        f_az = u_az / ma.inductance
+        f_el = u_el / me.inductance
+        # static unbalance inputs (eq (15)), held over the step
+        a_v, theta_m, a_h, psi_m = plane_components(base.linear_accel)
+        k_el = p.inner.mass * a_v * p.inner.cg_offset
+        k_az = p.outer.mass * a_h * p.outer.cg_offset
+        ph_el = theta_m + p.inner.cg_angle
+        ph_az = psi_m + p.outer.cg_angle
+        w0i, w0j, w0k = (float(v) for v in base.omega)
+        wdi, wdj, wdk = (float(v) for v in base.omega_dot)
+        kt_az, kt_el = ma.torque_constant, me.torque_constant
+        b_az, b_el = ma.viscous_friction, me.viscous_friction
+        c_az, c_el = ma.coulomb_friction, me.coulomb_friction
+        s_az, s_el = ma.coulomb_smoothing_rate, me.coulomb_smoothing_rate
+        a_, b_ = self._a, self._b
+        cos, tanh = math.cos, math.tanh
+        two_pi = 2.0 * math.pi
+
+        z = tuple(x[:6])
+        le, ld = x.los_e, x.los_d
+        for j in range(n):
+            g = round((z[1] % two_pi) / two_pi * GRID) % GRID
+            cf, mi, _, _ = self._coeffs(h, g)
+            m11, m12, m21, m22 = mi
+
+            def nl(
+                s: tuple[float, ...],
+                tau: float,
+                m11: float = m11,
+                m12: float = m12,
+                m21: float = m21,
+                m22: float = m22,
+            ) -> tuple[float, float, float, float]:
+                eta, eps, eta_d, eps_d, i_az, i_el = s
+                ta = kt_az * i_az - b_az * eta_d
+                te = kt_el * i_el - b_el * eps_d
+                t_az = ta + k_az * cos(ph_az + eta)
+                t_el = te + k_el * cos(ph_el + eps)
+                if c_az > 0.0:
+                    t_az -= c_az * tanh(eta_d / s_az)
+                if c_el > 0.0:
+                    t_el -= c_el * tanh(eps_d / s_el)
+                hdd, edd, _, wae, wad, _, _ = accelerations_fast(
+                    a_, b_, eta, eps, eta_d, eps_d,
+                    w0i + wdi * tau, w0j + wdj * tau, w0k + wdk * tau, wdi, wdj, wdk, t_az, t_el,
+                )  # fmt: skip
+                return hdd - (m11 * ta + m12 * te), edd - (m21 * ta + m22 * te), wae, wad
+
+            # constant (voltage) forcing: (h/2) phi1(hL/2) g and h phi1(hL) g, g = (0,0,0,0,f_az,f_el)
+            p2, phi = cf.p2, cf.phi
+            g2 = tuple(p2[6 * r + 4] * f_az + p2[6 * r + 5] * f_el for r in range(6))
+            t0 = j * h
+            nu = nl(z, t0)
+            ez = _mv6(cf.e2, z)
+            pn = _mv_q(p2, nu[0], nu[1])
+            a = tuple(ez[r] + pn[r] + g2[r] for r in range(6))
+            na = nl(a, t0 + hh)
+            pn = _mv_q(p2, na[0], na[1])
+            b = tuple(ez[r] + pn[r] + g2[r] for r in range(6))
+            nb = nl(b, t0 + hh)
+            ea = _mv6(cf.e2, a)
+            pn = _mv_q(p2, 2.0 * nb[0] - nu[0], 2.0 * nb[1] - nu[1])
+            c = tuple(ea[r] + pn[r] + g2[r] for r in range(6))
+            nc = nl(c, t0 + h)
+            ez = _mv6(cf.e, z)
+            q1 = _mv_q(cf.f1, nu[0], nu[1])
+            q2 = _mv_q(cf.f2, na[0] + nb[0], na[1] + nb[1])
+            q3 = _mv_q(cf.f3, nc[0], nc[1])
+            z = tuple(
+                ez[r] + q1[r] + q2[r] + q3[r] + phi[6 * r + 4] * f_az + phi[6 * r + 5] * f_el
+                for r in range(6)
+            )
+            le += h / 6.0 * (nu[2] + 2.0 * (na[2] + nb[2]) + nc[2])
+            ld += h / 6.0 * (nu[3] + 2.0 * (na[3] + nb[3]) + nc[3])
+        self.state = PlantState(*z, le, ld)
+        return self.state

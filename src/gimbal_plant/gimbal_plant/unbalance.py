@@ -1,0 +1,45 @@
+"""Static mass unbalance torques, eq (15).
+
+The base linear acceleration a (frame P, m/s^2) is decomposed into the planes the paper uses
+(docs/model.md, "Static unbalance"):
+  vertical plane (i, k):   a_v = |(a_i, a_k)|, theta_m = atan2(a_k, a_i)   (positive toward +k, down)
+  horizontal plane (i, j): a_h = |(a_i, a_j)|, psi_m = atan2(-a_j, a_i)   (positive toward -j)
+With these senses eq (15) is exactly the torque of the inertial force -m a at a CG offset R lying in
+the gimbal's own plane (A: r-d at angle -(pi/2 + theta_EL) from r; B: n-e at pi/2 + theta_AZ from n)
+when eta = 0 (elevation) — see docs/model.md.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+
+def plane_components(linear_accel: Sequence[float]) -> tuple[float, float, float, float]:
+    """(a_v, theta_m, a_h, psi_m) of a base acceleration given in frame P."""
+    ai, aj, ak = (float(x) for x in linear_accel)
+    a_v = math.hypot(ai, ak)
+    a_h = math.hypot(ai, aj)
+    theta_m = math.atan2(ak, ai) if a_v > 0.0 else 0.0
+    psi_m = math.atan2(-aj, ai) if a_h > 0.0 else 0.0
+    return a_v, theta_m, a_h, psi_m
+
+
+def static_unbalance_torques(
+    eta: float,
+    eps: float,
+    linear_accel: Sequence[float],
+    m_el: float,
+    r_el: float,
+    theta_el: float,
+    m_az: float,
+    r_az: float,
+    theta_az: float,
+) -> tuple[float, float]:
+    """(T_S-AZ about k, T_S-EL about e), N m, eq (15):
+    T_S-EL = m_EL a_v R_EL cos(theta_m + eps + theta_EL), T_S-AZ = m_AZ a_h R_AZ cos(psi_m + eta + theta_AZ).
+    """
+    a_v, theta_m, a_h, psi_m = plane_components(linear_accel)
+    t_el = m_el * a_v * r_el * math.cos(theta_m + eps + theta_el)
+    t_az = m_az * a_h * r_az * math.cos(psi_m + eta + theta_az)
+    return t_az, t_el
