@@ -99,7 +99,7 @@ def run_engine(
         "kind": config.kind,
         "torque_constant_az": float(plant_p.to_flat()["motor.azimuth.torque_constant"]),
         "torque_constant_el": float(plant_p.to_flat()["motor.elevation.torque_constant"]),
-        "metric_settings": config.metric_settings,
+        "metrics": config.metric_settings,
     }
     y = None
     try:

@@ -14,6 +14,7 @@ A node that exits early, a plant that reports a stall (naming the silent node), 
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import queue
@@ -139,10 +140,8 @@ class _Proc:
 
     def signal(self, signum: int) -> None:
         if self.popen.poll() is None:
-            try:
+            with contextlib.suppress(ProcessLookupError):
                 os.killpg(self.popen.pid, signum)
-            except ProcessLookupError:
-                pass
 
     def wait(self, timeout: float) -> int | None:
         try:

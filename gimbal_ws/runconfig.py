@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from gimbal_control.params import ControllerParams
+from gimbal_plant.kinematics import stabilized_joint_rates
 from gimbal_plant.params import PlantParams
 from gimbal_plant.ros.lockstep import period_ns
 from gimbal_plant.timebase import step_count
@@ -117,7 +118,7 @@ class RunConfig:
             "pickoff_seed": str(self.pickoff_seed),
             "torque_constant_az": repr(float(self.plant.get("motor.azimuth.torque_constant", 0.85))),
             "torque_constant_el": repr(float(self.plant.get("motor.elevation.torque_constant", 0.85))),
-            "metric_settings": json.dumps(self.metric_settings),
+            "metrics": json.dumps(self.metric_settings),
         }
         params = {name: json.dumps(p, sort_keys=True) for name, p in self.node_parameters().items()}
         return {"run": run, "scenario": {"text": self.scenario_text}, "parameters": params}
@@ -130,13 +131,22 @@ def from_scenario(scenario: Any, loop: str, split_controllers: bool = False) -> 
     for key, value in overrides.get("pickoff", {}).items():
         controller[PICKOFF_TO_CONTROLLER.get(key, key)] = value
     spec = scenario.spec
+    plant = {**PlantParams().to_flat(), **overrides.get("plant", {})}
+    if spec.start == "stabilized":
+        omega0 = scenario.base_motion().sample(0.0).omega
+        eta0, eps0 = float(plant["initial.azimuth"]), float(plant["initial.elevation"])
+        try:
+            eta_d, eps_d = stabilized_joint_rates(eta0, eps0, omega0)
+        except ValueError as exc:
+            raise UserError(f"{scenario.name}: start: stabilized: {exc}") from exc
+        plant["initial.azimuth_rate"], plant["initial.elevation_rate"] = eta_d, eps_d
     return RunConfig(
         scenario=scenario.name,
         loop=loop,
         kind=scenario.kind,
         control_rate=float(spec.control_rate),
         duration=float(spec.duration),
-        plant={**PlantParams().to_flat(), **overrides.get("plant", {})},
+        plant=plant,
         gyro={**GyroParams().to_flat(), **overrides.get("gyro", {})},
         controller=controller,
         motion=scenario.motion_spec(),

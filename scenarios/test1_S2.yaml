@@ -6,6 +6,7 @@ description: "Test 1 S2: base rates 5/5/5 deg/s (Table 3), 10 deg/s rate steps, 
 duration: 3 s
 control_rate: 1000 Hz
 loop: both
+start: stabilized   # LOS inertially still at t = 0, as the paper's responses start from 0
 mode: stabilization
 inner_feedback: inertial
 commands:

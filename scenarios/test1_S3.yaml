@@ -6,6 +6,7 @@ description: "Test 1 S3: base rates 10/10/10 deg/s (Table 3), 10 deg/s rate step
 duration: 3 s
 control_rate: 1000 Hz
 loop: both
+start: stabilized   # LOS inertially still at t = 0, as the paper's responses start from 0
 mode: stabilization
 inner_feedback: inertial
 commands:

@@ -6,6 +6,7 @@ description: "Test 2 a3: a_m = 300 g along i, base rates 5/10/15 deg/s (Table 4)
 duration: 3 s
 control_rate: 1000 Hz
 loop: both
+start: stabilized   # LOS inertially still at t = 0, as the paper's responses start from 0
 mode: stabilization
 inner_feedback: inertial
 commands:

@@ -6,6 +6,7 @@ description: "Tracking under Test 2 a1: a_m = 100 g, base rates 5/10/15 deg/s, 1
 duration: 3 s
 control_rate: 1000 Hz
 loop: both
+start: stabilized   # LOS inertially still at t = 0, as the paper's responses start from 0
 mode: tracking
 inner_feedback: inertial
 commands:

@@ -35,10 +35,7 @@ def load_configs(path: Path, loop: str | None, split: bool) -> list:
     from gimbal_ws.scenario.loader import load_scenario
 
     scenario = load_scenario(path)
-    if loop is None:
-        loops = scenario.loops
-    else:
-        loops = ["traditional", "cascade"] if loop == "both" else [loop]
+    loops = scenario.loops if loop is None else (["traditional", "cascade"] if loop == "both" else [loop])
     return [from_scenario(scenario, lp, split_controllers=split) for lp in loops]
 
 
@@ -57,7 +54,8 @@ def summary_table(outcomes: list[RunOutcome]) -> str:
             rows.append(
                 f"{o.config.run_name:34} {m['channel']:9} {_fmt(m['overshoot_pct'], 1):>7} "
                 f"{_fmt(m['rise_time_s']):>7} {_fmt(m['settling_time_s']):>8} "
-                f"{_fmt(m['steady_state_error']):>8} {_fmt(m['rms_error']):>8} {_fmt(o.real_time_factor, 1):>6}"
+                f"{_fmt(m['steady_state_error']):>8} {_fmt(m['rms_error']):>8} "
+                f"{_fmt(o.real_time_factor, 1):>6}"
             )
     return "\n".join(rows)
 

@@ -267,6 +267,9 @@ class ScenarioSpec(Strict):
     loop: Literal["cascade", "traditional", "both"] = "both"
     mode: Literal["stabilization", "tracking"] = "stabilization"
     inner_feedback: Literal["inertial", "relative"] | None = None
+    # locked: the gimbal starts at rest relative to the base (LOS turning with it);
+    # stabilized: the joints start counter-rotating so the LOS is inertially still at t = 0.
+    start: Literal["locked", "stabilized"] = "locked"
     commands: Commands = Commands()
     base: Base = Base()
     overrides: Overrides = Overrides()
