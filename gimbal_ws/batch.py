@@ -23,6 +23,8 @@ class RunOutcome:
     wall_s: float = float("nan")
     error: str | None = None
     metrics: list[dict[str, Any]] = field(default_factory=list)
+    traces: Any = field(default=None, repr=False)  # RunTraces from the recording, with keep_traces
+    load_s: float = float("nan")  # wall time of loading the recording back (s)
 
     @property
     def ok(self) -> bool:
@@ -79,8 +81,13 @@ def execute(
     timeout: float = 5.0,
     executor: str = "events",
     show_progress: bool = True,
+    keep_traces: bool = False,
 ) -> list[RunOutcome]:
-    """Run every config; never raises for a failed run (its outcome carries the error)."""
+    """Run every config; never raises for a failed run (its outcome carries the error).
+
+    ``keep_traces``: keep each recording's loaded ``RunTraces`` in its outcome (for figures), so
+    nothing loads a recording twice.
+    """
     from gimbal_ws.graph import run_graph
     from gimbal_ws.loader import load_traces
     from gimbal_ws.metrics import compute_metrics
@@ -120,7 +127,12 @@ def execute(
     for outcome in outcomes:
         if outcome.ok:
             try:
-                outcome.metrics = compute_metrics(load_traces(outcome.bag))
+                t0 = time.perf_counter()
+                traces = load_traces(outcome.bag)
+                outcome.load_s = time.perf_counter() - t0
+                outcome.metrics = compute_metrics(traces)
+                if keep_traces:
+                    outcome.traces = traces
             except Exception as exc:
                 outcome.error = f"recorded, but its metrics failed: {type(exc).__name__}: {exc}"
     return outcomes
