@@ -1,0 +1,41 @@
+"""Shared helpers for the plant tests: random inertia tensors and reference kinematics."""
+
+from __future__ import annotations
+
+import numpy as np
+from gimbal_plant.dynamics import c_ab, c_bp, rigid_body_accelerations
+
+
+def random_inertia(rng: np.random.Generator, scale: float = 0.01) -> np.ndarray:
+    """A physical inertia tensor (triangle inequality) in a random orientation: products non-zero."""
+    while True:
+        p = rng.uniform(0.3, 1.5, 3)
+        if p[0] < p[1] + p[2] and p[1] < p[0] + p[2] and p[2] < p[0] + p[1]:
+            break
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    return q @ np.diag(p) @ q.T * scale
+
+
+def random_state(rng: np.random.Generator) -> dict:
+    return dict(
+        eta=rng.uniform(-np.pi, np.pi),
+        eps=rng.uniform(-np.pi, np.pi),
+        eta_d=rng.normal() * 2.0,
+        eps_d=rng.normal() * 2.0,
+        w_p=rng.normal(size=3),
+        w_p_dot=rng.normal(size=3) * 3.0,
+        T_az=rng.normal() * 0.05,
+        T_el=rng.normal() * 0.05,
+    )
+
+
+def reference_motion(A, B, s: dict) -> dict:
+    """Accelerations and body rates/accelerations (frames B and A) for a state from the contract."""
+    hdd, edd = rigid_body_accelerations(A, B, **s)
+    cbp, cab = c_bp(s["eta"]), c_ab(s["eps"])
+    w_p = np.asarray(s["w_p"])
+    wb = cbp @ w_p + np.array([0.0, 0.0, s["eta_d"]])
+    wa = cab @ wb + np.array([0.0, s["eps_d"], 0.0])
+    dwb = cbp @ s["w_p_dot"] + np.cross(cbp @ w_p, [0.0, 0.0, s["eta_d"]]) + np.array([0.0, 0.0, hdd])
+    dwa = cab @ dwb + np.cross(cab @ wb, [0.0, s["eps_d"], 0.0]) + np.array([0.0, edd, 0.0])
+    return dict(eta_dd=hdd, eps_dd=edd, wb=wb, wa=wa, dwb=dwb, dwa=dwa)

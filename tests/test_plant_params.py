@@ -1,0 +1,87 @@
+"""Plant parameter validation, the flat ROS 2 mapping, and config/plant.yaml == defaults."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from gimbal_plant.params import ParameterError, PlantParams, load_plant_params
+
+CONFIG = Path(__file__).resolve().parents[1] / "src" / "gimbal_plant" / "config" / "plant.yaml"
+
+
+def test_config_file_equals_defaults() -> None:
+    assert load_plant_params(CONFIG) == PlantParams()
+    assert load_plant_params(CONFIG).to_flat() == PlantParams().to_flat()
+
+
+def test_flat_round_trip_and_types() -> None:
+    flat = PlantParams().to_flat()
+    for name, value in flat.items():
+        assert isinstance(value, float | int | bool | str | list), name
+        if isinstance(value, list):
+            assert all(isinstance(v, float) for v in value), name
+    assert PlantParams.from_flat(flat) == PlantParams()
+    assert PlantParams.from_dict(PlantParams().to_dict()) == PlantParams()
+    assert PlantParams.from_flat({}) == PlantParams()
+
+
+def test_defaults_reproduce_j_star() -> None:
+    a, b = PlantParams().body_inertias()
+    assert a[1, 1] == pytest.approx(0.0115, abs=1e-15)  # A_e + J_m
+    assert b[2, 2] + a[2, 2] == pytest.approx(0.0115, abs=1e-15)  # J_eq(0) (A.6)
+    assert a[0, 1] != 0 and a[0, 2] != 0 and b[0, 1] != 0 and b[0, 2] != 0 and b[1, 2] != 0
+    assert a[1, 2] == 0.0
+
+
+BAD = [
+    ({"inner.inertia": [0.006, 0.0098, 0.006, 0.0, 0.0, 0.1]}, "inner.inertia", "positive definite"),
+    ({"inner.inertia": [0.001, 0.0098, 0.001, 0, 0, 0]}, "inner.inertia", "triangle"),
+    ({"outer.inertia": [0.004, 0.0, 0.0, 0.0, 0.004, 0.0, 0.0, 0.001, 0.004]}, "outer.inertia", "symmetric"),
+    ({"outer.inertia": [0.004, 0.003]}, "outer.inertia", "list of 6"),
+    ({"inner.inertia": [0.006, "x", 0.006, 0, 0, 0]}, "inner.inertia[1]", "number"),
+    ({"motor.azimuth.resistance": 0.0}, "motor.azimuth.resistance", "> 0"),
+    ({"motor.elevation.inductance": -1e-3}, "motor.elevation.inductance", "> 0"),
+    ({"motor.azimuth.torque_constant": 0.0}, "motor.azimuth.torque_constant", "> 0"),
+    ({"motor.elevation.back_emf_constant": 0.0}, "motor.elevation.back_emf_constant", "> 0"),
+    ({"motor.azimuth.voltage_limit": float("inf")}, "motor.azimuth.voltage_limit", "finite"),
+    ({"motor.azimuth.resistance": float("nan")}, "motor.azimuth.resistance", "finite"),
+    ({"inner.mass": -1.0}, "inner.mass", ">= 0"),
+    ({"outer.cg_offset": "0.00076"}, "outer.cg_offset", "number"),
+    ({"outer.cg_angle": 45.0}, "outer.cg_angle", "degrees"),
+    ({"initial.elevation": True}, "initial.elevation", "number"),
+    ({"integrator.substeps": 0}, "integrator.substeps", "integer >= 1"),
+    ({"integrator.substeps": 1.5}, "integrator.substeps", "integer >= 1"),
+    ({"motor.azimuth.resistence": 4.5}, "motor.azimuth.resistence", "unknown parameter"),
+    # rotor inertia makes the combined body tensor unphysical (A_e + J_m > A_r + A_d)
+    ({"motor.elevation.rotor_inertia": 0.01}, "inner.inertia", "triangle"),
+]
+
+
+@pytest.mark.parametrize(("override", "field", "rule"), BAD)
+def test_refused_with_field_and_rule(override: dict, field: str, rule: str) -> None:
+    with pytest.raises(ParameterError) as info:
+        PlantParams.from_flat(override, source="test.yaml")
+    err = info.value
+    assert err.field.startswith(field), err
+    assert rule in err.rule, err
+    assert str(err).startswith("test.yaml: " + field)
+    assert isinstance(err, ValueError)
+
+
+def test_yaml_file_errors(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("plant_node:\n  ros__parameters:\n    motor:\n      azimuth:\n        resistance: -1.0\n")
+    with pytest.raises(ParameterError, match=r"bad\.yaml: motor\.azimuth\.resistance: must be > 0"):
+        load_plant_params(bad)
+    bad.write_text("plant_node:\n  parameters: {}\n")
+    with pytest.raises(ParameterError, match="ros__parameters"):
+        load_plant_params(bad)
+    bad.write_text("a: [1, 2\n")
+    with pytest.raises(ParameterError, match="not valid YAML"):
+        load_plant_params(bad)
+    with pytest.raises(ParameterError, match="cannot read"):
+        load_plant_params(tmp_path / "missing.yaml")
+    ok = tmp_path / "ok.yaml"
+    ok.write_text("plant_node:\n  ros__parameters:\n    integrator: {substeps: 2}\n")
+    assert load_plant_params(ok).integrator.substeps == 2
