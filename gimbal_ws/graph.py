@@ -69,34 +69,38 @@ def _executable(name: str) -> str:
     return str(candidate) if candidate.exists() else name
 
 
-def await_subscribers(config: RunConfig, n_controllers: int, recorded: bool) -> list[str]:
-    """Subscriptions the plant must see before step 0, so no first message is lost."""
+def await_matched(config: RunConfig, controllers: list[str], recorded: bool) -> dict[str, list[str]]:
+    """Per node: the subscriptions each of its publishers must have matched before step 0, so that
+    no first message is lost (the recorder counts as one subscriber of every topic)."""
     r = 1 if recorded else 0
+    n = len(controllers)
     tracking = config.kind == "angle"
-    need = {
+    commands = config.motion["commands"]
+    plant = {
         "/clock": 1 + r,
-        "/base/twist": 1 + r,
-        "/base/accel": 1 + r,
-        "/gimbal/los_rate": 1 + n_controllers + r,
-        "/gimbal/joint_states": n_controllers + r,
-        "/gimbal/gyro": n_controllers + r,
-        "/gimbal/motor/voltage": 1 + r,
+        "/gimbal/los_rate": 1 + n + r,
+        "/gimbal/joint_states": n + r,
+        "/gimbal/los_angle": (n if tracking else 0) + r,
         "/gimbal/disturbance": r,
-        "/gimbal/los_angle": (n_controllers if tracking else 0) + r,
         "/diagnostics": r,
     }
-    commands = config.motion["commands"]
+    base = {"/base/twist": 1 + r, "/base/accel": 1 + r}
     if any(commands.get(k) for k in ("rate_el", "rate_az")):
-        need["/gimbal/cmd/los_rate"] = (0 if tracking else n_controllers) + r
+        base["/gimbal/cmd/los_rate"] = (0 if tracking else n) + r
     if any(commands.get(k) for k in ("angle_el", "angle_az")):
-        need["/gimbal/cmd/los_angle"] = (n_controllers if tracking else 0) + r
-    return [f"{topic}={count}" for topic, count in need.items() if count > 0]
+        base["/gimbal/cmd/los_angle"] = (n if tracking else 0) + r
+    out = {"plant": plant, "base_motion": base, "gyro": {"/gimbal/gyro": n + r}}
+    for name in controllers:
+        out[name] = {"/gimbal/motor/voltage": 1 + r}
+    return {node: [f"{t}={c}" for t, c in need.items() if c > 0] for node, need in out.items()}
 
 
 def node_parameter_sets(config: RunConfig, mode: str, timeout: float, recorded: bool) -> dict[str, dict]:
     params = config.node_parameters(mode)
-    n_ctl = sum(1 for name in params if name.startswith("controller"))
-    params["plant"]["await_subscribers"] = await_subscribers(config, n_ctl, recorded)
+    controllers = [name for name in params if name.startswith("controller")]
+    for node, items in await_matched(config, controllers, recorded).items():
+        params[node]["await_matched"] = items
+    params["plant"]["await_ready"] = [name for name in params if name != "plant"]
     params["plant"]["input_timeout"] = float(timeout)
     return params
 

@@ -33,7 +33,8 @@ from gimbal_ws.recording import msgdefs
 from gimbal_ws.recording.qos import Qos
 from gimbal_ws.recording.writer import RunWriter
 
-DEFAULT_EXCLUDE = ("/rosout", "/parameter_events")
+# /gimbal/lockstep/ready is the lockstep start handshake (transient local), not data.
+DEFAULT_EXCLUDE = ("/rosout", "/parameter_events", "/gimbal/lockstep/ready")
 DRAIN_S = 0.3
 
 

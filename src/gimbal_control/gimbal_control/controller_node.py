@@ -48,6 +48,12 @@ class ControllerNode(GimbalNode):
             self, "max_input_angle", 2 * math.pi, "refuse |angle| inputs above this, rad"
         )
         declare(self, "executor", "events", "events or single_threaded")
+        self.await_matched = declare(
+            self,
+            "await_matched",
+            [f"{topics.MOTOR_VOLTAGE}=1"],
+            "lockstep: 'topic=count' matched subscriptions before ready",
+        )
         self.cfg = CoreParameters(
             self,
             "",
@@ -82,6 +88,8 @@ class ControllerNode(GimbalNode):
         if self.mode == "realtime":
             self.create_timer(self.dt, self._on_timer)
             self.create_timer(1.0, self._publish_diag)
+        else:
+            self.announce_ready_when_matched(self.await_matched)
 
     # ------------------------------------------------------------ parameters
     def _on_params(self, value: ControllerParams, changed: set[str]) -> str | None:

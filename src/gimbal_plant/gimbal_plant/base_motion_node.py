@@ -80,6 +80,12 @@ class BaseMotionNode(GimbalNode):
         if cmd_angle == [0.0]:  # declared as a double array; one element means "not given"
             cmd_angle = []
         declare(self, "executor", "events", "events or single_threaded")
+        self.await_matched = declare(
+            self,
+            "await_matched",
+            [f"{topics.BASE_TWIST}=1", f"{topics.BASE_ACCEL}=1"],
+            "lockstep: 'topic=count' matched subscriptions before ready",
+        )
         self.base, self.commands = profiles_from_parameters(
             name, motion, base_rate, linear, cmd_rate, cmd_angle
         )
@@ -102,6 +108,7 @@ class BaseMotionNode(GimbalNode):
         self.next_k = 0
         if self.mode == "lockstep":
             self.create_subscription(messages.Clock, topics.CLOCK, self._on_clock, qos.CLOCK)
+            self.announce_ready_when_matched(self.await_matched)
         else:
             self.t_start_ns: int | None = None
             self.create_timer(self.dt, self._on_timer)

@@ -33,13 +33,9 @@ EXPECTED_PUBLISHER = {
     topics.BASE_ACCEL: "base_motion_node",
     topics.MOTOR_VOLTAGE: "controller_node",
 }
-DEFAULT_AWAIT = [
-    f"{topics.CLOCK}=1",
-    f"{topics.LOS_RATE}=2",
-    f"{topics.JOINT_STATES}=1",
-    f"{topics.GYRO}=1",
-    f"{topics.CMD_LOS_RATE}=1",
-]
+# Lockstep start gate for a graph started by hand (the runner sets both for its graph).
+DEFAULT_AWAIT = [f"{topics.CLOCK}=1", f"{topics.LOS_RATE}=2", f"{topics.JOINT_STATES}=1"]
+DEFAULT_READY = ["base_motion", "gyro", "controller"]
 
 
 class PlantNode(GimbalNode):
@@ -59,9 +55,10 @@ class PlantNode(GimbalNode):
         self.n_steps = step_count(duration, self.dt) if duration > 0 else 0
         self.input_timeout = declare(self, "input_timeout", 5.0, "lockstep: s to wait for a step's inputs")
         self.startup_timeout = declare(self, "startup_timeout", 30.0, "lockstep: s to wait for the graph")
-        self.await_subscribers = declare(
-            self, "await_subscribers", DEFAULT_AWAIT, "lockstep: 'topic=count' subscriptions needed to start"
+        self.await_matched = declare(
+            self, "await_matched", DEFAULT_AWAIT, "lockstep: 'topic=count' matched subscriptions to start"
         )
+        self.await_ready = declare(self, "await_ready", DEFAULT_READY, "lockstep: nodes that must be ready")
         self.voltage_joints = declare(
             self, "voltage_joints", list(topics.JOINTS), "joints whose voltage each step waits for"
         )
@@ -108,6 +105,12 @@ class PlantNode(GimbalNode):
         self.outputs_sent = False
         self.step_base: BaseSample | None = None
         if self.mode == "lockstep":
+            from std_msgs.msg import String
+
+            from gimbal_plant.ros.runtime import READY_TOPIC
+
+            self.ready: set[str] = set()
+            self.create_subscription(String, READY_TOPIC, lambda m: self.ready.add(m.data), qos.READY)
             self.create_timer(0.05, self._lockstep_supervise, clock=self.steady)
             self.diag_every = max(1, round(self.diag_period / self.dt))
             self.start_wall = time.monotonic()
@@ -214,13 +217,12 @@ class PlantNode(GimbalNode):
     # ------------------------------------------------------------- lockstep
     def _graph_ready(self) -> list[str]:
         """What the graph still lacks before step 0: topics without enough subscribers or publishers."""
-        lacking = []
-        for item in self.await_subscribers:
-            topic, _, count = item.partition("=")
-            need = int(count or 1)
-            have = self.count_subscribers(topic)
-            if have < need:
-                lacking.append(f"{topic} has {have}/{need} subscribers")
+        lacking = self.unmatched(self.await_matched)
+        lacking += [
+            f"{name} not ready (not running, or its publishers not matched)"
+            for name in self.await_ready
+            if name not in self.ready
+        ]
         for topic in (topics.BASE_TWIST, topics.BASE_ACCEL, topics.MOTOR_VOLTAGE):
             if self.count_publishers(topic) == 0:
                 lacking.append(f"{topic} has no publisher ({EXPECTED_PUBLISHER[topic]} missing)")

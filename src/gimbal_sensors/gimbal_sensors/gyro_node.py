@@ -42,6 +42,12 @@ class GyroNode(GimbalNode):
         self.seed = declare(self, "seed", 0, "noise seed: the same seed repeats the same noise")
         self.max_rate = declare(self, "max_input_rate", 100.0, "refuse |true rate| above this, rad/s")
         declare(self, "executor", "events", "events or single_threaded")
+        self.await_matched = declare(
+            self,
+            "await_matched",
+            [f"{topics.GYRO}=1"],
+            "lockstep: 'topic=count' matched subscriptions before ready",
+        )
         self.cfg = CoreParameters(
             self,
             "",
@@ -59,6 +65,8 @@ class GyroNode(GimbalNode):
         self.create_subscription(messages.Vector3Stamped, topics.LOS_RATE, self._on_rate, qos.LOOP)
         if self.mode == "realtime":
             self.create_timer(self.dt, self._on_timer)
+        else:
+            self.announce_ready_when_matched(self.await_matched)
 
     def _publish(self, t_ns: int, y) -> None:
         self.pub.publish(messages.gyro(t_ns, y))

@@ -6,6 +6,7 @@
 * /clock: RELIABLE, KEEP_LAST(100): rclpy's time source subscribes to /clock with default QoS
   (reliable, depth 10), which a reliable writer matches.
 * /diagnostics: RELIABLE, KEEP_LAST(10), as diagnostic_updater publishes.
+* /gimbal/lockstep/ready: RELIABLE, TRANSIENT_LOCAL: the start handshake (not recorded).
 * The recorder subscribes RELIABLE with a deep history (see gimbal_ws.recording).
 """
 
@@ -24,6 +25,13 @@ CLOCK = QoSProfile(
     depth=100,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
+)
+# Lockstep start handshake: late joiners (the plant) must see every earlier "ready".
+READY = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 DIAGNOSTICS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,

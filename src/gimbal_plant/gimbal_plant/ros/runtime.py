@@ -22,6 +22,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 EXECUTORS = ("events", "single_threaded")
+READY_TOPIC = "/gimbal/lockstep/ready"
 
 
 class GimbalNode(Node):
@@ -32,6 +33,8 @@ class GimbalNode(Node):
         self.stop_requested = False
         self.exit_code = 0
         self.sent: Counter[str] = Counter()
+        self.publishers_by_topic: dict[str, object] = {}
+        self._ready_timer = None
 
     def counted_publisher(self, msg_type, topic: str, qos_profile):
         """A publisher whose messages are counted per topic (the runner checks them against the
@@ -45,7 +48,38 @@ class GimbalNode(Node):
             sent[topic] += 1
 
         pub.publish = publish
+        self.publishers_by_topic[topic] = pub
         return pub
+
+    def unmatched(self, await_matched: Sequence[str]) -> list[str]:
+        """Which of this node's publishers ('topic=count') have fewer matched subscriptions than
+        required. Matching is seen from the publisher's own side, so a message published once this
+        list is empty reaches every one of those subscribers (graph discovery alone is not enough)."""
+        lacking = []
+        for item in await_matched:
+            topic, _, count = item.partition("=")
+            pub = self.publishers_by_topic.get(topic)
+            have = pub.get_subscription_count() if pub is not None else 0
+            if have < int(count or 1):
+                lacking.append(f"{topic} matched {have}/{int(count or 1)} subscribers")
+        return lacking
+
+    def announce_ready_when_matched(self, await_matched: Sequence[str]) -> None:
+        """Lockstep start handshake: publish this node's name once on READY_TOPIC (transient local,
+        not recorded) when every awaited publisher is matched; the plant starts when all are ready."""
+        from rclpy.clock import Clock, ClockType
+        from std_msgs.msg import String
+
+        from gimbal_plant.ros import qos
+
+        pub = self.create_publisher(String, READY_TOPIC, qos.READY)
+
+        def check() -> None:
+            if not self.unmatched(await_matched):
+                pub.publish(String(data=self.get_name()))
+                self._ready_timer.cancel()
+
+        self._ready_timer = self.create_timer(0.02, check, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def report_counts(self) -> None:
         """Print the per-topic publish counts as one machine-readable line."""
