@@ -26,7 +26,8 @@ def _load(verb: str):
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="gimbal-ws", description="Two-axis gimbal simulator on ROS 2 Jazzy: run, record, inspect, report."
+        prog="gimbal-ws",
+        description="Two-axis gimbal simulator on ROS 2 Jazzy: run, record, inspect, report.",
     )
     sub = parser.add_subparsers(dest="verb", metavar="VERB")
     sub.required = True

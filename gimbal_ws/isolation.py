@@ -62,7 +62,9 @@ def claim_domain(preferred_start: int | None = None) -> DomainClaim:
     raise RuntimeError(f"all ROS domain IDs {FIRST_DOMAIN}..{LAST_DOMAIN} are claimed on this machine")
 
 
-def isolated_env(domain_id: int, base: dict[str, str] | None = None, localhost_only: bool = True) -> dict[str, str]:
+def isolated_env(
+    domain_id: int, base: dict[str, str] | None = None, localhost_only: bool = True
+) -> dict[str, str]:
     """Environment for a process in a private domain (LOCALHOST discovery unless opened for HIL)."""
     env = dict(os.environ if base is None else base)
     env["ROS_DOMAIN_ID"] = str(domain_id)

@@ -49,9 +49,7 @@ class RunTraces:
     def empty(cls, n: int) -> RunTraces:
         widths = {f.name: _WIDTH[f.name] for f in fields(cls) if f.name != "metadata"}
         return cls(
-            **{
-                name: (np.zeros(n) if w == 0 else np.full((n, w), np.nan)) for name, w in widths.items()
-            }
+            **{name: (np.zeros(n) if w == 0 else np.full((n, w), np.nan)) for name, w in widths.items()}
         )
 
 

@@ -19,7 +19,9 @@ setup(
     maintainer_email="gimbal-sim@example.com",
     description="Traditional and cascade PI stabilization loops and the tracking loop for the two-axis gimbal; controller node.",
     license="Apache-2.0",
-    entry_points={"console_scripts": [
-        "controller_node = gimbal_control.controller_node:main",
-    ]},
+    entry_points={
+        "console_scripts": [
+            "controller_node = gimbal_control.controller_node:main",
+        ]
+    },
 )

@@ -19,8 +19,10 @@ setup(
     maintainer_email="gimbal-sim@example.com",
     description="Two-axis gimbal plant: rigid-body dynamics with base motion and mass unbalance, DC motors; plant and base-motion nodes.",
     license="Apache-2.0",
-    entry_points={"console_scripts": [
-        "plant_node = gimbal_plant.plant_node:main",
-        "base_motion_node = gimbal_plant.base_motion_node:main",
-    ]},
+    entry_points={
+        "console_scripts": [
+            "plant_node = gimbal_plant.plant_node:main",
+            "base_motion_node = gimbal_plant.base_motion_node:main",
+        ]
+    },
 )

@@ -19,7 +19,9 @@ setup(
     maintainer_email="gimbal-sim@example.com",
     description="Rate gyro and rate pick-off sensor models for the two-axis gimbal; gyro node.",
     license="Apache-2.0",
-    entry_points={"console_scripts": [
-        "gyro_node = gimbal_sensors.gyro_node:main",
-    ]},
+    entry_points={
+        "console_scripts": [
+            "gyro_node = gimbal_sensors.gyro_node:main",
+        ]
+    },
 )
