@@ -178,3 +178,67 @@ def test_B_errata_isolated() -> None:
             bad = max(bad, _rel(_td_el_expanded(A, s, r, False), td_ref))
         # diag: B.15 missing w_Bn^2; Are/Ade: B.7 signs; Ard: the A_rd group
         assert bad > 1e-3, which
+
+
+def _td3(A, s, r) -> float:
+    """T_d3 of (A.9) with the A_rd correction."""
+    eps, epd, edd = s["eps"], s["eps_d"], r["eps_dd"]
+    sn, cs, s2, c2 = np.sin(eps), np.cos(eps), np.sin(2 * eps), np.cos(2 * eps)
+    bn, be, bk = r["wb"]
+    ae = r["wa"][1]
+    Ar, Ae, Ad, Are, Ard, Ade = A[0, 0], A[1, 1], A[2, 2], A[0, 1], A[0, 2], A[1, 2]
+    return (
+        epd * ((Ar - Ad) * (bn * c2 - bk * s2))
+        + epd * (2 * Ard * (bn * s2 + bk * c2))
+        + edd * (Are * sn - Ade * cs)
+        + epd * ((Ade * sn + Are * cs) * (ae + be) - Ae * bn)
+    )
+
+
+def _a13(A, s, r) -> float:
+    """(A.13) as printed."""
+    eps, eta = s["eps"], s["eta"]
+    sn, cs, tg = np.sin(eps), np.cos(eps), np.tan(eps)
+    bn, be, _ = r["wb"]
+    _, ae, ad = r["wa"]
+    dae = r["dwa"][1]
+    dpi, dpj, _ = s["w_p_dot"]
+    Ar, Ae, Ad, Are, Ade = A[0, 0], A[1, 1], A[2, 2], A[0, 1], A[1, 2]
+    return (
+        dae * (Are * sn - Ade * cs)
+        + ad * bn * (Ade - Are * tg)
+        + (Ade * cs - Are * sn) * (dpj * np.cos(eta) - dpi * np.sin(eta))
+        + bn**2 * (Are * tg - Ade) * sn
+        + 2 * ad * be * (Ar - Ad) * sn
+        + 2 * Are * ad * (ae - be) * (2 * cs - 1 / cs)
+        + (ae - be) * ((Ade * sn + Are * cs) * (ae + be) - Ae * bn)
+        + 2 * Are * (ae - be) * bn * tg
+        + ae * bn * (Ar - Ad)
+    )
+
+
+def test_A13_does_not_reproduce_Td3_and_A15_holds() -> None:
+    """(A.13) matches neither T_d3 nor T_d3 cos(eps) (not used); (A.15) equals T'_d of (A.10)."""
+    worst13, worst13c = 0.0, 0.0
+    for A, B, s, r in _cases(9, eps_range=1.3):
+        eps, eta = s["eps"], s["eta"]
+        sn, cs, tg = np.sin(eps), np.cos(eps), np.tan(eps)
+        td3 = _td3(A, s, r)
+        worst13 = max(worst13, _rel(_a13(A, s, r), td3))
+        worst13c = max(worst13c, _rel(_a13(A, s, r), td3 * cs))
+        j_eq = B[2, 2] + _j_eq(A, eps)
+        bn, be, _ = r["wb"]
+        ar, ae, ad = r["wa"]
+        dpi, dpj, _ = s["w_p_dot"]
+        pk = s["w_p"][2]
+        td_prime = j_eq * (r["dwb"][0] * sn + ar * (ae - be))
+        a15 = j_eq * (
+            -be * bn * (1 + sn**2) / cs
+            - ad * ae * tg
+            + 2 * ad * be * tg
+            + (dpi * np.cos(eta) + dpj * np.sin(eta)) * sn
+            - be * pk * sn
+            + ae * bn / cs
+        )
+        assert _rel(a15, td_prime) < 1e-10
+    assert worst13 > 1e-1 and worst13c > 1e-1
