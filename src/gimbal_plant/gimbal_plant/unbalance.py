@@ -4,9 +4,10 @@ The base linear acceleration a (frame P, m/s^2) is decomposed into the planes th
 (docs/model.md, "Static unbalance"):
   vertical plane (i, k):   a_v = |(a_i, a_k)|, theta_m = atan2(a_k, a_i)   (positive toward +k, down)
   horizontal plane (i, j): a_h = |(a_i, a_j)|, psi_m = atan2(-a_j, a_i)   (positive toward -j)
-With these senses eq (15) is exactly the torque of the inertial force -m a at a CG offset R lying in
-the gimbal's own plane (A: r-d at angle -(pi/2 + theta_EL) from r; B: n-e at pi/2 + theta_AZ from n)
-when eta = 0 (elevation) — see docs/model.md.
+With these senses eq (15) is exactly the torque of the inertial force -m a (a in the named plane)
+on a CG offset R in the gimbal's own plane: A's CG at angle -(pi/2 + theta_EL) from r toward d
+(elevation; exact for eta = 0, where the (i, k) plane is B's (n, k) plane), B's CG at pi/2 + theta_AZ
+from n toward e (azimuth). See docs/model.md.
 """
 
 from __future__ import annotations
