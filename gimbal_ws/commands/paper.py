@@ -1,0 +1,307 @@
+"""gimbal-ws paper: every experiment of the paper (Test 1, Test 2, tracking), both loops, through the
+node graph, into one directory: the recordings, Figs 8-11, 13, 14 (PNG), metrics.json and report.md.
+
+Each recording is loaded once (by the batch, for its metrics) and the same traces feed the figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import os
+import platform
+import shutil
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gimbal_ws.batch import RunOutcome, default_jobs, execute
+from gimbal_ws.errors import RunFailed, UserError
+from gimbal_ws.paper_figures import PAPER_FIGURES, paper_figures
+from gimbal_ws.scenario import PAPER_SCENARIOS, SCENARIO_DIR, load_scenario
+
+HELP = "run every experiment of the paper with both loops through the node graph: figures, metrics, report"
+DEFAULT_OUT = Path("out/paper")
+QUICK_DURATION = 0.5  # s per run with --quick
+LOOPS = ("traditional", "cascade")
+MARKER = ".gimbal-ws-paper"
+RAD2DEG = 180.0 / math.pi
+_CONTRACT = ("scenario", "loop", "channel", "overshoot_pct", "rise_time_s", "settling_time_s")
+_CONTRACT += ("steady_state_error", "rms_error")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"output directory (default {DEFAULT_OUT})")
+    p.add_argument(
+        "--engine", choices=("graph", "core"), default="graph", help="node graph (default) or in-process"
+    )
+    p.add_argument("--jobs", type=int, default=default_jobs(), help="runs in parallel (default: cores)")
+    p.add_argument(
+        "--quick", action="store_true", help=f"shortened runs ({QUICK_DURATION:g} s each), for tests"
+    )
+    p.add_argument(
+        "--duration", type=float, help="simulated seconds per run (shortened study; default: each scenario's)"
+    )
+    p.add_argument("--only", help="comma-separated subset of the paper's scenarios (e.g. test1_S1,test2_a4)")
+    p.add_argument(
+        "--scenario-dir", type=Path, default=SCENARIO_DIR, help="where the paper's scenario files are"
+    )
+    p.add_argument(
+        "--force", action="store_true", help="replace a previous paper output in --out (only its own files)"
+    )
+    p.add_argument("--timeout", type=float, default=5.0, help="s a node may stay silent before its run fails")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")  # fmt: skip
+
+
+@dataclass
+class PaperResult:
+    out: Path
+    outcomes: list[RunOutcome]
+    rows: list[dict[str, Any]]
+    claims: list[Any]
+    figures: list[Path]
+    timings: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def report(self) -> Path:
+        return self.out / "report.md"
+
+    @property
+    def metrics_json(self) -> Path:
+        return self.out / "metrics.json"
+
+    @property
+    def failed(self) -> list[RunOutcome]:
+        return [o for o in self.outcomes if not o.ok]
+
+
+def _own_names() -> set[str]:
+    names = {MARKER, "metrics.json", "report.md", *(f.filename for f in PAPER_FIGURES)}
+    return names | {f"{s}__{lp}" for s in PAPER_SCENARIOS for lp in LOOPS}
+
+
+def prepare_out(out: Path, force: bool) -> None:
+    """Refuse a non-empty ``out`` unless ``force``; then remove only the files a paper run writes."""
+    if out.exists() and not out.is_dir():
+        raise UserError(f"--out {out}: exists and is not a directory")
+    if out.is_dir() and any(out.iterdir()):
+        if not force:
+            raise UserError(
+                f"--out {out}: exists and is not empty; pass --force to replace a previous paper output "
+                "(only its own files are removed) or choose another directory"
+            )
+        own = _own_names()
+        for entry in out.iterdir():
+            if entry.name in own:
+                shutil.rmtree(entry) if entry.is_dir() and not entry.is_symlink() else entry.unlink()
+        logs = out / "logs"
+        if logs.is_dir():
+            for entry in logs.iterdir():
+                if entry.name in own and entry.is_dir():
+                    shutil.rmtree(entry)
+            if not any(logs.iterdir()):
+                logs.rmdir()
+    out.mkdir(parents=True, exist_ok=True)
+
+
+def select(only: str | None) -> list[str]:
+    if not only:
+        return list(PAPER_SCENARIOS)
+    names = [n.strip() for n in only.split(",") if n.strip()]
+    unknown = [n for n in names if n not in PAPER_SCENARIOS]
+    if unknown or not names:
+        raise UserError(
+            f"--only: {', '.join(unknown) or '(empty)'}: expected paper scenario names: "
+            + ", ".join(PAPER_SCENARIOS)
+        )
+    return [n for n in PAPER_SCENARIOS if n in names]
+
+
+def load_configs(names: list[str], scenario_dir: Path, duration: float | None) -> list[Any]:
+    """RunConfigs for each named scenario with both loops (a bad file is a UserError)."""
+    from gimbal_ws.runconfig import from_scenario
+
+    missing = [n for n in names if not (scenario_dir / f"{n}.yaml").is_file()]
+    if missing:
+        raise UserError(f"{scenario_dir}: missing paper scenarios: {', '.join(f'{n}.yaml' for n in missing)}")
+    configs = []
+    for name in names:
+        path = scenario_dir / f"{name}.yaml"
+        scenario = load_scenario(path)
+        if scenario.name != name:
+            raise UserError(f"{path}: name: expected '{name}' (the paper's runs are known by name)")
+        for loop in LOOPS:
+            config = from_scenario(scenario, loop)
+            if duration is not None:
+                config = dataclasses.replace(config, duration=float(duration))
+                if config.n_steps < 10:
+                    raise UserError(f"--duration {duration:g} s: fewer than 10 control steps")
+            configs.append(config)
+    return configs
+
+
+def _run_fields(o: RunOutcome, engine: str) -> dict[str, Any]:
+    return {
+        "engine": engine,
+        "duration_s": o.config.duration,
+        "wall_s": o.wall_s,
+        "real_time_factor": o.real_time_factor,
+        "load_s": o.load_s,
+    }
+
+
+def metrics_rows(outcomes: list[RunOutcome], engine: str) -> list[dict[str, Any]]:
+    """metrics.json rows: the batch's metrics of each run and channel, plus the command's final value,
+    the peak static-unbalance torque and the run's timing; failed runs get rows with null metrics."""
+    rows = []
+    for o in outcomes:
+        if not o.ok:
+            for channel in ("elevation", "azimuth"):
+                row = {k: None for k in _CONTRACT}
+                row.update(scenario=o.config.scenario, loop=o.config.loop, channel=channel)
+                row.update(status="failed", error=(o.error or "").splitlines()[0], **_run_fields(o, engine))
+                rows.append(row)
+            continue
+        tr = o.traces
+        for m in o.metrics:
+            row = {k: m.get(k) for k in _CONTRACT}
+            row.update({k: v for k, v in m.items() if k not in row})
+            los, joint = (0, 1) if m["channel"] == "elevation" else (1, 0)
+            if tr is not None:
+                cmd = tr.cmd_los_angle if m.get("kind") == "angle" else tr.cmd_los_rate
+                row["command_final"] = float(cmd[-1, los] * RAD2DEG)
+                static = tr.disturbance_static[:, joint]
+                row["peak_static_disturbance_Nm"] = (
+                    float(np.nanmax(np.abs(static))) if np.isfinite(static).any() else None
+                )
+            row.update(status="ok", **_run_fields(o, engine))
+            rows.append(row)
+    return rows
+
+
+def _runs_table(outcomes: list[RunOutcome]) -> list[dict[str, Any]]:
+    return [
+        {
+            "run": o.config.run_name,
+            "scenario": o.config.scenario,
+            "loop": o.config.loop,
+            "duration_s": o.config.duration,
+            "wall_s": o.wall_s if math.isfinite(o.wall_s) else None,
+            "real_time_factor": o.real_time_factor if math.isfinite(o.real_time_factor) else None,
+            "load_s": o.load_s if math.isfinite(o.load_s) else None,
+            "error": o.error,
+        }
+        for o in outcomes
+    ]
+
+
+def run_paper(
+    out: Path = DEFAULT_OUT,
+    *,
+    engine: str = "graph",
+    jobs: int | None = None,
+    duration: float | None = None,
+    only: str | None = None,
+    scenario_dir: Path = SCENARIO_DIR,
+    force: bool = False,
+    timeout: float = 5.0,
+    show_progress: bool = True,
+    log=print,
+) -> PaperResult:
+    """Run the paper's experiments and write the recordings, figures, metrics.json and report.md."""
+    from gimbal_ws.metrics import write_metrics_json
+    from gimbal_ws.report import judge_claims, linear_analysis, markdown
+
+    t_start = time.perf_counter()
+    jobs = jobs or default_jobs()
+    if jobs < 1:
+        raise UserError("--jobs must be at least 1")
+    if duration is not None and not (math.isfinite(duration) and duration > 0):
+        raise UserError(f"--duration {duration}: expected a time > 0 s")
+    if engine not in ("graph", "core"):
+        raise UserError(f"--engine {engine}: expected graph or core")
+    out, scenario_dir = Path(out), Path(scenario_dir)
+    names = select(only)
+    configs = load_configs(names, scenario_dir, duration)
+    prepare_out(out, force)
+    (out / MARKER).write_text("written by gimbal-ws paper; --force removes only its own files\n")
+    trk = [c for c in configs if c.kind == "angle"] or configs
+    analysis = linear_analysis(trk[0])
+    timings = {"load scenarios, linear analysis": time.perf_counter() - t_start}
+
+    log(
+        f"paper: {len(configs)} runs ({len(names)} scenarios × 2 loops), engine {engine}, {jobs} in parallel"
+        + (f", {duration:g} s each (shortened)" if duration is not None else "")
+        + f" -> {out}",
+        flush=True,
+    )
+    t0 = time.perf_counter()
+    outcomes = execute(
+        configs, out, engine=engine, jobs=jobs, timeout=timeout, show_progress=show_progress, keep_traces=True
+    )
+    t_exec = time.perf_counter() - t0
+    t_load = sum(o.load_s for o in outcomes if math.isfinite(o.load_s))
+    timings[f"runs through the {engine} (recorded)"] = t_exec - t_load
+    timings["loading the recordings (once each)"] = t_load
+
+    t0 = time.perf_counter()
+    rows = metrics_rows(outcomes, engine)
+    runs = {(o.config.scenario, o.config.loop): o.traces for o in outcomes if o.ok and o.traces is not None}
+    failed = {(o.config.scenario, o.config.loop): o.error or "" for o in outcomes if not o.ok}
+    shortened = []
+    if duration is not None:
+        shortened.append(f"{duration:g} s per run")
+    if only:
+        shortened.append(f"only {', '.join(names)}")
+    figs = paper_figures(runs, out, failed, note="(SHORTENED RUN)" if shortened else "")
+    timings["figures"] = time.perf_counter() - t0
+    for o in outcomes:
+        o.traces = None  # the figures are drawn: free the arrays
+
+    write_metrics_json(rows, out / "metrics.json")
+    claims = judge_claims(rows, analysis)
+    timings["total to the report"] = time.perf_counter() - t_start
+    setup = {
+        "engine": engine,
+        "jobs": jobs,
+        "cpus": os.cpu_count(),
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, "
+        f"Python {sys.version.split()[0]}",
+        "scenario_dir": str(scenario_dir),
+        "shortened": "; ".join(shortened),
+        "timings": timings,
+    }
+    text = markdown(
+        rows=rows,
+        runs=_runs_table(outcomes),
+        figures=[(spec, path.name) for spec, path in figs],
+        analysis=analysis,
+        setup=setup,
+        claims=claims,
+    )
+    (out / "report.md").write_text(text, encoding="utf-8")
+    return PaperResult(out, outcomes, rows, claims, [p for _, p in figs], timings)
+
+
+def run(args: argparse.Namespace) -> int:
+    from gimbal_ws.commands.run import summary_table
+
+    duration = args.duration if args.duration is not None else (QUICK_DURATION if args.quick else None)
+    result = run_paper(
+        args.out, engine=args.engine, jobs=args.jobs, duration=duration, only=args.only,
+        scenario_dir=args.scenario_dir, force=args.force, timeout=args.timeout,
+        show_progress=not args.no_progress,
+    )  # fmt: skip
+    print(summary_table(result.outcomes))
+    print("claims: " + ", ".join(f"{c.key} {c.verdict}" for c in result.claims))
+    t = result.timings
+    print(f"wall time to the report: {t['total to the report']:.1f} s")
+    print(f"report: {result.report}\nmetrics: {result.metrics_json}\nfigures and recordings: {result.out}")
+    if result.failed:
+        raise RunFailed(f"{len(result.failed)} of {len(result.outcomes)} run(s) failed; see {result.report}")
+    return 0
