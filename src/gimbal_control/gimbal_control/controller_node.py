@@ -5,9 +5,13 @@ loop's rate pick-off, gimbal_sensors.pickoff, applied here with no delay as a dr
 /gimbal/cmd/los_rate (stabilization) or /gimbal/cmd/los_angle with /gimbal/los_angle (tracking: the
 unity angle receiver). Output: /gimbal/motor/voltage (JointState, effort = V) for the served joints.
 
-Lockstep: computes voltage(k) once every input of step k is in. Realtime: a timer at
-``control_rate`` uses the latest inputs. Gains change at run time (``ros2 param set``, bumpless);
-structural parameters (structure, mode, channels, feedback) are fixed while the node runs.
+Lockstep: computes voltage(k) once every input of step k is in. Realtime: by default
+(``trigger: sample``) it answers each plant sample as soon as the plant's outputs of that sample are
+in, with the latest gyro and command, as a drive synchronized to its encoder does, so the voltage is
+applied at the plant's next tick with no added delay; ``trigger: timer`` runs on its own clock
+instead, which adds up to two samples of delay and destabilizes the cascade's fast inner loop at
+1 kHz (docs/architecture.md). Gains change at run time (``ros2 param set``, bumpless);
+structural parameters (structure, loop_mode, channels, feedback) are fixed while the node runs.
 """
 
 from __future__ import annotations
@@ -85,8 +89,19 @@ class ControllerNode(GimbalNode):
             sub(messages.Vector3Stamped, topics.LOS_ANGLE, self._on_los_angle, qos.LOOP)
         else:
             sub(messages.Vector3Stamped, topics.CMD_LOS_RATE, self._on_rate_cmd, qos.LOOP)
+        self.trigger = declare(
+            self, "trigger", "sample", "realtime: 'sample' (answer each plant sample) or 'timer' (own clock)"
+        )
+        if self.trigger not in ("sample", "timer"):
+            raise NodeConfigError(
+                f"{name}: parameter trigger must be 'sample' or 'timer', got {self.trigger!r}"
+            )
+        # Plant outputs of one sample, joined by stamp (realtime, trigger 'sample').
+        self.plant_keys = frozenset({"joints", "los_rate"} | ({"los_angle"} if self.tracking else set()))
+        self.sample_join = StepJoin(self.plant_keys)
         if self.mode == "realtime":
-            self.create_timer(self.dt, self._on_timer)
+            if self.trigger == "timer":
+                self.create_timer(self.dt, self._on_timer)
             self.create_timer(1.0, self._publish_diag)
         else:
             self.announce_ready_when_matched(self.await_matched)
@@ -109,6 +124,17 @@ class ControllerNode(GimbalNode):
     def _input(self, stamp, key: str, topic: str, values: tuple, limit: float, what: str) -> None:
         if self.guard.accept(topic, values, limit, what):
             self.inputs.set(key, values)
+        if self.mode == "realtime":
+            if self.trigger == "sample" and key in self.plant_keys and self.inputs.get(key) is not None:
+                t_ns = messages.stamp_ns(stamp)
+                self.sample_join.add(t_ns, key, self.inputs.get(key))
+                joined = self.sample_join.take(t_ns)
+                if joined is not None:
+                    self.sample_join.pending = {t: v for t, v in self.sample_join.pending.items() if t > t_ns}
+                    x = self.inputs.snapshot() or {}
+                    if all(k in x for k in self.join.required):
+                        self._compute(t_ns, {**x, **joined})
+            return
         if self.mode == "lockstep":
             k = step_index(messages.stamp_ns(stamp), self.dt_ns)
             held = self.inputs.get(key)

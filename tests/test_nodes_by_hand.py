@@ -1,0 +1,148 @@
+"""Nodes started by hand, as a user does in four terminals: realtime mode, default parameters.
+
+Each test runs in the session's private ROS domain (tests/conftest.py) and kills what it started.
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import time
+
+import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import Vector3Stamped
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+NODES = {
+    "plant": "plant_node",
+    "base_motion": "base_motion_node",
+    "gyro": "gyro_node",
+    "controller": "controller_node",
+}
+DEG = math.pi / 180
+
+
+class Probe:
+    """A test node that listens to the graph."""
+
+    def __init__(self, name: str) -> None:
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.rates: list[tuple[float, float]] = []
+        self.diags: list[DiagnosticArray] = []
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        self.node.create_subscription(
+            Vector3Stamped, "/gimbal/los_rate", lambda m: self.rates.append((m.vector.y, m.vector.z)), qos
+        )
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self.diags.append, qos)
+
+    def spin(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def node_names(self) -> set[str]:
+        return set(self.node.get_node_names())
+
+    def close(self) -> None:
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+@pytest.fixture
+def probe():
+    p = Probe("test_probe")
+    yield p
+    p.close()
+
+
+def _start(ros_procs, name: str, *params: str):
+    argv = [NODES[name], "--ros-args"]
+    for p in params:
+        argv += ["-p", p]
+    return ros_procs.start(argv)
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_each_node_starts_is_seen_and_exits_0_on_signal(ros_procs, probe, signum):
+    procs = {name: _start(ros_procs, name) for name in NODES}
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline and not set(NODES) <= probe.node_names():
+        probe.spin(0.2)
+    assert set(NODES) <= probe.node_names()
+    for proc in procs.values():
+        proc.send_signal(signum)
+    for name, proc in procs.items():
+        out, _ = proc.communicate(timeout=15)
+        assert proc.returncode == 0, f"{name} exited {proc.returncode}: {out[-500:]}"
+
+
+def test_realtime_loop_closes_and_watchdog_engages_when_controller_dies(ros_procs, probe):
+    cmd = 10 * DEG
+    _start(ros_procs, "plant", "watchdog_periods:=50")
+    _start(ros_procs, "gyro")
+    # The traditional loop (crossover ~12 rad/s) tolerates the few samples of scheduling delay a loaded
+    # 2-core machine adds; the cascade's 600 rad/s inner loop needs each answer within the period.
+    controller = _start(ros_procs, "controller", "structure:=traditional")
+    _start(ros_procs, "base_motion", f"cmd_los_rate:=[{cmd}, {cmd}]")
+    deadline = time.monotonic() + 25
+    while time.monotonic() < deadline:
+        probe.spin(0.5)
+        recent = probe.rates[-50:]
+        if len(recent) == 50 and all(
+            abs(el - cmd) < 0.1 * cmd and abs(az - cmd) < 0.1 * cmd for el, az in recent
+        ):
+            break
+    recent = probe.rates[-50:]
+    assert recent and all(abs(el - cmd) < 0.1 * cmd and abs(az - cmd) < 0.1 * cmd for el, az in recent), (
+        recent[-3:]
+    )
+    # Kill the controller: no more voltage, so the plant must apply 0 V and say so.
+    controller.kill()
+    controller.wait(timeout=10)
+    probe.diags.clear()
+    deadline = time.monotonic() + 10
+    engaged = False
+    while time.monotonic() < deadline and not engaged:
+        probe.spin(0.2)
+        engaged = any(
+            "watchdog" in s.message and s.level == DiagnosticStatus.WARN
+            for d in probe.diags
+            for s in d.status
+        )
+    assert engaged, [s.message for d in probe.diags for s in d.status]
+
+
+def test_bad_inputs_are_refused_and_counted(ros_procs, probe):
+    """NaN and out-of-range voltages never reach the model: refused, counted on /diagnostics."""
+    _start(ros_procs, "plant", "watchdog_periods:=1000000")
+    pub = probe.node.create_publisher(JointState, "/gimbal/motor/voltage", 10)
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline and pub.get_subscription_count() == 0:
+        probe.spin(0.1)
+    for value in (math.nan, math.inf, 1e6, -500.0):
+        msg = JointState(name=["azimuth", "elevation"], effort=[value, 0.0])
+        pub.publish(msg)
+        probe.spin(0.05)
+    before = len(probe.rates)
+    refused = 0
+    deadline = time.monotonic() + 8
+    while time.monotonic() < deadline and refused < 4:
+        probe.spin(0.2)
+        for d in probe.diags:
+            for s in d.status:
+                for kv in s.values:
+                    if kv.key == "refused /gimbal/motor/voltage":
+                        refused = max(refused, int(kv.value))
+    assert refused == 4
+    # The plant kept integrating with the last good value (0 V): the LOS rate stays finite and tiny.
+    assert len(probe.rates) > before
+    assert all(math.isfinite(el) and abs(el) < 1e-6 for el, _ in probe.rates)
