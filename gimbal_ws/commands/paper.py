@@ -218,7 +218,7 @@ def run_paper(
     from gimbal_ws.report import judge_claims, linear_analysis, markdown
 
     t_start = time.perf_counter()
-    jobs = jobs or default_jobs()
+    jobs = default_jobs() if jobs is None else jobs
     if jobs < 1:
         raise UserError("--jobs must be at least 1")
     if duration is not None and not (math.isfinite(duration) and duration > 0):
