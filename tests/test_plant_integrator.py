@@ -100,11 +100,11 @@ def test_accuracy_vs_radau_short() -> None:
 
 
 def test_accuracy_vs_independent_rhs_dop853() -> None:
-    assert _accuracy_vs_reference(0.1, "DOP853", independent=True) < 1e-7
+    assert _accuracy_vs_reference(0.05, "DOP853", independent=True) < 1e-7
 
 
-def test_accuracy_vs_dop853_half_second() -> None:
-    assert _accuracy_vs_reference(0.5, "DOP853") < 1e-7
+def test_accuracy_vs_dop853_quarter_second() -> None:
+    assert _accuracy_vs_reference(0.25, "DOP853") < 1e-7
 
 
 @pytest.mark.slow

@@ -91,6 +91,8 @@ def _mv_q(m: tuple[float, ...], n2: float, n3: float) -> tuple[float, ...]:
 
 
 GRID = 1024  # elevation grid points per turn for the frozen mass matrix of the linear part
+# ETDRK4 coefficients per (linear-part parameters, h, grid point), shared by all plants in a process
+_COEFF_CACHE: dict[tuple, tuple[EtdCoefficients, tuple[float, ...]]] = {}
 
 
 def _inv2(m: np.ndarray) -> np.ndarray:
@@ -177,7 +179,15 @@ class GimbalPlant:
         self.inertia_B = b
         self._a = flat_inertia(a)
         self._b = flat_inertia(b)
-        self._cache: dict[tuple[float, int], tuple[EtdCoefficients, tuple[float, ...], float, float]] = {}
+        ma, me = p.motor_azimuth, p.motor_elevation
+        self._lin_key = (
+            self._a,
+            self._b,
+            tuple(
+                (m.torque_constant, m.back_emf_constant, m.resistance, m.inductance, m.viscous_friction)
+                for m in (ma, me)
+            ),
+        )
         self.last_applied_voltage = (0.0, 0.0)
         self.reset()
 
@@ -277,16 +287,16 @@ class GimbalPlant:
         )
 
     # --- integration ----------------------------------------------------------------------
-    def _coeffs(self, h: float, g: int) -> tuple[EtdCoefficients, tuple[float, ...], float, float]:
+    def _coeffs(self, h: float, g: int) -> tuple[EtdCoefficients, tuple[float, ...]]:
         """Coefficients for substep h at grid point g, with M(eps_g)^-1 (row-major) and K_t."""
-        key = (h, g)
-        c = self._cache.get(key)
+        key = (self._lin_key, h, g)
+        c = _COEFF_CACHE.get(key)
         if c is None:
             eps_g = 2.0 * math.pi * g / GRID
             lin = linear_matrix(self.params, eps_g)
             minv = _inv2(mass_matrix(self.inertia_A, self.inertia_B, eps_g))
-            c = (etd_coefficients(lin, h), tuple(float(v) for v in minv.ravel()), 0.0, 0.0)
-            self._cache[key] = c
+            c = (etd_coefficients(lin, h), tuple(float(v) for v in minv.ravel()))
+            _COEFF_CACHE[key] = c
         return c
 
     def step(self, v_az: float, v_el: float, base: BaseSample, dt: float) -> PlantState:
@@ -324,7 +334,7 @@ class GimbalPlant:
         le, ld = x.los_e, x.los_d
         for j in range(n):
             g = round((z[1] % two_pi) / two_pi * GRID) % GRID
-            cf, mi, _, _ = self._coeffs(h, g)
+            cf, mi = self._coeffs(h, g)
             m11, m12, m21, m22 = mi
 
             def nl(
