@@ -30,7 +30,7 @@ $(STAMP): requirements.lock pyproject.toml src/*/setup.py src/*/package.xml
 	@touch $(STAMP)
 
 paper: setup
-	$(BIN)/gimbal-ws paper --out $(OUT)
+	$(BIN)/gimbal-ws paper --out $(OUT) --force
 
 test: setup
 	$(BIN)/python -m pytest
