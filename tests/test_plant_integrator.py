@@ -172,3 +172,26 @@ def test_step_rejects_bad_dt_and_clips_voltage() -> None:
         plant.step(0.0, 0.0, BaseSample.still(), 0.0)
     plant.step(100.0, -100.0, BaseSample.still(), DT)
     assert plant.last_applied_voltage == (27.0, -27.0)
+
+
+def test_base_next_uses_the_secant_slope() -> None:
+    """step(..., base_next) equals a step whose omega_dot is the secant (w_k+1 - w_k)/dt; for a
+    base ramp (constant w_dot) both forms agree."""
+    b0 = _base(0.0)
+    b1 = _base(DT)
+    secant = tuple((y - x) / DT for x, y in zip(b0.omega, b1.omega, strict=True))
+    p1, p2 = GimbalPlant(), GimbalPlant()
+    p1.reset(eps=0.4, eta_d=0.3)
+    p2.reset(eps=0.4, eta_d=0.3)
+    p1.step(3.0, -2.0, b0, DT, base_next=b1)
+    p2.step(3.0, -2.0, BaseSample(b0.omega, secant, b0.linear_accel), DT)
+    assert p1.state == p2.state
+    ramp0 = BaseSample((0.1, 0.2, 0.3), (1.0, -0.5, 0.25), (0.0, 0.0, 0.0))
+    ramp1 = BaseSample(
+        tuple(w + wd * DT for w, wd in zip(ramp0.omega, ramp0.omega_dot, strict=True)), ramp0.omega_dot
+    )
+    p1.reset()
+    p2.reset()
+    p1.step(1.0, 1.0, ramp0, DT, base_next=ramp1)
+    p2.step(1.0, 1.0, ramp0, DT)
+    assert np.allclose(p1.state, p2.state, rtol=1e-12, atol=1e-15)

@@ -299,8 +299,16 @@ class GimbalPlant:
             _COEFF_CACHE[key] = c
         return c
 
-    def step(self, v_az: float, v_el: float, base: BaseSample, dt: float) -> PlantState:
-        """Advance one control step of dt seconds: ZOH voltages, base rate w_k + w_dot_k (t - t_k)."""
+    def step(
+        self, v_az: float, v_el: float, base: BaseSample, dt: float, base_next: BaseSample | None = None
+    ) -> PlantState:
+        """Advance one control step of dt seconds with ZOH voltages.
+
+        Base rate within the step: w_k + w_dot_k (t - t_k) (docs/architecture.md). If ``base_next``
+        (the sample of t_k+1) is given, the secant slope (w_k+1 - w_k) / dt replaces w_dot_k, so the
+        base rate is continuous across steps (w_k + w_dot_k dt != w_k+1 otherwise, an O(dt) error in
+        the LOS rate under base angular acceleration that changes). Linear acceleration: base's, held.
+        """
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f"dt must be positive and finite, got {dt!r}")
         p = self.params
@@ -321,7 +329,12 @@ class GimbalPlant:
         ph_el = theta_m + p.inner.cg_angle
         ph_az = psi_m + p.outer.cg_angle
         w0i, w0j, w0k = (float(v) for v in base.omega)
-        wdi, wdj, wdk = (float(v) for v in base.omega_dot)
+        if base_next is None:
+            wdi, wdj, wdk = (float(v) for v in base.omega_dot)
+        else:
+            wdi, wdj, wdk = (
+                (float(b) - a) / dt for a, b in zip((w0i, w0j, w0k), base_next.omega, strict=True)
+            )
         kt_az, kt_el = ma.torque_constant, me.torque_constant
         b_az, b_el = ma.viscous_friction, me.viscous_friction
         c_az, c_el = ma.coulomb_friction, me.coulomb_friction
