@@ -6,7 +6,7 @@ STAMP := $(VENV)/.gimbal-setup-stamp
 PTH := $(VENV)/lib/python3.11/site-packages/gimbal_ament_prefix.pth
 OUT ?= out/paper
 
-.PHONY: setup paper test lint bench colcon clean
+.PHONY: setup paper test lint bench colcon clean lock
 
 setup: $(STAMP)
 
@@ -47,3 +47,12 @@ colcon: setup
 
 clean:
 	rm -rf build install log out
+
+# Re-resolve requirements.in (top-level pins) into the full pinned set, requirements.lock.
+lock: setup
+	$(BIN)/python -m pip install --dry-run --ignore-installed --quiet --report .lock-report.json -r requirements.in
+	$(BIN)/python -c "import json; r = json.load(open('.lock-report.json')); \
+	pins = sorted({(i['metadata']['name'].lower(), i['metadata']['version']) for i in r['install']}); \
+	open('requirements.lock', 'w').write('# Every dependency pinned (generated from requirements.in by make lock).\n' \
+	+ ''.join(f'{n}=={v}\n' for n, v in pins))"
+	rm -f .lock-report.json
