@@ -69,6 +69,11 @@ class _Recorder:
         for joints, values in volts:
             w.write_message(tp.MOTOR_VOLTAGE, m.motor_voltage(t_ns, joints, values), t_ns)
 
+    def base_only(self, t_ns: int, base: BaseSample) -> None:
+        m, tp, w = self.m, self.tp, self.writer
+        w.write_message(tp.BASE_TWIST, m.base_twist(t_ns, base.omega), t_ns)
+        w.write_message(tp.BASE_ACCEL, m.base_accel(t_ns, base.omega_dot, base.linear_accel), t_ns)
+
     def close(self) -> dict[str, int]:
         return self.writer.close()
 
@@ -102,11 +107,13 @@ def run_engine(
         "metrics": config.metric_settings,
     }
     y = None
+    base_next = base_motion.sample(step_time(0, dt))
     try:
         for k in range(n):
             t_ns = k * dt_ns
             t = step_time(k, dt)
-            base = base_motion.sample(t)
+            base = base_next
+            base_next = base_motion.sample(step_time(k + 1, dt))
             rate_el, rate_az, angle_el, angle_az = commands.sample(t)
             # What the controller receives from the base-motion node's messages.
             cmd = (_or_zero(rate_el), _or_zero(rate_az), _or_zero(angle_el), _or_zero(angle_az))
@@ -138,9 +145,11 @@ def run_engine(
                 rec.step(k, t_ns, base, cmd, tracking, has_rates, out, gyro_k, volts_msgs)
             _store(tr, k, t, cmd, has_rates, tracking, out, gyro_k, v, base)
             y = gyro.step((w_ar, w_ae, w_ad))
-            plant.step(v["azimuth"], v["elevation"], base, dt)
+            plant.step(v["azimuth"], v["elevation"], base, dt, base_next=base_next)
             if progress is not None and k % 1000 == 0:
                 progress(k, n)
+        if rec is not None:  # the base motion of step N, which the last step integrated towards
+            rec.base_only(n * dt_ns, base_next)
     finally:
         if rec is not None:
             rec.close()

@@ -113,14 +113,6 @@ def test_isolation_within_1_db_of_the_linear_prediction(loop: str, feedback: str
     assert max(abs(d) for d in diff) <= 1.0, f"engine - linear (dB) at {FREQS_HZ} Hz: {diff}"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="gimbal_plant.plant.GimbalPlant.step holds the base-rate derivative w_dot_k over the step "
-    "while its state is the relative joint rate: w_k + w_dot_k dt != w_(k+1), and the mismatch "
-    "(w_ddot dt^2 / 2 per step) accumulates into an O(dt) LOS-rate error ~ (dt/2) w_dot_p: "
-    "-0.31 dB at 5 Hz here. With a secant w_dot = (w_(k+1) - w_k)/dt the engine equals the "
-    "discrete loop to <= 0.08 dB. Remove this marker when the plant is fixed.",
-)
 def test_isolation_equals_the_sampled_linear_loop() -> None:
     """Engine vs the 1 kHz discrete linear loop within 0.15 dB at every frequency, configuration and
     channel. Measured now: traditional el 5 Hz -6.47 vs -6.16 dB, az -5.34 vs -5.02; cascade

@@ -125,8 +125,9 @@ class BaseMotionNode(GimbalNode):
 
     def _on_clock(self, msg) -> None:
         k = step_index(messages.stamp_ns(msg.clock), self.dt_ns)
-        # Publish every step up to k + 1 not yet published (step 0 and 1 on the first clock).
-        while self.next_k <= k + 1 and (self.n_steps == 0 or self.next_k < self.n_steps):
+        # Publish every step up to k + 1 not yet published (step 0 and 1 on the first clock); a run of
+        # N steps needs base motion up to step N (the plant's last step integrates towards it).
+        while self.next_k <= k + 1 and (self.n_steps == 0 or self.next_k <= self.n_steps):
             j = self.next_k
             self.publish_step(j, j * self.dt_ns, step_time(j, self.dt))
             self.next_k += 1

@@ -145,7 +145,7 @@ class PlantNode(GimbalNode):
             return
         k = step_index(messages.stamp_ns(stamp), self.dt_ns)
         self.base_join.add(k, key, value)
-        if k == self.k:
+        if k in (self.k, self.k + 1):  # step k's own base motion, or the next step's (secant)
             self._lockstep_advance()
 
     def _on_voltage(self, msg) -> None:
@@ -258,6 +258,12 @@ class PlantNode(GimbalNode):
                 missing.append(topics.BASE_ACCEL)
         else:
             missing += [f"{topics.MOTOR_VOLTAGE} ({k[2:]})" for k in self.volt_join.missing(self.k)]
+            ahead = self.base_join.missing(self.k + 1)
+            missing += [
+                f"{t} (step {self.k + 1})"
+                for key, t in (("twist", topics.BASE_TWIST), ("accel", topics.BASE_ACCEL))
+                if key in ahead
+            ]
         parts = []
         for item in missing:
             topic = item.split(" ")[0]
@@ -290,19 +296,27 @@ class PlantNode(GimbalNode):
                 joined = self.base_join.take(self.k)
                 if joined is None:
                     return
-                omega_dot, linear = joined["accel"]
-                self.step_base = BaseSample(tuple(joined["twist"]), tuple(omega_dot), tuple(linear))
+                self.step_base = _base_sample(joined)
                 self.base = self.step_base
                 self._publish_outputs(self.step_base)
                 self.outputs_sent = True
                 self.last_progress = time.monotonic()
                 if self.k % self.diag_every == 0:
                     self._publish_diag()
+            # The base motion of step k+1 (published one step ahead) makes the base rate within
+            # the step the secant to the next sample: continuous across steps (docs/model.md).
+            upcoming = self.base_join.pending.get(self.k + 1)
+            if upcoming is None or not self.base_join.required.issubset(upcoming):
+                return
             volts = self.volt_join.take(self.k)
             if volts is None:
                 return
             self.plant.step(
-                volts.get("v:azimuth", 0.0), volts.get("v:elevation", 0.0), self.step_base, self.dt
+                volts.get("v:azimuth", 0.0),
+                volts.get("v:elevation", 0.0),
+                self.step_base,
+                self.dt,
+                base_next=_base_sample(upcoming),
             )
             self.last_progress = time.monotonic()
             if self.n_steps and self.k + 1 >= self.n_steps:
@@ -337,6 +351,11 @@ class PlantNode(GimbalNode):
     def finish(self) -> None:
         if self.mode == "lockstep" and not self.done and self.exit_code == 0 and self.n_steps:
             print(f"GIMBAL_INTERRUPTED {self.k} {self.n_steps}", flush=True)
+
+
+def _base_sample(joined: dict) -> BaseSample:
+    omega_dot, linear = joined["accel"]
+    return BaseSample(tuple(joined["twist"]), tuple(omega_dot), tuple(linear))
 
 
 def main(argv: list[str] | None = None) -> None:
