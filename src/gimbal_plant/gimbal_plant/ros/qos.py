@@ -1,10 +1,12 @@
 """QoS profiles, chosen per topic role.
 
-* Loop topics (commands, plant outputs, gyro, voltages, base motion): RELIABLE, VOLATILE, KEEP_LAST
-  with a depth far beyond the one or two steps that are ever in flight in lockstep, so nothing is
-  dropped; in realtime mode late samples are superseded anyway and the depth only bounds memory.
-* /clock: RELIABLE, KEEP_LAST(100): rclpy's time source subscribes to /clock with default QoS
-  (reliable, depth 10), which a reliable writer matches.
+* Loop topics (commands, plant outputs, gyro, voltages, base motion) and /clock: RELIABLE, VOLATILE,
+  KEEP_LAST(10000). The loop's own readers are never more than a step behind, but the recorder may
+  lag on a loaded machine, and a reliable KEEP_LAST writer drops samples that a slow reader has not
+  acknowledged once ``depth`` newer ones exist (measured: 34 of 3000 /clock samples lost at depth 100
+  with the load average at 7 on 2 cores). 10000 samples (10 s at 1 kHz, ~3 MB a topic at most) let
+  the recorder fall a whole paper run behind without loss; the runner checks the counts anyway.
+  rclpy's time source subscribes to /clock with default QoS (reliable), which these writers match.
 * /diagnostics: RELIABLE, KEEP_LAST(10), as diagnostic_updater publishes.
 * /gimbal/lockstep/ready: RELIABLE, TRANSIENT_LOCAL: the start handshake (not recorded).
 * The recorder subscribes RELIABLE with a deep history (see gimbal_ws.recording).
@@ -12,7 +14,7 @@
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-LOOP_DEPTH = 1000
+LOOP_DEPTH = 10000
 
 LOOP = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
@@ -22,7 +24,7 @@ LOOP = QoSProfile(
 )
 CLOCK = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=100,
+    depth=LOOP_DEPTH,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
