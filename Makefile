@@ -6,7 +6,7 @@ STAMP := $(VENV)/.gimbal-setup-stamp
 PTH := $(VENV)/lib/python3.11/site-packages/gimbal_ament_prefix.pth
 OUT ?= out/paper
 
-.PHONY: setup paper test lint bench colcon clean lock
+.PHONY: setup paper test test-full lint bench colcon clean lock
 
 setup: $(STAMP)
 
@@ -34,6 +34,9 @@ paper: setup
 
 test: setup
 	$(BIN)/python -m pytest
+
+test-full: setup
+	$(BIN)/python -m pytest -m ""
 
 lint: setup
 	$(BIN)/ruff check gimbal_ws src tests bench

@@ -107,7 +107,7 @@ def test_accuracy_vs_dop853_quarter_second() -> None:
     assert _accuracy_vs_reference(0.25, "DOP853") < 1e-7
 
 
-@pytest.mark.slow
+@pytest.mark.expensive
 def test_accuracy_vs_radau_2s() -> None:
     """The issue's bound: 2 s, Radau rtol 1e-10 (about 3 minutes on the 2-core machine)."""
     assert _accuracy_vs_reference(2.0, "Radau") < 1e-7
