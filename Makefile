@@ -5,6 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.gimbal-setup-stamp
 PTH := $(VENV)/lib/python3.11/site-packages/gimbal_ament_prefix.pth
 OUT ?= out/paper
+PIP_VERSION := 26.3
 
 .PHONY: setup paper test test-full lint bench colcon clean lock
 
@@ -12,6 +13,9 @@ setup: $(STAMP)
 
 $(STAMP): requirements.lock pyproject.toml src/*/setup.py src/*/package.xml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	@# A pinned pip: the one bundled with the venv (23.x) installs setup.py-only packages in legacy
+	@# develop mode, which puts the node executables in lib/<pkg> instead of bin/.
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check pip==$(PIP_VERSION)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r requirements.lock
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation \
 		-e src/gimbal_plant -e src/gimbal_sensors -e src/gimbal_control -e .
