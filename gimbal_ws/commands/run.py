@@ -44,7 +44,9 @@ def _fmt(v: float, digits: int = 3) -> str:
 
 
 def summary_table(outcomes: list[RunOutcome]) -> str:
-    head = f"{'run':34} {'channel':9} {'OS %':>7} {'rise s':>7} {'settle s':>8} {'ss err':>8} {'rms':>8} {'RTF':>6}"
+    cols = ("OS %", "rise s", "settle s", "ss err", "rms", "RTF")
+    widths = (7, 7, 8, 8, 8, 6)
+    head = f"{'run':34} {'channel':9} " + " ".join(f"{c:>{w}}" for c, w in zip(cols, widths, strict=True))
     rows = [head, "-" * len(head)]
     for o in outcomes:
         if not o.ok:

@@ -17,7 +17,10 @@ setup(
     zip_safe=True,
     maintainer="gimbal_sim team",
     maintainer_email="gimbal-sim@example.com",
-    description="Traditional and cascade PI stabilization loops and the tracking loop for the two-axis gimbal; controller node.",
+    description=(
+        "Traditional and cascade PI stabilization loops and the tracking loop"
+        " for the two-axis gimbal; controller node."
+    ),
     license="Apache-2.0",
     entry_points={
         "console_scripts": [

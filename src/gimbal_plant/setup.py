@@ -17,7 +17,10 @@ setup(
     zip_safe=True,
     maintainer="gimbal_sim team",
     maintainer_email="gimbal-sim@example.com",
-    description="Two-axis gimbal plant: rigid-body dynamics with base motion and mass unbalance, DC motors; plant and base-motion nodes.",
+    description=(
+        "Two-axis gimbal plant: rigid-body dynamics with base motion and mass"
+        " unbalance, DC motors; plant and base-motion nodes."
+    ),
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
