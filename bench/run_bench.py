@@ -574,6 +574,9 @@ def table(r: dict[str, Any]) -> str:
         f"machine: {r['machine']['cpu']}, {r['machine']['cores']} cores,"
         f" load {r['machine']['loadavg_at_start']}"
     ]
+    failed = {k: v["error"] for k, v in r.items() if isinstance(v, dict) and "error" in v}
+    lines += [f"{name + ' FAILED':34s} {err[:200]}" for name, err in failed.items()]
+    r = {k: v for k, v in r.items() if k not in failed}
     eng = r.get("engine", {}).get("engine", {}).get("rtf")
     if eng:
         rec = r["engine"]["engine_recorded"]["rtf"]
@@ -675,11 +678,16 @@ def main(argv: list[str] | None = None) -> int:
     for name in SECTIONS:
         if name in sections:
             print(f"[{name}]", flush=True)
-            results[name] = runners[name]()
+            try:
+                results[name] = runners[name]()
+            except Exception as exc:  # one failed section (a broken tree, a busy machine) is reported
+                print(f"  {name} failed: {exc}", flush=True)
+                results[name] = {"error": f"{type(exc).__name__}: {exc}"[:2000]}
     if a.paper:
         print("[paper]", flush=True)
         results["paper"] = bench_paper(a)
-    if "engine" in results and "graph" in results:
+    graph_ok = "error" not in results.get("graph", {"error": 1})
+    if "rtf" in results.get("engine", {}).get("engine", {}) and graph_ok:
         eng = results["engine"]["engine"]["rtf"]
         g = results["graph"]
         results["ratios"] = {

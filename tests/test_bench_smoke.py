@@ -1,0 +1,96 @@
+"""Smoke run of bench/run_bench.py in its tiny configuration: it runs and writes well-formed results.
+
+Not a timed test: the figures are only checked to be measured (finite, positive, consistent counts).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+SCRIPT = ROOT / "bench" / "run_bench.py"
+
+
+def _bench_module():
+    spec = importlib.util.spec_from_file_location("run_bench", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _positive(x: float) -> bool:
+    return isinstance(x, float) and math.isfinite(x) and x > 0
+
+
+@pytest.mark.timeout(120)
+def test_quick_bench_writes_well_formed_results(tmp_path: Path) -> None:
+    out = tmp_path / "results.json"
+    proc = subprocess.run(
+        [sys.executable, str(SCRIPT), "--quick", "--sections", "engine,recorder", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=110,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    r = json.loads(out.read_text())
+    m = r["machine"]
+    assert m["cores"] >= 1 and m["cpu"] and m["python"].count(".") == 2 and m["rclpy"]
+    assert len(m["loadavg_at_start"]) == 3
+    eng = r["engine"]
+    for key in ("engine", "engine_recorded"):
+        assert _positive(eng[key]["rtf"]), eng[key]
+        (run,) = eng[key]["runs"]
+        assert run["n_steps"] == round(eng["duration_s"] * 1000)
+        assert len(run["loadavg"]) == 3
+    rows = r["recorder"]["rows"]
+    assert [row["topics"] for row in rows] == [1, 11]
+    for row in rows:
+        assert row["messages"] == row["topics"] * r["recorder"]["messages_per_topic"]
+        assert _positive(row["cpu_us_per_msg"]) and _positive(row["wall_us_per_msg"])
+    assert "engine" in proc.stdout and "recorder 11 topics" in proc.stdout
+
+
+def test_unknown_section_is_refused(tmp_path: Path) -> None:
+    proc = subprocess.run(
+        [sys.executable, str(SCRIPT), "--sections", "engine,warp", "--out", str(tmp_path / "r.json")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert proc.returncode == 2 and "warp" in proc.stderr
+    assert not (tmp_path / "r.json").exists()
+
+
+def test_jitter_statistics() -> None:
+    bench = _bench_module()
+    # Intervals of 1000 us except one 1300 us and one 700 us: deviations 0 (x98), 300 (x2).
+    intervals_ns = [1_000_000] * 98 + [1_300_000, 700_000]
+    j = bench._jitter(intervals_ns, 1000.0)
+    assert j["samples"] == 100
+    assert j["jitter_p50_us"] == pytest.approx(0.0, abs=1e-9)
+    assert j["jitter_max_us"] == pytest.approx(300.0)
+    assert 0.0 < j["jitter_p99_us"] <= 300.0
+    assert j["period_mean_us"] == pytest.approx(1000.0)
+
+
+def test_pyspy_raw_parsing(tmp_path: Path) -> None:
+    bench = _bench_module()
+    raw = tmp_path / "raw.txt"
+    raw.write_text(
+        "main (a.py:1);spin (b.py:2);publish (publisher.py:9) 6\n"
+        "main (a.py:1);spin (b.py:2);step (plant.py:3) 3\n"
+        "main (a.py:1) 1\n"
+    )
+    top = bench._pyspy_top(raw, 5)
+    assert top["samples"] == 10
+    self_share = {e["function"]: e["share"] for e in top["self"]}
+    assert self_share == {"publish (publisher.py)": 0.6, "step (plant.py)": 0.3, "main (a.py)": 0.1}
+    incl = {e["function"]: e["share"] for e in top["inclusive"]}
+    assert incl["main (a.py)"] == 1.0 and incl["spin (b.py)"] == 0.9
