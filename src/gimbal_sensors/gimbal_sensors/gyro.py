@@ -58,48 +58,89 @@ class RateGyro:
             self._bi_phi, self._bi_std = 1.0, 0.0
         self._limit = p.input_range_dps * DEG if p.saturate else math.inf
         self._lsb = p.quantization_dps * DEG
+        # Scalar copies for the per-sample path (plain floats beat numpy on 3 x 2 states by ~10x).
+        (p00, p01), (p10, p11) = self._phi.tolist()
+        self._coef = (p00, p01, p10, p11, *self._gam.tolist())
+        self._scale3 = tuple(self._scale.tolist())
+        self._bias3 = tuple(self._bias.tolist())
         self.reset()
 
     def reset(self) -> None:
         """Back to the state before initial_output(); the noise sequence restarts from the seed."""
         self._rng = np.random.default_rng(self.seed)
-        self._x = np.zeros((3, 2))
-        self._bi = np.zeros(3)
+        self._xs = [0.0] * 6  # (y, y') of r, e, d
+        self._bis = (0.0, 0.0, 0.0)
 
     @property
     def filter_state(self) -> np.ndarray:
         """Copy of the (3, 2) state [y, y'] per axis (r, e, d)."""
-        return self._x.copy()
+        return np.array(self._xs).reshape(3, 2)
 
-    def initial_output(self, true_rate3: Sequence[float]) -> np.ndarray:
+    def initial_output(self, true_rate3: Sequence[float]) -> tuple[float, float, float]:
         """y_0 for the true rate at step 0: filter at rest, or at the steady state of that rate."""
-        u = _vec3(true_rate3)
+        ur, ue, ud = _vec3(true_rate3)
         if self.params.initial_state == "steady":
-            self._x = np.column_stack([u, np.zeros(3)])  # eq (18) has unit DC gain
+            self._xs = [ur, 0.0, ue, 0.0, ud, 0.0]  # eq (18) has unit DC gain
         if self._bi_std > 0.0 and self.params.bias_instability.model == "gauss_markov":
-            self._bi = self._bi_sigma * self._rng.standard_normal(3)  # start in the stationary law
+            s = self._bi_sigma
+            br, be, bd = self._rng.standard_normal(3).tolist()  # start in the stationary law
+            self._bis = (s * br, s * be, s * bd)
         return self._measure()
 
-    def step(self, true_rate3: Sequence[float]) -> np.ndarray:
+    def step(self, true_rate3: Sequence[float]) -> tuple[float, float, float]:
         """Advance one sample with true_rate3 (step k) held; return the measurement y_{k+1}."""
-        u = _vec3(true_rate3)
-        self._x = self._x @ self._phi.T + np.outer(u, self._gam)
+        ur, ue, ud = _vec3(true_rate3)
+        p00, p01, p10, p11, g0, g1 = self._coef
+        xr, vr, xe, ve, xd, vd = self._xs
+        # x_{k+1} = Phi x_k + Gam u_k per axis
+        self._xs = [
+            xr * p00 + vr * p01 + ur * g0,
+            xr * p10 + vr * p11 + ur * g1,
+            xe * p00 + ve * p01 + ue * g0,
+            xe * p10 + ve * p11 + ue * g1,
+            xd * p00 + vd * p01 + ud * g0,
+            xd * p10 + vd * p11 + ud * g1,
+        ]
         if self._bi_std > 0.0:
-            self._bi = self._bi_phi * self._bi + self._bi_std * self._rng.standard_normal(3)
+            f, s = self._bi_phi, self._bi_std
+            br, be, bd = self._bis
+            nr, ne, nd = self._rng.standard_normal(3).tolist()
+            self._bis = (f * br + s * nr, f * be + s * ne, f * bd + s * nd)
         return self._measure()
 
-    def _measure(self) -> np.ndarray:
-        y = self._scale * self._x[:, 0] + self._bias + self._bi
+    def _measure(self) -> tuple[float, float, float]:
+        xs = self._xs
+        sr, se, sd = self._scale3
+        br, be, bd = self._bias3
+        ir, ie, id_ = self._bis
+        yr = sr * xs[0] + br + ir
+        ye = se * xs[2] + be + ie
+        yd = sd * xs[4] + bd + id_
         if self._arw_std > 0.0:
-            y = y + self._arw_std * self._rng.standard_normal(3)
-        y = np.clip(y, -self._limit, self._limit)
-        if self._lsb > 0.0:
-            y = self._lsb * np.round(y / self._lsb)
-        return y
+            s = self._arw_std
+            nr, ne, nd = self._rng.standard_normal(3).tolist()
+            yr, ye, yd = yr + s * nr, ye + s * ne, yd + s * nd
+        hi = self._limit
+        lo = -hi
+        yr = min(max(yr, lo), hi)
+        ye = min(max(ye, lo), hi)
+        yd = min(max(yd, lo), hi)
+        lsb = self._lsb
+        if lsb > 0.0:
+            yr, ye, yd = _quantize(yr, lsb), _quantize(ye, lsb), _quantize(yd, lsb)
+        return yr, ye, yd
 
 
-def _vec3(v: Sequence[float]) -> np.ndarray:
+def _quantize(y: float, lsb: float) -> float:
+    """lsb * round(y / lsb), ties to even (as numpy.round); inf and NaN pass through."""
+    return lsb * round(y / lsb) if math.isfinite(y) else y
+
+
+def _vec3(v: Sequence[float]) -> tuple[float, float, float]:
+    if isinstance(v, tuple) and len(v) == 3:
+        a, b, c = v
+        return float(a), float(b), float(c)
     a = np.asarray(v, dtype=float)
     if a.shape != (3,):
         raise ValueError(f"true rate must have 3 elements (r, e, d), got shape {a.shape}")
-    return a
+    return float(a[0]), float(a[1]), float(a[2])
