@@ -118,6 +118,7 @@ class PlantNode(GimbalNode):
         else:
             self.last_voltage_step = -(10**9)
             self.watchdog_active = False
+            self.rt_start = time.monotonic()
             self.create_timer(self.dt, self._realtime_tick, clock=self.steady)
             self.create_timer(self.diag_period, self._publish_diag, clock=self.steady)
             self._publish_outputs(self.base)
@@ -331,6 +332,15 @@ class PlantNode(GimbalNode):
 
     # ------------------------------------------------------------- realtime
     def _realtime_tick(self) -> None:
+        if self.done:
+            return
+        if self.n_steps and self.k >= self.n_steps:  # a bounded realtime run (the runner's --mode realtime)
+            self.done = True
+            self._publish_diag()
+            print(f"GIMBAL_DONE {self.n_steps} {time.monotonic() - self.rt_start:.3f}", flush=True)
+            return
+        if self.k % 500 == 0:
+            print(f"GIMBAL_PROGRESS {self.k} {self.n_steps}", flush=True)
         starved = self.k - self.last_voltage_step > self.watchdog_periods
         if starved != self.watchdog_active:
             self.watchdog_active = starved
