@@ -80,7 +80,22 @@ def machine() -> dict[str, Any]:
         "rmw": os.environ.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp"),
         "kernel": platform.release(),
         "loadavg_at_start": load(),
+        "commit": _commit(),
     }
+
+
+def _commit() -> str:
+    """The measured tree's commit (with "+dirty" if it has local changes), or BENCH_COMMIT."""
+    try:
+        head = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True, check=True
+        )
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT, capture_output=True, text=True
+        )
+    except (OSError, subprocess.CalledProcessError):
+        return os.environ.get("BENCH_COMMIT", "unknown")
+    return head.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
 
 
 def pct(values_us: np.ndarray, q: float) -> float:
