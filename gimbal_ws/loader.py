@@ -9,14 +9,20 @@ ahead, the gyro publishes y_{k+1}) are dropped.
 
 from __future__ import annotations
 
+import struct
 from collections import defaultdict
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yaml
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
 
 from gimbal_ws.errors import UserError
+from gimbal_ws.recording.fastdecode import DECODERS, has_chunk_index, iter_chunk_messages
 from gimbal_ws.recording.reader import iter_decoded, read_summary, require_gimbal_run
 from gimbal_ws.recording.topics import STEP_TOPIC, TOPICS
 from gimbal_ws.traces import RunTraces
@@ -27,56 +33,111 @@ def _stamp_ns(msg: Any) -> int:
     return int(t.sec) * 1_000_000_000 + int(t.nanosec)
 
 
-def _xyz(v: Any) -> list[float]:
-    return [v.x, v.y, v.z]
+def _xyz(v: Any) -> tuple[float, float, float]:
+    return (v.x, v.y, v.z)
 
 
-def _named(msg: Any, attr: str) -> dict[str, float]:
-    return dict(zip(msg.name, getattr(msg, attr), strict=False))
+def _normalize(msg: Any) -> tuple:
+    """A generically decoded message as the tuple fastdecode returns for its type."""
+    s = _stamp_ns(msg)
+    if hasattr(msg, "clock"):
+        return (s,)
+    if hasattr(msg, "vector"):
+        return (s, *_xyz(msg.vector))
+    if hasattr(msg, "twist"):
+        return (s, *_xyz(msg.twist.linear), *_xyz(msg.twist.angular))
+    if hasattr(msg, "accel"):
+        return (s, *_xyz(msg.accel.linear), *_xyz(msg.accel.angular))
+    if hasattr(msg, "angular_velocity"):
+        return (s, *_xyz(msg.angular_velocity))
+    if hasattr(msg, "effort"):
+        return (s, list(msg.name), tuple(msg.position), tuple(msg.velocity), tuple(msg.effort))
+    return (s,)
 
 
-def _rows(topic: str, msg: Any) -> dict[str, list[tuple[int, float]]]:
-    """Trace field -> [(column, value)] carried by one message."""
+_JOINTS = ("azimuth", "elevation")
+_VECTOR_FIELD = {"/gimbal/cmd/los_rate": "cmd_los_rate", "/gimbal/cmd/los_angle": "cmd_los_angle"}
+
+
+def _joint_cols(
+    names: list[str], values: tuple[float, ...], keys: tuple[str, ...]
+) -> list[tuple[int, float]]:
+    got = dict(zip(names, values, strict=False))
+    return [(i, got[j]) for i, j in enumerate(keys) if j in got]
+
+
+def _rows(topic: str, m: tuple) -> dict[str, list[tuple[int, float]]]:
+    """Trace field -> [(column, value)] carried by one message (as the tuple of ``_normalize``)."""
     if topic in ("/gimbal/cmd/los_rate", "/gimbal/cmd/los_angle", "/gimbal/los_angle"):
-        name = {"/gimbal/cmd/los_rate": "cmd_los_rate", "/gimbal/cmd/los_angle": "cmd_los_angle"}.get(
-            topic, "los_angle"
-        )
-        return {name: [(0, msg.vector.y), (1, msg.vector.z)]}
+        return {_VECTOR_FIELD.get(topic, "los_angle"): [(0, m[2]), (1, m[3])]}
     if topic == "/gimbal/los_rate":
-        return {"los_rate": list(enumerate(_xyz(msg.vector)))}
+        return {"los_rate": [(0, m[1]), (1, m[2]), (2, m[3])]}
     if topic == "/gimbal/gyro":
-        return {"gyro": list(enumerate(_xyz(msg.angular_velocity)))}
+        return {"gyro": [(0, m[1]), (1, m[2]), (2, m[3])]}
     if topic == "/base/twist":
-        return {"base_omega": list(enumerate(_xyz(msg.twist.angular)))}
+        return {"base_omega": [(0, m[4]), (1, m[5]), (2, m[6])]}
     if topic == "/base/accel":
         return {
-            "base_omega_dot": list(enumerate(_xyz(msg.accel.angular))),
-            "base_linear_accel": list(enumerate(_xyz(msg.accel.linear))),
+            "base_omega_dot": [(0, m[4]), (1, m[5]), (2, m[6])],
+            "base_linear_accel": [(0, m[1]), (1, m[2]), (2, m[3])],
         }
     if topic == "/gimbal/joint_states":
-        out = {}
-        for field, attr in (
-            ("joint_position", "position"),
-            ("joint_velocity", "velocity"),
-            ("motor_torque", "effort"),
-        ):
-            values = _named(msg, attr)
-            out[field] = [(i, values[j]) for i, j in enumerate(("azimuth", "elevation")) if j in values]
-        return out
+        _, names, position, velocity, effort = m
+        return {
+            "joint_position": _joint_cols(names, position, _JOINTS),
+            "joint_velocity": _joint_cols(names, velocity, _JOINTS),
+            "motor_torque": _joint_cols(names, effort, _JOINTS),
+        }
     if topic == "/gimbal/motor/voltage":
-        values = _named(msg, "effort")
-        return {"voltage": [(i, values[j]) for i, j in enumerate(("azimuth", "elevation")) if j in values]}
+        return {"voltage": _joint_cols(m[1], m[4], _JOINTS)}
     if topic == "/gimbal/disturbance":
-        values = _named(msg, "effort")
-        out = {}
-        for kind in ("dynamic", "static"):
-            out[f"disturbance_{kind}"] = [
-                (i, values[f"{j}/{kind}"])
-                for i, j in enumerate(("azimuth", "elevation"))
-                if f"{j}/{kind}" in values
-            ]
-        return out
+        return {
+            f"disturbance_{kind}": _joint_cols(m[1], m[4], tuple(f"{j}/{kind}" for j in _JOINTS))
+            for kind in ("dynamic", "static")
+        }
     return {}
+
+
+def iter_normalized(path: Path, topics: list[str]) -> Iterator[tuple[str, int, tuple]]:
+    """``(topic, log_time_ns, values)`` in file order (chunk by chunk; the caller orders by log
+    time: mcap's log-time merge queue costs more than the decoding): the fixed types decoded
+    straight from their CDR (``recording.fastdecode``), anything else (or data it refuses) by the
+    generic decoder."""
+    factory = DecoderFactory()
+    generic: dict[int, Any] = {}
+    try:
+        with path.open("rb") as f:
+            reader = make_reader(f)
+            summary = reader.get_summary()
+            if has_chunk_index(reader):
+                wanted = {cid for cid, c in summary.channels.items() if c.topic in topics}
+                records = iter_chunk_messages(reader, wanted)
+            else:
+                records = (
+                    (channel.id, message.log_time, message.data)
+                    for _s, channel, message in reader.iter_messages(topics=topics, log_time_order=False)
+                )
+            for cid, log_time, data in records:
+                channel = summary.channels[cid]
+                schema = summary.schemas.get(channel.schema_id)
+                fast = DECODERS.get(schema.name) if schema is not None else None
+                values = None
+                if fast is not None and channel.message_encoding == "cdr":
+                    try:
+                        values = fast(data)
+                    except (struct.error, UnicodeDecodeError):
+                        values = None
+                if values is None:
+                    decode = generic.get(channel.schema_id)
+                    if decode is None:
+                        decode = factory.decoder_for(channel.message_encoding, schema)
+                        if decode is None:
+                            raise ValueError(f"no decoder for {channel.message_encoding} {channel.topic}")
+                        generic[channel.schema_id] = decode
+                    values = _normalize(decode(data))
+                yield channel.topic, log_time, values
+    except (McapError, EOFError, ValueError) as exc:
+        raise UserError(f"{path}: cannot decode messages ({type(exc).__name__}: {exc})") from None
 
 
 def load_traces(path: Path | str) -> RunTraces:
@@ -86,14 +147,15 @@ def load_traces(path: Path | str) -> RunTraces:
     present = [
         t.name for t in summary.topics if t.name in TOPICS and t.name not in ("/clock", "/diagnostics")
     ]
-    samples: dict[str, list[tuple[int, int, float]]] = defaultdict(list)  # field -> (stamp, col, value)
+    # field -> (log time, stamp, col, value)
+    samples: dict[str, list[tuple[int, int, int, float]]] = defaultdict(list)
     step_stamps: list[int] = []
-    for topic, _t, msg in iter_decoded(summary.path, present):
-        s = _stamp_ns(msg)
+    for topic, log_time, values in iter_normalized(summary.path, present):
+        s = values[0]
         if topic == STEP_TOPIC:
             step_stamps.append(s)
-        for field, cols in _rows(topic, msg).items():
-            samples[field].extend((s, c, v) for c, v in cols)
+        for field, cols in _rows(topic, values).items():
+            samples[field].extend((log_time, s, c, v) for c, v in cols)
     stamps = np.unique(np.asarray(step_stamps, dtype=np.int64))
     dt_ns = _dt_ns(summary.metadata, stamps, summary.path)
     t0 = int(stamps[0])
@@ -101,7 +163,10 @@ def load_traces(path: Path | str) -> RunTraces:
     traces = RunTraces.empty(n)
     traces.t = (t0 + np.arange(n) * dt_ns) / 1e9
     for field, rows in samples.items():
-        arr = np.asarray(rows, dtype=float)
+        # Log-time order (file order breaks ties, as mcap's ordered reader does): of two messages for
+        # the same cell, the later one wins.
+        order = np.argsort(np.asarray([r[0] for r in rows], dtype=np.int64), kind="stable")
+        arr = np.asarray([r[1:] for r in rows], dtype=float)[order]
         k = np.rint((arr[:, 0] - t0) / dt_ns).astype(np.int64)
         keep = (k >= 0) & (k < n)
         getattr(traces, field)[k[keep], arr[keep, 1].astype(int)] = arr[keep, 2]
