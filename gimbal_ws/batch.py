@@ -75,6 +75,7 @@ def execute(
     out_dir: Path,
     *,
     engine: str = "graph",
+    mode: str = "lockstep",
     jobs: int | None = None,
     composed: bool = False,
     localhost_only: bool = True,
@@ -107,7 +108,7 @@ def execute(
             c = outcome.config
             if engine == "graph":
                 fut = pool.submit(
-                    run_graph, c, out_dir, composed=composed, localhost_only=localhost_only,
+                    run_graph, c, out_dir, mode=mode, composed=composed, localhost_only=localhost_only,
                     timeout=timeout, executor=executor,
                     progress=lambda k, _n, key=c.run_name: progress.update(key, k),
                 )  # fmt: skip
@@ -129,6 +130,8 @@ def execute(
             try:
                 t0 = time.perf_counter()
                 traces = load_traces(outcome.bag)
+                if mode == "realtime":  # topics on their own timers: judge what the nodes saw
+                    traces = traces.held()
                 outcome.load_s = time.perf_counter() - t0
                 outcome.metrics = compute_metrics(traces)
                 if keep_traces:

@@ -183,21 +183,35 @@ def run_graph(
     progress: Callable[[int, int], None] | None = None,
     kill_after_steps: tuple[str, int] | None = None,
 ) -> GraphResult:
-    """Run ``config`` through the node graph; the bag goes to ``out_dir / config.run_name``."""
-    if mode != "lockstep":
-        raise ValueError("the runner drives lockstep runs; realtime nodes are started by hand (README)")
+    """Run ``config`` through the node graph; the bag goes to ``out_dir / config.run_name``.
+
+    ``mode="realtime"`` runs the nodes on their own timers, as on hardware: the plant on the wall
+    clock, the base-motion and gyro nodes on its /clock (use_sim_time), the controller answering each
+    plant sample; the plant stops integrating after ``duration``. Such a run depends on machine load,
+    is not repeatable, and its recording starts when the plant does; lost messages are reported in
+    ``GraphResult.extra['lost']`` rather than failing the run.
+    """
+    if mode not in ("lockstep", "realtime"):
+        raise ValueError(f"mode must be lockstep or realtime, got {mode!r}")
+    realtime = mode == "realtime"
     out_dir = Path(out_dir)
     bag = out_dir / config.run_name
     log_dir = out_dir / "logs" / config.run_name
     param_dir = log_dir / "params"
     param_dir.mkdir(parents=True, exist_ok=True)
     params = node_parameter_sets(config, mode, timeout, recorded=True)
-    for p in params.values():
+    for name, p in params.items():
         p["executor"] = executor
+        if realtime and name != "plant":  # everyone on the plant's /clock: idle once it is done
+            p["use_sim_time"] = True
+        if realtime and name == "plant":
+            p["start_gate"] = True
     for name, p in params.items():
         _write_params(param_dir / f"{name}.yaml", name, p)
     meta_file = log_dir / "metadata.json"
-    meta_file.write_text(json.dumps(config.metadata()))
+    metadata = config.metadata()
+    metadata["run"]["time_mode"] = mode
+    meta_file.write_text(json.dumps(metadata))
 
     claim = claim_domain()
     env = isolated_env(claim.domain_id, localhost_only=localhost_only)
@@ -235,7 +249,7 @@ def run_graph(
         plant = "composed" if composed else "plant"
         done, failure = _supervise(procs, plant, lines, config.n_steps, timeout, progress, kill_after_steps)
         wall = time.monotonic() - t_start
-        return _shutdown(procs, plant, bag, config, done, failure, wall, claim.domain_id, log_dir)
+        return _shutdown(procs, plant, bag, config, done, failure, wall, claim.domain_id, log_dir, realtime)
     finally:
         for proc in procs.values():
             if proc.popen.poll() is None:
@@ -289,14 +303,18 @@ def _stop(proc: _Proc, signum: int = signal.SIGINT) -> int:
     return code
 
 
-def _shutdown(procs, plant, bag, config, done, failure, wall, domain_id, log_dir) -> GraphResult:
+def _shutdown(
+    procs, plant, bag, config, done, failure, wall, domain_id, log_dir, realtime=False
+) -> GraphResult:
     exit_codes: dict[str, int] = {}
-    # The recorder first: it drains what is in flight and finalizes the bag.
     rec_name = "recorder" if "recorder" in procs else plant
-    exit_codes[rec_name] = _stop(procs[rec_name])
-    for name, proc in procs.items():
-        if name not in exit_codes:
-            exit_codes[name] = proc.popen.poll() if proc.popen.poll() is not None else _stop(proc)
+    # The recorder first: the graph is idle (lockstep: the plant is done; realtime: the plant's
+    # /clock has stopped, and every other node runs on it), so it drains what is in flight and
+    # finalizes; stopping a publisher first would drop its unacknowledged samples.
+    order = [rec_name] + [n for n in procs if n != rec_name]
+    for name in order:
+        proc = procs[name]
+        exit_codes[name] = proc.popen.poll() if proc.popen.poll() is not None else _stop(proc)
     recorded = procs[rec_name].result.get("counts", {})
     sent: dict[str, int] = {}
     for proc in procs.values():
@@ -308,6 +326,20 @@ def _shutdown(procs, plant, bag, config, done, failure, wall, domain_id, log_dir
     if bad:
         raise RunFailed(f"{config.run_name}: nodes did not exit cleanly: {bad} (logs: {log_dir})")
     lost = {t: (n, recorded.get(t, 0)) for t, n in sent.items() if recorded.get(t, 0) != n}
+    if realtime:
+        result = GraphResult(
+            bag,
+            float(done),
+            config.n_steps,
+            recorded,
+            sent,
+            exit_codes,
+            domain_id,
+            log_dir,
+            sim_s=config.duration,
+        )
+        result.extra["lost"] = {t: s - r for t, (s, r) in lost.items()}
+        return result
     if lost:
         detail = ", ".join(f"{t}: sent {s}, recorded {r}" for t, (s, r) in sorted(lost.items()))
         raise RunFailed(f"{config.run_name}: recorder counts differ from the publishers': {detail}")

@@ -45,6 +45,19 @@ class RunTraces:
         """Every array field by name (for comparisons and exports)."""
         return {f.name: getattr(self, f.name) for f in fields(self) if f.name != "metadata"}
 
+    def held(self) -> RunTraces:
+        """A copy where each missing sample (NaN) holds the column's last value: what a node reading
+        "the latest message" saw. For realtime recordings, whose topics are not sampled on one grid."""
+        out = RunTraces(**{k: v.copy() for k, v in self.arrays().items()}, metadata=dict(self.metadata))
+        for arr in out.arrays().values():
+            if arr.ndim == 2 and np.isfinite(arr).any():
+                for col in range(arr.shape[1]):
+                    x = arr[:, col]
+                    idx = np.where(np.isfinite(x), np.arange(x.size), 0)
+                    np.maximum.accumulate(idx, out=idx)
+                    arr[:, col] = x[idx]
+        return out
+
     @classmethod
     def empty(cls, n: int) -> RunTraces:
         widths = {f.name: _WIDTH[f.name] for f in fields(cls) if f.name != "metadata"}

@@ -87,12 +87,14 @@ def test_each_node_starts_is_seen_and_exits_0_on_signal(ros_procs, probe, signum
 
 def test_realtime_loop_closes_and_watchdog_engages_when_controller_dies(ros_procs, probe):
     cmd = 10 * DEG
-    _start(ros_procs, "plant", "watchdog_periods:=50")
-    _start(ros_procs, "gyro")
+    # 200 Hz keeps this test meaningful on a loaded 2-core machine (the loop itself is rate-agnostic).
+    rate = "200.0"
+    _start(ros_procs, "plant", "watchdog_periods:=50", f"control_rate:={rate}")
+    _start(ros_procs, "gyro", f"sample_rate:={rate}")
     # The traditional loop (crossover ~12 rad/s) tolerates the few samples of scheduling delay a loaded
     # 2-core machine adds; the cascade's 600 rad/s inner loop needs each answer within the period.
-    controller = _start(ros_procs, "controller", "structure:=traditional")
-    _start(ros_procs, "base_motion", f"cmd_los_rate:=[{cmd}, {cmd}]")
+    controller = _start(ros_procs, "controller", "structure:=traditional", f"control_rate:={rate}")
+    _start(ros_procs, "base_motion", f"cmd_los_rate:=[{cmd}, {cmd}]", f"control_rate:={rate}")
     deadline = time.monotonic() + 25
     while time.monotonic() < deadline:
         probe.spin(0.5)

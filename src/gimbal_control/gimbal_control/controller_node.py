@@ -103,8 +103,7 @@ class ControllerNode(GimbalNode):
             if self.trigger == "timer":
                 self.create_timer(self.dt, self._on_timer)
             self.create_timer(1.0, self._publish_diag)
-        else:
-            self.announce_ready_when_matched(self.await_matched)
+        self.announce_ready_when_matched(self.await_matched)  # the plant's start gate
 
     # ------------------------------------------------------------ parameters
     def _on_params(self, value: ControllerParams, changed: set[str]) -> str | None:

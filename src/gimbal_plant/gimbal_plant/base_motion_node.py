@@ -106,9 +106,9 @@ class BaseMotionNode(GimbalNode):
             else None
         )
         self.next_k = 0
+        self.announce_ready_when_matched(self.await_matched)  # the plant's start gate
         if self.mode == "lockstep":
             self.create_subscription(messages.Clock, topics.CLOCK, self._on_clock, qos.CLOCK)
-            self.announce_ready_when_matched(self.await_matched)
         else:
             self.t_start_ns: int | None = None
             self.create_timer(self.dt, self._on_timer)

@@ -104,13 +104,17 @@ class PlantNode(GimbalNode):
         self.done = False
         self.outputs_sent = False
         self.step_base: BaseSample | None = None
-        if self.mode == "lockstep":
+        self.start_gate = declare(
+            self, "start_gate", self.mode == "lockstep", "wait for await_ready/await_matched before step 0"
+        )
+        if self.start_gate:
             from std_msgs.msg import String
 
             from gimbal_plant.ros.runtime import READY_TOPIC
 
             self.ready: set[str] = set()
             self.create_subscription(String, READY_TOPIC, lambda m: self.ready.add(m.data), qos.READY)
+        if self.mode == "lockstep":
             self.create_timer(0.05, self._lockstep_supervise, clock=self.steady)
             self.diag_every = max(1, round(self.diag_period / self.dt))
             self.start_wall = time.monotonic()
@@ -119,9 +123,21 @@ class PlantNode(GimbalNode):
             self.last_voltage_step = -(10**9)
             self.watchdog_active = False
             self.rt_start = time.monotonic()
-            self.create_timer(self.dt, self._realtime_tick, clock=self.steady)
             self.create_timer(self.diag_period, self._publish_diag, clock=self.steady)
-            self._publish_outputs(self.base)
+            if self.start_gate:  # the runner's realtime runs: start once the graph is up
+                self.gate_timer = self.create_timer(0.05, self._realtime_gate, clock=self.steady)
+            else:
+                self._realtime_start()
+
+    def _realtime_start(self) -> None:
+        self.rt_start = time.monotonic()
+        self.create_timer(self.dt, self._realtime_tick, clock=self.steady)
+        self._publish_outputs(self.base)
+
+    def _realtime_gate(self) -> None:
+        if not self._graph_ready():
+            self.gate_timer.cancel()
+            self._realtime_start()
 
     # ---------------------------------------------------------------- inputs
     def _on_twist(self, msg) -> None:

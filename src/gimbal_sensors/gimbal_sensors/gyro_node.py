@@ -63,10 +63,9 @@ class GyroNode(GimbalNode):
         self.started = False
         self.pub = self.counted_publisher(messages.Imu, topics.GYRO, qos.LOOP)
         self.create_subscription(messages.Vector3Stamped, topics.LOS_RATE, self._on_rate, qos.LOOP)
+        self.announce_ready_when_matched(self.await_matched)  # the plant's start gate
         if self.mode == "realtime":
             self.create_timer(self.dt, self._on_timer)
-        else:
-            self.announce_ready_when_matched(self.await_matched)
 
     def _publish(self, t_ns: int, y) -> None:
         self.pub.publish(messages.gyro(t_ns, y))
