@@ -118,10 +118,11 @@ def run_engine(
             # What the controller receives from the base-motion node's messages.
             cmd = (_or_zero(rate_el), _or_zero(rate_az), _or_zero(angle_el), _or_zero(angle_az))
             out = plant.outputs(base)
-            w_ar, w_ae, w_ad = (float(v) for v in out.omega_A)
+            w_ar, w_ae, w_ad = out.omega_A
+            w_ar, w_ae, w_ad = float(w_ar), float(w_ae), float(w_ad)
             if y is None:
                 y = gyro.initial_output((w_ar, w_ae, w_ad))
-            gyro_k = tuple(float(v) for v in y)
+            gyro_k = (float(y[0]), float(y[1]), float(y[2]))
             volts_msgs = []
             v = {"azimuth": 0.0, "elevation": 0.0}
             for ctl, pick, joints in zip(controllers, pickoffs, served, strict=True):

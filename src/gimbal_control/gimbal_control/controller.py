@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from math import isfinite
 
 from gimbal_sensors.pickoff import RatePickoff
 
@@ -48,22 +49,28 @@ class GimbalController:
         Inputs not used by the configuration (angles in stabilization mode, pick-offs in the
         traditional loop, signals of an unserved channel) may be NaN.
         """
-        rate_cmd = {"elevation": rate_cmd_el, "azimuth": rate_cmd_az}
-        angle_cmd = {"elevation": angle_cmd_el, "azimuth": angle_cmd_az}
-        angle = {"elevation": los_angle_el, "azimuth": los_angle_az}
-        pickoff = {"elevation": pickoff_el, "azimuth": pickoff_az}
-        out: dict[str, float | None] = {"elevation": None, "azimuth": None}
+        out_el: float | None = None
+        out_az: float | None = None
+        tracking = self.tracking
         for ch, loop in self.loops.items():
-            if self.tracking is not None:
-                cmd = self.tracking.rate_command(angle_cmd[ch], angle[ch])
+            el = ch == "elevation"
+            if tracking is not None:
+                cmd = tracking.rate_command(
+                    *((angle_cmd_el, los_angle_el) if el else (angle_cmd_az, los_angle_az))
+                )
             else:
-                cmd = rate_cmd[ch]
-            gyro = float(gyro_rate_rde[GYRO_AXIS[ch]])
-            po = pickoff[ch] if loop.inner is not None else None
-            _require_finite(ch, cmd=cmd, gyro=gyro, pickoff=0.0 if po is None else po)
+                cmd = rate_cmd_el if el else rate_cmd_az
+            gyro = float(gyro_rate_rde[1 if el else 2])  # GYRO_AXIS
+            po = (pickoff_el if el else pickoff_az) if loop.inner is not None else None
+            if not (isfinite(cmd) and isfinite(gyro) and (po is None or isfinite(po))):
+                _require_finite(ch, cmd=cmd, gyro=gyro, pickoff=0.0 if po is None else po)
             self.last_rate_cmd[ch] = cmd
-            out[ch] = loop.step(cmd, gyro, po)
-        return out["azimuth"], out["elevation"]
+            u = loop.step(cmd, gyro, po)
+            if el:
+                out_el = u
+            else:
+                out_az = u
+        return out_az, out_el
 
     def set_gains(
         self,
