@@ -579,8 +579,19 @@ def bench_paper(a) -> dict[str, Any]:
         text=True,
     )
     wall = time.perf_counter() - t0
+    report = tmp / "paper" / "report.md"
+    failed = []
+    if proc.returncode != 0 and report.exists():  # keep why runs failed before the output goes
+        failed = [line for line in report.read_text().splitlines() if "fail" in line.lower()][:20]
     shutil.rmtree(tmp, ignore_errors=True)
-    return {"wall_s": wall, "exit_code": proc.returncode, "loadavg": la, "stderr_tail": proc.stderr[-500:]}
+    return {
+        "wall_s": wall,
+        "exit_code": proc.returncode,
+        "loadavg": la,
+        "loadavg_at_end": load(),
+        "stderr_tail": proc.stderr[-1500:],
+        "report_failure_lines": failed,
+    }
 
 
 # ------------------------------------------------------------------ report
