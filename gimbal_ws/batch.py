@@ -39,12 +39,33 @@ def default_jobs() -> int:
     return max(1, os.cpu_count() or 1)
 
 
-def _engine_job(config: RunConfig, bag: Path) -> float:
+def _load(bag: Path, mode: str):
+    """The recording's traces (and the seconds it took): every metric comes from what was recorded."""
+    from gimbal_ws.loader import load_traces
+
+    t0 = time.perf_counter()
+    traces = load_traces(bag)
+    if mode == "realtime":  # topics on their own timers: judge what the nodes saw
+        traces = traces.held()
+    return traces, time.perf_counter() - t0
+
+
+def _engine_job(config: RunConfig, bag: Path):
+    """In a worker process: run, then load the recording there too (in parallel with other runs)."""
     from gimbal_ws.engine import run_engine
 
     t0 = time.perf_counter()
     run_engine(config, record=bag)
-    return time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    return wall, *_load(bag, "lockstep")
+
+
+def _graph_job(config: RunConfig, out_dir: Path, mode: str, **kwargs):
+    """In a worker thread: run through the graph, then load the recording while other runs go on."""
+    from gimbal_ws.graph import run_graph
+
+    result = run_graph(config, out_dir, mode=mode, **kwargs)
+    return result.wall_s, *_load(result.bag, mode)
 
 
 class _Progress:
@@ -89,8 +110,6 @@ def execute(
     ``keep_traces``: keep each recording's loaded ``RunTraces`` in its outcome (for figures), so
     nothing loads a recording twice.
     """
-    from gimbal_ws.graph import run_graph
-    from gimbal_ws.loader import load_traces
     from gimbal_ws.metrics import compute_metrics
 
     out_dir = Path(out_dir)
@@ -108,7 +127,7 @@ def execute(
             c = outcome.config
             if engine == "graph":
                 fut = pool.submit(
-                    run_graph, c, out_dir, mode=mode, composed=composed, localhost_only=localhost_only,
+                    _graph_job, c, out_dir, mode, composed=composed, localhost_only=localhost_only,
                     timeout=timeout, executor=executor,
                     progress=lambda k, _n, key=c.run_name: progress.update(key, k),
                 )  # fmt: skip
@@ -117,25 +136,14 @@ def execute(
             futures.append((outcome, fut))
         for outcome, fut in futures:
             try:
-                result = fut.result()
-                outcome.wall_s = result.wall_s if engine == "graph" else float(result)
+                outcome.wall_s, traces, outcome.load_s = fut.result()
+                outcome.metrics = compute_metrics(traces)
+                if keep_traces:
+                    outcome.traces = traces
             except (RunFailed, UserError) as exc:
                 outcome.error = str(exc)
             except Exception as exc:  # a bug, not a user mistake: keep the trace in the outcome
                 outcome.error = f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}"
             progress.update(outcome.config.run_name, outcome.config.n_steps)
     progress.close()
-    for outcome in outcomes:
-        if outcome.ok:
-            try:
-                t0 = time.perf_counter()
-                traces = load_traces(outcome.bag)
-                if mode == "realtime":  # topics on their own timers: judge what the nodes saw
-                    traces = traces.held()
-                outcome.load_s = time.perf_counter() - t0
-                outcome.metrics = compute_metrics(traces)
-                if keep_traces:
-                    outcome.traces = traces
-            except Exception as exc:
-                outcome.error = f"recorded, but its metrics failed: {type(exc).__name__}: {exc}"
     return outcomes
