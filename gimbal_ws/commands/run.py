@@ -67,15 +67,10 @@ def run(args: argparse.Namespace) -> int:
         raise UserError("--jobs must be at least 1")
     if args.mode == "realtime" and args.engine == "core":
         raise UserError("--mode realtime needs --engine graph (the engine has no wall clock)")
-    if args.mode == "realtime":
-        raise UserError(
-            "--mode realtime is for nodes started by hand (README: 'Running the nodes by hand'); "
-            "the runner's recorded, comparable runs are lockstep"
-        )
     configs = load_configs(args.scenario, args.loop, args.split_controllers)
     out = args.out or Path("runs") / f"{configs[0].scenario}-{time.strftime('%Y%m%d-%H%M%S')}"
     outcomes = execute(
-        configs, out, engine=args.engine, jobs=args.jobs, composed=args.composed,
+        configs, out, engine=args.engine, mode=args.mode, jobs=args.jobs, composed=args.composed,
         localhost_only=not args.open_network, timeout=args.timeout, executor=args.executor,
         show_progress=not args.no_progress,
     )  # fmt: skip
