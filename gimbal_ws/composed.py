@@ -11,7 +11,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
 
 import rclpy
@@ -22,7 +21,7 @@ from gimbal_plant.ros.runtime import NodeConfigError, StopFlag, make_executor
 from gimbal_sensors.gyro_node import GyroNode
 from rclpy.signals import SignalHandlerOptions
 
-from gimbal_ws.recording.recorder_node import RecorderNode
+from gimbal_ws.recording.recorder_node import RecorderNode, drain
 
 NODE_CLASSES = {
     "plant": PlantNode,
@@ -31,6 +30,7 @@ NODE_CLASSES = {
     "controller": ControllerNode,
 }
 DRAIN_S = 0.3
+DRAIN_MAX_S = 15.0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -39,6 +39,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--metadata-json", type=Path)
     parser.add_argument("--executor", default="events")
+    parser.add_argument("--expect", type=Path, help="JSON {topic: count}: at stop, drain until recorded")
     args = parser.parse_args(argv)
     metadata = json.loads(args.metadata_json.read_text()) if args.metadata_json else {}
     stop = StopFlag()
@@ -60,13 +61,8 @@ def main(argv: list[str] | None = None) -> int:
         while not stop.signalled and not any(n.stop_requested for n in nodes):
             executor.spin_once(timeout_sec=0.1)
         code = max((n.exit_code for n in nodes), default=0)
-        before = -1
-        last_change = time.monotonic()
-        while time.monotonic() - last_change < DRAIN_S:
-            executor.spin_once(timeout_sec=0.05)
-            total = sum(recorder.counts().values())
-            if total != before:
-                before, last_change = total, time.monotonic()
+        expected = json.loads(args.expect.read_text()) if args.expect and args.expect.exists() else None
+        drain(recorder, executor, expected, quiet_s=DRAIN_S, max_s=DRAIN_MAX_S)
         counts = recorder.close()
         for node in nodes:
             node.finish()

@@ -95,6 +95,31 @@ def await_matched(config: RunConfig, controllers: list[str], recorded: bool) -> 
     return {node: [f"{t}={c}" for t, c in need.items() if c > 0] for node, need in out.items()}
 
 
+def expected_counts(config: RunConfig, n_controllers: int) -> dict[str, int]:
+    """Messages a completed lockstep run publishes per topic (by construction of the nodes): the
+    recorder drains until it has them all; the runner then checks the publishers' own counts."""
+    n = config.n_steps
+    diag_every = max(1, round(1.0 / config.dt))  # the plant's diagnostics_period (1 s) in steps
+    counts = {
+        "/clock": n,
+        "/gimbal/joint_states": n,
+        "/gimbal/los_rate": n,
+        "/gimbal/los_angle": n,
+        "/gimbal/disturbance": n,
+        "/gimbal/gyro": n,
+        "/gimbal/motor/voltage": n * n_controllers,
+        "/base/twist": n + 1,  # base motion up to step N: the last step integrates towards it
+        "/base/accel": n + 1,
+        "/diagnostics": len(range(0, n, diag_every)) + 1,
+    }
+    commands = config.motion["commands"]
+    if any(commands.get(k) for k in ("rate_el", "rate_az")):
+        counts["/gimbal/cmd/los_rate"] = n + 1
+    if any(commands.get(k) for k in ("angle_el", "angle_az")):
+        counts["/gimbal/cmd/los_angle"] = n + 1
+    return counts
+
+
 def node_parameter_sets(config: RunConfig, mode: str, timeout: float, recorded: bool) -> dict[str, dict]:
     params = config.node_parameters(mode)
     controllers = [name for name in params if name.startswith("controller")]
@@ -220,7 +245,8 @@ def run_graph(
     t_start = time.monotonic()
     try:
         rec_argv = [sys.executable, "-m", "gimbal_ws.recording.recorder_node", "--out", str(bag)]
-        rec_argv += ["--metadata-json", str(meta_file)]
+        expect_file = log_dir / "expected_counts.json"  # written at the end of a completed lockstep run
+        rec_argv += ["--metadata-json", str(meta_file), "--expect", str(expect_file)]
         if composed:
             argv = [
                 sys.executable,
@@ -231,7 +257,7 @@ def run_graph(
                 "--out",
                 str(bag),
             ]
-            argv += ["--metadata-json", str(meta_file), "--executor", executor]
+            argv += ["--metadata-json", str(meta_file), "--executor", executor, "--expect", str(expect_file)]
             procs["composed"] = _Proc("composed", argv, env, log_dir / "composed.log", lines)
         else:
             procs["recorder"] = _Proc("recorder", rec_argv, env, log_dir / "recorder.log", lines)
@@ -308,6 +334,9 @@ def _shutdown(
 ) -> GraphResult:
     exit_codes: dict[str, int] = {}
     rec_name = "recorder" if "recorder" in procs else plant
+    if failure is None and not realtime:
+        n_ctl = 2 if config.split_controllers else 1
+        (log_dir / "expected_counts.json").write_text(json.dumps(expected_counts(config, n_ctl)))
     # The recorder first: the graph is idle (lockstep: the plant is done; realtime: the plant's
     # /clock has stopped, and every other node runs on it), so it drains what is in flight and
     # finalizes; stopping a publisher first would drop its unacknowledged samples.

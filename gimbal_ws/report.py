@@ -558,8 +558,13 @@ def markdown(
         f"cascade loop (Fig 6); scenarios from `{setup.get('scenario_dir', 'scenarios')}`.",
         f"- Engine: **{setup['engine']}**"
         + (
-            " — the ROS 2 node graph (plant, base motion, gyro, controller and recorder nodes as separate "
-            "processes, lockstep, each run in its own private domain)"
+            (
+                " — the ROS 2 node graph (plant, base motion, gyro, controller and recorder nodes composed "
+                "in one process on one executor, lockstep, each run in its own private domain)"
+                if setup.get("composed")
+                else " — the ROS 2 node graph (plant, base motion, gyro, controller and recorder nodes as "
+                "separate processes, lockstep, each run in its own private domain)"
+            )
             if setup["engine"] == "graph"
             else " — the in-process engine (the same core step functions without ROS)"
         )

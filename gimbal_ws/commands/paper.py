@@ -42,6 +42,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--jobs", type=int, default=default_jobs(), help="runs in parallel (default: cores)")
     p.add_argument(
+        "--composed", action="store_true", help="graph: all nodes of a run in one process (faster start-up)"
+    )
+    p.add_argument(
         "--quick", action="store_true", help=f"shortened runs ({QUICK_DURATION:g} s each), for tests"
     )
     p.add_argument(
@@ -211,6 +214,7 @@ def run_paper(
     force: bool = False,
     timeout: float = 5.0,
     show_progress: bool = True,
+    composed: bool = False,
     log=print,
 ) -> PaperResult:
     """Run the paper's experiments and write the recordings, figures, metrics.json and report.md."""
@@ -242,7 +246,14 @@ def run_paper(
     )
     t0 = time.perf_counter()
     outcomes = execute(
-        configs, out, engine=engine, jobs=jobs, timeout=timeout, show_progress=show_progress, keep_traces=True
+        configs,
+        out,
+        engine=engine,
+        jobs=jobs,
+        timeout=timeout,
+        show_progress=show_progress,
+        keep_traces=True,
+        composed=composed,
     )
     t_exec = time.perf_counter() - t0
     t_load = sum(o.load_s for o in outcomes if math.isfinite(o.load_s))
@@ -268,6 +279,7 @@ def run_paper(
     timings["total to the report"] = time.perf_counter() - t_start
     setup = {
         "engine": engine,
+        "composed": composed,
         "jobs": jobs,
         "cpus": os.cpu_count(),
         "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, "
@@ -295,7 +307,7 @@ def run(args: argparse.Namespace) -> int:
     result = run_paper(
         args.out, engine=args.engine, jobs=args.jobs, duration=duration, only=args.only,
         scenario_dir=args.scenario_dir, force=args.force, timeout=args.timeout,
-        show_progress=not args.no_progress,
+        show_progress=not args.no_progress, composed=args.composed,
     )  # fmt: skip
     print(summary_table(result.outcomes))
     print("claims: " + ", ".join(f"{c.key} {c.verdict}" for c in result.claims))

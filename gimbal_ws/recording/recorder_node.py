@@ -36,6 +36,7 @@ from gimbal_ws.recording.writer import RunWriter
 # /gimbal/lockstep/ready is the lockstep start handshake (transient local), not data.
 DEFAULT_EXCLUDE = ("/rosout", "/parameter_events", "/gimbal/lockstep/ready")
 DRAIN_S = 0.3
+DRAIN_MAX_S = 15.0
 
 
 def stamp_ns(cdr: bytes) -> int:
@@ -93,7 +94,9 @@ class RecorderNode(Node):
                 self._exclude.add(topic)
                 continue
             offered = [Qos.from_rclpy(p.qos_profile) for p in pubs]
-            reliable = all(q.reliability == "reliable" for q in offered)
+            # Best effort only when a publisher really offers only that (a QoS not yet fully
+            # discovered may read as unknown; a reliable reader still matches reliable writers).
+            reliable = not any(q.reliability == "best_effort" for q in offered)
             qos = QoSProfile(
                 history=HistoryPolicy.KEEP_ALL,
                 reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
@@ -119,6 +122,42 @@ class RecorderNode(Node):
     def close(self) -> dict[str, int]:
         """Finalize the bag (idempotent); returns the per-topic message counts."""
         return self.writer.close()
+
+
+def drain(
+    node: RecorderNode, executor, expected: dict[str, int] | None, quiet_s: float, max_s: float
+) -> None:
+    """At stop, take what is still in flight. With ``expected`` (exact counts per topic, the
+    runner's lockstep runs) wait until every count is reached: a sample the transport dropped under
+    load comes back only with the writer's next heartbeat, after any short quiet window. Without it,
+    wait for ``quiet_s`` of silence. If the events executor makes no progress for a second, the node
+    is spun by a wait-set executor instead: under heavy load this rclpy's EventsExecutor was seen to
+    stop delivering one subscription (/clock stuck at 1755 of 3000 while every other topic was
+    complete), and a wait-set executor polls the reader itself."""
+    from rclpy.executors import SingleThreadedExecutor
+
+    deadline = time.monotonic() + max_s
+    before, last_change = -1, time.monotonic()
+    switched = False
+    while time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.02)
+        counts = node.counts()
+        total = sum(counts.values())
+        if total != before:
+            before, last_change = total, time.monotonic()
+        if expected is None:
+            if time.monotonic() - last_change >= quiet_s:
+                return
+            continue
+        if all(counts.get(t, 0) >= n for t, n in expected.items()):
+            return
+        if not switched and time.monotonic() - last_change > 1.0:
+            short = {t: (counts.get(t, 0), n) for t, n in expected.items() if counts.get(t, 0) < n}
+            node.get_logger().warning(f"drain stalled at {short}; switching to a wait-set executor")
+            executor.remove_node(node)
+            executor = SingleThreadedExecutor()
+            executor.add_node(node)
+            switched = True
 
 
 def _import_type(type_name: str) -> type:
@@ -148,6 +187,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--poll-period", type=float, default=0.1, help="discovery period, s")
     parser.add_argument("--metadata-json", type=Path, help="JSON file {record name: {key: value}}")
     parser.add_argument("--drain", type=float, default=DRAIN_S, help="s of quiet to wait for at stop")
+    parser.add_argument("--drain-max", type=float, default=DRAIN_MAX_S, help="longest drain at stop, s")
+    parser.add_argument("--expect", type=Path, help="JSON {topic: count}: at stop, drain until recorded")
     args = parser.parse_args(argv)
     metadata = _parse_meta(args.meta, False)
     if args.metadata_json is not None:
@@ -172,13 +213,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         while not stop:
             executor.spin_once(timeout_sec=0.05)
-        # Drain: what was published before the stop request is still in flight; take it all.
-        before, quiet_since = -1, time.monotonic()
-        while time.monotonic() - quiet_since < args.drain:
-            executor.spin_once(timeout_sec=0.02)
-            total = sum(node.counts().values())
-            if total != before:
-                before, quiet_since = total, time.monotonic()
+        expected = json.loads(args.expect.read_text()) if args.expect and args.expect.exists() else None
+        drain(node, executor, expected, quiet_s=args.drain, max_s=args.drain_max)
     finally:
         counts = node.close()
         node.destroy_node()
