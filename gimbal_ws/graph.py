@@ -355,24 +355,10 @@ def _shutdown(
     if bad:
         raise RunFailed(f"{config.run_name}: nodes did not exit cleanly: {bad} (logs: {log_dir})")
     lost = {t: (n, recorded.get(t, 0)) for t, n in sent.items() if recorded.get(t, 0) != n}
-    if realtime:
-        result = GraphResult(
-            bag,
-            float(done),
-            config.n_steps,
-            recorded,
-            sent,
-            exit_codes,
-            domain_id,
-            log_dir,
-            sim_s=config.duration,
-        )
-        result.extra["lost"] = {t: s - r for t, (s, r) in lost.items()}
-        return result
-    if lost:
+    if lost and not realtime:  # realtime runs report their losses instead
         detail = ", ".join(f"{t}: sent {s}, recorded {r}" for t, (s, r) in sorted(lost.items()))
         raise RunFailed(f"{config.run_name}: recorder counts differ from the publishers': {detail}")
-    return GraphResult(
+    result = GraphResult(
         bag,
         float(done),
         config.n_steps,
@@ -383,3 +369,5 @@ def _shutdown(
         log_dir,
         sim_s=config.duration,
     )
+    result.extra["lost"] = {t: s - r for t, (s, r) in lost.items()}
+    return result

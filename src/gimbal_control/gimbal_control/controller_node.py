@@ -21,8 +21,8 @@ import sys
 
 from gimbal_plant.ros import messages, qos, topics
 from gimbal_plant.ros.hygiene import InputGuard
-from gimbal_plant.ros.lockstep import StepJoin, period_ns, step_index
-from gimbal_plant.ros.parameters import CoreParameters, declare
+from gimbal_plant.ros.lockstep import StepJoin, step_index
+from gimbal_plant.ros.parameters import CoreParameters, declare, declare_timing
 from gimbal_plant.ros.runtime import GimbalNode, NodeConfigError, run_nodes
 
 from gimbal_control.controller import GimbalController
@@ -36,16 +36,9 @@ CORE_RENAME = {"mode": "loop_mode"}  # the node's own ``mode`` is realtime/locks
 class ControllerNode(GimbalNode):
     def __init__(self, name: str = "controller", **kwargs) -> None:
         super().__init__(name, **kwargs)
-        self.mode = declare(self, "mode", "realtime", "realtime (timer) or lockstep (answers each step)")
-        if self.mode not in ("realtime", "lockstep"):
-            raise NodeConfigError(
-                f"{name}: parameter mode must be 'realtime' or 'lockstep', got {self.mode!r}"
-            )
-        rate = declare(self, "control_rate", 1000.0, "control rate, Hz")
-        if not rate > 0:
-            raise NodeConfigError(f"{name}: parameter control_rate must be > 0 Hz, got {rate!r}")
-        self.dt_ns = period_ns(rate)
-        self.dt = self.dt_ns / 1e9
+        self.mode, self.dt_ns, self.dt, _ = declare_timing(
+            self, "realtime (answers samples) or lockstep (answers each step)", with_duration=False
+        )
         self.seed = declare(self, "seed", 0, "pick-off noise seed")
         self.max_rate = declare(self, "max_input_rate", 100.0, "refuse |rate| inputs above this, rad/s")
         self.max_angle = declare(

@@ -18,10 +18,10 @@ import sys
 from gimbal_plant.base import BaseMotion, CommandProfile
 from gimbal_plant.profiles import Constant
 from gimbal_plant.ros import messages, qos, topics
-from gimbal_plant.ros.lockstep import period_ns, step_index
-from gimbal_plant.ros.parameters import declare
+from gimbal_plant.ros.lockstep import step_index
+from gimbal_plant.ros.parameters import declare, declare_timing
 from gimbal_plant.ros.runtime import GimbalNode, NodeConfigError, run_nodes
-from gimbal_plant.timebase import step_count, step_time
+from gimbal_plant.timebase import step_time
 
 
 def profiles_from_parameters(node_name: str, motion: str, base_rate, linear_accel, cmd_rate, cmd_angle):
@@ -52,20 +52,11 @@ def profiles_from_parameters(node_name: str, motion: str, base_rate, linear_acce
 class BaseMotionNode(GimbalNode):
     def __init__(self, name: str = "base_motion", **kwargs) -> None:
         super().__init__(name, **kwargs)
-        self.mode = declare(
-            self, "mode", "realtime", "realtime (timer) or lockstep (one step ahead of /clock)"
+        self.mode, self.dt_ns, self.dt, self.n_steps = declare_timing(
+            self,
+            "realtime (timer) or lockstep (one step ahead of /clock)",
+            rate_help="publication rate (realtime) / step rate (lockstep), Hz",
         )
-        if self.mode not in ("realtime", "lockstep"):
-            raise NodeConfigError(
-                f"{name}: parameter mode must be 'realtime' or 'lockstep', got {self.mode!r}"
-            )
-        rate = declare(self, "control_rate", 1000.0, "publication rate (realtime) / step rate (lockstep), Hz")
-        if not rate > 0:
-            raise NodeConfigError(f"{name}: parameter control_rate must be > 0 Hz, got {rate!r}")
-        self.dt_ns = period_ns(rate)
-        self.dt = self.dt_ns / 1e9
-        duration = declare(self, "duration", 0.0, "lockstep: simulated seconds (0 = unbounded)")
-        self.n_steps = step_count(duration, self.dt) if duration > 0 else 0
         motion = declare(self, "motion", "", "JSON motion spec {base, commands} in SI units (runner)")
         base_rate = declare(self, "base_rate", [0.0, 0.0, 0.0], "constant base rate about i, j, k, rad/s")
         linear = declare(

@@ -22,10 +22,9 @@ from gimbal_plant.params import PlantParams
 from gimbal_plant.plant import GimbalPlant
 from gimbal_plant.ros import messages, qos, topics
 from gimbal_plant.ros.hygiene import InputGuard
-from gimbal_plant.ros.lockstep import StepJoin, period_ns, step_index
-from gimbal_plant.ros.parameters import CoreParameters, declare
-from gimbal_plant.ros.runtime import GimbalNode, NodeConfigError, run_nodes
-from gimbal_plant.timebase import step_count
+from gimbal_plant.ros.lockstep import StepJoin, step_index
+from gimbal_plant.ros.parameters import CoreParameters, declare, declare_timing
+from gimbal_plant.ros.runtime import GimbalNode, run_nodes
 
 # Which node is expected to publish each input (for error messages naming the culprit).
 EXPECTED_PUBLISHER = {
@@ -41,18 +40,11 @@ DEFAULT_READY = ["base_motion", "gyro", "controller"]
 class PlantNode(GimbalNode):
     def __init__(self, name: str = "plant", **kwargs) -> None:
         super().__init__(name, **kwargs)
-        self.mode = declare(self, "mode", "realtime", "realtime (wall-clock timer) or lockstep (runner)")
-        if self.mode not in ("realtime", "lockstep"):
-            raise NodeConfigError(
-                f"{name}: parameter mode must be 'realtime' or 'lockstep', got {self.mode!r}"
-            )
-        rate = declare(self, "control_rate", 1000.0, "control / publication rate, Hz")
-        if not rate > 0:
-            raise NodeConfigError(f"{name}: parameter control_rate must be > 0 Hz, got {rate!r}")
-        self.dt_ns = period_ns(rate)
-        self.dt = self.dt_ns / 1e9
-        duration = declare(self, "duration", 0.0, "lockstep: simulated seconds to run (0 = until stopped)")
-        self.n_steps = step_count(duration, self.dt) if duration > 0 else 0
+        self.mode, self.dt_ns, self.dt, self.n_steps = declare_timing(
+            self,
+            "realtime (wall-clock timer) or lockstep (runner)",
+            rate_help="control / publication rate, Hz",
+        )
         self.input_timeout = declare(self, "input_timeout", 5.0, "lockstep: s to wait for a step's inputs")
         self.startup_timeout = declare(self, "startup_timeout", 30.0, "lockstep: s to wait for the graph")
         self.await_matched = declare(

@@ -15,10 +15,9 @@ import sys
 
 from gimbal_plant.ros import messages, qos, topics
 from gimbal_plant.ros.hygiene import InputGuard
-from gimbal_plant.ros.lockstep import period_ns, step_index
-from gimbal_plant.ros.parameters import CoreParameters, declare
-from gimbal_plant.ros.runtime import GimbalNode, NodeConfigError, run_nodes
-from gimbal_plant.timebase import step_count
+from gimbal_plant.ros.lockstep import step_index
+from gimbal_plant.ros.parameters import CoreParameters, declare, declare_timing
+from gimbal_plant.ros.runtime import GimbalNode, run_nodes
 
 from gimbal_sensors.gyro import RateGyro
 from gimbal_sensors.params import GyroParams
@@ -27,18 +26,12 @@ from gimbal_sensors.params import GyroParams
 class GyroNode(GimbalNode):
     def __init__(self, name: str = "gyro", **kwargs) -> None:
         super().__init__(name, **kwargs)
-        self.mode = declare(self, "mode", "realtime", "realtime (timer) or lockstep (answers los_rate)")
-        if self.mode not in ("realtime", "lockstep"):
-            raise NodeConfigError(
-                f"{name}: parameter mode must be 'realtime' or 'lockstep', got {self.mode!r}"
-            )
-        rate = declare(self, "sample_rate", 1000.0, "gyro sample rate, Hz (the control rate in lockstep)")
-        if not rate > 0:
-            raise NodeConfigError(f"{name}: parameter sample_rate must be > 0 Hz, got {rate!r}")
-        self.dt_ns = period_ns(rate)
-        self.dt = self.dt_ns / 1e9
-        duration = declare(self, "duration", 0.0, "lockstep: simulated seconds (0 = unbounded)")
-        self.n_steps = step_count(duration, self.dt) if duration > 0 else 0
+        self.mode, self.dt_ns, self.dt, self.n_steps = declare_timing(
+            self,
+            "realtime (timer) or lockstep (answers los_rate)",
+            rate_name="sample_rate",
+            rate_help="gyro sample rate, Hz (the control rate in lockstep)",
+        )
         self.seed = declare(self, "seed", 0, "noise seed: the same seed repeats the same noise")
         self.max_rate = declare(self, "max_input_rate", 100.0, "refuse |true rate| above this, rad/s")
         declare(self, "executor", "events", "events or single_threaded")

@@ -8,6 +8,7 @@ changes. Types are dynamic so ``1`` in a YAML file is accepted where ``1.0`` is 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any, Generic, TypeVar
 
@@ -15,7 +16,9 @@ from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from gimbal_plant.ros.lockstep import period_ns
 from gimbal_plant.ros.runtime import NodeConfigError
+from gimbal_plant.timebase import step_count
 
 T = TypeVar("T")
 
@@ -88,3 +91,30 @@ def declare(node: Node, name: str, default: Any, description: str, read_only: bo
     """Declare one plain node parameter and return its value."""
     node.declare_parameter(name, default, ParameterDescriptor(description=description, read_only=read_only))
     return _plain(node.get_parameter(name).value)
+
+
+def declare_timing(
+    node: Node,
+    mode_help: str,
+    rate_name: str = "control_rate",
+    rate_help: str = "control rate, Hz",
+    with_duration: bool = True,
+) -> tuple[str, int, float, int]:
+    """The parameters every node of the graph shares: ``mode`` (realtime | lockstep), its rate and,
+    for bounded runs, ``duration``. Returns (mode, period in ns, period in s, number of steps; 0 =
+    unbounded). Bad values stop the node with one line naming the parameter."""
+    name = node.get_name()
+    mode = declare(node, "mode", "realtime", mode_help)
+    if mode not in ("realtime", "lockstep"):
+        raise NodeConfigError(f"{name}: parameter mode must be 'realtime' or 'lockstep', got {mode!r}")
+    rate = declare(node, rate_name, 1000.0, rate_help)
+    if not (isinstance(rate, (int, float)) and math.isfinite(rate) and rate > 0):
+        raise NodeConfigError(f"{name}: parameter {rate_name} must be a finite rate > 0 Hz, got {rate!r}")
+    dt_ns = period_ns(rate)
+    n_steps = 0
+    if with_duration:
+        duration = declare(node, "duration", 0.0, "simulated seconds to run (0 = until stopped)")
+        if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration >= 0):
+            raise NodeConfigError(f"{name}: parameter duration must be a time >= 0 s, got {duration!r}")
+        n_steps = step_count(duration, dt_ns / 1e9) if duration > 0 else 0
+    return mode, dt_ns, dt_ns / 1e9, n_steps
