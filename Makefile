@@ -33,8 +33,10 @@ $(STAMP): requirements.lock pyproject.toml src/*/setup.py src/*/package.xml
 		echo 'export AMENT_PREFIX_PATH="$$VIRTUAL_ENV"' >> $(BIN)/activate
 	@touch $(STAMP)
 
+# Every run through the ROS 2 node graph, its nodes composed in one process per run (70 s here;
+# each node its own process: drop --composed, 218 s; the recordings are the same, a test checks).
 paper: setup
-	$(BIN)/gimbal-ws paper --out $(OUT) --force
+	$(BIN)/gimbal-ws paper --out $(OUT) --force --composed
 
 test: setup
 	$(BIN)/python -m pytest
