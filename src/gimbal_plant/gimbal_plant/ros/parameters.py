@@ -64,7 +64,8 @@ class CoreParameters(Generic[T]):
         try:
             self.value: T = build(dict(self.flat))
         except ValueError as exc:
-            raise NodeConfigError(f"{node.get_name()}: parameter {prefix or '(root)'}: {exc}") from exc
+            where = f"parameters {prefix}.*" if prefix else "parameters"
+            raise NodeConfigError(f"{node.get_name()}: {where}: {exc}") from exc
         node.add_on_set_parameters_callback(self._on_set)
 
     def _on_set(self, params: list[Parameter]) -> SetParametersResult:
