@@ -72,10 +72,10 @@ def read_imu_mcap(path: Path, topic: str) -> np.ndarray:
                 if m.channel.message_encoding != "cdr" or m.schema.name != "sensor_msgs/msg/Imu":
                     raise ReplayError(f"{path}: topic {topic} is {m.schema.name}, not sensor_msgs/msg/Imu")
                 msg = m.ros_msg
-                stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-                t = stamp if stamp > 0 else m.log_time_ns * 1e-9
+                stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+                t_ns = stamp_ns if stamp_ns > 0 else m.log_time_ns
                 w, a = msg.angular_velocity, msg.linear_acceleration
-                rows.append([t, w.x, w.y, w.z, a.x, a.y, a.z])
+                rows.append([t_ns, w.x, w.y, w.z, a.x, a.y, a.z])
     except OSError as exc:
         raise ReplayError(f"cannot read replay file {path}: {exc.strerror or exc}") from None
     except ReplayError:
@@ -84,6 +84,11 @@ def read_imu_mcap(path: Path, topic: str) -> np.ndarray:
         raise ReplayError(f"{path}: not a readable MCAP file ({type(exc).__name__}: {exc})") from None
     if len(rows) < 2:
         raise ReplayError(f"{path}: topic {topic} has {len(rows)} Imu messages; need at least 2")
+    # Times relative to the first sample, in integer ns before going to float: epoch stamps as
+    # float seconds keep only ~0.2 µs, which put 1e-5 relative errors into the replayed ω̇_p.
+    t0 = rows[0][0]
+    for row in rows:
+        row[0] = (row[0] - t0) * 1e-9
     return np.asarray(rows, dtype=float)
 
 
