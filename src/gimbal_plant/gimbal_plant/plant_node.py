@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import sys
 import time
+from collections import deque
 
 from rclpy.clock import Clock, ClockType
 
@@ -35,6 +36,7 @@ EXPECTED_PUBLISHER = {
 # Lockstep start gate for a graph started by hand (the runner sets both for its graph).
 DEFAULT_AWAIT = [f"{topics.CLOCK}=1", f"{topics.LOS_RATE}=2", f"{topics.JOINT_STATES}=1"]
 DEFAULT_READY = ["base_motion", "gyro", "controller"]
+JITTER_WINDOW = 10_000  # realtime ticks kept for the period-jitter percentiles
 
 
 class PlantNode(GimbalNode):
@@ -114,6 +116,8 @@ class PlantNode(GimbalNode):
         else:
             self.last_voltage_step = -(10**9)
             self.watchdog_active = False
+            self.tick_jitter_ns: deque[int] = deque(maxlen=JITTER_WINDOW)
+            self.last_tick_ns = 0
             self.rt_start = time.monotonic()
             self.create_timer(self.diag_period, self._publish_diag, clock=self.steady)
             if self.start_gate:  # the runner's realtime runs: start once the graph is up
@@ -209,7 +213,17 @@ class PlantNode(GimbalNode):
         values.update(self.guard.summary())
         if self.mode == "realtime":
             values["watchdog"] = "engaged (0 V applied)" if self.watchdog_active else "ok"
+            values.update(self.jitter_summary())
         return values
+
+    def jitter_summary(self) -> dict[str, str]:
+        """Control-period jitter of the realtime timer, |tick interval - period|, over the last
+        JITTER_WINDOW ticks, measured inside the node (no delivery latency in it)."""
+        if len(self.tick_jitter_ns) < 2:
+            return {}
+        jit = sorted(self.tick_jitter_ns)
+        pick = lambda q: jit[min(len(jit) - 1, int(q * len(jit)))] / 1000.0  # noqa: E731
+        return {"period_jitter_p50_us": f"{pick(0.5):.1f}", "period_jitter_p99_us": f"{pick(0.99):.1f}"}
 
     def _publish_diag(self) -> None:
         level, text = "OK", "running"
@@ -349,6 +363,10 @@ class PlantNode(GimbalNode):
             return
         if self.k % 500 == 0:
             print(f"GIMBAL_PROGRESS {self.k} {self.n_steps}", flush=True)
+        now_ns = time.perf_counter_ns()
+        if self.last_tick_ns:
+            self.tick_jitter_ns.append(abs(now_ns - self.last_tick_ns - self.dt_ns))
+        self.last_tick_ns = now_ns
         starved = self.k - self.last_voltage_step > self.watchdog_periods
         if starved != self.watchdog_active:
             self.watchdog_active = starved
@@ -367,6 +385,12 @@ class PlantNode(GimbalNode):
         self._publish_outputs(self.base)
 
     def finish(self) -> None:
+        if self.mode == "realtime" and len(self.tick_jitter_ns) >= 2:
+            j = self.jitter_summary()
+            print(
+                f"GIMBAL_JITTER p50 {j['period_jitter_p50_us']} us p99 {j['period_jitter_p99_us']} us",
+                flush=True,
+            )
         if self.mode == "lockstep" and not self.done and self.exit_code == 0 and self.n_steps:
             print(f"GIMBAL_INTERRUPTED {self.k} {self.n_steps}", flush=True)
 
