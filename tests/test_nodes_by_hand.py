@@ -107,9 +107,14 @@ def test_realtime_loop_closes_and_watchdog_engages_when_controller_dies(ros_proc
     assert recent and all(abs(el - cmd) < 0.1 * cmd and abs(az - cmd) < 0.1 * cmd for el, az in recent), (
         recent[-3:]
     )
-    # The plant measures its own control-period jitter and reports it.
-    keys = {kv.key for d in probe.diags for s in d.status for kv in s.values}
-    assert {"period_jitter_p50_us", "period_jitter_p99_us"} <= keys
+    # The plant measures its own control-period jitter and reports it (diagnostics once a second).
+    wanted = {"period_jitter_p50_us", "period_jitter_p99_us"}
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline and not wanted <= {
+        kv.key for d in probe.diags for s in d.status for kv in s.values
+    }:
+        probe.spin(0.2)
+    assert wanted <= {kv.key for d in probe.diags for s in d.status for kv in s.values}
     # Kill the controller: no more voltage, so the plant must apply 0 V and say so.
     controller.kill()
     controller.wait(timeout=10)
