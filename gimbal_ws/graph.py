@@ -110,7 +110,11 @@ def expected_counts(config: RunConfig, n_controllers: int) -> dict[str, int]:
         "/gimbal/motor/voltage": n * n_controllers,
         "/base/twist": n + 1,  # base motion up to step N: the last step integrates towards it
         "/base/accel": n + 1,
-        "/diagnostics": len(range(0, n, diag_every)) + 1,
+        # The plant (once a second of simulation time plus a last "run complete"), the gyro and each
+        # controller (steps 0..N-1) and the base-motion node (steps 0..N) every second.
+        "/diagnostics": (len(range(0, n, diag_every)) + 1)
+        + len(range(0, n, diag_every)) * (1 + n_controllers)
+        + len(range(0, n + 1, diag_every)),
     }
     commands = config.motion["commands"]
     if any(commands.get(k) for k in ("rate_el", "rate_az")):

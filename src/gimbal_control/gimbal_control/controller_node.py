@@ -72,7 +72,6 @@ class ControllerNode(GimbalNode):
         self.k = 0
 
         self.pub = self.counted_publisher(messages.JointState, topics.MOTOR_VOLTAGE, qos.LOOP)
-        self.pub_diag = self.counted_publisher(messages.DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
         sub = self.create_subscription
         sub(messages.Imu, topics.GYRO, self._on_gyro, qos.LOOP)
         sub(messages.JointState, topics.JOINT_STATES, self._on_joints, qos.LOOP)
@@ -92,10 +91,9 @@ class ControllerNode(GimbalNode):
         # Plant outputs of one sample, joined by stamp (realtime, trigger 'sample').
         self.plant_keys = frozenset({"joints", "los_rate"} | ({"los_angle"} if self.tracking else set()))
         self.sample_join = StepJoin(self.plant_keys)
-        if self.mode == "realtime":
-            if self.trigger == "timer":
-                self.create_timer(self.dt, self._on_timer)
-            self.create_timer(1.0, self._publish_diag)
+        if self.mode == "realtime" and self.trigger == "timer":
+            self.create_timer(self.dt, self._on_timer)
+        self.setup_diagnostics(self.mode, self.dt_ns, self._status)
         self.announce_ready_when_matched(self.await_matched)  # the plant's start gate
 
     # ------------------------------------------------------------ parameters
@@ -181,6 +179,7 @@ class ControllerNode(GimbalNode):
 
     def _lockstep_step(self) -> None:
         while (x := self.join.take(self.k)) is not None:
+            self.diagnostics_tick(self.k)
             self._compute(self.k * self.dt_ns, x)
             self.k += 1
 
@@ -190,13 +189,10 @@ class ControllerNode(GimbalNode):
             return  # not every input has arrived yet
         self._compute(self.get_clock().now().nanoseconds, x)
 
-    def _publish_diag(self) -> None:
-        level = "WARN" if self.guard.total else "OK"
-        text = f"{self.guard.total} input(s) refused" if self.guard.total else "running"
+    def _status(self) -> tuple[str, str, dict]:
+        refused = self.guard.total
         values = {"structure": self.cfg.value.structure, "mode": self.cfg.value.mode, **self.guard.summary()}
-        self.pub_diag.publish(
-            messages.diagnostics(self.get_clock().now().nanoseconds, self.get_name(), level, text, values)
-        )
+        return ("WARN" if refused else "OK", f"{refused} input(s) refused" if refused else "running", values)
 
 
 def main(argv: list[str] | None = None) -> None:

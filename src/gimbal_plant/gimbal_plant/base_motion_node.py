@@ -97,6 +97,7 @@ class BaseMotionNode(GimbalNode):
             else None
         )
         self.next_k = 0
+        self.setup_diagnostics(self.mode, self.dt_ns, lambda: ("OK", "running", {"next_step": self.next_k}))
         self.announce_ready_when_matched(self.await_matched)  # the plant's start gate
         if self.mode == "lockstep":
             self.create_subscription(messages.Clock, topics.CLOCK, self._on_clock, qos.CLOCK)
@@ -120,6 +121,7 @@ class BaseMotionNode(GimbalNode):
         # N steps needs base motion up to step N (the plant's last step integrates towards it).
         while self.next_k <= k + 1 and (self.n_steps == 0 or self.next_k <= self.n_steps):
             j = self.next_k
+            self.diagnostics_tick(j)
             self.publish_step(j, j * self.dt_ns, step_time(j, self.dt))
             self.next_k += 1
 

@@ -56,6 +56,7 @@ class GyroNode(GimbalNode):
         self.started = False
         self.pub = self.counted_publisher(messages.Imu, topics.GYRO, qos.LOOP)
         self.create_subscription(messages.Vector3Stamped, topics.LOS_RATE, self._on_rate, qos.LOOP)
+        self.setup_diagnostics(self.mode, self.dt_ns, self._status)
         self.announce_ready_when_matched(self.await_matched)  # the plant's start gate
         if self.mode == "realtime":
             self.create_timer(self.dt, self._on_timer)
@@ -73,9 +74,15 @@ class GyroNode(GimbalNode):
         if not self.started:
             self.started = True
             self._publish(k * self.dt_ns, self.gyro.initial_output(self.true_rate))
+        self.diagnostics_tick(k)
         y = self.gyro.step(self.true_rate)
         if self.n_steps == 0 or k + 1 < self.n_steps:
             self._publish((k + 1) * self.dt_ns, y)
+
+    def _status(self) -> tuple[str, str, dict]:
+        refused = self.guard.total
+        return ("WARN" if refused else "OK", f"{refused} input(s) refused" if refused else "running",
+                {"seed": self.seed, **self.guard.summary()})  # fmt: skip
 
     def _on_timer(self) -> None:
         now_ns = self.get_clock().now().nanoseconds

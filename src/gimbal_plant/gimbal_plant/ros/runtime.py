@@ -23,6 +23,7 @@ from rclpy.signals import SignalHandlerOptions
 
 EXECUTORS = ("events", "single_threaded")
 READY_TOPIC = "/gimbal/lockstep/ready"
+DIAG_PERIOD_S = 1.0  # /diagnostics period of every node (simulation time in lockstep)
 
 
 class GimbalNode(Node):
@@ -50,6 +51,29 @@ class GimbalNode(Node):
         pub.publish = publish
         self.publishers_by_topic[topic] = pub
         return pub
+
+    def setup_diagnostics(self, mode: str, dt_ns: int, status: Callable[[], tuple[str, str, dict]]) -> None:
+        """/diagnostics once a second: on a wall-clock timer in realtime; in lockstep every
+        DIAG_PERIOD_S of simulation time via ``diagnostics_tick(k)`` (stamped t_k, so recordings
+        repeat). ``status()`` returns (level, message, values)."""
+        from gimbal_plant.ros import messages, qos, topics
+
+        self._diag_status = status
+        self._diag_every = max(1, round(DIAG_PERIOD_S * 1e9 / dt_ns))
+        self._diag_dt_ns = dt_ns
+        self._diag_pub = self.counted_publisher(messages.DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
+        if mode == "realtime":
+            self.create_timer(DIAG_PERIOD_S, lambda: self._diag_publish(self.get_clock().now().nanoseconds))
+
+    def diagnostics_tick(self, k: int) -> None:
+        if k % self._diag_every == 0:
+            self._diag_publish(k * self._diag_dt_ns)
+
+    def _diag_publish(self, t_ns: int) -> None:
+        from gimbal_plant.ros import messages
+
+        level, text, values = self._diag_status()
+        self._diag_pub.publish(messages.diagnostics(t_ns, self.get_name(), level, text, values))
 
     def unmatched(self, await_matched: Sequence[str]) -> list[str]:
         """Which of this node's publishers ('topic=count') have fewer matched subscriptions than
