@@ -17,12 +17,18 @@ from gimbal_ws.loader import load_traces
 from gimbal_ws.recording.reader import RunSummary, read_summary, require_gimbal_run
 
 HELP = "show a recorded run: topics, types, counts, rates, duration, metadata and metrics"
+# Metrics decode every message (~25 µs each) into arrays that grow with the run: above this size
+# inspect stays a summary-only, flat-memory listing unless --metrics asks for them.
+METRICS_MAX_BYTES = 256 << 20
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("file", metavar="FILE.mcap|BAGDIR", help="a recorded run")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     parser.add_argument("--no-metrics", action="store_true", help="skip decoding messages for metrics")
+    parser.add_argument(
+        "--metrics", action="store_true", help=f"compute metrics even above {METRICS_MAX_BYTES >> 20} MiB"
+    )
 
 
 def compute_metrics(path: Any) -> tuple[list[dict] | None, str | None]:
@@ -97,8 +103,17 @@ def _fmt(v: Any) -> str:
 def run(args: argparse.Namespace) -> int:
     summary = read_summary(args.file)
     require_gimbal_run(summary)
+    size = summary.path.stat().st_size
     if args.no_metrics:
         metrics, note = None, "metrics: skipped (--no-metrics)"
+    elif size > METRICS_MAX_BYTES and not args.metrics:
+        metrics, note = (
+            None,
+            (
+                f"metrics: skipped: the file is {size >> 20} MiB and metrics decode every message; "
+                "pass --metrics to compute them"
+            ),
+        )
     else:
         metrics, note = compute_metrics(summary.path)
     rep = report(summary, metrics, note)
