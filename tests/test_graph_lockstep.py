@@ -99,3 +99,17 @@ def test_missing_node_at_start_is_reported_by_the_plant(ros_procs, tmp_path):
     assert proc.returncode == 1
     assert "base_motion_node missing" in out and "base_motion not ready" in out
     assert "controller_node missing" in out and "gyro not ready" in out
+
+
+def test_one_controller_node_per_channel(ros_domain, tmp_path):
+    """controller_elevation and controller_azimuth, each publishing only its joint's voltage."""
+    config = _config("test2_a1", "cascade", 0.3)
+    config.split_controllers = True
+    result = run_graph(config, tmp_path / "split")
+    assert {"controller_elevation", "controller_azimuth"} <= set(result.exit_codes)
+    assert result.recorded["/gimbal/motor/voltage"] == 2 * config.n_steps
+    graph = load_traces(result.bag)
+    _assert_same(graph, run_engine(config), 1e-12)
+    # With noise-free pick-offs the two per-channel controllers compute what one for both does.
+    config.split_controllers = False
+    _assert_same(graph, run_engine(config), 1e-12)
