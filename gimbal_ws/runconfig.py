@@ -11,6 +11,7 @@ import json
 from dataclasses import dataclass, field
 from typing import Any
 
+from gimbal_control.params import ROS_NAMES as CONTROLLER_ROS_RENAME
 from gimbal_control.params import ControllerParams
 from gimbal_plant.kinematics import stabilized_joint_rates
 from gimbal_plant.params import PlantParams
@@ -28,7 +29,7 @@ PICKOFF_TO_CONTROLLER = {
     "quantization_dps": "pickoff_quantization_dps",
 }
 # Controller core names that the controller node declares under another ROS name.
-CONTROLLER_ROS_NAMES = {"mode": "loop_mode"}
+CONTROLLER_ROS_NAMES = CONTROLLER_ROS_RENAME
 
 
 @dataclass

@@ -156,3 +156,27 @@ def test_bad_inputs_are_refused_and_counted(ros_procs, probe):
     # The plant kept integrating with the last good value (0 V): the LOS rate stays finite and tiny.
     assert len(probe.rates) > before
     assert all(math.isfinite(el) and abs(el) < 1e-6 for el, _ in probe.rates)
+
+
+@pytest.mark.parametrize(
+    "name, config",
+    [
+        ("plant", "src/gimbal_plant/config/plant.yaml"),
+        ("gyro", "src/gimbal_sensors/config/gyro.yaml"),
+        ("controller", "src/gimbal_control/config/controller.yaml"),
+    ],
+)
+def test_each_package_parameter_file_starts_its_node(ros_procs, probe, name, config):
+    """The README's `--ros-args --params-file <pkg>/config/<file>.yaml` works for each node."""
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / config
+    proc = ros_procs.start([NODES[name], "--ros-args", "--params-file", str(path)])
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline and name not in probe.node_names() and proc.poll() is None:
+        probe.spin(0.2)
+    assert proc.poll() is None, proc.communicate(timeout=5)[0][-800:]
+    assert name in probe.node_names()
+    proc.send_signal(signal.SIGINT)
+    out, _ = proc.communicate(timeout=15)
+    assert proc.returncode == 0, out[-500:]

@@ -1,9 +1,9 @@
 # Controller defaults (gimbal_control.params.ControllerParams); tests check this file equals them.
 # Gains: V per rad/s (traditional PI and cascade inner PI), (rad/s)/(rad/s) (cascade outer PI).
-controller_node:
+/**:
   ros__parameters:
     structure: cascade             # cascade (Fig 6) | traditional (Fig 2)
-    mode: stabilization            # stabilization | tracking (Fig 12)
+    loop_mode: stabilization       # stabilization | tracking (Fig 12); core name `mode` (the node's mode is realtime/lockstep)
     channels: both                 # both | elevation | azimuth
     inner_feedback: inertial       # cascade pick-off: inertial (w_Bk, w_Ae) | relative (eta_dot, eps_dot)
     pickoff_noise_dps: 0.0         # deg/s white noise per sample; 0 = ideal pick-off

@@ -27,10 +27,10 @@ from gimbal_plant.ros.runtime import GimbalNode, NodeConfigError, run_nodes
 
 from gimbal_control.controller import GimbalController
 from gimbal_control.inputs import ControllerInputs, outer_axis_rate
-from gimbal_control.params import ControllerParams
+from gimbal_control.params import ROS_NAMES, ControllerParams
 
 RUNTIME_TUNABLE = ("elevation.", "azimuth.", "tracking.")
-CORE_RENAME = {"mode": "loop_mode"}  # the node's own ``mode`` is realtime/lockstep (DESIGN.md)
+CORE_RENAME = ROS_NAMES  # the node's own ``mode`` is realtime/lockstep (DESIGN.md)
 
 
 class ControllerNode(GimbalNode):

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from gimbal_sensors.params import PickoffParams
-from gimbal_sensors.paramtools import FlatParams, ParameterError, nested, param
+from gimbal_sensors.paramtools import FlatParams, ParameterError, nested, param, read_ros_params
 
 __all__ = [
     "ChannelGains",
@@ -99,6 +99,18 @@ class ControllerParams(FlatParams):
         )
 
 
+# Core names the controller node declares under another ROS name: its own ``mode`` parameter is
+# realtime/lockstep (DESIGN.md), so the stabilization/tracking choice is ``loop_mode`` there and in
+# config/controller.yaml, which serves both the node (--params-file) and this loader.
+ROS_NAMES = {"mode": "loop_mode"}
+
+
 def load_controller_params(path: str | Path) -> ControllerParams:
-    """ControllerParams from a ROS 2 parameter YAML (e.g. config/controller.yaml)."""
-    return ControllerParams.load(path)
+    """ControllerParams from a ROS 2 parameter YAML (e.g. config/controller.yaml; ROS names)."""
+    flat = read_ros_params(path)
+    for core, ros in ROS_NAMES.items():
+        if ros in flat:
+            if core in flat:
+                raise ParameterError(ros, f"give either {ros} or {core}, not both", str(path))
+            flat[core] = flat.pop(ros)
+    return ControllerParams.from_flat(flat, source=str(path))

@@ -1,6 +1,6 @@
 # Rate gyro model defaults (gimbal_sensors.params.GyroParams); tests check this file equals them.
 # See docs/sensors.md for every choice.
-gyro_node:
+/**:
   ros__parameters:
     natural_frequency: 50.0      # rad/s; eq (18): wn^2 = 2500 (the text's "50 Hz" would be 314 rad/s)
     damping_ratio: 0.7           # eq (18): 2 zeta wn = 70; Table 2 range 0.4..1.0
