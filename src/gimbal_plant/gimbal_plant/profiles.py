@@ -26,6 +26,18 @@ class Signal(Protocol):
     def to_spec(self) -> dict[str, Any]: ...
 
 
+class _FromBoth:
+    """``value`` and ``derivative`` of a signal that computes both together in ``both(t)``."""
+
+    __slots__ = ()
+
+    def value(self, t: float) -> float:
+        return self.both(t)[0]
+
+    def derivative(self, t: float) -> float:
+        return self.both(t)[1]
+
+
 @dataclass(frozen=True)
 class Constant:
     level: float = 0.0
@@ -65,7 +77,7 @@ class Step:
 
 
 @dataclass(frozen=True)
-class Ramp:
+class Ramp(_FromBoth):
     """``initial`` until t0, then rising with ``slope`` until ``t_end`` (None: forever), then held."""
 
     t0: float = 0.0
@@ -84,12 +96,6 @@ class Ramp:
             return self.initial + self.slope * (self.t_end - self.t0), 0.0
         return self.initial + self.slope * (t - self.t0), self.slope
 
-    def value(self, t: float) -> float:
-        return self.both(t)[0]
-
-    def derivative(self, t: float) -> float:
-        return self.both(t)[1]
-
     def to_spec(self) -> dict[str, Any]:
         return {
             "type": "ramp",
@@ -101,7 +107,7 @@ class Ramp:
 
 
 @dataclass(frozen=True)
-class Sinusoid:
+class Sinusoid(_FromBoth):
     """``offset + amplitude * sin(2π f t + phase)`` (f in Hz, phase in rad)."""
 
     amplitude: float = 1.0
@@ -114,12 +120,6 @@ class Sinusoid:
         arg = w * t + self.phase
         return self.offset + self.amplitude * math.sin(arg), self.amplitude * w * math.cos(arg)
 
-    def value(self, t: float) -> float:
-        return self.both(t)[0]
-
-    def derivative(self, t: float) -> float:
-        return self.both(t)[1]
-
     def to_spec(self) -> dict[str, Any]:
         return {
             "type": "sinusoid",
@@ -131,7 +131,7 @@ class Sinusoid:
 
 
 @dataclass(frozen=True)
-class Sum:
+class Sum(_FromBoth):
     terms: tuple[Signal, ...] = ()
 
     def both(self, t: float) -> tuple[float, float]:
@@ -142,17 +142,11 @@ class Sum:
             d += td
         return v, d
 
-    def value(self, t: float) -> float:
-        return self.both(t)[0]
-
-    def derivative(self, t: float) -> float:
-        return self.both(t)[1]
-
     def to_spec(self) -> dict[str, Any]:
         return {"type": "sum", "terms": [term.to_spec() for term in self.terms]}
 
 
-class Tabulated:
+class Tabulated(_FromBoth):
     """Linear interpolation through (time, value) points; derivative = the segment's slope.
 
     Before the first point and after the last the end values are held (derivative 0). Times must be
@@ -189,12 +183,6 @@ class Tabulated:
             return self.values[-1], 0.0
         slope = self._slopes[k]
         return self.values[k] + slope * (t - self.times[k]), slope
-
-    def value(self, t: float) -> float:
-        return self.both(t)[0]
-
-    def derivative(self, t: float) -> float:
-        return self.both(t)[1]
 
     def to_spec(self) -> dict[str, Any]:
         return {"type": "table", "times": list(self.times), "values": list(self.values)}
