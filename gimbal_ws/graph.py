@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from gimbal_plant.ros.runtime import DIAG_PERIOD_S
 
 from gimbal_ws.errors import RunFailed
 from gimbal_ws.isolation import claim_domain, isolated_env
@@ -99,7 +100,7 @@ def expected_counts(config: RunConfig, n_controllers: int) -> dict[str, int]:
     """Messages a completed lockstep run publishes per topic (by construction of the nodes): the
     recorder drains until it has them all; the runner then checks the publishers' own counts."""
     n = config.n_steps
-    diag_every = max(1, round(1.0 / config.dt))  # the plant's diagnostics_period (1 s) in steps
+    diag_every = max(1, round(DIAG_PERIOD_S / config.dt))  # every node's diagnostics period, in steps
     counts = {
         "/clock": n,
         "/gimbal/joint_states": n,

@@ -11,7 +11,7 @@ import json
 from dataclasses import dataclass, field
 from typing import Any
 
-from gimbal_control.params import ROS_NAMES as CONTROLLER_ROS_RENAME
+from gimbal_control.params import ROS_NAMES as CONTROLLER_ROS_NAMES
 from gimbal_control.params import ControllerParams
 from gimbal_plant.kinematics import stabilized_joint_rates
 from gimbal_plant.params import PlantParams
@@ -28,8 +28,6 @@ PICKOFF_TO_CONTROLLER = {
     "noise_dps": "pickoff_noise_dps",
     "quantization_dps": "pickoff_quantization_dps",
 }
-# Controller core names that the controller node declares under another ROS name.
-CONTROLLER_ROS_NAMES = CONTROLLER_ROS_RENAME
 
 
 @dataclass

@@ -25,7 +25,7 @@ from gimbal_plant.ros import messages, qos, topics
 from gimbal_plant.ros.hygiene import InputGuard
 from gimbal_plant.ros.lockstep import StepJoin, step_index
 from gimbal_plant.ros.parameters import CoreParameters, declare, declare_timing
-from gimbal_plant.ros.runtime import GimbalNode, run_nodes
+from gimbal_plant.ros.runtime import DIAG_PERIOD_S, GimbalNode, run_nodes
 
 # Which node is expected to publish each input (for error messages naming the culprit).
 EXPECTED_PUBLISHER = {
@@ -62,7 +62,7 @@ class PlantNode(GimbalNode):
         self.max_input_voltage = declare(self, "max_input_voltage", 100.0, "refuse |voltage| above this, V")
         self.max_base_rate = declare(self, "max_base_rate", 50.0, "refuse |base rate| above this, rad/s")
         self.max_base_accel = declare(self, "max_base_accel", 1.0e6, "refuse |base accel| above this")
-        self.diag_period = declare(self, "diagnostics_period", 1.0, "s between /diagnostics messages")
+        self.diag_period = DIAG_PERIOD_S  # /diagnostics period, as every node's (simulation time in lockstep)
         declare(self, "executor", "events", "events or single_threaded")
         self.cfg = CoreParameters(
             self,
