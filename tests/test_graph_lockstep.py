@@ -78,7 +78,8 @@ def test_killed_node_is_named_and_recording_stays_readable(ros_domain, tmp_path)
     bag = tmp_path / "run" / config.run_name
     with open(next(bag.glob("*.mcap")), "rb") as f:
         topics = [channel.topic for _s, channel, _m in make_reader(f).iter_messages()]
-    assert topics.count("/gimbal/los_rate") >= 200
+    counts = {t: topics.count(t) for t in set(topics)}
+    assert counts.get("/gimbal/los_rate", 0) >= 200, counts
 
 
 def test_missing_node_at_start_is_reported_by_the_plant(ros_procs, tmp_path):

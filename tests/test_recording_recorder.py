@@ -120,3 +120,35 @@ def test_sigkill_leaves_file_readable_up_to_last_chunk(ros_procs, publisher, tmp
     # Every message of the first batch survived; nothing after the kill was invented.
     assert len(js) >= 2 * N
     assert js[: 2 * N : 2] == [k * 1_000_000 for k in range(N)]
+
+
+class _StalledExecutor:
+    """An executor that delivers nothing, as this rclpy's EventsExecutor once did for one
+    subscription under heavy load."""
+
+    def remove_node(self, node) -> None:
+        pass
+
+    def spin_once(self, timeout_sec: float) -> None:
+        time.sleep(timeout_sec)
+
+
+def test_drain_takes_over_from_a_stalled_executor(publisher, tmp_path):
+    """Without expected counts (a failed or realtime run) the drain's last word belongs to a
+    wait-set executor, so messages a stalled events executor never delivered are still recorded."""
+    from gimbal_ws.recording.recorder_node import RecorderNode, drain
+
+    node, pubs = publisher
+    recorder = RecorderNode(tmp_path / "rec", context=node.context, poll_period_s=0.05)
+    try:
+        deadline = time.monotonic() + 10.0
+        while any(p.get_subscription_count() < 1 for p in pubs.values()):
+            assert time.monotonic() < deadline, "recorder did not subscribe"
+            recorder.poll_topics()
+            time.sleep(0.05)
+        _publish(pubs, range(N))
+        drain(recorder, _StalledExecutor(), None, quiet_s=0.2, max_s=10.0)
+        assert recorder.close() == {"/gimbal/joint_states": N, "/clock": N}
+    finally:
+        recorder.close()
+        recorder.destroy_node()

@@ -128,36 +128,47 @@ def drain(
     node: RecorderNode, executor, expected: dict[str, int] | None, quiet_s: float, max_s: float
 ) -> None:
     """At stop, take what is still in flight. With ``expected`` (exact counts per topic, the
-    runner's lockstep runs) wait until every count is reached: a sample the transport dropped under
-    load comes back only with the writer's next heartbeat, after any short quiet window. Without it,
-    wait for ``quiet_s`` of silence. If the events executor makes no progress for a second, the node
-    is spun by a wait-set executor instead: under heavy load this rclpy's EventsExecutor was seen to
-    stop delivering one subscription (/clock stuck at 1755 of 3000 while every other topic was
-    complete), and a wait-set executor polls the reader itself."""
+    runner's completed lockstep runs) wait until every count is reached: a sample the transport
+    dropped under load comes back only with the writer's next heartbeat, after any short quiet
+    window. Without it (a failed run, a realtime run, a recorder started by hand), wait for
+    ``quiet_s`` of silence, then for ``quiet_s`` more on a wait-set executor.
+
+    The wait-set executor is there because under heavy load this rclpy's EventsExecutor was seen
+    to stop delivering one subscription (/clock stuck at 1755 of 3000 while every other topic was
+    complete); a wait-set executor polls every reader itself. With ``expected`` it takes over when
+    the events executor makes no progress for a second; without, it always has the last word."""
     from rclpy.executors import SingleThreadedExecutor
 
     deadline = time.monotonic() + max_s
     before, last_change = -1, time.monotonic()
     switched = False
+
+    def switch() -> None:
+        nonlocal executor, switched, last_change
+        executor.remove_node(node)
+        executor = SingleThreadedExecutor(context=node.context)
+        executor.add_node(node)
+        switched, last_change = True, time.monotonic()
+
     while time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.02)
         counts = node.counts()
         total = sum(counts.values())
         if total != before:
             before, last_change = total, time.monotonic()
+        quiet = time.monotonic() - last_change
         if expected is None:
-            if time.monotonic() - last_change >= quiet_s:
-                return
+            if quiet >= quiet_s:
+                if switched:
+                    return
+                switch()
             continue
         if all(counts.get(t, 0) >= n for t, n in expected.items()):
             return
-        if not switched and time.monotonic() - last_change > 1.0:
+        if not switched and quiet > 1.0:
             short = {t: (counts.get(t, 0), n) for t, n in expected.items() if counts.get(t, 0) < n}
             node.get_logger().warning(f"drain stalled at {short}; switching to a wait-set executor")
-            executor.remove_node(node)
-            executor = SingleThreadedExecutor()
-            executor.add_node(node)
-            switched = True
+            switch()
 
 
 def _import_type(type_name: str) -> type:
