@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 
 import rclpy
-from gimbal_plant.ros import messages
+from gimbal_plant.ros import wire
 from rclpy.experimental import EventsExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
@@ -69,7 +69,7 @@ def publish(n_topics: int, n: int, timeout: float) -> int:
         time.sleep(0.02)
     t0 = time.perf_counter()
     for k in range(n):
-        msg = messages.joint_states(k * 1_000_000, (0.1, 0.2), (0.3, 0.4), (0.5, 0.6))
+        msg = wire.joint_states(k * 1_000_000, (0.1, 0.2), (0.3, 0.4), (0.5, 0.6))
         for p in pubs:
             p.publish(msg)
     print(json.dumps({"publish_s": time.perf_counter() - t0}), flush=True)

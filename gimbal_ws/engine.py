@@ -1,7 +1,7 @@
 """The in-process engine: base motion, plant, gyro, pick-off and controllers stepped in one loop.
 
 It calls the same core step functions, with the same numbers, in the same order as the lockstep
-node graph (docs/architecture.md), and builds the same messages with the same builders, so its
+node graph (docs/architecture.md), and encodes the same messages with the same CDR encoders, so its
 recording equals the graph's to the last bit. It is the reference the graph is tested against and
 the fast path for sweeps; ``run_engine`` returns the traces as arrays and optionally records an MCAP.
 """
@@ -28,33 +28,40 @@ def _or_zero(v: float) -> float:
 
 
 class _Recorder:
-    """Writes each step's messages as the graph's nodes publish them (same builders, same order)."""
+    """Writes each step's messages as the graph's nodes publish them (the same CDR encoders,
+    ``gimbal_plant.ros.wire``, in the same order)."""
 
     def __init__(self, path: Path, config: RunConfig) -> None:
-        from gimbal_plant.ros import messages as m
         from gimbal_plant.ros import topics as tp
+        from gimbal_plant.ros import wire as m
 
         from gimbal_ws.recording.writer import RunWriter
 
         self.m, self.tp = m, tp
         self.writer = RunWriter(path, config.metadata())
-        self.diag_every = max(1, round(1.0 / config.dt))
+        self.registered: set[str] = set()
+
+    def write_cdr(self, topic: str, data: bytes, t_ns: int) -> None:
+        if topic not in self.registered:
+            self.writer.add_topic(topic, self.tp.TYPES[topic])
+            self.registered.add(topic)
+        self.writer.write(topic, data, t_ns, t_ns)
 
     def step(self, k: int, t_ns: int, base: BaseSample, cmd: tuple, tracking: bool, has_rates: bool,
              out, gyro_y, volts: list[tuple[list[str], list[float]]]) -> None:  # fmt: skip
-        m, tp, w = self.m, self.tp, self.writer
-        w.write_message(tp.CLOCK, m.clock(t_ns), t_ns)
-        w.write_message(tp.BASE_TWIST, m.base_twist(t_ns, base.omega), t_ns)
-        w.write_message(tp.BASE_ACCEL, m.base_accel(t_ns, base.omega_dot, base.linear_accel), t_ns)
+        m, tp = self.m, self.tp
+        self.write_cdr(tp.CLOCK, m.clock(t_ns), t_ns)
+        self.write_cdr(tp.BASE_TWIST, m.base_twist(t_ns, base.omega), t_ns)
+        self.write_cdr(tp.BASE_ACCEL, m.base_accel(t_ns, base.omega_dot, base.linear_accel), t_ns)
         if has_rates:
-            w.write_message(tp.CMD_LOS_RATE, m.los_command(t_ns, cmd[0], cmd[1]), t_ns)
+            self.write_cdr(tp.CMD_LOS_RATE, m.los_command(t_ns, cmd[0], cmd[1]), t_ns)
         if tracking:
-            w.write_message(tp.CMD_LOS_ANGLE, m.los_command(t_ns, cmd[2], cmd[3]), t_ns)
+            self.write_cdr(tp.CMD_LOS_ANGLE, m.los_command(t_ns, cmd[2], cmd[3]), t_ns)
         pos, vel, eff = (out.eta, out.eps), (out.eta_d, out.eps_d), (out.torque_motor_az, out.torque_motor_el)
-        w.write_message(tp.JOINT_STATES, m.joint_states(t_ns, pos, vel, eff), t_ns)
-        w.write_message(tp.LOS_RATE, m.los_rate(t_ns, out.omega_A), t_ns)
-        w.write_message(tp.LOS_ANGLE, m.los_angle(t_ns, out.los_angle_e, out.los_angle_d), t_ns)
-        w.write_message(
+        self.write_cdr(tp.JOINT_STATES, m.joint_states(t_ns, pos, vel, eff), t_ns)
+        self.write_cdr(tp.LOS_RATE, m.los_rate(t_ns, out.omega_A), t_ns)
+        self.write_cdr(tp.LOS_ANGLE, m.los_angle(t_ns, out.los_angle_e, out.los_angle_d), t_ns)
+        self.write_cdr(
             tp.DISTURBANCE,
             m.disturbance(
                 t_ns,
@@ -65,14 +72,14 @@ class _Recorder:
             ),
             t_ns,
         )
-        w.write_message(tp.GYRO, m.gyro(t_ns, gyro_y), t_ns)
+        self.write_cdr(tp.GYRO, m.gyro(t_ns, gyro_y), t_ns)
         for joints, values in volts:
-            w.write_message(tp.MOTOR_VOLTAGE, m.motor_voltage(t_ns, joints, values), t_ns)
+            self.write_cdr(tp.MOTOR_VOLTAGE, m.motor_voltage(t_ns, joints, values), t_ns)
 
     def base_only(self, t_ns: int, base: BaseSample) -> None:
-        m, tp, w = self.m, self.tp, self.writer
-        w.write_message(tp.BASE_TWIST, m.base_twist(t_ns, base.omega), t_ns)
-        w.write_message(tp.BASE_ACCEL, m.base_accel(t_ns, base.omega_dot, base.linear_accel), t_ns)
+        m, tp = self.m, self.tp
+        self.write_cdr(tp.BASE_TWIST, m.base_twist(t_ns, base.omega), t_ns)
+        self.write_cdr(tp.BASE_ACCEL, m.base_accel(t_ns, base.omega_dot, base.linear_accel), t_ns)
 
     def close(self) -> dict[str, int]:
         return self.writer.close()

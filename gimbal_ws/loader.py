@@ -22,7 +22,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 from gimbal_ws.errors import UserError
-from gimbal_ws.recording.fastdecode import DECODERS, has_chunk_index, iter_chunk_messages
+from gimbal_ws.recording.fastdecode import DECODERS, WireError, has_chunk_index, iter_chunk_messages
 from gimbal_ws.recording.reader import iter_decoded, read_summary, require_gimbal_run
 from gimbal_ws.recording.topics import STEP_TOPIC, TOPICS
 from gimbal_ws.traces import RunTraces
@@ -125,7 +125,7 @@ def iter_normalized(path: Path, topics: list[str]) -> Iterator[tuple[str, int, t
                 if fast is not None and channel.message_encoding == "cdr":
                     try:
                         values = fast(data)
-                    except (struct.error, UnicodeDecodeError):
+                    except WireError:
                         values = None
                 if values is None:
                     decode = generic.get(channel.schema_id)
@@ -136,7 +136,7 @@ def iter_normalized(path: Path, topics: list[str]) -> Iterator[tuple[str, int, t
                         generic[channel.schema_id] = decode
                     values = _normalize(decode(data))
                 yield channel.topic, log_time, values
-    except (McapError, EOFError, ValueError) as exc:
+    except (McapError, EOFError, ValueError, struct.error) as exc:
         raise UserError(f"{path}: cannot decode messages ({type(exc).__name__}: {exc})") from None
 
 

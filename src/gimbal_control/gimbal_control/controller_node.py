@@ -19,8 +19,7 @@ from __future__ import annotations
 import math
 import sys
 
-from gimbal_plant.ros import messages, qos, topics
-from gimbal_plant.ros.hygiene import InputGuard
+from gimbal_plant.ros import messages, qos, topics, wire
 from gimbal_plant.ros.lockstep import StepJoin, step_index
 from gimbal_plant.ros.parameters import CoreParameters, declare, declare_timing
 from gimbal_plant.ros.runtime import GimbalNode, NodeConfigError, run_nodes
@@ -64,7 +63,6 @@ class ControllerNode(GimbalNode):
         self.pickoff = self.controller.make_pickoff(self.seed)
         self.joints = [j for j in topics.JOINTS if j in p.served()]
         self.inputs = ControllerInputs()
-        self.guard = InputGuard(self)
         self.tracking = p.mode == "tracking"
         need = {"gyro", "joints", "los_rate"}
         need |= {"angle_cmd", "los_angle"} if self.tracking else {"rate_cmd"}
@@ -72,7 +70,7 @@ class ControllerNode(GimbalNode):
         self.k = 0
 
         self.pub = self.counted_publisher(messages.JointState, topics.MOTOR_VOLTAGE, qos.LOOP)
-        sub = self.create_subscription
+        sub = self.wire_subscription
         sub(messages.Imu, topics.GYRO, self._on_gyro, qos.LOOP)
         sub(messages.JointState, topics.JOINT_STATES, self._on_joints, qos.LOOP)
         sub(messages.Vector3Stamped, topics.LOS_RATE, self._on_los_rate, qos.LOOP)
@@ -111,12 +109,11 @@ class ControllerNode(GimbalNode):
         return None
 
     # ---------------------------------------------------------------- inputs
-    def _input(self, stamp, key: str, topic: str, values: tuple, limit: float, what: str) -> None:
+    def _input(self, t_ns: int, key: str, topic: str, values: tuple, limit: float, what: str) -> None:
         if self.guard.accept(topic, values, limit, what):
             self.inputs.set(key, values)
         if self.mode == "realtime":
             if self.trigger == "sample" and key in self.plant_keys and self.inputs.get(key) is not None:
-                t_ns = messages.stamp_ns(stamp)
                 self.sample_join.add(t_ns, key, self.inputs.get(key))
                 joined = self.sample_join.take(t_ns)
                 if joined is not None:
@@ -126,42 +123,35 @@ class ControllerNode(GimbalNode):
                         self._compute(t_ns, {**x, **joined})
             return
         if self.mode == "lockstep":
-            k = step_index(messages.stamp_ns(stamp), self.dt_ns)
+            k = step_index(t_ns, self.dt_ns)
             held = self.inputs.get(key)
             self.join.add(k, key, held if held is not None else tuple(0.0 for _ in values))
             if k == self.k:
                 self._lockstep_step()
 
-    def _on_gyro(self, msg) -> None:
-        w = msg.angular_velocity
-        self._input(msg.header.stamp, "gyro", topics.GYRO, (w.x, w.y, w.z), self.max_rate, "gyro rate")
+    # Each callback gets the tuple gimbal_plant.ros.wire decodes: (t_ns, fields...).
+    def _on_gyro(self, msg: tuple) -> None:  # Imu: (t_ns, angular velocity xyz)
+        self._input(msg[0], "gyro", topics.GYRO, msg[1:4], self.max_rate, "gyro rate")
 
-    def _on_joints(self, msg) -> None:
-        if len(msg.position) < 2 or len(msg.velocity) < 2:
-            self.guard.refused[topics.JOINT_STATES] += 1
+    def _on_joints(self, msg: tuple) -> None:  # JointState: (t_ns, names, position, velocity, effort)
+        t_ns, _names, position, velocity, _effort = msg
+        if len(position) < 2 or len(velocity) < 2:
+            self.guard.refuse(topics.JOINT_STATES, "fewer than two joint positions or velocities")
             return
-        values = (msg.position[0], msg.position[1], msg.velocity[0], msg.velocity[1])
-        self._input(msg.header.stamp, "joints", topics.JOINT_STATES, values, self.max_rate, "joint state")
+        values = (position[0], position[1], velocity[0], velocity[1])
+        self._input(t_ns, "joints", topics.JOINT_STATES, values, self.max_rate, "joint state")
 
-    def _on_los_rate(self, msg) -> None:
-        v = msg.vector
-        self._input(msg.header.stamp, "los_rate", topics.LOS_RATE, (v.x, v.y, v.z), self.max_rate, "LOS rate")
+    def _on_los_rate(self, msg: tuple) -> None:  # Vector3Stamped: (t_ns, x, y, z)
+        self._input(msg[0], "los_rate", topics.LOS_RATE, msg[1:4], self.max_rate, "LOS rate")
 
-    def _on_rate_cmd(self, msg) -> None:
-        v = msg.vector
-        self._input(
-            msg.header.stamp, "rate_cmd", topics.CMD_LOS_RATE, (v.y, v.z), self.max_rate, "rate command"
-        )
+    def _on_rate_cmd(self, msg: tuple) -> None:
+        self._input(msg[0], "rate_cmd", topics.CMD_LOS_RATE, msg[2:4], self.max_rate, "rate command")
 
-    def _on_angle_cmd(self, msg) -> None:
-        v = msg.vector
-        self._input(
-            msg.header.stamp, "angle_cmd", topics.CMD_LOS_ANGLE, (v.y, v.z), self.max_angle, "angle command"
-        )
+    def _on_angle_cmd(self, msg: tuple) -> None:
+        self._input(msg[0], "angle_cmd", topics.CMD_LOS_ANGLE, msg[2:4], self.max_angle, "angle command")
 
-    def _on_los_angle(self, msg) -> None:
-        v = msg.vector
-        self._input(msg.header.stamp, "los_angle", topics.LOS_ANGLE, (v.y, v.z), 1e6, "LOS angle")
+    def _on_los_angle(self, msg: tuple) -> None:
+        self._input(msg[0], "los_angle", topics.LOS_ANGLE, msg[2:4], 1e6, "LOS angle")
 
     # --------------------------------------------------------------- compute
     def _compute(self, t_ns: int, x: dict) -> None:
@@ -175,7 +165,7 @@ class ControllerNode(GimbalNode):
             rate_el, rate_az, angle_el, angle_az, x["gyro"], pick_az, pick_el, los_el, los_az
         )
         volts = {"azimuth": v_az, "elevation": v_el}
-        self.pub.publish(messages.motor_voltage(t_ns, self.joints, [volts[j] for j in self.joints]))
+        self.pub.publish(wire.motor_voltage(t_ns, self.joints, [volts[j] for j in self.joints]))
 
     def _lockstep_step(self) -> None:
         while (x := self.join.take(self.k)) is not None:

@@ -17,7 +17,7 @@ import sys
 
 from gimbal_plant.base import BaseMotion, CommandProfile
 from gimbal_plant.profiles import Constant
-from gimbal_plant.ros import messages, qos, topics
+from gimbal_plant.ros import messages, qos, topics, wire
 from gimbal_plant.ros.lockstep import step_index
 from gimbal_plant.ros.parameters import declare, declare_timing
 from gimbal_plant.ros.runtime import GimbalNode, NodeConfigError, run_nodes
@@ -97,26 +97,31 @@ class BaseMotionNode(GimbalNode):
             else None
         )
         self.next_k = 0
-        self.setup_diagnostics(self.mode, self.dt_ns, lambda: ("OK", "running", {"next_step": self.next_k}))
+        self.setup_diagnostics(self.mode, self.dt_ns, self._status)
         self.announce_ready_when_matched(self.await_matched)  # the plant's start gate
         if self.mode == "lockstep":
-            self.create_subscription(messages.Clock, topics.CLOCK, self._on_clock, qos.CLOCK)
+            self.wire_subscription(messages.Clock, topics.CLOCK, self._on_clock, qos.CLOCK)
         else:
             self.t_start_ns: int | None = None
             self.create_timer(self.dt, self._on_timer)
 
+    def _status(self) -> tuple[str, str, dict]:
+        refused = self.guard.total
+        values = {"next_step": self.next_k, **self.guard.summary()}
+        return ("WARN" if refused else "OK", f"{refused} input(s) refused" if refused else "running", values)
+
     def publish_step(self, k: int, t_ns: int, t: float) -> None:
         sample = self.base.sample(t)
-        self.pub_twist.publish(messages.base_twist(t_ns, sample.omega))
-        self.pub_accel.publish(messages.base_accel(t_ns, sample.omega_dot, sample.linear_accel))
+        self.pub_twist.publish(wire.base_twist(t_ns, sample.omega))
+        self.pub_accel.publish(wire.base_accel(t_ns, sample.omega_dot, sample.linear_accel))
         rate_el, rate_az, angle_el, angle_az = self.commands.sample(t)
         if self.pub_rate is not None:
-            self.pub_rate.publish(messages.los_command(t_ns, _or_zero(rate_el), _or_zero(rate_az)))
+            self.pub_rate.publish(wire.los_command(t_ns, _or_zero(rate_el), _or_zero(rate_az)))
         if self.pub_angle is not None:
-            self.pub_angle.publish(messages.los_command(t_ns, _or_zero(angle_el), _or_zero(angle_az)))
+            self.pub_angle.publish(wire.los_command(t_ns, _or_zero(angle_el), _or_zero(angle_az)))
 
-    def _on_clock(self, msg) -> None:
-        k = step_index(messages.stamp_ns(msg.clock), self.dt_ns)
+    def _on_clock(self, msg: tuple) -> None:  # (t_ns,): wire
+        k = step_index(msg[0], self.dt_ns)
         # Publish every step up to k + 1 not yet published (step 0 and 1 on the first clock); a run of
         # N steps needs base motion up to step N (the plant's last step integrates towards it).
         while self.next_k <= k + 1 and (self.n_steps == 0 or self.next_k <= self.n_steps):

@@ -21,8 +21,7 @@ from rclpy.clock import Clock, ClockType
 from gimbal_plant.base import BaseSample
 from gimbal_plant.params import PlantParams
 from gimbal_plant.plant import GimbalPlant
-from gimbal_plant.ros import messages, qos, topics
-from gimbal_plant.ros.hygiene import InputGuard
+from gimbal_plant.ros import messages, qos, topics, wire
 from gimbal_plant.ros.lockstep import StepJoin, step_index
 from gimbal_plant.ros.parameters import CoreParameters, declare, declare_timing
 from gimbal_plant.ros.runtime import DIAG_PERIOD_S, GimbalNode, run_nodes
@@ -74,7 +73,6 @@ class PlantNode(GimbalNode):
             ),
         )
         self.plant = GimbalPlant(self.cfg.value)
-        self.guard = InputGuard(self)
 
         self.pub_clock = self.counted_publisher(messages.Clock, topics.CLOCK, qos.CLOCK)
         self.pub_joints = self.counted_publisher(messages.JointState, topics.JOINT_STATES, qos.LOOP)
@@ -82,9 +80,9 @@ class PlantNode(GimbalNode):
         self.pub_angle = self.counted_publisher(messages.Vector3Stamped, topics.LOS_ANGLE, qos.LOOP)
         self.pub_dist = self.counted_publisher(messages.JointState, topics.DISTURBANCE, qos.LOOP)
         self.pub_diag = self.counted_publisher(messages.DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
-        self.create_subscription(messages.TwistStamped, topics.BASE_TWIST, self._on_twist, qos.LOOP)
-        self.create_subscription(messages.AccelStamped, topics.BASE_ACCEL, self._on_accel, qos.LOOP)
-        self.create_subscription(messages.JointState, topics.MOTOR_VOLTAGE, self._on_voltage, qos.LOOP)
+        self.wire_subscription(messages.TwistStamped, topics.BASE_TWIST, self._on_twist, qos.LOOP)
+        self.wire_subscription(messages.AccelStamped, topics.BASE_ACCEL, self._on_accel, qos.LOOP)
+        self.wire_subscription(messages.JointState, topics.MOTOR_VOLTAGE, self._on_voltage, qos.LOOP)
 
         self.k = 0
         self.published = 0
@@ -136,18 +134,17 @@ class PlantNode(GimbalNode):
             self._realtime_start()
 
     # ---------------------------------------------------------------- inputs
-    def _on_twist(self, msg) -> None:
-        w = (msg.twist.angular.x, msg.twist.angular.y, msg.twist.angular.z)
+    def _on_twist(self, msg: tuple) -> None:  # (t_ns, linear xyz, angular xyz): wire
+        w = msg[4:7]
         ok = self.guard.accept(topics.BASE_TWIST, w, self.max_base_rate, "base rate")
-        self._base_input(msg.header.stamp, "twist", w if ok else None)
+        self._base_input(msg[0], "twist", w if ok else None)
 
-    def _on_accel(self, msg) -> None:
-        wd = (msg.accel.angular.x, msg.accel.angular.y, msg.accel.angular.z)
-        lin = (msg.accel.linear.x, msg.accel.linear.y, msg.accel.linear.z)
+    def _on_accel(self, msg: tuple) -> None:  # (t_ns, linear xyz, angular xyz): wire
+        wd, lin = msg[4:7], msg[1:4]
         ok = self.guard.accept(topics.BASE_ACCEL, wd + lin, self.max_base_accel, "base acceleration")
-        self._base_input(msg.header.stamp, "accel", (wd, lin) if ok else None)
+        self._base_input(msg[0], "accel", (wd, lin) if ok else None)
 
-    def _base_input(self, stamp, key: str, value) -> None:
+    def _base_input(self, t_ns: int, key: str, value) -> None:
         if value is None:  # refused: hold the last good value
             value = self.base.omega if key == "twist" else (self.base.omega_dot, self.base.linear_accel)
         if self.mode == "realtime":
@@ -156,20 +153,18 @@ class PlantNode(GimbalNode):
             else:
                 self.base = BaseSample(self.base.omega, value[0], value[1])
             return
-        k = step_index(messages.stamp_ns(stamp), self.dt_ns)
+        k = step_index(t_ns, self.dt_ns)
         self.base_join.add(k, key, value)
         if k in (self.k, self.k + 1):  # step k's own base motion, or the next step's (secant)
             self._lockstep_advance()
 
-    def _on_voltage(self, msg) -> None:
-        if len(msg.name) != len(msg.effort):
-            self.guard.refused[topics.MOTOR_VOLTAGE] += 1
-            self.get_logger().warn(
-                "refused voltage message: name and effort lengths differ", throttle_duration_sec=1.0
-            )
+    def _on_voltage(self, msg: tuple) -> None:  # (t_ns, names, position, velocity, effort): wire
+        t_ns, names, _position, _velocity, effort = msg
+        if len(names) != len(effort):
+            self.guard.refuse(topics.MOTOR_VOLTAGE, "name and effort lengths differ")
             return
-        k = step_index(messages.stamp_ns(msg.header.stamp), self.dt_ns)
-        for joint, volts in zip(msg.name, msg.effort, strict=True):
+        k = step_index(t_ns, self.dt_ns)
+        for joint, volts in zip(names, effort, strict=True):
             if joint not in self.voltage:
                 self.guard.refused[topics.MOTOR_VOLTAGE] += 1
                 continue
@@ -187,17 +182,17 @@ class PlantNode(GimbalNode):
         t_ns = self.k * self.dt_ns
         out = self.plant.outputs(base)
         self.pub_joints.publish(
-            messages.joint_states(
+            wire.joint_states(
                 t_ns,
                 (out.eta, out.eps),
                 (out.eta_d, out.eps_d),
                 (out.torque_motor_az, out.torque_motor_el),
             )
         )
-        self.pub_rate.publish(messages.los_rate(t_ns, out.omega_A))
-        self.pub_angle.publish(messages.los_angle(t_ns, out.los_angle_e, out.los_angle_d))
+        self.pub_rate.publish(wire.los_rate(t_ns, out.omega_A))
+        self.pub_angle.publish(wire.los_angle(t_ns, out.los_angle_e, out.los_angle_d))
         self.pub_dist.publish(
-            messages.disturbance(
+            wire.disturbance(
                 t_ns,
                 out.disturbance_dynamic_az,
                 out.disturbance_dynamic_el,
@@ -309,7 +304,7 @@ class PlantNode(GimbalNode):
     def _begin_step(self, k: int) -> None:
         self.k = k
         self.outputs_sent = False
-        self.pub_clock.publish(messages.clock(k * self.dt_ns))
+        self.pub_clock.publish(wire.clock(k * self.dt_ns))
         self._lockstep_advance()
 
     def _lockstep_advance(self) -> None:
@@ -350,7 +345,7 @@ class PlantNode(GimbalNode):
                 return
             self.k += 1
             self.outputs_sent = False
-            self.pub_clock.publish(messages.clock(self.k * self.dt_ns))
+            self.pub_clock.publish(wire.clock(self.k * self.dt_ns))
 
     # ------------------------------------------------------------- realtime
     def _realtime_tick(self) -> None:
@@ -381,7 +376,7 @@ class PlantNode(GimbalNode):
         v_el = 0.0 if starved else self.voltage["elevation"]
         self.plant.step(v_az, v_el, self.base, self.dt)
         self.k += 1
-        self.pub_clock.publish(messages.clock(self.k * self.dt_ns))
+        self.pub_clock.publish(wire.clock(self.k * self.dt_ns))
         self._publish_outputs(self.base)
 
     def finish(self) -> None:

@@ -13,8 +13,7 @@ from __future__ import annotations
 
 import sys
 
-from gimbal_plant.ros import messages, qos, topics
-from gimbal_plant.ros.hygiene import InputGuard
+from gimbal_plant.ros import messages, qos, topics, wire
 from gimbal_plant.ros.lockstep import step_index
 from gimbal_plant.ros.parameters import CoreParameters, declare, declare_timing
 from gimbal_plant.ros.runtime import GimbalNode, run_nodes
@@ -51,26 +50,25 @@ class GyroNode(GimbalNode):
             ),
         )
         self.gyro = RateGyro(self.cfg.value, self.dt, seed=self.seed)
-        self.guard = InputGuard(self)
         self.true_rate = (0.0, 0.0, 0.0)
         self.started = False
         self.pub = self.counted_publisher(messages.Imu, topics.GYRO, qos.LOOP)
-        self.create_subscription(messages.Vector3Stamped, topics.LOS_RATE, self._on_rate, qos.LOOP)
+        self.wire_subscription(messages.Vector3Stamped, topics.LOS_RATE, self._on_rate, qos.LOOP)
         self.setup_diagnostics(self.mode, self.dt_ns, self._status)
         self.announce_ready_when_matched(self.await_matched)  # the plant's start gate
         if self.mode == "realtime":
             self.create_timer(self.dt, self._on_timer)
 
     def _publish(self, t_ns: int, y) -> None:
-        self.pub.publish(messages.gyro(t_ns, y))
+        self.pub.publish(wire.gyro(t_ns, y))
 
-    def _on_rate(self, msg) -> None:
-        w = (msg.vector.x, msg.vector.y, msg.vector.z)
+    def _on_rate(self, msg: tuple) -> None:  # (t_ns, x, y, z): wire
+        w = msg[1:4]
         if self.guard.accept(topics.LOS_RATE, w, self.max_rate, "true LOS rate"):
             self.true_rate = w
         if self.mode != "lockstep":
             return
-        k = step_index(messages.stamp_ns(msg.header.stamp), self.dt_ns)
+        k = step_index(msg[0], self.dt_ns)
         if not self.started:
             self.started = True
             self._publish(k * self.dt_ns, self.gyro.initial_output(self.true_rate))

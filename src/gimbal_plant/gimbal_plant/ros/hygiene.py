@@ -20,13 +20,16 @@ class InputGuard:
         bad = next((v for v in values if not math.isfinite(v) or abs(v) > limit), None)
         if bad is None:
             return True
+        self.refuse(topic, f"{what}: {bad!r} is not finite or exceeds {limit:g}")
+        return False
+
+    def refuse(self, topic: str, reason: str) -> None:
+        """Count and log (throttled) one refused message of ``topic``."""
         self.refused[topic] += 1
         self.node.get_logger().warn(
-            f"refused {what} on {topic}: {bad!r} is not finite or exceeds {limit:g}; "
-            "holding the last good value",
+            f"refused a message on {topic}: {reason}; holding the last good value",
             throttle_duration_sec=1.0,
         )
-        return False
 
     def summary(self) -> dict[str, int]:
         return {f"refused {topic}": n for topic, n in sorted(self.refused.items())}

@@ -21,6 +21,9 @@ from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from gimbal_plant.ros import wire
+from gimbal_plant.ros.hygiene import InputGuard
+
 EXECUTORS = ("events", "single_threaded")
 READY_TOPIC = "/gimbal/lockstep/ready"
 DIAG_PERIOD_S = 1.0  # /diagnostics period of every node (simulation time in lockstep)
@@ -36,6 +39,24 @@ class GimbalNode(Node):
         self.sent: Counter[str] = Counter()
         self.publishers_by_topic: dict[str, object] = {}
         self._ready_timer = None
+        self.guard = InputGuard(self)
+
+    def wire_subscription(self, msg_type, topic: str, callback: Callable[[tuple], None], qos_profile):
+        """A raw subscription whose CDR ``gimbal_plant.ros.wire`` reads into the tuple ``callback``
+        gets: no message object is built (bench/: rclpy's conversion to Python objects was most of a
+        node's CPU). A buffer that does not decode is refused and counted like any bad input."""
+        read = wire.READERS[f"{msg_type.__module__.split('.')[0]}/msg/{msg_type.__name__}"]
+        refuse = self.guard.refuse
+
+        def on_raw(data: bytes) -> None:
+            try:
+                values = read(data)
+            except wire.WireError as exc:
+                refuse(topic, str(exc))
+                return
+            callback(values)
+
+        return self.create_subscription(msg_type, topic, on_raw, qos_profile, raw=True)
 
     def counted_publisher(self, msg_type, topic: str, qos_profile):
         """A publisher whose messages are counted per topic (the runner checks them against the

@@ -1,0 +1,132 @@
+"""gimbal_plant.ros.wire against two independent CDR implementations: rclpy's typesupport (what
+rmw_fastrtps sends and receives) and rosbags' serializer (little and big endian)."""
+
+from __future__ import annotations
+
+import random
+
+import pytest
+from geometry_msgs.msg import AccelStamped, TwistStamped, Vector3Stamped
+from gimbal_plant.ros import topics, wire
+from gimbal_plant.ros.messages import stamp
+from rclpy.serialization import deserialize_message, serialize_message
+from rosbags.typesys import Stores, get_typestore
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+
+from gimbal_ws.recording import cdr
+
+RNG = random.Random(7)
+T_NS = 1_234_567_891_011
+
+
+def _f() -> float:
+    return RNG.uniform(-1e3, 1e3)
+
+
+def _vector3(frame: str, x: float, y: float, z: float) -> Vector3Stamped:
+    msg = Vector3Stamped()
+    msg.header.stamp, msg.header.frame_id = stamp(T_NS), frame
+    msg.vector.x, msg.vector.y, msg.vector.z = x, y, z
+    return msg
+
+
+def _joint_state(names, position=(), velocity=(), effort=()) -> JointState:
+    msg = JointState(name=list(names), position=list(position), velocity=list(velocity))
+    msg.effort = list(effort)
+    msg.header.stamp = stamp(T_NS)
+    return msg
+
+
+def _cases():
+    """(encoded bytes, the reference rclpy message built field by field, its type)."""
+    w, wd, lin = (_f(), _f(), _f()), (_f(), _f(), _f()), (_f(), _f(), _f())
+    twist = TwistStamped()
+    twist.header.stamp, twist.header.frame_id = stamp(T_NS), topics.FRAME_BASE
+    twist.twist.angular.x, twist.twist.angular.y, twist.twist.angular.z = w
+    accel = AccelStamped()
+    accel.header.stamp, accel.header.frame_id = stamp(T_NS), topics.FRAME_BASE
+    accel.accel.angular.x, accel.accel.angular.y, accel.accel.angular.z = wd
+    accel.accel.linear.x, accel.accel.linear.y, accel.accel.linear.z = lin
+    imu = Imu()
+    imu.header.stamp, imu.header.frame_id = stamp(T_NS), topics.FRAME_INNER
+    imu.orientation_covariance[0] = imu.linear_acceleration_covariance[0] = -1.0
+    imu.angular_velocity.x, imu.angular_velocity.y, imu.angular_velocity.z = w
+    for i in (0, 4, 8):
+        imu.angular_velocity_covariance[i] = 0.02**2
+    pos, vel, eff = (_f(), _f()), (_f(), _f()), (_f(), _f())
+    dist = (_f(), _f(), _f(), _f())
+    return [
+        (wire.clock(T_NS), Clock(clock=stamp(T_NS)), Clock),
+        (wire.base_twist(T_NS, w), twist, TwistStamped),
+        (wire.base_accel(T_NS, wd, lin), accel, AccelStamped),
+        (wire.los_rate(T_NS, w), _vector3(topics.FRAME_INNER, *w), Vector3Stamped),
+        (wire.los_command(T_NS, w[0], w[1]), _vector3(topics.FRAME_INNER, 0.0, w[0], w[1]), Vector3Stamped),
+        (wire.los_angle(T_NS, w[1], w[2]), _vector3(topics.FRAME_INNER, 0.0, w[1], w[2]), Vector3Stamped),
+        (wire.gyro(T_NS, w, 0.02), imu, Imu),
+        (wire.joint_states(T_NS, pos, vel, eff), _joint_state(topics.JOINTS, pos, vel, eff), JointState),
+        (
+            wire.motor_voltage(T_NS, ["elevation"], [3.5]),
+            _joint_state(["elevation"], effort=[3.5]),
+            JointState,
+        ),
+        (
+            wire.motor_voltage(T_NS, list(topics.JOINTS), eff),
+            _joint_state(topics.JOINTS, effort=eff),
+            JointState,
+        ),
+        (wire.disturbance(T_NS, *dist), _joint_state(topics.DISTURBANCE_NAMES, effort=dist), JointState),
+    ]
+
+
+def _type_name(msg_type) -> str:
+    return f"{msg_type.__module__.split('.')[0]}/msg/{msg_type.__name__}"
+
+
+def _expected(msg) -> tuple:
+    """The tuple a reader must return for ``msg``."""
+    if isinstance(msg, Clock):
+        return (T_NS,)
+    if isinstance(msg, Vector3Stamped):
+        return (T_NS, msg.vector.x, msg.vector.y, msg.vector.z)
+    if isinstance(msg, (TwistStamped, AccelStamped)):
+        body = msg.twist if isinstance(msg, TwistStamped) else msg.accel
+        return (T_NS, *(getattr(getattr(body, p), a) for p in ("linear", "angular") for a in "xyz"))
+    if isinstance(msg, Imu):
+        return (T_NS, msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z)
+    return (T_NS, list(msg.name), tuple(msg.position), tuple(msg.velocity), tuple(msg.effort))
+
+
+@pytest.mark.parametrize("index", range(11))
+def test_encoders_give_what_rclpy_reads_and_the_exact_wire_size(index):
+    data, reference, msg_type = _cases()[index]
+    assert deserialize_message(data, msg_type) == reference
+    # Exactly the payload rmw sends (serialize_message pads its buffer; cdr.serialize computes the size).
+    assert len(data) == len(cdr.serialize(reference, _type_name(msg_type)))
+    assert data[:4] == b"\x00\x01\x00\x00"
+
+
+@pytest.mark.parametrize("index", range(11))
+@pytest.mark.parametrize("little_endian", [True, False])
+def test_readers_read_rclpy_and_rosbags_bytes_in_either_byte_order(index, little_endian):
+    data, reference, msg_type = _cases()[index]
+    read = wire.READERS[_type_name(msg_type)]
+    assert read(data) == _expected(reference)
+    assert read(serialize_message(reference)) == _expected(reference)
+    store = get_typestore(Stores.ROS2_JAZZY)
+    name = _type_name(msg_type)
+    theirs = store.deserialize_cdr(data, name)
+    other = bytes(store.serialize_cdr(theirs, name, little_endian=little_endian))
+    assert other[1] == (1 if little_endian else 0)
+    assert read(other) == _expected(reference)
+
+
+@pytest.mark.parametrize("index", range(11))
+def test_readers_refuse_truncated_and_foreign_buffers(index):
+    data, _reference, msg_type = _cases()[index]
+    read = wire.READERS[_type_name(msg_type)]
+    cut = 8 if msg_type is Clock else len(data) - 8
+    with pytest.raises(wire.WireError):
+        read(data[:cut])
+    with pytest.raises(wire.WireError):
+        read(b"\x00\x03\x00\x00" + data[4:])  # an XCDR2 / parameter-list encapsulation
