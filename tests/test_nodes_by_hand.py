@@ -162,6 +162,7 @@ def test_bad_inputs_are_refused_and_counted(ros_procs, probe):
     "name, config",
     [
         ("plant", "src/gimbal_plant/config/plant.yaml"),
+        ("base_motion", "src/gimbal_plant/config/base_motion.yaml"),
         ("gyro", "src/gimbal_sensors/config/gyro.yaml"),
         ("controller", "src/gimbal_control/config/controller.yaml"),
     ],

@@ -4,8 +4,9 @@ Profiles come from the ``motion`` parameter (JSON: ``{"base": BaseMotion spec, "
 CommandProfile spec}``, SI units, as the runner writes it) or, for a node started by hand, from the
 constant parameters ``base_rate``, ``linear_accel``, ``cmd_los_rate`` (and ``cmd_los_angle``).
 
-Lockstep: its signals are functions of time only, so it runs one step ahead of the plant: on /clock
-t_0 it publishes steps 0 and 1, on /clock t_k step k+1 (docs/architecture.md). Realtime: a timer at
+Lockstep: its signals are functions of time only, so it runs ``lookahead_steps`` (L) ahead of the
+plant: on /clock t_0 it publishes steps 0..L, on /clock t_k step k+L (docs/architecture.md; the
+plant needs at least step k+1 at step k). Realtime: a timer at
 ``publish_rate`` on the node's clock (ROS time: wall, or /clock with use_sim_time).
 """
 
@@ -22,6 +23,8 @@ from gimbal_plant.ros.lockstep import step_index
 from gimbal_plant.ros.parameters import declare, declare_timing
 from gimbal_plant.ros.runtime import GimbalNode, NodeConfigError, run_nodes
 from gimbal_plant.timebase import step_time
+
+LOOKAHEAD_STEPS = 10
 
 
 def profiles_from_parameters(node_name: str, motion: str, base_rate, linear_accel, cmd_rate, cmd_angle):
@@ -71,6 +74,14 @@ class BaseMotionNode(GimbalNode):
         if cmd_angle == [0.0]:  # declared as a double array; one element means "not given"
             cmd_angle = []
         declare(self, "executor", "events", "events or single_threaded")
+        self.lookahead = declare(
+            self,
+            "lookahead_steps",
+            LOOKAHEAD_STEPS,
+            "lockstep: publish the base motion and commands this many steps ahead of /clock (>= 1)",
+        )
+        if self.lookahead < 1:
+            raise NodeConfigError(f"{name}: parameter lookahead_steps must be >= 1, got {self.lookahead}")
         self.await_matched = declare(
             self,
             "await_matched",
@@ -122,9 +133,11 @@ class BaseMotionNode(GimbalNode):
 
     def _on_clock(self, msg: tuple) -> None:  # (t_ns,): wire
         k = step_index(msg[0], self.dt_ns)
-        # Publish every step up to k + 1 not yet published (step 0 and 1 on the first clock); a run of
-        # N steps needs base motion up to step N (the plant's last step integrates towards it).
-        while self.next_k <= k + 1 and (self.n_steps == 0 or self.next_k <= self.n_steps):
+        # Publish every step up to k + lookahead not yet published; a run of N steps needs base
+        # motion up to step N (the plant's last step integrates towards it). The plant needs step
+        # k + 1 to integrate step k; further ahead takes this node off the loop's critical path
+        # (the motion is a function of time alone), which bench/ measured.
+        while self.next_k <= k + self.lookahead and (self.n_steps == 0 or self.next_k <= self.n_steps):
             j = self.next_k
             self.diagnostics_tick(j)
             self.publish_step(j, j * self.dt_ns, step_time(j, self.dt))

@@ -95,6 +95,7 @@ class PlantNode(GimbalNode):
         self.started = False
         self.done = False
         self.outputs_sent = False
+        self.clock_sent = False  # /clock t_k goes out once per step, with or before its outputs
         self.step_base: BaseSample | None = None
         self.start_gate = declare(
             self, "start_gate", self.mode == "lockstep", "wait for await_ready/await_matched before step 0"
@@ -179,6 +180,8 @@ class PlantNode(GimbalNode):
 
     # -------------------------------------------------------------- outputs
     def _publish_outputs(self, base: BaseSample) -> None:
+        """Step k's outputs: first what the controller waits for (the loop's critical path), then
+        (lockstep) /clock t_k if it is still due, then what only recorders read."""
         t_ns = self.k * self.dt_ns
         out = self.plant.outputs(base)
         self.pub_joints.publish(
@@ -190,6 +193,7 @@ class PlantNode(GimbalNode):
             )
         )
         self.pub_rate.publish(wire.los_rate(t_ns, out.omega_A))
+        self._publish_clock_once()
         self.pub_angle.publish(wire.los_angle(t_ns, out.los_angle_e, out.los_angle_d))
         self.pub_dist.publish(
             wire.disturbance(
@@ -304,15 +308,21 @@ class PlantNode(GimbalNode):
     def _begin_step(self, k: int) -> None:
         self.k = k
         self.outputs_sent = False
-        self.pub_clock.publish(wire.clock(k * self.dt_ns))
+        self.clock_sent = False
         self._lockstep_advance()
+
+    def _publish_clock_once(self) -> None:
+        if not self.clock_sent:
+            self.pub_clock.publish(wire.clock(self.k * self.dt_ns))
+            self.clock_sent = True
 
     def _lockstep_advance(self) -> None:
         """Do whatever step k's inputs now allow (outputs, then integration); loop into later steps."""
         while self.started and not self.done:
             if not self.outputs_sent:
                 joined = self.base_join.take(self.k)
-                if joined is None:
+                if joined is None:  # the base-motion node publishes base(k) on /clock t_(k-L)
+                    self._publish_clock_once()
                     return
                 self.step_base = _base_sample(joined)
                 self.base = self.step_base
@@ -345,7 +355,7 @@ class PlantNode(GimbalNode):
                 return
             self.k += 1
             self.outputs_sent = False
-            self.pub_clock.publish(wire.clock(self.k * self.dt_ns))
+            self.clock_sent = False
 
     # ------------------------------------------------------------- realtime
     def _realtime_tick(self) -> None:
@@ -376,7 +386,7 @@ class PlantNode(GimbalNode):
         v_el = 0.0 if starved else self.voltage["elevation"]
         self.plant.step(v_az, v_el, self.base, self.dt)
         self.k += 1
-        self.pub_clock.publish(wire.clock(self.k * self.dt_ns))
+        self.clock_sent = False
         self._publish_outputs(self.base)
 
     def finish(self) -> None:

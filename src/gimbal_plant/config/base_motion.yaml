@@ -1,0 +1,14 @@
+# base_motion_node parameters, at their defaults. The runner passes the whole scenario as `motion`
+# (JSON, SI units); by hand, the constant parameters below give a steady base and a constant command.
+/**:
+  ros__parameters:
+    mode: realtime              # realtime (timer at control_rate) | lockstep (driven by the plant's /clock)
+    control_rate: 1000.0        # Hz: publication rate (realtime) / step rate (lockstep)
+    duration: 0.0               # s of simulation (lockstep: steps published up to duration); 0 = until stopped
+    motion: ""                  # JSON {base, commands} (the runner's); empty = the constants below
+    base_rate: [0.0, 0.0, 0.0]          # rad/s about the base axes i, j, k
+    linear_accel: [0.0, 0.0, 0.0]       # m/s^2 along i, j, k (static unbalance, eq 15)
+    cmd_los_rate: [0.0, 0.0]            # rad/s [elevation, azimuth] (stabilization)
+    cmd_los_angle: [0.0]                # rad [elevation, azimuth] (tracking); one element = not given
+    lookahead_steps: 10         # lockstep: steps published ahead of /clock (>= 1; off the critical path)
+    executor: events            # events | single_threaded
