@@ -268,6 +268,20 @@ def bench_graph(a, mem_out: dict[str, Any]) -> dict[str, Any]:
             res[name]["cpu_us_per_step"] = median([r["cpu_us_per_step"] for r in runs])
             res[name]["cpu_share_by_process"] = _cpu_shares(runs)
             print(f"  graph {name}: RTF {res[name]['rtf']:.3f}", flush=True)
+    # CPU pinning (gimbal_ws.graph.cpu_plan) against none, in alternating pairs: this VM's speed
+    # drifts with its host's load, so only runs next to each other compare.
+    pairs = []
+    for i in range(a.repeats):
+        pinned = timed_graph(cfg, tmp / f"pinned{i}", pin_cpus=True)["rtf"]
+        unpinned = timed_graph(cfg, tmp / f"unpinned{i}", pin_cpus=False)["rtf"]
+        pairs.append((pinned, unpinned))
+    res["pinning"] = {
+        "pairs_rtf_pinned_unpinned": pairs,
+        "pinned_rtf": median([p for p, _ in pairs]),
+        "unpinned_rtf": median([u for _, u in pairs]),
+        "pinned_over_unpinned": median([ratio(p, u) for p, u in pairs]),
+    }
+    print(f"  graph pinned/unpinned (median of pairs): {res['pinning']['pinned_over_unpinned']:.2f}")
     shutil.rmtree(tmp, ignore_errors=True)
     mem_out.update({k: {"vmhwm_mib": max(v) / 1024, "runs": len(v)} for k, v in sorted(peaks.items())})
     return res
@@ -622,6 +636,12 @@ def table(r: dict[str, Any]) -> str:
                 f"{'graph ' + name:34s} RTF {rtf:9.3f}  ({vs})"
                 f" startup {g[name].get('startup_s', float('nan')):.1f} s"
             )
+        if "pinning" in g:
+            pin = g["pinning"]
+            lines.append(
+                f"{'graph multiprocess pinned/unpinned':34s} RTF {pin['pinned_rtf']:.3f} / "
+                f"{pin['unpinned_rtf']:.3f}  (median pair ratio {pin['pinned_over_unpinned']:.2f})"
+            )
     for row in r.get("rates", {}).get("rows", []):
         lines.append(
             f"{'rate ' + str(int(row['control_rate_hz'])) + ' Hz':34s}"
@@ -718,7 +738,12 @@ def main(argv: list[str] | None = None) -> int:
         g = results["graph"]
         results["ratios"] = {
             "engine_recorded_over_engine": ratio(results["engine"]["engine_recorded"]["rtf"], eng),
-            **{f"{k}_over_engine": ratio(g[k]["rtf"], eng) for k in g if isinstance(g[k], dict)},
+            **{
+                f"{k}_over_engine": ratio(g[k]["rtf"], eng)
+                for k in g
+                if isinstance(g[k], dict) and "rtf" in g[k]
+            },
+            "pinned_over_unpinned_multiprocess": g["pinning"]["pinned_over_unpinned"],
             "composed_over_multiprocess_events": ratio(
                 g["composed_events"]["rtf"], g["multiprocess_events"]["rtf"]
             ),

@@ -104,6 +104,7 @@ def execute(
     executor: str = "events",
     show_progress: bool = True,
     keep_traces: bool = False,
+    pin_cpus: bool = True,
 ) -> list[RunOutcome]:
     """Run every config; never raises for a failed run (its outcome carries the error).
 
@@ -128,7 +129,7 @@ def execute(
             if engine == "graph":
                 fut = pool.submit(
                     _graph_job, c, out_dir, mode, composed=composed, localhost_only=localhost_only,
-                    timeout=timeout, executor=executor,
+                    timeout=timeout, executor=executor, pin_cpus=pin_cpus,
                     progress=lambda k, _n, key=c.run_name: progress.update(key, k),
                 )  # fmt: skip
             else:

@@ -23,7 +23,7 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -139,9 +139,43 @@ def _write_params(path: Path, node: str, params: dict[str, Any]) -> None:
     path.write_text(yaml.safe_dump({f"/{node}": {"ros__parameters": params}}, sort_keys=True))
 
 
+def cpu_plan(names: Iterable[str], slot: int, allowed: Sequence[int]) -> dict[str, set[int]]:
+    """Where each process of a multi-process run may run (empty: anywhere).
+
+    The plant and the controller(s) alternate strictly within a step (each waits for the other's
+    messages), so they share one CPU: a hop between them then wakes a process on the CPU it is on,
+    cache-warm, with no cross-CPU wake-up. The recorder, base-motion and gyro nodes are off the
+    loop's critical path and get the other CPUs. ``slot`` (the run's ROS domain, unique among
+    concurrent runs on the machine) picks the loop's CPU, so parallel runs spread over the CPUs.
+    bench/ measured the effect in paired runs. Fewer than two CPUs: no pinning."""
+    cpus = sorted(allowed)
+    if len(cpus) < 2:
+        return {}
+    loop = {cpus[slot % len(cpus)]}
+    rest = set(cpus) - loop
+    return {n: loop if n == "plant" or n.startswith("controller") else rest for n in names}
+
+
+def _pin(pid: int, cpus: set[int]) -> None:
+    """Set the CPU affinity of every thread ``pid`` has (threads it starts later inherit it). Called
+    right after the fork, while the child is still starting Python; a process that is already gone
+    or a platform without affinity runs unpinned."""
+    try:
+        for tid in os.listdir(f"/proc/{pid}/task"):
+            os.sched_setaffinity(int(tid), cpus)
+    except (OSError, AttributeError):
+        pass
+
+
 class _Proc:
     def __init__(
-        self, name: str, argv: list[str], env: dict[str, str], log: Path, lines: queue.Queue
+        self,
+        name: str,
+        argv: list[str],
+        env: dict[str, str],
+        log: Path,
+        lines: queue.Queue,
+        cpus: set[int] | None = None,
     ) -> None:
         self.name = name
         self.log_path = log
@@ -155,6 +189,8 @@ class _Proc:
             text=True,
             start_new_session=True,
         )
+        if cpus:
+            _pin(self.popen.pid, cpus)
         self.sent: dict[str, int] = {}
         self.result: dict[str, Any] = {}
         self.thread = threading.Thread(target=self._pump, args=(lines,), daemon=True)
@@ -212,6 +248,7 @@ def run_graph(
     executor: str = "events",
     progress: Callable[[int, int], None] | None = None,
     kill_after_steps: tuple[str, int] | None = None,
+    pin_cpus: bool = True,
 ) -> GraphResult:
     """Run ``config`` through the node graph; the bag goes to ``out_dir / config.run_name``.
 
@@ -220,6 +257,9 @@ def run_graph(
     plant sample; the plant stops integrating after ``duration``. Such a run depends on machine load,
     is not repeatable, and its recording starts when the plant does; lost messages are reported in
     ``GraphResult.extra['lost']`` rather than failing the run.
+
+    ``pin_cpus`` (one process per node): the plant and controllers share one CPU, the other nodes
+    the rest (``cpu_plan``).
     """
     if mode not in ("lockstep", "realtime"):
         raise ValueError(f"mode must be lockstep or realtime, got {mode!r}")
@@ -265,7 +305,11 @@ def run_graph(
             argv += ["--metadata-json", str(meta_file), "--executor", executor, "--expect", str(expect_file)]
             procs["composed"] = _Proc("composed", argv, env, log_dir / "composed.log", lines)
         else:
-            procs["recorder"] = _Proc("recorder", rec_argv, env, log_dir / "recorder.log", lines)
+            allowed = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+            plan = cpu_plan(["recorder", *params], claim.domain_id, allowed) if pin_cpus else {}
+            procs["recorder"] = _Proc(
+                "recorder", rec_argv, env, log_dir / "recorder.log", lines, plan.get("recorder")
+            )
             for name in params:
                 exe = _executable(EXECUTABLES[name.split("_")[0] if name.startswith("controller") else name])
                 argv = [
@@ -276,7 +320,7 @@ def run_graph(
                     "--params-file",
                     str(param_dir / f"{name}.yaml"),
                 ]
-                procs[name] = _Proc(name, argv, env, log_dir / f"{name}.log", lines)
+                procs[name] = _Proc(name, argv, env, log_dir / f"{name}.log", lines, plan.get(name))
         plant = "composed" if composed else "plant"
         done, failure = _supervise(procs, plant, lines, config.n_steps, timeout, progress, kill_after_steps)
         wall = time.monotonic() - t_start

@@ -21,6 +21,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep", help="graph time mode")
     p.add_argument("--jobs", type=int, default=default_jobs(), help="runs in parallel (default: cores)")
     p.add_argument("--composed", action="store_true", help="all nodes in one process, one executor")
+    p.add_argument(
+        "--no-pin",
+        action="store_true",
+        help="do not pin the plant and controllers to one CPU and the other nodes to the rest",
+    )
     p.add_argument("--split-controllers", action="store_true", help="one controller node per channel")
     p.add_argument("--timeout", type=float, default=5.0, help="s a node may stay silent before failing")
     p.add_argument("--executor", choices=("events", "single_threaded"), default="events")
@@ -72,6 +77,7 @@ def run(args: argparse.Namespace) -> int:
     outcomes = execute(
         configs, out, engine=args.engine, mode=args.mode, jobs=args.jobs, composed=args.composed,
         localhost_only=not args.open_network, timeout=args.timeout, executor=args.executor,
+        pin_cpus=not args.no_pin,
         show_progress=not args.no_progress,
     )  # fmt: skip
     print(summary_table(outcomes))
