@@ -2,8 +2,8 @@
 
 Started by the runner as ``python -m gimbal_ws.composed --params-dir DIR --out BAG``; each node
 reads its own parameter file from DIR, exactly as the separate processes do. On SIGINT/SIGTERM the
-executor keeps spinning until no message has arrived for ``DRAIN_S`` (what is in flight is recorded),
-then the bag is finalized and the process exits 0.
+recorder drains what is in flight (``recording.recorder_node.drain``: the runner's expected counts,
+or ``DRAIN_S`` of quiet), then the bag is finalized and the process exits 0.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from gimbal_plant.ros.runtime import NodeConfigError, StopFlag, make_executor
 from gimbal_sensors.gyro_node import GyroNode
 from rclpy.signals import SignalHandlerOptions
 
-from gimbal_ws.recording.recorder_node import RecorderNode, drain
+from gimbal_ws.recording.recorder_node import DRAIN_MAX_S, DRAIN_S, RecorderNode, drain
 
 NODE_CLASSES = {
     "plant": PlantNode,
@@ -29,8 +29,6 @@ NODE_CLASSES = {
     "gyro": GyroNode,
     "controller": ControllerNode,
 }
-DRAIN_S = 0.3
-DRAIN_MAX_S = 15.0
 
 
 def main(argv: list[str] | None = None) -> int:
