@@ -5,9 +5,10 @@ CommandProfile spec}``, SI units, as the runner writes it) or, for a node starte
 constant parameters ``base_rate``, ``linear_accel``, ``cmd_los_rate`` (and ``cmd_los_angle``).
 
 Lockstep: its signals are functions of time only, so it runs ``lookahead_steps`` (L) ahead of the
-plant: on /clock t_0 it publishes steps 0..L, on /clock t_k step k+L (docs/architecture.md; the
-plant needs at least step k+1 at step k). Realtime: a timer at
-``publish_rate`` on the node's clock (ROS time: wall, or /clock with use_sim_time).
+plant: on /clock t_0 it publishes steps 0..L, and whenever fewer than L/2 steps are left ahead of
+/clock t_k, steps up to k+L (docs/architecture.md; the plant needs at least step k+1 at step k).
+Realtime: a timer at ``control_rate`` on the node's clock (ROS time: wall, or /clock with
+use_sim_time).
 """
 
 from __future__ import annotations
@@ -136,7 +137,10 @@ class BaseMotionNode(GimbalNode):
         # Publish every step up to k + lookahead not yet published; a run of N steps needs base
         # motion up to step N (the plant's last step integrates towards it). The plant needs step
         # k + 1 to integrate step k; further ahead takes this node off the loop's critical path
-        # (the motion is a function of time alone), which bench/ measured.
+        # (the motion is a function of time alone), which bench/ measured. Refilled once half the
+        # lookahead is used: bursts of L/2 steps wake the plant less often (4 of 4 pairs, ~2 %).
+        if self.next_k > k + max(1, self.lookahead // 2):
+            return
         while self.next_k <= k + self.lookahead and (self.n_steps == 0 or self.next_k <= self.n_steps):
             j = self.next_k
             self.diagnostics_tick(j)
