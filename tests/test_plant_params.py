@@ -85,3 +85,19 @@ def test_yaml_file_errors(tmp_path: Path) -> None:
     ok = tmp_path / "ok.yaml"
     ok.write_text("plant_node:\n  ros__parameters:\n    integrator: {substeps: 2}\n")
     assert load_plant_params(ok).integrator.substeps == 2
+
+
+def test_one_parameter_error_and_one_file_reader_for_every_core_package(tmp_path: Path) -> None:
+    """Plant, sensor and controller parameters refuse with the same error type and read files the
+    same way (gimbal_plant.paramfile): an empty file is the defaults for the plant."""
+    from gimbal_control.params import ParameterError as ControlError
+    from gimbal_sensors.params import ParameterError as SensorError
+
+    assert ParameterError is SensorError is ControlError
+    empty = tmp_path / "empty.yaml"
+    empty.write_text("")
+    assert load_plant_params(empty) == PlantParams()
+    two = tmp_path / "two.yaml"
+    two.write_text("a:\n  ros__parameters: {}\nb:\n  ros__parameters: {}\n")
+    with pytest.raises(ParameterError, match=r"two\.yaml: <file>: must have exactly one"):
+        load_plant_params(two)

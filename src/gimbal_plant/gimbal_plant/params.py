@@ -13,18 +13,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
+from gimbal_plant.paramfile import ParameterError, flatten, read_ros_params, unflatten
 
-class ParameterError(ValueError):
-    """A refused parameter: names the field path and the rule it breaks."""
-
-    def __init__(self, field: str, rule: str, source: str | None = None) -> None:
-        self.field = field
-        self.rule = rule
-        self.source = source
-        prefix = f"{source}: " if source else ""
-        super().__init__(f"{prefix}{field}: {rule}")
+__all__ = [
+    "GimbalBodyParams", "InertiaTensor", "InitialState", "IntegratorParams", "MotorParams",
+    "ParameterError", "PlantParams", "flatten", "load_plant_params", "unflatten",
+]  # fmt: skip
 
 
 def _real(name: str, value: object) -> float:
@@ -291,52 +286,10 @@ class PlantParams:
         return cls.from_flat(flatten(d), source)
 
 
-def flatten(d: dict[str, object], prefix: str = "") -> dict[str, object]:
-    """Nested dicts -> dotted names (ROS 2 parameter YAML convention)."""
-    out: dict[str, object] = {}
-    for key, value in d.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, dict):
-            out.update(flatten(value, name + "."))
-        else:
-            out[name] = value
-    return out
-
-
-def unflatten(d: dict[str, object]) -> dict[str, object]:
-    out: dict[str, Any] = {}
-    for name, value in d.items():
-        node = out
-        *parents, leaf = name.split(".")
-        for p in parents:
-            node = node.setdefault(p, {})
-        node[leaf] = value
-    return out
-
-
 def load_plant_params(path: str | Path) -> PlantParams:
     """Read a ROS 2 parameter YAML: ``<node name or /**>: {ros__parameters: {...nested...}}``.
 
     Parameters outside the plant model (e.g. the node's ``mode``) are not accepted here; a node
-    strips its own keys before calling ``PlantParams.from_flat``.
+    strips its own keys before calling ``PlantParams.from_flat``. An empty file gives the defaults.
     """
-    path = Path(path)
-    source = str(path)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except OSError as e:
-        raise ParameterError("<file>", f"cannot read: {e.strerror}", source) from None
-    except yaml.YAMLError as e:
-        raise ParameterError("<file>", f"not valid YAML: {e}", source) from None
-    if doc is None:
-        return PlantParams()
-    if not isinstance(doc, dict) or len(doc) != 1:
-        raise ParameterError("<root>", "must have exactly one top-level key: the node name or /**", source)
-    ((node, body),) = doc.items()
-    if (
-        not isinstance(body, dict)
-        or set(body) != {"ros__parameters"}
-        or not isinstance(body["ros__parameters"], dict)
-    ):
-        raise ParameterError(str(node), "must hold exactly one mapping 'ros__parameters'", source)
-    return PlantParams.from_flat(flatten(body["ros__parameters"]), source)
+    return PlantParams.from_flat(read_ros_params(path, empty_ok=True), str(path))

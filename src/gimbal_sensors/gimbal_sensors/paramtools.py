@@ -4,7 +4,8 @@ Shared by gimbal_sensors and gimbal_control (gimbal_control depends on gimbal_se
 class is a frozen dataclass whose fields are made with :func:`param` (scalar: float, int, bool, str;
 ``tuple[float, ...]`` shown to ROS as ``list[float]``) or are nested params dataclasses (their names
 become dotted prefixes). Construction validates every field; errors are :class:`ParameterError`
-naming the field path and the rule.
+naming the field path and the rule. The error type, dotted names and the parameter-file reader are
+``gimbal_plant.paramfile``'s, shared with the plant's parameters.
 """
 
 from __future__ import annotations
@@ -17,24 +18,11 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 import yaml
+from gimbal_plant.paramfile import ParameterError, flatten, read_ros_params, unflatten
+
+__all__ = ["FlatParams", "ParameterError", "flatten", "nested", "param", "read_ros_params", "to_ros_yaml"]
 
 T = TypeVar("T", bound="FlatParams")
-
-
-class ParameterError(ValueError):
-    """A parameter failed validation: ``<source>: <field.path>: <rule>``."""
-
-    def __init__(self, field: str, rule: str, source: str | None = None) -> None:
-        self.field = field
-        self.rule = rule
-        self.source = source
-        prefix = f"{source}: " if source else ""
-        super().__init__(f"{prefix}{field}: {rule}")
-
-    def within(self, prefix: str = "", source: str | None = None) -> ParameterError:
-        """The same error with the field path prefixed and/or the source set."""
-        field = f"{prefix}.{self.field}" if prefix else self.field
-        return ParameterError(field, self.rule, source or self.source)
 
 
 def param(
@@ -158,47 +146,6 @@ def _coerce(f: dataclasses.Field, hint: Any, value: Any) -> Any:
     raise TypeError(f"unsupported parameter type {hint!r} for {f.name}")  # programming error
 
 
-def flatten(nested_dict: Mapping[str, Any], prefix: str = "") -> dict[str, object]:
-    """``{a: {b: 1}}`` -> ``{"a.b": 1}`` (lists are values, not sections)."""
-    out: dict[str, object] = {}
-    for key, value in nested_dict.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, Mapping):
-            out.update(flatten(value, f"{name}."))
-        else:
-            out[name] = value
-    return out
-
-
-def read_ros_params(path: str | Path) -> dict[str, object]:
-    """Flat parameters from a ROS 2 parameter file with exactly one node section."""
-    source = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ParameterError("<file>", f"cannot read: {exc.strerror or exc}", source) from None
-    try:
-        doc = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ParameterError("<file>", f"not valid YAML: {str(exc).splitlines()[0]}", source) from None
-    if not isinstance(doc, Mapping) or len(doc) != 1:
-        raise ParameterError("<file>", "must have exactly one '<node or /**>:' section", source)
-    ((node, section),) = doc.items()
-    if not isinstance(section, Mapping) or not isinstance(section.get("ros__parameters"), Mapping):
-        raise ParameterError(str(node), "must contain a 'ros__parameters:' mapping", source)
-    extra = set(section) - {"ros__parameters"}
-    if extra:
-        raise ParameterError(f"{node}.{sorted(extra)[0]}", "unknown key next to ros__parameters", source)
-    return flatten(section["ros__parameters"])
-
-
 def to_ros_yaml(params: FlatParams, node: str = "/**") -> str:
     """A ROS 2 parameter YAML text for ``params`` (nested sections for dotted names)."""
-    tree: dict[str, Any] = {}
-    for name, value in params.to_flat().items():
-        *parents, leaf = name.split(".")
-        branch = tree
-        for p in parents:
-            branch = branch.setdefault(p, {})
-        branch[leaf] = value
-    return yaml.safe_dump({node: {"ros__parameters": tree}}, sort_keys=False)
+    return yaml.safe_dump({node: {"ros__parameters": unflatten(params.to_flat())}}, sort_keys=False)
