@@ -46,6 +46,26 @@ def load() -> list[float]:
     return [round(v, 2) for v in os.getloadavg()]
 
 
+def cpu_times() -> list[int] | None:
+    """The machine's CPU time counters (/proc/stat 'cpu' line: user nice system idle iowait irq
+    softirq steal), or None where there is no /proc/stat."""
+    try:
+        with open("/proc/stat") as f:
+            return [int(v) for v in f.readline().split()[1:9]]
+    except (OSError, ValueError):
+        return None
+
+
+def cpu_split(before: list[int] | None, after: list[int] | None) -> dict[str, float]:
+    """Busy and steal fractions of the machine's CPU time between two ``cpu_times()``: steal is time
+    the hypervisor gave this VM's CPUs to others, which slows every run on a shared host."""
+    if before is None or after is None:
+        return {}
+    d = [b - a for a, b in zip(before, after, strict=True)]
+    total = sum(d) or 1
+    return {"busy": 1.0 - (d[3] + d[4]) / total, "steal": d[7] / total}
+
+
 def median(values: list[float]) -> float:
     return float(statistics.median(values)) if values else float("nan")
 
@@ -178,7 +198,9 @@ def timed_graph(cfg, out_dir: Path, on_start: Callable[[], None] | None = None, 
 
     la = load()
     t0 = time.perf_counter()
+    ticks = cpu_times()
     res = run_graph(cfg, out_dir, progress=progress, **kwargs)
+    split = cpu_split(ticks, cpu_times())
     total = time.perf_counter() - t0
     shutil.rmtree(out_dir, ignore_errors=True)
     startup = float("nan")
@@ -196,6 +218,7 @@ def timed_graph(cfg, out_dir: Path, on_start: Callable[[], None] | None = None, 
         "recorded_topics": len(res.recorded),
         "sent_msgs": sum(res.sent.values()),
         "loadavg": la,
+        "machine_cpu": split,  # over the whole call (start-up included)
     }
 
 
@@ -217,6 +240,9 @@ def summarize(runs: list[dict[str, Any]]) -> dict[str, Any]:
         vals = [r[key] for r in runs if key in r and r[key] == r[key]]
         if vals:
             out[key] = median(vals)
+    steal = [r["machine_cpu"]["steal"] for r in runs if r.get("machine_cpu")]
+    if steal:
+        out["steal"] = median(steal)
     return out
 
 
@@ -270,13 +296,15 @@ def bench_graph(a, mem_out: dict[str, Any]) -> dict[str, Any]:
             print(f"  graph {name}: RTF {res[name]['rtf']:.3f}", flush=True)
     # CPU pinning (gimbal_ws.graph.cpu_plan) against none, in alternating pairs: this VM's speed
     # drifts with its host's load, so only runs next to each other compare.
-    pairs = []
+    pairs, steal = [], []
     for i in range(a.repeats):
-        pinned = timed_graph(cfg, tmp / f"pinned{i}", pin_cpus=True)["rtf"]
-        unpinned = timed_graph(cfg, tmp / f"unpinned{i}", pin_cpus=False)["rtf"]
-        pairs.append((pinned, unpinned))
+        pinned = timed_graph(cfg, tmp / f"pinned{i}", pin_cpus=True)
+        unpinned = timed_graph(cfg, tmp / f"unpinned{i}", pin_cpus=False)
+        pairs.append((pinned["rtf"], unpinned["rtf"]))
+        steal.append((pinned["machine_cpu"].get("steal"), unpinned["machine_cpu"].get("steal")))
     res["pinning"] = {
         "pairs_rtf_pinned_unpinned": pairs,
+        "pairs_steal_pinned_unpinned": steal,
         "pinned_rtf": median([p for p, _ in pairs]),
         "unpinned_rtf": median([u for _, u in pairs]),
         "pinned_over_unpinned": median([ratio(p, u) for p, u in pairs]),
@@ -635,6 +663,7 @@ def table(r: dict[str, Any]) -> str:
             lines.append(
                 f"{'graph ' + name:34s} RTF {rtf:9.3f}  ({vs})"
                 f" startup {g[name].get('startup_s', float('nan')):.1f} s"
+                f" steal {100 * g[name].get('steal', float('nan')):.0f} %"
             )
         if "pinning" in g:
             pin = g["pinning"]
