@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 from gimbal_plant.dynamics import c_ab, c_bp, rigid_body_accelerations
+from gimbal_plant.params import PlantParams
 
 
 def random_inertia(rng: np.random.Generator, scale: float = 0.01) -> np.ndarray:
@@ -39,3 +40,13 @@ def reference_motion(A, B, s: dict) -> dict:
     dwb = cbp @ s["w_p_dot"] + np.cross(cbp @ w_p, [0.0, 0.0, s["eta_d"]]) + np.array([0.0, 0.0, hdd])
     dwa = cab @ dwb + np.cross(cab @ wb, [0.0, s["eps_d"], 0.0]) + np.array([0.0, edd, 0.0])
     return dict(eta_dd=hdd, eps_dd=edd, wb=wb, wa=wa, dwb=dwb, dwa=dwa)
+
+
+def balanced_plant() -> dict:
+    """Flat plant parameters without unbalance: no products of inertia, no CG offsets (the linear
+    analysis's plant, which the engine tests compare against)."""
+    flat = PlantParams().to_flat()
+    for body in ("inner", "outer"):
+        flat[f"{body}.inertia"] = [*flat[f"{body}.inertia"][:3], 0.0, 0.0, 0.0]
+        flat[f"{body}.cg_offset"] = 0.0
+    return flat

@@ -19,6 +19,7 @@ from gimbal_plant.base import BaseMotion, CommandProfile
 from gimbal_plant.params import PlantParams
 from gimbal_plant.profiles import Constant, Sinusoid, Sum
 from gimbal_sensors.params import GyroParams
+from plant_helpers import balanced_plant
 
 from gimbal_ws import analysis
 from gimbal_ws.engine import run_engine
@@ -31,14 +32,6 @@ FREQS_HZ = (0.5, 1.0, 2.0, 5.0)
 DURATION, FIT_FROM = 4.0, 2.0
 CONFIGS = (("traditional", "inertial"), ("cascade", "inertial"), ("cascade", "relative"))
 RATE_COLUMN = {"elevation": 1, "azimuth": 2}
-
-
-def balanced_plant() -> dict:
-    flat = PlantParams().to_flat()
-    for body in ("inner", "outer"):
-        flat[f"{body}.inertia"] = [*flat[f"{body}.inertia"][:3], 0.0, 0.0, 0.0]
-        flat[f"{body}.cg_offset"] = 0.0
-    return flat
 
 
 def isolation_config(loop: str, feedback: str) -> RunConfig:

@@ -18,6 +18,7 @@ from gimbal_plant.base import BaseMotion, CommandProfile
 from gimbal_plant.params import PlantParams
 from gimbal_plant.profiles import Constant, Step
 from gimbal_sensors.params import GyroParams
+from plant_helpers import balanced_plant
 
 from gimbal_ws import analysis
 from gimbal_ws.engine import run_engine
@@ -29,14 +30,6 @@ DURATION = 1.0  # s: both loops have settled to < 0.1 % by then
 LOOPS = ("traditional", "cascade")
 CHANNELS = ("elevation", "azimuth")
 RATE_COLUMN = {"elevation": 1, "azimuth": 2}  # los_rate columns (r, e, d)
-
-
-def balanced_plant() -> dict:
-    flat = PlantParams().to_flat()
-    for body in ("inner", "outer"):
-        flat[f"{body}.inertia"] = [*flat[f"{body}.inertia"][:3], 0.0, 0.0, 0.0]
-        flat[f"{body}.cg_offset"] = 0.0
-    return flat
 
 
 def step_config(loop: str, channels: tuple[str, ...]) -> RunConfig:
