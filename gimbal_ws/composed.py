@@ -11,15 +11,14 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
-import rclpy
 from gimbal_control.controller_node import ControllerNode
 from gimbal_plant.base_motion_node import BaseMotionNode
 from gimbal_plant.plant_node import PlantNode
-from gimbal_plant.ros.runtime import NodeConfigError, StopFlag, make_executor
+from gimbal_plant.ros.runtime import run_nodes
 from gimbal_sensors.gyro_node import GyroNode
-from rclpy.signals import SignalHandlerOptions
 
 from gimbal_ws.recording.recorder_node import DRAIN_MAX_S, DRAIN_S, RecorderNode, drain
 
@@ -40,39 +39,29 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--expect", type=Path, help="JSON {topic: count}: at stop, drain until recorded")
     args = parser.parse_args(argv)
     metadata = json.loads(args.metadata_json.read_text()) if args.metadata_json else {}
-    stop = StopFlag()
-    stop.install()
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    executor = make_executor(args.executor)
-    nodes = []
-    code = 0
-    try:
+    factories = []
+    for param_file in sorted(args.params_dir.glob("*.yaml")):
+        name = param_file.stem
+        cls = NODE_CLASSES["controller" if name.startswith("controller") else name]
+        cli = ["--ros-args", "--params-file", str(param_file)]
+        factories.append(lambda cls=cls, name=name, cli=cli: cls(name, cli_args=cli))
+    recorded: list[dict[str, int]] = []  # the recorder's counts, once it has drained and closed
+
+    def attach(executor) -> Callable[[], None]:
         recorder = RecorderNode(args.out, metadata)
         executor.add_node(recorder)
-        for param_file in sorted(args.params_dir.glob("*.yaml")):
-            name = param_file.stem
-            cls = NODE_CLASSES["controller" if name.startswith("controller") else name]
-            cli = ["--ros-args", "--params-file", str(param_file)]
-            node = cls(name, cli_args=cli)
-            nodes.append(node)
-            executor.add_node(node)
-        while not stop.signalled and not any(n.stop_requested for n in nodes):
-            executor.spin_once(timeout_sec=0.1)
-        code = max((n.exit_code for n in nodes), default=0)
-        expected = json.loads(args.expect.read_text()) if args.expect and args.expect.exists() else None
-        drain(recorder, executor, expected, quiet_s=DRAIN_S, max_s=DRAIN_MAX_S)
-        counts = recorder.close()
-        for node in nodes:
-            node.finish()
-            node.report_counts()
-        print(json.dumps({"counts": counts}), flush=True)
-    except NodeConfigError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        code = 2
-    finally:
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown()
+
+        def drain_and_close() -> None:
+            expected = json.loads(args.expect.read_text()) if args.expect and args.expect.exists() else None
+            drain(recorder, executor, expected, quiet_s=DRAIN_S, max_s=DRAIN_MAX_S)
+            recorded.append(recorder.close())
+            recorder.destroy_node()
+
+        return drain_and_close
+
+    code = run_nodes(factories, [], executor_kind=args.executor, attach=attach)
+    if recorded:
+        print(json.dumps({"counts": recorded[0]}), flush=True)
     return code
 
 

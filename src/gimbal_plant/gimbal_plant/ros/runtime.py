@@ -160,13 +160,22 @@ class StopFlag:
         self.signalled = signum
 
 
-def spin_nodes(nodes: Sequence[GimbalNode], executor: Executor, stop: StopFlag, poll_s: float = 0.1) -> int:
-    """Spin until a signal or until any node asks to stop; finalize every node; return the exit code."""
+def spin_nodes(
+    nodes: Sequence[GimbalNode],
+    executor: Executor,
+    stop: StopFlag,
+    poll_s: float = 0.1,
+    before_finish: Callable[[], None] | None = None,
+) -> int:
+    """Spin until a signal or until any node asks to stop; run ``before_finish`` (e.g. a composed
+    recorder's drain, while the nodes still exist); finalize every node; return the exit code."""
     for node in nodes:
         executor.add_node(node)
     try:
         while not stop.signalled and not any(n.stop_requested for n in nodes) and rclpy.ok():
             executor.spin_once(timeout_sec=poll_s)
+        if before_finish is not None:
+            before_finish()
     finally:
         for node in nodes:
             try:
@@ -178,22 +187,34 @@ def spin_nodes(nodes: Sequence[GimbalNode], executor: Executor, stop: StopFlag, 
     return max((n.exit_code for n in nodes), default=0)
 
 
-def run_nodes(factories: Sequence[Callable[[], GimbalNode]], argv: Sequence[str] | None = None) -> int:
-    """Entry point body: init rclpy, build the nodes, spin, shut down cleanly, return the exit code."""
+def run_nodes(
+    factories: Sequence[Callable[[], GimbalNode]],
+    argv: Sequence[str] | None = None,
+    *,
+    executor_kind: str | None = None,
+    attach: Callable[[Executor], Callable[[], None]] | None = None,
+) -> int:
+    """Entry point body: init rclpy, build the nodes, spin, shut down cleanly, return the exit code.
+
+    ``executor_kind`` overrides the nodes' ``executor`` parameter. ``attach(executor)`` is called
+    once the executor exists (to add nodes that are not GimbalNodes, such as a composed recorder)
+    and returns what to run when spinning stops, before the nodes finish."""
     stop = StopFlag()
     stop.install()
     rclpy.init(args=list(sys.argv if argv is None else argv), signal_handler_options=SignalHandlerOptions.NO)
     nodes: list[GimbalNode] = []
     code = 0
     try:
-        executor_kind = "events"
         for factory in factories:
             nodes.append(factory())
-        for node in nodes:
-            if node.has_parameter("executor"):
-                executor_kind = node.get_parameter("executor").value
+        if executor_kind is None:
+            executor_kind = "events"
+            for node in nodes:
+                if node.has_parameter("executor"):
+                    executor_kind = node.get_parameter("executor").value
         executor = make_executor(executor_kind)
-        code = spin_nodes(nodes, executor, stop)
+        before_finish = attach(executor) if attach is not None else None
+        code = spin_nodes(nodes, executor, stop, before_finish=before_finish)
         executor.shutdown()
     except NodeConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
