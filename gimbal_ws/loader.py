@@ -17,12 +17,13 @@ from typing import Any
 
 import numpy as np
 import yaml
+from gimbal_plant.ros import wire
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 from gimbal_ws.errors import UserError
-from gimbal_ws.recording.fastdecode import DECODERS, WireError, has_chunk_index, iter_chunk_messages
+from gimbal_ws.recording.fastdecode import has_chunk_index, iter_chunk_messages
 from gimbal_ws.recording.reader import iter_decoded, read_summary, require_gimbal_run
 from gimbal_ws.recording.topics import STEP_TOPIC, TOPICS
 from gimbal_ws.traces import RunTraces
@@ -38,7 +39,7 @@ def _xyz(v: Any) -> tuple[float, float, float]:
 
 
 def _normalize(msg: Any) -> tuple:
-    """A generically decoded message as the tuple fastdecode returns for its type."""
+    """A generically decoded message as the tuple ``gimbal_plant.ros.wire`` reads for its type."""
     s = _stamp_ns(msg)
     if hasattr(msg, "clock"):
         return (s,)
@@ -101,8 +102,8 @@ def _rows(topic: str, m: tuple) -> dict[str, list[tuple[int, float]]]:
 def iter_normalized(path: Path, topics: list[str]) -> Iterator[tuple[str, int, tuple]]:
     """``(topic, log_time_ns, values)`` in file order (chunk by chunk; the caller orders by log
     time: mcap's log-time merge queue costs more than the decoding): the fixed types decoded
-    straight from their CDR (``recording.fastdecode``), anything else (or data it refuses) by the
-    generic decoder."""
+    straight from their CDR (``gimbal_plant.ros.wire``, the nodes' readers), anything else (or
+    data they refuse) by the generic decoder."""
     factory = DecoderFactory()
     generic: dict[int, Any] = {}
     try:
@@ -120,12 +121,12 @@ def iter_normalized(path: Path, topics: list[str]) -> Iterator[tuple[str, int, t
             for cid, log_time, data in records:
                 channel = summary.channels[cid]
                 schema = summary.schemas.get(channel.schema_id)
-                fast = DECODERS.get(schema.name) if schema is not None else None
+                fast = wire.READERS.get(schema.name) if schema is not None else None
                 values = None
                 if fast is not None and channel.message_encoding == "cdr":
                     try:
                         values = fast(data)
-                    except WireError:
+                    except wire.WireError:
                         values = None
                 if values is None:
                     decode = generic.get(channel.schema_id)

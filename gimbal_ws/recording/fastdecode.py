@@ -1,10 +1,5 @@
-"""Fast paths of ``gimbal_ws.loader``: the gimbal's fixed message types read straight from their
-CDR, and the Message records of an indexed MCAP read chunk by chunk.
-
-The generic decoder (mcap_ros2, from the file's schemas) builds a full message object per message
-(~100 µs); the loader needs a stamp and a few float64 fields, which ``gimbal_plant.ros.wire`` (the
-readers the nodes' raw subscriptions use) returns as tuples. A buffer they refuse raises
-``WireError``, which the caller answers with the generic decoder.
+"""Fast path of ``gimbal_ws.loader``: the Message records of an indexed MCAP read chunk by chunk
+(the message payloads themselves are read by ``gimbal_plant.ros.wire``, as the nodes read them).
 """
 
 from __future__ import annotations
@@ -13,13 +8,9 @@ import struct
 from collections.abc import Iterator
 from typing import Any
 
-from gimbal_plant.ros.wire import READERS as DECODERS
-from gimbal_plant.ros.wire import WireError
 from mcap.data_stream import ReadDataStream
 from mcap.records import Chunk
 from mcap.stream_reader import get_chunk_data_stream
-
-__all__ = ["DECODERS", "WireError", "has_chunk_index", "iter_chunk_messages"]
 
 _RECORD = struct.Struct("<BQ")  # opcode, length
 _MESSAGE = struct.Struct("<HIQ")  # channel_id, sequence, log_time (publish_time follows)
