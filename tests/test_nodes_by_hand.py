@@ -181,3 +181,93 @@ def test_each_package_parameter_file_starts_its_node(ros_procs, probe, name, con
     proc.send_signal(signal.SIGINT)
     out, _ = proc.communicate(timeout=15)
     assert proc.returncode == 0, out[-500:]
+
+
+def test_realtime_controller_skips_samples_while_the_gyro_is_stale(ros_procs, probe):
+    """A silent gyro must not be integrated as if it were current: the controller stops answering
+    (the plant's watchdog takes over), says so on /diagnostics, and resumes with fresh samples."""
+    from sensor_msgs.msg import Imu
+
+    rate = 200.0
+    _start(ros_procs, "plant", "watchdog_periods:=1000000", f"control_rate:={rate}")
+    _start(ros_procs, "controller", "structure:=traditional", f"control_rate:={rate}")
+    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+    gyro_pub = probe.node.create_publisher(Imu, "/gimbal/gyro", qos)
+    cmd_pub = probe.node.create_publisher(Vector3Stamped, "/gimbal/cmd/los_rate", qos)
+    volts: list[float] = []
+    probe.node.create_subscription(
+        JointState, "/gimbal/motor/voltage", lambda m: volts.append(time.monotonic()), qos
+    )
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline and (gyro_pub.get_subscription_count() == 0 or not probe.rates):
+        probe.spin(0.1)
+
+    def publish_gyro() -> None:
+        msg = Imu()
+        msg.header.stamp = probe.node.get_clock().now().to_msg()
+        gyro_pub.publish(msg)
+
+    def stale_count() -> int | None:
+        found = [
+            int(kv.value)
+            for d in probe.diags
+            for s in d.status
+            if s.name.endswith("controller")
+            for kv in s.values
+            if kv.key == "stale_gyro_samples"
+        ]
+        return found[-1] if found else None
+
+    cmd_pub.publish(Vector3Stamped())
+    # Fresh gyro samples: the controller answers the plant's samples.
+    end = time.monotonic() + 3
+    while time.monotonic() < end:
+        publish_gyro()
+        probe.spin(1 / rate)
+    assert len(volts) > 50, len(volts)
+    # The gyro goes silent: after gyro_timeout_periods (5) the controller stops answering.
+    probe.diags.clear()
+    stopped_at = time.monotonic()
+    probe.spin(2.5)
+    late = [t for t in volts if t > stopped_at + 0.5]
+    assert not late, f"{len(late)} voltages computed from a gyro sample over 0.5 s old"
+    assert (stale_count() or 0) > 100
+    assert any(
+        s.level == DiagnosticStatus.WARN and "gyro stale" in s.message for d in probe.diags for s in d.status
+    )
+    # Fresh samples again: it answers again.
+    n = len(volts)
+    end = time.monotonic() + 2
+    while time.monotonic() < end:
+        publish_gyro()
+        probe.spin(1 / rate)
+    assert len(volts) - n > 50
+
+
+def test_controller_accepts_any_finite_joint_angle_but_refuses_wild_rates(ros_procs, probe):
+    """The azimuth turns continuously: 1000 rad is a valid position; 1e6 rad/s is not a valid rate."""
+    _start(ros_procs, "controller")
+    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+    pub = probe.node.create_publisher(JointState, "/gimbal/joint_states", qos)
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline and pub.get_subscription_count() == 0:
+        probe.spin(0.1)
+    names = ["azimuth", "elevation"]
+    pub.publish(JointState(name=names, position=[1000.0, -1000.0], velocity=[0.0, 0.0]))
+    pub.publish(JointState(name=names, position=[0.0, 0.0], velocity=[1e6, 0.0]))
+    pub.publish(JointState(name=names, position=[math.nan, 0.0], velocity=[0.0, 0.0]))
+
+    def refused() -> int:
+        counts = [
+            int({kv.key: kv.value for kv in s.values}.get("refused /gimbal/joint_states", "0"))
+            for d in probe.diags
+            for s in d.status
+            if s.name.endswith("controller")
+        ]
+        return counts[-1] if counts else 0
+
+    deadline = time.monotonic() + 8
+    while time.monotonic() < deadline and refused() < 2:
+        probe.spin(0.2)
+    probe.spin(1.5)  # one more diagnostics period: a third refusal would show now
+    assert refused() == 2

@@ -10,14 +10,20 @@ Lockstep: computes voltage(k) once every input of step k is in. Realtime: by def
 in, with the latest gyro and command, as a drive synchronized to its encoder does, so the voltage is
 applied at the plant's next tick with no added delay; ``trigger: timer`` runs on its own clock
 instead, which adds up to two samples of delay and destabilizes the cascade's fast inner loop at
-1 kHz (docs/architecture.md). Gains change at run time (``ros2 param set``, bumpless);
-structural parameters (structure, loop_mode, channels, feedback) are fixed while the node runs.
+1 kHz (docs/architecture.md). In realtime, when no gyro sample has arrived for
+``gyro_timeout_periods`` periods (by this node's steady clock: stamps by hand mix the plant's
+simulation time and the others' wall time), the controller skips the sample rather than integrate an
+old error (its PIs would wind up while the gyro is silent), publishes nothing (the plant holds the
+last voltage, then its watchdog applies 0 V) and reports it on /diagnostics. Gains change at run
+time (``ros2 param set``, bumpless); structural parameters (structure, loop_mode, channels,
+feedback) are fixed while the node runs.
 """
 
 from __future__ import annotations
 
 import math
 import sys
+import time
 
 from gimbal_plant.ros import messages, qos, topics, wire
 from gimbal_plant.ros.lockstep import StepJoin, step_index
@@ -43,6 +49,13 @@ class ControllerNode(GimbalNode):
         self.max_angle = declare(
             self, "max_input_angle", 2 * math.pi, "refuse |angle| inputs above this, rad"
         )
+        self.gyro_timeout_periods = declare(
+            self, "gyro_timeout_periods", 5, "realtime: skip samples whose gyro is older than this; 0 = off"
+        )
+        if self.gyro_timeout_periods < 0:
+            raise NodeConfigError(
+                f"{name}: parameter gyro_timeout_periods must be >= 0, got {self.gyro_timeout_periods}"
+            )
         declare(self, "executor", "events", "events or single_threaded")
         self.await_matched = declare(
             self,
@@ -68,6 +81,9 @@ class ControllerNode(GimbalNode):
         need |= {"angle_cmd", "los_angle"} if self.tracking else {"rate_cmd"}
         self.join = StepJoin(frozenset(need))
         self.k = 0
+        self.gyro_received_ns: int | None = None
+        self.stale_gyro_samples = 0  # realtime samples skipped for a stale gyro, since start
+        self.stale_now = False  # whether the last sample was skipped
 
         self.pub = self.counted_publisher(messages.JointState, topics.MOTOR_VOLTAGE, qos.LOOP)
         sub = self.wire_subscription
@@ -109,9 +125,11 @@ class ControllerNode(GimbalNode):
         return None
 
     # ---------------------------------------------------------------- inputs
-    def _input(self, t_ns: int, key: str, topic: str, values: tuple, limit: float, what: str) -> None:
+    def _input(self, t_ns: int, key: str, topic: str, values: tuple, limit, what: str) -> None:
         if self.guard.accept(topic, values, limit, what):
             self.inputs.set(key, values)
+            if key == "gyro":
+                self.gyro_received_ns = time.monotonic_ns()
         if self.mode == "realtime":
             if self.trigger == "sample" and key in self.plant_keys and self.inputs.get(key) is not None:
                 self.sample_join.add(t_ns, key, self.inputs.get(key))
@@ -119,7 +137,7 @@ class ControllerNode(GimbalNode):
                 if joined is not None:
                     self.sample_join.pending = {t: v for t, v in self.sample_join.pending.items() if t > t_ns}
                     x = self.inputs.snapshot() or {}
-                    if all(k in x for k in self.join.required):
+                    if all(k in x for k in self.join.required) and self._gyro_fresh():
                         self._compute(t_ns, {**x, **joined})
             return
         if self.mode == "lockstep":
@@ -139,7 +157,9 @@ class ControllerNode(GimbalNode):
             self.guard.refuse(topics.JOINT_STATES, "fewer than two joint positions or velocities")
             return
         values = (position[0], position[1], velocity[0], velocity[1])
-        self._input(t_ns, "joints", topics.JOINT_STATES, values, self.max_rate, "joint state")
+        # Positions only need to be finite: the azimuth turns continuously.
+        limits = (math.inf, math.inf, self.max_rate, self.max_rate)
+        self._input(t_ns, "joints", topics.JOINT_STATES, values, limits, "joint state")
 
     def _on_los_rate(self, msg: tuple) -> None:  # Vector3Stamped: (t_ns, x, y, z)
         self._input(msg[0], "los_rate", topics.LOS_RATE, msg[1:4], self.max_rate, "LOS rate")
@@ -152,6 +172,24 @@ class ControllerNode(GimbalNode):
 
     def _on_los_angle(self, msg: tuple) -> None:
         self._input(msg[0], "los_angle", topics.LOS_ANGLE, msg[2:4], 1e6, "LOS angle")
+
+    def _gyro_fresh(self) -> bool:
+        """Realtime: whether the latest gyro sample arrived recently enough to close the loop on."""
+        if self.gyro_timeout_periods == 0 or self.gyro_received_ns is None:
+            return True
+        age_ns = time.monotonic_ns() - self.gyro_received_ns
+        fresh = age_ns <= self.gyro_timeout_periods * self.dt_ns
+        if not fresh:
+            self.stale_gyro_samples += 1
+            self.get_logger().warn(
+                f"gyro sample is {age_ns / 1e6:.1f} ms old (limit {self.gyro_timeout_periods} periods):"
+                " skipping this sample, holding the integrators",
+                throttle_duration_sec=1.0,
+            )
+        elif self.stale_now:
+            self.get_logger().info("gyro samples are fresh again")
+        self.stale_now = not fresh
+        return fresh
 
     # --------------------------------------------------------------- compute
     def _compute(self, t_ns: int, x: dict) -> None:
@@ -177,11 +215,16 @@ class ControllerNode(GimbalNode):
         x = self.inputs.snapshot()
         if x is None or not all(key in x for key in self.join.required):
             return  # not every input has arrived yet
-        self._compute(self.get_clock().now().nanoseconds, x)
+        if self._gyro_fresh():
+            self._compute(self.get_clock().now().nanoseconds, x)
 
     def _status(self) -> tuple[str, str, dict]:
         refused = self.guard.total
         values = {"structure": self.cfg.value.structure, "mode": self.cfg.value.mode, **self.guard.summary()}
+        if self.mode == "realtime":
+            values["stale_gyro_samples"] = self.stale_gyro_samples
+        if self.stale_now:
+            return "WARN", "gyro stale: skipping samples", values
         return ("WARN" if refused else "OK", f"{refused} input(s) refused" if refused else "running", values)
 
 

@@ -15,13 +15,15 @@ class InputGuard:
         self.node = node
         self.refused: Counter[str] = Counter()
 
-    def accept(self, topic: str, values: Sequence[float], limit: float, what: str) -> bool:
-        """True if every value is finite and |value| <= limit; otherwise count, log (throttled), refuse."""
-        bad = next((v for v in values if not math.isfinite(v) or abs(v) > limit), None)
-        if bad is None:
-            return True
-        self.refuse(topic, f"{what}: {bad!r} is not finite or exceeds {limit:g}")
-        return False
+    def accept(self, topic: str, values: Sequence[float], limit: float | Sequence[float], what: str) -> bool:
+        """True if every value is finite and |value| <= its limit (one for all, or one per value);
+        otherwise count, log (throttled), refuse."""
+        limits = [limit] * len(values) if isinstance(limit, (int, float)) else limit
+        for v, lim in zip(values, limits, strict=True):
+            if not math.isfinite(v) or abs(v) > lim:
+                self.refuse(topic, f"{what}: {v!r} is not finite or exceeds {lim:g}")
+                return False
+        return True
 
     def refuse(self, topic: str, reason: str) -> None:
         """Count and log (throttled) one refused message of ``topic``."""
