@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 
+from gimbal_plant.kernels import clip_voltage, friction
 from gimbal_plant.params import MotorParams
 
 
@@ -22,22 +23,12 @@ def applied_voltage(m: MotorParams, u_cmd: float, current: float, q_dot: float) 
     """Voltage the drive applies over the next step: voltage clip, then the optional current foldback."""
     if not math.isfinite(u_cmd):
         raise ValueError(f"armature voltage command must be finite, got {u_cmd!r}")
-    u = min(max(u_cmd, -m.voltage_limit), m.voltage_limit)
-    if m.current_limit > 0.0:
-        emf = m.back_emf_constant * q_dot
-        hi = m.resistance * m.current_limit + emf
-        lo = -m.resistance * m.current_limit + emf
-        u = min(max(u, lo), hi)
-        u = min(max(u, -m.voltage_limit), m.voltage_limit)
-    return u
+    return clip_voltage(u_cmd, m.voltage_limit, m.current_limit, m.resistance, m.back_emf_constant, q_dot)
 
 
 def friction_torque(m: MotorParams, q_dot: float) -> float:
     """Viscous plus smoothed Coulomb friction torque on the joint, N m (opposes q_dot)."""
-    t = -m.viscous_friction * q_dot
-    if m.coulomb_friction > 0.0:
-        t -= m.coulomb_friction * math.tanh(q_dot / m.coulomb_smoothing_rate)
-    return t
+    return friction(m.viscous_friction, m.coulomb_friction, m.coulomb_smoothing_rate, q_dot)
 
 
 def transfer_function(m: MotorParams, j_star: float) -> tuple[list[float], list[float]]:
