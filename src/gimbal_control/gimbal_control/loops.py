@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 
+from gimbal_control.kernels import tracking_rate_command
 from gimbal_control.params import AzimuthGains, ControllerParams, ElevationGains
 from gimbal_control.pi import PIController
 
@@ -73,4 +74,4 @@ class TrackingLoop:
         self.time_constant = time_constant
 
     def rate_command(self, angle_cmd: float, angle_measured: float) -> float:
-        return (angle_cmd - angle_measured) / self.time_constant
+        return tracking_rate_command(angle_cmd, angle_measured, self.time_constant)

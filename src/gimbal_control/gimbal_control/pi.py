@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import math
 
+from gimbal_control.kernels import ANTI_WINDUP_CODES, pi_step
+
 DISCRETIZATIONS = ("tustin", "backward_euler")
 ANTI_WINDUP = ("back_calculation", "conditional", "none")
 
@@ -47,6 +49,8 @@ class PIController:
         self.discretization = discretization
         self.anti_windup = anti_windup
         self.kb = back_calculation_gain
+        self._tustin = discretization == "tustin"
+        self._aw_code = ANTI_WINDUP_CODES[anti_windup]
         self.set_gains(kp, ki)
         self.reset()
 
@@ -68,19 +72,9 @@ class PIController:
         e = float(error)
         if not math.isfinite(e):
             raise ValueError(f"PI error input must be finite, got {e!r}")
-        if self.discretization == "tustin":
-            delta = self.ki * self.dt * 0.5 * (e + self._e_prev)
-        else:
-            delta = self.ki * self.dt * e
+        u, self.integral, self.saturated = pi_step(
+            self.kp, self.ki, self.dt, self.limit, self._tustin, self._aw_code, self.kb,
+            self.integral, self._e_prev, e,
+        )  # fmt: skip
         self._e_prev = e
-        integral = self.integral + delta
-        u_raw = self.kp * e + integral
-        u = min(max(u_raw, -self.limit), self.limit)
-        self.saturated = u != u_raw
-        if self.saturated and self.ki > 0.0:  # no integral action: nothing to wind up
-            if self.anti_windup == "back_calculation":
-                integral += self.kb * self.dt * (u - u_raw)
-            elif self.anti_windup == "conditional" and delta * u_raw > 0:
-                integral = self.integral
-        self.integral = integral
         return u

@@ -15,6 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.linalg import expm
 
+from gimbal_sensors import kernels
 from gimbal_sensors.params import GyroParams
 
 DEG = math.pi / 180.0
@@ -68,7 +69,7 @@ class RateGyro:
     def reset(self) -> None:
         """Back to the state before initial_output(); the noise sequence restarts from the seed."""
         self._rng = np.random.default_rng(self.seed)
-        self._xs = [0.0] * 6  # (y, y') of r, e, d
+        self._xs: tuple[float, ...] = (0.0,) * 6  # (y, y') of r, e, d
         self._bis = (0.0, 0.0, 0.0)
 
     @property
@@ -80,7 +81,7 @@ class RateGyro:
         """y_0 for the true rate at step 0: filter at rest, or at the steady state of that rate."""
         ur, ue, ud = _vec3(true_rate3)
         if self.params.initial_state == "steady":
-            self._xs = [ur, 0.0, ue, 0.0, ud, 0.0]  # eq (18) has unit DC gain
+            self._xs = (ur, 0.0, ue, 0.0, ud, 0.0)  # eq (18) has unit DC gain
         if self._bi_std > 0.0 and self.params.bias_instability.model == "gauss_markov":
             s = self._bi_sigma
             br, be, bd = self._rng.standard_normal(3).tolist()  # start in the stationary law
@@ -90,17 +91,7 @@ class RateGyro:
     def step(self, true_rate3: Sequence[float]) -> tuple[float, float, float]:
         """Advance one sample with true_rate3 (step k) held; return the measurement y_{k+1}."""
         ur, ue, ud = _vec3(true_rate3)
-        p00, p01, p10, p11, g0, g1 = self._coef
-        xr, vr, xe, ve, xd, vd = self._xs
-        # x_{k+1} = Phi x_k + Gam u_k per axis
-        self._xs = [
-            xr * p00 + vr * p01 + ur * g0,
-            xr * p10 + vr * p11 + ur * g1,
-            xe * p00 + ve * p01 + ue * g0,
-            xe * p10 + ve * p11 + ue * g1,
-            xd * p00 + vd * p01 + ud * g0,
-            xd * p10 + vd * p11 + ud * g1,
-        ]
+        self._xs = kernels.gyro_filter_step(*self._xs, *self._coef, ur, ue, ud)
         if self._bi_std > 0.0:
             f, s = self._bi_phi, self._bi_std
             br, be, bd = self._bis
@@ -110,30 +101,11 @@ class RateGyro:
 
     def _measure(self) -> tuple[float, float, float]:
         xs = self._xs
-        sr, se, sd = self._scale3
-        br, be, bd = self._bias3
-        ir, ie, id_ = self._bis
-        yr = sr * xs[0] + br + ir
-        ye = se * xs[2] + be + ie
-        yd = sd * xs[4] + bd + id_
-        if self._arw_std > 0.0:
-            s = self._arw_std
-            nr, ne, nd = self._rng.standard_normal(3).tolist()
-            yr, ye, yd = yr + s * nr, ye + s * ne, yd + s * nd
-        hi = self._limit
-        lo = -hi
-        yr = min(max(yr, lo), hi)
-        ye = min(max(ye, lo), hi)
-        yd = min(max(yd, lo), hi)
-        lsb = self._lsb
-        if lsb > 0.0:
-            yr, ye, yd = _quantize(yr, lsb), _quantize(ye, lsb), _quantize(yd, lsb)
-        return yr, ye, yd
-
-
-def _quantize(y: float, lsb: float) -> float:
-    """lsb * round(y / lsb), ties to even (as numpy.round); inf and NaN pass through."""
-    return lsb * round(y / lsb) if math.isfinite(y) else y
+        noise = self._rng.standard_normal(3).tolist() if self._arw_std > 0.0 else (0.0, 0.0, 0.0)
+        return kernels.gyro_measure(
+            xs[0], xs[2], xs[4], *self._scale3, *self._bias3, *self._bis, self._arw_std, *noise,
+            self._limit, self._lsb,
+        )  # fmt: skip
 
 
 def _vec3(v: Sequence[float]) -> tuple[float, float, float]:

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from gimbal_sensors.kernels import pickoff_sense
 from gimbal_sensors.params import PickoffParams
 
 DEG = math.pi / 180.0
@@ -44,8 +45,5 @@ class RatePickoff:
         return self.measure(outputs.eta_d, outputs.eps_d, outputs.omega_B[2], outputs.omega_A[1])
 
     def _sense(self, rate: float) -> float:
-        if self._std > 0.0:
-            rate += self._std * float(self._rng.standard_normal())
-        if self._lsb > 0.0:
-            rate = self._lsb * round(rate / self._lsb)
-        return rate
+        noise = float(self._rng.standard_normal()) if self._std > 0.0 else 0.0
+        return pickoff_sense(rate, self._std, noise, self._lsb)
