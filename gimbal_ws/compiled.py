@@ -46,8 +46,13 @@ def _kernel_sources() -> list[Path]:
     import gimbal_plant.kernels
     import gimbal_sensors.kernels
 
-    mods = (gimbal_plant.kernels, gimbal_plant.dynamics, gimbal_sensors.kernels, gimbal_control.kernels,
-            gimbal_control.inputs)  # fmt: skip
+    mods = (
+        gimbal_plant.kernels,
+        gimbal_plant.dynamics,
+        gimbal_sensors.kernels,
+        gimbal_control.kernels,
+        gimbal_control.inputs,
+    )
     return [Path(m.__file__) for m in mods] + [Path(__file__)]
 
 
@@ -82,9 +87,23 @@ def _compiled_loop():
     from gimbal_plant import kernels as pk
     from gimbal_sensors import kernels as sk
 
-    for f in (dynamics.accelerations_fast, pk.grid_index, pk.clip_voltage, pk.friction, pk.remainder,
-              pk.etdrk4_substep, pk.outputs, sk.gyro_filter_step, sk.quantize, sk.gyro_measure,
-              sk.pickoff_sense, ck.pi_step, ck.tracking_rate_command, ci.outer_axis_rate, _measure):  # fmt: skip
+    for f in (
+        dynamics.accelerations_fast,
+        pk.grid_index,
+        pk.clip_voltage,
+        pk.friction,
+        pk.remainder,
+        pk.etdrk4_substep,
+        pk.outputs,
+        sk.gyro_filter_step,
+        sk.quantize,
+        sk.gyro_measure,
+        sk.pickoff_sense,
+        ck.pi_step,
+        ck.tracking_rate_command,
+        ci.outer_axis_rate,
+        _measure,
+    ):
         register_jitable(f)
     cache = True
     try:
@@ -97,10 +116,48 @@ def _compiled_loop():
     return _LOOP
 
 
-def _loop(k0, k1, n_sub, dt, x, base_w, base_wd, unb, mc, volt, cg, a, b, table, have,
-         g_state, g_coef, g_scale, g_bias, g_par, g_noise, g_ptr, y,
-         pk_par, pk_noise, trk_t, lp, pi_par, pi_state, rate_cmd, angle_cmd,
-         o_los_rate, o_los_angle, o_gyro, o_pos, o_vel, o_torque, o_volt, o_dyn, o_static):  # fmt: skip
+def _loop(
+    k0,
+    k1,
+    n_sub,
+    dt,
+    x,
+    base_w,
+    base_wd,
+    unb,
+    mc,
+    volt,
+    cg,
+    a,
+    b,
+    table,
+    have,
+    g_state,
+    g_coef,
+    g_scale,
+    g_bias,
+    g_par,
+    g_noise,
+    g_ptr,
+    y,
+    pk_par,
+    pk_noise,
+    trk_t,
+    lp,
+    pi_par,
+    pi_state,
+    rate_cmd,
+    angle_cmd,
+    o_los_rate,
+    o_los_angle,
+    o_gyro,
+    o_pos,
+    o_vel,
+    o_torque,
+    o_volt,
+    o_dyn,
+    o_static,
+):
     """Steps k0..k1-1 in place; returns (k where it stopped, status, grid point it needs)."""
     h = dt / n_sub
     c = np.empty(24)
@@ -114,15 +171,49 @@ def _loop(k0, k1, n_sub, dt, x, base_w, base_wd, unb, mc, volt, cg, a, b, table,
         k_el, theta_m, k_az, psi_m, ph_el, ph_az = unb[k]
         wpi, wpj, wpk = base_w[k]
         dpi, dpj, dpk = base_wd[k]
-        o = outputs(x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], wpi, wpj, wpk, dpi, dpj, dpk,
-                    k_el, theta_m, k_az, psi_m, mc, cg[0], cg[1], a, b)  # fmt: skip
+        o = outputs(
+            x[0],
+            x[1],
+            x[2],
+            x[3],
+            x[4],
+            x[5],
+            x[6],
+            x[7],
+            wpi,
+            wpj,
+            wpk,
+            dpi,
+            dpj,
+            dpk,
+            k_el,
+            theta_m,
+            k_az,
+            psi_m,
+            mc,
+            cg[0],
+            cg[1],
+            a,
+            b,
+        )
         eta, eps, eta_d, eps_d, war, wae, wad = o[0], o[1], o[2], o[3], o[4], o[5], o[6]
         if k == 0:  # RateGyro.initial_output
             if steady:
-                g_state[0], g_state[1], g_state[2], g_state[3], g_state[4], g_state[5] = war, 0.0, wae, 0.0, wad, 0.0
+                g_state[0], g_state[1], g_state[2], g_state[3], g_state[4], g_state[5] = (
+                    war,
+                    0.0,
+                    wae,
+                    0.0,
+                    wad,
+                    0.0,
+                )
             if bi_std > 0.0 and gauss_markov:
                 i = g_ptr[0]
-                g_state[6], g_state[7], g_state[8] = bi_sigma * g_noise[i], bi_sigma * g_noise[i + 1], bi_sigma * g_noise[i + 2]
+                g_state[6], g_state[7], g_state[8] = (
+                    bi_sigma * g_noise[i],
+                    bi_sigma * g_noise[i + 1],
+                    bi_sigma * g_noise[i + 2],
+                )
                 g_ptr[0] = i + 3
             y[0], y[1], y[2] = _measure(g_state, g_scale, g_bias, arw, limit, lsb, g_noise, g_ptr)
         v_az, v_el = 0.0, 0.0
@@ -149,14 +240,16 @@ def _loop(k0, k1, n_sub, dt, x, base_w, base_wd, unb, mc, volt, cg, a, b, table,
                 if not (math.isfinite(cmd) and math.isfinite(gy) and (not inner or math.isfinite(po))):
                     return k, 2, 0
                 kp, ki, pdt, lim, tus, aw, kb = pi_par[m, 0]
-                u, pi_state[m, 0, 0], _ = pi_step(kp, ki, pdt, lim, tus == 1.0, int(aw), kb,
-                                                  pi_state[m, 0, 0], pi_state[m, 0, 1], cmd - gy)  # fmt: skip
+                u, pi_state[m, 0, 0], _ = pi_step(
+                    kp, ki, pdt, lim, tus == 1.0, int(aw), kb, pi_state[m, 0, 0], pi_state[m, 0, 1], cmd - gy
+                )
                 pi_state[m, 0, 1] = cmd - gy
                 if inner:
                     kp, ki, pdt, lim, tus, aw, kb = pi_par[m, 1]
                     e = u - po
-                    u, pi_state[m, 1, 0], _ = pi_step(kp, ki, pdt, lim, tus == 1.0, int(aw), kb,
-                                                      pi_state[m, 1, 0], pi_state[m, 1, 1], e)  # fmt: skip
+                    u, pi_state[m, 1, 0], _ = pi_step(
+                        kp, ki, pdt, lim, tus == 1.0, int(aw), kb, pi_state[m, 1, 0], pi_state[m, 1, 1], e
+                    )
                     pi_state[m, 1, 1] = e
                 if el:
                     v_el = u
@@ -172,8 +265,23 @@ def _loop(k0, k1, n_sub, dt, x, base_w, base_wd, unb, mc, volt, cg, a, b, table,
         o_dyn[k, 0], o_dyn[k, 1] = o[14], o[15]
         o_static[k, 0], o_static[k, 1] = o[16], o[17]
         # RateGyro.step with the true rate of step k
-        xs = gyro_filter_step(g_state[0], g_state[1], g_state[2], g_state[3], g_state[4], g_state[5],
-                              g_coef[0], g_coef[1], g_coef[2], g_coef[3], g_coef[4], g_coef[5], war, wae, wad)  # fmt: skip
+        xs = gyro_filter_step(
+            g_state[0],
+            g_state[1],
+            g_state[2],
+            g_state[3],
+            g_state[4],
+            g_state[5],
+            g_coef[0],
+            g_coef[1],
+            g_coef[2],
+            g_coef[3],
+            g_coef[4],
+            g_coef[5],
+            war,
+            wae,
+            wad,
+        )
         for i in range(6):
             g_state[i] = xs[i]
         if bi_std > 0.0:
@@ -196,11 +304,29 @@ def _loop(k0, k1, n_sub, dt, x, base_w, base_wd, unb, mc, volt, cg, a, b, table,
         for j in range(n_sub):
             g = grid_index(z1)
             z0, z1, z2, z3, z4, z5, le, ld = etdrk4_substep(
-                z0, z1, z2, z3, z4, z5, le, ld, j * h, h, w0i, w0j, w0k, wdi, wdj, wdk, f_az, f_el, c, table[g]
+                z0,
+                z1,
+                z2,
+                z3,
+                z4,
+                z5,
+                le,
+                ld,
+                j * h,
+                h,
+                w0i,
+                w0j,
+                w0k,
+                wdi,
+                wdj,
+                wdk,
+                f_az,
+                f_el,
+                c,
+                table[g],
             )
         x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7] = z0, z1, z2, z3, z4, z5, le, ld
     return k1, 0, 0
-
 
 
 def _measure(g_state, g_scale, g_bias, arw, limit, lsb, g_noise, g_ptr):
@@ -210,10 +336,26 @@ def _measure(g_state, g_scale, g_bias, arw, limit, lsb, g_noise, g_ptr):
         i = g_ptr[0]
         nr, ne, nd = g_noise[i], g_noise[i + 1], g_noise[i + 2]
         g_ptr[0] = i + 3
-    return gyro_measure(g_state[0], g_state[2], g_state[4], g_scale[0], g_scale[1], g_scale[2],
-                        g_bias[0], g_bias[1], g_bias[2], g_state[6], g_state[7], g_state[8],
-                        arw, nr, ne, nd, limit, lsb)  # fmt: skip
-
+    return gyro_measure(
+        g_state[0],
+        g_state[2],
+        g_state[4],
+        g_scale[0],
+        g_scale[1],
+        g_scale[2],
+        g_bias[0],
+        g_bias[1],
+        g_bias[2],
+        g_state[6],
+        g_state[7],
+        g_state[8],
+        arw,
+        nr,
+        ne,
+        nd,
+        limit,
+        lsb,
+    )
 
 
 def run_compiled(config: RunConfig, progress: Callable[[int, int], None] | None = None) -> RunTraces:
@@ -241,13 +383,26 @@ def run_compiled(config: RunConfig, progress: Callable[[int, int], None] | None 
     tracking = commands.has_angles
 
     tr = RunTraces.empty(n)
-    samples = [base_motion.sample(step_time(k, dt)) for k in range(n + 1)]
-    base_w = np.array([s.omega for s in samples], dtype=float)
-    base_wd = np.array([s.omega_dot for s in samples], dtype=float)
-    lin = np.array([s.linear_accel for s in samples[:n]], dtype=float).reshape(n, 3)
-    unb = np.array([plant._unbalance(s.linear_accel) for s in samples[:n]], dtype=float).reshape(n, 6)
-    tr.t[:] = [step_time(k, dt) for k in range(n)]
-    cmds = np.array([commands.sample(t) for t in tr.t], dtype=float).reshape(n, 4)
+    ts = [step_time(k, dt) for k in range(n + 1)]
+    tr.t[:] = ts[:n]
+    # BaseMotion.sample and CommandProfile.sample, a column at a time (the same signal calls).
+    base_w, base_wd = np.empty((n + 1, 3)), np.empty((n + 1, 3))
+    for i, sig in enumerate(base_motion.omega_profiles):
+        base_w[:, i], base_wd[:, i] = _both_column(sig, ts)
+    lin = np.empty((n, 3))
+    for i, sig in enumerate(base_motion.linear_accel_profiles):
+        lin[:, i] = _value_column(sig, ts[:n])
+    unb = np.empty((n, 6))
+    prev = None
+    for k in range(n):  # GimbalPlant._unbalance per step, computed again only when the bits change
+        row = lin[k]
+        if prev is None or row.tobytes() != prev.tobytes():
+            terms = plant._unbalance(tuple(float(v) for v in row))
+            prev = row
+        unb[k] = terms
+    cmds = np.empty((n, 4))
+    for i, sig in enumerate((commands.rate_el, commands.rate_az, commands.angle_el, commands.angle_az)):
+        cmds[:, i] = math.nan if sig is None else _value_column(sig, ts[:n])
     cmds = np.where(np.isnan(cmds), 0.0, cmds)  # what the controller receives from the messages
     nan2 = np.full((n, 2), math.nan)
     rate_cmd = np.ascontiguousarray(cmds[:, 0:2]) if has_rates else nan2
@@ -263,8 +418,20 @@ def run_compiled(config: RunConfig, progress: Callable[[int, int], None] | None 
     p = plant_p
     ma, me = p.motor_azimuth, p.motor_elevation
     mc = np.array(plant._motor_const, dtype=float)
-    volt = np.array([ma.voltage_limit, ma.current_limit, ma.resistance, ma.back_emf_constant, ma.inductance,
-                     me.voltage_limit, me.current_limit, me.resistance, me.back_emf_constant, me.inductance])  # fmt: skip
+    volt = np.array(
+        [
+            ma.voltage_limit,
+            ma.current_limit,
+            ma.resistance,
+            ma.back_emf_constant,
+            ma.inductance,
+            me.voltage_limit,
+            me.current_limit,
+            me.resistance,
+            me.back_emf_constant,
+            me.inductance,
+        ]
+    )
     cg = np.array([p.inner.cg_angle, p.outer.cg_angle])
     a, b = np.array(plant._a), np.array(plant._b)
     n_sub = p.integrator.substeps
@@ -286,8 +453,19 @@ def run_compiled(config: RunConfig, progress: Callable[[int, int], None] | None 
     bi_on, arw_on = gyro._bi_std > 0.0, gyro._arw_std > 0.0
     draws = 3 * ((bi_on and bi.model == "gauss_markov") + arw_on + n * (bi_on + arw_on))
     g_noise = gyro._rng.standard_normal(draws) if draws else np.zeros(3)
-    g_par = np.array([gyro._arw_std, gyro._limit, gyro._lsb, gyro._bi_phi, gyro._bi_std,
-                      gyro_p.initial_state == "steady", bi.model == "gauss_markov", gyro._bi_sigma], dtype=float)  # fmt: skip
+    g_par = np.array(
+        [
+            gyro._arw_std,
+            gyro._limit,
+            gyro._lsb,
+            gyro._bi_phi,
+            gyro._bi_std,
+            gyro_p.initial_state == "steady",
+            bi.model == "gauss_markov",
+            gyro._bi_sigma,
+        ],
+        dtype=float,
+    )
 
     n_ctl = len(controllers)
     pk_par = np.array([[0.0 if pk.params.source == "inertial" else 1.0, pk._std, pk._lsb] for pk in pickoffs])
@@ -301,8 +479,20 @@ def run_compiled(config: RunConfig, progress: Callable[[int, int], None] | None 
         for ch, lo in c.loops.items():
             rows.append((i, ch == "elevation", lo.inner is not None))
             pis = [lo.outer, lo.inner if lo.inner is not None else lo.outer]
-            pars.append([[q.kp, q.ki, q.dt, q.limit, q.discretization == "tustin", ANTI_WINDUP_CODES[q.anti_windup],
-                          q.kb] for q in pis])  # fmt: skip
+            pars.append(
+                [
+                    [
+                        q.kp,
+                        q.ki,
+                        q.dt,
+                        q.limit,
+                        q.discretization == "tustin",
+                        ANTI_WINDUP_CODES[q.anti_windup],
+                        q.kb,
+                    ]
+                    for q in pis
+                ]
+            )
     lp = np.array(rows, dtype=np.int64).reshape(-1, 3)
     pi_par = np.array(pars, dtype=float).reshape(-1, 2, 7)
     pi_state = np.zeros((len(rows), 2, 2))
@@ -317,11 +507,48 @@ def run_compiled(config: RunConfig, progress: Callable[[int, int], None] | None 
         if progress is not None and k % CHUNK == 0:
             progress(k, n)
         k_end = min(n, k - k % CHUNK + CHUNK)
-        k, status, g = loop(k, k_end, n_sub, dt, x, base_w, base_wd, unb, mc, volt, cg, a, b, table, have,
-                            g_state, g_coef, np.array(gyro._scale3), np.array(gyro._bias3), g_par, g_noise,
-                            g_ptr, y, pk_par, pk_noise, trk_t, lp, pi_par, pi_state, rate_cmd, angle_cmd,
-                            tr.los_rate, tr.los_angle, tr.gyro, tr.joint_position, tr.joint_velocity,
-                            tr.motor_torque, tr.voltage, tr.disturbance_dynamic, tr.disturbance_static)  # fmt: skip
+        k, status, g = loop(
+            k,
+            k_end,
+            n_sub,
+            dt,
+            x,
+            base_w,
+            base_wd,
+            unb,
+            mc,
+            volt,
+            cg,
+            a,
+            b,
+            table,
+            have,
+            g_state,
+            g_coef,
+            np.array(gyro._scale3),
+            np.array(gyro._bias3),
+            g_par,
+            g_noise,
+            g_ptr,
+            y,
+            pk_par,
+            pk_noise,
+            trk_t,
+            lp,
+            pi_par,
+            pi_state,
+            rate_cmd,
+            angle_cmd,
+            tr.los_rate,
+            tr.los_angle,
+            tr.gyro,
+            tr.joint_position,
+            tr.joint_velocity,
+            tr.motor_torque,
+            tr.voltage,
+            tr.disturbance_dynamic,
+            tr.disturbance_static,
+        )
         if status == NEED_COEFFICIENTS:
             fill(int(g))
         elif status == NOT_FINITE:
@@ -335,3 +562,21 @@ def run_compiled(config: RunConfig, progress: Callable[[int, int], None] | None 
         "metrics": config.metric_settings,
     }
     return tr
+
+
+def _both_column(sig, ts: list[float]) -> tuple[np.ndarray, np.ndarray]:
+    """(values, derivatives) of one signal at ts (Signal.both; a Constant is filled at once)."""
+    from gimbal_plant.profiles import Constant
+
+    if isinstance(sig, Constant):
+        return np.full(len(ts), float(sig.level)), np.zeros(len(ts))
+    pairs = np.array([sig.both(t) for t in ts], dtype=float).reshape(len(ts), 2)
+    return pairs[:, 0], pairs[:, 1]
+
+
+def _value_column(sig, ts: list[float]) -> np.ndarray:
+    from gimbal_plant.profiles import Constant
+
+    if isinstance(sig, Constant):
+        return np.full(len(ts), float(sig.level))
+    return np.array([sig.value(t) for t in ts], dtype=float)

@@ -4,6 +4,8 @@ It calls the same core step functions, with the same numbers, in the same order 
 node graph (docs/architecture.md), and encodes the same messages with the same CDR encoders, so its
 recording equals the graph's to the last bit. It is the reference the graph is tested against and
 the fast path for sweeps; ``run_engine`` returns the traces as arrays and optionally records an MCAP.
+Two loops: the interpreted one below (the core objects, as the nodes use them) and, by default
+when numba is importable, gimbal_ws.compiled (the same kernel functions compiled; bit-identical).
 """
 
 from __future__ import annotations
@@ -47,39 +49,55 @@ class _Recorder:
             self.registered.add(topic)
         self.writer.write(topic, data, t_ns, t_ns)
 
-    def step(self, k: int, t_ns: int, base: BaseSample, cmd: tuple, tracking: bool, has_rates: bool,
-             out, gyro_y, volts: list[tuple[list[str], list[float]]]) -> None:  # fmt: skip
+    def write_run(self, tr: RunTraces, dt_ns: int, has_rates: bool, tracking: bool,
+                  served: list[list[str]], base_end: BaseSample) -> None:  # fmt: skip
+        """Every step's messages, from the traces (the very floats the step computed), in the order
+        the nodes publish them; then the base motion of step N, which the last step integrated
+        towards."""
         m, tp = self.m, self.tp
-        self.write_cdr(tp.CLOCK, m.clock(t_ns), t_ns)
-        self.write_cdr(tp.BASE_TWIST, m.base_twist(t_ns, base.omega), t_ns)
-        self.write_cdr(tp.BASE_ACCEL, m.base_accel(t_ns, base.omega_dot, base.linear_accel), t_ns)
-        if has_rates:
-            self.write_cdr(tp.CMD_LOS_RATE, m.los_command(t_ns, cmd[0], cmd[1]), t_ns)
-        if tracking:
-            self.write_cdr(tp.CMD_LOS_ANGLE, m.los_command(t_ns, cmd[2], cmd[3]), t_ns)
-        pos, vel, eff = (out.eta, out.eps), (out.eta_d, out.eps_d), (out.torque_motor_az, out.torque_motor_el)
-        self.write_cdr(tp.JOINT_STATES, m.joint_states(t_ns, pos, vel, eff), t_ns)
-        self.write_cdr(tp.LOS_RATE, m.los_rate(t_ns, out.omega_A), t_ns)
-        self.write_cdr(tp.LOS_ANGLE, m.los_angle(t_ns, out.los_angle_e, out.los_angle_d), t_ns)
-        self.write_cdr(
-            tp.DISTURBANCE,
-            m.disturbance(
-                t_ns,
-                out.disturbance_dynamic_az,
-                out.disturbance_dynamic_el,
-                out.disturbance_static_az,
-                out.disturbance_static_el,
-            ),
-            t_ns,
-        )
-        self.write_cdr(tp.GYRO, m.gyro(t_ns, gyro_y), t_ns)
-        for joints, values in volts:
-            self.write_cdr(tp.MOTOR_VOLTAGE, m.motor_voltage(t_ns, joints, values), t_ns)
-
-    def base_only(self, t_ns: int, base: BaseSample) -> None:
-        m, tp = self.m, self.tp
-        self.write_cdr(tp.BASE_TWIST, m.base_twist(t_ns, base.omega), t_ns)
-        self.write_cdr(tp.BASE_ACCEL, m.base_accel(t_ns, base.omega_dot, base.linear_accel), t_ns)
+        w = self.write_cdr
+        rows = zip(
+            tr.cmd_los_rate.tolist(), tr.cmd_los_angle.tolist(), tr.joint_position.tolist(),
+            tr.joint_velocity.tolist(), tr.motor_torque.tolist(), tr.los_rate.tolist(), tr.los_angle.tolist(),
+            tr.disturbance_dynamic.tolist(), tr.disturbance_static.tolist(), tr.gyro.tolist(),
+            tr.voltage.tolist(), tr.base_omega.tolist(), tr.base_omega_dot.tolist(),
+            tr.base_linear_accel.tolist(), strict=True,
+        )  # fmt: skip
+        for k, (
+            rate,
+            angle,
+            pos,
+            vel,
+            eff,
+            los_rate,
+            los_angle,
+            dyn,
+            st,
+            gyro,
+            volt,
+            w_b,
+            wd_b,
+            a_b,
+        ) in enumerate(rows):
+            t_ns = k * dt_ns
+            w(tp.CLOCK, m.clock(t_ns), t_ns)
+            w(tp.BASE_TWIST, m.base_twist(t_ns, w_b), t_ns)
+            w(tp.BASE_ACCEL, m.base_accel(t_ns, wd_b, a_b), t_ns)
+            if has_rates:
+                w(tp.CMD_LOS_RATE, m.los_command(t_ns, rate[0], rate[1]), t_ns)
+            if tracking:
+                w(tp.CMD_LOS_ANGLE, m.los_command(t_ns, angle[0], angle[1]), t_ns)
+            w(tp.JOINT_STATES, m.joint_states(t_ns, pos, vel, eff), t_ns)
+            w(tp.LOS_RATE, m.los_rate(t_ns, los_rate), t_ns)
+            w(tp.LOS_ANGLE, m.los_angle(t_ns, los_angle[0], los_angle[1]), t_ns)
+            w(tp.DISTURBANCE, m.disturbance(t_ns, dyn[0], dyn[1], st[0], st[1]), t_ns)
+            w(tp.GYRO, m.gyro(t_ns, gyro), t_ns)
+            v = {"azimuth": volt[0], "elevation": volt[1]}
+            for joints in served:
+                w(tp.MOTOR_VOLTAGE, m.motor_voltage(t_ns, joints, [v[j] for j in joints]), t_ns)
+        t_ns = len(tr.t) * dt_ns
+        w(tp.BASE_TWIST, m.base_twist(t_ns, base_end.omega), t_ns)
+        w(tp.BASE_ACCEL, m.base_accel(t_ns, base_end.omega_dot, base_end.linear_accel), t_ns)
 
     def close(self) -> dict[str, int]:
         return self.writer.close()
@@ -89,10 +107,48 @@ def run_engine(
     config: RunConfig,
     record: Path | None = None,
     progress: Callable[[int, int], None] | None = None,
+    compiled: bool | None = None,
 ) -> RunTraces:
-    """Simulate ``config`` for its n_steps; return the traces (and write a bag at ``record``)."""
+    """Simulate ``config`` for its n_steps; return the traces (and write a bag at ``record``).
+
+    ``compiled``: None runs the numba-compiled loop (gimbal_ws.compiled, the same kernels, bit-identical
+    traces) when numba is importable and the interpreted loop otherwise; True insists on the
+    compiled loop; False runs the interpreted one. A run the compiled loop refuses (a non-finite
+    input) runs interpreted, which raises the precise error.
+    """
+    tr = None
+    if compiled is None or compiled:
+        from gimbal_ws.compiled import Unsupported, run_compiled
+
+        try:
+            tr = run_compiled(config, progress)
+        except Unsupported:
+            if compiled:
+                raise
+    if tr is None:
+        tr = _run_interpreted(config, progress)
+    if record is not None:
+        _record(config, tr, record)
+    return tr
+
+
+def _record(config: RunConfig, tr: RunTraces, path: Path) -> None:
+    _, _, ctl_ps = config.core_objects()
+    served = [[j for j in ("azimuth", "elevation") if j in p.served()] for p in ctl_ps]
+    commands = CommandProfile.from_spec(config.motion["commands"])
+    has_rates = commands.rate_el is not None or commands.rate_az is not None
+    base_end = BaseMotion.from_spec(config.motion["base"]).sample(step_time(config.n_steps, config.dt))
+    rec = _Recorder(path, config)
+    try:
+        rec.write_run(tr, config.dt_ns, has_rates, commands.has_angles, served, base_end)
+    finally:
+        rec.close()
+
+
+def _run_interpreted(config: RunConfig, progress: Callable[[int, int], None] | None = None) -> RunTraces:
+    """The reference loop: the core objects stepped in the graph's order."""
     plant_p, gyro_p, ctl_ps = config.core_objects()
-    dt, dt_ns, n = config.dt, config.dt_ns, config.n_steps
+    dt, n = config.dt, config.n_steps
     plant = GimbalPlant(plant_p)
     gyro = RateGyro(gyro_p, dt, seed=config.gyro_seed)
     controllers = [GimbalController(p, dt) for p in ctl_ps]
@@ -102,7 +158,6 @@ def run_engine(
     commands = CommandProfile.from_spec(config.motion["commands"])
     has_rates = commands.rate_el is not None or commands.rate_az is not None
     tracking = commands.has_angles
-    rec = _Recorder(record, config) if record is not None else None
 
     tr = RunTraces.empty(n)
     tr.metadata = {
@@ -115,52 +170,40 @@ def run_engine(
     }
     y = None
     base_next = base_motion.sample(step_time(0, dt))
-    try:
-        for k in range(n):
-            t_ns = k * dt_ns
-            t = step_time(k, dt)
-            base = base_next
-            base_next = base_motion.sample(step_time(k + 1, dt))
-            rate_el, rate_az, angle_el, angle_az = commands.sample(t)
-            # What the controller receives from the base-motion node's messages.
-            cmd = (_or_zero(rate_el), _or_zero(rate_az), _or_zero(angle_el), _or_zero(angle_az))
-            out = plant.outputs(base)
-            w_ar, w_ae, w_ad = out.omega_A
-            w_ar, w_ae, w_ad = float(w_ar), float(w_ae), float(w_ad)
-            if y is None:
-                y = gyro.initial_output((w_ar, w_ae, w_ad))
-            gyro_k = (float(y[0]), float(y[1]), float(y[2]))
-            volts_msgs = []
-            v = {"azimuth": 0.0, "elevation": 0.0}
-            for ctl, pick, joints in zip(controllers, pickoffs, served, strict=True):
-                p_az, p_el = pick.measure(out.eta_d, out.eps_d, outer_axis_rate(out.eps, w_ar, w_ad), w_ae)
-                v_az, v_el = ctl.step(
-                    cmd[0] if has_rates else math.nan,
-                    cmd[1] if has_rates else math.nan,
-                    cmd[2] if tracking else math.nan,
-                    cmd[3] if tracking else math.nan,
-                    gyro_k,
-                    p_az,
-                    p_el,
-                    out.los_angle_e if tracking else math.nan,
-                    out.los_angle_d if tracking else math.nan,
-                )
-                mine = {"azimuth": v_az, "elevation": v_el}
-                values = [float(mine[j]) for j in joints]
-                v.update(zip(joints, values, strict=True))
-                volts_msgs.append((joints, values))
-            if rec is not None:
-                rec.step(k, t_ns, base, cmd, tracking, has_rates, out, gyro_k, volts_msgs)
-            _store(tr, k, t, cmd, has_rates, tracking, out, gyro_k, v, base)
-            y = gyro.step((w_ar, w_ae, w_ad))
-            plant.step(v["azimuth"], v["elevation"], base, dt, base_next=base_next)
-            if progress is not None and k % 1000 == 0:
-                progress(k, n)
-        if rec is not None:  # the base motion of step N, which the last step integrated towards
-            rec.base_only(n * dt_ns, base_next)
-    finally:
-        if rec is not None:
-            rec.close()
+    for k in range(n):
+        t = step_time(k, dt)
+        base = base_next
+        base_next = base_motion.sample(step_time(k + 1, dt))
+        rate_el, rate_az, angle_el, angle_az = commands.sample(t)
+        # What the controller receives from the base-motion node's messages.
+        cmd = (_or_zero(rate_el), _or_zero(rate_az), _or_zero(angle_el), _or_zero(angle_az))
+        out = plant.outputs(base)
+        w_ar, w_ae, w_ad = out.omega_A
+        w_ar, w_ae, w_ad = float(w_ar), float(w_ae), float(w_ad)
+        if y is None:
+            y = gyro.initial_output((w_ar, w_ae, w_ad))
+        gyro_k = (float(y[0]), float(y[1]), float(y[2]))
+        v = {"azimuth": 0.0, "elevation": 0.0}
+        for ctl, pick, joints in zip(controllers, pickoffs, served, strict=True):
+            p_az, p_el = pick.measure(out.eta_d, out.eps_d, outer_axis_rate(out.eps, w_ar, w_ad), w_ae)
+            v_az, v_el = ctl.step(
+                cmd[0] if has_rates else math.nan,
+                cmd[1] if has_rates else math.nan,
+                cmd[2] if tracking else math.nan,
+                cmd[3] if tracking else math.nan,
+                gyro_k,
+                p_az,
+                p_el,
+                out.los_angle_e if tracking else math.nan,
+                out.los_angle_d if tracking else math.nan,
+            )
+            mine = {"azimuth": v_az, "elevation": v_el}
+            v.update((j, float(mine[j])) for j in joints)
+        _store(tr, k, t, cmd, has_rates, tracking, out, gyro_k, v, base)
+        y = gyro.step((w_ar, w_ae, w_ad))
+        plant.step(v["azimuth"], v["elevation"], base, dt, base_next=base_next)
+        if progress is not None and k % 1000 == 0:
+            progress(k, n)
     return tr
 
 

@@ -1,0 +1,136 @@
+"""The compiled engine loop (gimbal_ws.compiled) equals the interpreted one bit for bit.
+
+Both run the same kernel functions (gimbal_*.kernels); these cases switch on every branch the loop
+has: both loop structures, tracking, split controllers, every gyro and pick-off error source,
+friction, current limit, substeps, base vibration and IMU replay. The graph-vs-engine tests
+(test_graph_lockstep.py) then hold the nodes to the compiled loop.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gimbal_ws.engine import run_engine
+from gimbal_ws.runconfig import from_scenario
+from gimbal_ws.scenario.loader import load_scenario
+from gimbal_ws.traces import RunTraces
+
+pytest.importorskip("numba")
+
+ROOT = Path(__file__).resolve().parents[1]
+FIELDS = [f.name for f in dataclasses.fields(RunTraces) if f.name != "metadata"]
+
+NOISY_GYRO = {
+    "arw_deg_per_sqrt_h": 0.5,
+    "bias_dps": [0.01, -0.02, 0.03],
+    "bias_instability.model": "gauss_markov",
+    "bias_instability.sigma_dps": 0.02,
+    "bias_instability.correlation_time": 10.0,
+    "scale_factor_error": [0.001, -0.002, 0.0005],
+    "quantization_dps": 0.001,
+    "input_range_dps": 2.0,  # below vibration_2hz's LOS rate: the gyro saturates
+    "saturate": True,
+}
+CASES = {
+    "test2_a2 cascade": ("test2_a2", "cascade", {}, {}, {}),
+    "test2_a2 traditional": ("test2_a2", "traditional", {}, {}, {}),
+    "tracking cascade": ("tracking_a1", "cascade", {}, {}, {}),
+    "tracking traditional": ("tracking_a2", "traditional", {}, {}, {}),
+    "vibration, noisy sensors, relative pick-off": (
+        "vibration_2hz",
+        "cascade",
+        {},
+        NOISY_GYRO,
+        {"inner_feedback": "relative", "pickoff_noise_dps": 0.05, "pickoff_quantization_dps": 0.01},
+    ),
+    "random-walk bias, conditional anti-windup, backward Euler": (
+        "test1_S4",
+        "cascade",
+        {},
+        {"bias_instability.model": "random_walk", "bias_instability.sigma_dps": 0.05, "initial_state": "steady"},
+        {"anti_windup": "conditional", "discretization": "backward_euler"},
+    ),
+    "friction, current limit, two substeps": (
+        "test2_a3",
+        "traditional",
+        {
+            "motor.azimuth.coulomb_friction": 0.02,
+            "motor.elevation.viscous_friction": 0.001,
+            "motor.elevation.current_limit": 2.0,
+            "integrator.substeps": 2,
+        },
+        {},
+        {"anti_windup": "none"},
+    ),
+    "IMU replay": ("vehicle_replay", "cascade", {}, {}, {}),
+}
+
+
+def _config(scenario: str, loop: str, plant: dict, gyro: dict, controller: dict, duration: float = 1.5):
+    cfg = from_scenario(load_scenario(ROOT / "scenarios" / f"{scenario}.yaml"), loop)
+    cfg.duration = min(cfg.duration, duration)
+    cfg.plant = {**cfg.plant, **plant}
+    cfg.gyro = {**cfg.gyro, **gyro}
+    cfg.controller = {**cfg.controller, **controller}
+    return cfg
+
+
+def _assert_identical(a: RunTraces, b: RunTraces) -> None:
+    for name in FIELDS:
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.shape == y.shape, name
+        # bit for bit, NaN where NaN (unused commands)
+        assert np.array_equal(x.view(np.int64), y.view(np.int64)), (name, np.nanmax(np.abs(x - y)))
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_compiled_loop_equals_interpreted_bit_for_bit(case):
+    cfg = _config(*CASES[case])
+    compiled = run_engine(cfg, compiled=True)
+    interpreted = run_engine(cfg, compiled=False)
+    assert np.isfinite(compiled.los_rate).all()
+    _assert_identical(compiled, interpreted)
+
+
+def test_split_controllers_compiled_equals_interpreted():
+    cfg = _config("test2_a2", "cascade", {}, {}, {})
+    cfg.split_controllers = True
+    _assert_identical(run_engine(cfg, compiled=True), run_engine(cfg, compiled=False))
+
+
+def test_the_case_list_exercises_what_it_claims():
+    """Guard against cases that silently stop testing their branch (e.g. a gyro that never saturates)."""
+    cfg = _config(*CASES["vibration, noisy sensors, relative pick-off"])
+    tr = run_engine(cfg, compiled=True)
+    limit = np.deg2rad(NOISY_GYRO["input_range_dps"])
+    assert np.isclose(np.abs(tr.gyro), limit).any()
+    assert len(np.unique(tr.gyro[:, 1])) > 100  # noisy, not stuck at the limit
+    cfg = _config(*CASES["friction, current limit, two substeps"])
+    assert run_engine(cfg, compiled=True).voltage.std() > 0
+    cfg = _config("tracking_a1", "cascade", {}, {}, {})
+    assert np.isfinite(run_engine(cfg, compiled=True).cmd_los_angle).all()
+
+
+def test_recordings_of_both_loops_are_identical(tmp_path):
+    from mcap.reader import make_reader
+
+    cfg = _config("test2_a2", "cascade", {}, {}, {}, duration=0.3)
+    bags = []
+    for compiled in (True, False):
+        out = tmp_path / f"bag_{compiled}"
+        run_engine(cfg, record=out, compiled=compiled)
+        with open(next(out.glob("*.mcap")), "rb") as f:
+            bags.append([(c.topic, m.log_time, m.data) for _, c, m in make_reader(f).iter_messages()])
+    assert len(bags[0]) > 300 * 10
+    assert bags[0] == bags[1]
+
+
+def test_non_finite_input_falls_back_to_the_interpreted_loop_and_its_error():
+    cfg = _config("test2_a2", "cascade", {}, {}, {})
+    cfg.motion = {**cfg.motion, "commands": {**cfg.motion["commands"], "rate_el": None, "rate_az": None}}
+    with pytest.raises(ValueError, match="not finite"):
+        run_engine(cfg)
