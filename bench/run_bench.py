@@ -222,12 +222,12 @@ def timed_graph(cfg, out_dir: Path, on_start: Callable[[], None] | None = None, 
     }
 
 
-def timed_engine(cfg, record: Path | None = None) -> dict[str, Any]:
+def timed_engine(cfg, record: Path | None = None, compiled: bool | None = None) -> dict[str, Any]:
     from gimbal_ws.engine import run_engine
 
     la = load()
     t0 = time.perf_counter()
-    run_engine(cfg, record=record)
+    run_engine(cfg, record=record, compiled=compiled)
     wall = time.perf_counter() - t0
     if record is not None:
         shutil.rmtree(record, ignore_errors=True)
@@ -246,6 +246,23 @@ def summarize(runs: list[dict[str, Any]]) -> dict[str, Any]:
     return out
 
 
+def first_engine_run(tmp: Path) -> dict[str, float]:
+    """Wall time of a fresh process's first 10 ms engine run (imports included): with an empty
+    numba cache (it compiles), then with the cache it wrote (it loads)."""
+    code = (
+        "import sys, time; t = time.perf_counter(); sys.path.insert(0, 'bench'); import run_bench;"
+        " from gimbal_ws.engine import run_engine; run_engine(run_bench.config(0.01), compiled=True);"
+        " print(time.perf_counter() - t)"
+    )
+    env = {**os.environ, "GIMBAL_NUMBA_CACHE": str(tmp / "numba_cache")}
+    out = {}
+    for key in ("cold_cache_s", "warm_cache_s"):
+        r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True,
+                           cwd=ROOT)  # fmt: skip
+        out[key] = float(r.stdout.strip().splitlines()[-1])
+    return out
+
+
 # ------------------------------------------------------------------ sections
 def bench_engine(a) -> dict[str, Any]:
     cfg = config(a.engine_duration)
@@ -253,10 +270,13 @@ def bench_engine(a) -> dict[str, Any]:
     # Warm one-time costs (ETDRK4 coefficients, message type support, imports) outside the timing,
     # as the graph's RTF excludes its start-up.
     timed_engine(config(0.01), tmp / "warm")
+    timed_engine(config(0.01), compiled=False)
     res = {
         "duration_s": cfg.duration,
         "engine": summarize([timed_engine(cfg) for _ in range(a.repeats)]),
+        "engine_interpreted": summarize([timed_engine(cfg, compiled=False) for _ in range(a.repeats)]),
         "engine_recorded": summarize([timed_engine(cfg, tmp / f"r{i}") for i in range(a.repeats)]),
+        "first_run": first_engine_run(tmp),
     }
     shutil.rmtree(tmp, ignore_errors=True)
     return res
@@ -513,7 +533,7 @@ def _pyinstrument_top(cfg, n: int, record: Path | None = None) -> list[dict[str,
 
     prof = Profiler(interval=0.0005)
     prof.start()
-    run_engine(cfg, record=record)
+    run_engine(cfg, record=record, compiled=False)  # the interpreted loop: the code the nodes run
     prof.stop()
     session = prof.last_session
     own: Counter[str] = Counter()
@@ -648,8 +668,17 @@ def table(r: dict[str, Any]) -> str:
     eng = r.get("engine", {}).get("engine", {}).get("rtf")
     if eng:
         rec = r["engine"]["engine_recorded"]["rtf"]
-        lines.append(f"{'engine':34s} RTF {eng:9.2f}")
+        interp = r["engine"]["engine_interpreted"]["rtf"]
+        first = r["engine"]["first_run"]
+        lines.append(f"{'engine (compiled loop)':34s} RTF {eng:9.2f}")
+        lines.append(
+            f"{'engine, interpreted loop':34s} RTF {interp:9.2f}  ({ratio(interp, eng):.3f} x engine)"
+        )
         lines.append(f"{'engine, recorded':34s} RTF {rec:9.2f}  ({ratio(rec, eng):.3f} x engine)")
+        lines.append(
+            f"{'engine first run in a process':34s} {first['cold_cache_s']:.1f} s compiling,"
+            f" {first['warm_cache_s']:.1f} s from the cache"
+        )
     g = r.get("graph")
     if g:
         for name in (
@@ -723,7 +752,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"unknown sections {sorted(unknown)}; choose from {SECTIONS}")
     if a.quick:
         a.repeats = 1
-    a.engine_duration = 0.2 if a.quick else 2.0
+    a.engine_duration = 0.2 if a.quick else 10.0
     a.graph_duration = 0.2 if a.quick else 2.0
     a.rate_duration = 0.1 if a.quick else 0.5
     a.rates = (250.0, 1000.0) if a.quick else RATES
@@ -767,6 +796,7 @@ def main(argv: list[str] | None = None) -> int:
         g = results["graph"]
         results["ratios"] = {
             "engine_recorded_over_engine": ratio(results["engine"]["engine_recorded"]["rtf"], eng),
+            "engine_interpreted_over_engine": ratio(results["engine"]["engine_interpreted"]["rtf"], eng),
             **{
                 f"{k}_over_engine": ratio(g[k]["rtf"], eng)
                 for k in g
