@@ -159,20 +159,24 @@ def test_bad_inputs_are_refused_and_counted(ros_procs, probe):
 
 
 @pytest.mark.parametrize(
-    "name, config",
+    "name, configs",
     [
-        ("plant", "src/gimbal_plant/config/plant.yaml"),
-        ("base_motion", "src/gimbal_plant/config/base_motion.yaml"),
-        ("gyro", "src/gimbal_sensors/config/gyro.yaml"),
-        ("controller", "src/gimbal_control/config/controller.yaml"),
+        ("plant", ["src/gimbal_plant/config/plant.yaml", "src/gimbal_plant/config/plant_node.yaml"]),
+        ("base_motion", ["src/gimbal_plant/config/base_motion.yaml"]),
+        ("gyro", ["src/gimbal_sensors/config/gyro.yaml", "src/gimbal_sensors/config/gyro_node.yaml"]),
+        (
+            "controller",
+            ["src/gimbal_control/config/controller.yaml", "src/gimbal_control/config/controller_node.yaml"],
+        ),
     ],
 )
-def test_each_package_parameter_file_starts_its_node(ros_procs, probe, name, config):
-    """The README's `--ros-args --params-file <pkg>/config/<file>.yaml` works for each node."""
+def test_each_package_parameter_file_starts_its_node(ros_procs, probe, name, configs):
+    """The README's `--ros-args --params-file <pkg>/config/<file>.yaml ...` works for each node."""
     from pathlib import Path
 
-    path = Path(__file__).resolve().parents[1] / config
-    proc = ros_procs.start([NODES[name], "--ros-args", "--params-file", str(path)])
+    root = Path(__file__).resolve().parents[1]
+    files = [arg for c in configs for arg in ("--params-file", str(root / c))]
+    proc = ros_procs.start([NODES[name], "--ros-args", *files])
     deadline = time.monotonic() + 20
     while time.monotonic() < deadline and name not in probe.node_names() and proc.poll() is None:
         probe.spin(0.2)

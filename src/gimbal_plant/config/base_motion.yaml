@@ -1,5 +1,6 @@
 # base_motion_node parameters, at their defaults. The runner passes the whole scenario as `motion`
 # (JSON, SI units); by hand, the constant parameters below give a steady base and a constant command.
+# A test checks that this file holds every parameter the node declares.
 /**:
   ros__parameters:
     mode: realtime              # realtime (timer at control_rate) | lockstep (driven by the plant's /clock)
@@ -12,3 +13,4 @@
     cmd_los_angle: [0.0]                # rad [elevation, azimuth] (tracking); one element = not given
     lookahead_steps: 10         # lockstep: steps published ahead of /clock (>= 1; off the critical path)
     executor: events            # events | single_threaded
+    await_matched: ["/base/twist=1", "/base/accel=1"]   # lockstep: topic=matched subscriptions before ready

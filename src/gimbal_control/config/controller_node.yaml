@@ -1,0 +1,14 @@
+# controller_node's own parameters (timing, trigger, input hygiene), at their defaults; the loops are
+# in controller.yaml. Pass both: --ros-args --params-file controller.yaml --params-file controller_node.yaml.
+# A test checks that controller.yaml and this file together hold every parameter the node declares.
+/**:
+  ros__parameters:
+    mode: realtime              # realtime (answers plant samples) | lockstep (answers each step)
+    control_rate: 1000.0        # Hz
+    executor: events            # events | single_threaded
+    trigger: sample             # realtime: sample (answer each plant sample) | timer (own clock: adds delay)
+    gyro_timeout_periods: 5     # realtime: skip samples while no gyro sample came for this many periods; 0 = off
+    seed: 0                     # pick-off noise seed
+    max_input_rate: 100.0       # rad/s: refuse |rate| inputs above this (counted on /diagnostics)
+    max_input_angle: 6.283185307179586   # rad: refuse |angle command| above this
+    await_matched: ["/gimbal/motor/voltage=1"]   # lockstep: topic=matched subscriptions before ready

@@ -1,0 +1,19 @@
+# plant_node's own parameters (timing, start-up, input hygiene), at their defaults; the model is in
+# plant.yaml. Pass both: --ros-args --params-file plant.yaml --params-file plant_node.yaml.
+# A test checks that plant.yaml and this file together hold every parameter the node declares.
+/**:
+  ros__parameters:
+    mode: realtime              # realtime (wall-clock timer, publishes /clock) | lockstep (runner)
+    control_rate: 1000.0        # Hz: control / publication rate
+    duration: 0.0               # s of simulation; 0 = until stopped
+    executor: events            # events | single_threaded
+    watchdog_periods: 20        # realtime: periods without a voltage command -> 0 V (WARN on /diagnostics)
+    voltage_joints: [azimuth, elevation]   # joints whose voltage each step waits for (lockstep)
+    input_timeout: 5.0          # lockstep: s to wait for a step's inputs before naming the missing one
+    startup_timeout: 30.0       # lockstep: s to wait for the graph before step 0
+    start_gate: false           # realtime: wait for await_ready / await_matched before step 0 (runner)
+    await_ready: [base_motion, gyro, controller]   # nodes that must announce ready first
+    await_matched: ["/clock=1", "/gimbal/los_rate=2", "/gimbal/joint_states=1"]   # topic=matched subscriptions
+    max_input_voltage: 100.0    # V: refuse |voltage| above this (counted on /diagnostics)
+    max_base_rate: 50.0         # rad/s: refuse |base rate| above this
+    max_base_accel: 1000000.0   # rad/s^2 and m/s^2: refuse |base acceleration| above this

@@ -1,0 +1,12 @@
+# gyro_node's own parameters (timing, noise seed, input hygiene), at their defaults; the gyro model
+# is in gyro.yaml. Pass both: --ros-args --params-file gyro.yaml --params-file gyro_node.yaml.
+# A test checks that gyro.yaml and this file together hold every parameter the node declares.
+/**:
+  ros__parameters:
+    mode: realtime              # realtime (own timer at sample_rate) | lockstep (answers /gimbal/los_rate)
+    sample_rate: 1000.0         # Hz: gyro sample rate (the control rate in lockstep)
+    duration: 0.0               # s of simulation; 0 = until stopped
+    executor: events            # events | single_threaded
+    seed: 0                     # noise seed: the same seed repeats the same noise
+    max_input_rate: 100.0       # rad/s: refuse |true LOS rate| above this (counted on /diagnostics)
+    await_matched: ["/gimbal/gyro=1"]   # lockstep: topic=matched subscriptions before ready
