@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import platform
 import shutil
@@ -487,42 +488,69 @@ def _jitter(intervals_ns: list[int], period_us: float) -> dict[str, float]:
 
 
 def bench_realtime(a) -> dict[str, Any]:
-    """Realtime mode at 1 kHz: inter-arrival jitter of /clock and /gimbal/joint_states at a probe."""
+    """Realtime mode at 1 kHz: inter-arrival jitter of /clock and /gimbal/joint_states at a probe,
+    and the plant's own period jitter (its GIMBAL_JITTER report), at normal priority and with
+    ``realtime_priority:=50`` (SCHED_FIFO; reported as refused where not permitted)."""
     out: dict[str, Any] = {"rate_hz": 1000.0, "seen_at": "probe process (includes DDS delivery)"}
     bindir = Path(sys.executable).parent
+    cases = []
     for name, exes in (("plant_alone", ["plant_node"]), ("full_graph", list(NODE_EXES))):
+        cases += [(name, exes, []), (name + "_fifo", exes, ["-p", "realtime_priority:=50"])]
+    tmp = Path(tempfile.mkdtemp(prefix="bench_rt_"))
+    for name, exes, plant_extra in cases:
         claim, env = _domain_env()
         la = load()
-        procs = [
-            subprocess.Popen(
-                [str(bindir / exe), "--ros-args", "-p", "control_rate:=1000.0"],
-                env=env,
-                stdout=subprocess.DEVNULL,
-                stderr=subprocess.DEVNULL,
-            )
-            for exe in exes
-        ]
-        try:
-            probe = subprocess.run(
-                [sys.executable, str(BENCH / "rt_probe.py"), "--duration", str(a.rt_duration)],
-                env=env,
-                capture_output=True,
-                text=True,
-                timeout=120,
-            )
-        finally:
-            for p in procs:
-                _stop(p)
-            claim.release()
+        plant_log = tmp / f"{name}_plant.log"
+        procs = []
+        with open(plant_log, "w") as log:
+            for exe in exes:
+                extra = plant_extra if exe == "plant_node" else []
+                procs.append(
+                    subprocess.Popen(
+                        [str(bindir / exe), "--ros-args", "-p", "control_rate:=1000.0", *extra],
+                        env=env,
+                        stdout=log if exe == "plant_node" else subprocess.DEVNULL,
+                        stderr=subprocess.STDOUT if exe == "plant_node" else subprocess.DEVNULL,
+                    )
+                )
+            try:
+                probe = subprocess.run(
+                    [sys.executable, str(BENCH / "rt_probe.py"), "--duration", str(a.rt_duration)],
+                    env=env,
+                    capture_output=True,
+                    text=True,
+                    timeout=120,
+                )
+            finally:
+                for proc in procs:
+                    _stop(proc)
+                claim.release()
         data = _json_line(probe.stdout)
         if "error" in data:
             raise RuntimeError(f"realtime probe ({name}): {data['error']}")
         out[name] = {t: _jitter(v, 1000.0) for t, v in data["intervals_ns"].items()} | {"loadavg": la}
-        clk = out[name]["/clock"]
+        out[name]["plant_own"] = _plant_jitter(plant_log.read_text())
+        clk, own = out[name]["/clock"], out[name]["plant_own"]
         print(
             f"  realtime {name}: /clock jitter p50 {clk['jitter_p50_us']:.0f} us,"
-            f" p99 {clk['jitter_p99_us']:.0f} us"
+            f" p99 {clk['jitter_p99_us']:.0f} us; plant's own p50 {own.get('p50_us')} us,"
+            f" p99 {own.get('p99_us')} us ({own.get('scheduling')})"
         )
+    shutil.rmtree(tmp, ignore_errors=True)
+    return out
+
+
+def _plant_jitter(log: str) -> dict[str, Any]:
+    """The plant's own period jitter (GIMBAL_JITTER line at exit) and its scheduling."""
+    out: dict[str, Any] = {"scheduling": "normal"}
+    for line in log.splitlines():
+        if line.startswith("GIMBAL_JITTER"):
+            f = line.split()
+            out["p50_us"], out["p99_us"] = float(f[2]), float(f[5])
+        elif "SCHED_FIFO priority" in line:
+            out["scheduling"] = "SCHED_FIFO 50"
+        elif "realtime_priority" in line and "normal priority" in line:
+            out["scheduling"] = "refused: " + line.split("realtime_priority", 1)[1].strip()
     return out
 
 
@@ -722,11 +750,14 @@ def table(r: dict[str, Any]) -> str:
         lines.append(f"{'peak RSS ' + label:34s} {m['vmhwm_mib']:.0f} MiB")
     rt = r.get("realtime")
     if rt:
-        for name in ("plant_alone", "full_graph"):
-            c = rt[name]["/clock"]
+        for name in ("plant_alone", "plant_alone_fifo", "full_graph", "full_graph_fifo"):
+            c, own = rt[name]["/clock"], rt[name].get("plant_own", {})
             lines.append(
                 f"{'realtime 1 kHz ' + name:34s}"
-                f" jitter p50 {c['jitter_p50_us']:.0f} us, p99 {c['jitter_p99_us']:.0f} us"
+                f" at probe p50 {c['jitter_p50_us']:.0f} / p99 {c['jitter_p99_us']:.0f} us;"
+                f" plant's own p50 {own.get('p50_us', math.nan):.0f}"
+                f" / p99 {own.get('p99_us', math.nan):.0f} us"
+                f" ({own.get('scheduling', '?')})"
             )
     p = r.get("paper")
     if p:

@@ -275,3 +275,40 @@ def test_controller_accepts_any_finite_joint_angle_but_refuses_wild_rates(ros_pr
         probe.spin(0.2)
     probe.spin(1.5)  # one more diagnostics period: a third refusal would show now
     assert refused() == 2
+
+
+def _node_pid(proc) -> int:
+    """The node's process: the started one, or its child where a launcher re-executes Python."""
+    from pathlib import Path
+
+    children = Path(f"/proc/{proc.pid}/task/{proc.pid}/children").read_text().split()
+    return int(children[0]) if children else proc.pid
+
+
+def test_plant_realtime_priority_moves_every_thread_or_says_why_not(ros_procs, probe):
+    from gimbal_plant.ros.scheduling import fifo_threads
+
+    proc = _start(ros_procs, "plant", "realtime_priority:=10", "watchdog_periods:=1000000")
+    status = None
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline and status is None:
+        probe.spin(0.2)
+        for d in probe.diags:
+            for s in d.status:
+                status = {kv.key: kv.value for kv in s.values}.get("scheduling", status)
+    assert status is not None
+    fifo, threads = fifo_threads(_node_pid(proc))
+    if status == "SCHED_FIFO 10":
+        assert fifo == threads > 1  # the executor's threads too
+    else:  # not permitted here: it runs on, at normal priority, and says why
+        assert status.startswith("normal: SCHED_FIFO 10 refused"), status
+        assert fifo == 0
+    assert proc.poll() is None
+
+
+def test_plant_refuses_an_out_of_range_realtime_priority(ros_procs):
+    proc = _start(ros_procs, "plant", "realtime_priority:=100")
+    out, _ = proc.communicate(timeout=20)
+    assert proc.returncode == 2
+    assert "realtime_priority must be an integer 0..99, got 100" in out
+    assert "Traceback" not in out

@@ -8,6 +8,7 @@
     duration: 0.0               # s of simulation; 0 = until stopped
     executor: events            # events | single_threaded
     watchdog_periods: 20        # realtime: periods without a voltage command -> 0 V (WARN on /diagnostics)
+    realtime_priority: 0        # realtime: SCHED_FIFO priority 1..99 for the process (needs CAP_SYS_NICE); 0 = normal
     voltage_joints: [azimuth, elevation]   # joints whose voltage each step waits for (lockstep)
     input_timeout: 5.0          # lockstep: s to wait for a step's inputs before naming the missing one
     startup_timeout: 30.0       # lockstep: s to wait for the graph before step 0

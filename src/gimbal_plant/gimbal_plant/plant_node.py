@@ -24,7 +24,8 @@ from gimbal_plant.plant import GimbalPlant
 from gimbal_plant.ros import messages, qos, topics, wire
 from gimbal_plant.ros.lockstep import StepJoin, step_index
 from gimbal_plant.ros.parameters import CoreParameters, declare, declare_timing
-from gimbal_plant.ros.runtime import DIAG_PERIOD_S, GimbalNode, run_nodes
+from gimbal_plant.ros.runtime import DIAG_PERIOD_S, GimbalNode, NodeConfigError, run_nodes
+from gimbal_plant.ros.scheduling import set_fifo_priority
 
 # Which node is expected to publish each input (for error messages naming the culprit).
 EXPECTED_PUBLISHER = {
@@ -58,6 +59,19 @@ class PlantNode(GimbalNode):
         self.watchdog_periods = declare(
             self, "watchdog_periods", 20, "realtime: periods without voltage -> 0 V"
         )
+        self.realtime_priority = declare(
+            self, "realtime_priority", 0, "realtime: SCHED_FIFO priority 1..99 for this process; 0 = normal"
+        )
+        if (
+            isinstance(self.realtime_priority, bool)
+            or not isinstance(self.realtime_priority, int)
+            or not (0 <= self.realtime_priority <= 99)
+        ):
+            raise NodeConfigError(
+                f"{name}: parameter realtime_priority must be an integer 0..99,"
+                f" got {self.realtime_priority!r}"
+            )
+        self.priority_status = "normal (realtime_priority 0)"
         self.max_input_voltage = declare(self, "max_input_voltage", 100.0, "refuse |voltage| above this, V")
         self.max_base_rate = declare(self, "max_base_rate", 50.0, "refuse |base rate| above this, rad/s")
         self.max_base_accel = declare(self, "max_base_accel", 1.0e6, "refuse |base accel| above this")
@@ -125,6 +139,17 @@ class PlantNode(GimbalNode):
                 self._realtime_start()
 
     def _realtime_start(self) -> None:
+        if self.realtime_priority:
+            # Every thread of the process now; threads started later (the executor's) inherit it.
+            refused = set_fifo_priority(self.realtime_priority)
+            if refused:
+                self.priority_status = f"normal: SCHED_FIFO {self.realtime_priority} refused, {refused}"
+                self.get_logger().warn(
+                    f"realtime_priority {self.realtime_priority}: {refused}; running at normal priority"
+                )
+            else:
+                self.priority_status = f"SCHED_FIFO {self.realtime_priority}"
+                self.get_logger().info(f"running at SCHED_FIFO priority {self.realtime_priority}")
         self.rt_start = time.monotonic()
         self.create_timer(self.dt, self._realtime_tick, clock=self.steady)
         self._publish_outputs(self.base)
@@ -212,6 +237,7 @@ class PlantNode(GimbalNode):
         values.update(self.guard.summary())
         if self.mode == "realtime":
             values["watchdog"] = "engaged (0 V applied)" if self.watchdog_active else "ok"
+            values["scheduling"] = self.priority_status
             values.update(self.jitter_summary())
         return values
 
