@@ -502,65 +502,58 @@ def run_compiled(config: RunConfig, progress: Callable[[int, int], None] | None 
     g_coef = np.array(gyro._coef)
     g_ptr = np.zeros(1, dtype=np.int64)
     y = np.zeros(3)
+    # Everything the loop reads and writes, after (k0, k1): _loop's parameters in order.
+    loop_args = (
+        n_sub,
+        dt,
+        x,
+        base_w,
+        base_wd,
+        unb,
+        mc,
+        volt,
+        cg,
+        a,
+        b,
+        table,
+        have,
+        g_state,
+        g_coef,
+        np.array(gyro._scale3),
+        np.array(gyro._bias3),
+        g_par,
+        g_noise,
+        g_ptr,
+        y,
+        pk_par,
+        pk_noise,
+        trk_t,
+        lp,
+        pi_par,
+        pi_state,
+        rate_cmd,
+        angle_cmd,
+        tr.los_rate,
+        tr.los_angle,
+        tr.gyro,
+        tr.joint_position,
+        tr.joint_velocity,
+        tr.motor_torque,
+        tr.voltage,
+        tr.disturbance_dynamic,
+        tr.disturbance_static,
+    )
     k = 0
     while k < n:
         if progress is not None and k % CHUNK == 0:
             progress(k, n)
         k_end = min(n, k - k % CHUNK + CHUNK)
-        k, status, g = loop(
-            k,
-            k_end,
-            n_sub,
-            dt,
-            x,
-            base_w,
-            base_wd,
-            unb,
-            mc,
-            volt,
-            cg,
-            a,
-            b,
-            table,
-            have,
-            g_state,
-            g_coef,
-            np.array(gyro._scale3),
-            np.array(gyro._bias3),
-            g_par,
-            g_noise,
-            g_ptr,
-            y,
-            pk_par,
-            pk_noise,
-            trk_t,
-            lp,
-            pi_par,
-            pi_state,
-            rate_cmd,
-            angle_cmd,
-            tr.los_rate,
-            tr.los_angle,
-            tr.gyro,
-            tr.joint_position,
-            tr.joint_velocity,
-            tr.motor_torque,
-            tr.voltage,
-            tr.disturbance_dynamic,
-            tr.disturbance_static,
-        )
+        k, status, g = loop(k, k_end, *loop_args)
         if status == NEED_COEFFICIENTS:
             fill(int(g))
         elif status == NOT_FINITE:
             raise Unsupported("a controller input is not finite")
-    tr.metadata = {
-        "scenario": config.scenario,
-        "loop": config.loop,
-        "kind": config.kind,
-        "torque_constant_az": float(plant_p.to_flat()["motor.azimuth.torque_constant"]),
-        "torque_constant_el": float(plant_p.to_flat()["motor.elevation.torque_constant"]),
-        "metrics": config.metric_settings,
-    }
+    tr.metadata = config.trace_metadata()
     return tr
 
 

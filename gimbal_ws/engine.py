@@ -160,14 +160,7 @@ def _run_interpreted(config: RunConfig, progress: Callable[[int, int], None] | N
     tracking = commands.has_angles
 
     tr = RunTraces.empty(n)
-    tr.metadata = {
-        "scenario": config.scenario,
-        "loop": config.loop,
-        "kind": config.kind,
-        "torque_constant_az": float(plant_p.to_flat()["motor.azimuth.torque_constant"]),
-        "torque_constant_el": float(plant_p.to_flat()["motor.elevation.torque_constant"]),
-        "metrics": config.metric_settings,
-    }
+    tr.metadata = config.trace_metadata()
     y = None
     base_next = base_motion.sample(step_time(0, dt))
     for k in range(n):

@@ -69,6 +69,18 @@ class RunConfig:
             return [dict(self.controller)]
         return [{**self.controller, "channels": ch} for ch in ("elevation", "azimuth")]
 
+    def trace_metadata(self) -> dict[str, Any]:
+        """What RunTraces.metadata holds for a run of this config (engine and loader alike)."""
+        plant = self.core_objects()[0].to_flat()
+        return {
+            "scenario": self.scenario,
+            "loop": self.loop,
+            "kind": self.kind,
+            "torque_constant_az": float(plant["motor.azimuth.torque_constant"]),
+            "torque_constant_el": float(plant["motor.elevation.torque_constant"]),
+            "metrics": self.metric_settings,
+        }
+
     def core_objects(self) -> tuple[PlantParams, GyroParams, list[ControllerParams]]:
         try:
             return (
