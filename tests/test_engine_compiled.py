@@ -51,7 +51,11 @@ CASES = {
         "test1_S4",
         "cascade",
         {},
-        {"bias_instability.model": "random_walk", "bias_instability.sigma_dps": 0.05, "initial_state": "steady"},
+        {
+            "bias_instability.model": "random_walk",
+            "bias_instability.sigma_dps": 0.05,
+            "initial_state": "steady",
+        },
         {"anti_windup": "conditional", "discretization": "backward_euler"},
     ),
     "friction, current limit, two substeps": (
