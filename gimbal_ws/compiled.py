@@ -21,6 +21,7 @@ import math
 import os
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from gimbal_control.inputs import outer_axis_rate
@@ -30,6 +31,9 @@ from gimbal_sensors.kernels import gyro_filter_step, gyro_measure, pickoff_sense
 
 from gimbal_ws.runconfig import RunConfig
 from gimbal_ws.traces import RunTraces
+
+if TYPE_CHECKING:
+    from gimbal_ws.engine import RunObjects
 
 CHUNK = 1000  # steps per call of the compiled loop (progress is reported between calls)
 DONE, NEED_COEFFICIENTS, NOT_FINITE = 0, 1, 2
@@ -167,7 +171,7 @@ def _loop(
     arw, limit, lsb, bi_phi, bi_std, steady, gauss_markov, bi_sigma = g_par
     for k in range(k0, k1):
         if not have[grid_index(x[1])]:
-            return k, 1, grid_index(x[1])
+            return k, NEED_COEFFICIENTS, grid_index(x[1])
         k_el, theta_m, k_az, psi_m, ph_el, ph_az = unb[k]
         wpi, wpj, wpk = base_w[k]
         dpi, dpj, dpk = base_wd[k]
@@ -238,7 +242,7 @@ def _loop(
                 gy = y[1] if el else y[2]
                 po = p_el if el else p_az
                 if not (math.isfinite(cmd) and math.isfinite(gy) and (not inner or math.isfinite(po))):
-                    return k, 2, 0
+                    return k, NOT_FINITE, 0
                 kp, ki, pdt, lim, tus, aw, kb = pi_par[m, 0]
                 u, pi_state[m, 0, 0], _ = pi_step(
                     kp, ki, pdt, lim, tus == 1.0, int(aw), kb, pi_state[m, 0, 0], pi_state[m, 0, 1], cmd - gy
@@ -326,7 +330,7 @@ def _loop(
                 table[g],
             )
         x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7] = z0, z1, z2, z3, z4, z5, le, ld
-    return k1, 0, 0
+    return k1, DONE, 0
 
 
 def _measure(g_state, g_scale, g_bias, arw, limit, lsb, g_noise, g_ptr):
@@ -358,29 +362,22 @@ def _measure(g_state, g_scale, g_bias, arw, limit, lsb, g_noise, g_ptr):
     )
 
 
-def run_compiled(config: RunConfig, progress: Callable[[int, int], None] | None = None) -> RunTraces:
-    """The traces ``engine.run_engine(config)`` returns, from the compiled loop. Raises Unsupported
-    when numba is missing or an input is not finite (the interpreted engine then raises the
-    precise error)."""
-    from gimbal_control.controller import GimbalController
+def run_compiled(
+    config: RunConfig, objs: RunObjects, progress: Callable[[int, int], None] | None = None
+) -> RunTraces:
+    """The traces ``engine.run_engine(config)`` returns, from the compiled loop over the run's core
+    objects ``objs``. Raises Unsupported when numba is missing or an input is not finite (the
+    interpreted engine then raises the precise error)."""
     from gimbal_control.kernels import ANTI_WINDUP_CODES
-    from gimbal_plant.base import BaseMotion, CommandProfile
     from gimbal_plant.kernels import GRID
-    from gimbal_plant.plant import GimbalPlant
     from gimbal_plant.timebase import step_time
-    from gimbal_sensors.gyro import RateGyro
 
     loop = _compiled_loop()
-    plant_p, gyro_p, ctl_ps = config.core_objects()
+    plant_p, gyro_p = objs.plant_params, objs.gyro_params
     dt, n = config.dt, config.n_steps
-    plant = GimbalPlant(plant_p)
-    gyro = RateGyro(gyro_p, dt, seed=config.gyro_seed)
-    controllers = [GimbalController(p, dt) for p in ctl_ps]
-    pickoffs = [c.make_pickoff(config.pickoff_seed) for c in controllers]
-    base_motion = BaseMotion.from_spec(config.motion["base"])
-    commands = CommandProfile.from_spec(config.motion["commands"])
-    has_rates = commands.rate_el is not None or commands.rate_az is not None
-    tracking = commands.has_angles
+    plant, gyro, controllers, pickoffs = objs.plant, objs.gyro, objs.controllers, objs.pickoffs
+    base_motion, commands = objs.base_motion, objs.commands
+    has_rates, tracking = objs.has_rates, objs.tracking
 
     tr = RunTraces.empty(n)
     ts = [step_time(k, dt) for k in range(n + 1)]

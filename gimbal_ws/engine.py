@@ -29,6 +29,26 @@ def _or_zero(v: float) -> float:
     return 0.0 if math.isnan(v) else v
 
 
+class RunObjects:
+    """The core objects of one run, built from its config as the nodes build theirs; shared by both
+    engine loops and the recording. The gyro's and pick-offs' generators are consumed by a run:
+    build fresh objects for another."""
+
+    def __init__(self, config: RunConfig) -> None:
+        self.plant_params, self.gyro_params, ctl_ps = config.core_objects()
+        dt = config.dt
+        self.plant = GimbalPlant(self.plant_params)
+        self.gyro = RateGyro(self.gyro_params, dt, seed=config.gyro_seed)
+        self.controllers = [GimbalController(p, dt) for p in ctl_ps]
+        self.pickoffs = [c.make_pickoff(config.pickoff_seed) for c in self.controllers]
+        # joints each controller publishes, in the voltage message's order
+        self.served = [[j for j in ("azimuth", "elevation") if j in p.served()] for p in ctl_ps]
+        self.base_motion = BaseMotion.from_spec(config.motion["base"])
+        self.commands = CommandProfile.from_spec(config.motion["commands"])
+        self.has_rates = self.commands.rate_el is not None or self.commands.rate_az is not None
+        self.tracking = self.commands.has_angles
+
+
 class _Recorder:
     """Writes each step's messages as the graph's nodes publish them (the same CDR encoders,
     ``gimbal_plant.ros.wire``, in the same order)."""
@@ -117,47 +137,40 @@ def run_engine(
     input) runs interpreted, which raises the precise error.
     """
     tr = None
+    objs = RunObjects(config)
     if compiled is None or compiled:
         from gimbal_ws.compiled import Unsupported, run_compiled
 
         try:
-            tr = run_compiled(config, progress)
+            tr = run_compiled(config, objs, progress)
         except Unsupported:
             if compiled:
                 raise
+            objs = RunObjects(config)  # the compiled attempt drew from the noise generators
     if tr is None:
-        tr = _run_interpreted(config, progress)
+        tr = _run_interpreted(config, objs, progress)
     if record is not None:
-        _record(config, tr, record)
+        _record(config, objs, tr, record)
     return tr
 
 
-def _record(config: RunConfig, tr: RunTraces, path: Path) -> None:
-    _, _, ctl_ps = config.core_objects()
-    served = [[j for j in ("azimuth", "elevation") if j in p.served()] for p in ctl_ps]
-    commands = CommandProfile.from_spec(config.motion["commands"])
-    has_rates = commands.rate_el is not None or commands.rate_az is not None
-    base_end = BaseMotion.from_spec(config.motion["base"]).sample(step_time(config.n_steps, config.dt))
+def _record(config: RunConfig, objs: RunObjects, tr: RunTraces, path: Path) -> None:
+    base_end = objs.base_motion.sample(step_time(config.n_steps, config.dt))
     rec = _Recorder(path, config)
     try:
-        rec.write_run(tr, config.dt_ns, has_rates, commands.has_angles, served, base_end)
+        rec.write_run(tr, config.dt_ns, objs.has_rates, objs.tracking, objs.served, base_end)
     finally:
         rec.close()
 
 
-def _run_interpreted(config: RunConfig, progress: Callable[[int, int], None] | None = None) -> RunTraces:
+def _run_interpreted(
+    config: RunConfig, objs: RunObjects, progress: Callable[[int, int], None] | None = None
+) -> RunTraces:
     """The reference loop: the core objects stepped in the graph's order."""
-    plant_p, gyro_p, ctl_ps = config.core_objects()
     dt, n = config.dt, config.n_steps
-    plant = GimbalPlant(plant_p)
-    gyro = RateGyro(gyro_p, dt, seed=config.gyro_seed)
-    controllers = [GimbalController(p, dt) for p in ctl_ps]
-    pickoffs = [c.make_pickoff(config.pickoff_seed) for c in controllers]
-    served = [[j for j in ("azimuth", "elevation") if j in p.served()] for p in ctl_ps]
-    base_motion = BaseMotion.from_spec(config.motion["base"])
-    commands = CommandProfile.from_spec(config.motion["commands"])
-    has_rates = commands.rate_el is not None or commands.rate_az is not None
-    tracking = commands.has_angles
+    plant, gyro, base_motion, commands = objs.plant, objs.gyro, objs.base_motion, objs.commands
+    controllers, pickoffs, served = objs.controllers, objs.pickoffs, objs.served
+    has_rates, tracking = objs.has_rates, objs.tracking
 
     tr = RunTraces.empty(n)
     tr.metadata = config.trace_metadata()
