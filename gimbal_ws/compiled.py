@@ -27,7 +27,7 @@ import numpy as np
 from gimbal_control.inputs import outer_axis_rate
 from gimbal_control.kernels import pi_step, tracking_rate_command
 from gimbal_plant.kernels import clip_voltage, etdrk4_substep, grid_index, outputs
-from gimbal_sensors.kernels import gyro_filter_step, gyro_measure, pickoff_sense
+from gimbal_sensors.kernels import bias_instability_step, gyro_filter_step, gyro_measure, pickoff_sense
 
 from gimbal_ws.runconfig import RunConfig
 from gimbal_ws.traces import RunTraces
@@ -100,6 +100,7 @@ def _compiled_loop():
         pk.etdrk4_substep,
         pk.outputs,
         sk.gyro_filter_step,
+        sk.bias_instability_step,
         sk.quantize,
         sk.gyro_measure,
         sk.pickoff_sense,
@@ -290,9 +291,9 @@ def _loop(
             g_state[i] = xs[i]
         if bi_std > 0.0:
             i = g_ptr[0]
-            g_state[6] = bi_phi * g_state[6] + bi_std * g_noise[i]
-            g_state[7] = bi_phi * g_state[7] + bi_std * g_noise[i + 1]
-            g_state[8] = bi_phi * g_state[8] + bi_std * g_noise[i + 2]
+            g_state[6], g_state[7], g_state[8] = bias_instability_step(
+                bi_phi, bi_std, g_state[6], g_state[7], g_state[8], g_noise[i], g_noise[i + 1], g_noise[i + 2]
+            )
             g_ptr[0] = i + 3
         y[0], y[1], y[2] = _measure(g_state, g_scale, g_bias, arw, limit, lsb, g_noise, g_ptr)
         # GimbalPlant.step(v_az, v_el, base_k, dt, base_next=base_k+1)

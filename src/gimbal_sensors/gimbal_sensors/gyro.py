@@ -93,10 +93,8 @@ class RateGyro:
         ur, ue, ud = _vec3(true_rate3)
         self._xs = kernels.gyro_filter_step(*self._xs, *self._coef, ur, ue, ud)
         if self._bi_std > 0.0:
-            f, s = self._bi_phi, self._bi_std
-            br, be, bd = self._bis
-            nr, ne, nd = self._rng.standard_normal(3).tolist()
-            self._bis = (f * br + s * nr, f * be + s * ne, f * bd + s * nd)
+            noise = self._rng.standard_normal(3).tolist()
+            self._bis = kernels.bias_instability_step(self._bi_phi, self._bi_std, *self._bis, *noise)
         return self._measure()
 
     def _measure(self) -> tuple[float, float, float]:

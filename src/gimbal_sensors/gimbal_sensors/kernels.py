@@ -24,6 +24,14 @@ def gyro_filter_step(
     )
 
 
+def bias_instability_step(
+    phi: float, std: float, br: float, be: float, bd: float, nr: float, ne: float, nd: float
+) -> tuple[float, float, float]:
+    """One sample of the bias instability per axis: b_{k+1} = phi b_k + std n_k (Gauss-Markov with
+    phi = exp(-dt / tau), or a random walk with phi = 1); (nr, ne, nd) standard-normal draws."""
+    return phi * br + std * nr, phi * be + std * ne, phi * bd + std * nd
+
+
 def quantize(y: float, lsb: float) -> float:
     """lsb * round(y / lsb), ties to even (as numpy.round); inf and NaN pass through."""
     return lsb * round(y / lsb) if math.isfinite(y) else y
