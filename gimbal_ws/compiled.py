@@ -1,17 +1,18 @@
-"""The in-process engine's loop compiled with numba: the same kernels, the same order, ~10x faster.
+"""The in-process engine's loop compiled with numba: the same kernels, the same order, ~18x faster.
 
 ``gimbal_ws.engine.run_engine`` uses this when numba is importable (``compiled=None``). The loop
-below is ``engine.run_engine``'s step, written once more over arrays; every number in it comes
-from the kernel functions the nodes run (gimbal_plant.kernels, gimbal_sensors.kernels,
-gimbal_control.kernels, dynamics.accelerations_fast, inputs.outer_axis_rate), compiled here with
-``register_jitable`` — the interpreter runs the very same functions in the nodes. Base motion,
+below is the interpreted engine's step (engine._run_interpreted) written once more over arrays;
+every number in it comes from the kernel functions the nodes run (gimbal_plant.kernels,
+gimbal_sensors.kernels, gimbal_control.kernels, dynamics.accelerations_fast,
+inputs.outer_axis_rate), compiled here with ``register_jitable`` — the interpreter runs the very
+same functions in the nodes. Base motion,
 commands and the static-unbalance inputs are sampled beforehand in Python with the core's own
 objects; the gyro's and pick-offs' normal draws are drawn beforehand from their seeded generators
 in the order the classes draw them (one numpy stream gives the same numbers drawn one at a time
 or all at once). tests/test_engine_compiled.py checks compiled == interpreted, bit for bit.
 
 Compiled code is cached on disk (``~/.cache/gimbal_ws/numba/<hash of the kernels' sources>``, or
-$GIMBAL_NUMBA_CACHE): the first run in a fresh environment compiles for ~10 s.
+$GIMBAL_NUMBA_CACHE): the first run in a fresh environment compiles for ~6 s (bench/: 6.3 s).
 """
 
 from __future__ import annotations

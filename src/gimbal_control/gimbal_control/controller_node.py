@@ -50,7 +50,10 @@ class ControllerNode(GimbalNode):
             self, "max_input_angle", 2 * math.pi, "refuse |angle| inputs above this, rad"
         )
         self.gyro_timeout_periods = declare(
-            self, "gyro_timeout_periods", 5, "realtime: skip samples whose gyro is older than this; 0 = off"
+            self,
+            "gyro_timeout_periods",
+            5,
+            "realtime: skip samples once no gyro sample arrived for this many periods; 0 = off",
         )
         if self.gyro_timeout_periods < 0:
             raise NodeConfigError(
