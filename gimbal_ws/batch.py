@@ -12,7 +12,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from gimbal_ws.errors import RunFailed, UserError
+from gimbal_ws.errors import RunFailed, RunInterrupted, UserError
+from gimbal_ws.interrupt import RunStop
 from gimbal_ws.runconfig import RunConfig
 
 
@@ -25,6 +26,8 @@ class RunOutcome:
     metrics: list[dict[str, Any]] = field(default_factory=list)
     traces: Any = field(default=None, repr=False)  # RunTraces from the recording, with keep_traces
     load_s: float = float("nan")  # wall time of loading the recording back (s)
+
+    interrupted: bool = False  # stopped (or never started) by SIGINT/SIGTERM
 
     @property
     def ok(self) -> bool:
@@ -48,6 +51,17 @@ def _load(bag: Path, mode: str):
     if mode == "realtime":  # topics on their own timers: judge what the nodes saw
         traces = traces.held()
     return traces, time.perf_counter() - t0
+
+
+def _engine_worker_init() -> None:
+    """An engine worker process: the runner handles SIGINT (it lets the running engine runs finish
+    and starts no more), and the worker ends with the runner (``lifeline``)."""
+    import signal
+
+    from gimbal_plant.ros.lifeline import PARENT_ENV, tie_to_parent
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    tie_to_parent(signal.SIGKILL, {PARENT_ENV: str(os.getppid())})
 
 
 def _engine_job(config: RunConfig, bag: Path):
@@ -105,11 +119,14 @@ def execute(
     show_progress: bool = True,
     keep_traces: bool = False,
     pin_cpus: bool = True,
+    stop: RunStop | None = None,
 ) -> list[RunOutcome]:
     """Run every config; never raises for a failed run (its outcome carries the error).
 
     ``keep_traces``: keep each recording's loaded ``RunTraces`` in its outcome (for figures), so
-    nothing loads a recording twice.
+    nothing loads a recording twice. ``stop`` (SIGINT/SIGTERM): running graphs stop and finalize
+    their recordings, running engine runs finish, nothing more starts; those outcomes are marked
+    ``interrupted``.
     """
     from gimbal_ws.metrics import compute_metrics
 
@@ -121,26 +138,35 @@ def execute(
     jobs = jobs or default_jobs()
     outcomes = [RunOutcome(c, out_dir / c.run_name) for c in configs]
     progress = _Progress(sum(c.n_steps for c in configs), show_progress)
-    pool_cls = ThreadPoolExecutor if engine == "graph" else ProcessPoolExecutor
+    if engine == "graph":
+        pool = ThreadPoolExecutor(max_workers=jobs)
+    else:
+        pool = ProcessPoolExecutor(max_workers=jobs, initializer=_engine_worker_init)
     futures: list[tuple[RunOutcome, Future]] = []
-    with pool_cls(max_workers=jobs) as pool:
+    with pool:
         for outcome in outcomes:
             c = outcome.config
             if engine == "graph":
                 fut = pool.submit(
                     _graph_job, c, out_dir, mode, composed=composed, localhost_only=localhost_only,
-                    timeout=timeout, executor=executor, pin_cpus=pin_cpus,
+                    timeout=timeout, executor=executor, pin_cpus=pin_cpus, stop=stop,
                     progress=lambda k, _n, key=c.run_name: progress.update(key, k),
                 )  # fmt: skip
             else:
                 fut = pool.submit(_engine_job, c, outcome.bag)
             futures.append((outcome, fut))
+        _wait_all([f for _, f in futures], stop)
         for outcome, fut in futures:
+            if fut.cancelled():
+                outcome.error, outcome.interrupted = "not started (interrupted)", True
+                continue
             try:
                 outcome.wall_s, traces, outcome.load_s = fut.result()
                 outcome.metrics = compute_metrics(traces)
                 if keep_traces:
                     outcome.traces = traces
+            except RunInterrupted as exc:
+                outcome.error, outcome.interrupted = str(exc), True
             except (RunFailed, UserError) as exc:
                 outcome.error = str(exc)
             except Exception as exc:  # a bug, not a user mistake: keep the trace in the outcome
@@ -148,3 +174,18 @@ def execute(
             progress.update(outcome.config.run_name, outcome.config.n_steps)
     progress.close()
     return outcomes
+
+
+def _wait_all(futures: list[Future], stop: RunStop | None) -> None:
+    """Wait for every future; once a stop is requested, cancel those not started yet (running
+    graph runs see the request themselves and stop their nodes)."""
+    from concurrent.futures import wait
+
+    pending = set(futures)
+    cancelled = False
+    while pending:
+        _done, pending = wait(pending, timeout=0.1)
+        if stop is not None and stop.requested.is_set() and not cancelled:
+            cancelled = True
+            for fut in pending:
+                fut.cancel()

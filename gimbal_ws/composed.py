@@ -3,7 +3,8 @@
 Started by the runner as ``python -m gimbal_ws.composed --params-dir DIR --out BAG``; each node
 reads its own parameter file from DIR, exactly as the separate processes do. On SIGINT/SIGTERM the
 recorder drains what is in flight (``recording.recorder_node.drain``: the runner's expected counts,
-or ``DRAIN_S`` of quiet), then the bag is finalized and the process exits 0.
+or ``DRAIN_S`` of quiet; a second signal cuts it short), then the bag is finalized and the process
+exits 0. Tied to the runner like every node (``gimbal_plant.ros.lifeline``).
 """
 
 from __future__ import annotations
@@ -17,10 +18,16 @@ from pathlib import Path
 from gimbal_control.controller_node import ControllerNode
 from gimbal_plant.base_motion_node import BaseMotionNode
 from gimbal_plant.plant_node import PlantNode
-from gimbal_plant.ros.runtime import run_nodes
+from gimbal_plant.ros.runtime import StopFlag, run_nodes
 from gimbal_sensors.gyro_node import GyroNode
 
-from gimbal_ws.recording.recorder_node import DRAIN_MAX_S, DRAIN_S, RecorderNode, drain
+from gimbal_ws.recording.recorder_node import (
+    DRAIN_MAX_S,
+    DRAIN_S,
+    ORPHAN_DRAIN_MAX_S,
+    RecorderNode,
+    drain,
+)
 
 NODE_CLASSES = {
     "plant": PlantNode,
@@ -46,6 +53,7 @@ def main(argv: list[str] | None = None) -> int:
         cli = ["--ros-args", "--params-file", str(param_file)]
         factories.append(lambda cls=cls, name=name, cli=cli: cls(name, cli_args=cli))
     recorded: list[dict[str, int]] = []  # the recorder's counts, once it has drained and closed
+    stop = StopFlag()
 
     def attach(executor) -> Callable[[], None]:
         recorder = RecorderNode(args.out, metadata)
@@ -53,13 +61,15 @@ def main(argv: list[str] | None = None) -> int:
 
         def drain_and_close() -> None:
             expected = json.loads(args.expect.read_text()) if args.expect and args.expect.exists() else None
-            drain(recorder, executor, expected, quiet_s=DRAIN_S, max_s=DRAIN_MAX_S)
+            orphaned = stop.lifeline.parent_gone()  # the runner died: its 2 s, not the full drain
+            max_s = min(DRAIN_MAX_S, ORPHAN_DRAIN_MAX_S) if orphaned else DRAIN_MAX_S
+            drain(recorder, executor, expected, quiet_s=DRAIN_S, max_s=max_s, give_up=lambda: stop.hurry)
             recorded.append(recorder.close())
             recorder.destroy_node()
 
         return drain_and_close
 
-    code = run_nodes(factories, [], executor_kind=args.executor, attach=attach)
+    code = run_nodes(factories, [], executor_kind=args.executor, attach=attach, stop=stop)
     if recorded:
         print(json.dumps({"counts": recorded[0]}), flush=True)
     return code

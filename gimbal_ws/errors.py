@@ -11,3 +11,9 @@ class RunFailed(Exception):
     """A run that started but did not complete correctly (a node died, counts mismatch, timeout)."""
 
     exit_code = 1
+
+
+class RunInterrupted(RunFailed):
+    """A run stopped by SIGINT/SIGTERM (or not started because of one); its recording is finalized."""
+
+    exit_code = 130

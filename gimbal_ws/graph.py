@@ -29,9 +29,11 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from gimbal_plant.ros.lifeline import child_env
 from gimbal_plant.ros.runtime import DIAG_PERIOD_S
 
-from gimbal_ws.errors import RunFailed
+from gimbal_ws.errors import RunFailed, RunInterrupted
+from gimbal_ws.interrupt import RunStop
 from gimbal_ws.isolation import claim_domain, isolated_env
 from gimbal_ws.runconfig import RunConfig
 
@@ -41,7 +43,9 @@ EXECUTABLES = {
     "gyro": "gyro_node",
     "controller": "controller_node",
 }
-STOP_GRACE_S = 10.0
+STOP_GRACE_S = 10.0  # a node's clean stop at the end of a run (the recorder's drain included)
+INTERRUPT_GRACE_S = 5.0  # after SIGINT/SIGTERM: then SIGKILL (measured: every node is gone in < 2 s)
+HURRY_GRACE_S = 0.5  # after a second signal: the recorder closes what it has, then SIGKILL
 
 
 @dataclass
@@ -179,10 +183,10 @@ class _Proc:
     ) -> None:
         self.name = name
         self.log_path = log
-        self.log = open(log, "w")  # noqa: SIM115 (closed in close())
+        self.log = open(log, "w", buffering=1)  # noqa: SIM115 (closed in close()); line-buffered: tail -f
         self.popen = subprocess.Popen(
             argv,
-            env=env,
+            env=child_env(env),  # tied to this process: it ends when we die (lifeline)
             stdout=subprocess.PIPE,
             stderr=self.log,
             stdin=subprocess.DEVNULL,
@@ -215,11 +219,15 @@ class _Proc:
 
     def wait(self, timeout: float) -> int | None:
         try:
-            code = self.popen.wait(timeout=timeout)
+            code = self.popen.wait(timeout=max(0.0, timeout))
         except subprocess.TimeoutExpired:
             return None
         self.thread.join(timeout=2.0)
         return code
+
+    @property
+    def running(self) -> bool:
+        return self.popen.poll() is None
 
     def kill(self) -> None:
         self.signal(signal.SIGKILL)
@@ -249,6 +257,7 @@ def run_graph(
     progress: Callable[[int, int], None] | None = None,
     kill_after_steps: tuple[str, int] | None = None,
     pin_cpus: bool = True,
+    stop: RunStop | None = None,
 ) -> GraphResult:
     """Run ``config`` through the node graph; the bag goes to ``out_dir / config.run_name``.
 
@@ -260,7 +269,12 @@ def run_graph(
 
     ``pin_cpus`` (one process per node): the plant and controllers share one CPU, the other nodes
     the rest (``cpu_plan``).
+
+    ``stop`` (SIGINT/SIGTERM, ``gimbal_ws.interrupt``): once requested, every node is stopped at
+    once, the recording finalized, and ``RunInterrupted`` raised; a run not started yet is not.
     """
+    if stop is not None and stop.requested.is_set():
+        raise RunInterrupted(f"{config.run_name}: not started (interrupted)")
     if mode not in ("lockstep", "realtime"):
         raise ValueError(f"mode must be lockstep or realtime, got {mode!r}")
     realtime = mode == "realtime"
@@ -322,9 +336,19 @@ def run_graph(
                 ]
                 procs[name] = _Proc(name, argv, env, log_dir / f"{name}.log", lines, plan.get(name))
         plant = "composed" if composed else "plant"
-        done, failure = _supervise(procs, plant, lines, config.n_steps, timeout, progress, kill_after_steps)
+        done, failure = _supervise(
+            procs, plant, lines, config.n_steps, timeout, progress, kill_after_steps, stop
+        )
         wall = time.monotonic() - t_start
-        return _shutdown(procs, plant, bag, config, done, failure, wall, claim.domain_id, log_dir, realtime)
+        if failure == INTERRUPTED:
+            _stop_all(procs, stop)
+            raise RunInterrupted(
+                f"{config.run_name}: interrupted by {signal.Signals(stop.signum).name} "
+                f"(logs: {log_dir}; recording so far: {bag})"
+            )
+        return _shutdown(
+            procs, plant, bag, config, done, failure, wall, claim.domain_id, log_dir, realtime, stop
+        )
     finally:
         for proc in procs.values():
             if proc.popen.poll() is None:
@@ -333,7 +357,10 @@ def run_graph(
         claim.release()
 
 
-def _supervise(procs, plant, lines, n_steps, timeout, progress, kill_after_steps):
+INTERRUPTED = "interrupted"
+
+
+def _supervise(procs, plant, lines, n_steps, timeout, progress, kill_after_steps, stop=None):
     """Follow the run until the plant is done; return (wall seconds of the run, failure text)."""
     startup_deadline = time.monotonic() + 60.0
     last_progress = time.monotonic()
@@ -344,6 +371,8 @@ def _supervise(procs, plant, lines, n_steps, timeout, progress, kill_after_steps
         except queue.Empty:
             name, line = None, ""
         now = time.monotonic()
+        if stop is not None and stop.requested.is_set():
+            return None, INTERRUPTED
         if name == plant and line.startswith("GIMBAL_PROGRESS"):
             k = int(line.split()[1])
             started, last_progress = True, now
@@ -369,17 +398,50 @@ def _supervise(procs, plant, lines, n_steps, timeout, progress, kill_after_steps
             return None, f"no progress for {timeout + 5.0:.0f} s (plant silent)"
 
 
-def _stop(proc: _Proc, signum: int = signal.SIGINT) -> int:
+def _stop(proc: _Proc, stop: RunStop | None = None, signum: int = signal.SIGINT) -> int:
+    """Stop one process cleanly within STOP_GRACE_S (a second user signal: HURRY_GRACE_S), else
+    SIGKILL it; its exit code (-9 when killed)."""
     proc.signal(signum)
-    code = proc.wait(STOP_GRACE_S)
-    if code is None:
-        proc.kill()
-        return -9
-    return code
+    deadline = time.monotonic() + STOP_GRACE_S
+    hurried = False
+    while True:
+        code = proc.wait(min(0.1, deadline - time.monotonic()))
+        if code is not None:
+            return code
+        if not hurried and stop is not None and stop.hurry.is_set():
+            hurried = True
+            proc.signal(signum)  # the second signal: a recorder closes the bag with what it has
+            deadline = min(deadline, time.monotonic() + HURRY_GRACE_S)
+        if time.monotonic() >= deadline:
+            proc.kill()
+            return -9
+
+
+def _stop_all(procs: dict[str, _Proc], stop: RunStop | None) -> dict[str, int]:
+    """Interrupted: SIGINT to every process at once (each node stops within a spin, the recorder
+    drains until quiet and finalizes the bag); SIGKILL what is left after INTERRUPT_GRACE_S, or
+    HURRY_GRACE_S after a second signal (which is passed on first). Returns the exit codes."""
+    for proc in procs.values():
+        proc.signal(signal.SIGINT)
+    deadline = time.monotonic() + INTERRUPT_GRACE_S
+    hurried = False
+    while any(p.running for p in procs.values()) and time.monotonic() < deadline:
+        time.sleep(0.02)
+        if not hurried and stop is not None and stop.hurry.is_set():
+            hurried = True
+            for proc in procs.values():
+                proc.signal(signal.SIGINT)
+            deadline = min(deadline, time.monotonic() + HURRY_GRACE_S)
+    codes = {}
+    for name, proc in procs.items():
+        if proc.running:
+            proc.kill()
+        codes[name] = proc.wait(1.0)
+    return codes
 
 
 def _shutdown(
-    procs, plant, bag, config, done, failure, wall, domain_id, log_dir, realtime=False
+    procs, plant, bag, config, done, failure, wall, domain_id, log_dir, realtime=False, stop=None
 ) -> GraphResult:
     exit_codes: dict[str, int] = {}
     rec_name = "recorder" if "recorder" in procs else plant
@@ -392,7 +454,7 @@ def _shutdown(
     order = [rec_name] + [n for n in procs if n != rec_name]
     for name in order:
         proc = procs[name]
-        exit_codes[name] = proc.popen.poll() if proc.popen.poll() is not None else _stop(proc)
+        exit_codes[name] = proc.popen.poll() if proc.popen.poll() is not None else _stop(proc, stop)
     recorded = procs[rec_name].result.get("counts", {})
     sent: dict[str, int] = {}
     for proc in procs.values():

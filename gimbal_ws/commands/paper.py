@@ -21,7 +21,9 @@ from typing import Any
 import numpy as np
 
 from gimbal_ws.batch import RunOutcome, default_jobs, execute
+from gimbal_ws.commands.argtypes import positive_float, positive_int
 from gimbal_ws.errors import RunFailed, UserError
+from gimbal_ws.interrupt import RunStop
 from gimbal_ws.paper_figures import PAPER_FIGURES, paper_figures
 from gimbal_ws.scenario import PAPER_SCENARIOS, SCENARIO_DIR, load_scenario
 
@@ -40,7 +42,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--engine", choices=("graph", "core"), default="graph", help="node graph (default) or in-process"
     )
-    p.add_argument("--jobs", type=int, default=default_jobs(), help="runs in parallel (default: cores)")
+    p.add_argument(
+        "--jobs", type=positive_int, default=default_jobs(), help="runs in parallel (default: cores)"
+    )
     p.add_argument(
         "--composed", action="store_true", help="graph: all nodes of a run in one process (faster start-up)"
     )
@@ -48,7 +52,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--quick", action="store_true", help=f"shortened runs ({QUICK_DURATION:g} s each), for tests"
     )
     p.add_argument(
-        "--duration", type=float, help="simulated seconds per run (shortened study; default: each scenario's)"
+        "--duration",
+        type=positive_float,
+        help="simulated seconds per run (shortened study; default: each scenario's)",
     )
     p.add_argument("--only", help="comma-separated subset of the paper's scenarios (e.g. test1_S1,test2_a4)")
     p.add_argument(
@@ -57,7 +63,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--force", action="store_true", help="replace a previous paper output in --out (only its own files)"
     )
-    p.add_argument("--timeout", type=float, default=5.0, help="s a node may stay silent before its run fails")
+    p.add_argument(
+        "--timeout", type=positive_float, default=5.0, help="s a node may stay silent before its run fails"
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")  # fmt: skip
 
 
@@ -216,6 +224,7 @@ def run_paper(
     show_progress: bool = True,
     composed: bool = False,
     log=print,
+    stop: RunStop | None = None,
 ) -> PaperResult:
     """Run the paper's experiments and write the recordings, figures, metrics.json and report.md."""
     from gimbal_ws.metrics import write_metrics_json
@@ -254,8 +263,11 @@ def run_paper(
         show_progress=show_progress,
         keep_traces=True,
         composed=composed,
+        stop=stop,
     )
     t_exec = time.perf_counter() - t0
+    if stop is not None and stop.requested.is_set():  # no figures, metrics or report from part of a paper
+        return PaperResult(out, outcomes, [], [], [], {"total to the report": time.perf_counter() - t_start})
     t_load = sum(o.load_s for o in outcomes if math.isfinite(o.load_s))
     timings[f"runs through the {engine} (recorded)"] = t_exec - t_load
     timings["loading the recordings (once each)"] = t_load
@@ -304,12 +316,21 @@ def run(args: argparse.Namespace) -> int:
     from gimbal_ws.commands.run import summary_table
 
     duration = args.duration if args.duration is not None else (QUICK_DURATION if args.quick else None)
-    result = run_paper(
-        args.out, engine=args.engine, jobs=args.jobs, duration=duration, only=args.only,
-        scenario_dir=args.scenario_dir, force=args.force, timeout=args.timeout,
-        show_progress=not args.no_progress, composed=args.composed,
-    )  # fmt: skip
+    with RunStop().installed() as stop:
+        result = run_paper(
+            args.out, engine=args.engine, jobs=args.jobs, duration=duration, only=args.only,
+            scenario_dir=args.scenario_dir, force=args.force, timeout=args.timeout,
+            show_progress=not args.no_progress, composed=args.composed, stop=stop,
+        )  # fmt: skip
     print(summary_table(result.outcomes))
+    if stop.requested.is_set():
+        ran = sum(o.ok for o in result.outcomes)
+        print(
+            f"interrupted: {ran} of {len(result.outcomes)} run(s) completed (recordings in {result.out});"
+            " no figures, metrics or report",
+            file=sys.stderr,
+        )
+        return stop.exit_code
     print("claims: " + ", ".join(f"{c.key} {c.verdict}" for c in result.claims))
     t = result.timings
     print(f"wall time to the report: {t['total to the report']:.1f} s")

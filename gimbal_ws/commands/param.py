@@ -11,6 +11,7 @@ import argparse
 
 import yaml
 
+from gimbal_ws.commands.argtypes import positive_float
 from gimbal_ws.errors import RunFailed, UserError
 
 HELP = "get or set parameters of a running node (e.g. change a gain at run time)"
@@ -21,7 +22,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "items", nargs="+", help="NAME to read, NAME=VALUE to set (VALUE is YAML: 0.2, [1, 2], true)"
     )
-    p.add_argument("--timeout", type=float, default=5.0, help="s to wait for the node's parameter services")
+    p.add_argument(
+        "--timeout", type=positive_float, default=5.0, help="s to wait for the node's parameter services"
+    )
 
 
 def run(args: argparse.Namespace) -> int:

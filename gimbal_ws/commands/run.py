@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import time
 from pathlib import Path
 
 from gimbal_ws.batch import RunOutcome, default_jobs, execute
+from gimbal_ws.commands.argtypes import positive_float, positive_int
 from gimbal_ws.errors import RunFailed, UserError
+from gimbal_ws.interrupt import RunStop
 
 HELP = "run a scenario through the ROS 2 node graph (or the in-process engine) and record it to MCAP"
 
@@ -19,7 +22,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, help="output directory (default runs/<scenario>-<time>)")
     p.add_argument("--engine", choices=("graph", "core"), default="graph", help="node graph or in-process")
     p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep", help="graph time mode")
-    p.add_argument("--jobs", type=int, default=default_jobs(), help="runs in parallel (default: cores)")
+    p.add_argument(
+        "--jobs", type=positive_int, default=default_jobs(), help="runs in parallel (default: cores)"
+    )
     p.add_argument("--composed", action="store_true", help="all nodes in one process, one executor")
     p.add_argument(
         "--no-pin",
@@ -27,7 +32,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="do not pin the plant and controllers to one CPU and the other nodes to the rest",
     )
     p.add_argument("--split-controllers", action="store_true", help="one controller node per channel")
-    p.add_argument("--timeout", type=float, default=5.0, help="s a node may stay silent before failing")
+    p.add_argument(
+        "--timeout", type=positive_float, default=5.0, help="s a node may stay silent before failing"
+    )
     p.add_argument("--executor", choices=("events", "single_threaded"), default="events")
     p.add_argument(
         "--open-network", action="store_true", help="discovery beyond localhost (hardware in the loop)"
@@ -55,7 +62,8 @@ def summary_table(outcomes: list[RunOutcome]) -> str:
     rows = [head, "-" * len(head)]
     for o in outcomes:
         if not o.ok:
-            rows.append(f"{o.config.run_name:34} FAILED: {o.error.splitlines()[0]}")
+            what = "INTERRUPTED" if o.interrupted else "FAILED"
+            rows.append(f"{o.config.run_name:34} {what}: {o.error.splitlines()[0]}")
             continue
         for m in o.metrics:
             rows.append(
@@ -74,14 +82,18 @@ def run(args: argparse.Namespace) -> int:
         raise UserError("--mode realtime needs --engine graph (the engine has no wall clock)")
     configs = load_configs(args.scenario, args.loop, args.split_controllers)
     out = args.out or Path("runs") / f"{configs[0].scenario}-{time.strftime('%Y%m%d-%H%M%S')}"
-    outcomes = execute(
-        configs, out, engine=args.engine, mode=args.mode, jobs=args.jobs, composed=args.composed,
-        localhost_only=not args.open_network, timeout=args.timeout, executor=args.executor,
-        pin_cpus=not args.no_pin,
-        show_progress=not args.no_progress,
-    )  # fmt: skip
+    with RunStop().installed() as stop:
+        outcomes = execute(
+            configs, out, engine=args.engine, mode=args.mode, jobs=args.jobs, composed=args.composed,
+            localhost_only=not args.open_network, timeout=args.timeout, executor=args.executor,
+            pin_cpus=not args.no_pin, show_progress=not args.no_progress, stop=stop,
+        )  # fmt: skip
     print(summary_table(outcomes))
     print(f"recordings: {out}")
+    if stop.requested.is_set():
+        ran = sum(o.ok for o in outcomes)
+        print(f"interrupted: {ran} of {len(outcomes)} run(s) completed", file=sys.stderr)
+        return stop.exit_code
     failed = [o for o in outcomes if not o.ok]
     if failed:
         raise RunFailed(f"{len(failed)} of {len(outcomes)} run(s) failed")

@@ -6,7 +6,9 @@ reliable (best effort only if a publisher offers only that, as a reliable reader
 it), volatile (matches every publisher), KEEP_ALL history, so in lockstep nothing the DDS layer
 delivered is dropped by the reader. Log and publish time = the header stamp (simulation time) of
 messages whose first field is a ``std_msgs/Header`` (or ``builtin_interfaces/Time``: ``/clock``),
-else the node's clock. SIGINT/SIGTERM close the bag (summary, index, metadata.yaml) and exit 0.
+else the node's clock. SIGINT/SIGTERM close the bag (summary, index, metadata.yaml) and exit 0,
+after a bounded drain of what is in flight (a second signal cuts it short); started by the runner,
+it stops the same way when the runner dies (``gimbal_plant.ros.lifeline``).
 
 Run: ``python -m gimbal_ws.recording.recorder_node --out DIR [--meta run.loop=cascade] ...``;
 on exit it prints one JSON line ``{"counts": {topic: n}}``. Or compose ``RecorderNode`` in a
@@ -17,14 +19,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import signal
 import struct
 import sys
 import time
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 
 import rclpy
+from gimbal_plant.ros.runtime import StopFlag
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -37,6 +39,7 @@ from gimbal_ws.recording.writer import RunWriter
 DEFAULT_EXCLUDE = ("/rosout", "/parameter_events", "/gimbal/lockstep/ready")
 DRAIN_S = 0.3
 DRAIN_MAX_S = 15.0
+ORPHAN_DRAIN_MAX_S = 1.0  # the runner is dead: finalize within its 2 s
 
 
 def stamp_ns(cdr: bytes) -> int:
@@ -125,7 +128,12 @@ class RecorderNode(Node):
 
 
 def drain(
-    node: RecorderNode, executor, expected: dict[str, int] | None, quiet_s: float, max_s: float
+    node: RecorderNode,
+    executor,
+    expected: dict[str, int] | None,
+    quiet_s: float,
+    max_s: float,
+    give_up: Callable[[], bool] | None = None,
 ) -> None:
     """At stop, take what is still in flight. With ``expected`` (exact counts per topic, the
     runner's completed lockstep runs) wait until every count is reached: a sample the transport
@@ -136,7 +144,8 @@ def drain(
     The wait-set executor is there because under heavy load this rclpy's EventsExecutor was seen
     to stop delivering one subscription (/clock stuck at 1755 of 3000 while every other topic was
     complete); a wait-set executor polls every reader itself. With ``expected`` it takes over when
-    the events executor makes no progress for a second; without, it always has the last word."""
+    the events executor makes no progress for a second; without, it always has the last word.
+    ``give_up()`` true (a second signal): stop draining now; the bag is finalized with what it has."""
     from rclpy.executors import SingleThreadedExecutor
 
     deadline = time.monotonic() + max_s
@@ -151,6 +160,9 @@ def drain(
         switched, last_change = True, time.monotonic()
 
     while time.monotonic() < deadline:
+        if give_up is not None and give_up():
+            node.get_logger().warning("drain cut short by a second signal")
+            return
         executor.spin_once(timeout_sec=0.02)
         counts = node.counts()
         total = sum(counts.values())
@@ -208,24 +220,20 @@ def main(argv: list[str] | None = None) -> int:
     for name, data in _parse_meta(args.meta_file, True).items():
         metadata.setdefault(name, {}).update(data)
 
-    stop = False
-
-    def on_signal(signum: int, _frame: object) -> None:
-        nonlocal stop
-        stop = True
-
+    stop = StopFlag()  # SIGINT/SIGTERM; a second one cuts the drain short; tied to the runner
     rclpy.init(signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
+    stop.install()
     node = RecorderNode(args.out, metadata, poll_period_s=args.poll_period, exclude=args.exclude)
     # EventsExecutor driven by spin_once: the fastest way this rclpy takes messages (bench/).
     executor = EventsExecutor()
     executor.add_node(node)
     try:
-        while not stop:
+        while not stop.should_stop():
             executor.spin_once(timeout_sec=0.05)
         expected = json.loads(args.expect.read_text()) if args.expect and args.expect.exists() else None
-        drain(node, executor, expected, quiet_s=args.drain, max_s=args.drain_max)
+        # Orphaned (the runner died): its publishers die with it, so what is in flight comes soon.
+        max_s = min(args.drain_max, ORPHAN_DRAIN_MAX_S) if stop.lifeline.parent_gone() else args.drain_max
+        drain(node, executor, expected, quiet_s=args.drain, max_s=max_s, give_up=lambda: stop.hurry)
     finally:
         counts = node.close()
         node.destroy_node()

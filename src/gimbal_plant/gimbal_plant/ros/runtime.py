@@ -2,7 +2,9 @@
 
 rclpy's own signal handlers are replaced by ours: SIGINT and SIGTERM set a flag, the spin loop sees
 it within one ``spin_once`` timeout, the node finalizes (``GimbalNode.finish``), and the process
-exits 0. A node that fails (e.g. a lockstep input timed out) sets ``exit_code`` and stops.
+exits 0. A node the runner started is tied to it (``gimbal_plant.ros.lifeline``): it gets SIGTERM
+when the runner dies and stops itself once re-parented. A node that fails (e.g. a lockstep input
+timed out) sets ``exit_code`` and stops.
 
 Executor: ``rclpy.experimental.EventsExecutor`` driven by ``spin_once`` (measured on this machine:
 218 µs per two-process round trip against 560 µs with SingleThreadedExecutor; bench/ reports it).
@@ -13,6 +15,7 @@ from __future__ import annotations
 import json
 import signal
 import sys
+import time
 from collections import Counter
 from collections.abc import Callable, Sequence
 
@@ -23,6 +26,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from gimbal_plant.ros import wire
 from gimbal_plant.ros.hygiene import InputGuard
+from gimbal_plant.ros.lifeline import CHECK_PERIOD_S, Lifeline, tie_to_parent
 
 EXECUTORS = ("events", "single_threaded")
 READY_TOPIC = "/gimbal/lockstep/ready"
@@ -149,15 +153,44 @@ def make_executor(kind: str = "events") -> Executor:
 
 
 class StopFlag:
+    """SIGINT/SIGTERM set ``signalled`` (the first signal's number) and count; a second signal asks
+    for a shorter stop (e.g. the composed recorder's drain gives up). ``lifeline``: the tie to the
+    runner that started this process (a re-parented process stops itself)."""
+
     def __init__(self) -> None:
         self.signalled = 0
+        self.count = 0
+        self.lifeline: Lifeline = Lifeline(None)
+        self._next_check = 0.0
 
     def install(self) -> None:
         signal.signal(signal.SIGINT, self._handler)
         signal.signal(signal.SIGTERM, self._handler)
+        self.lifeline = tie_to_parent(signal.SIGTERM)
 
     def _handler(self, signum: int, _frame) -> None:
-        self.signalled = signum
+        self.signalled = self.signalled or signum
+        self.count += 1
+
+    @property
+    def hurry(self) -> bool:
+        return self.count >= 2
+
+    def should_stop(self) -> bool:
+        """A signal came, or (checked every CHECK_PERIOD_S) the runner that started us is gone."""
+        if self.signalled:
+            return True
+        now = time.monotonic()
+        if now >= self._next_check:
+            self._next_check = now + CHECK_PERIOD_S
+            if self.lifeline.parent_gone():
+                print(
+                    f"the runner (pid {self.lifeline.parent}) is gone; stopping", file=sys.stderr, flush=True
+                )
+                self.signalled = signal.SIGTERM
+                self.count += 1
+                return True
+        return False
 
 
 def spin_nodes(
@@ -172,9 +205,13 @@ def spin_nodes(
     for node in nodes:
         executor.add_node(node)
     try:
-        while not stop.signalled and not any(n.stop_requested for n in nodes) and rclpy.ok():
+        while not stop.should_stop() and not any(n.stop_requested for n in nodes) and rclpy.ok():
             executor.spin_once(timeout_sec=poll_s)
         if before_finish is not None:
+            # The nodes stop working first (a composed recorder's drain spins the executor, which
+            # would otherwise go on stepping the graph); DDS still delivers what they sent.
+            for node in nodes:
+                executor.remove_node(node)
             before_finish()
     finally:
         for node in nodes:
@@ -193,6 +230,7 @@ def run_nodes(
     *,
     executor_kind: str | None = None,
     attach: Callable[[Executor], Callable[[], None]] | None = None,
+    stop: StopFlag | None = None,
 ) -> int:
     """Entry point body: init rclpy, build the nodes, spin, shut down cleanly, return the exit code.
 

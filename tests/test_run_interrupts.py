@@ -1,0 +1,109 @@
+"""SIGINT/SIGTERM to `gimbal-ws run`/`paper` stop every node within 2 s, finalize every recording,
+print the summary and exit 130/143; a second signal leaves no process behind either; a runner that
+dies (SIGKILL) takes its nodes with it within 2 s and the recorder finalizes what it has."""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+
+import pytest
+from run_procs import (
+    assert_finalized,
+    children_of,
+    kill_all,
+    long_scenario,
+    start_runner,
+    wait_gone,
+    wait_stepping,
+)
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+RUN = "long_S3__cascade"
+
+
+def _start(tmp_path, composed: bool, extra: tuple[str, ...] = ()):
+    scenario = long_scenario(tmp_path)
+    args = ["run", str(scenario), "--out", str(tmp_path / "out"), "--no-progress", *extra]
+    if composed:
+        args.append("--composed")
+    proc = start_runner(args, tmp_path)
+    log = tmp_path / "out" / "logs" / RUN / ("composed.log" if composed else "plant.log")
+    try:
+        wait_stepping(log, proc=proc)
+    except BaseException:
+        kill_all(children_of(proc.pid))
+        proc.kill()
+        raise
+    assert children_of(proc.pid), "the runner's nodes carry its pid (lifeline)"
+    return proc
+
+
+@pytest.mark.parametrize(
+    ("composed", "signum", "code"),
+    [(False, signal.SIGINT, 130), (True, signal.SIGTERM, 143)],
+    ids=["multiprocess-SIGINT", "composed-SIGTERM"],
+)
+def test_signal_stops_every_node_finalizes_and_prints_the_summary(tmp_path, composed, signum, code):
+    proc = _start(tmp_path, composed)
+    os.kill(proc.pid, signum)
+    t0 = time.monotonic()
+    left = wait_gone(proc.pid, 2.0)
+    stopped_s = time.monotonic() - t0
+    kill_all(left)
+    out, err = proc.communicate(timeout=20)
+    assert not left, f"still running {stopped_s:.1f} s after the signal: {left}"
+    assert proc.returncode == code, err
+    assert "INTERRUPTED" in out and RUN in out, out  # the summary table of what ran
+    counts = assert_finalized(tmp_path / "out" / RUN)
+    assert counts.get("/gimbal/los_rate", 0) > 10
+
+
+def test_second_signal_hurries_and_leaves_nothing(tmp_path):
+    proc = _start(tmp_path, composed=False)
+    os.kill(proc.pid, signal.SIGINT)
+    time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGINT)
+    left = wait_gone(proc.pid, 2.0)
+    kill_all(left)
+    out, err = proc.communicate(timeout=20)
+    assert not left
+    assert proc.returncode == 130, err
+    assert "INTERRUPTED" in out
+
+
+@pytest.mark.parametrize("composed", [False, True], ids=["multiprocess", "composed"])
+def test_killed_runner_takes_its_nodes_with_it(tmp_path, composed):
+    proc = _start(tmp_path, composed)
+    pids = children_of(proc.pid)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=5)
+    left = wait_gone(proc.pid, 2.0)
+    kill_all(left)
+    assert not left, f"orphans of {pids}: {left}"
+    counts = assert_finalized(tmp_path / "out" / RUN)  # the recorder finalized what it had
+    assert counts.get("/gimbal/los_rate", 0) > 10
+
+
+def test_paper_interrupted_prints_the_summary_and_exits_130(tmp_path):
+    proc = start_runner(
+        ["paper", "--out", str(tmp_path / "paper"), "--only", "test1_S1", "--duration", "30",
+         "--composed", "--jobs", "1", "--no-progress"],
+        tmp_path,
+    )  # fmt: skip
+    try:
+        wait_stepping(tmp_path / "paper" / "logs" / "test1_S1__traditional" / "composed.log", proc=proc)
+    except BaseException:
+        kill_all(children_of(proc.pid))
+        proc.kill()
+        raise
+    os.kill(proc.pid, signal.SIGINT)
+    left = wait_gone(proc.pid, 2.0)
+    kill_all(left)
+    out, err = proc.communicate(timeout=20)
+    assert not left
+    assert proc.returncode == 130, err
+    assert "test1_S1__traditional" in out and "INTERRUPTED" in out
+    assert "test1_S1__cascade" in out and "not started" in out
+    assert_finalized(tmp_path / "paper" / "test1_S1__traditional")
