@@ -28,6 +28,12 @@ class RunOutcome:
     load_s: float = float("nan")  # wall time of loading the recording back (s)
 
     interrupted: bool = False  # stopped (or never started) by SIGINT/SIGTERM
+    realtime: Any = None  # RealtimeReport of a realtime graph run (gimbal_ws.realtime_report)
+
+    @property
+    def degraded(self) -> list[str]:
+        """A realtime run's shortfalls beyond 1 % (lost, unsent, overruns, slow); [] if none."""
+        return self.realtime.problems() if self.realtime is not None else []
 
     @property
     def ok(self) -> bool:
@@ -71,7 +77,7 @@ def _engine_job(config: RunConfig, bag: Path):
     t0 = time.perf_counter()
     run_engine(config, record=bag)
     wall = time.perf_counter() - t0
-    return wall, *_load(bag, "lockstep")
+    return wall, *_load(bag, "lockstep"), None
 
 
 def _graph_job(config: RunConfig, out_dir: Path, mode: str, **kwargs):
@@ -79,7 +85,7 @@ def _graph_job(config: RunConfig, out_dir: Path, mode: str, **kwargs):
     from gimbal_ws.graph import run_graph
 
     result = run_graph(config, out_dir, mode=mode, **kwargs)
-    return result.wall_s, *_load(result.bag, mode)
+    return result.wall_s, *_load(result.bag, mode), result.extra.get("realtime")
 
 
 class _Progress:
@@ -161,7 +167,7 @@ def execute(
                 outcome.error, outcome.interrupted = "not started (interrupted)", True
                 continue
             try:
-                outcome.wall_s, traces, outcome.load_s = fut.result()
+                outcome.wall_s, traces, outcome.load_s, outcome.realtime = fut.result()
                 outcome.metrics = compute_metrics(traces)
                 if keep_traces:
                     outcome.traces = traces

@@ -11,14 +11,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from collections.abc import Callable
 from pathlib import Path
 
 from gimbal_control.controller_node import ControllerNode
 from gimbal_plant.base_motion_node import BaseMotionNode
 from gimbal_plant.plant_node import PlantNode
-from gimbal_plant.ros.runtime import StopFlag, run_nodes
+from gimbal_plant.ros.runtime import StopFlag, exit_process, run_nodes
 from gimbal_sensors.gyro_node import GyroNode
 
 from gimbal_ws.recording.recorder_node import (
@@ -76,4 +75,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    exit_process(main())

@@ -35,6 +35,7 @@ from gimbal_plant.ros.runtime import DIAG_PERIOD_S
 from gimbal_ws.errors import RunFailed, RunInterrupted
 from gimbal_ws.interrupt import RunStop
 from gimbal_ws.isolation import claim_domain, isolated_env
+from gimbal_ws.realtime_report import build_report
 from gimbal_ws.runconfig import RunConfig
 
 EXECUTABLES = {
@@ -197,6 +198,7 @@ class _Proc:
             _pin(self.popen.pid, cpus)
         self.sent: dict[str, int] = {}
         self.result: dict[str, Any] = {}
+        self.realtime: dict[str, Any] = {}
         self.thread = threading.Thread(target=self._pump, args=(lines,), daemon=True)
         self.thread.start()
 
@@ -210,6 +212,8 @@ class _Proc:
                     self.sent[topic] = self.sent.get(topic, 0) + n
             elif line.startswith('{"counts"'):
                 self.result = json.loads(line)
+            elif line.startswith("GIMBAL_REALTIME "):  # the plant's ticks, overruns and jitter
+                self.realtime = json.loads(line[len("GIMBAL_REALTIME ") :])
             lines.put((self.name, line.rstrip("\n")))
 
     def signal(self, signum: int) -> None:
@@ -265,7 +269,9 @@ def run_graph(
     clock, the base-motion and gyro nodes on its /clock (use_sim_time), the controller answering each
     plant sample; the plant stops integrating after ``duration``. Such a run depends on machine load,
     is not repeatable, and its recording starts when the plant does; lost messages are reported in
-    ``GraphResult.extra['lost']`` rather than failing the run.
+    ``GraphResult.extra['lost']`` rather than failing the run, and ``extra['realtime']`` holds the
+    run's ``RealtimeReport`` (expected/sent/recorded per topic, plant overruns and jitter, whether
+    the run was degraded; also ``logs/<run>/realtime.json``).
 
     ``pin_cpus`` (one process per node): the plant and controllers share one CPU, the other nodes
     the rest (``cpu_plan``).
@@ -481,4 +487,12 @@ def _shutdown(
         sim_s=config.duration,
     )
     result.extra["lost"] = {t: s - r for t, (s, r) in lost.items()}
+    if realtime:
+        n_ctl = 2 if config.split_controllers else 1
+        plant_proc = procs.get("plant") or procs[plant]
+        report = build_report(
+            config.duration, expected_counts(config, n_ctl), sent, recorded, plant_proc.realtime
+        )
+        (log_dir / "realtime.json").write_text(json.dumps(report.as_dict(), indent=1))
+        result.extra["realtime"] = report
     return result

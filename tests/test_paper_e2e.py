@@ -154,7 +154,10 @@ def test_out_dir_is_guarded(tmp_path: Path, capsys) -> None:
 )
 def test_bad_options_are_refused_with_nothing_written(tmp_path: Path, capsys, argv, needle) -> None:
     out = tmp_path / "new"
-    rc = cli.main(["paper", "--out", str(out), "--engine", "core", *argv])
+    try:
+        rc = cli.main(["paper", "--out", str(out), "--engine", "core", *argv])
+    except SystemExit as exc:  # an option value argparse checks (gimbal_ws.commands.argtypes)
+        rc = exc.code
     assert rc == 2 and needle in capsys.readouterr().err
     assert not out.exists()
 

@@ -20,13 +20,12 @@ from __future__ import annotations
 import argparse
 import json
 import struct
-import sys
 import time
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 
 import rclpy
-from gimbal_plant.ros.runtime import StopFlag
+from gimbal_plant.ros.runtime import StopFlag, exit_process
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -37,7 +36,8 @@ from gimbal_ws.recording.writer import RunWriter
 
 # /gimbal/lockstep/ready is the lockstep start handshake (transient local), not data.
 DEFAULT_EXCLUDE = ("/rosout", "/parameter_events", "/gimbal/lockstep/ready")
-DRAIN_S = 0.3
+DRAIN_S = 0.2  # quiet at stop without expected counts (a stopped graph's last messages come in ms)
+SETTLE_S = 0.1  # then this long on a wait-set executor
 DRAIN_MAX_S = 15.0
 ORPHAN_DRAIN_MAX_S = 1.0  # the runner is dead: finalize within its 2 s
 
@@ -139,7 +139,7 @@ def drain(
     runner's completed lockstep runs) wait until every count is reached: a sample the transport
     dropped under load comes back only with the writer's next heartbeat, after any short quiet
     window. Without it (a failed run, a realtime run, a recorder started by hand), wait for
-    ``quiet_s`` of silence, then for ``quiet_s`` more on a wait-set executor.
+    ``quiet_s`` of silence, then for ``SETTLE_S`` more on a wait-set executor.
 
     The wait-set executor is there because under heavy load this rclpy's EventsExecutor was seen
     to stop delivering one subscription (/clock stuck at 1755 of 3000 while every other topic was
@@ -170,7 +170,7 @@ def drain(
             before, last_change = total, time.monotonic()
         quiet = time.monotonic() - last_change
         if expected is None:
-            if quiet >= quiet_s:
+            if quiet >= (SETTLE_S if switched else quiet_s):
                 if switched:
                     return
                 switch()
@@ -243,4 +243,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    exit_process(main())

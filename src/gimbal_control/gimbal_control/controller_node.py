@@ -22,13 +22,12 @@ feedback) are fixed while the node runs.
 from __future__ import annotations
 
 import math
-import sys
 import time
 
 from gimbal_plant.ros import messages, qos, topics, wire
 from gimbal_plant.ros.lockstep import StepJoin, step_index
 from gimbal_plant.ros.parameters import CoreParameters, declare, declare_timing
-from gimbal_plant.ros.runtime import GimbalNode, NodeConfigError, run_nodes
+from gimbal_plant.ros.runtime import GimbalNode, NodeConfigError, exit_process, run_nodes
 
 from gimbal_control.controller import GimbalController
 from gimbal_control.inputs import ControllerInputs, outer_axis_rate
@@ -232,7 +231,7 @@ class ControllerNode(GimbalNode):
 
 
 def main(argv: list[str] | None = None) -> None:
-    sys.exit(run_nodes([ControllerNode], argv))
+    exit_process(run_nodes([ControllerNode], argv))
 
 
 if __name__ == "__main__":

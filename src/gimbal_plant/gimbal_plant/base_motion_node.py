@@ -15,14 +15,13 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 
 from gimbal_plant.base import BaseMotion, CommandProfile
 from gimbal_plant.profiles import Constant
 from gimbal_plant.ros import messages, qos, topics, wire
 from gimbal_plant.ros.lockstep import step_index
 from gimbal_plant.ros.parameters import declare, declare_timing
-from gimbal_plant.ros.runtime import GimbalNode, NodeConfigError, run_nodes
+from gimbal_plant.ros.runtime import GimbalNode, NodeConfigError, exit_process, run_nodes
 from gimbal_plant.timebase import step_time
 
 LOOKAHEAD_STEPS = 10
@@ -160,7 +159,7 @@ def _or_zero(v: float) -> float:
 
 
 def main(argv: list[str] | None = None) -> None:
-    sys.exit(run_nodes([BaseMotionNode], argv))
+    exit_process(run_nodes([BaseMotionNode], argv))
 
 
 if __name__ == "__main__":

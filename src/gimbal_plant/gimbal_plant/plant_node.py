@@ -12,7 +12,6 @@ integrates one period with the latest voltage and base motion and publishes the 
 
 from __future__ import annotations
 
-import sys
 import time
 from collections import deque
 
@@ -24,7 +23,7 @@ from gimbal_plant.plant import GimbalPlant
 from gimbal_plant.ros import messages, qos, topics, wire
 from gimbal_plant.ros.lockstep import StepJoin, step_index
 from gimbal_plant.ros.parameters import CoreParameters, declare, declare_timing
-from gimbal_plant.ros.runtime import DIAG_PERIOD_S, GimbalNode, NodeConfigError, run_nodes
+from gimbal_plant.ros.runtime import DIAG_PERIOD_S, GimbalNode, NodeConfigError, exit_process, run_nodes
 from gimbal_plant.ros.scheduling import set_fifo_priority
 
 # Which node is expected to publish each input (for error messages naming the culprit).
@@ -432,7 +431,7 @@ def _base_sample(joined: dict) -> BaseSample:
 
 
 def main(argv: list[str] | None = None) -> None:
-    sys.exit(run_nodes([PlantNode], argv))
+    exit_process(run_nodes([PlantNode], argv))
 
 
 if __name__ == "__main__":

@@ -11,12 +11,10 @@ Realtime: a timer at ``sample_rate`` advances the filter with the latest true ra
 
 from __future__ import annotations
 
-import sys
-
 from gimbal_plant.ros import messages, qos, topics, wire
 from gimbal_plant.ros.lockstep import step_index
 from gimbal_plant.ros.parameters import CoreParameters, declare, declare_timing
-from gimbal_plant.ros.runtime import GimbalNode, run_nodes
+from gimbal_plant.ros.runtime import GimbalNode, exit_process, run_nodes
 
 from gimbal_sensors.gyro import RateGyro
 from gimbal_sensors.params import GyroParams
@@ -92,7 +90,7 @@ class GyroNode(GimbalNode):
 
 
 def main(argv: list[str] | None = None) -> None:
-    sys.exit(run_nodes([GyroNode], argv))
+    exit_process(run_nodes([GyroNode], argv))
 
 
 if __name__ == "__main__":

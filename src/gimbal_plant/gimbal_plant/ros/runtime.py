@@ -12,7 +12,9 @@ Executor: ``rclpy.experimental.EventsExecutor`` driven by ``spin_once`` (measure
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
 import signal
 import sys
 import time
@@ -20,6 +22,7 @@ from collections import Counter
 from collections.abc import Callable, Sequence
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -27,6 +30,7 @@ from rclpy.signals import SignalHandlerOptions
 from gimbal_plant.ros import wire
 from gimbal_plant.ros.hygiene import InputGuard
 from gimbal_plant.ros.lifeline import CHECK_PERIOD_S, Lifeline, tie_to_parent
+from gimbal_plant.ros.paramcheck import params_file_problems, undeclared
 
 EXECUTORS = ("events", "single_threaded")
 READY_TOPIC = "/gimbal/lockstep/ready"
@@ -236,15 +240,33 @@ def run_nodes(
 
     ``executor_kind`` overrides the nodes' ``executor`` parameter. ``attach(executor)`` is called
     once the executor exists (to add nodes that are not GimbalNodes, such as a composed recorder)
-    and returns what to run when spinning stops, before the nodes finish."""
-    stop = StopFlag()
+    and returns what to run when spinning stops, before the nodes finish. ``stop``: the process's
+    stop flag (made here when not given), so that ``attach``'s code sees a second signal.
+
+    Before anything starts: a ``--params-file`` that is missing or not a parameter file, and
+    (once each node is built) a parameter given that the node does not declare, end the process
+    with one line each and exit code 2 (``gimbal_plant.ros.paramcheck``)."""
+    args = list(sys.argv if argv is None else argv)
+    problems = params_file_problems(args)  # rclpy would end these with a traceback
+    if problems:
+        for line in problems:
+            print(f"error: {line}", file=sys.stderr)
+        return 2
+    stop = stop or StopFlag()
     stop.install()
-    rclpy.init(args=list(sys.argv if argv is None else argv), signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except RCLError as exc:  # any other bad --ros-args argument
+        print(f"error: {str(exc).splitlines()[0]}", file=sys.stderr)
+        return 2
     nodes: list[GimbalNode] = []
     code = 0
     try:
         for factory in factories:
             nodes.append(factory())
+            problems = undeclared(nodes[-1]) + params_file_problems(args, [nodes[-1].get_name()])
+            if problems:  # a misspelled parameter would otherwise run the node on its default
+                raise NodeConfigError("; ".join(problems))
         if executor_kind is None:
             executor_kind = "events"
             for node in nodes:
@@ -263,6 +285,16 @@ def run_nodes(
         if rclpy.ok():
             rclpy.shutdown()
     return code
+
+
+def exit_process(code: int) -> None:
+    """End a node process with ``code`` once ``run_nodes`` has returned (every node finalized and
+    destroyed, rclpy shut down): flush stdio and leave without the interpreter's teardown of every
+    module, which took ~0.2 s (1 s on a loaded machine) of a stop that must end within 2 s."""
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError, ValueError):
+            stream.flush()
+    os._exit(code)
 
 
 class NodeConfigError(Exception):

@@ -1,0 +1,94 @@
+"""What a realtime run really did: per topic the messages expected, sent and recorded, the plant's
+overruns and period jitter, and whether the run was degraded.
+
+A realtime run is not repeatable and on a loaded machine messages are lost (the recorder's reader
+fell behind a keep-last writer) or never sent (a node's timer fell behind), and the plant's ticks
+come late. None of that fails the run, but it must not pass silently either: the run is *degraded*
+when more than ``DEGRADED_FRACTION`` (1 %) of any loop topic's messages were lost or not sent, when
+more than 1 % of the plant's ticks overran (came more than one period late), or when the plant took
+more than 1 % longer than real time for its simulated duration. The runner prints the report's
+problems in the summary table, writes the report to ``logs/<run>/realtime.json``, and the batch
+keeps it in the run's outcome.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+DEGRADED_FRACTION = 0.01
+
+
+@dataclass
+class TopicCounts:
+    expected: int  # what the topic's publishers would send in the run's duration at their rate
+    sent: int  # what they counted as published
+    recorded: int  # what the recorder wrote
+
+    @property
+    def lost(self) -> int:
+        return max(0, self.sent - self.recorded)
+
+    @property
+    def unsent(self) -> int:
+        return max(0, self.expected - self.sent)
+
+
+@dataclass
+class RealtimeReport:
+    sim_s: float
+    topics: dict[str, TopicCounts] = field(default_factory=dict)
+    ticks: int = 0  # the plant's control ticks
+    overruns: int = 0  # ticks more than one period after the previous one
+    jitter_p50_us: float | None = None
+    jitter_p99_us: float | None = None
+    plant_wall_s: float | None = None  # wall time the plant took for sim_s simulated seconds
+
+    def problems(self) -> list[str]:
+        """Each way the run fell short of real time by more than DEGRADED_FRACTION, one phrase each."""
+        out = []
+        for topic, c in sorted(self.topics.items()):
+            if c.sent and c.lost > DEGRADED_FRACTION * c.sent:
+                out.append(f"{topic} {100 * c.lost / c.sent:.1f} % lost ({c.recorded} of {c.sent} recorded)")
+            if c.expected and c.unsent > DEGRADED_FRACTION * c.expected:
+                out.append(f"{topic} {100 * c.unsent / c.expected:.1f} % not sent ({c.sent} of {c.expected})")
+        if self.ticks and self.overruns > DEGRADED_FRACTION * self.ticks:
+            share = 100 * self.overruns / self.ticks
+            out.append(f"plant overran {self.overruns} of {self.ticks} ticks ({share:.1f} %)")
+        if self.plant_wall_s is not None and self.plant_wall_s > (1 + DEGRADED_FRACTION) * self.sim_s:
+            out.append(f"plant took {self.plant_wall_s:.2f} s for {self.sim_s:g} s")
+        return out
+
+    @property
+    def degraded(self) -> bool:
+        return bool(self.problems())
+
+    def as_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        for topic, c in self.topics.items():
+            d["topics"][topic].update(lost=c.lost, unsent=c.unsent)
+        d["degraded"] = self.degraded
+        d["problems"] = self.problems()
+        return d
+
+
+def build_report(
+    sim_s: float,
+    expected: dict[str, int],
+    sent: dict[str, int],
+    recorded: dict[str, int],
+    plant: dict[str, Any],
+) -> RealtimeReport:
+    """``expected``: per loop topic, what a complete run publishes (the lockstep counts, which are
+    the rates times the duration); ``plant``: the plant's own GIMBAL_REALTIME report."""
+    report = RealtimeReport(sim_s=sim_s)
+    for topic in sorted(set(expected) | set(sent)):
+        if topic == "/diagnostics":  # on wall-clock timers in realtime: not a loop topic
+            continue
+        report.topics[topic] = TopicCounts(expected.get(topic, 0), sent.get(topic, 0), recorded.get(topic, 0))
+    report.ticks = int(plant.get("ticks", 0))
+    report.overruns = int(plant.get("overruns", 0))
+    report.jitter_p50_us = plant.get("jitter_p50_us")
+    report.jitter_p99_us = plant.get("jitter_p99_us")
+    report.plant_wall_s = plant.get("wall_s")
+    return report

@@ -1,0 +1,68 @@
+"""A node given a parameter it does not declare, or a params file that is missing, malformed or has
+nothing for it, stops before it starts: one line on stderr naming the problem, exit 2, no traceback."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from gimbal_ws.isolation import isolated_env
+
+VENV_BIN = Path(sys.executable).parent
+REPO = Path(__file__).resolve().parents[1]
+pytestmark = pytest.mark.ros
+
+
+def _run(node: str, *ros_args: str, ros_domain: int) -> tuple[int, list[str]]:
+    proc = subprocess.run(
+        [str(VENV_BIN / node), "--ros-args", *ros_args],
+        env=isolated_env(ros_domain), capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    return proc.returncode, proc.stderr.strip().splitlines()
+
+
+def test_misspelled_parameter_names_the_closest_declared_one(ros_domain):
+    code, err = _run("controller_node", "-p", "structur:=traditional", ros_domain=ros_domain)
+    assert code == 2 and len(err) == 1, err
+    assert "unknown parameter 'structur'" in err[0] and "did you mean structure?" in err[0]
+
+
+def test_wrong_key_in_a_params_file(ros_domain, tmp_path):
+    f = tmp_path / "gyro.yaml"
+    f.write_text("/**:\n  ros__parameters:\n    sample_rate: 500.0\n    bias_instabilty_dps: 0.1\n")
+    code, err = _run("gyro_node", "--params-file", str(f), ros_domain=ros_domain)
+    assert code == 2 and len(err) == 1, err
+    assert "unknown parameter 'bias_instabilty_dps'" in err[0]
+
+
+@pytest.mark.parametrize(
+    ("text", "expect"),
+    [
+        (None, "no such file"),
+        ("a: [\n", "not valid YAML"),
+        ("just a string\n", "expected a ROS 2 parameter file"),
+        ("/gyrox:\n  ros__parameters:\n    seed: 1\n", "nothing for node /gyro or /**"),
+    ],
+    ids=["missing", "not-yaml", "not-a-params-file", "other-node"],
+)
+def test_unusable_params_file_is_one_line(ros_domain, tmp_path, text, expect):
+    f = tmp_path / "p.yaml"
+    if text is not None:
+        f.write_text(text)
+    code, err = _run("gyro_node", "--params-file", str(f), ros_domain=ros_domain)
+    assert code == 2, err
+    assert len(err) == 1 and expect in err[0] and str(f) in err[0], err
+
+
+def test_shipped_params_files_are_accepted(ros_domain):
+    # Every parameter of plant.yaml + plant_node.yaml is declared: no false alarm (the node then
+    # runs; a bad 'mode' stops it right after the check with the usual one line).
+    cfg = REPO / "src" / "gimbal_plant" / "config"
+    code, err = _run(
+        "plant_node", "--params-file", str(cfg / "plant.yaml"), "--params-file", str(cfg / "plant_node.yaml"),
+        "-p", "mode:=nonsense", ros_domain=ros_domain,
+    )  # fmt: skip
+    assert code == 2 and len(err) == 1 and "parameter mode must be" in err[0], err

@@ -1,0 +1,95 @@
+"""Realtime honesty: per topic expected/sent/recorded, the plant's overruns and jitter, and the
+"degraded" mark (> 1 % lost, unsent or late) in the run summary."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from gimbal_ws.batch import RunOutcome
+from gimbal_ws.commands.run import summary_table
+from gimbal_ws.realtime_report import build_report
+from gimbal_ws.runconfig import from_scenario
+from gimbal_ws.scenario.loader import load_scenario
+
+REPO = Path(__file__).resolve().parents[1]
+EXPECTED = {"/gimbal/los_rate": 3000, "/gimbal/cmd/los_rate": 3001, "/gimbal/gyro": 3000, "/diagnostics": 12}
+PLANT = {"ticks": 3000, "overruns": 3, "jitter_p50_us": 40.0, "jitter_p99_us": 800.0, "wall_s": 3.01}
+
+
+def _config():
+    return from_scenario(load_scenario(REPO / "scenarios" / "test1_S1.yaml"), "cascade")
+
+
+def test_within_one_percent_is_not_degraded():
+    sent = {"/gimbal/los_rate": 3000, "/gimbal/cmd/los_rate": 2990, "/gimbal/gyro": 2999, "/diagnostics": 3}
+    recorded = {"/gimbal/los_rate": 2980, "/gimbal/cmd/los_rate": 2990, "/gimbal/gyro": 2999}
+    report = build_report(3.0, EXPECTED, sent, recorded, PLANT)
+    assert not report.degraded, report.problems()
+    assert "/diagnostics" not in report.topics  # wall-clock timers in realtime: not a loop topic
+    d = report.as_dict()
+    assert d["topics"]["/gimbal/los_rate"] == {
+        "expected": 3000,
+        "sent": 3000,
+        "recorded": 2980,
+        "lost": 20,
+        "unsent": 0,
+    }
+    assert d["overruns"] == 3 and d["jitter_p99_us"] == 800.0 and d["degraded"] is False
+
+
+def test_losses_unsent_overruns_and_a_slow_plant_each_degrade_the_run():
+    # The issue's run: 17 % of /gimbal/cmd/los_rate and 9 % of gyro samples lost, 3.86 s for 3 s.
+    sent = {"/gimbal/los_rate": 3000, "/gimbal/cmd/los_rate": 3001, "/gimbal/gyro": 2700}
+    recorded = {"/gimbal/los_rate": 3000, "/gimbal/cmd/los_rate": 2490, "/gimbal/gyro": 2700}
+    plant = dict(PLANT, overruns=120, wall_s=3.86)
+    problems = build_report(3.0, EXPECTED, sent, recorded, plant).problems()
+    text = "; ".join(problems)
+    assert "/gimbal/cmd/los_rate 17.0 % lost" in text
+    assert "/gimbal/gyro 10.0 % not sent" in text
+    assert "plant overran 120 of 3000 ticks" in text
+    assert "plant took 3.86 s for 3 s" in text
+    assert "/gimbal/los_rate" not in text
+
+
+def test_summary_table_marks_a_degraded_run():
+    sent = {"/gimbal/los_rate": 3000, "/gimbal/cmd/los_rate": 3001, "/gimbal/gyro": 3000}
+    recorded = {"/gimbal/los_rate": 3000, "/gimbal/cmd/los_rate": 2490, "/gimbal/gyro": 3000}
+    metrics = [
+        {"channel": ch, "overshoot_pct": 1.0, "rise_time_s": 0.1, "settling_time_s": 0.2,
+         "steady_state_error": 0.0, "rms_error": 0.5}
+        for ch in ("elevation", "azimuth")
+    ]  # fmt: skip
+    good = RunOutcome(_config(), Path("a"), wall_s=3.0, metrics=metrics)
+    good.realtime = build_report(3.0, EXPECTED, sent, sent, PLANT)
+    bad = RunOutcome(_config(), Path("b"), wall_s=3.0, metrics=metrics)
+    bad.realtime = build_report(3.0, EXPECTED, sent, recorded, PLANT)
+    table = summary_table([good, bad]).splitlines()
+    assert table[0].split()[-1] == "status"
+    assert [r.split()[-1] for r in table[2:4]] == ["ok", "ok"]
+    assert [r.split()[-1] for r in table[4:6]] == ["degraded", "degraded"]
+    assert "degraded: /gimbal/cmd/los_rate 17.0 % lost (2490 of 3001 recorded)" in table[6]
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_realtime_graph_run_reports_its_counts_and_the_plants_ticks(ros_domain, tmp_path):
+    import json
+
+    from gimbal_ws.graph import run_graph
+
+    config = _config()
+    config.duration = 1.0
+    config.control_rate = 200.0
+    result = run_graph(config, tmp_path, mode="realtime")
+    report = result.extra["realtime"]
+    assert report.ticks >= 0.99 * config.n_steps
+    assert report.plant_wall_s is not None and report.plant_wall_s >= 0.99 * config.duration
+    assert report.jitter_p99_us is not None
+    los = report.topics["/gimbal/los_rate"]
+    assert los.expected == config.n_steps and los.sent >= 0.99 * config.n_steps
+    assert los.recorded == result.recorded["/gimbal/los_rate"]
+    saved = json.loads((result.log_dir / "realtime.json").read_text())
+    assert saved["topics"]["/gimbal/gyro"]["sent"] == result.sent["/gimbal/gyro"]
+    assert saved["degraded"] == bool(report.problems())
