@@ -18,14 +18,14 @@ $(STAMP): requirements.lock pyproject.toml src/*/setup.py src/*/package.xml
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check pip==$(PIP_VERSION)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r requirements.lock
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation \
-		-e src/gimbal_plant -e src/gimbal_sensors -e src/gimbal_control -e .
+		-e src/gimbal_common -e src/gimbal_plant -e src/gimbal_sensors -e src/gimbal_control -e .
 	@# Editable installs skip data_files: register each package in the venv's ament index by hand,
 	@# linking its package.xml and config/ so `get_package_share_directory` finds the live files.
-	@for p in gimbal_plant gimbal_sensors gimbal_control; do \
+	@for p in gimbal_common gimbal_plant gimbal_sensors gimbal_control; do \
 		mkdir -p $(VENV)/share/ament_index/resource_index/packages $(VENV)/share/$$p; \
 		touch $(VENV)/share/ament_index/resource_index/packages/$$p; \
 		ln -sfn $(CURDIR)/src/$$p/package.xml $(VENV)/share/$$p/package.xml; \
-		ln -sfn $(CURDIR)/src/$$p/config $(VENV)/share/$$p/config; \
+		if [ -d src/$$p/config ]; then ln -sfn $(CURDIR)/src/$$p/config $(VENV)/share/$$p/config; fi; \
 	done
 	@# The venv is the ament prefix: every Python started from it finds the ament index.
 	@echo "import os, sys; os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)" > $(PTH)

@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 
 import rclpy
-from gimbal_plant.ros import wire
+from gimbal_common.ros import wire
 from rclpy.experimental import EventsExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions

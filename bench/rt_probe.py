@@ -16,7 +16,7 @@ import sys
 import time
 
 import rclpy
-from gimbal_plant.ros import qos, topics
+from gimbal_common.ros import qos, topics
 from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock

@@ -396,7 +396,7 @@ def bench_hop(a) -> dict[str, Any]:
     out: dict[str, Any] = {
         "n": a.hop_n,
         "message": "sensor_msgs/JointState",
-        "qos": "gimbal_plant.ros.qos.LOOP",
+        "qos": "gimbal_common.ros.qos.LOOP",
     }
     for executor in ("events", "single_threaded"):
         claim, env = _domain_env()

@@ -370,9 +370,9 @@ def run_compiled(
     """The traces ``engine.run_engine(config)`` returns, from the compiled loop over the run's core
     objects ``objs``. Raises Unsupported when numba is missing or an input is not finite (the
     interpreted engine then raises the precise error)."""
+    from gimbal_common.timebase import step_time
     from gimbal_control.kernels import ANTI_WINDUP_CODES
     from gimbal_plant.kernels import GRID
-    from gimbal_plant.timebase import step_time
 
     loop = _compiled_loop()
     plant_p, gyro_p = objs.plant_params, objs.gyro_params

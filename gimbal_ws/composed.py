@@ -14,10 +14,10 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
+from gimbal_common.ros.runtime import run_nodes
 from gimbal_control.controller_node import ControllerNode
 from gimbal_plant.base_motion_node import BaseMotionNode
 from gimbal_plant.plant_node import PlantNode
-from gimbal_plant.ros.runtime import run_nodes
 from gimbal_sensors.gyro_node import GyroNode
 
 from gimbal_ws.recording.recorder_node import DRAIN_MAX_S, DRAIN_S, RecorderNode, drain

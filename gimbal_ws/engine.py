@@ -14,11 +14,11 @@ import math
 from collections.abc import Callable
 from pathlib import Path
 
+from gimbal_common.timebase import step_time
 from gimbal_control.controller import GimbalController
 from gimbal_control.inputs import outer_axis_rate
 from gimbal_plant.base import BaseMotion, BaseSample, CommandProfile
 from gimbal_plant.plant import GimbalPlant
-from gimbal_plant.timebase import step_time
 from gimbal_sensors.gyro import RateGyro
 
 from gimbal_ws.runconfig import RunConfig
@@ -51,11 +51,11 @@ class RunObjects:
 
 class _Recorder:
     """Writes each step's messages as the graph's nodes publish them (the same CDR encoders,
-    ``gimbal_plant.ros.wire``, in the same order)."""
+    ``gimbal_common.ros.wire``, in the same order)."""
 
     def __init__(self, path: Path, config: RunConfig) -> None:
-        from gimbal_plant.ros import topics as tp
-        from gimbal_plant.ros import wire as m
+        from gimbal_common.ros import topics as tp
+        from gimbal_common.ros import wire as m
 
         from gimbal_ws.recording.writer import RunWriter
 

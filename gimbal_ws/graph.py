@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from gimbal_plant.ros.runtime import DIAG_PERIOD_S
+from gimbal_common.ros.runtime import DIAG_PERIOD_S
 
 from gimbal_ws.errors import RunFailed
 from gimbal_ws.isolation import claim_domain, isolated_env

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 import yaml
-from gimbal_plant.ros import wire
+from gimbal_common.ros import wire
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
@@ -39,7 +39,7 @@ def _xyz(v: Any) -> tuple[float, float, float]:
 
 
 def _normalize(msg: Any) -> tuple:
-    """A generically decoded message as the tuple ``gimbal_plant.ros.wire`` reads for its type."""
+    """A generically decoded message as the tuple ``gimbal_common.ros.wire`` reads for its type."""
     s = _stamp_ns(msg)
     if hasattr(msg, "clock"):
         return (s,)
@@ -102,7 +102,7 @@ def _rows(topic: str, m: tuple) -> dict[str, list[tuple[int, float]]]:
 def iter_normalized(path: Path, topics: list[str]) -> Iterator[tuple[str, int, tuple]]:
     """``(topic, log_time_ns, values)`` in file order (chunk by chunk; the caller orders by log
     time: mcap's log-time merge queue costs more than the decoding): the fixed types decoded
-    straight from their CDR (``gimbal_plant.ros.wire``, the nodes' readers), anything else (or
+    straight from their CDR (``gimbal_common.ros.wire``, the nodes' readers), anything else (or
     data they refuse) by the generic decoder."""
     factory = DecoderFactory()
     generic: dict[int, Any] = {}

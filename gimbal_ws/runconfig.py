@@ -11,12 +11,12 @@ import json
 from dataclasses import dataclass, field
 from typing import Any
 
+from gimbal_common.ros.lockstep import period_ns
+from gimbal_common.timebase import step_count
 from gimbal_control.params import ROS_NAMES as CONTROLLER_ROS_NAMES
 from gimbal_control.params import ControllerParams
 from gimbal_plant.kinematics import stabilized_joint_rates
 from gimbal_plant.params import PlantParams
-from gimbal_plant.ros.lockstep import period_ns
-from gimbal_plant.timebase import step_count
 from gimbal_sensors.params import GyroParams
 
 from gimbal_ws.errors import UserError

@@ -286,7 +286,7 @@ def _node_pid(proc) -> int:
 
 
 def test_plant_realtime_priority_moves_every_thread_or_says_why_not(ros_procs, probe):
-    from gimbal_plant.ros.scheduling import fifo_threads
+    from gimbal_common.ros.scheduling import fifo_threads
 
     proc = _start(ros_procs, "plant", "realtime_priority:=10", "watchdog_periods:=1000000")
     status = None

@@ -1,5 +1,6 @@
-"""The three ament_python packages: colcon builds them into the layout `ros2 run` expects, their
-package.xml names what their code imports, and the model core never imports rclpy."""
+"""The four ament_python packages: colcon builds them into the layout `ros2 run` expects, their
+package.xml names what their code imports, the model core never imports rclpy, and the sensor and
+control packages depend on the graph's contract (gimbal_common), not on the plant package."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 PACKAGES = {
+    "gimbal_common": [],
     "gimbal_plant": ["plant_node", "base_motion_node"],
     "gimbal_sensors": ["gyro_node"],
     "gimbal_control": ["controller_node"],
@@ -70,6 +72,14 @@ def test_package_xml_names_every_import(pkg):
     assert f"install_scripts=$base/lib/{pkg}" in setup_cfg
 
 
+@pytest.mark.parametrize("pkg", ["gimbal_sensors", "gimbal_control"])
+def test_sensor_and_control_packages_do_not_import_the_plant(pkg):
+    xml = ET.parse(REPO / "src" / pkg / "package.xml").getroot()
+    assert "gimbal_plant" not in {e.text for tag in ("depend", "exec_depend") for e in xml.findall(tag)}
+    for path in (REPO / "src" / pkg / pkg).rglob("*.py"):
+        assert "gimbal_plant" not in _imports(path), f"{path.relative_to(REPO)} imports gimbal_plant"
+
+
 @pytest.mark.parametrize("pkg", sorted(PACKAGES))
 def test_model_core_never_imports_rclpy(pkg):
     modules = _core_modules(pkg)
@@ -113,6 +123,7 @@ def test_colcon_build_installs_every_node_executable(tmp_path):
             assert path.stat().st_mode & 0o111
         share = tmp_path / "install" / pkg / "share" / pkg
         assert (share / "package.xml").exists()
-        assert list((share / "config").glob("*.yaml")), f"{pkg} installs no parameter files"
+        if (REPO / "src" / pkg / "config").is_dir():
+            assert list((share / "config").glob("*.yaml")), f"{pkg} installs no parameter files"
         marker = tmp_path / "install" / pkg / "share" / "ament_index" / "resource_index" / "packages" / pkg
         assert marker.exists()

@@ -7,11 +7,11 @@ import math
 
 import numpy as np
 import pytest
+from gimbal_common.timebase import step_count, step_time
 from gimbal_plant.base import BaseSample
 from gimbal_plant.dynamics import rigid_body_accelerations
 from gimbal_plant.params import IntegratorParams, PlantParams
 from gimbal_plant.plant import GimbalPlant
-from gimbal_plant.timebase import step_count, step_time
 from scipy.integrate import solve_ivp
 
 DT = 1e-3

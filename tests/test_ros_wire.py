@@ -1,4 +1,4 @@
-"""gimbal_plant.ros.wire against two independent CDR implementations: rclpy's typesupport (what
+"""gimbal_common.ros.wire against two independent CDR implementations: rclpy's typesupport (what
 rmw_fastrtps sends and receives) and rosbags' serializer (little and big endian)."""
 
 from __future__ import annotations
@@ -7,8 +7,8 @@ import random
 
 import pytest
 from geometry_msgs.msg import AccelStamped, TwistStamped, Vector3Stamped
-from gimbal_plant.ros import topics, wire
-from gimbal_plant.ros.messages import stamp
+from gimbal_common.ros import topics, wire
+from gimbal_common.ros.messages import stamp
 from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.typesys import Stores, get_typestore
 from rosgraph_msgs.msg import Clock

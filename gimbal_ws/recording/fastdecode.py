@@ -1,5 +1,5 @@
 """Fast path of ``gimbal_ws.loader``: the Message records of an indexed MCAP read chunk by chunk
-(the message payloads themselves are read by ``gimbal_plant.ros.wire``, as the nodes read them).
+(the message payloads themselves are read by ``gimbal_common.ros.wire``, as the nodes read them).
 """
 
 from __future__ import annotations

@@ -28,6 +28,7 @@ CHUNK_BYTES = 256 * 1024  # ~200 control steps of the full gimbal graph per chun
 FLUSH_INTERVAL_S = 1.0
 _VERSION_PACKAGES = (
     "gimbal_ws",
+    "gimbal_common",
     "gimbal_plant",
     "gimbal_sensors",
     "gimbal_control",

@@ -6,6 +6,7 @@
   <description>Two-axis gimbal plant: rigid-body dynamics with base motion and mass unbalance, DC motors; plant and base-motion nodes.</description>
   <maintainer email="gimbal-sim@example.com">gimbal_sim team</maintainer>
   <license>Apache-2.0</license>
+  <exec_depend>gimbal_common</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>

@@ -7,7 +7,7 @@
   <maintainer email="gimbal-sim@example.com">gimbal_sim team</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>gimbal_plant</exec_depend>
+  <exec_depend>gimbal_common</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

@@ -25,10 +25,10 @@ import math
 import sys
 import time
 
-from gimbal_plant.ros import messages, qos, topics, wire
-from gimbal_plant.ros.lockstep import StepJoin, step_index
-from gimbal_plant.ros.parameters import CoreParameters, declare, declare_timing
-from gimbal_plant.ros.runtime import GimbalNode, NodeConfigError, run_nodes
+from gimbal_common.ros import messages, qos, topics, wire
+from gimbal_common.ros.lockstep import StepJoin, step_index
+from gimbal_common.ros.parameters import CoreParameters, declare, declare_timing
+from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, run_nodes
 
 from gimbal_control.controller import GimbalController
 from gimbal_control.inputs import ControllerInputs, outer_axis_rate
@@ -150,7 +150,7 @@ class ControllerNode(GimbalNode):
             if k == self.k:
                 self._lockstep_step()
 
-    # Each callback gets the tuple gimbal_plant.ros.wire decodes: (t_ns, fields...).
+    # Each callback gets the tuple gimbal_common.ros.wire decodes: (t_ns, fields...).
     def _on_gyro(self, msg: tuple) -> None:  # Imu: (t_ns, angular velocity xyz)
         self._input(msg[0], "gyro", topics.GYRO, msg[1:4], self.max_rate, "gyro rate")
 

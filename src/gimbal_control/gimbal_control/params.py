@@ -10,8 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from gimbal_common.paramtools import FlatParams, ParameterError, nested, param, read_ros_params
 from gimbal_sensors.params import PickoffParams
-from gimbal_sensors.paramtools import FlatParams, ParameterError, nested, param, read_ros_params
 
 __all__ = [
     "ChannelGains",

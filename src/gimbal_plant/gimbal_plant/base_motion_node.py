@@ -17,13 +17,14 @@ import json
 import math
 import sys
 
+from gimbal_common.ros import messages, qos, topics, wire
+from gimbal_common.ros.lockstep import step_index
+from gimbal_common.ros.parameters import declare, declare_timing
+from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, run_nodes
+from gimbal_common.timebase import step_time
+
 from gimbal_plant.base import BaseMotion, CommandProfile
 from gimbal_plant.profiles import Constant
-from gimbal_plant.ros import messages, qos, topics, wire
-from gimbal_plant.ros.lockstep import step_index
-from gimbal_plant.ros.parameters import declare, declare_timing
-from gimbal_plant.ros.runtime import GimbalNode, NodeConfigError, run_nodes
-from gimbal_plant.timebase import step_time
 
 LOOKAHEAD_STEPS = 10
 

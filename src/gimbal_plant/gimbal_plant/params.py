@@ -13,8 +13,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
-from gimbal_plant.paramfile import ParameterError, flatten, read_ros_params, unflatten
+from gimbal_common.paramfile import ParameterError, flatten, read_ros_params, unflatten
 
 __all__ = [
     "GimbalBodyParams", "InertiaTensor", "InitialState", "IntegratorParams", "MotorParams",

@@ -16,16 +16,16 @@ import sys
 import time
 from collections import deque
 
+from gimbal_common.ros import messages, qos, topics, wire
+from gimbal_common.ros.lockstep import StepJoin, step_index
+from gimbal_common.ros.parameters import CoreParameters, declare, declare_timing
+from gimbal_common.ros.runtime import DIAG_PERIOD_S, GimbalNode, NodeConfigError, run_nodes
+from gimbal_common.ros.scheduling import set_fifo_priority
 from rclpy.clock import Clock, ClockType
 
 from gimbal_plant.base import BaseSample
 from gimbal_plant.params import PlantParams
 from gimbal_plant.plant import GimbalPlant
-from gimbal_plant.ros import messages, qos, topics, wire
-from gimbal_plant.ros.lockstep import StepJoin, step_index
-from gimbal_plant.ros.parameters import CoreParameters, declare, declare_timing
-from gimbal_plant.ros.runtime import DIAG_PERIOD_S, GimbalNode, NodeConfigError, run_nodes
-from gimbal_plant.ros.scheduling import set_fifo_priority
 
 # Which node is expected to publish each input (for error messages naming the culprit).
 EXPECTED_PUBLISHER = {
@@ -115,9 +115,8 @@ class PlantNode(GimbalNode):
             self, "start_gate", self.mode == "lockstep", "wait for await_ready/await_matched before step 0"
         )
         if self.start_gate:
+            from gimbal_common.ros.runtime import READY_TOPIC
             from std_msgs.msg import String
-
-            from gimbal_plant.ros.runtime import READY_TOPIC
 
             self.ready: set[str] = set()
             self.create_subscription(String, READY_TOPIC, lambda m: self.ready.add(m.data), qos.READY)

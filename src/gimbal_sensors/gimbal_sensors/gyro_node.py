@@ -13,10 +13,10 @@ from __future__ import annotations
 
 import sys
 
-from gimbal_plant.ros import messages, qos, topics, wire
-from gimbal_plant.ros.lockstep import step_index
-from gimbal_plant.ros.parameters import CoreParameters, declare, declare_timing
-from gimbal_plant.ros.runtime import GimbalNode, run_nodes
+from gimbal_common.ros import messages, qos, topics, wire
+from gimbal_common.ros.lockstep import step_index
+from gimbal_common.ros.parameters import CoreParameters, declare, declare_timing
+from gimbal_common.ros.runtime import GimbalNode, run_nodes
 
 from gimbal_sensors.gyro import RateGyro
 from gimbal_sensors.params import GyroParams

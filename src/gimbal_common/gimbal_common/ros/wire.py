@@ -26,7 +26,7 @@ from collections.abc import Callable, Sequence
 from functools import cache
 from typing import Any
 
-from gimbal_plant.ros import topics
+from gimbal_common.ros import topics
 
 NS_PER_S = 1_000_000_000
 _ENCAPSULATION_LE = b"\x00\x01\x00\x00"

@@ -16,9 +16,9 @@ from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from gimbal_plant.ros.lockstep import period_ns
-from gimbal_plant.ros.runtime import NodeConfigError
-from gimbal_plant.timebase import step_count
+from gimbal_common.ros.lockstep import period_ns
+from gimbal_common.ros.runtime import NodeConfigError
+from gimbal_common.timebase import step_count
 
 T = TypeVar("T")
 

@@ -1,7 +1,7 @@
 """What every parameter set of the model core shares (plant, gyro, pick-off, controllers): the
 error that names the refused field, dotted flat names, and reading a ROS 2 parameter file.
 
-No rclpy: the nodes bridge these flat names to ROS parameters (``gimbal_plant.ros.parameters``).
+No rclpy: the nodes bridge these flat names to ROS parameters (``gimbal_common.ros.parameters``).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Topic names of the graph (contract: ../shared/DESIGN.md) and the frames their data is expressed in."""
+"""Topic names of the graph (a contract: README.md "Topics") and the frames their data is expressed in."""
 
 CLOCK = "/clock"
 BASE_TWIST = "/base/twist"

@@ -21,8 +21,8 @@ from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from gimbal_plant.ros import wire
-from gimbal_plant.ros.hygiene import InputGuard
+from gimbal_common.ros import wire
+from gimbal_common.ros.hygiene import InputGuard
 
 EXECUTORS = ("events", "single_threaded")
 READY_TOPIC = "/gimbal/lockstep/ready"
@@ -42,7 +42,7 @@ class GimbalNode(Node):
         self.guard = InputGuard(self)
 
     def wire_subscription(self, msg_type, topic: str, callback: Callable[[tuple], None], qos_profile):
-        """A raw subscription whose CDR ``gimbal_plant.ros.wire`` reads into the tuple ``callback``
+        """A raw subscription whose CDR ``gimbal_common.ros.wire`` reads into the tuple ``callback``
         gets: no message object is built (bench/: rclpy's conversion to Python objects was most of a
         node's CPU). A buffer that does not decode is refused and counted like any bad input."""
         read = wire.READERS[f"{msg_type.__module__.split('.')[0]}/msg/{msg_type.__name__}"]
@@ -77,7 +77,7 @@ class GimbalNode(Node):
         """/diagnostics once a second: on a wall-clock timer in realtime; in lockstep every
         DIAG_PERIOD_S of simulation time via ``diagnostics_tick(k)`` (stamped t_k, so recordings
         repeat). ``status()`` returns (level, message, values)."""
-        from gimbal_plant.ros import messages, qos, topics
+        from gimbal_common.ros import messages, qos, topics
 
         self._diag_status = status
         self._diag_every = max(1, round(DIAG_PERIOD_S * 1e9 / dt_ns))
@@ -91,7 +91,7 @@ class GimbalNode(Node):
             self._diag_publish(k * self._diag_dt_ns)
 
     def _diag_publish(self, t_ns: int) -> None:
-        from gimbal_plant.ros import messages
+        from gimbal_common.ros import messages
 
         level, text, values = self._diag_status()
         self._diag_pub.publish(messages.diagnostics(t_ns, self.get_name(), level, text, values))
@@ -115,7 +115,7 @@ class GimbalNode(Node):
         from rclpy.clock import Clock, ClockType
         from std_msgs.msg import String
 
-        from gimbal_plant.ros import qos
+        from gimbal_common.ros import qos
 
         pub = self.create_publisher(String, READY_TOPIC, qos.READY)
 

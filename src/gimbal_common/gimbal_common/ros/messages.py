@@ -1,6 +1,6 @@
 """The graph's message classes (for publishers and subscriptions) and the /diagnostics builder.
 
-The loop messages themselves are published and read as CDR bytes (``gimbal_plant.ros.wire``), by
+The loop messages themselves are published and read as CDR bytes (``gimbal_common.ros.wire``), by
 the nodes and by the in-process engine alike. Message classes only: no rclpy import.
 """
 

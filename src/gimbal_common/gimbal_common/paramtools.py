@@ -1,11 +1,11 @@
 """Frozen, validated parameter dataclasses that map to flat ROS 2 parameter names.
 
-Shared by gimbal_sensors and gimbal_control (gimbal_control depends on gimbal_sensors). A params
+Shared by gimbal_sensors and gimbal_control. A params
 class is a frozen dataclass whose fields are made with :func:`param` (scalar: float, int, bool, str;
 ``tuple[float, ...]`` shown to ROS as ``list[float]``) or are nested params dataclasses (their names
 become dotted prefixes). Construction validates every field; errors are :class:`ParameterError`
 naming the field path and the rule. The error type, dotted names and the parameter-file reader are
-``gimbal_plant.paramfile``'s, shared with the plant's parameters.
+``gimbal_common.paramfile``'s, shared with the plant's parameters.
 """
 
 from __future__ import annotations
@@ -18,7 +18,8 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 import yaml
-from gimbal_plant.paramfile import ParameterError, flatten, read_ros_params, unflatten
+
+from gimbal_common.paramfile import ParameterError, flatten, read_ros_params, unflatten
 
 __all__ = ["FlatParams", "ParameterError", "flatten", "nested", "param", "read_ros_params", "to_ros_yaml"]
 
