@@ -64,7 +64,7 @@ def _engine_worker_init() -> None:
     and starts no more), and the worker ends with the runner (``lifeline``)."""
     import signal
 
-    from gimbal_plant.ros.lifeline import PARENT_ENV, tie_to_parent
+    from gimbal_common.ros.lifeline import PARENT_ENV, tie_to_parent
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     tie_to_parent(signal.SIGKILL, {PARENT_ENV: str(os.getppid())})

@@ -4,7 +4,7 @@ Started by the runner as ``python -m gimbal_ws.composed --params-dir DIR --out B
 reads its own parameter file from DIR, exactly as the separate processes do. On SIGINT/SIGTERM the
 recorder drains what is in flight (``recording.recorder_node.drain``: the runner's expected counts,
 or ``DRAIN_S`` of quiet; a second signal cuts it short), then the bag is finalized and the process
-exits 0. Tied to the runner like every node (``gimbal_plant.ros.lifeline``).
+exits 0. Tied to the runner like every node (``gimbal_common.ros.lifeline``).
 """
 
 from __future__ import annotations
@@ -14,10 +14,10 @@ import json
 from collections.abc import Callable
 from pathlib import Path
 
+from gimbal_common.ros.runtime import StopFlag, exit_process, run_nodes
 from gimbal_control.controller_node import ControllerNode
 from gimbal_plant.base_motion_node import BaseMotionNode
 from gimbal_plant.plant_node import PlantNode
-from gimbal_plant.ros.runtime import StopFlag, exit_process, run_nodes
 from gimbal_sensors.gyro_node import GyroNode
 
 from gimbal_ws.recording.recorder_node import (

@@ -29,8 +29,8 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from gimbal_plant.ros.lifeline import child_env
-from gimbal_plant.ros.runtime import DIAG_PERIOD_S
+from gimbal_common.ros.lifeline import child_env
+from gimbal_common.ros.runtime import DIAG_PERIOD_S
 
 from gimbal_ws.errors import RunFailed, RunInterrupted
 from gimbal_ws.interrupt import RunStop

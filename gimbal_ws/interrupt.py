@@ -7,7 +7,7 @@ are not started, and the command prints the summary of what ran and exits 128 + 
 (the recorder closes the bag with what it has, nodes that are still up get SIGKILL) and still leaves
 no process behind. The nodes are started in sessions of their own, so the terminal's Ctrl-C reaches
 only this process, which stops them in order; if it dies, they stop themselves
-(``gimbal_plant.ros.lifeline``).
+(``gimbal_common.ros.lifeline``).
 """
 
 from __future__ import annotations

@@ -12,7 +12,7 @@ import sys
 import time
 from pathlib import Path
 
-from gimbal_plant.ros.lifeline import PARENT_ENV
+from gimbal_common.ros.lifeline import PARENT_ENV
 
 REPO = Path(__file__).resolve().parents[1]
 GIMBAL_WS = str(Path(sys.executable).parent / "gimbal-ws")

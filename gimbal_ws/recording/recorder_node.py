@@ -8,7 +8,7 @@ delivered is dropped by the reader. Log and publish time = the header stamp (sim
 messages whose first field is a ``std_msgs/Header`` (or ``builtin_interfaces/Time``: ``/clock``),
 else the node's clock. SIGINT/SIGTERM close the bag (summary, index, metadata.yaml) and exit 0,
 after a bounded drain of what is in flight (a second signal cuts it short); started by the runner,
-it stops the same way when the runner dies (``gimbal_plant.ros.lifeline``).
+it stops the same way when the runner dies (``gimbal_common.ros.lifeline``).
 
 Run: ``python -m gimbal_ws.recording.recorder_node --out DIR [--meta run.loop=cascade] ...``;
 on exit it prints one JSON line ``{"counts": {topic: n}}``. Or compose ``RecorderNode`` in a
@@ -25,7 +25,7 @@ from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 
 import rclpy
-from gimbal_plant.ros.runtime import StopFlag, exit_process
+from gimbal_common.ros.runtime import StopFlag, exit_process
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy

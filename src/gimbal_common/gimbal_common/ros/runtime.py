@@ -2,7 +2,7 @@
 
 rclpy's own signal handlers are replaced by ours: SIGINT and SIGTERM set a flag, the spin loop sees
 it within one ``spin_once`` timeout, the node finalizes (``GimbalNode.finish``), and the process
-exits 0. A node the runner started is tied to it (``gimbal_plant.ros.lifeline``): it gets SIGTERM
+exits 0. A node the runner started is tied to it (``gimbal_common.ros.lifeline``): it gets SIGTERM
 when the runner dies and stops itself once re-parented. A node that fails (e.g. a lockstep input
 timed out) sets ``exit_code`` and stops.
 
@@ -27,10 +27,10 @@ from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from gimbal_plant.ros import wire
-from gimbal_plant.ros.hygiene import InputGuard
-from gimbal_plant.ros.lifeline import CHECK_PERIOD_S, Lifeline, tie_to_parent
-from gimbal_plant.ros.paramcheck import params_file_problems, undeclared
+from gimbal_common.ros import wire
+from gimbal_common.ros.hygiene import InputGuard
+from gimbal_common.ros.lifeline import CHECK_PERIOD_S, Lifeline, tie_to_parent
+from gimbal_common.ros.paramcheck import params_file_problems, undeclared
 
 EXECUTORS = ("events", "single_threaded")
 READY_TOPIC = "/gimbal/lockstep/ready"
@@ -50,7 +50,7 @@ class GimbalNode(Node):
         self.guard = InputGuard(self)
 
     def wire_subscription(self, msg_type, topic: str, callback: Callable[[tuple], None], qos_profile):
-        """A raw subscription whose CDR ``gimbal_plant.ros.wire`` reads into the tuple ``callback``
+        """A raw subscription whose CDR ``gimbal_common.ros.wire`` reads into the tuple ``callback``
         gets: no message object is built (bench/: rclpy's conversion to Python objects was most of a
         node's CPU). A buffer that does not decode is refused and counted like any bad input."""
         read = wire.READERS[f"{msg_type.__module__.split('.')[0]}/msg/{msg_type.__name__}"]
@@ -85,7 +85,7 @@ class GimbalNode(Node):
         """/diagnostics once a second: on a wall-clock timer in realtime; in lockstep every
         DIAG_PERIOD_S of simulation time via ``diagnostics_tick(k)`` (stamped t_k, so recordings
         repeat). ``status()`` returns (level, message, values)."""
-        from gimbal_plant.ros import messages, qos, topics
+        from gimbal_common.ros import messages, qos, topics
 
         self._diag_status = status
         self._diag_every = max(1, round(DIAG_PERIOD_S * 1e9 / dt_ns))
@@ -99,7 +99,7 @@ class GimbalNode(Node):
             self._diag_publish(k * self._diag_dt_ns)
 
     def _diag_publish(self, t_ns: int) -> None:
-        from gimbal_plant.ros import messages
+        from gimbal_common.ros import messages
 
         level, text, values = self._diag_status()
         self._diag_pub.publish(messages.diagnostics(t_ns, self.get_name(), level, text, values))
@@ -123,7 +123,7 @@ class GimbalNode(Node):
         from rclpy.clock import Clock, ClockType
         from std_msgs.msg import String
 
-        from gimbal_plant.ros import qos
+        from gimbal_common.ros import qos
 
         pub = self.create_publisher(String, READY_TOPIC, qos.READY)
 
@@ -245,7 +245,7 @@ def run_nodes(
 
     Before anything starts: a ``--params-file`` that is missing or not a parameter file, and
     (once each node is built) a parameter given that the node does not declare, end the process
-    with one line each and exit code 2 (``gimbal_plant.ros.paramcheck``)."""
+    with one line each and exit code 2 (``gimbal_common.ros.paramcheck``)."""
     args = list(sys.argv if argv is None else argv)
     problems = params_file_problems(args)  # rclpy would end these with a traceback
     if problems:
