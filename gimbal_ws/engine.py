@@ -57,15 +57,17 @@ class _Recorder:
         from gimbal_common.ros import topics as tp
         from gimbal_common.ros import wire as m
 
+        from gimbal_ws.recording.qos import offered
         from gimbal_ws.recording.writer import RunWriter
 
         self.m, self.tp = m, tp
+        self.offered = offered  # the QoS the nodes publish each topic with
         self.writer = RunWriter(path, config.metadata())
         self.registered: set[str] = set()
 
     def write_cdr(self, topic: str, data: bytes, t_ns: int) -> None:
         if topic not in self.registered:
-            self.writer.add_topic(topic, self.tp.TYPES[topic])
+            self.writer.add_topic(topic, self.tp.TYPES[topic], self.offered(topic))
             self.registered.add(topic)
         self.writer.write(topic, data, t_ns, t_ns)
 

@@ -136,6 +136,8 @@ def node_parameter_sets(config: RunConfig, mode: str, timeout: float, recorded: 
     for node, items in await_matched(config, controllers, recorded).items():
         params[node]["await_matched"] = items
     params["plant"]["await_ready"] = [name for name in params if name != "plant"]
+    for node in params.values():  # the runner stops the nodes itself, in order (recorder first)
+        node["exit_when_done"] = False
     params["plant"]["input_timeout"] = float(timeout)
     return params
 

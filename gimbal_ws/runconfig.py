@@ -108,7 +108,7 @@ class RunConfig:
                 "controller" if flat.get("channels", "both") == "both" else f"controller_{flat['channels']}"
             )
             ros = {CONTROLLER_ROS_NAMES.get(k, k): v for k, v in flat.items()}
-            nodes[name] = {"mode": mode, "control_rate": self.control_rate, "seed": self.pickoff_seed, **ros}
+            nodes[name] = {**common, "control_rate": self.control_rate, "seed": self.pickoff_seed, **ros}
             served = (
                 ("azimuth", "elevation") if flat.get("channels", "both") == "both" else (flat["channels"],)
             )

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 import yaml
@@ -60,8 +60,42 @@ class Qos:
         return asdict(self)
 
 
+# rmw reports an unspecified duration policy as "infinite" (2^63 - 1 ns) in discovery.
+INFINITE_NS = 9_223_372_036_854_775_807
+
+
+def offered(topic: str) -> Qos:
+    """What the graph's nodes offer on ``topic`` (``gimbal_common.ros.qos.of_topic``), in the form a
+    recorder sees it in discovery (unspecified durations read infinite, liveliness automatic), with
+    the history and depth that discovery does not carry. The engine records this; the recorder
+    node fills a discovered profile's unknown history and depth from it, so both record the same."""
+    from gimbal_common.ros.qos import of_topic
+
+    q = Qos.from_rclpy(of_topic(topic))
+    return Qos(
+        reliability=q.reliability,
+        durability=q.durability,
+        history=q.history,
+        depth=q.depth,
+        deadline_ns=q.deadline_ns or INFINITE_NS,
+        lifespan_ns=q.lifespan_ns or INFINITE_NS,
+        liveliness="automatic" if q.liveliness == "system_default" else q.liveliness,
+        liveliness_lease_duration_ns=q.liveliness_lease_duration_ns or INFINITE_NS,
+        avoid_ros_namespace_conventions=q.avoid_ros_namespace_conventions,
+    )
+
+
+def completed(discovered: Qos, topic: str, known: bool) -> Qos:
+    """A discovered profile with the history and depth the graph's own publisher of ``topic`` uses
+    (``known``: the topic is one of the graph's), which discovery reports as unknown/0."""
+    if not known or discovered.history != "unknown":
+        return discovered
+    own = offered(topic)
+    return replace(discovered, history=own.history, depth=own.depth)
+
+
 # What the gimbal graph offers on its loop topics: reliable, deep history (lockstep drops nothing).
-LOOP_QOS = Qos()
+LOOP_QOS = Qos(depth=10000)
 
 
 def qos_yaml(profiles: list[Qos]) -> str:

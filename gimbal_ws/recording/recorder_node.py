@@ -26,12 +26,13 @@ from pathlib import Path
 
 import rclpy
 from gimbal_common.ros.runtime import StopFlag, exit_process
+from gimbal_common.ros.topics import TYPES
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from gimbal_ws.recording import msgdefs
-from gimbal_ws.recording.qos import Qos
+from gimbal_ws.recording.qos import Qos, completed
 from gimbal_ws.recording.writer import RunWriter
 
 # /gimbal/lockstep/ready is the lockstep start handshake (transient local), not data.
@@ -96,7 +97,8 @@ class RecorderNode(Node):
                 self.get_logger().error(f"not recording {topic}: {exc}")
                 self._exclude.add(topic)
                 continue
-            offered = [Qos.from_rclpy(p.qos_profile) for p in pubs]
+            # Discovery does not carry history/depth: the graph's own topics get their publishers'.
+            offered = [completed(Qos.from_rclpy(p.qos_profile), topic, topic in TYPES) for p in pubs]
             # Best effort only when a publisher really offers only that (a QoS not yet fully
             # discovered may read as unknown; a reliable reader still matches reliable writers).
             reliable = not any(q.reliability == "best_effort" for q in offered)

@@ -40,8 +40,8 @@ CORE_RENAME = ROS_NAMES  # the node's own ``mode`` is realtime/lockstep (DESIGN.
 class ControllerNode(GimbalNode):
     def __init__(self, name: str = "controller", **kwargs) -> None:
         super().__init__(name, **kwargs)
-        self.mode, self.dt_ns, self.dt, _ = declare_timing(
-            self, "realtime (answers samples) or lockstep (answers each step)", with_duration=False
+        self.mode, self.dt_ns, self.dt, self.n_steps = declare_timing(
+            self, "realtime (answers samples) or lockstep (answers each step)"
         )
         self.seed = declare(self, "seed", 0, "pick-off noise seed")
         self.max_rate = declare(self, "max_input_rate", 100.0, "refuse |rate| inputs above this, rad/s")
@@ -212,6 +212,8 @@ class ControllerNode(GimbalNode):
             self.diagnostics_tick(self.k)
             self._compute(self.k * self.dt_ns, x)
             self.k += 1
+            if self.n_steps and self.k == self.n_steps:
+                self.run_done()
 
     def _on_timer(self) -> None:
         x = self.inputs.snapshot()

@@ -146,6 +146,8 @@ class BaseMotionNode(GimbalNode):
             self.diagnostics_tick(j)
             self.publish_step(j, j * self.dt_ns, step_time(j, self.dt))
             self.next_k += 1
+            if self.n_steps and j == self.n_steps:
+                self.run_done()
 
     def _on_timer(self) -> None:
         now_ns = self.get_clock().now().nanoseconds

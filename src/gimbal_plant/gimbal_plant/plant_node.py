@@ -12,6 +12,7 @@ integrates one period with the latest voltage and base motion and publishes the 
 
 from __future__ import annotations
 
+import json
 import time
 from collections import deque
 
@@ -35,6 +36,7 @@ EXPECTED_PUBLISHER = {
 # Lockstep start gate for a graph started by hand (the runner sets both for its graph).
 DEFAULT_AWAIT = [f"{topics.CLOCK}=1", f"{topics.LOS_RATE}=2", f"{topics.JOINT_STATES}=1"]
 DEFAULT_READY = ["base_motion", "gyro", "controller"]
+WAIT_REPORT_S = 2.0  # the start gate says what it waits for this often
 JITTER_WINDOW = 10_000  # realtime ticks kept for the period-jitter percentiles
 
 
@@ -110,6 +112,8 @@ class PlantNode(GimbalNode):
         self.outputs_sent = False
         self.clock_sent = False  # /clock t_k goes out once per step, with or before its outputs
         self.step_base: BaseSample | None = None
+        self.gate_since = time.monotonic()
+        self.last_wait_report = self.gate_since  # the first report after WAIT_REPORT_S
         self.start_gate = declare(
             self, "start_gate", self.mode == "lockstep", "wait for await_ready/await_matched before step 0"
         )
@@ -125,8 +129,13 @@ class PlantNode(GimbalNode):
             self.start_wall = time.monotonic()
             self.last_print = 0.0
         else:
-            self.last_voltage_step = -(10**9)
-            self.watchdog_active = False
+            # Per joint: the last step with an accepted voltage (a refused one is no command).
+            self.last_voltage_step = {j: -(10**9) for j in self.voltage_joints}
+            self.starved: tuple[str, ...] = ()
+            self.ticks = 0
+            self.last_progress_ns = 0
+            self.rt_wall_s: float | None = None  # wall time of a bounded run's n_steps ticks
+            self.overruns = 0  # ticks more than one period after the previous one
             self.tick_jitter_ns: deque[int] = deque(maxlen=JITTER_WINDOW)
             self.last_tick_ns = 0
             self.rt_start = time.monotonic()
@@ -153,9 +162,23 @@ class PlantNode(GimbalNode):
         self._publish_outputs(self.base)
 
     def _realtime_gate(self) -> None:
-        if not self._graph_ready():
+        lacking = self._graph_ready()
+        if not lacking:
             self.gate_timer.cancel()
             self._realtime_start()
+        elif self._waited(lacking) > self.startup_timeout:  # a bounded wait, as in lockstep
+            self.gate_timer.cancel()
+            self._fail(f"graph incomplete after {self.startup_timeout:.1f} s: " + "; ".join(lacking))
+
+    def _waited(self, lacking: list[str]) -> float:
+        """Seconds spent waiting at the start gate; every WAIT_REPORT_S says what for (a graph
+        started by hand shows what is missing: which node has not announced, which topic lacks
+        subscribers)."""
+        now = time.monotonic()
+        if now - self.last_wait_report >= WAIT_REPORT_S:
+            self.last_wait_report = now
+            self.get_logger().info("waiting to start: " + "; ".join(lacking))
+        return now - self.gate_since
 
     # ---------------------------------------------------------------- inputs
     def _on_twist(self, msg: tuple) -> None:  # (t_ns, linear xyz, angular xyz): wire
@@ -194,11 +217,11 @@ class PlantNode(GimbalNode):
                 continue
             if self.guard.accept(topics.MOTOR_VOLTAGE, (volts,), self.max_input_voltage, f"{joint} voltage"):
                 self.voltage[joint] = float(volts)
+                if self.mode == "realtime" and joint in self.last_voltage_step:
+                    self.last_voltage_step[joint] = self.k  # only a good value feeds the watchdog
             if self.mode == "lockstep":
                 self.volt_join.add(k, f"v:{joint}", self.voltage[joint])
-        if self.mode == "realtime":
-            self.last_voltage_step = self.k
-        elif k == self.k:
+        if self.mode == "lockstep" and k == self.k:
             self._lockstep_advance()
 
     # -------------------------------------------------------------- outputs
@@ -234,7 +257,11 @@ class PlantNode(GimbalNode):
         values["published_steps"] = self.published
         values.update(self.guard.summary())
         if self.mode == "realtime":
-            values["watchdog"] = "engaged (0 V applied)" if self.watchdog_active else "ok"
+            values["watchdog"] = (
+                f"engaged on {', '.join(self.starved)} (0 V applied)" if self.starved else "ok"
+            )
+            values["ticks"] = self.ticks
+            values["overruns"] = self.overruns
             values["scheduling"] = self.priority_status
             values.update(self.jitter_summary())
         return values
@@ -250,8 +277,11 @@ class PlantNode(GimbalNode):
 
     def _publish_diag(self) -> None:
         level, text = "OK", "running"
-        if self.mode == "realtime" and self.watchdog_active:
-            level, text = "WARN", "watchdog: no voltage command, applying 0 V"
+        if self.mode == "realtime" and self.starved:
+            level, text = (
+                "WARN",
+                f"watchdog: no valid voltage command for {', '.join(self.starved)}, applying 0 V",
+            )
         elif self.guard.total:
             level, text = "WARN", f"{self.guard.total} input(s) refused"
         if self.done:
@@ -285,7 +315,7 @@ class PlantNode(GimbalNode):
                 self.last_progress = now
                 self.start_wall = now  # GIMBAL_DONE reports the stepping time, start-up excluded
                 self._begin_step(0)
-            elif now - self.start_wall > self.startup_timeout:
+            elif self._waited(lacking) > self.startup_timeout:
                 self._fail(f"graph incomplete after {self.startup_timeout:.1f} s: " + "; ".join(lacking))
             return
         if now - self.last_print > 0.5:
@@ -376,6 +406,7 @@ class PlantNode(GimbalNode):
                 self._publish_diag()
                 wall = time.monotonic() - self.start_wall
                 print(f"GIMBAL_DONE {self.n_steps} {wall:.3f}", flush=True)
+                self.run_done()
                 return
             self.k += 1
             self.outputs_sent = False
@@ -387,33 +418,46 @@ class PlantNode(GimbalNode):
             return
         if self.n_steps and self.k >= self.n_steps:  # a bounded realtime run (the runner's --mode realtime)
             self.done = True
+            self.rt_wall_s = time.monotonic() - self.rt_start
             self._publish_diag()
             print(f"GIMBAL_DONE {self.n_steps} {time.monotonic() - self.rt_start:.3f}", flush=True)
             return
-        if self.k % 500 == 0:
-            print(f"GIMBAL_PROGRESS {self.k} {self.n_steps}", flush=True)
         now_ns = time.perf_counter_ns()
+        if now_ns - self.last_progress_ns >= 500_000_000:  # by wall time: a slow tick is still progress
+            self.last_progress_ns = now_ns
+            print(f"GIMBAL_PROGRESS {self.k} {self.n_steps}", flush=True)
         if self.last_tick_ns:
-            self.tick_jitter_ns.append(abs(now_ns - self.last_tick_ns - self.dt_ns))
+            interval = now_ns - self.last_tick_ns
+            self.tick_jitter_ns.append(abs(interval - self.dt_ns))
+            self.overruns += interval > 2 * self.dt_ns
         self.last_tick_ns = now_ns
-        starved = self.k - self.last_voltage_step > self.watchdog_periods
-        if starved != self.watchdog_active:
-            self.watchdog_active = starved
+        self.ticks += 1
+        starved = tuple(j for j, k in self.last_voltage_step.items() if self.k - k > self.watchdog_periods)
+        if starved != self.starved:
+            self.starved = starved
             if starved:
                 self.get_logger().warn(
-                    f"watchdog: no voltage for {self.watchdog_periods} periods, applying 0 V"
+                    f"watchdog: no valid voltage for {', '.join(starved)} in {self.watchdog_periods}"
+                    " periods, applying 0 V"
                 )
             else:
                 self.get_logger().info("watchdog: voltage commands are back")
             self._publish_diag()
-        v_az = 0.0 if starved else self.voltage["azimuth"]
-        v_el = 0.0 if starved else self.voltage["elevation"]
+        v_az = 0.0 if "azimuth" in starved else self.voltage["azimuth"]
+        v_el = 0.0 if "elevation" in starved else self.voltage["elevation"]
         self.plant.step(v_az, v_el, self.base, self.dt)
         self.k += 1
         self.clock_sent = False
         self._publish_outputs(self.base)
 
     def finish(self) -> None:
+        if self.mode == "realtime" and self.ticks:
+            j = self.jitter_summary()
+            report = {"ticks": self.ticks, "overruns": self.overruns, "wall_s": self.rt_wall_s}
+            if j:
+                report["jitter_p50_us"] = float(j["period_jitter_p50_us"])
+                report["jitter_p99_us"] = float(j["period_jitter_p99_us"])
+            print("GIMBAL_REALTIME " + json.dumps(report), flush=True)
         if self.mode == "realtime" and len(self.tick_jitter_ns) >= 2:
             j = self.jitter_summary()
             print(

@@ -74,6 +74,8 @@ class GyroNode(GimbalNode):
         y = self.gyro.step(self.true_rate)
         if self.n_steps == 0 or k + 1 < self.n_steps:
             self._publish((k + 1) * self.dt_ns, y)
+        if self.n_steps and k + 1 == self.n_steps:
+            self.run_done()
 
     def _status(self) -> tuple[str, str, dict]:
         refused = self.guard.total

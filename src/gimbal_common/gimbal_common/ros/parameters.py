@@ -118,4 +118,11 @@ def declare_timing(
         if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration >= 0):
             raise NodeConfigError(f"{name}: parameter duration must be a time >= 0 s, got {duration!r}")
         n_steps = step_count(duration, dt_ns / 1e9) if duration > 0 else 0
+        exit_when_done = declare(
+            node,
+            "exit_when_done",
+            True,
+            "lockstep with a duration: exit 0 once the run's last step is done (the runner sets false)",
+        )
+        node.exit_when_done = bool(exit_when_done) and mode == "lockstep" and n_steps > 0
     return mode, dt_ns, dt_ns / 1e9, n_steps

@@ -41,3 +41,14 @@ DIAGNOSTICS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
+
+
+def of_topic(topic: str) -> QoSProfile:
+    """The profile the graph's nodes publish ``topic`` with (the engine records the same)."""
+    from gimbal_common.ros import topics
+
+    if topic == topics.CLOCK:
+        return CLOCK
+    if topic == topics.DIAGNOSTICS:
+        return DIAGNOSTICS
+    return LOOP

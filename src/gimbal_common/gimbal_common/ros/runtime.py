@@ -48,6 +48,7 @@ class GimbalNode(Node):
         self.publishers_by_topic: dict[str, object] = {}
         self._ready_timer = None
         self.guard = InputGuard(self)
+        self.exit_when_done = False  # set by declare_timing: lockstep by hand with a duration
 
     def wire_subscription(self, msg_type, topic: str, callback: Callable[[tuple], None], qos_profile):
         """A raw subscription whose CDR ``gimbal_common.ros.wire`` reads into the tuple ``callback``
@@ -137,6 +138,20 @@ class GimbalNode(Node):
     def report_counts(self) -> None:
         """Print the per-topic publish counts as one machine-readable line."""
         print("GIMBAL_SENT " + json.dumps({"node": self.get_name(), "sent": dict(self.sent)}), flush=True)
+
+    def run_done(self) -> None:
+        """The node has published the last message of its bounded lockstep run. Started by hand
+        (``exit_when_done``), it exits 0 once its subscribers acknowledged what it sent (1 s at
+        most per publisher); under the runner it waits to be stopped in order."""
+        if not self.exit_when_done:
+            return
+        from rclpy.duration import Duration
+
+        for pub in self.publishers_by_topic.values():
+            with contextlib.suppress(Exception):  # best effort: the node exits regardless
+                pub.wait_for_all_acked(Duration(seconds=1.0))
+        self.get_logger().info("duration done: exiting")
+        self.request_stop(0)
 
     def request_stop(self, exit_code: int = 0) -> None:
         self.stop_requested = True

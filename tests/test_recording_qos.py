@@ -1,0 +1,57 @@
+"""The QoS a recording says its topics were offered with is what the nodes really offer, and the
+engine's recording says the same as the graph's."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import yaml
+from gimbal_common.ros import qos
+
+from gimbal_ws.engine import run_engine
+from gimbal_ws.recording.qos import offered
+from gimbal_ws.runconfig import from_scenario
+from gimbal_ws.scenario.loader import load_scenario
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _profiles(bag: Path) -> dict[str, list[dict]]:
+    info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    out = {}
+    for t in info["topics_with_message_count"]:
+        md = t["topic_metadata"]
+        profiles = md["offered_qos_profiles"]
+        out[md["name"]] = yaml.safe_load(profiles) if isinstance(profiles, str) else profiles
+    return out
+
+
+def _config(duration: float):
+    config = from_scenario(load_scenario(REPO / "scenarios" / "test1_S1.yaml"), "cascade")
+    config.duration = duration
+    return config
+
+
+def test_engine_records_the_nodes_offered_qos(tmp_path):
+    run_engine(_config(0.05), record=tmp_path / "engine", compiled=False)
+    profiles = _profiles(tmp_path / "engine")
+    assert profiles["/gimbal/gyro"][0]["depth"] == qos.LOOP_DEPTH == 10000
+    assert profiles["/clock"][0]["depth"] == qos.CLOCK.depth
+    for topic, got in profiles.items():
+        assert got == [offered(topic).to_rosbag2()], topic
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_graph_and_engine_record_the_same_qos(ros_domain, tmp_path):
+    from gimbal_ws.graph import run_graph
+
+    config = _config(0.05)
+    graph = _profiles(run_graph(config, tmp_path / "g").bag)
+    run_engine(config, record=tmp_path / "e", compiled=False)
+    engine = _profiles(tmp_path / "e")
+    assert set(engine) <= set(graph)
+    for topic in engine:
+        assert graph[topic] == engine[topic], topic
+    assert graph["/diagnostics"][0]["depth"] == qos.DIAGNOSTICS.depth
