@@ -12,7 +12,7 @@ import sys
 
 from gimbal_ws.errors import RunFailed, UserError
 
-VERBS = ("run", "paper", "inspect", "export", "plot", "validate", "analyze", "param")
+VERBS = ("run", "paper", "study", "freqresp", "inspect", "export", "plot", "validate", "analyze", "param")
 
 
 def _load(verb: str):

@@ -12,6 +12,9 @@ deg. Step metrics refer to the command's final value r_f and its last change t_s
   NaN when the response is outside the band at the end of the run (never settled).
 - steady_state_error: mean of r - y over the last ``window`` fraction of the run (signed).
 - rms_error: sqrt(mean((r - y)^2)) over the whole run.
+- los_jitter_urad: LOS jitter, the RMS about its mean of the LOS angle error (the integrated inertial
+  LOS angle minus the commanded angle: the integral of the rate command in rate runs) over the last
+  ``jitter_window`` fraction of the run (default 0.5: after the transient), in µrad.
 Step metrics are NaN when r_f = 0 (e.g. vibration runs: judge rms_error), when the command keeps
 changing (last change after the first half of the run), or when y(t_s) already equals r_f.
 """
@@ -94,6 +97,22 @@ def error_metrics(t: np.ndarray, y: np.ndarray, r: np.ndarray, window: float = 0
     return {"steady_state_error": float(np.mean(tail)), "rms_error": float(np.sqrt(np.mean(e**2)))}
 
 
+def los_jitter(t: np.ndarray, angle_error: np.ndarray, window: float = 0.5) -> float:
+    """RMS about its mean of ``angle_error`` (rad) over the last ``window`` of the run, in µrad."""
+    t = np.asarray(t, dtype=float)
+    e = np.asarray(angle_error, dtype=float)
+    tail = e[t >= t[-1] - window * (t[-1] - t[0]) - 1e-12]
+    return float(np.sqrt(np.mean((tail - np.mean(tail)) ** 2)) * 1e6)
+
+
+def _integral(t: np.ndarray, rate: np.ndarray) -> np.ndarray:
+    """Cumulative trapezoidal integral of ``rate`` from t[0] (0 where the command is absent)."""
+    r = np.nan_to_num(np.asarray(rate, dtype=float))
+    out = np.zeros_like(r)
+    out[1:] = np.cumsum(0.5 * (r[1:] + r[:-1]) * np.diff(t))
+    return out
+
+
 def _last_change(t: np.ndarray, r: np.ndarray) -> float | None:
     """Time of the command's last change (t[0] if constant), None if it changes in the second half."""
     changes = np.nonzero(np.abs(np.diff(r)) > 1e-12 * max(1.0, float(np.max(np.abs(r)))))[0]
@@ -133,6 +152,7 @@ def compute_metrics(
     channels = channels or settings.get("channels") or ["elevation", "azimuth"]
     band = band if band is not None else float(settings.get("settling_band", 0.02))
     window = window if window is not None else float(settings.get("steady_state_window", 0.1))
+    jitter_window = float(settings.get("jitter_window", 0.5))
     mode = meta.get("mode")
     kind = "angle" if mode == "tracking" or meta.get("kind") == "angle" else "rate"
     if (
@@ -167,6 +187,11 @@ def compute_metrics(
             row.update(step_metrics(t, y, float(r[-1]), t_step=t_s, band=band))
         row.update(error_metrics(t, y, r, window))
         row["max_abs_error"] = float(np.max(np.abs(r - y)))
+        if kind == "angle":
+            angle_error = traces.los_angle[:, los] - np.nan_to_num(traces.cmd_los_angle[:, los])
+        else:
+            angle_error = traces.los_angle[:, los] - _integral(t, traces.cmd_los_rate[:, los])
+        row["los_jitter_urad"] = los_jitter(t, angle_error, jitter_window)
         kt, kt_source = _torque_constant(meta, channel)
         row["peak_voltage_V"] = float(np.max(np.abs(traces.voltage[:, joint])))
         row["peak_current_A"] = float(np.max(np.abs(traces.motor_torque[:, joint])) / kt)

@@ -58,6 +58,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--force", action="store_true", help="replace a previous paper output in --out (only its own files)"
     )
     p.add_argument("--timeout", type=float, default=5.0, help="s a node may stay silent before its run fails")
+    from gimbal_ws.commands.run import add_set_argument
+
+    add_set_argument(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")  # fmt: skip
 
 
@@ -125,7 +128,9 @@ def select(only: str | None) -> list[str]:
     return [n for n in PAPER_SCENARIOS if n in names]
 
 
-def load_configs(names: list[str], scenario_dir: Path, duration: float | None) -> list[Any]:
+def load_configs(
+    names: list[str], scenario_dir: Path, duration: float | None, settings: list | None = None
+) -> list[Any]:
     """RunConfigs for each named scenario with both loops (a bad file is a UserError)."""
     from gimbal_ws.runconfig import from_scenario
 
@@ -135,7 +140,7 @@ def load_configs(names: list[str], scenario_dir: Path, duration: float | None) -
     configs = []
     for name in names:
         path = scenario_dir / f"{name}.yaml"
-        scenario = load_scenario(path)
+        scenario = load_scenario(path, settings=settings)
         if scenario.name != name:
             raise UserError(f"{path}: name: expected '{name}' (the paper's runs are known by name)")
         for loop in LOOPS:
@@ -215,6 +220,7 @@ def run_paper(
     timeout: float = 5.0,
     show_progress: bool = True,
     composed: bool = False,
+    settings: list | None = None,
     log=print,
 ) -> PaperResult:
     """Run the paper's experiments and write the recordings, figures, metrics.json and report.md."""
@@ -231,7 +237,7 @@ def run_paper(
         raise UserError(f"--engine {engine}: expected graph or core")
     out, scenario_dir = Path(out), Path(scenario_dir)
     names = select(only)
-    configs = load_configs(names, scenario_dir, duration)
+    configs = load_configs(names, scenario_dir, duration, settings)
     prepare_out(out, force)
     (out / MARKER).write_text("written by gimbal-ws paper; --force removes only its own files\n")
     trk = [c for c in configs if c.kind == "angle"] or configs
@@ -301,13 +307,14 @@ def run_paper(
 
 
 def run(args: argparse.Namespace) -> int:
-    from gimbal_ws.commands.run import summary_table
+    from gimbal_ws.commands.run import parse_settings, summary_table
 
     duration = args.duration if args.duration is not None else (QUICK_DURATION if args.quick else None)
     result = run_paper(
         args.out, engine=args.engine, jobs=args.jobs, duration=duration, only=args.only,
         scenario_dir=args.scenario_dir, force=args.force, timeout=args.timeout,
         show_progress=not args.no_progress, composed=args.composed,
+        settings=parse_settings(args.settings),
     )  # fmt: skip
     print(summary_table(result.outcomes))
     print("claims: " + ", ".join(f"{c.key} {c.verdict}" for c in result.claims))

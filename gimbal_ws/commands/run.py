@@ -33,13 +33,29 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--open-network", action="store_true", help="discovery beyond localhost (hardware in the loop)"
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_set_argument(p)
 
 
-def load_configs(path: Path, loop: str | None, split: bool) -> list:
+def add_set_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", dest="settings",
+        help="change a scenario field or parameter, validated like the file (repeatable): "
+        'duration="20 s", base.angular_rate.j="5 deg/s", plant.motor.elevation.resistance=5.0, '
+        "controller.elevation.outer.kp=0.2, plant.inner.inertia[1]=0.01 (keys: docs/scenarios.md)",
+    )  # fmt: skip
+
+
+def parse_settings(texts: list[str]) -> list:
+    from gimbal_ws.scenario.settings import parse_assignment
+
+    return [parse_assignment(t) for t in texts]
+
+
+def load_configs(path: Path, loop: str | None, split: bool, settings: list | None = None) -> list:
     from gimbal_ws.runconfig import from_scenario
     from gimbal_ws.scenario.loader import load_scenario
 
-    scenario = load_scenario(path)
+    scenario = load_scenario(path, settings=settings)
     loops = scenario.loops if loop is None else (["traditional", "cascade"] if loop == "both" else [loop])
     return [from_scenario(scenario, lp, split_controllers=split) for lp in loops]
 
@@ -72,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserError("--jobs must be at least 1")
     if args.mode == "realtime" and args.engine == "core":
         raise UserError("--mode realtime needs --engine graph (the engine has no wall clock)")
-    configs = load_configs(args.scenario, args.loop, args.split_controllers)
+    configs = load_configs(args.scenario, args.loop, args.split_controllers, parse_settings(args.settings))
     out = args.out or Path("runs") / f"{configs[0].scenario}-{time.strftime('%Y%m%d-%H%M%S')}"
     outcomes = execute(
         configs, out, engine=args.engine, mode=args.mode, jobs=args.jobs, composed=args.composed,

@@ -19,6 +19,7 @@ from pydantic import BaseModel, ValidationError
 from gimbal_ws.errors import UserError
 from gimbal_ws.scenario import overrides as ovr
 from gimbal_ws.scenario import replay, units
+from gimbal_ws.scenario import settings as st
 from gimbal_ws.scenario.schema import SCHEMA_VERSION, ScenarioSpec
 from gimbal_ws.scenario.yamlsrc import YamlSourceError, format_path, line_of, load_with_lines
 
@@ -106,7 +107,8 @@ class Scenario:
         return {"base": self._base.to_spec(), "commands": self.commands().to_spec()}
 
 
-def load_scenario(path: str | Path) -> Scenario:
+def load_scenario(path: str | Path, settings: list[st.Setting] | None = None) -> Scenario:
+    """Load and validate a scenario file, with ``settings`` (``--set KEY=VALUE``) applied."""
     path = Path(path)
     try:
         raw = path.read_bytes()
@@ -116,21 +118,56 @@ def load_scenario(path: str | Path) -> Scenario:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:
         raise ScenarioError(str(path), None, "", "not a text file (not UTF-8): expected YAML") from None
-    return load_scenario_text(text, source=str(path), base_dir=path.parent, path=path)
+    return load_scenario_text(text, source=str(path), base_dir=path.parent, path=path, settings=settings)
 
 
-def load_scenario_text(
-    text: str, source: str = "<text>", base_dir: Path | None = None, path: Path | None = None
-) -> Scenario:
-    """Validate scenario YAML ``text``; relative replay paths resolve against ``base_dir``."""
+def parse_scenario_text(text: str, source: str = "<text>") -> tuple[Any, dict]:
+    """The YAML data of a scenario and its {field path: line} map (a YAML error is a ScenarioError)."""
     try:
-        data, lines = load_with_lines(text)
+        return load_with_lines(text)
     except YamlSourceError as exc:
         raise ScenarioError(
             source, exc.line, format_path(exc.path) if exc.path else "", exc.message
         ) from None
 
+
+def load_scenario_text(
+    text: str,
+    source: str = "<text>",
+    base_dir: Path | None = None,
+    path: Path | None = None,
+    settings: list[st.Setting] | None = None,
+) -> Scenario:
+    """Validate scenario YAML ``text``; relative replay paths resolve against ``base_dir``."""
+    data, lines = parse_scenario_text(text, source)
+    return load_scenario_data(data, lines, text, source, base_dir, path, settings)
+
+
+def load_scenario_data(
+    data: Any,
+    lines: dict,
+    text: str,
+    source: str = "<text>",
+    base_dir: Path | None = None,
+    path: Path | None = None,
+    settings: list[st.Setting] | None = None,
+) -> Scenario:
+    """Validate parsed scenario ``data`` (from ``parse_scenario_text``) with ``settings`` applied;
+    a mistake in a setting names the setting (its file and line, or ``--set KEY=VALUE``)."""
+    origins: dict = {}
+    if settings:
+        data, origins = st.apply(data, settings)
+        text = _effective_text(data, source, settings)
+
     def fail(loc: tuple, message: str) -> ScenarioError:
+        s = st.origin_of(origins, loc)
+        if s is not None:
+            exact = tuple(loc) == st.data_path(s.key)[: len(loc)]
+            return ScenarioError(s.source, s.line, s.key if exact else format_path(loc), message)
+        inside = [o for path, o in origins.items() if tuple(path[: len(loc)]) == tuple(loc)]
+        if inside:  # a rule over a whole section that a setting took part in
+            message += " (with " + ", ".join(f"{o.key} = {o.value!r} from {o.source}" + (
+                f":{o.line}" if o.line else "") for o in inside) + ")"  # fmt: skip
         return ScenarioError(source, line_of(lines, loc), format_path(loc), message)
 
     if data is None:
@@ -199,6 +236,15 @@ def paper_scenario_paths(directory: str | Path = SCENARIO_DIR) -> list[Path]:
     if missing:
         raise UserError(f"{directory}: missing paper scenarios: {', '.join(missing)}")
     return paths
+
+
+def _effective_text(data: Any, source: str, settings: list[st.Setting]) -> str:
+    """The scenario as run: the file's data with the settings applied, as YAML (recorded as the
+    run's scenario text, so a recording says exactly what ran)."""
+    import yaml
+
+    head = f"# {source}, with settings:\n" + "".join(f"#   {s.key} = {s.value!r}\n" for s in settings)
+    return head + yaml.safe_dump(data, sort_keys=False, allow_unicode=True)
 
 
 # --- errors -------------------------------------------------------------------------------------

@@ -11,7 +11,16 @@ import math
 from functools import cache
 from typing import Annotated, Any, Literal, Self
 
-from gimbal_plant.profiles import Constant, Ramp, Signal, Sinusoid, Step, Sum, Tabulated
+from gimbal_plant.profiles import (
+    Constant,
+    Ramp,
+    RandomPhaseSines,
+    Signal,
+    Sinusoid,
+    Step,
+    Sum,
+    Tabulated,
+)
 from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 
 from gimbal_ws.scenario import units
@@ -114,6 +123,44 @@ def profile_model(dim: Dim) -> type[BaseModel]:
                     raise ValueError(f"points[{k}]: time {times[k]:g} s must be after {times[k - 1]:g} s")
             return self
 
+    class PsdSpec(Strict):
+        """A random signal of this one-sided PSD (gimbal_plant.profiles.RandomPhaseSines)."""
+
+        unit: str
+        points: Annotated[list[tuple[Number, Number]], Field(min_length=2)]
+        seed: Seed = 0
+        resolution: PositiveFrequency = 0.1
+        scale: float = 1.0  # SI^2/Hz per table unit, filled in from ``unit``
+
+        @model_validator(mode="before")
+        @classmethod
+        def _unit(cls, data: Any) -> Any:
+            if isinstance(data, dict) and isinstance(data.get("unit"), str) and "scale" not in data:
+                got, factor = units.parse_psd_unit(data["unit"])
+                if got != dim:
+                    raise ValueError(
+                        f"wrong PSD unit {data['unit']!r} (of {units.dimension_name(got)}): "
+                        f"expected {units.psd_expected(dim)}"
+                    )
+                data = {**data, "scale": factor}
+            return data
+
+        @model_validator(mode="after")
+        def _table(self) -> Self:
+            for k, (f, v) in enumerate(self.points):
+                if f <= 0 or v < 0:
+                    raise ValueError(
+                        f"points[{k}]: frequency must be > 0 Hz and PSD >= 0; got [{f:g}, {v:g}]"
+                    )
+                if k and not f > self.points[k - 1][0]:
+                    raise ValueError(
+                        f"points[{k}]: frequency {f:g} Hz must be above {self.points[k - 1][0]:g} Hz"
+                    )
+            top = self.points[-1][0]
+            if self.resolution > top:
+                raise ValueError(f"resolution {self.resolution:g} Hz is above the table's {top:g} Hz")
+            return self
+
     class Profile(Strict):
         constant: Q | None = None
         step: StepSpec | None = None
@@ -121,6 +168,7 @@ def profile_model(dim: Dim) -> type[BaseModel]:
         sinusoid: SinusoidSpec | None = None
         sum: Annotated[list[Self], Field(min_length=1)] | None = None
         table: TableSpec | None = None
+        psd: PsdSpec | None = None
 
         @model_validator(mode="before")
         @classmethod
@@ -151,6 +199,11 @@ def profile_model(dim: Dim) -> type[BaseModel]:
                 return Sinusoid(s.amplitude, s.frequency, s.phase, s.offset)
             if self.sum is not None:
                 return Sum(tuple(term.signal() for term in self.sum))
+            if self.psd is not None:
+                q = self.psd
+                return RandomPhaseSines(
+                    [pt[0] for pt in q.points], [pt[1] * q.scale for pt in q.points], q.seed, q.resolution
+                )
             assert self.table is not None
             tab = self.table
             return Tabulated([p[0] for p in tab.points], [p[1] * tab.scale for p in tab.points])
@@ -159,7 +212,7 @@ def profile_model(dim: Dim) -> type[BaseModel]:
     return Profile
 
 
-PROFILE_KINDS = ("constant", "step", "ramp", "sinusoid", "sum", "table")
+PROFILE_KINDS = ("constant", "step", "ramp", "sinusoid", "sum", "table", "psd")
 RateProfile = profile_model(ANGULAR_RATE)
 AngleProfile = profile_model(ANGLE)
 AccelProfile = profile_model(LINEAR_ACCEL)
@@ -256,6 +309,7 @@ class MetricSettings(Strict):
     channels: Annotated[list[Channel], Field(min_length=1)] = ["elevation", "azimuth"]
     settling_band: Annotated[Number, _check("in (0, 1)", lambda v: 0 < v < 1)] = 0.02
     steady_state_window: Annotated[Number, _check("in (0, 1]", lambda v: 0 < v <= 1)] = 0.1
+    jitter_window: Annotated[Number, _check("in (0, 1]", lambda v: 0 < v <= 1)] = 0.5
 
 
 class ScenarioSpec(Strict):

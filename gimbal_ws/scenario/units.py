@@ -97,6 +97,22 @@ def parse_unit(unit: str) -> tuple[Dim, float]:
     return (base, tpow), factor
 
 
+def parse_psd_unit(unit: str) -> tuple[Dim, float]:
+    """A power spectral density unit, ``(deg/s)^2/Hz``, ``g^2/Hz``, ``(m/s^2)^2/Hz``: the dimension of
+    the quantity and the factor to SI^2/Hz. Raises UnitError otherwise."""
+    text = unit.strip().replace(" ", "")
+    m = re.match(r"^(?:\((?P<paren>[^()]+)\)|(?P<bare>[A-Za-z]+))(?:\^2|\*\*2|²)/Hz$", text)
+    if not m:
+        raise UnitError(f'unknown PSD unit {unit!r}: expected (<unit>)^2/Hz, e.g. "(deg/s)^2/Hz" or "g^2/Hz"')
+    dim, factor = parse_unit(m.group("paren") or m.group("bare"))
+    return dim, factor * factor
+
+
+def psd_expected(dim: Dim) -> str:
+    units = EXAMPLES.get(dim, ("rad",))
+    return f'a PSD of {dimension_name(dim)}, e.g. "({units[0]})^2/Hz"'
+
+
 def to_si(raw: Any, dim: Dim) -> float:
     """Parse a quantity of dimension ``dim`` into SI. Bare numbers are allowed for time and frequency."""
     if isinstance(raw, bool):

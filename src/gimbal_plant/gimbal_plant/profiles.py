@@ -18,6 +18,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+import numpy as np
+
 
 class Signal(Protocol):
     def value(self, t: float) -> float: ...
@@ -194,6 +196,93 @@ class Tabulated(_FromBoth):
         return f"Tabulated({len(self.times)} points, t = {self.times[0]}..{self.times[-1]} s)"
 
 
+class RandomPhaseSines(_FromBoth):
+    """A random signal of a given one-sided power spectral density: a sum of sines with random phases.
+
+    ``freqs_hz`` / ``psd`` tabulate the PSD (SI unit squared per Hz; interpolated linearly in
+    log-log between points, as vibration specifications are drawn, linearly where an end is 0).
+    Components sit at every multiple of ``resolution_hz`` inside the table's span, each with the
+    amplitude sqrt(2 S(f) df) (its mean square S(f) df) and a phase drawn uniformly from
+    ``numpy.random.default_rng(seed)``. So the signal's mean square is the PSD's integral, its
+    periodogram over 1/resolution_hz seconds is the requested PSD at every component exactly, it is a
+    stateless function of time with an exact derivative (what the plant and a base-motion node that
+    runs ahead of the clock need), and it repeats every 1/resolution_hz seconds.
+    docs/scenarios.md says why this and not filtered noise.
+    """
+
+    __slots__ = ("freqs_hz", "psd", "seed", "resolution_hz", "_w", "_a", "_aw", "_phase")
+
+    def __init__(
+        self, freqs_hz: Sequence[float], psd: Sequence[float], seed: int = 0, resolution_hz: float = 0.1
+    ) -> None:
+        f = [float(x) for x in freqs_hz]
+        v = [float(x) for x in psd]
+        if len(f) != len(v) or len(f) < 2:
+            raise ValueError("a PSD table needs at least two (frequency, PSD) points")
+        if not all(math.isfinite(x) for x in f + v) or min(f) <= 0.0 or min(v) < 0.0:
+            raise ValueError("PSD table: frequencies must be > 0 and PSD values >= 0, finite")
+        if any(not f[k] > f[k - 1] for k in range(1, len(f))):
+            raise ValueError("PSD table: frequencies must increase strictly")
+        if not (math.isfinite(resolution_hz) and resolution_hz > 0.0):
+            raise ValueError(f"PSD resolution must be > 0 Hz; got {resolution_hz}")
+        if int(seed) < 0:
+            raise ValueError(f"PSD seed must be >= 0; got {seed}")
+        self.freqs_hz, self.psd = tuple(f), tuple(v)
+        self.seed, self.resolution_hz = int(seed), float(resolution_hz)
+        k0 = math.ceil(f[0] / resolution_hz - 1e-9)
+        k1 = math.floor(f[-1] / resolution_hz + 1e-9)
+        fk = np.arange(max(k0, 1), k1 + 1) * resolution_hz
+        if fk.size == 0:
+            raise ValueError(f"PSD table spans no multiple of the resolution {resolution_hz:g} Hz")
+        s = psd_interpolate(f, v, fk)
+        phases = np.random.default_rng(self.seed).uniform(0.0, 2.0 * math.pi, fk.size)
+        self._w = 2.0 * math.pi * fk
+        self._a = np.sqrt(2.0 * s * resolution_hz)
+        self._aw = self._a * self._w
+        self._phase = phases
+
+    def both(self, t: float) -> tuple[float, float]:
+        arg = self._w * t + self._phase
+        return float(np.dot(self._a, np.sin(arg))), float(np.dot(self._aw, np.cos(arg)))
+
+    def components(self) -> tuple[Any, Any, Any]:
+        """(frequencies in Hz, amplitudes, phases) of the sines."""
+        return self._w / (2.0 * math.pi), self._a, self._phase
+
+    def to_spec(self) -> dict[str, Any]:
+        return {
+            "type": "psd",
+            "freqs_hz": list(self.freqs_hz),
+            "psd": list(self.psd),
+            "seed": self.seed,
+            "resolution_hz": self.resolution_hz,
+        }
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, RandomPhaseSines) and self.to_spec() == other.to_spec()
+
+    def __repr__(self) -> str:
+        return (
+            f"RandomPhaseSines({len(self._w)} sines, {self.freqs_hz[0]:g}..{self.freqs_hz[-1]:g} Hz, "
+            f"seed {self.seed})"
+        )
+
+
+def psd_interpolate(freqs: Sequence[float], values: Sequence[float], at: Any) -> Any:
+    """PSD at frequencies ``at`` (array): log-log between table points, linear where an end is 0."""
+    f = np.asarray(freqs, dtype=float)
+    v = np.asarray(values, dtype=float)
+    at = np.asarray(at, dtype=float)
+    k = np.clip(np.searchsorted(f, at, side="right") - 1, 0, len(f) - 2)
+    f0, f1, v0, v1 = f[k], f[k + 1], v[k], v[k + 1]
+    x = (at - f0) / (f1 - f0)
+    lin = v0 + x * (v1 - v0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        loglog = v0 * np.exp(np.log(at / f0) / np.log(f1 / f0) * np.log(v1 / v0))
+    out = np.where((v0 > 0) & (v1 > 0), loglog, lin)
+    return np.where((at < f[0]) | (at > f[-1]), 0.0, out)
+
+
 def signal_from_spec(spec: dict[str, Any] | None) -> Signal | None:
     """Inverse of ``to_spec`` (None stays None: an absent signal)."""
     if spec is None:
@@ -212,4 +301,8 @@ def signal_from_spec(spec: dict[str, Any] | None) -> Signal | None:
         return Sum(tuple(signal_from_spec(term) for term in args["terms"]))
     if kind == "table":
         return Tabulated(args["times"], args["values"])
-    raise ValueError(f"unknown signal type {kind!r} (expected constant, step, ramp, sinusoid, sum, table)")
+    if kind == "psd":
+        return RandomPhaseSines(**args)
+    raise ValueError(
+        f"unknown signal type {kind!r} (expected constant, step, ramp, sinusoid, sum, table, psd)"
+    )

@@ -1,0 +1,1 @@
+"""Design studies: parameter grids and Monte Carlo over a scenario (docs/studies.md)."""

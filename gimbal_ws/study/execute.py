@@ -1,0 +1,282 @@
+"""Running a study: runs in chunks, in-process or on Dask distributed, results appended per finished
+chunk (so an interrupted study resumes), one row per run and loop.
+
+A run's row depends only on the study and the run's index (its seeds derive from the study seed and
+the index: gimbal_ws.study.spec.Study.run_seed), never on the chunking, the workers or the scheduler.
+Each worker process keeps the parsed base scenario and the compiled loop (numba, loaded once per
+process) across its chunks.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from collections.abc import Callable, Iterable
+from pathlib import Path
+from typing import Any
+
+from gimbal_ws.errors import RunFailed, UserError
+from gimbal_ws.study.spec import CHANNELS, METRICS, Study
+
+PARTIAL = "partial"  # DIR/partial/: study.json and one parquet file per finished chunk
+_BASES: dict[str, tuple[Any, dict]] = {}  # per process: study fingerprint -> parsed base scenario
+
+
+def metric_columns() -> list[str]:
+    return [f"{ch}.{m}" for ch in CHANNELS for m in METRICS]
+
+
+def columns(study: Study) -> list[str]:
+    return ["run", "loop", "seed", *study.keys, *metric_columns(), "status", "error"]
+
+
+def _base(study: Study) -> tuple[Any, dict]:
+    from gimbal_ws.scenario.loader import parse_scenario_text
+
+    got = _BASES.get(study.fingerprint)
+    if got is None:
+        got = _BASES[study.fingerprint] = parse_scenario_text(study.scenario_text, str(study.scenario_path))
+    return got
+
+
+def run_scenario(study: Study, index: int):
+    """(run seed, varied values in SI, the run's Scenario) of run ``index``; a sampled value the
+    scenario refuses raises UserError (the run's status is then 'invalid')."""
+    from gimbal_ws.scenario.loader import load_scenario_data
+
+    run_seed, settings, values = study.run_settings(index)
+    data, lines = _base(study)
+    scenario = load_scenario_data(
+        data, lines, study.scenario_text, str(study.scenario_path), study.scenario_path.parent,
+        study.scenario_path, settings=settings,
+    )  # fmt: skip
+    return run_seed, values, scenario
+
+
+def metric_row(metrics: list[dict[str, Any]]) -> dict[str, float]:
+    """``<channel>.<metric>`` of compute_metrics' rows (NaN for channels not judged)."""
+    out = {c: math.nan for c in metric_columns()}
+    for m in metrics:
+        for name in METRICS:
+            v = m.get(name)
+            out[f"{m['channel']}.{name}"] = float(v) if isinstance(v, int | float) else math.nan
+    return out
+
+
+def evaluate(study: Study, index: int, record: Path | None = None) -> list[dict[str, Any]]:
+    """The rows of run ``index`` (one per loop) on the compiled engine, metrics computed in memory
+    by gimbal_ws.metrics (``record``: also write each loop's recording under this directory)."""
+    from gimbal_ws.engine import run_engine
+    from gimbal_ws.metrics import compute_metrics
+    from gimbal_ws.runconfig import from_scenario
+
+    try:
+        run_seed, values, scenario = run_scenario(study, index)
+    except UserError as exc:
+        run_seed, _, _, _ = study.run_seed(index)
+        _, _, values = study.run_settings(index)
+        return [_row(index, loop, run_seed, values, {}, "invalid", str(exc)) for loop in study.loops]
+    rows = []
+    for loop in study.loops:
+        try:
+            config = from_scenario(scenario, loop)
+            bag = None if record is None else record / config.run_name
+            traces = run_engine(config, record=bag)
+            rows.append(_row(index, loop, run_seed, values, metric_row(compute_metrics(traces)), "ok", ""))
+        except UserError as exc:
+            rows.append(_row(index, loop, run_seed, values, {}, "invalid", str(exc)))
+        except (ArithmeticError, ValueError, RuntimeError) as exc:  # a run that blew up
+            rows.append(_row(index, loop, run_seed, values, {}, "failed", f"{type(exc).__name__}: {exc}"))
+    return rows
+
+
+def _row(index, loop, seed, values, metrics, status, error) -> dict[str, Any]:
+    row: dict[str, Any] = {"run": index, "loop": loop, "seed": seed, **values}
+    row.update({c: metrics.get(c, math.nan) for c in metric_columns()})
+    row.update(status=status, error=error)
+    return row
+
+
+def run_chunk(study: Study, indices: list[int]) -> list[dict[str, Any]]:
+    """A chunk of runs (the unit of work sent to a worker)."""
+    rows: list[dict[str, Any]] = []
+    for i in indices:
+        rows.extend(evaluate(study, i))
+    return rows
+
+
+def evaluate_graph(study: Study, indices: list[int], out: Path, timeout: float = 5.0) -> list[dict[str, Any]]:
+    """Runs through the ROS 2 node graph (recorded under out/graph/run_<i>; metrics from the
+    recordings, as ``gimbal-ws run`` computes them)."""
+    from gimbal_ws.batch import execute
+    from gimbal_ws.runconfig import from_scenario
+
+    rows = []
+    for i in indices:
+        try:
+            run_seed, values, scenario = run_scenario(study, i)
+        except UserError as exc:
+            run_seed, _, _, _ = study.run_seed(i)
+            _, _, values = study.run_settings(i)
+            rows += [_row(i, lp, run_seed, values, {}, "invalid", str(exc)) for lp in study.loops]
+            continue
+        configs = [from_scenario(scenario, lp) for lp in study.loops]
+        outcomes = execute(configs, out / "graph" / f"run_{i}", engine="graph", jobs=1, timeout=timeout,
+                           show_progress=False)  # fmt: skip
+        for lp, o in zip(study.loops, outcomes, strict=True):
+            if o.ok:
+                rows.append(_row(i, lp, run_seed, values, metric_row(o.metrics), "ok", ""))
+            else:
+                rows.append(_row(i, lp, run_seed, values, {}, "failed", o.error.splitlines()[0]))
+    return rows
+
+
+# --- partial results and resume ---------------------------------------------------------------
+
+
+def chunk_size(n_runs: int, workers: int) -> int:
+    """Runs per chunk: small enough to balance ``workers`` and lose little on an interrupt."""
+    return max(1, min(50, math.ceil(n_runs / max(1, 8 * workers))))
+
+
+def chunks(n_runs: int, size: int) -> list[list[int]]:
+    return [list(range(a, min(n_runs, a + size))) for a in range(0, n_runs, size)]
+
+
+class Partial:
+    """DIR/partial/: ``study.json`` (fingerprint, run count, chunk size) and ``chunk-<first>.parquet``
+    per finished chunk (written to a temporary name, then renamed: a chunk file is whole or absent)."""
+
+    def __init__(self, out: Path, study: Study, size: int) -> None:
+        self.dir = out / PARTIAL
+        self.study = study
+        meta = self.dir / "study.json"
+        want = {"fingerprint": study.fingerprint, "runs": study.n_runs, "loops": study.loops}
+        if meta.is_file():
+            got = json.loads(meta.read_text())
+            if {k: got.get(k) for k in want} != want:
+                raise UserError(
+                    f"{out}: holds partial results of another study (or of this file before an edit): "
+                    "remove it or choose another --out"
+                )
+            size = int(got["chunk_size"])
+        else:
+            self.dir.mkdir(parents=True, exist_ok=True)
+            meta.write_text(json.dumps({**want, "chunk_size": size}, indent=2) + "\n")
+        self.size = size
+
+    def done(self) -> set[int]:
+        """First run index of each finished chunk."""
+        return {int(p.stem.split("-")[1]) for p in self.dir.glob("chunk-*.parquet")}
+
+    def write(self, first: int, rows: list[dict[str, Any]]) -> None:
+        import pandas as pd
+
+        frame = pd.DataFrame(rows, columns=columns(self.study))
+        tmp = self.dir / f".chunk-{first:08d}.parquet.tmp"
+        frame.to_parquet(tmp, index=False)
+        os.replace(tmp, self.dir / f"chunk-{first:08d}.parquet")
+
+    def frame(self):
+        import pandas as pd
+
+        files = sorted(self.dir.glob("chunk-*.parquet"))
+        frame = pd.concat([pd.read_parquet(p) for p in files], ignore_index=True)
+        order = {lp: i for i, lp in enumerate(self.study.loops)}
+        frame = frame.sort_values(["run", "loop"], key=lambda s: s.map(order) if s.name == "loop" else s)
+        return frame.reset_index(drop=True)[columns(self.study)]
+
+
+# --- drivers ------------------------------------------------------------------------------------
+
+
+def run_study(
+    study: Study,
+    out: Path,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    stop_after: int | None = None,
+):
+    """Run every run not yet done under ``out``; return the full results frame (None when
+    ``stop_after`` chunks were done and some remain: used by the resume test)."""
+    workers = workers if workers is not None else (os.cpu_count() or 1)
+    if workers < 1:
+        raise UserError("--workers must be at least 1")
+    part = Partial(out, study, chunk_size(study.n_runs, workers if scheduler is None else 8))
+    done = part.done()
+    todo = [c for c in chunks(study.n_runs, part.size) if c[0] not in done]
+    total, finished = study.n_runs, study.n_runs - sum(len(c) for c in todo)
+    if progress:
+        progress(finished, total)
+    if stop_after is not None:
+        todo = todo[:stop_after]
+    if scheduler is None and workers == 1:
+        for c in todo:
+            part.write(c[0], run_chunk(study, c))
+            finished += len(c)
+            if progress:
+                progress(finished, total)
+    elif todo:
+        for c, rows in _dask_map(study, todo, workers, scheduler):
+            part.write(c[0], rows)
+            finished += len(c)
+            if progress:
+                progress(finished, total)
+    if finished < total:
+        return None
+    return part.frame()
+
+
+def _dask_map(study: Study, todo: list[list[int]], workers: int, scheduler: str | None) -> Iterable:
+    """(chunk, rows) as chunks finish, on a local cluster of ``workers`` processes or at
+    ``scheduler``. The cluster lives as long as this generator."""
+    try:
+        from distributed import Client, LocalCluster, as_completed
+    except ImportError as exc:  # pragma: no cover - distributed is in the lock file
+        raise UserError(f"Dask distributed is not importable ({exc}); use --workers 1") from None
+    cluster = None
+    try:
+        if scheduler is None:
+            cluster = LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                silence_logs=40,
+            )  # fmt: skip
+            client = Client(cluster)
+        else:
+            try:
+                client = Client(scheduler, timeout=20)
+            except (OSError, TimeoutError) as exc:
+                raise UserError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
+        with client:
+            remote = client.scatter(study, broadcast=True)
+            futures = {client.submit(run_chunk, remote, c, pure=False): c for c in todo}
+            for fut in as_completed(futures):
+                try:
+                    rows = fut.result()
+                except Exception as exc:
+                    raise RunFailed(
+                        f"a chunk of runs failed on a worker: {type(exc).__name__}: {exc}"
+                    ) from exc
+                yield futures[fut], rows
+    finally:
+        if cluster is not None:
+            cluster.close(timeout=30)
+
+
+def write_results(frame, out: Path) -> tuple[Path, Path]:
+    """results.parquet and results.csv, then drop the partial files."""
+    import shutil
+
+    pq, csv = out / "results.parquet", out / "results.csv"
+    frame.to_parquet(pq, index=False)
+    frame.to_csv(csv, index=False)
+    shutil.rmtree(out / PARTIAL, ignore_errors=True)
+    return pq, csv
+
+
+def timed(fn: Callable[[], Any]) -> tuple[Any, float]:
+    t0 = time.perf_counter()
+    return fn(), time.perf_counter() - t0
