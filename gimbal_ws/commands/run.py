@@ -65,8 +65,8 @@ def _fmt(v: float, digits: int = 3) -> str:
 
 
 def summary_table(outcomes: list[RunOutcome]) -> str:
-    cols = ("OS %", "rise s", "settle s", "ss err", "rms", "RTF")
-    widths = (7, 7, 8, 8, 8, 6)
+    cols = ("OS %", "rise s", "settle s", "ss err", "rms", "jit µrad", "RTF")
+    widths = (7, 7, 8, 8, 8, 9, 6)
     head = f"{'run':34} {'channel':9} " + " ".join(f"{c:>{w}}" for c, w in zip(cols, widths, strict=True))
     rows = [head, "-" * len(head)]
     for o in outcomes:
@@ -78,7 +78,7 @@ def summary_table(outcomes: list[RunOutcome]) -> str:
                 f"{o.config.run_name:34} {m['channel']:9} {_fmt(m['overshoot_pct'], 1):>7} "
                 f"{_fmt(m['rise_time_s']):>7} {_fmt(m['settling_time_s']):>8} "
                 f"{_fmt(m['steady_state_error']):>8} {_fmt(m['rms_error']):>8} "
-                f"{_fmt(o.real_time_factor, 1):>6}"
+                f"{_fmt(m.get('los_jitter_urad'), 1):>9} {_fmt(o.real_time_factor, 1):>6}"
             )
     return "\n".join(rows)
 

@@ -1,0 +1,77 @@
+"""gimbal-ws freqresp: stepped-sine frequency response of the nonlinear loop, beside the linear one."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+from gimbal_ws.errors import UserError
+
+HELP = "measure a frequency response of the nonlinear loop by stepped sines (with the linear prediction)"
+INPUTS = ("base.i", "base.j", "base.k", "cmd.elevation", "cmd.azimuth", "torque.elevation", "torque.azimuth")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", type=Path, help="scenario YAML: parameters and operating point")
+    p.add_argument("--input", required=True, choices=INPUTS, help="what is excited")
+    p.add_argument(
+        "--output", required=True, choices=("elevation", "azimuth"), help="LOS rate of this channel"
+    )
+    p.add_argument("--freqs", required=True, help="frequencies in Hz, comma-separated (e.g. 0.5,1,2,5)")
+    p.add_argument("--amplitude", help='sine amplitude with a unit (default "1 deg/s"; e.g. "2 deg/s")')
+    p.add_argument(
+        "--loop", choices=("cascade", "traditional"), help="default: the scenario's (cascade if both)"
+    )
+    p.add_argument("--out", type=Path, required=True, help="output directory (freqresp.csv, freqresp.png)")
+    from gimbal_ws.commands.run import add_set_argument
+
+    add_set_argument(p)
+
+
+def _freqs(text: str) -> list[float]:
+    try:
+        out = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise UserError(
+            f"--freqs {text}: expected numbers in Hz separated by commas, e.g. 0.5,1,2,5"
+        ) from None
+    if not out or any(not (math.isfinite(f) and f > 0) for f in out):
+        raise UserError(f"--freqs {text}: expected positive frequencies in Hz, e.g. 0.5,1,2,5")
+    return out
+
+
+def _amplitude(text: str | None) -> float | None:
+    if text is None:
+        return None
+    from gimbal_ws.scenario import units
+
+    try:
+        value = units.to_si(text, units.ANGULAR_RATE)
+    except units.UnitError as exc:
+        raise UserError(f"--amplitude {text}: {exc}") from None
+    if not value > 0:
+        raise UserError(f"--amplitude {text}: must be > 0")
+    return value
+
+
+def run(args: argparse.Namespace) -> int:
+    from gimbal_ws.commands.run import parse_settings
+    from gimbal_ws.freqresp import bode_png, run_freqresp, write_csv
+
+    freqs = _freqs(args.freqs)
+    amp = _amplitude(args.amplitude)
+    points, lin, config = run_freqresp(
+        args.scenario, args.input, args.output, freqs, amp, args.loop, parse_settings(args.settings)
+    )
+    args.out.mkdir(parents=True, exist_ok=True)
+    write_csv(points, args.out / "freqresp.csv")
+    title = f"{config.scenario} ({config.loop}): {args.input} -> LOS rate {args.output}"
+    bode_png(points, lin, config.dt, title, args.out / "freqresp.png")
+    print(f"{title}, rad/s per rad/s")
+    print(f"{'f Hz':>7} {'gain dB':>9} {'phase':>8} {'coh':>6} {'lin dB':>8} {'lin ph':>8}")
+    for p in points:
+        print(f"{p.freq_hz:7.3g} {p.gain_db:9.2f} {p.phase_deg:8.1f} {p.coherence:6.3f} "
+              f"{p.linear_gain_db:8.2f} {p.linear_phase_deg:8.1f}")  # fmt: skip
+    print(f"wrote {args.out / 'freqresp.csv'} and {args.out / 'freqresp.png'}")
+    return 0

@@ -1,0 +1,202 @@
+"""Frequency response of the nonlinear loop by stepped sines, beside the linear prediction.
+
+For each frequency the scenario's parameters and operating point are kept, its base motion and
+commands replaced by one sine on the chosen input (base rate about i, j or k; a LOS-rate command),
+run on the compiled engine, settled for ``settle_time`` (at least 1.5 s and two periods), then
+measured over ``SEGMENTS`` segments of whole periods. The gain and phase are the cross-spectrum over
+the input's auto-spectrum at the excitation frequency (scipy.signal.csd / welch, rectangular window
+on whole periods, so the frequency sits exactly on a bin), with the magnitude-squared coherence
+over the same segments (scipy.signal.coherence). Output: the true inertial LOS rate of the channel
+(ω_Ae elevation, ω_Ad azimuth), so gains are rad/s per rad/s. The linear prediction is
+gimbal_ws.analysis's discrete closed loop from the same parameters.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gimbal_ws.errors import UserError
+
+INPUTS = ("base.i", "base.j", "base.k", "cmd.elevation", "cmd.azimuth", "torque.elevation", "torque.azimuth")
+OUTPUTS = ("elevation", "azimuth")
+HEADER = "freq_hz,gain_db,phase_deg,coherence,linear_gain_db,linear_phase_deg"
+SEGMENTS = 4
+MIN_SEGMENT_S = 0.5
+DEG = math.pi / 180
+
+
+@dataclass
+class Point:
+    freq_hz: float
+    gain_db: float
+    phase_deg: float
+    coherence: float
+    linear_gain_db: float
+    linear_phase_deg: float
+
+    def csv(self) -> str:
+        return ",".join(_num(v) for v in (self.freq_hz, self.gain_db, self.phase_deg, self.coherence,
+                                          self.linear_gain_db, self.linear_phase_deg))  # fmt: skip
+
+
+def _num(v: float) -> str:
+    return "" if not math.isfinite(v) else f"{v:.6g}"
+
+
+def plan(freq: float, dt: float) -> tuple[int, int, int]:
+    """(settle steps, steps per segment, total steps): whole periods per segment, at least
+    MIN_SEGMENT_S long; settle at least 1.5 s and two periods."""
+    period_steps = 1.0 / (freq * dt)
+    per_seg = max(1, math.ceil(MIN_SEGMENT_S * freq))
+    seg = round(per_seg * period_steps)
+    if abs(seg - per_seg * period_steps) > 1e-6 * seg:
+        raise UserError(
+            f"--freqs {freq:g}: {per_seg} period(s) of {freq:g} Hz are not a whole number of control periods"
+            f" ({dt * 1e3:g} ms); choose a frequency that divides the control rate"
+        )
+    settle = max(round(1.5 / dt), round(2 * period_steps))
+    return settle, seg, settle + SEGMENTS * seg
+
+
+def excitation_settings(inp: str, freq: float, amplitude: float, duration_s: float) -> list:
+    """Settings that replace the scenario's base motion and commands by the excitation."""
+    from gimbal_ws.scenario.settings import Setting
+
+    src = f"--input {inp}"
+    sine = {"sinusoid": {"amplitude": f"{amplitude!r} rad/s", "frequency": f"{freq!r} Hz"}}
+    base: dict[str, Any] = {}
+    commands: dict[str, Any] = {"elevation": {"rate": "0 rad/s"}, "azimuth": {"rate": "0 rad/s"}}
+    kind, _, axis = inp.partition(".")
+    if kind == "base":
+        base = {"angular_rate": {axis: sine}}
+    elif kind == "cmd":
+        commands[axis] = {"rate": sine}
+    return [
+        Setting("base", base, src),
+        Setting("commands", commands, src),
+        Setting("mode", "stabilization", src),
+        Setting("duration", f"{duration_s!r} s", src),
+    ]
+
+
+def linear_response(config, inp: str, out: str):
+    """The discrete linear closed loop from ``inp`` to ``out`` (None where the linear per-axis model
+    has no such path: cross-axis inputs)."""
+    from gimbal_ws import analysis
+
+    plant_p, gyro_p, ctl = config.core_objects()
+    model = analysis.default_model(ctl[0], gyro_p, plant_p, config.dt)
+    feedback = ctl[0].inner_feedback if config.loop == "cascade" else "inertial"
+    kind, _, axis = inp.partition(".")
+    if kind == "base" and (out, axis) in (("elevation", "j"), ("azimuth", "k")):
+        return analysis.isolation_response(out, config.loop, feedback, model, discrete=True)
+    if kind == "cmd" and axis == out:
+        return analysis.closed_loop_rate_response(out, config.loop, feedback, model, discrete=True)
+    if kind == "torque" and axis == out:
+        return analysis.disturbance_response(out, config.loop, feedback, model, discrete=True)
+    return None
+
+
+def _evaluate(sys, freq: float, dt: float) -> complex:
+    if sys is None:
+        return complex(math.nan, math.nan)
+    return complex(sys(np.exp(1j * 2 * math.pi * freq * dt)))
+
+
+def measure(
+    traces, inp: str, out: str, settle: int, seg: int, dt: float, freq: float
+) -> tuple[complex, float]:
+    """(H = Y/X at freq, coherence) over the segments after ``settle``."""
+    from scipy.signal import coherence, csd, welch
+
+    kind, _, axis = inp.partition(".")
+    if kind == "base":
+        x = traces.base_omega[:, "ijk".index(axis)]
+    elif kind == "cmd":
+        x = traces.cmd_los_rate[:, OUTPUTS.index(axis)]
+    else:
+        x = traces.external_torque[:, ("azimuth", "elevation").index(axis)]
+    y = traces.los_rate[:, 1 if out == "elevation" else 2]
+    x, y = x[settle:], y[settle:]
+    fs = 1.0 / dt
+    kw = {"fs": fs, "window": "boxcar", "nperseg": seg, "noverlap": 0, "detrend": "constant"}
+    f, pxy = csd(x, y, **kw)
+    _, pxx = welch(x, **kw)
+    _, coh = coherence(x, y, **kw)
+    k = int(np.argmin(np.abs(f - freq)))
+    return complex(pxy[k] / pxx[k]), float(coh[k])
+
+
+def run_freqresp(scenario_path: Path, inp: str, out: str, freqs: list[float], amplitude: float | None,
+                 loop: str | None, settings: list | None = None) -> tuple[list[Point], Any, Any]:  # fmt: skip
+    """Measure each frequency; return the points, the linear system (or None) and the loop config."""
+    from gimbal_ws.engine import run_engine
+    from gimbal_ws.runconfig import from_scenario
+    from gimbal_ws.scenario.loader import load_scenario
+
+    if inp.startswith("torque."):
+        raise UserError(
+            f"--input {inp}: the engine has no external disturbance-torque input in this version; "
+            "use base.* or cmd.* (gimbal_ws.analysis.disturbance_response gives the linear torque response)"
+        )
+    if not freqs or any(not (math.isfinite(f) and f > 0) for f in freqs):
+        raise UserError(f"--freqs {freqs}: expected positive frequencies in Hz, e.g. 0.5,1,2,5")
+    amp = amplitude if amplitude is not None else 1.0 * DEG
+    base = load_scenario(scenario_path, settings=settings)
+    loop = loop or ("cascade" if len(base.loops) > 1 else base.loops[0])
+    points, lin, config = [], None, None
+    for freq in freqs:
+        dt = base.dt
+        settle, seg, n = plan(freq, dt)
+        sc = load_scenario(
+            scenario_path, settings=[*(settings or []), *excitation_settings(inp, freq, amp, n * dt)]
+        )
+        config = from_scenario(sc, loop)
+        if lin is None:
+            lin = linear_response(config, inp, out)
+        tr = run_engine(config)
+        h, coh = measure(tr, inp, out, settle, seg, config.dt, freq)
+        hl = _evaluate(lin, freq, config.dt)
+        points.append(Point(freq, 20 * math.log10(abs(h)), math.degrees(np.angle(h)), coh,
+                            20 * math.log10(abs(hl)) if math.isfinite(abs(hl)) else math.nan,
+                            math.degrees(np.angle(hl)) if math.isfinite(abs(hl)) else math.nan))  # fmt: skip
+    return points, lin, config
+
+
+def write_csv(points: list[Point], path: Path) -> None:
+    path.write_text(HEADER + "\n" + "".join(p.csv() + "\n" for p in points), encoding="utf-8")
+
+
+def bode_png(points: list[Point], lin, dt: float, title: str, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    f = np.array([p.freq_hz for p in points])
+    fig, (ag, ap, ac) = plt.subplots(3, 1, figsize=(7, 7.5), sharex=True, height_ratios=(3, 3, 1.3))
+    if lin is not None:
+        fl = np.logspace(math.log10(f.min() / 2), math.log10(min(f.max() * 2, 0.45 / dt)), 300)
+        hl = np.array([_evaluate(lin, x, dt) for x in fl])
+        ag.semilogx(fl, 20 * np.log10(np.abs(hl)), "-", color="tab:gray", label="linear (gimbal_ws.analysis)")
+        ap.semilogx(fl, np.degrees(np.angle(hl)), "-", color="tab:gray")
+    ag.semilogx(f, [p.gain_db for p in points], "o", color="tab:blue", label="measured (nonlinear engine)")
+    ap.semilogx(f, [p.phase_deg for p in points], "o", color="tab:blue")
+    ac.semilogx(f, [p.coherence for p in points], "s", color="tab:green")
+    ag.set_ylabel("gain [dB]")
+    ap.set_ylabel("phase [deg]")
+    ac.set_ylabel("coherence")
+    ac.set_ylim(0, 1.05)
+    ac.set_xlabel("frequency [Hz]")
+    for ax in (ag, ap, ac):
+        ax.grid(True, which="both", alpha=0.3)
+    ag.legend(fontsize=8)
+    ag.set_title(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

@@ -1,0 +1,54 @@
+"""gimbal-ws freqresp: the measured isolation of the nonlinear loop agrees with the linear design."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gimbal_ws.cli import main
+from gimbal_ws.freqresp import HEADER, run_freqresp
+
+REPO = Path(__file__).resolve().parents[1]
+TEST2 = REPO / "scenarios/test2_a2.yaml"
+FREQS = [0.5, 1.0, 2.0, 5.0]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("loop", ["traditional", "cascade"])
+@pytest.mark.parametrize(("inp", "out"), [("base.j", "elevation"), ("base.k", "azimuth")])
+def test_measured_isolation_matches_the_linear_prediction(loop: str, inp: str, out: str) -> None:
+    points, lin, _ = run_freqresp(TEST2, inp, out, FREQS, None, loop)
+    assert lin is not None
+    for p in points:
+        assert p.coherence > 0.99
+        assert abs(p.gain_db - p.linear_gain_db) < 1.0, p
+        assert abs(p.phase_deg - p.linear_phase_deg) < 5.0, p
+
+
+def test_cli_writes_csv_and_bode(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    rc = main(["freqresp", str(TEST2), "--input", "cmd.elevation", "--output", "elevation", "--freqs", "1,5",
+               "--loop", "cascade", "--amplitude", "2 deg/s", "--out", str(tmp_path)])  # fmt: skip
+    assert rc == 0
+    lines = (tmp_path / "freqresp.csv").read_text().splitlines()
+    assert lines[0] == HEADER == "freq_hz,gain_db,phase_deg,coherence,linear_gain_db,linear_phase_deg"
+    rows = np.array([[float(x) for x in line.split(",")] for line in lines[1:]])
+    assert rows[:, 0].tolist() == [1.0, 5.0]
+    assert np.all(np.abs(rows[:, 1] - rows[:, 4]) < 1.0)  # command tracking: measured == linear
+    assert (tmp_path / "freqresp.png").stat().st_size > 0
+    # A cross-axis input has no linear per-axis prediction: left empty, measured anyway.
+    rc = main(["freqresp", str(TEST2), "--input", "base.i", "--output", "elevation", "--freqs", "2",
+               "--out", str(tmp_path / "cross")])  # fmt: skip
+    assert rc == 0
+    row = (tmp_path / "cross/freqresp.csv").read_text().splitlines()[1].split(",")
+    assert row[4] == "" and row[5] == "" and math.isfinite(float(row[1]))
+
+
+def test_cli_refuses_bad_frequencies(capsys: pytest.CaptureFixture[str]) -> None:
+    for freqs in ("a,b", "-1", "0.3"):  # 0.3 Hz: a period is not a whole number of 1 ms steps
+        rc = main(["freqresp", str(TEST2), "--input", "base.j", "--output", "elevation", "--freqs", freqs,
+                   "--out", "/tmp/unused"])  # fmt: skip
+        assert rc == 2
+        assert "--freqs" in capsys.readouterr().err
