@@ -1,0 +1,99 @@
+"""A study on a real Dask cluster (a `dask scheduler` and two `dask worker` processes on localhost)
+gives the same table as the in-process run."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from gimbal_ws.study.execute import run_study
+from gimbal_ws.study.spec import load_study
+
+REPO = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+
+STUDY = f"""\
+version: 1
+name: dask_mc
+scenario: {REPO}/scenarios/test2_a2.yaml
+seed: 5
+samples: 6
+loop: cascade
+set: {{duration: 0.2 s}}
+vary:
+  plant.inner.cg_offset: {{normal: {{mean: 0.76 mm, std: 0.15 mm}}, min: 0 mm}}
+  plant.motor.azimuth.torque_constant: {{uniform: {{low: 0.8, high: 0.9}}}}
+"""
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _start(args: list[str], log: Path) -> subprocess.Popen:
+    return subprocess.Popen(
+        args, stdout=log.open("wb"), stderr=subprocess.STDOUT, start_new_session=True, cwd=log.parent
+    )
+
+
+def _stop(procs: list[subprocess.Popen]) -> None:
+    for p in reversed(procs):
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGTERM)
+    deadline = time.monotonic() + 15
+    for p in reversed(procs):
+        try:
+            p.wait(timeout=max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait(timeout=5)
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(240)
+def test_study_on_a_dask_cluster_equals_the_local_run(tmp_path: Path) -> None:
+    from distributed import Client
+
+    f = tmp_path / "dask_mc.yaml"
+    f.write_text(STUDY)
+    study = load_study(f)
+    local = run_study(study, tmp_path / "local", workers=1)
+
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    procs: list[subprocess.Popen] = []
+    try:
+        procs.append(_start([str(BIN / "dask"), "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                             "--no-dashboard"], tmp_path / "scheduler.log"))  # fmt: skip
+        for i in range(2):
+            worker = [str(BIN / "dask"), "worker", address, "--nthreads", "1", "--nworkers", "1"]
+            procs.append(_start([*worker, "--no-dashboard", "--name", f"w{i}"], tmp_path / f"worker{i}.log"))
+        with Client(address, timeout=60) as client:
+            client.wait_for_workers(2, timeout=120)
+            assert len(client.scheduler_info()["workers"]) == 2
+        remote = run_study(study, tmp_path / "remote", scheduler=address)
+    finally:
+        _stop(procs)
+    assert all(p.poll() is not None for p in procs)
+    pd.testing.assert_frame_equal(remote, local)
+    assert (remote["status"] == "ok").all() and len(remote) == 6
+
+
+@pytest.mark.slow
+def test_local_cluster_of_two_workers_equals_in_process(tmp_path: Path) -> None:
+    f = tmp_path / "dask_mc.yaml"
+    f.write_text(STUDY.replace("samples: 6", "samples: 3"))
+    study = load_study(f)
+    pd.testing.assert_frame_equal(
+        run_study(study, tmp_path / "two", workers=2), run_study(study, tmp_path / "one", workers=1)
+    )
