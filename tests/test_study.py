@@ -62,6 +62,22 @@ def test_sampling_is_per_index_and_within_bounds(study_file: Path) -> None:
     assert many["plant.inner.cg_offset"].median() == pytest.approx(0.00076, rel=0.03)
 
 
+def test_per_process_scenario_reuse_equals_validating_every_run_whole(study_file: Path) -> None:
+    from gimbal_ws.study.execute import run_scenario
+
+    study = load_study(study_file)
+    for i in range(study.n_runs):
+        seed, values, fast = run_scenario(study, i)
+        seed2, values2, full = run_scenario(study, i, full=True)
+        assert (seed, values) == (seed2, values2)
+        assert fast.overrides == full.overrides
+        # spec.overrides holds them as written (flat here, possibly nested in a file): compare resolved
+        assert fast.spec.model_copy(update={"overrides": None}) == full.spec.model_copy(
+            update={"overrides": None}
+        )
+        assert fast.motion_spec() == full.motion_spec()
+
+
 def test_study_runs_resumes_and_does_not_depend_on_chunking(study_file: Path, tmp_path: Path) -> None:
     study = load_study(study_file)
     whole = run_study(study, tmp_path / "whole", workers=1)

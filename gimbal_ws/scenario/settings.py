@@ -145,7 +145,7 @@ def _set_parameter(data: dict[str, Any], path: Path, s: Setting) -> None:
     if len(path) == 4:  # one element of a list parameter
         index = int(path[3])
         if current is None:
-            current = _default(section, name)
+            current = default_value(section, name)
         if not isinstance(current, list):
             raise _fail(s, f"'{section}.{name}' is not a list parameter: set it without an index")
         if index >= len(current):
@@ -173,7 +173,7 @@ def _pop_flat(tree: dict[str, Any], name: str) -> Any:
     return None
 
 
-def _default(section: str, name: str) -> Any:
+def default_value(section: str, name: str) -> Any:
     cls = ovr.params_class(section)
     if cls is None:
         return None

@@ -9,6 +9,7 @@ process) across its chunks.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -41,18 +42,61 @@ def _base(study: Study) -> tuple[Any, dict]:
     return got
 
 
-def run_scenario(study: Study, index: int):
+_SCENARIOS: dict[tuple, Any] = {}  # per process: (fingerprint, field settings) -> Scenario
+_SEED_KEYS = ("seeds.gyro", "seeds.pickoff")
+
+
+def run_scenario(study: Study, index: int, full: bool = False):
     """(run seed, varied values in SI, the run's Scenario) of run ``index``; a sampled value the
-    scenario refuses raises UserError (the run's status is then 'invalid')."""
-    from gimbal_ws.scenario.loader import load_scenario_data
+    scenario refuses raises UserError (the run's status is then 'invalid').
+
+    The scenario is validated whole once per process for each distinct set of field settings (in a
+    parameter Monte Carlo: once); a run then only checks its parameter sections and sets its seeds
+    (the same values as validating the whole file with every setting: ``full=True`` does that, and
+    any refusal is reported through it, with the file and line)."""
+    from gimbal_ws.scenario import overrides as ovr
+    from gimbal_ws.scenario import settings as st
 
     run_seed, settings, values = study.run_settings(index)
+    if full:
+        return run_seed, values, _load_full(study, settings)
+    fields = [s for s in settings if not st.is_parameter(s.key) and s.key not in _SEED_KEYS]
+    params = [s for s in settings if st.is_parameter(s.key)]
+    key = (study.fingerprint, tuple((s.key, repr(s.value)) for s in fields))
+    base = _SCENARIOS.get(key)
+    if base is None:
+        base = _SCENARIOS[key] = _load_full(study, fields)
+    seeds = {s.key.split(".")[1]: s.value for s in settings if s.key in _SEED_KEYS}
+    spec = base.spec.model_copy(update={"seeds": base.spec.seeds.model_copy(update=seeds)})
+    overrides = {k: dict(v) for k, v in base.overrides.items()}
+    try:
+        for s in params:
+            path = st.data_path(s.key)
+            section, name = str(path[1]), str(path[2])
+            value = s.value
+            if len(path) == 4:
+                current = overrides[section].get(name)
+                current = list(current if current is not None else st.default_value(section, name))
+                current[int(path[3])] = value
+                value = current
+            overrides[section][name] = value
+        for section in {str(st.data_path(s.key)[1]) for s in params}:
+            flat = {n: (v, ("overrides", section, n)) for n, v in overrides[section].items()}
+            overrides[section] = ovr.check_section(section, flat)
+    except (ovr.OverrideError, TypeError, IndexError, ValueError):
+        return run_seed, values, _load_full(study, settings)  # raises the error with file and line
+    spec = spec.model_copy(update={"overrides": spec.overrides.model_copy(update=overrides)})
+    return run_seed, values, dataclasses.replace(base, spec=spec, overrides=overrides)
+
+
+def _load_full(study: Study, settings: list):
+    from gimbal_ws.scenario.loader import load_scenario_data
+
     data, lines = _base(study)
-    scenario = load_scenario_data(
+    return load_scenario_data(
         data, lines, study.scenario_text, str(study.scenario_path), study.scenario_path.parent,
         study.scenario_path, settings=settings,
     )  # fmt: skip
-    return run_seed, values, scenario
 
 
 def metric_row(metrics: list[dict[str, Any]]) -> dict[str, float]:
@@ -73,7 +117,7 @@ def evaluate(study: Study, index: int, record: Path | None = None) -> list[dict[
     from gimbal_ws.runconfig import from_scenario
 
     try:
-        run_seed, values, scenario = run_scenario(study, index)
+        run_seed, values, scenario = run_scenario(study, index, full=record is not None)
     except UserError as exc:
         run_seed, _, _, _ = study.run_seed(index)
         _, _, values = study.run_settings(index)
