@@ -9,7 +9,7 @@
 The machine's load is recorded beside each figure (load average, CPU steal over the measurement):
 other processes share the cores, so compare figures of one run only.
 
-    python bench/study_bench.py [--runs 1000] [--scaling-runs 200] [--big 10000] --out bench/study_results.json
+    python bench/study_bench.py [--runs 1000] [--scaling-runs 200] [--big 10000] [--out FILE.json]
 """
 
 from __future__ import annotations
@@ -96,8 +96,8 @@ def main() -> int:
         print("freqresp", results["freqresp_4_frequencies"]["wall_s"], "s", flush=True)
         one = study(tmp, args.scaling_runs, 1)
         two = study(tmp, args.scaling_runs, 2)
-        results["scaling"] = {"workers_1": one, "workers_2": two,
-                              "speedup_2_over_1": round(two["runs_per_s"] / one["runs_per_s"], 2)}  # fmt: skip
+        speedup = round(two["runs_per_s"] / one["runs_per_s"], 2)
+        results["scaling"] = {"workers_1": one, "workers_2": two, "speedup_2_over_1": speedup}
         print("scaling", one["runs_per_s"], two["runs_per_s"], flush=True)
         results["monte_carlo"] = study(tmp, args.runs, 2)
         print("monte carlo", args.runs, results["monte_carlo"]["wall_s"], "s", flush=True)
