@@ -50,6 +50,7 @@ lint: setup
 
 bench: setup
 	$(BIN)/python bench/run_bench.py --out bench/results.json
+	$(BIN)/python bench/study_bench.py --out bench/study_results.json
 
 colcon: setup
 	cd src && ../$(BIN)/colcon build --base-paths . --build-base ../build --install-base ../install
