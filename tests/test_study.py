@@ -189,3 +189,24 @@ def test_grid_is_full_factorial(tmp_path: Path) -> None:
 def test_shipped_studies_validate() -> None:
     for f in sorted((REPO / "studies").glob("*.yaml")):
         assert load_study(f).n_runs > 0
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_graph_engine_gives_the_rows_of_the_compiled_engine(
+    ros_domain: int, study_file: Path, tmp_path: Path
+) -> None:
+    from gimbal_ws.study.execute import evaluate, evaluate_graph
+
+    study = load_study(study_file)
+    graph = evaluate_graph(study, [1], tmp_path)
+    core = evaluate(study, 1)
+    assert [r["status"] for r in graph] == ["ok", "ok"]
+    for g, c in zip(graph, core, strict=True):
+        for key, value in c.items():
+            if isinstance(value, str):
+                assert g[key] == value, key
+            elif isinstance(value, float) and math.isnan(value):
+                assert math.isnan(g[key]), key
+            else:
+                assert g[key] == pytest.approx(value, rel=1e-9, abs=1e-12), key

@@ -152,8 +152,8 @@ def run_chunk(study: Study, indices: list[int]) -> list[dict[str, Any]]:
 
 
 def evaluate_graph(study: Study, indices: list[int], out: Path, timeout: float = 5.0) -> list[dict[str, Any]]:
-    """Runs through the ROS 2 node graph (recorded under out/graph/run_<i>; metrics from the
-    recordings, as ``gimbal-ws run`` computes them)."""
+    """Runs through the ROS 2 node graph, its nodes composed in one process (recorded under
+    out/graph/run_<i>; metrics from the recordings, as ``gimbal-ws run`` computes them)."""
     from gimbal_ws.batch import execute
     from gimbal_ws.runconfig import from_scenario
 
@@ -168,7 +168,7 @@ def evaluate_graph(study: Study, indices: list[int], out: Path, timeout: float =
             continue
         configs = [from_scenario(scenario, lp) for lp in study.loops]
         outcomes = execute(configs, out / "graph" / f"run_{i}", engine="graph", jobs=1, timeout=timeout,
-                           show_progress=False)  # fmt: skip
+                           composed=True, show_progress=False)  # fmt: skip
         for lp, o in zip(study.loops, outcomes, strict=True):
             if o.ok:
                 rows.append(_row(i, lp, run_seed, values, metric_row(o.metrics), "ok", ""))
