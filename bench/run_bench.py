@@ -489,7 +489,7 @@ def _jitter(intervals_ns: list[int], period_us: float) -> dict[str, float]:
 
 def bench_realtime(a) -> dict[str, Any]:
     """Realtime mode at 1 kHz: inter-arrival jitter of /clock and /gimbal/joint_states at a probe,
-    and the plant's own period jitter (its GIMBAL_JITTER report), at normal priority and with
+    and the plant's own period jitter (its protocol.Jitter report), at normal priority and with
     ``realtime_priority:=50`` (SCHED_FIFO; reported as refused where not permitted)."""
     out: dict[str, Any] = {"rate_hz": 1000.0, "seen_at": "probe process (includes DDS delivery)"}
     bindir = Path(sys.executable).parent
@@ -541,12 +541,14 @@ def bench_realtime(a) -> dict[str, Any]:
 
 
 def _plant_jitter(log: str) -> dict[str, Any]:
-    """The plant's own period jitter (GIMBAL_JITTER line at exit) and its scheduling."""
+    """The plant's own period jitter (its ``protocol.Jitter`` report at exit) and its scheduling."""
+    from gimbal_common import protocol
+
     out: dict[str, Any] = {"scheduling": "normal"}
     for line in log.splitlines():
-        if line.startswith("GIMBAL_JITTER"):
-            f = line.split()
-            out["p50_us"], out["p99_us"] = float(f[2]), float(f[5])
+        report = protocol.parse(line)
+        if isinstance(report, protocol.Jitter):
+            out["p50_us"], out["p99_us"] = report.p50_us, report.p99_us
         elif "SCHED_FIFO priority" in line:
             out["scheduling"] = "SCHED_FIFO 50"
         elif "realtime_priority" in line and "normal priority" in line:

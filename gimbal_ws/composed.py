@@ -14,12 +14,14 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
+from gimbal_common.ros import ports
 from gimbal_common.ros.runtime import run_nodes
 from gimbal_control.controller_node import ControllerNode
 from gimbal_plant.base_motion_node import BaseMotionNode
 from gimbal_plant.plant_node import PlantNode
 from gimbal_sensors.gyro_node import GyroNode
 
+from gimbal_common import protocol
 from gimbal_ws.recording.recorder_node import DRAIN_MAX_S, DRAIN_S, RecorderNode, drain
 
 NODE_CLASSES = {
@@ -42,7 +44,7 @@ def main(argv: list[str] | None = None) -> int:
     factories = []
     for param_file in sorted(args.params_dir.glob("*.yaml")):
         name = param_file.stem
-        cls = NODE_CLASSES["controller" if name.startswith("controller") else name]
+        cls = NODE_CLASSES[ports.role_of(name)]
         cli = ["--ros-args", "--params-file", str(param_file)]
         factories.append(lambda cls=cls, name=name, cli=cli: cls(name, cli_args=cli))
     recorded: list[dict[str, int]] = []  # the recorder's counts, once it has drained and closed
@@ -61,7 +63,7 @@ def main(argv: list[str] | None = None) -> int:
 
     code = run_nodes(factories, [], executor_kind=args.executor, attach=attach)
     if recorded:
-        print(json.dumps({"counts": recorded[0]}), flush=True)
+        protocol.emit(protocol.Recorded(recorded[0]))
     return code
 
 

@@ -54,18 +54,19 @@ class _Recorder:
     ``gimbal_common.ros.wire``, in the same order)."""
 
     def __init__(self, path: Path, config: RunConfig) -> None:
+        from gimbal_common.ros import ports
         from gimbal_common.ros import topics as tp
         from gimbal_common.ros import wire as m
 
         from gimbal_ws.recording.writer import RunWriter
 
-        self.m, self.tp = m, tp
+        self.m, self.tp, self.types = m, tp, ports.RECORDED
         self.writer = RunWriter(path, config.metadata())
         self.registered: set[str] = set()
 
     def write_cdr(self, topic: str, data: bytes, t_ns: int) -> None:
         if topic not in self.registered:
-            self.writer.add_topic(topic, self.tp.TYPES[topic])
+            self.writer.add_topic(topic, self.types[topic])
             self.registered.add(topic)
         self.writer.write(topic, data, t_ns, t_ns)
 

@@ -3,9 +3,9 @@
 1. claims a private ROS domain (``gimbal_ws.isolation``; LOCALHOST discovery unless opened);
 2. writes each node's parameters to a ROS 2 parameter file, starts the recorder, then the nodes;
 3. the plant waits until every topic has its subscribers (recorder included) and runs lockstep;
-4. on the plant's ``GIMBAL_DONE`` it stops the recorder (SIGINT: it drains and finalizes the bag),
-   then every node (SIGINT, each must exit 0), and checks the recorder's per-topic counts against the
-   publishers' own counts: a lost message fails the run.
+4. on the plant's ``protocol.Done`` report it stops the recorder (SIGINT: it drains and finalizes
+   the bag), then every node (SIGINT, each must exit 0), and checks the recorder's per-topic counts
+   against the publishers' own counts (``protocol.Sent``): a lost message fails the run.
 
 A node that exits early, a plant that reports a stall (naming the silent node), or no progress for
 ``timeout`` seconds ends the run with ``RunFailed``; the recording so far is finalized and readable.
@@ -29,18 +29,13 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from gimbal_common.ros.runtime import DIAG_PERIOD_S
+from gimbal_common.ros import ports
 
+from gimbal_common import protocol
 from gimbal_ws.errors import RunFailed
 from gimbal_ws.isolation import claim_domain, isolated_env
 from gimbal_ws.runconfig import RunConfig
 
-EXECUTABLES = {
-    "plant": "plant_node",
-    "base_motion": "base_motion_node",
-    "gyro": "gyro_node",
-    "controller": "controller_node",
-}
 STOP_GRACE_S = 10.0
 
 
@@ -70,65 +65,27 @@ def _executable(name: str) -> str:
     return str(candidate) if candidate.exists() else name
 
 
-def await_matched(config: RunConfig, controllers: list[str], recorded: bool) -> dict[str, list[str]]:
+def run_shape(config: RunConfig) -> ports.Shape:
+    """Which conditional ports of the node/port table this run has."""
+    return ports.Shape.of_commands(config.motion["commands"], tracking=config.kind == "angle")
+
+
+def await_matched(config: RunConfig, nodes: Sequence[str], recorded: bool) -> dict[str, list[str]]:
     """Per node: the subscriptions each of its publishers must have matched before step 0, so that
-    no first message is lost (the recorder counts as one subscriber of every topic)."""
-    r = 1 if recorded else 0
-    n = len(controllers)
-    tracking = config.kind == "angle"
-    commands = config.motion["commands"]
-    plant = {
-        "/clock": 1 + r,
-        "/gimbal/los_rate": 1 + n + r,
-        "/gimbal/joint_states": n + r,
-        "/gimbal/los_angle": (n if tracking else 0) + r,
-        "/gimbal/disturbance": r,
-        "/diagnostics": r,
-    }
-    base = {"/base/twist": 1 + r, "/base/accel": 1 + r}
-    if any(commands.get(k) for k in ("rate_el", "rate_az")):
-        base["/gimbal/cmd/los_rate"] = (0 if tracking else n) + r
-    if any(commands.get(k) for k in ("angle_el", "angle_az")):
-        base["/gimbal/cmd/los_angle"] = (n if tracking else 0) + r
-    out = {"plant": plant, "base_motion": base, "gyro": {"/gimbal/gyro": n + r}}
-    for name in controllers:
-        out[name] = {"/gimbal/motor/voltage": 1 + r}
-    return {node: [f"{t}={c}" for t, c in need.items() if c > 0] for node, need in out.items()}
+    no first message is lost (the recorder counts as one subscriber of every recorded topic)."""
+    return ports.await_matched(nodes, run_shape(config), recorded)
 
 
-def expected_counts(config: RunConfig, n_controllers: int) -> dict[str, int]:
-    """Messages a completed lockstep run publishes per topic (by construction of the nodes): the
-    recorder drains until it has them all; the runner then checks the publishers' own counts."""
-    n = config.n_steps
-    diag_every = max(1, round(DIAG_PERIOD_S / config.dt))  # every node's diagnostics period, in steps
-    counts = {
-        "/clock": n,
-        "/gimbal/joint_states": n,
-        "/gimbal/los_rate": n,
-        "/gimbal/los_angle": n,
-        "/gimbal/disturbance": n,
-        "/gimbal/gyro": n,
-        "/gimbal/motor/voltage": n * n_controllers,
-        "/base/twist": n + 1,  # base motion up to step N: the last step integrates towards it
-        "/base/accel": n + 1,
-        # The plant (once a second of simulation time plus a last "run complete"), the gyro and each
-        # controller (steps 0..N-1) and the base-motion node (steps 0..N) every second.
-        "/diagnostics": (len(range(0, n, diag_every)) + 1)
-        + len(range(0, n, diag_every)) * (1 + n_controllers)
-        + len(range(0, n + 1, diag_every)),
-    }
-    commands = config.motion["commands"]
-    if any(commands.get(k) for k in ("rate_el", "rate_az")):
-        counts["/gimbal/cmd/los_rate"] = n + 1
-    if any(commands.get(k) for k in ("angle_el", "angle_az")):
-        counts["/gimbal/cmd/los_angle"] = n + 1
-    return counts
+def expected_counts(config: RunConfig, nodes: Sequence[str]) -> dict[str, int]:
+    """Messages a completed lockstep run publishes per topic (by construction of the nodes, from
+    the port table): the recorder drains until it has them all; the runner then checks the
+    publishers' own counts."""
+    return ports.expected_counts(nodes, run_shape(config), config.n_steps, config.dt)
 
 
 def node_parameter_sets(config: RunConfig, mode: str, timeout: float, recorded: bool) -> dict[str, dict]:
     params = config.node_parameters(mode)
-    controllers = [name for name in params if name.startswith("controller")]
-    for node, items in await_matched(config, controllers, recorded).items():
+    for node, items in await_matched(config, list(params), recorded).items():
         params[node]["await_matched"] = items
     params["plant"]["await_ready"] = [name for name in params if name != "plant"]
     params["plant"]["input_timeout"] = float(timeout)
@@ -192,7 +149,7 @@ class _Proc:
         if cpus:
             _pin(self.popen.pid, cpus)
         self.sent: dict[str, int] = {}
-        self.result: dict[str, Any] = {}
+        self.recorded: dict[str, int] = {}
         self.thread = threading.Thread(target=self._pump, args=(lines,), daemon=True)
         self.thread.start()
 
@@ -200,13 +157,14 @@ class _Proc:
         assert self.popen.stdout is not None
         for line in self.popen.stdout:
             self.log.write(line)
-            if line.startswith("GIMBAL_SENT "):
-                info = json.loads(line[len("GIMBAL_SENT ") :])
-                for topic, n in info["sent"].items():
+            report = protocol.parse(line)
+            if isinstance(report, protocol.Sent):
+                for topic, n in report.sent.items():
                     self.sent[topic] = self.sent.get(topic, 0) + n
-            elif line.startswith('{"counts"'):
-                self.result = json.loads(line)
-            lines.put((self.name, line.rstrip("\n")))
+            elif isinstance(report, protocol.Recorded):
+                self.recorded = report.counts
+            elif report is not None:
+                lines.put((self.name, report))
 
     def signal(self, signum: int) -> None:
         if self.popen.poll() is None:
@@ -311,7 +269,7 @@ def run_graph(
                 "recorder", rec_argv, env, log_dir / "recorder.log", lines, plan.get("recorder")
             )
             for name in params:
-                exe = _executable(EXECUTABLES[name.split("_")[0] if name.startswith("controller") else name])
+                exe = _executable(ports.spec_of(name).executable)
                 argv = [
                     exe,
                     "--ros-args",
@@ -340,24 +298,26 @@ def _supervise(procs, plant, lines, n_steps, timeout, progress, kill_after_steps
     started = False
     while True:
         try:
-            name, line = lines.get(timeout=0.2)
+            name, report = lines.get(timeout=0.2)
         except queue.Empty:
-            name, line = None, ""
+            name, report = None, None
         now = time.monotonic()
-        if name == plant and line.startswith("GIMBAL_PROGRESS"):
-            k = int(line.split()[1])
+        if name != plant:
+            report = None
+        if isinstance(report, protocol.Progress):
+            k = report.step
             started, last_progress = True, now
             if progress is not None:
                 progress(k, n_steps)
             if kill_after_steps is not None and k >= kill_after_steps[1] and kill_after_steps[0] in procs:
                 procs[kill_after_steps[0]].signal(signal.SIGKILL)
                 kill_after_steps = None
-        elif name == plant and line.startswith("GIMBAL_DONE"):
+        elif isinstance(report, protocol.Done):
             if progress is not None:
                 progress(n_steps, n_steps)
-            return float(line.split()[2]), None
-        elif name == plant and line.startswith("GIMBAL_FAILED"):
-            return None, line[len("GIMBAL_FAILED ") :]
+            return report.wall_s, None
+        elif isinstance(report, protocol.Failed):
+            return None, report.reason
         for pname, proc in procs.items():
             code = proc.popen.poll()
             if code is not None:
@@ -384,8 +344,8 @@ def _shutdown(
     exit_codes: dict[str, int] = {}
     rec_name = "recorder" if "recorder" in procs else plant
     if failure is None and not realtime:
-        n_ctl = 2 if config.split_controllers else 1
-        (log_dir / "expected_counts.json").write_text(json.dumps(expected_counts(config, n_ctl)))
+        nodes = list(config.node_parameters())
+        (log_dir / "expected_counts.json").write_text(json.dumps(expected_counts(config, nodes)))
     # The recorder first: the graph is idle (lockstep: the plant is done; realtime: the plant's
     # /clock has stopped, and every other node runs on it), so it drains what is in flight and
     # finalizes; stopping a publisher first would drop its unacknowledged samples.
@@ -393,7 +353,7 @@ def _shutdown(
     for name in order:
         proc = procs[name]
         exit_codes[name] = proc.popen.poll() if proc.popen.poll() is not None else _stop(proc)
-    recorded = procs[rec_name].result.get("counts", {})
+    recorded = procs[rec_name].recorded
     sent: dict[str, int] = {}
     for proc in procs.values():
         for topic, n in proc.sent.items():

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 import yaml
-from gimbal_common.ros import wire
+from gimbal_common.ros import ports, topics, wire
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
@@ -25,7 +25,6 @@ from mcap_ros2.decoder import DecoderFactory
 from gimbal_ws.errors import UserError
 from gimbal_ws.recording.fastdecode import has_chunk_index, iter_chunk_messages
 from gimbal_ws.recording.reader import iter_decoded, read_summary, require_gimbal_run
-from gimbal_ws.recording.topics import STEP_TOPIC, TOPICS
 from gimbal_ws.traces import RunTraces
 
 
@@ -56,7 +55,6 @@ def _normalize(msg: Any) -> tuple:
     return (s,)
 
 
-_JOINTS = ("azimuth", "elevation")
 _VECTOR_FIELD = {"/gimbal/cmd/los_rate": "cmd_los_rate", "/gimbal/cmd/los_angle": "cmd_los_angle"}
 
 
@@ -85,15 +83,15 @@ def _rows(topic: str, m: tuple) -> dict[str, list[tuple[int, float]]]:
     if topic == "/gimbal/joint_states":
         _, names, position, velocity, effort = m
         return {
-            "joint_position": _joint_cols(names, position, _JOINTS),
-            "joint_velocity": _joint_cols(names, velocity, _JOINTS),
-            "motor_torque": _joint_cols(names, effort, _JOINTS),
+            "joint_position": _joint_cols(names, position, topics.JOINTS),
+            "joint_velocity": _joint_cols(names, velocity, topics.JOINTS),
+            "motor_torque": _joint_cols(names, effort, topics.JOINTS),
         }
     if topic == "/gimbal/motor/voltage":
-        return {"voltage": _joint_cols(m[1], m[4], _JOINTS)}
+        return {"voltage": _joint_cols(m[1], m[4], topics.JOINTS)}
     if topic == "/gimbal/disturbance":
         return {
-            f"disturbance_{kind}": _joint_cols(m[1], m[4], tuple(f"{j}/{kind}" for j in _JOINTS))
+            f"disturbance_{kind}": _joint_cols(m[1], m[4], tuple(f"{j}/{kind}" for j in topics.JOINTS))
             for kind in ("dynamic", "static")
         }
     return {}
@@ -146,14 +144,16 @@ def load_traces(path: Path | str) -> RunTraces:
     summary = read_summary(path)
     require_gimbal_run(summary)
     present = [
-        t.name for t in summary.topics if t.name in TOPICS and t.name not in ("/clock", "/diagnostics")
+        t.name
+        for t in summary.topics
+        if t.name in ports.RECORDED and t.name not in ("/clock", "/diagnostics")
     ]
     # field -> (log time, stamp, col, value)
     samples: dict[str, list[tuple[int, int, int, float]]] = defaultdict(list)
     step_stamps: list[int] = []
     for topic, log_time, values in iter_normalized(summary.path, present):
         s = values[0]
-        if topic == STEP_TOPIC:
+        if topic == ports.STEP_TOPIC:
             step_stamps.append(s)
         for field, cols in _rows(topic, values).items():
             samples[field].extend((log_time, s, c, v) for c, v in cols)
@@ -217,7 +217,7 @@ def _dt_ns(metadata: dict[str, dict[str, str]], stamps: np.ndarray, path: Path) 
         except ValueError:
             raise UserError(f"{path}: metadata run.dt = {dt!r} is not a number (s)") from None
     if stamps.size < 2:
-        raise UserError(f"{path}: one {STEP_TOPIC} message and no run.dt metadata: step unknown")
+        raise UserError(f"{path}: one {ports.STEP_TOPIC} message and no run.dt metadata: step unknown")
     return int(np.median(np.diff(stamps)))
 
 

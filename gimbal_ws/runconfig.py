@@ -11,6 +11,7 @@ import json
 from dataclasses import dataclass, field
 from typing import Any
 
+from gimbal_common.ros import topics
 from gimbal_common.ros.lockstep import period_ns
 from gimbal_common.timebase import step_count
 from gimbal_control.params import ROS_NAMES as CONTROLLER_ROS_NAMES
@@ -109,11 +110,9 @@ class RunConfig:
             )
             ros = {CONTROLLER_ROS_NAMES.get(k, k): v for k, v in flat.items()}
             nodes[name] = {"mode": mode, "control_rate": self.control_rate, "seed": self.pickoff_seed, **ros}
-            served = (
-                ("azimuth", "elevation") if flat.get("channels", "both") == "both" else (flat["channels"],)
-            )
+            served = topics.JOINTS if flat.get("channels", "both") == "both" else (flat["channels"],)
             joints += [j for j in served if j not in joints]
-        nodes["plant"]["voltage_joints"] = [j for j in ("azimuth", "elevation") if j in joints]
+        nodes["plant"]["voltage_joints"] = [j for j in topics.JOINTS if j in joints]
         return nodes
 
     def metadata(self) -> dict[str, dict[str, str]]:

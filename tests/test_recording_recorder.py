@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import signal
 import sys
 import time
@@ -18,6 +17,7 @@ from rosbags.highlevel import AnyReader
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from gimbal_common import protocol
 from gimbal_ws.recording.synthetic import stamp
 
 pytestmark = [pytest.mark.ros, pytest.mark.timeout(60)]
@@ -76,7 +76,7 @@ def test_records_and_finalizes_on_signal(ros_procs, publisher, tmp_path, sig):
     proc.send_signal(sig)
     out, _ = proc.communicate(timeout=10)
     assert proc.returncode == 0, out
-    counts = json.loads(out.strip().splitlines()[-1])["counts"]
+    (counts,) = [r.counts for r in map(protocol.parse, out.splitlines()) if isinstance(r, protocol.Recorded)]
     assert counts == {"/gimbal/joint_states": N, "/clock": N}
     # Finalized: summary present, rosbags and mcap read every message, log time = header stamp.
     mcap_file = bag / "rec_0.mcap"

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import yaml
+from gimbal_common.ros import ports
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 
 from gimbal_ws.recording import msgdefs
 from gimbal_ws.recording.synthetic import write_synthetic_run
-from gimbal_ws.recording.topics import TOPICS
 
 STEPS = 300
 
@@ -22,8 +22,10 @@ def _bag(tmp_path, **kw):
 
 def test_counts_and_metadata_yaml(tmp_path):
     bag, counts = _bag(tmp_path)
-    assert set(counts) == set(TOPICS)
-    assert all(counts[t] == STEPS for t in TOPICS if t not in ("/gimbal/motor/voltage", "/diagnostics"))
+    assert set(counts) == set(ports.RECORDED)
+    assert all(
+        counts[t] == STEPS for t in ports.RECORDED if t not in ("/gimbal/motor/voltage", "/diagnostics")
+    )
     assert counts["/gimbal/motor/voltage"] == 2 * STEPS  # one message per joint per step
     info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert info["version"] == 9 and info["storage_identifier"] == "mcap"
@@ -31,7 +33,7 @@ def test_counts_and_metadata_yaml(tmp_path):
     assert info["message_count"] == sum(counts.values())
     assert info["duration"]["nanoseconds"] == (STEPS - 1) * 1_000_000
     by_topic = {t["topic_metadata"]["name"]: t for t in info["topics_with_message_count"]}
-    for topic, type_name in TOPICS.items():
+    for topic, type_name in ports.RECORDED.items():
         md = by_topic[topic]["topic_metadata"]
         assert md["type"] == type_name and md["serialization_format"] == "cdr"
         assert md["type_description_hash"].startswith("RIHS01_")

@@ -12,12 +12,12 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from gimbal_common.ros import ports
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 from gimbal_ws.errors import UserError
-from gimbal_ws.recording.topics import STEP_TOPIC, TOPICS
 
 MAGIC = b"\x89MCAP0\r\n"
 
@@ -128,12 +128,12 @@ def require_gimbal_run(summary: RunSummary) -> None:
     if summary.profile != "ros2":
         raise UserError(f"{summary.path}: MCAP profile is {summary.profile!r}, expected 'ros2'")
     names = {t.name: t for t in summary.topics}
-    step = names.get(STEP_TOPIC)
+    step = names.get(ports.STEP_TOPIC)
     if step is None or step.count == 0:
         found = ", ".join(sorted(names)) or "no topics"
-        raise UserError(f"{summary.path}: not a gimbal run: no {STEP_TOPIC} messages (found {found})")
+        raise UserError(f"{summary.path}: not a gimbal run: no {ports.STEP_TOPIC} messages (found {found})")
     for name, row in names.items():
-        expected = TOPICS.get(name)
+        expected = ports.RECORDED.get(name)
         if expected and row.type != expected:
             raise UserError(f"{summary.path}: topic {name} has type {row.type}, expected {expected}")
 

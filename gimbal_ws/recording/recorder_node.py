@@ -9,8 +9,8 @@ messages whose first field is a ``std_msgs/Header`` (or ``builtin_interfaces/Tim
 else the node's clock. SIGINT/SIGTERM close the bag (summary, index, metadata.yaml) and exit 0.
 
 Run: ``python -m gimbal_ws.recording.recorder_node --out DIR [--meta run.loop=cascade] ...``;
-on exit it prints one JSON line ``{"counts": {topic: n}}``. Or compose ``RecorderNode`` in a
-process of your own and call ``close()``.
+at exit it reports its per-topic counts (``gimbal_common.protocol.Recorded``). Or compose
+``RecorderNode`` in a process of your own and call ``close()``.
 """
 
 from __future__ import annotations
@@ -25,16 +25,18 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 import rclpy
+from gimbal_common.ros import ports
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from gimbal_common import protocol
 from gimbal_ws.recording import msgdefs
 from gimbal_ws.recording.qos import Qos
 from gimbal_ws.recording.writer import RunWriter
 
-# /gimbal/lockstep/ready is the lockstep start handshake (transient local), not data.
-DEFAULT_EXCLUDE = ("/rosout", "/parameter_events", "/gimbal/lockstep/ready")
+# ROS's own topics, and the graph's unrecorded ones (the lockstep start handshake: not data).
+DEFAULT_EXCLUDE = ("/rosout", "/parameter_events", *ports.unrecorded())
 DRAIN_S = 0.3
 DRAIN_MAX_S = 15.0
 
@@ -230,7 +232,7 @@ def main(argv: list[str] | None = None) -> int:
         counts = node.close()
         node.destroy_node()
         rclpy.try_shutdown()
-    print(json.dumps({"counts": counts}), flush=True)
+    protocol.emit(protocol.Recorded(counts))
     return 0
 
 

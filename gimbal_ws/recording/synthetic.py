@@ -13,10 +13,10 @@ from pathlib import Path
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import AccelStamped, TwistStamped, Vector3Stamped
+from gimbal_common.ros import ports, topics
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 
-from gimbal_ws.recording.topics import DISTURBANCE_NAMES, JOINTS, TOPICS
 from gimbal_ws.recording.writer import RunWriter
 
 
@@ -66,7 +66,7 @@ def write_synthetic_run(
     }
     cmd_el, cmd_az = math.radians(10.0), math.radians(5.0)
     with RunWriter(path, meta) as w:
-        for topic, type_name in TOPICS.items():
+        for topic, type_name in ports.RECORDED.items():
             w.add_topic(topic, type_name)
         angle = [0.0, 0.0]
         for k in range(steps):
@@ -92,7 +92,7 @@ def write_synthetic_run(
                 "/gimbal/joint_states",
                 _joints(
                     t_ns,
-                    list(JOINTS),
+                    list(topics.JOINTS),
                     angle[::-1],
                     [rate_az, rate_el],
                     [0.01 * (1 - resp), 0.02 * (1 - resp)],
@@ -108,12 +108,16 @@ def write_synthetic_run(
             w.write_message("/gimbal/gyro", imu, t_ns)
             volts = [2.0 * (1 - resp), 4.0 * (1 - resp)]
             if split_voltage:
-                for name, v in zip(JOINTS, volts, strict=True):
+                for name, v in zip(topics.JOINTS, volts, strict=True):
                     w.write_message("/gimbal/motor/voltage", _joints(t_ns, [name], effort=[v]), t_ns)
             else:
-                w.write_message("/gimbal/motor/voltage", _joints(t_ns, list(JOINTS), effort=volts), t_ns)
+                w.write_message(
+                    "/gimbal/motor/voltage", _joints(t_ns, list(topics.JOINTS), effort=volts), t_ns
+                )
             dist = [0.001 * math.sin(2 * math.pi * t), 0.002 * math.sin(2 * math.pi * t), 0.0005, -0.0005]
-            w.write_message("/gimbal/disturbance", _joints(t_ns, list(DISTURBANCE_NAMES), effort=dist), t_ns)
+            w.write_message(
+                "/gimbal/disturbance", _joints(t_ns, list(topics.DISTURBANCE_NAMES), effort=dist), t_ns
+            )
             if k % 100 == 0:
                 diag = DiagnosticArray()
                 diag.header.stamp = stamp(t_ns)

@@ -25,7 +25,7 @@ import math
 import sys
 import time
 
-from gimbal_common.ros import messages, qos, topics, wire
+from gimbal_common.ros import messages, ports, qos, topics, wire
 from gimbal_common.ros.lockstep import StepJoin, step_index
 from gimbal_common.ros.parameters import CoreParameters, declare, declare_timing
 from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, run_nodes
@@ -63,7 +63,7 @@ class ControllerNode(GimbalNode):
         self.await_matched = declare(
             self,
             "await_matched",
-            [f"{topics.MOTOR_VOLTAGE}=1"],
+            ports.by_hand_await("controller"),
             "lockstep: 'topic=count' matched subscriptions before ready",
         )
         self.cfg = CoreParameters(
@@ -80,9 +80,7 @@ class ControllerNode(GimbalNode):
         self.joints = [j for j in topics.JOINTS if j in p.served()]
         self.inputs = ControllerInputs()
         self.tracking = p.mode == "tracking"
-        need = {"gyro", "joints", "los_rate"}
-        need |= {"angle_cmd", "los_angle"} if self.tracking else {"rate_cmd"}
-        self.join = StepJoin(frozenset(need))
+        self.join = StepJoin(ports.join_keys("controller", ports.Shape(tracking=self.tracking)))
         self.k = 0
         self.gyro_received_ns: int | None = None
         self.stale_gyro_samples = 0  # realtime samples skipped for a stale gyro, since start

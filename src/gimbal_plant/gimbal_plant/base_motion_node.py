@@ -17,7 +17,7 @@ import json
 import math
 import sys
 
-from gimbal_common.ros import messages, qos, topics, wire
+from gimbal_common.ros import messages, ports, qos, topics, wire
 from gimbal_common.ros.lockstep import step_index
 from gimbal_common.ros.parameters import declare, declare_timing
 from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, run_nodes
@@ -87,7 +87,7 @@ class BaseMotionNode(GimbalNode):
         self.await_matched = declare(
             self,
             "await_matched",
-            [f"{topics.BASE_TWIST}=1", f"{topics.BASE_ACCEL}=1"],
+            ports.by_hand_await("base_motion"),
             "lockstep: 'topic=count' matched subscriptions before ready",
         )
         self.base, self.commands = profiles_from_parameters(

@@ -16,26 +16,20 @@ import sys
 import time
 from collections import deque
 
-from gimbal_common.ros import messages, qos, topics, wire
+from gimbal_common.ros import messages, ports, qos, topics, wire
 from gimbal_common.ros.lockstep import StepJoin, step_index
 from gimbal_common.ros.parameters import CoreParameters, declare, declare_timing
-from gimbal_common.ros.runtime import DIAG_PERIOD_S, GimbalNode, NodeConfigError, run_nodes
+from gimbal_common.ros.ports import DIAG_PERIOD_S
+from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, run_nodes
 from gimbal_common.ros.scheduling import set_fifo_priority
 from rclpy.clock import Clock, ClockType
 
+from gimbal_common import protocol
 from gimbal_plant.base import BaseSample
 from gimbal_plant.params import PlantParams
 from gimbal_plant.plant import GimbalPlant
 
-# Which node is expected to publish each input (for error messages naming the culprit).
-EXPECTED_PUBLISHER = {
-    topics.BASE_TWIST: "base_motion_node",
-    topics.BASE_ACCEL: "base_motion_node",
-    topics.MOTOR_VOLTAGE: "controller_node",
-}
-# Lockstep start gate for a graph started by hand (the runner sets both for its graph).
-DEFAULT_AWAIT = [f"{topics.CLOCK}=1", f"{topics.LOS_RATE}=2", f"{topics.JOINT_STATES}=1"]
-DEFAULT_READY = ["base_motion", "gyro", "controller"]
+INPUTS = [port.topic for port in ports.NODES["plant"].subscribes]
 JITTER_WINDOW = 10_000  # realtime ticks kept for the period-jitter percentiles
 
 
@@ -50,9 +44,14 @@ class PlantNode(GimbalNode):
         self.input_timeout = declare(self, "input_timeout", 5.0, "lockstep: s to wait for a step's inputs")
         self.startup_timeout = declare(self, "startup_timeout", 30.0, "lockstep: s to wait for the graph")
         self.await_matched = declare(
-            self, "await_matched", DEFAULT_AWAIT, "lockstep: 'topic=count' matched subscriptions to start"
+            self,
+            "await_matched",
+            ports.by_hand_await("plant"),
+            "lockstep: 'topic=count' matched subscriptions to start",
         )
-        self.await_ready = declare(self, "await_ready", DEFAULT_READY, "lockstep: nodes that must be ready")
+        self.await_ready = declare(
+            self, "await_ready", ports.by_hand_ready("plant"), "lockstep: nodes that must be ready"
+        )
         self.voltage_joints = declare(
             self, "voltage_joints", list(topics.JOINTS), "joints whose voltage each step waits for"
         )
@@ -115,11 +114,12 @@ class PlantNode(GimbalNode):
             self, "start_gate", self.mode == "lockstep", "wait for await_ready/await_matched before step 0"
         )
         if self.start_gate:
-            from gimbal_common.ros.runtime import READY_TOPIC
             from std_msgs.msg import String
 
             self.ready: set[str] = set()
-            self.create_subscription(String, READY_TOPIC, lambda m: self.ready.add(m.data), qos.READY)
+            self.create_subscription(
+                String, topics.LOCKSTEP_READY, lambda m: self.ready.add(m.data), qos.READY
+            )
         if self.mode == "lockstep":
             self.create_timer(0.05, self._lockstep_supervise, clock=self.steady)
             self.diag_every = max(1, round(self.diag_period / self.dt))
@@ -270,9 +270,9 @@ class PlantNode(GimbalNode):
             for name in self.await_ready
             if name not in self.ready
         ]
-        for topic in (topics.BASE_TWIST, topics.BASE_ACCEL, topics.MOTOR_VOLTAGE):
+        for topic in INPUTS:
             if self.count_publishers(topic) == 0:
-                lacking.append(f"{topic} has no publisher ({EXPECTED_PUBLISHER[topic]} missing)")
+                lacking.append(f"{topic} has no publisher ({_expected_publisher(topic)} missing)")
         return lacking
 
     def _lockstep_supervise(self) -> None:
@@ -291,7 +291,7 @@ class PlantNode(GimbalNode):
             return
         if now - self.last_print > 0.5:
             self.last_print = now
-            print(f"GIMBAL_PROGRESS {self.k} {self.n_steps}", flush=True)
+            protocol.emit(protocol.Progress(self.k, self.n_steps))
         if now - self.last_progress > self.input_timeout:
             self._fail(self._describe_stall())
 
@@ -315,7 +315,7 @@ class PlantNode(GimbalNode):
         for item in missing:
             topic = item.split(" ")[0]
             pubs = sorted({i.node_name for i in self.get_publishers_info_by_topic(topic)})
-            who = ", ".join(pubs) if pubs else f"no publisher: {EXPECTED_PUBLISHER[topic]} is not running"
+            who = ", ".join(pubs) if pubs else f"no publisher: {_expected_publisher(topic)} is not running"
             parts.append(f"{item} from {who}")
         return (
             f"step {self.k} (t = {self.k * self.dt:.3f} s) stalled for {self.input_timeout:g} s waiting for "
@@ -324,7 +324,7 @@ class PlantNode(GimbalNode):
 
     def _fail(self, reason: str) -> None:
         self.get_logger().error(reason)
-        print(f"GIMBAL_FAILED {reason}", flush=True)
+        protocol.emit(protocol.Failed(reason))
         self.pub_diag.publish(
             messages.diagnostics(self.k * self.dt_ns, self.get_name(), "ERROR", reason, self._diag_values())
         )
@@ -376,7 +376,7 @@ class PlantNode(GimbalNode):
                 self.done = True
                 self._publish_diag()
                 wall = time.monotonic() - self.start_wall
-                print(f"GIMBAL_DONE {self.n_steps} {wall:.3f}", flush=True)
+                protocol.emit(protocol.Done(self.n_steps, wall))
                 return
             self.k += 1
             self.outputs_sent = False
@@ -389,10 +389,10 @@ class PlantNode(GimbalNode):
         if self.n_steps and self.k >= self.n_steps:  # a bounded realtime run (the runner's --mode realtime)
             self.done = True
             self._publish_diag()
-            print(f"GIMBAL_DONE {self.n_steps} {time.monotonic() - self.rt_start:.3f}", flush=True)
+            protocol.emit(protocol.Done(self.n_steps, time.monotonic() - self.rt_start))
             return
         if self.k % 500 == 0:
-            print(f"GIMBAL_PROGRESS {self.k} {self.n_steps}", flush=True)
+            protocol.emit(protocol.Progress(self.k, self.n_steps))
         now_ns = time.perf_counter_ns()
         if self.last_tick_ns:
             self.tick_jitter_ns.append(abs(now_ns - self.last_tick_ns - self.dt_ns))
@@ -417,12 +417,14 @@ class PlantNode(GimbalNode):
     def finish(self) -> None:
         if self.mode == "realtime" and len(self.tick_jitter_ns) >= 2:
             j = self.jitter_summary()
-            print(
-                f"GIMBAL_JITTER p50 {j['period_jitter_p50_us']} us p99 {j['period_jitter_p99_us']} us",
-                flush=True,
-            )
+            protocol.emit(protocol.Jitter(float(j["period_jitter_p50_us"]), float(j["period_jitter_p99_us"])))
         if self.mode == "lockstep" and not self.done and self.exit_code == 0 and self.n_steps:
-            print(f"GIMBAL_INTERRUPTED {self.k} {self.n_steps}", flush=True)
+            protocol.emit(protocol.Interrupted(self.k, self.n_steps))
+
+
+def _expected_publisher(topic: str) -> str:
+    """The executable that should publish ``topic`` (for errors naming the culprit)."""
+    return " or ".join(ports.NODES[role].executable for role in ports.publishers_of(topic))
 
 
 def _base_sample(joined: dict) -> BaseSample:

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import sys
 
-from gimbal_common.ros import messages, qos, topics, wire
+from gimbal_common.ros import messages, ports, qos, topics, wire
 from gimbal_common.ros.lockstep import step_index
 from gimbal_common.ros.parameters import CoreParameters, declare, declare_timing
 from gimbal_common.ros.runtime import GimbalNode, run_nodes
@@ -37,7 +37,7 @@ class GyroNode(GimbalNode):
         self.await_matched = declare(
             self,
             "await_matched",
-            [f"{topics.GYRO}=1"],
+            ports.by_hand_await("gyro"),
             "lockstep: 'topic=count' matched subscriptions before ready",
         )
         self.cfg = CoreParameters(

@@ -10,7 +10,6 @@ Executor: ``rclpy.experimental.EventsExecutor`` driven by ``spin_once`` (measure
 
 from __future__ import annotations
 
-import json
 import signal
 import sys
 from collections import Counter
@@ -21,12 +20,12 @@ from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from gimbal_common.ros import wire
+from gimbal_common import protocol
+from gimbal_common.ros import topics, wire
 from gimbal_common.ros.hygiene import InputGuard
+from gimbal_common.ros.ports import DIAG_PERIOD_S
 
 EXECUTORS = ("events", "single_threaded")
-READY_TOPIC = "/gimbal/lockstep/ready"
-DIAG_PERIOD_S = 1.0  # /diagnostics period of every node (simulation time in lockstep)
 
 
 class GimbalNode(Node):
@@ -77,7 +76,7 @@ class GimbalNode(Node):
         """/diagnostics once a second: on a wall-clock timer in realtime; in lockstep every
         DIAG_PERIOD_S of simulation time via ``diagnostics_tick(k)`` (stamped t_k, so recordings
         repeat). ``status()`` returns (level, message, values)."""
-        from gimbal_common.ros import messages, qos, topics
+        from gimbal_common.ros import messages, qos
 
         self._diag_status = status
         self._diag_every = max(1, round(DIAG_PERIOD_S * 1e9 / dt_ns))
@@ -99,25 +98,28 @@ class GimbalNode(Node):
     def unmatched(self, await_matched: Sequence[str]) -> list[str]:
         """Which of this node's publishers ('topic=count') have fewer matched subscriptions than
         required. Matching is seen from the publisher's own side, so a message published once this
-        list is empty reaches every one of those subscribers (graph discovery alone is not enough)."""
+        list is empty reaches every one of those subscribers (graph discovery alone is not enough).
+        A topic this node does not publish (e.g. a command the run does not have) has nothing to lose."""
         lacking = []
         for item in await_matched:
             topic, _, count = item.partition("=")
             pub = self.publishers_by_topic.get(topic)
-            have = pub.get_subscription_count() if pub is not None else 0
+            if pub is None:
+                continue
+            have = pub.get_subscription_count()
             if have < int(count or 1):
                 lacking.append(f"{topic} matched {have}/{int(count or 1)} subscribers")
         return lacking
 
     def announce_ready_when_matched(self, await_matched: Sequence[str]) -> None:
-        """Lockstep start handshake: publish this node's name once on READY_TOPIC (transient local,
+        """Lockstep start handshake: publish this node's name once on topics.LOCKSTEP_READY (transient local,
         not recorded) when every awaited publisher is matched; the plant starts when all are ready."""
         from rclpy.clock import Clock, ClockType
         from std_msgs.msg import String
 
         from gimbal_common.ros import qos
 
-        pub = self.create_publisher(String, READY_TOPIC, qos.READY)
+        pub = self.create_publisher(String, topics.LOCKSTEP_READY, qos.READY)
 
         def check() -> None:
             if not self.unmatched(await_matched):
@@ -127,8 +129,8 @@ class GimbalNode(Node):
         self._ready_timer = self.create_timer(0.02, check, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def report_counts(self) -> None:
-        """Print the per-topic publish counts as one machine-readable line."""
-        print("GIMBAL_SENT " + json.dumps({"node": self.get_name(), "sent": dict(self.sent)}), flush=True)
+        """Report the per-topic publish counts to the runner (``protocol.Sent``)."""
+        protocol.emit(protocol.Sent(self.get_name(), dict(self.sent)))
 
     def request_stop(self, exit_code: int = 0) -> None:
         self.stop_requested = True

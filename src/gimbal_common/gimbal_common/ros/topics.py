@@ -1,4 +1,5 @@
-"""Topic names of the graph (a contract: README.md "Topics") and the frames their data is expressed in."""
+"""Topic names of the graph (a contract: README.md "Topics") and the frames their data is expressed
+in. Which node publishes and reads each, with its type, is the port table (``gimbal_common.ros.ports``)."""
 
 CLOCK = "/clock"
 BASE_TWIST = "/base/twist"
@@ -12,27 +13,14 @@ GYRO = "/gimbal/gyro"
 MOTOR_VOLTAGE = "/gimbal/motor/voltage"
 DISTURBANCE = "/gimbal/disturbance"
 DIAGNOSTICS = "/diagnostics"
+LOCKSTEP_READY = "/gimbal/lockstep/ready"  # the lockstep start handshake (std_msgs/String, not recorded)
 
 # Frames: the paper's frames, named (REP-103 allows named FRD frames; the paper's k axis points down).
 FRAME_BASE = "base"  # P (i, j, k)
 FRAME_OUTER = "gimbal_outer"  # B (n, e, k)
 FRAME_INNER = "gimbal_inner"  # A (r, e, d); r is the sensor's line of sight
 
+# The gimbal's joints, in this order wherever a message or a trace lists them (JointState names,
+# voltages, the loader's columns).
 JOINTS = ("azimuth", "elevation")
 DISTURBANCE_NAMES = ("azimuth/dynamic", "elevation/dynamic", "azimuth/static", "elevation/static")
-
-# Message types per topic, as rosbag2 names them.
-TYPES = {
-    CLOCK: "rosgraph_msgs/msg/Clock",
-    BASE_TWIST: "geometry_msgs/msg/TwistStamped",
-    BASE_ACCEL: "geometry_msgs/msg/AccelStamped",
-    CMD_LOS_RATE: "geometry_msgs/msg/Vector3Stamped",
-    CMD_LOS_ANGLE: "geometry_msgs/msg/Vector3Stamped",
-    JOINT_STATES: "sensor_msgs/msg/JointState",
-    LOS_RATE: "geometry_msgs/msg/Vector3Stamped",
-    LOS_ANGLE: "geometry_msgs/msg/Vector3Stamped",
-    GYRO: "sensor_msgs/msg/Imu",
-    MOTOR_VOLTAGE: "sensor_msgs/msg/JointState",
-    DISTURBANCE: "sensor_msgs/msg/JointState",
-    DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
-}

@@ -1,0 +1,257 @@
+"""The node/port table of the graph: which node publishes which topic with which type, how many
+messages a lockstep run of N steps publishes, which inputs each node subscribes to (and which of
+them its step waits for), and what the recorder records.
+
+Everything that used to count by hand derives from this table: the runner's start awaits
+(``await_matched``) and expected message counts, the nodes' default awaits and their lockstep join
+keys, the recorder's topic list, the culprit a stalled plant names, and the README's topic table (a
+test compares it). Plain Python: no rclpy.
+
+A port may exist only in some runs (``when``): ``tracking`` / ``stabilization`` (the controller's
+loop mode), ``rate_commands`` / ``angle_commands`` (the base-motion node publishes a command topic
+only when the scenario commands it). ``Shape`` says which hold for a run.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+
+from gimbal_common.ros import topics as t
+
+DIAG_PERIOD_S = 1.0  # /diagnostics period of every node (simulation time in lockstep)
+
+
+@dataclass(frozen=True)
+class Topic:
+    name: str
+    type: str  # as rosbag2 names it, e.g. sensor_msgs/msg/JointState
+    recorded: bool = True
+
+
+@dataclass(frozen=True)
+class Port:
+    """One publication or subscription of a node. ``key``: the name under which a subscription's
+    value enters the node's lockstep join (empty: the node reads it but its step does not wait)."""
+
+    topic: str
+    when: str | None = None
+    key: str = ""
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    """A node role of the graph (``controller`` may run as several instances, one per channel).
+
+    ``extra_steps``: steps published beyond the run's N (the base-motion node publishes 0..N, as
+    the plant's last step integrates towards base(N)); ``final_diagnostics``: /diagnostics messages
+    after the last step (the plant's "run complete")."""
+
+    role: str
+    package: str
+    executable: str
+    publishes: tuple[Port, ...]
+    subscribes: tuple[Port, ...]
+    extra_steps: int = 0
+    final_diagnostics: int = 0
+
+
+@dataclass(frozen=True)
+class Shape:
+    """Which conditional ports a run has."""
+
+    tracking: bool = False
+    rate_commands: bool = True
+    angle_commands: bool = False
+
+    def holds(self, when: str | None) -> bool:
+        return {
+            None: True,
+            "tracking": self.tracking,
+            "stabilization": not self.tracking,
+            "rate_commands": self.rate_commands,
+            "angle_commands": self.angle_commands,
+        }[when]
+
+    @classmethod
+    def of_commands(cls, commands: Mapping[str, object], tracking: bool) -> Shape:
+        """From a CommandProfile spec (keys rate_el, rate_az, angle_el, angle_az)."""
+        return cls(
+            tracking=tracking,
+            rate_commands=any(commands.get(k) for k in ("rate_el", "rate_az")),
+            angle_commands=any(commands.get(k) for k in ("angle_el", "angle_az")),
+        )
+
+
+TOPICS: dict[str, Topic] = {
+    topic.name: topic
+    for topic in (
+        Topic(t.CLOCK, "rosgraph_msgs/msg/Clock"),
+        Topic(t.BASE_TWIST, "geometry_msgs/msg/TwistStamped"),
+        Topic(t.BASE_ACCEL, "geometry_msgs/msg/AccelStamped"),
+        Topic(t.CMD_LOS_RATE, "geometry_msgs/msg/Vector3Stamped"),
+        Topic(t.CMD_LOS_ANGLE, "geometry_msgs/msg/Vector3Stamped"),
+        Topic(t.JOINT_STATES, "sensor_msgs/msg/JointState"),
+        Topic(t.LOS_RATE, "geometry_msgs/msg/Vector3Stamped"),
+        Topic(t.LOS_ANGLE, "geometry_msgs/msg/Vector3Stamped"),
+        Topic(t.GYRO, "sensor_msgs/msg/Imu"),
+        Topic(t.MOTOR_VOLTAGE, "sensor_msgs/msg/JointState"),
+        Topic(t.DISTURBANCE, "sensor_msgs/msg/JointState"),
+        Topic(t.DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray"),
+        Topic(t.LOCKSTEP_READY, "std_msgs/msg/String", recorded=False),
+    )
+}
+
+# The recorder's topic list: every recorded topic and its type.
+RECORDED: dict[str, str] = {name: topic.type for name, topic in TOPICS.items() if topic.recorded}
+
+# The topic whose stamps define the steps of a recorded run (one message per step, from the plant).
+STEP_TOPIC = t.JOINT_STATES
+
+_DIAG = Port(t.DIAGNOSTICS)
+NODES: dict[str, NodeSpec] = {
+    spec.role: spec
+    for spec in (
+        NodeSpec(
+            "plant",
+            "gimbal_plant",
+            "plant_node",
+            publishes=(
+                Port(t.CLOCK),
+                Port(t.LOS_RATE),
+                Port(t.JOINT_STATES),
+                Port(t.LOS_ANGLE),
+                Port(t.DISTURBANCE),
+                _DIAG,
+            ),
+            subscribes=(
+                Port(t.BASE_TWIST, key="twist"),
+                Port(t.BASE_ACCEL, key="accel"),
+                Port(t.MOTOR_VOLTAGE, key="voltage"),
+            ),
+            final_diagnostics=1,
+        ),
+        NodeSpec(
+            "base_motion",
+            "gimbal_plant",
+            "base_motion_node",
+            publishes=(
+                Port(t.BASE_TWIST),
+                Port(t.BASE_ACCEL),
+                Port(t.CMD_LOS_RATE, when="rate_commands"),
+                Port(t.CMD_LOS_ANGLE, when="angle_commands"),
+                _DIAG,
+            ),
+            subscribes=(Port(t.CLOCK, key="clock"),),
+            extra_steps=1,
+        ),
+        NodeSpec(
+            "gyro",
+            "gimbal_sensors",
+            "gyro_node",
+            publishes=(Port(t.GYRO), _DIAG),
+            subscribes=(Port(t.LOS_RATE, key="los_rate"),),
+        ),
+        NodeSpec(
+            "controller",
+            "gimbal_control",
+            "controller_node",
+            publishes=(Port(t.MOTOR_VOLTAGE), _DIAG),
+            subscribes=(
+                Port(t.GYRO, key="gyro"),
+                Port(t.JOINT_STATES, key="joints"),
+                Port(t.LOS_RATE, key="los_rate"),
+                Port(t.CMD_LOS_RATE, when="stabilization", key="rate_cmd"),
+                Port(t.CMD_LOS_ANGLE, when="tracking", key="angle_cmd"),
+                Port(t.LOS_ANGLE, when="tracking", key="los_angle"),
+            ),
+        ),
+    )
+}
+
+
+# The graph a user starts by hand (README, "Running the nodes by hand"): one controller for both
+# channels, stabilizing on a rate command; its awaits are the nodes' default ``await_matched``.
+BY_HAND = ("plant", "base_motion", "gyro", "controller")
+
+
+def role_of(node_name: str) -> str:
+    """The role of a node instance: ``controller_elevation`` is a ``controller``."""
+    return "controller" if node_name.startswith("controller") else node_name
+
+
+def spec_of(node_name: str) -> NodeSpec:
+    return NODES[role_of(node_name)]
+
+
+def unrecorded() -> tuple[str, ...]:
+    return tuple(name for name, topic in TOPICS.items() if not topic.recorded)
+
+
+def publishes(node_name: str, shape: Shape) -> list[str]:
+    return [p.topic for p in spec_of(node_name).publishes if shape.holds(p.when)]
+
+
+def subscribes(node_name: str, shape: Shape) -> list[Port]:
+    return [p for p in spec_of(node_name).subscribes if shape.holds(p.when)]
+
+
+def join_keys(node_name: str, shape: Shape) -> frozenset[str]:
+    """The inputs a node's lockstep step waits for."""
+    return frozenset(p.key for p in subscribes(node_name, shape) if p.key)
+
+
+def publishers_of(topic: str) -> list[str]:
+    """The roles that publish ``topic`` (in any run)."""
+    return [spec.role for spec in NODES.values() if any(p.topic == topic for p in spec.publishes)]
+
+
+def await_matched(nodes: Iterable[str], shape: Shape, recorded: bool) -> dict[str, list[str]]:
+    """Per node instance: ``topic=count``, the subscriptions each of its publishers must have
+    matched before step 0 (every subscribing node instance, plus the recorder when the run is
+    recorded), so that no first message is lost. Topics nobody reads are left out."""
+    nodes = list(nodes)
+    readers: dict[str, int] = {}
+    for node in nodes:
+        for port in subscribes(node, shape):
+            readers[port.topic] = readers.get(port.topic, 0) + 1
+    out = {}
+    for node in nodes:
+        need = {}
+        for topic in publishes(node, shape):
+            count = readers.get(topic, 0) + (1 if recorded and TOPICS[topic].recorded else 0)
+            if count > 0:
+                need[topic] = count
+        out[node] = [f"{topic}={count}" for topic, count in need.items()]
+    return out
+
+
+def by_hand_await(node_name: str) -> list[str]:
+    """A node's default ``await_matched``: its part of the by-hand graph's, unrecorded."""
+    return await_matched(BY_HAND, Shape(), recorded=False)[role_of(node_name)]
+
+
+def by_hand_ready(node_name: str) -> list[str]:
+    """The plant's default ``await_ready``: every other node of the by-hand graph."""
+    return [n for n in BY_HAND if n != role_of(node_name)]
+
+
+def diag_every(dt: float) -> int:
+    """Every node's /diagnostics period in steps of ``dt`` s."""
+    return max(1, round(DIAG_PERIOD_S / dt))
+
+
+def expected_counts(nodes: Iterable[str], shape: Shape, n_steps: int, dt: float) -> dict[str, int]:
+    """Messages a completed lockstep run of ``n_steps`` publishes per topic, by construction of the
+    nodes: each publishes every port once per step it serves (0..N-1, or 0..N with
+    ``extra_steps``), and /diagnostics every ``diag_every`` of those steps (plus its final ones)."""
+    every = diag_every(dt)
+    counts: dict[str, int] = {}
+    for node in nodes:
+        spec = spec_of(node)
+        steps = n_steps + spec.extra_steps
+        for topic in publishes(node, shape):
+            diagnostics = topic == t.DIAGNOSTICS
+            n = len(range(0, steps, every)) + spec.final_diagnostics if diagnostics else steps
+            counts[topic] = counts.get(topic, 0) + n
+    return counts
