@@ -54,20 +54,21 @@ class _Recorder:
     ``gimbal_common.ros.wire``, in the same order)."""
 
     def __init__(self, path: Path, config: RunConfig) -> None:
+        from gimbal_common.ros import ports
         from gimbal_common.ros import topics as tp
         from gimbal_common.ros import wire as m
 
         from gimbal_ws.recording.qos import offered
         from gimbal_ws.recording.writer import RunWriter
 
-        self.m, self.tp = m, tp
+        self.m, self.tp, self.types = m, tp, ports.RECORDED
         self.offered = offered  # the QoS the nodes publish each topic with
         self.writer = RunWriter(path, config.metadata())
         self.registered: set[str] = set()
 
     def write_cdr(self, topic: str, data: bytes, t_ns: int) -> None:
         if topic not in self.registered:
-            self.writer.add_topic(topic, self.tp.TYPES[topic], self.offered(topic))
+            self.writer.add_topic(topic, self.types[topic], self.offered(topic))
             self.registered.add(topic)
         self.writer.write(topic, data, t_ns, t_ns)
 

@@ -11,8 +11,8 @@ after a bounded drain of what is in flight (a second signal cuts it short); star
 it stops the same way when the runner dies (``gimbal_common.ros.lifeline``).
 
 Run: ``python -m gimbal_ws.recording.recorder_node --out DIR [--meta run.loop=cascade] ...``;
-on exit it prints one JSON line ``{"counts": {topic: n}}``. Or compose ``RecorderNode`` in a
-process of your own and call ``close()``.
+at exit it reports its per-topic counts (``gimbal_common.protocol.Recorded``). Or compose
+``RecorderNode`` in a process of your own and call ``close()``.
 """
 
 from __future__ import annotations
@@ -25,18 +25,19 @@ from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 
 import rclpy
+from gimbal_common.ros import ports
 from gimbal_common.ros.runtime import StopFlag, exit_process
-from gimbal_common.ros.topics import TYPES
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from gimbal_common import protocol
 from gimbal_ws.recording import msgdefs
 from gimbal_ws.recording.qos import Qos, completed
 from gimbal_ws.recording.writer import RunWriter
 
-# /gimbal/lockstep/ready is the lockstep start handshake (transient local), not data.
-DEFAULT_EXCLUDE = ("/rosout", "/parameter_events", "/gimbal/lockstep/ready")
+# ROS's own topics, and the graph's unrecorded ones (the lockstep start handshake: not data).
+DEFAULT_EXCLUDE = ("/rosout", "/parameter_events", *ports.unrecorded())
 DRAIN_S = 0.2  # quiet at stop without expected counts (a stopped graph's last messages come in ms)
 SETTLE_S = 0.1  # then this long on a wait-set executor
 DRAIN_MAX_S = 15.0
@@ -98,7 +99,7 @@ class RecorderNode(Node):
                 self._exclude.add(topic)
                 continue
             # Discovery does not carry history/depth: the graph's own topics get their publishers'.
-            offered = [completed(Qos.from_rclpy(p.qos_profile), topic, topic in TYPES) for p in pubs]
+            offered = [completed(Qos.from_rclpy(p.qos_profile), topic, topic in ports.RECORDED) for p in pubs]
             # Best effort only when a publisher really offers only that (a QoS not yet fully
             # discovered may read as unknown; a reliable reader still matches reliable writers).
             reliable = not any(q.reliability == "best_effort" for q in offered)
@@ -240,7 +241,7 @@ def main(argv: list[str] | None = None) -> int:
         counts = node.close()
         node.destroy_node()
         rclpy.try_shutdown()
-    print(json.dumps({"counts": counts}), flush=True)
+    protocol.emit(protocol.Recorded(counts))
     return 0
 
 

@@ -11,7 +11,7 @@ Realtime: a timer at ``sample_rate`` advances the filter with the latest true ra
 
 from __future__ import annotations
 
-from gimbal_common.ros import messages, qos, topics, wire
+from gimbal_common.ros import messages, ports, qos, topics, wire
 from gimbal_common.ros.lockstep import step_index
 from gimbal_common.ros.parameters import CoreParameters, declare, declare_timing
 from gimbal_common.ros.runtime import GimbalNode, exit_process, run_nodes
@@ -35,7 +35,7 @@ class GyroNode(GimbalNode):
         self.await_matched = declare(
             self,
             "await_matched",
-            [f"{topics.GYRO}=1"],
+            ports.by_hand_await("gyro"),
             "lockstep: 'topic=count' matched subscriptions before ready",
         )
         self.cfg = CoreParameters(
