@@ -420,8 +420,15 @@ def _shutdown(
     # The recorder first: the graph is idle (lockstep: the plant is done; realtime: the plant's
     # /clock has stopped, and every other node runs on it), so it drains what is in flight and
     # finalizes; stopping a publisher first would drop its unacknowledged samples.
+    # A failed run: the graph may still be running (a realtime plant ticks on), so the plant (the
+    # time source) stops first, then everything else at once; the recorder drains until quiet.
+    if failure is not None:
+        if plant in procs and plant != rec_name and procs[plant].running:
+            exit_codes[plant] = _stop(procs[plant], stop)
+        exit_codes.update({n: p.popen.poll() for n, p in procs.items() if not p.running})
+        exit_codes.update(_stop_all({n: p for n, p in procs.items() if n not in exit_codes}, stop))
     order = [rec_name] + [n for n in procs if n != rec_name]
-    for name in order:
+    for name in (n for n in order if n not in exit_codes):
         proc = procs[name]
         exit_codes[name] = proc.popen.poll() if proc.popen.poll() is not None else _stop(proc, stop)
     recorded = procs[rec_name].recorded
