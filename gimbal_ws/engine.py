@@ -4,8 +4,8 @@ It calls the same core step functions, with the same numbers, in the same order 
 node graph (docs/architecture.md), and encodes the same messages with the same CDR encoders, so its
 recording equals the graph's to the last bit. It is the reference the graph is tested against and
 the fast path for sweeps; ``run_engine`` returns the traces as arrays and optionally records an MCAP.
-Two loops: the interpreted one below (the core objects, as the nodes use them) and, by default
-when numba is importable, gimbal_ws.compiled (the same kernel functions compiled; bit-identical).
+One loop, gimbal_ws.steploop.run_steps, over the kernels the core classes call: interpreted, or by
+default (when numba is importable) compiled by gimbal_ws.jit; bit-identical traces.
 """
 
 from __future__ import annotations
@@ -14,19 +14,22 @@ import math
 from collections.abc import Callable
 from pathlib import Path
 
-from gimbal_control.controller import GimbalController
-from gimbal_control.inputs import outer_axis_rate
+import numpy as np
+from gimbal_control.controller import GimbalController, input_error
 from gimbal_plant.base import BaseMotion, BaseSample, CommandProfile
 from gimbal_plant.plant import GimbalPlant
+from gimbal_plant.profiles import Constant
 from gimbal_plant.timebase import step_time
 from gimbal_sensors.gyro import RateGyro
 
+from gimbal_control import kernels as ck
+from gimbal_plant import kernels as pk
+from gimbal_sensors import kernels as sk
+from gimbal_ws import jit, steploop
 from gimbal_ws.runconfig import RunConfig
 from gimbal_ws.traces import RunTraces
 
-
-def _or_zero(v: float) -> float:
-    return 0.0 if math.isnan(v) else v
+CHUNK = 1000  # steps per call of the loop (progress is reported between calls)
 
 
 class RunObjects:
@@ -131,24 +134,20 @@ def run_engine(
 ) -> RunTraces:
     """Simulate ``config`` for its n_steps; return the traces (and write a bag at ``record``).
 
-    ``compiled``: None runs the numba-compiled loop (gimbal_ws.compiled, the same kernels, bit-identical
-    traces) when numba is importable and the interpreted loop otherwise; True insists on the
-    compiled loop; False runs the interpreted one. A run the compiled loop refuses (a non-finite
-    input) runs interpreted, which raises the precise error.
+    ``compiled``: None runs the loop compiled by numba (gimbal_ws.jit: the same function and
+    kernels, bit-identical traces) when numba is importable and interpreted otherwise; True insists
+    on the compiled loop; False runs it interpreted. A non-finite controller input raises ValueError
+    naming the channel and the input, as the controller does.
     """
-    tr = None
-    objs = RunObjects(config)
+    loop = None
     if compiled is None or compiled:
-        from gimbal_ws.compiled import Unsupported, run_compiled
-
         try:
-            tr = run_compiled(config, objs, progress)
-        except Unsupported:
+            loop = jit.loop()
+        except jit.Unsupported:
             if compiled:
                 raise
-            objs = RunObjects(config)  # the compiled attempt drew from the noise generators
-    if tr is None:
-        tr = _run_interpreted(config, objs, progress)
+    objs = RunObjects(config)
+    tr = run_loop(config, objs, loop, progress)
     if record is not None:
         _record(config, objs, tr, record)
     return tr
@@ -163,71 +162,123 @@ def _record(config: RunConfig, objs: RunObjects, tr: RunTraces, path: Path) -> N
         rec.close()
 
 
-def _run_interpreted(
-    config: RunConfig, objs: RunObjects, progress: Callable[[int, int], None] | None = None
+def run_loop(
+    config: RunConfig,
+    objs: RunObjects,
+    compiled_loop: Callable | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> RunTraces:
-    """The reference loop: the core objects stepped in the graph's order."""
+    """The traces of ``steploop.run_steps`` over the run's core objects: the function itself
+    (interpreted, over lists and tuples) or ``compiled_loop`` (gimbal_ws.jit.loop(), over numpy
+    arrays). Everything a step reads that does not depend on the state is prepared here: base
+    motion, commands and eq (15) terms sampled with the core's own objects, and every noise draw
+    of the run from the components' seeded generators, in their kernels' order."""
     dt, n = config.dt, config.n_steps
-    plant, gyro, base_motion, commands = objs.plant, objs.gyro, objs.base_motion, objs.commands
-    controllers, pickoffs, served = objs.controllers, objs.pickoffs, objs.served
-    has_rates, tracking = objs.has_rates, objs.tracking
+    plant, gyro, controllers, pickoffs = objs.plant, objs.gyro, objs.controllers, objs.pickoffs
+    arrays = compiled_loop is not None
+    step_fn = compiled_loop if arrays else steploop.run_steps
+
+    def rows(a: np.ndarray):  # numpy for the compiled loop, Python floats for the interpreter
+        return np.ascontiguousarray(a, dtype=float) if arrays else a.tolist()
 
     tr = RunTraces.empty(n)
-    tr.metadata = config.trace_metadata()
-    y = None
-    base_next = base_motion.sample(step_time(0, dt))
-    for k in range(n):
-        t = step_time(k, dt)
-        base = base_next
-        base_next = base_motion.sample(step_time(k + 1, dt))
-        rate_el, rate_az, angle_el, angle_az = commands.sample(t)
-        # What the controller receives from the base-motion node's messages.
-        cmd = (_or_zero(rate_el), _or_zero(rate_az), _or_zero(angle_el), _or_zero(angle_az))
-        out = plant.outputs(base)
-        w_ar, w_ae, w_ad = out.omega_A
-        w_ar, w_ae, w_ad = float(w_ar), float(w_ae), float(w_ad)
-        if y is None:
-            y = gyro.initial_output((w_ar, w_ae, w_ad))
-        gyro_k = (float(y[0]), float(y[1]), float(y[2]))
-        v = {"azimuth": 0.0, "elevation": 0.0}
-        for ctl, pick, joints in zip(controllers, pickoffs, served, strict=True):
-            p_az, p_el = pick.measure(out.eta_d, out.eps_d, outer_axis_rate(out.eps, w_ar, w_ad), w_ae)
-            v_az, v_el = ctl.step(
-                cmd[0] if has_rates else math.nan,
-                cmd[1] if has_rates else math.nan,
-                cmd[2] if tracking else math.nan,
-                cmd[3] if tracking else math.nan,
-                gyro_k,
-                p_az,
-                p_el,
-                out.los_angle_e if tracking else math.nan,
-                out.los_angle_d if tracking else math.nan,
-            )
-            mine = {"azimuth": v_az, "elevation": v_el}
-            v.update((j, float(mine[j])) for j in joints)
-        _store(tr, k, t, cmd, has_rates, tracking, out, gyro_k, v, base)
-        y = gyro.step((w_ar, w_ae, w_ad))
-        plant.step(v["azimuth"], v["elevation"], base, dt, base_next=base_next)
-        if progress is not None and k % 1000 == 0:
+    ts = [step_time(k, dt) for k in range(n + 1)]
+    tr.t[:] = ts[:n]
+    # BaseMotion.sample and CommandProfile.sample, a column at a time (the same signal calls).
+    base_w, base_wd = np.empty((n + 1, 3)), np.empty((n + 1, 3))
+    for i, sig in enumerate(objs.base_motion.omega_profiles):
+        base_w[:, i], base_wd[:, i] = _both_column(sig, ts)
+    lin = np.empty((n, 3))
+    for i, sig in enumerate(objs.base_motion.linear_accel_profiles):
+        lin[:, i] = _value_column(sig, ts[:n])
+    unb = np.array([plant.unbalance_inputs(tuple(row)) for row in lin.tolist()]).reshape(n, pk.N_UNBALANCE)
+    c = objs.commands
+    cmds = np.empty((n, 4))
+    for i, sig in enumerate((c.rate_el, c.rate_az, c.angle_el, c.angle_az)):
+        cmds[:, i] = math.nan if sig is None else _value_column(sig, ts[:n])
+    cmds = np.where(np.isnan(cmds), 0.0, cmds)  # what the controller receives from the messages
+    nan2 = np.full((n, 2), math.nan)
+    rate_cmd = cmds[:, 0:2] if objs.has_rates else nan2
+    angle_cmd = cmds[:, 2:4] if objs.tracking else nan2
+    if objs.has_rates:
+        tr.cmd_los_rate[:] = rate_cmd
+    if objs.tracking:
+        tr.cmd_los_angle[:] = angle_cmd
+    tr.base_omega[:] = base_w[:n]
+    tr.base_omega_dot[:] = base_wd[:n]
+    tr.base_linear_accel[:] = lin
+
+    # parameters and state, as the core objects pack them
+    plant_par = plant.kernel_params
+    h = plant.substep_length(dt)
+    if arrays:
+        table, have = np.zeros((pk.GRID, pk.N_COEFFICIENTS)), np.zeros(pk.GRID, dtype=np.bool_)
+    else:
+        table, have = [None] * pk.GRID, [False] * pk.GRID
+    gyro_par = gyro.kernel_params
+    n_draws = sk.gyro_init_draws(gyro_par) + n * sk.gyro_step_draws(gyro_par)
+    gyro_noise = gyro.draw_noise(n_draws) or [0.0]
+    pick_noise = []
+    for pick in pickoffs:
+        draws = n * sk.pickoff_draws(pick.kernel_params)
+        pick_noise.append(pick.draw_noise(draws) if draws else [0.0] * (2 * n))
+    ctl_par = [ctl.kernel_params for ctl in controllers]
+    ctl_st = [list(ctl.kernel_state) for ctl in controllers]
+    pick_par = [pick.kernel_params for pick in pickoffs]
+    x, gyro_st, y = list(plant.state), list(gyro.state), [0.0, 0.0, 0.0]
+    if arrays:
+        vec = np.asarray
+        plant_par, x, gyro_par, gyro_st, y = vec(plant_par), vec(x), vec(gyro_par), vec(gyro_st), vec(y)
+        gyro_noise, pick_noise = vec(gyro_noise, dtype=float), vec(pick_noise, dtype=float).reshape(-1, 2 * n)
+        pick_par = vec(pick_par, dtype=float).reshape(-1, sk.N_PICKOFF_PARAMS)
+        ctl_par = vec(ctl_par, dtype=float).reshape(-1, ck.N_CONTROLLER_PARAMS)
+        ctl_st = vec(ctl_st, dtype=float).reshape(-1, ck.N_CONTROLLER_STATE)
+        gyro_ptr = np.zeros(1, dtype=np.int64)
+        rec = np.zeros((n, steploop.N_REC))
+    else:
+        gyro_ptr = [0]
+        rec = [[0.0] * steploop.N_REC for _ in range(n)]
+    args = (
+        dt, rows(base_w), rows(base_wd), rows(unb), rows(rate_cmd), rows(angle_cmd),
+        plant_par, x, table, have, gyro_par, gyro_st, y, gyro_noise, gyro_ptr,
+        pick_par, pick_noise, ctl_par, ctl_st, rec,
+    )  # fmt: skip
+    k = 0
+    while k < n:
+        if progress is not None and k % CHUNK == 0:
             progress(k, n)
+        k, status, info, value = step_fn(k, min(n, k - k % CHUNK + CHUNK), *args)
+        if status == steploop.NEED_COEFFICIENTS:
+            table[info], have[info] = plant.coefficients(h, int(info)), True
+        elif status == steploop.NOT_FINITE:
+            raise ValueError(input_error(int(info), float(value)))
+    _fill(tr, np.asarray(rec, dtype=float).reshape(n, steploop.N_REC))
+    tr.metadata = config.trace_metadata()
     return tr
 
 
-def _store(tr: RunTraces, k: int, t: float, cmd, has_rates, tracking, out, gyro_k, v, base) -> None:
-    tr.t[k] = t
-    if has_rates:
-        tr.cmd_los_rate[k] = (cmd[0], cmd[1])
-    if tracking:
-        tr.cmd_los_angle[k] = (cmd[2], cmd[3])
-    tr.los_rate[k] = out.omega_A
-    tr.los_angle[k] = (out.los_angle_e, out.los_angle_d)
-    tr.gyro[k] = gyro_k
-    tr.joint_position[k] = (out.eta, out.eps)
-    tr.joint_velocity[k] = (out.eta_d, out.eps_d)
-    tr.motor_torque[k] = (out.torque_motor_az, out.torque_motor_el)
-    tr.voltage[k] = (v["azimuth"], v["elevation"])
-    tr.disturbance_dynamic[k] = (out.disturbance_dynamic_az, out.disturbance_dynamic_el)
-    tr.disturbance_static[k] = (out.disturbance_static_az, out.disturbance_static_el)
-    tr.base_omega[k] = base.omega
-    tr.base_omega_dot[k] = base.omega_dot
-    tr.base_linear_accel[k] = base.linear_accel
+def _fill(tr: RunTraces, rec: np.ndarray) -> None:
+    """The traces' step columns from the loop's record (steploop.REC_*, gimbal_plant.kernels.O_*)."""
+    tr.los_rate[:] = rec[:, [pk.O_W_AR, pk.O_W_AE, pk.O_W_AD]]
+    tr.los_angle[:] = rec[:, [pk.O_LOS_E, pk.O_LOS_D]]
+    tr.gyro[:] = rec[:, steploop.REC_GYRO : steploop.REC_GYRO + 3]
+    tr.joint_position[:] = rec[:, [pk.O_ETA, pk.O_EPS]]
+    tr.joint_velocity[:] = rec[:, [pk.O_ETA_D, pk.O_EPS_D]]
+    tr.motor_torque[:] = rec[:, [pk.O_TM_AZ, pk.O_TM_EL]]
+    tr.voltage[:] = rec[:, [steploop.REC_V_AZ, steploop.REC_V_EL]]
+    tr.disturbance_dynamic[:] = rec[:, [pk.O_TD_AZ, pk.O_TD_EL]]
+    tr.disturbance_static[:] = rec[:, [pk.O_TS_AZ, pk.O_TS_EL]]
+
+
+def _both_column(sig, ts: list[float]) -> tuple[np.ndarray, np.ndarray]:
+    """(values, derivatives) of one signal at ts (Signal.both; a Constant is filled at once)."""
+    if isinstance(sig, Constant):
+        return np.full(len(ts), float(sig.level)), np.zeros(len(ts))
+    pairs = np.array([sig.both(t) for t in ts], dtype=float).reshape(len(ts), 2)
+    return pairs[:, 0], pairs[:, 1]
+
+
+def _value_column(sig, ts: list[float]) -> np.ndarray:
+    if isinstance(sig, Constant):
+        return np.full(len(ts), float(sig.level))
+    return np.array([sig.value(t) for t in ts], dtype=float)

@@ -1,4 +1,5 @@
-"""rigid_body_accelerations against Pinocchio (RNEA/CRBA), and the scalar fast path against the contract."""
+"""rigid_body_accelerations (which evaluates the plant's one kernel, accelerations_fast) and the mass
+matrix against Pinocchio (RNEA/CRBA)."""
 
 from __future__ import annotations
 
@@ -6,8 +7,6 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from gimbal_plant.dynamics import (
-    accelerations_fast,
-    flat_inertia,
     mass_matrix,
     rigid_body_accelerations,
 )
@@ -50,21 +49,6 @@ def test_against_pinocchio_rnea_1000_random_states() -> None:
         m = pin.crba(model, data, q)
         np.testing.assert_allclose(mass_matrix(A, B, s["eps"]), m[3:5, 3:5], rtol=1e-12, atol=1e-16)
     assert worst <= 1e-9, worst
-
-
-def test_fast_path_equals_contract() -> None:
-    rng = np.random.default_rng(7)
-    for _ in range(500):
-        A, B = random_inertia(rng), random_inertia(rng)
-        s = random_state(rng)
-        ref = rigid_body_accelerations(A, B, **s)
-        out = accelerations_fast(
-            flat_inertia(A), flat_inertia(B), s["eta"], s["eps"], s["eta_d"], s["eps_d"],
-            *s["w_p"], *s["w_p_dot"], s["T_az"], s["T_el"],
-        )  # fmt: skip
-        scale = max(1.0, abs(ref[0]), abs(ref[1]))
-        assert abs(out[0] - ref[0]) <= 1e-12 * scale
-        assert abs(out[1] - ref[1]) <= 1e-12 * scale
 
 
 @pytest.mark.parametrize("eps", [np.pi / 2, -np.pi / 2, np.pi / 2 + 1e-14])

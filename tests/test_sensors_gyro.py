@@ -11,6 +11,8 @@ from gimbal_sensors.gyro import RateGyro
 from gimbal_sensors.params import GyroParams, ParameterError, load_gyro_params
 from scipy import signal
 
+from gimbal_sensors import kernels as sk
+
 CONFIG = Path(__file__).resolve().parents[1] / "src/gimbal_sensors/config/gyro.yaml"
 DT = 1e-3
 DEG = math.pi / 180
@@ -37,8 +39,9 @@ def test_frequency_response_matches_eq18() -> None:
     """Discrete response of the gyro = exact ZOH equivalent of 2500/(s^2+70s+2500); within 0.1 % of
     the continuous eq (18) once the hold's half-sample delay e^{-jw dt/2} is removed,
     up to 4 % of Nyquist (126 rad/s = 2.5 wn, where |G| is already -16 dB)."""
-    g = RateGyro(GyroParams(), DT)
-    phi, gam = g._phi, g._gam
+    par = RateGyro(GyroParams(), DT).kernel_params  # the filter the kernels run
+    phi = np.array([[par[sk.G_P00], par[sk.G_P01]], [par[sk.G_P10], par[sk.G_P11]]])
+    gam = np.array([par[sk.G_G0], par[sk.G_G1]])
     w = np.logspace(0, math.log10(0.04 * math.pi / DT), 50)
     z = np.exp(1j * w * DT)
     h_disc = np.array([np.array([1.0, 0.0]) @ np.linalg.solve(zi * np.eye(2) - phi, gam) for zi in z])

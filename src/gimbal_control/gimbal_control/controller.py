@@ -7,12 +7,11 @@ them from the LOS angle commands and the measured LOS angles (lambda_e, lambda_d
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
-from math import isfinite
 
 from gimbal_sensors.pickoff import RatePickoff
 
+from gimbal_control import kernels
 from gimbal_control.loops import StabilizationLoop, TrackingLoop
 from gimbal_control.params import ControllerParams
 
@@ -44,33 +43,53 @@ class GimbalController:
         los_angle_el: float,
         los_angle_az: float,
     ) -> tuple[float | None, float | None]:
-        """(v_az, v_el) armature voltages for this step, V; None for a channel not served.
+        """(v_az, v_el) armature voltages for this step, V; None for a channel not served
+        (kernels.controller_step over this controller's kernel_params and kernel_state).
 
         Inputs not used by the configuration (angles in stabilization mode, pick-offs in the
         traditional loop, signals of an unserved channel) may be NaN.
         """
-        out_el: float | None = None
-        out_az: float | None = None
-        tracking = self.tracking
-        for ch, loop in self.loops.items():
-            el = ch == "elevation"
-            if tracking is not None:
-                cmd = tracking.rate_command(
-                    *((angle_cmd_el, los_angle_el) if el else (angle_cmd_az, los_angle_az))
-                )
-            else:
-                cmd = rate_cmd_el if el else rate_cmd_az
-            gyro = float(gyro_rate_rde[1 if el else 2])  # GYRO_AXIS
-            po = (pickoff_el if el else pickoff_az) if loop.inner is not None else None
-            if not (isfinite(cmd) and isfinite(gyro) and (po is None or isfinite(po))):
-                _require_finite(ch, cmd=cmd, gyro=gyro, pickoff=0.0 if po is None else po)
-            self.last_rate_cmd[ch] = cmd
-            u = loop.step(cmd, gyro, po)
-            if el:
-                out_el = u
-            else:
-                out_az = u
-        return out_az, out_el
+        code, bad, v_az, v_el, st = kernels.controller_step(
+            self.kernel_params, self.kernel_state,
+            float(rate_cmd_el), float(rate_cmd_az), float(angle_cmd_el), float(angle_cmd_az),
+            float(gyro_rate_rde[GYRO_AXIS["elevation"]]), float(gyro_rate_rde[GYRO_AXIS["azimuth"]]),
+            float(pickoff_az), float(pickoff_el), float(los_angle_el), float(los_angle_az),
+        )  # fmt: skip
+        if code:
+            raise ValueError(input_error(code, bad))
+        self.load_state(st)
+        loops = self.loops
+        return (v_az if "azimuth" in loops else None), (v_el if "elevation" in loops else None)
+
+    @property
+    def kernel_params(self) -> tuple[float, ...]:
+        """This controller's parameters in the kernels' layout (gimbal_control.kernels.C_*)."""
+        unserved = (0.0,) * kernels.N_CHANNEL_PARAMS
+        el, az = self.loops.get("elevation"), self.loops.get("azimuth")
+        t = self.tracking.time_constant if self.tracking is not None else 0.0
+        return (
+            float(t),
+            *(el.kernel_params if el is not None else unserved),
+            *(az.kernel_params if az is not None else unserved),
+        )
+
+    @property
+    def kernel_state(self) -> tuple[float, ...]:
+        """This controller's state in the kernels' layout (gimbal_control.kernels.CST_*)."""
+        idle = (0.0,) * kernels.N_CHANNEL_STATE
+        el, az = self.loops.get("elevation"), self.loops.get("azimuth")
+        return (
+            *(el.kernel_state if el is not None else idle),
+            *(az.kernel_state if az is not None else idle),
+        )
+
+    def load_state(self, st) -> None:
+        """Take the state a kernel returned (gimbal_control.kernels.CST_*)."""
+        for ch, s0 in (("elevation", kernels.CST_EL), ("azimuth", kernels.CST_AZ)):
+            loop = self.loops.get(ch)
+            if loop is not None:
+                loop.load_state(st[s0 : s0 + kernels.N_CHANNEL_STATE])
+                self.last_rate_cmd[ch] = loop.rate_command
 
     def set_gains(
         self,
@@ -89,7 +108,7 @@ class GimbalController:
         self.last_rate_cmd.clear()
 
 
-def _require_finite(channel: str, **values: float) -> None:
-    for name, v in values.items():
-        if not math.isfinite(v):
-            raise ValueError(f"{channel}: input {name} is not finite ({v!r})")
+def input_error(code: int, value: float) -> str:
+    """The message of kernels.controller_step's non-zero status ``code`` for the input's ``value``."""
+    channel, which = divmod(code - 1, 3)
+    return f"{kernels.CHANNEL_NAMES[channel]}: input {kernels.INPUT_NAMES[which]} is not finite ({value!r})"

@@ -8,11 +8,9 @@ both feed the pick-off bit-identical inputs.
 
 from __future__ import annotations
 
-import math
+from gimbal_control.kernels import outer_axis_rate
 
-
-def outer_axis_rate(eps: float, omega_ar: float, omega_ad: float) -> float:
-    return omega_ad * math.cos(eps) - omega_ar * math.sin(eps)
+__all__ = ["ControllerInputs", "outer_axis_rate"]
 
 
 class ControllerInputs:

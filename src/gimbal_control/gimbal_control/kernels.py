@@ -1,9 +1,44 @@
-"""The controllers' per-step arithmetic as plain functions of floats (see gimbal_plant.kernels: the
-nodes run these in the interpreter, the compiled engine compiles the same functions)."""
+"""The controllers' per-step arithmetic and control flow as plain functions of floats (the rules of
+gimbal_plant.kernels: PIController, StabilizationLoop, GimbalController and so the controller node
+call these in the interpreter, the engine's loop calls the same functions, interpreted or compiled).
+
+Layouts (named indices):
+  PI_*  one PI's parameters (PIController.kernel_params); its state is (integral, e_prev)
+  CH_*  one channel's parameters (StabilizationLoop.kernel_params): served, cascade, outer and
+        inner PI; CS_* its state (both PIs' states, the last rate reference and rate command, the
+        PIs' saturation flags)
+  C_*   a controller's parameters (GimbalController.kernel_params): the tracking time constant, then
+        the elevation and the azimuth channel; its state is the two channels' states (CST_EL, CST_AZ)
+"""
 
 from __future__ import annotations
 
+import math
+
 ANTI_WINDUP_CODES = {"none": 0, "back_calculation": 1, "conditional": 2}
+
+PI_KP, PI_KI, PI_DT, PI_LIMIT, PI_TUSTIN, PI_ANTI_WINDUP, PI_KB = range(7)
+N_PI_PARAMS = 7
+
+CH_SERVED, CH_CASCADE = 0, 1  # 1.0 / 0.0
+CH_OUTER = 2  # N_PI_PARAMS floats: the outer (rate) PI
+CH_INNER = CH_OUTER + N_PI_PARAMS  # the cascade's inner PI (unused in the traditional loop)
+N_CHANNEL_PARAMS = CH_INNER + N_PI_PARAMS
+CS_I_OUTER, CS_E_OUTER, CS_I_INNER, CS_E_INNER = 0, 1, 2, 3  # integral terms and previous errors
+CS_RATE_REF, CS_RATE_CMD = 4, 5  # the inner loop's reference (NaN: traditional), the rate command
+CS_SAT_OUTER, CS_SAT_INNER = 6, 7  # 1.0 when that PI saturated in the last step
+N_CHANNEL_STATE = 8
+
+C_TRACKING_T = 0  # tracking loop's time constant, s (0: stabilization mode)
+C_EL = 1  # the elevation channel's parameters (CH_*)
+C_AZ = C_EL + N_CHANNEL_PARAMS
+N_CONTROLLER_PARAMS = C_AZ + N_CHANNEL_PARAMS
+CST_EL, CST_AZ = 0, N_CHANNEL_STATE
+N_CONTROLLER_STATE = 2 * N_CHANNEL_STATE
+
+# controller_step's status: 0, or 1 + 3 * channel (0 elevation, 1 azimuth) + input (INPUT_NAMES)
+INPUT_NAMES = ("cmd", "gyro", "pickoff")
+CHANNEL_NAMES = ("elevation", "azimuth")
 
 
 def pi_step(
@@ -25,6 +60,86 @@ def pi_step(
     return u, new, saturated
 
 
+def pi_update(par, p0: int, integral: float, e_prev: float, e: float) -> tuple[float, float, bool]:
+    """pi_step with the PI parameters par[p0 + PI_*]."""
+    return pi_step(
+        par[p0 + PI_KP], par[p0 + PI_KI], par[p0 + PI_DT], par[p0 + PI_LIMIT],
+        par[p0 + PI_TUSTIN] != 0.0, int(par[p0 + PI_ANTI_WINDUP]), par[p0 + PI_KB], integral, e_prev, e,
+    )  # fmt: skip
+
+
 def tracking_rate_command(angle_cmd: float, angle_measured: float, time_constant: float) -> float:
     """Fig 12's unity angle receiver: rate command = (lambda_cmd - lambda_measured) / T."""
     return (angle_cmd - angle_measured) / time_constant
+
+
+def channel_step(par, p0: int, st, s0: int, cmd: float, gyro: float, pickoff: float):
+    """One channel's loop (parameters par[p0 + CH_*], state st[s0 + CS_*]) for a rate command, the
+    gyro rate and the pick-off rate: traditional v = PI_outer(cmd - gyro); cascade w_ref =
+    PI_outer(cmd - gyro), v = PI_inner(w_ref - pickoff). Returns (v, new channel state)."""
+    e = cmd - gyro
+    u, i_outer, sat_outer = pi_update(par, p0 + CH_OUTER, st[s0 + CS_I_OUTER], st[s0 + CS_E_OUTER], e)
+    i_inner, e_inner, sat_inner = st[s0 + CS_I_INNER], st[s0 + CS_E_INNER], False
+    ref = math.nan
+    if par[p0 + CH_CASCADE] != 0.0:
+        ref = u
+        e_inner = u - pickoff
+        u, i_inner, sat_inner = pi_update(par, p0 + CH_INNER, i_inner, st[s0 + CS_E_INNER], e_inner)
+    return u, (
+        i_outer, e, i_inner, e_inner, ref, cmd, 1.0 if sat_outer else 0.0, 1.0 if sat_inner else 0.0
+    )  # fmt: skip
+
+
+def _serve(par, p0: int, st, s0: int, tracking_t: float, rate_cmd: float, angle_cmd: float,
+           angle_measured: float, gyro: float, pickoff: float, channel: int):  # fmt: skip
+    """(status, bad value, v, new state) of one channel of controller_step."""
+    old = (
+        st[s0], st[s0 + 1], st[s0 + 2], st[s0 + 3], st[s0 + 4], st[s0 + 5], st[s0 + 6], st[s0 + 7]
+    )  # fmt: skip
+    if par[p0 + CH_SERVED] == 0.0:
+        return 0, 0.0, 0.0, old
+    cmd = tracking_rate_command(angle_cmd, angle_measured, tracking_t) if tracking_t > 0.0 else rate_cmd
+    if not math.isfinite(cmd):
+        return 1 + 3 * channel, cmd, 0.0, old
+    if not math.isfinite(gyro):
+        return 2 + 3 * channel, gyro, 0.0, old
+    if par[p0 + CH_CASCADE] != 0.0 and not math.isfinite(pickoff):
+        return 3 + 3 * channel, pickoff, 0.0, old
+    v, new = channel_step(par, p0, st, s0, cmd, gyro, pickoff)
+    return 0, 0.0, v, new
+
+
+def controller_step(
+    par, st, rate_cmd_el: float, rate_cmd_az: float, angle_cmd_el: float, angle_cmd_az: float,
+    gyro_e: float, gyro_d: float, pickoff_az: float, pickoff_el: float, los_e: float, los_d: float,
+):  # fmt: skip
+    """One step of a controller (GimbalController.step): per served channel, elevation then azimuth,
+    the rate command (the tracking loop's from the angles when C_TRACKING_T > 0), the finite-input
+    check, channel_step. Elevation closes on gyro axis e and pick-off el, azimuth on d and az.
+
+    Returns (status, bad value, v_az, v_el, new state): status 0, or the first non-finite input
+    (1 + 3 * channel + index into INPUT_NAMES) and its value, with the state unchanged; an unserved
+    channel's voltage is 0.
+    """
+    t = par[C_TRACKING_T]
+    code, bad, v_el, s_el = _serve(
+        par, C_EL, st, CST_EL, t, rate_cmd_el, angle_cmd_el, los_e, gyro_e, pickoff_el, 0
+    )
+    v_az, s_az = 0.0, s_el
+    if code == 0:
+        code, bad, v_az, s_az = _serve(
+            par, C_AZ, st, CST_AZ, t, rate_cmd_az, angle_cmd_az, los_d, gyro_d, pickoff_az, 1
+        )
+    if code != 0:
+        return code, bad, 0.0, 0.0, (
+            st[0], st[1], st[2], st[3], st[4], st[5], st[6], st[7],
+            st[8], st[9], st[10], st[11], st[12], st[13], st[14], st[15],
+        )  # fmt: skip
+    return 0, 0.0, v_az, v_el, s_el + s_az
+
+
+def outer_axis_rate(eps: float, omega_ar: float, omega_ad: float) -> float:
+    """The outer gimbal's inertial rate about k from the inner gimbal's rates and eps (eq 5 inverted:
+    w_Bk = w_Ad cos eps - w_Ar sin eps): what the controller derives from /gimbal/los_rate and
+    /gimbal/joint_states for the inertial pick-off."""
+    return omega_ad * math.cos(eps) - omega_ar * math.sin(eps)

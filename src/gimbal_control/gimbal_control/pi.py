@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 
+from gimbal_control import kernels
 from gimbal_control.kernels import ANTI_WINDUP_CODES, pi_step
 
 DISCRETIZATIONS = ("tustin", "backward_euler")
@@ -64,8 +65,18 @@ class PIController:
 
     def reset(self, integral: float = 0.0) -> None:
         self.integral = float(integral)
-        self._e_prev = 0.0
+        self.e_prev = 0.0  # the error of the last step (the Tustin trapezoid's other end)
         self.saturated = False
+
+    @property
+    def kernel_params(self) -> tuple[float, ...]:
+        """This PI's parameters in the kernels' layout (gimbal_control.kernels.PI_*)."""
+        par = [0.0] * kernels.N_PI_PARAMS
+        par[kernels.PI_KP], par[kernels.PI_KI], par[kernels.PI_DT] = self.kp, self.ki, self.dt
+        par[kernels.PI_LIMIT], par[kernels.PI_KB] = self.limit, self.kb
+        par[kernels.PI_TUSTIN] = 1.0 if self._tustin else 0.0
+        par[kernels.PI_ANTI_WINDUP] = float(self._aw_code)
+        return tuple(float(v) for v in par)
 
     def step(self, error: float) -> float:
         """Output for the error sampled at this step (direct feedthrough through Kp)."""
@@ -74,7 +85,7 @@ class PIController:
             raise ValueError(f"PI error input must be finite, got {e!r}")
         u, self.integral, self.saturated = pi_step(
             self.kp, self.ki, self.dt, self.limit, self._tustin, self._aw_code, self.kb,
-            self.integral, self._e_prev, e,
+            self.integral, self.e_prev, e,
         )  # fmt: skip
-        self._e_prev = e
+        self.e_prev = e
         return u

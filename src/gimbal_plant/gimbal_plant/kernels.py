@@ -1,31 +1,71 @@
-"""The plant's per-step arithmetic as plain functions of floats and float tuples.
+"""The plant's arithmetic as plain functions of floats: the one home of the plant's physics and of
+its step's control flow.
 
-GimbalPlant (and so the plant node) runs these in the interpreter; the compiled engine
-(gimbal_ws.compiled) compiles these very functions with numba, so both execute the same operations
-in the same order. Rules for this module: scalars and homogeneous float tuples (or 1-D float arrays
-where a tuple is unpacked) in, tuples of floats out; math only; no raising, no objects.
+GimbalPlant (and so the plant node) calls these in the interpreter; the in-process engine's loop
+(gimbal_ws.steploop) calls the very same functions, interpreted or compiled by numba
+(gimbal_ws.jit), so both execute the same operations in the same order. Rules for this module:
+scalars and indexable float containers (tuples in the interpreter, 1-D float arrays compiled) in,
+tuples of floats out; math only; no raising, no objects. Every function here is compiled
+(gimbal_ws.jit registers them all).
 
-Constant tuples:
-  PLANT_CONST = (kt_az, kt_el, b_az, b_el, c_az, c_el, s_az, s_el,   motor torque constants, viscous
-                 k_az, k_el, ph_az, ph_el,                           and Coulomb friction, smoothing;
-                 ar, ae, ad, are, ard, ade,                          eq (15) inputs (held per step);
-                 bn, be, bk, bne, bnk, bke)                          inertias of A and B (flat)
-  coefficients: the 124 floats of GimbalPlant._flat_coeffs for one (h, grid point).
+Layouts (named indices, never positions):
+  X_*  the state (PlantState's order)
+  P_*  the parameters (GimbalPlant.kernel_params, packed by gimbal_plant.plant.pack_params)
+  U_*  the eq (15) terms of one base linear acceleration, held over a step (unbalance_terms)
+  O_*  the outputs of one instant (plant_outputs; PlantOutputs names them)
+  coefficients: the N_COEFFICIENTS floats of GimbalPlant.coefficients for one (h, grid point).
 """
 
 from __future__ import annotations
 
 import math
 
-from gimbal_plant.dynamics import accelerations_fast
-
 GRID = 1024  # elevation grid points per turn for the frozen mass matrix of the linear part
 TWO_PI = 2.0 * math.pi
+N_COEFFICIENTS = 124
+
+# state
+X_ETA, X_EPS, X_ETA_D, X_EPS_D, X_I_AZ, X_I_EL, X_LOS_E, X_LOS_D = range(8)
+N_STATE = 8
+
+# parameters
+P_KT_AZ, P_KT_EL = 0, 1  # motor torque constants, N m/A
+P_B_AZ, P_B_EL = 2, 3  # viscous friction, N m s/rad
+P_C_AZ, P_C_EL = 4, 5  # Coulomb friction, N m
+P_S_AZ, P_S_EL = 6, 7  # Coulomb smoothing rate, rad/s
+P_A = 8  # 6 floats: inertia of A, flat (dynamics.flat_inertia)
+P_B = 14  # 6 floats: inertia of B, flat
+P_VLIM_AZ, P_ILIM_AZ, P_R_AZ, P_KE_AZ, P_L_AZ = 20, 21, 22, 23, 24  # azimuth drive and armature
+P_VLIM_EL, P_ILIM_EL, P_R_EL, P_KE_EL, P_L_EL = 25, 26, 27, 28, 29  # elevation drive and armature
+P_M_EL, P_R_CG_EL, P_CG_EL = 30, 31, 32  # inner gimbal: mass, CG offset, CG angle (eq 15)
+P_M_AZ, P_R_CG_AZ, P_CG_AZ = 33, 34, 35  # outer gimbal
+P_SUBSTEPS = 36  # integrator substeps per control step
+N_PARAMS = 37
+
+# eq (15) terms: T_S-EL = k_el cos(ph_el + eps), T_S-AZ = k_az cos(ph_az + eta)
+U_K_EL, U_PH_EL, U_K_AZ, U_PH_AZ = range(4)
+N_UNBALANCE = 4
+
+# outputs
+O_ETA, O_EPS, O_ETA_D, O_EPS_D = 0, 1, 2, 3
+O_W_AR, O_W_AE, O_W_AD = 4, 5, 6  # omega_A, frame A
+O_W_BN, O_W_BE, O_W_BK = 7, 8, 9  # omega_B, frame B
+O_I_AZ, O_I_EL = 10, 11  # armature currents
+O_TM_AZ, O_TM_EL = 12, 13  # motor torques
+O_TD_AZ, O_TD_EL = 14, 15  # dynamic disturbance (A.5), (B.4)/(B.5)
+O_TS_AZ, O_TS_EL = 16, 17  # static unbalance (eq 15)
+O_LOS_E, O_LOS_D = 18, 19  # integrated inertial LOS angles
+N_OUTPUTS = 20
 
 
 def grid_index(eps: float) -> int:
     """Grid point nearest to the elevation eps (of GRID per turn)."""
     return round((eps % TWO_PI) / TWO_PI * GRID) % GRID
+
+
+def substep_length(par, dt: float) -> float:
+    """The integrator's substep h for a control step dt."""
+    return dt / par[P_SUBSTEPS]
 
 
 def clip_voltage(
@@ -52,65 +92,125 @@ def friction(viscous: float, coulomb: float, smoothing_rate: float, q_dot: float
     return t
 
 
-def remainder(
-    eta: float, eps: float, eta_d: float, eps_d: float, i_az: float, i_el: float,
-    wpi: float, wpj: float, wpk: float, wdi: float, wdj: float, wdk: float,
-    c, mi11: float, mi12: float, mi21: float, mi22: float,
+def unbalance_terms(
+    m_el: float, r_el: float, cg_el: float, m_az: float, r_az: float, cg_az: float,
+    a_v: float, theta_m: float, a_h: float, psi_m: float,
 ) -> tuple[float, float, float, float]:  # fmt: skip
-    """ETDRK4's nonlinear remainder (eta_dd, eps_dd rows) and (w_Ae, w_Ad): the exact rigid-body
-    accelerations (dynamics.accelerations_fast, same physics, eqs 4, 5, A.6) minus the frozen linear
-    part M(eps_g)^-1 (K_t i - b q_dot). ``c`` is PLANT_CONST."""
-    kt_az, kt_el, b_az, b_el, c_az, c_el, s_az, s_el, k_az, k_el, ph_az, ph_el = c[:12]
-    ar, ae, ad, are, ard, ade, bn, be, bk, bne, bnk, bke = c[12:]
-    ta = kt_az * i_az - b_az * eta_d
-    te = kt_el * i_el - b_el * eps_d
-    t_az = ta + k_az * math.cos(ph_az + eta)  # eq (15)
-    t_el = te + k_el * math.cos(ph_el + eps)
-    if c_az > 0.0:
-        t_az -= c_az * math.tanh(eta_d / s_az)
-    if c_el > 0.0:
-        t_el -= c_el * math.tanh(eps_d / s_el)
+    """eq (15)'s terms (U_*) from the plane components of the base acceleration
+    (unbalance.plane_components): k_el = m_EL a_v R_EL, ph_el = theta_m + theta_EL, likewise azimuth."""
+    return m_el * a_v * r_el, theta_m + cg_el, m_az * a_h * r_az, psi_m + cg_az
+
+
+def static_unbalance(k: float, phase: float, q: float) -> float:
+    """eq (15): the static-unbalance torque k cos(phase + q) about a joint at angle q, N m."""
+    return k * math.cos(phase + q)
+
+
+def joint_torques(
+    par, unb, eta: float, eps: float, eta_d: float, eps_d: float, i_az: float, i_el: float
+) -> tuple[float, float, float, float, float, float]:
+    """Net torques on the joints (t_az about k, t_el about e) and their motor (tm) and static
+    unbalance (ts) parts: (t_az, t_el, tm_az, tm_el, ts_az, ts_el), N m."""
+    tm_az = par[P_KT_AZ] * i_az
+    tm_el = par[P_KT_EL] * i_el
+    ts_az = static_unbalance(unb[U_K_AZ], unb[U_PH_AZ], eta)
+    ts_el = static_unbalance(unb[U_K_EL], unb[U_PH_EL], eps)
+    t_az = tm_az + ts_az + friction(par[P_B_AZ], par[P_C_AZ], par[P_S_AZ], eta_d)
+    t_el = tm_el + ts_el + friction(par[P_B_EL], par[P_C_EL], par[P_S_EL], eps_d)
+    return t_az, t_el, tm_az, tm_el, ts_az, ts_el
+
+
+def mass_matrix_terms(a, b, se: float, ce: float) -> tuple[float, float, float]:
+    """(m11, m12, m22) of the 2x2 joint-space mass matrix at elevation eps (se = sin eps, ce = cos
+    eps): m11 = J_eq of (A.6) = B_k + a_k . A a_k with a_k = C_AB k = (-se, 0, ce), m12 = a_k . A e,
+    m22 = A_e. a, b: flat inertias (dynamics.flat_inertia)."""
+    ar, ae, ad, are, ard, ade = a
+    akr = -ar * se + ard * ce
+    ake = -are * se + ade * ce
+    akd = -ard * se + ad * ce
+    return b[2] - se * akr + ce * akd, ake, ae
+
+
+def accelerations_fast(
+    a, b, eta: float, eps: float, eta_d: float, eps_d: float,
+    wpi: float, wpj: float, wpk: float, dpi: float, dpj: float, dpk: float, t_az: float, t_el: float,
+) -> tuple[float, float, float, float, float, float, float]:  # fmt: skip
+    """The rigid-body joint accelerations of gimbal_plant.dynamics (Newton-Euler about the pivot,
+    eqs 1, 4, 5, A.6), in scalar floats: the one implementation, which
+    dynamics.rigid_body_accelerations (the DESIGN contract) calls.
+
+    a = (A_r, A_e, A_d, A_re, A_rd, A_de), b = (B_n, B_e, B_k, B_ne, B_nk, B_ke).
+    Returns (eta_dd, eps_dd, w_Ar, w_Ae, w_Ad, w_Bn, w_Be); w_Bk = wpk + eta_d.
+    """
+    ar, ae, ad, are, ard, ade = a
+    bn, be, bk, bne, bnk, bke = b
     ch, sh = math.cos(eta), math.sin(eta)
     ce, se = math.cos(eps), math.sin(eps)
-    nsh = -sh
-    wbn = ch * wpi + sh * wpj  # eq (4)
-    wbe = nsh * wpi + ch * wpj
+    # eq (4)
+    wbn = ch * wpi + sh * wpj
+    wbe = -sh * wpi + ch * wpj
     wbk = wpk + eta_d
-    cb1 = ch * wdi + sh * wdj + wbe * eta_d
-    cb2 = nsh * wdi + ch * wdj - wbn * eta_d
-    war = ce * wbn - se * wbk  # eq (5)
+    # c_B = C_BP dw_p + (C_BP w_p) x (eta_d k)
+    cb1 = ch * dpi + sh * dpj + wbe * eta_d
+    cb2 = -sh * dpi + ch * dpj - wbn * eta_d
+    cb3 = dpk
+    # eq (5)
+    war = ce * wbn - se * wbk
     wae = wbe + eps_d
     wad = se * wbn + ce * wbk
-    ca1 = ce * cb1 - se * wdk - wad * eps_d
-    ca3 = se * cb1 + ce * wdk + war * eps_d
+    # c_A = C_AB c_B + (C_AB w_B) x (eps_d e)
+    ca1 = ce * cb1 - se * cb3 - wad * eps_d
+    ca2 = cb2
+    ca3 = se * cb1 + ce * cb3 + war * eps_d
+    # A-body torque at zero joint acceleration: A c_A + w_A x A w_A
     hr = ar * war + are * wae + ard * wad
     he = are * war + ae * wae + ade * wad
     hd = ard * war + ade * wae + ad * wad
-    tr = ar * ca1 + are * cb2 + ard * ca3 + wae * hd - wad * he
-    tq = are * ca1 + ae * cb2 + ade * ca3 + wad * hr - war * hd
-    td = ard * ca1 + ade * cb2 + ad * ca3 + war * he - wae * hr
+    tr = ar * ca1 + are * ca2 + ard * ca3 + wae * hd - wad * he
+    te = are * ca1 + ae * ca2 + ade * ca3 + wad * hr - war * hd
+    td = ard * ca1 + ade * ca2 + ad * ca3 + war * he - wae * hr
+    # B-body k-torque at zero joint acceleration: k . (B c_B + w_B x B w_B)
     hbn = bn * wbn + bne * wbe + bnk * wbk
     hbe = bne * wbn + be * wbe + bke * wbk
-    tbk = bnk * cb1 + bke * cb2 + bk * wdk + wbn * hbe - wbe * hbn
-    m11 = bk - se * (-ar * se + ard * ce) + ce * (-ard * se + ad * ce)  # J_eq, (A.6)
-    m12 = -are * se + ade * ce
+    tbk = bnk * cb1 + bke * cb2 + bk * cb3 + wbn * hbe - wbe * hbn
+    # k . (C_BA tau_A) = -se tau_r + ce tau_d
+    m11, m12, m22 = mass_matrix_terms(a, b, se, ce)
     r1 = t_az - (tbk - se * tr + ce * td)
-    r2 = t_el - tq
-    det = m11 * ae - m12 * m12
-    hdd = (r1 * ae - m12 * r2) / det
-    edd = (m11 * r2 - m12 * r1) / det
-    return hdd - (mi11 * ta + mi12 * te), edd - (mi21 * ta + mi22 * te), wae, wad
+    r2 = t_el - te
+    det = m11 * m22 - m12 * m12
+    eta_dd = (r1 * m22 - m12 * r2) / det
+    eps_dd = (m11 * r2 - m12 * r1) / det
+    return eta_dd, eps_dd, war, wae, wad, wbn, wbe
+
+
+def remainder(
+    eta: float, eps: float, eta_d: float, eps_d: float, i_az: float, i_el: float,
+    wpi: float, wpj: float, wpk: float, wdi: float, wdj: float, wdk: float,
+    par, unb, mi11: float, mi12: float, mi21: float, mi22: float,
+) -> tuple[float, float, float, float]:  # fmt: skip
+    """ETDRK4's nonlinear remainder (eta_dd, eps_dd rows) and (w_Ae, w_Ad): the exact rigid-body
+    accelerations (accelerations_fast) under the net joint torques (joint_torques) minus the frozen
+    linear part M(eps_g)^-1 (K_t i - b q_dot)."""
+    t_az, t_el, tm_az, tm_el, _, _ = joint_torques(par, unb, eta, eps, eta_d, eps_d, i_az, i_el)
+    hdd, edd, _, wae, wad, _, _ = accelerations_fast(
+        par[P_A : P_A + 6], par[P_B : P_B + 6], eta, eps, eta_d, eps_d, wpi, wpj, wpk, wdi, wdj, wdk,
+        t_az, t_el,
+    )  # fmt: skip
+    lin_az = tm_az - par[P_B_AZ] * eta_d  # the linear part's torques
+    lin_el = tm_el - par[P_B_EL] * eps_d
+    return hdd - (mi11 * lin_az + mi12 * lin_el), edd - (mi21 * lin_az + mi22 * lin_el), wae, wad
 
 
 def etdrk4_substep(
     z0: float, z1: float, z2: float, z3: float, z4: float, z5: float, le: float, ld: float,
     t0: float, h: float, w0i: float, w0j: float, w0k: float, wdi: float, wdj: float, wdk: float,
-    f_az: float, f_el: float, c, cf,
+    f_az: float, f_el: float, par, unb, cf,
 ) -> tuple[float, float, float, float, float, float, float, float]:  # fmt: skip
     """One ETDRK4 substep of length h from t0 (seconds into the control step) of the state
     (eta, eps, eta_d, eps_d, i_az, i_el) and RK4 of the LOS angles (le, ld); base rate
     w0 + wd t; constant voltage forcing (f_az, f_el) = u / L_a. ``cf``: the coefficients of the grid
-    point of z1 (GimbalPlant._flat_coeffs); ``c``: PLANT_CONST. Cox & Matthews (2002):
+    point of z1 (GimbalPlant.coefficients); ``par``: the plant parameters (P_*), ``unb``: the eq (15)
+    terms of the step (U_*). Cox & Matthews (2002):
     z+ = E z + F1 N(z) + F2 (N(a) + N(b)) + F3 N(c)."""
     (
         a02, a03, a04, a05, a12, a13, a14, a15, a22, a23, a24, a25,
@@ -143,7 +243,7 @@ def etdrk4_substep(
     u4 = p44 * f_az + p45 * f_el
     u5 = p54 * f_az + p55 * f_el
     nu0, nu1, nu2, nu3 = remainder(
-        z0, z1, z2, z3, z4, z5, wi0, wj0, wk0, wdi, wdj, wdk, c, mi11, mi12, mi21, mi22
+        z0, z1, z2, z3, z4, z5, wi0, wj0, wk0, wdi, wdj, wdk, par, unb, mi11, mi12, mi21, mi22
     )
     ez0 = z0 + a02 * z2 + a03 * z3 + a04 * z4 + a05 * z5
     ez1 = z1 + a12 * z2 + a13 * z3 + a14 * z4 + a15 * z5
@@ -158,7 +258,7 @@ def etdrk4_substep(
     s4 = ez4 + (p42 * nu0 + p43 * nu1) + u4
     s5 = ez5 + (p52 * nu0 + p53 * nu1) + u5
     na0, na1, na2, na3 = remainder(
-        s0, s1, s2, s3, s4, s5, wi1, wj1, wk1, wdi, wdj, wdk, c, mi11, mi12, mi21, mi22
+        s0, s1, s2, s3, s4, s5, wi1, wj1, wk1, wdi, wdj, wdk, par, unb, mi11, mi12, mi21, mi22
     )
     b0 = ez0 + (p02 * na0 + p03 * na1) + u0
     b1 = ez1 + (p12 * na0 + p13 * na1) + u1
@@ -167,7 +267,7 @@ def etdrk4_substep(
     b4 = ez4 + (p42 * na0 + p43 * na1) + u4
     b5 = ez5 + (p52 * na0 + p53 * na1) + u5
     nb0, nb1, nb2, nb3 = remainder(
-        b0, b1, b2, b3, b4, b5, wi1, wj1, wk1, wdi, wdj, wdk, c, mi11, mi12, mi21, mi22
+        b0, b1, b2, b3, b4, b5, wi1, wj1, wk1, wdi, wdj, wdk, par, unb, mi11, mi12, mi21, mi22
     )
     d0 = 2.0 * nb0 - nu0
     d1 = 2.0 * nb1 - nu1
@@ -178,7 +278,7 @@ def etdrk4_substep(
     c4 = (a42 * s2 + a43 * s3 + a44 * s4 + a45 * s5) + (p42 * d0 + p43 * d1) + u4
     c5 = (a52 * s2 + a53 * s3 + a54 * s4 + a55 * s5) + (p52 * d0 + p53 * d1) + u5
     nc0, nc1, nc2, nc3 = remainder(
-        c0, c1, c2, c3, c4, c5, wi2, wj2, wk2, wdi, wdj, wdk, c, mi11, mi12, mi21, mi22
+        c0, c1, c2, c3, c4, c5, wi2, wj2, wk2, wdi, wdj, wdk, par, unb, mi11, mi12, mi21, mi22
     )
     d0 = na0 + nb0
     d1 = na1 + nb1
@@ -217,27 +317,56 @@ def etdrk4_substep(
     return n0, n1, n2, n3, n4, n5, le, ld
 
 
-def outputs(
-    eta: float, eps: float, eta_d: float, eps_d: float, i_az: float, i_el: float, los_e: float, los_d: float,
-    wpi: float, wpj: float, wpk: float, dpi: float, dpj: float, dpk: float,
-    k_el: float, theta_m: float, k_az: float, psi_m: float, c, cg_el: float, cg_az: float, a, b,
-) -> tuple[float, ...]:  # fmt: skip
-    """The plant outputs of one instant (GimbalPlant.outputs, PlantOutputs' order with omega_A and
-    omega_B spread out): eta, eps, eta_d, eps_d, w_Ar, w_Ae, w_Ad, w_Bn, w_Be, w_Bk, i_az, i_el,
-    T_m-az, T_m-el, dynamic disturbance az (A.5), el (B.4/B.5), static az, el (eq 15), los_e, los_d.
-    ``c``: PLANT_CONST (motor and friction constants used); a, b: flat inertias."""
-    kt_az, kt_el, b_az, b_el, c_az, c_el, s_az, s_el = c[:8]
-    tm_az = kt_az * i_az
-    tm_el = kt_el * i_el
-    ts_el = k_el * math.cos(theta_m + eps + cg_el)  # eq (15)
-    ts_az = k_az * math.cos(psi_m + eta + cg_az)
-    t_az = tm_az + ts_az + friction(b_az, c_az, s_az, eta_d)
-    t_el = tm_el + ts_el + friction(b_el, c_el, s_el, eps_d)
+def base_rate_slope(
+    w0i: float, w0j: float, w0k: float, w1i: float, w1j: float, w1k: float, dt: float
+) -> tuple[float, float, float]:
+    """The base rate's slope within a step: the secant from the sample of t_k to that of t_k+1, so the
+    base rate is continuous across steps (GimbalPlant.step, docs/model.md)."""
+    return (w1i - w0i) / dt, (w1j - w0j) / dt, (w1k - w0k) / dt
+
+
+def plant_step(
+    par, x, v_az: float, v_el: float, w0i: float, w0j: float, w0k: float,
+    wdi: float, wdj: float, wdk: float, unb, dt: float, table, have,
+):  # fmt: skip
+    """One control step of dt with ZOH voltage commands (v_az, v_el) from the state x (X_*): the drive's
+    voltage clip and current foldback, forcing u / L_a, then P_SUBSTEPS ETDRK4 substeps with the base
+    rate w0 + wd t and the eq (15) terms unb held.
+
+    Returns (g, u_az, u_el, state): g = -1 and the new state, or the grid point g whose coefficients
+    the caller must put in table[g] (and set have[g]) before calling again, with x unchanged. The
+    applied voltages (u_az, u_el) come either way.
+    """
+    eta, eps, eta_d, eps_d, i_az, i_el, le, ld = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7]
+    u_az = clip_voltage(v_az, par[P_VLIM_AZ], par[P_ILIM_AZ], par[P_R_AZ], par[P_KE_AZ], eta_d)
+    u_el = clip_voltage(v_el, par[P_VLIM_EL], par[P_ILIM_EL], par[P_R_EL], par[P_KE_EL], eps_d)
+    f_az = u_az / par[P_L_AZ]
+    f_el = u_el / par[P_L_EL]
+    h = substep_length(par, dt)
+    z0, z1, z2, z3, z4, z5, zl, zd = eta, eps, eta_d, eps_d, i_az, i_el, le, ld
+    for j in range(int(par[P_SUBSTEPS])):
+        g = grid_index(z1)
+        if not have[g]:
+            return g, u_az, u_el, (eta, eps, eta_d, eps_d, i_az, i_el, le, ld)
+        z0, z1, z2, z3, z4, z5, zl, zd = etdrk4_substep(
+            z0, z1, z2, z3, z4, z5, zl, zd, j * h, h, w0i, w0j, w0k, wdi, wdj, wdk, f_az, f_el, par, unb,
+            table[g],
+        )  # fmt: skip
+    return -1, u_az, u_el, (z0, z1, z2, z3, z4, z5, zl, zd)
+
+
+def plant_outputs(
+    par, x, wpi: float, wpj: float, wpk: float, dpi: float, dpj: float, dpk: float, unb
+) -> tuple[float, ...]:
+    """The plant outputs (O_*) of state x and the base sample (rate w_p, its derivative dw_p) of the
+    same instant, with the eq (15) terms unb."""
+    eta, eps, eta_d, eps_d, i_az, i_el, los_e, los_d = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7]
+    t_az, t_el, tm_az, tm_el, ts_az, ts_el = joint_torques(par, unb, eta, eps, eta_d, eps_d, i_az, i_el)
+    a, b = par[P_A : P_A + 6], par[P_B : P_B + 6]
     hdd, edd, war, wae, wad, wbn, wbe = accelerations_fast(
         a, b, eta, eps, eta_d, eps_d, wpi, wpj, wpk, dpi, dpj, dpk, t_az, t_el
     )
-    se, ce = math.sin(eps), math.cos(eps)
-    j_eq = b[2] + a[0] * se * se + a[2] * ce * ce - a[4] * math.sin(2.0 * eps)  # (A.6)
+    j_eq, _, _ = mass_matrix_terms(a, b, math.sin(eps), math.cos(eps))  # (A.6)
     wbk = wpk + eta_d
     dw_bk = dpk + hdd  # (4c)
     ch, sh = math.cos(eta), math.sin(eta)

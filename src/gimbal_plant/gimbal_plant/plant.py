@@ -24,9 +24,8 @@ import numpy as np
 
 from gimbal_plant import kernels
 from gimbal_plant.base import BaseSample
-from gimbal_plant.dynamics import accelerations_fast, flat_inertia, mass_matrix
+from gimbal_plant.dynamics import flat_inertia, mass_matrix
 from gimbal_plant.kernels import GRID
-from gimbal_plant.motor import applied_voltage, friction_torque
 from gimbal_plant.params import PlantParams
 from gimbal_plant.unbalance import plane_components
 
@@ -64,31 +63,6 @@ class PlantOutputs(NamedTuple):
     disturbance_static_el: float
     los_angle_e: float
     los_angle_d: float
-
-
-def _mv6(m: tuple[float, ...], x: tuple[float, ...]) -> tuple[float, ...]:
-    """6x6 row-major matrix times vector, unrolled for speed."""
-    x0, x1, x2, x3, x4, x5 = x
-    return (
-        m[0] * x0 + m[1] * x1 + m[2] * x2 + m[3] * x3 + m[4] * x4 + m[5] * x5,
-        m[6] * x0 + m[7] * x1 + m[8] * x2 + m[9] * x3 + m[10] * x4 + m[11] * x5,
-        m[12] * x0 + m[13] * x1 + m[14] * x2 + m[15] * x3 + m[16] * x4 + m[17] * x5,
-        m[18] * x0 + m[19] * x1 + m[20] * x2 + m[21] * x3 + m[22] * x4 + m[23] * x5,
-        m[24] * x0 + m[25] * x1 + m[26] * x2 + m[27] * x3 + m[28] * x4 + m[29] * x5,
-        m[30] * x0 + m[31] * x1 + m[32] * x2 + m[33] * x3 + m[34] * x4 + m[35] * x5,
-    )
-
-
-def _mv_q(m: tuple[float, ...], n2: float, n3: float) -> tuple[float, ...]:
-    """6x6 matrix times (0, 0, n2, n3, 0, 0): the nonlinear part lives in the rate rows only."""
-    return (
-        m[2] * n2 + m[3] * n3,
-        m[8] * n2 + m[9] * n3,
-        m[14] * n2 + m[15] * n3,
-        m[20] * n2 + m[21] * n3,
-        m[26] * n2 + m[27] * n3,
-        m[32] * n2 + m[33] * n3,
-    )
 
 
 # ETDRK4 coefficients per (linear-part parameters, h, grid point), shared by all plants in a process
@@ -168,8 +142,36 @@ def etd_coefficients(lin: np.ndarray, h: float) -> EtdCoefficients:
     return EtdCoefficients(*(tuple(float(v) for v in m.ravel()) for m in (e2, p2, e, f1, f2, f3, p1)))
 
 
+def pack_params(p: PlantParams) -> tuple[float, ...]:
+    """The plant's parameters in the kernels' layout (gimbal_plant.kernels.P_*)."""
+    a, b = p.body_inertias()
+    ma, me = p.motor_azimuth, p.motor_elevation
+    par = [0.0] * kernels.N_PARAMS
+    par[kernels.P_KT_AZ], par[kernels.P_KT_EL] = ma.torque_constant, me.torque_constant
+    par[kernels.P_B_AZ], par[kernels.P_B_EL] = ma.viscous_friction, me.viscous_friction
+    par[kernels.P_C_AZ], par[kernels.P_C_EL] = ma.coulomb_friction, me.coulomb_friction
+    par[kernels.P_S_AZ], par[kernels.P_S_EL] = ma.coulomb_smoothing_rate, me.coulomb_smoothing_rate
+    par[kernels.P_A : kernels.P_A + 6] = flat_inertia(a)
+    par[kernels.P_B : kernels.P_B + 6] = flat_inertia(b)
+    for m, (v, i, r, ke, ind) in (
+        (ma, (kernels.P_VLIM_AZ, kernels.P_ILIM_AZ, kernels.P_R_AZ, kernels.P_KE_AZ, kernels.P_L_AZ)),
+        (me, (kernels.P_VLIM_EL, kernels.P_ILIM_EL, kernels.P_R_EL, kernels.P_KE_EL, kernels.P_L_EL)),
+    ):
+        par[v], par[i], par[r] = m.voltage_limit, m.current_limit, m.resistance
+        par[ke], par[ind] = m.back_emf_constant, m.inductance
+    par[kernels.P_M_EL], par[kernels.P_R_CG_EL], par[kernels.P_CG_EL] = (
+        p.inner.mass, p.inner.cg_offset, p.inner.cg_angle,
+    )  # fmt: skip
+    par[kernels.P_M_AZ], par[kernels.P_R_CG_AZ], par[kernels.P_CG_AZ] = (
+        p.outer.mass, p.outer.cg_offset, p.outer.cg_angle,
+    )  # fmt: skip
+    par[kernels.P_SUBSTEPS] = p.integrator.substeps
+    return tuple(float(v) for v in par)
+
+
 class GimbalPlant:
-    """Two-axis gimbal plant core (no ROS). ``step`` advances one control step with ZOH voltages."""
+    """Two-axis gimbal plant core (no ROS): holds the parameters (``kernel_params``), the state and the
+    ETDRK4 coefficients, and calls the kernels (gimbal_plant.kernels) for the outputs and the step."""
 
     def __init__(self, params: PlantParams | None = None) -> None:
         self.params = params if params is not None else PlantParams()
@@ -177,25 +179,21 @@ class GimbalPlant:
         a, b = p.body_inertias()
         self.inertia_A = a
         self.inertia_B = b
-        self._a = flat_inertia(a)
-        self._b = flat_inertia(b)
+        self.kernel_params = pack_params(p)
         ma, me = p.motor_azimuth, p.motor_elevation
-        self._motor_const = (
-            ma.torque_constant, me.torque_constant, ma.viscous_friction, me.viscous_friction,
-            ma.coulomb_friction, me.coulomb_friction, ma.coulomb_smoothing_rate, me.coulomb_smoothing_rate,
-        )  # fmt: skip
         self._lin_key = (
-            self._a,
-            self._b,
+            flat_inertia(a),
+            flat_inertia(b),
             tuple(
                 (m.torque_constant, m.back_emf_constant, m.resistance, m.inductance, m.viscous_friction)
                 for m in (ma, me)
             ),
         )
         self.last_applied_voltage = (0.0, 0.0)
-        self._flat: dict[tuple[float, int], tuple[float, ...]] = {}  # (h, g) -> _flat_coeffs
-        self._unb_in: object = None  # last base linear acceleration seen, and its _unbalance terms
-        self._unb: tuple[float, float, float, float, float, float] = (0.0,) * 6
+        # per substep length h: (coefficients per grid point or None, whether each is filled)
+        self._tables: dict[float, tuple[list, list[bool]]] = {}
+        self._unb_in: object = None  # last base linear acceleration seen, and its eq (15) terms
+        self._unb: tuple[float, float, float, float] = (0.0,) * 4
         self.reset()
 
     # --- state ----------------------------------------------------------------------------
@@ -225,69 +223,53 @@ class GimbalPlant:
         self.last_applied_voltage = (0.0, 0.0)
 
     # --- right-hand side ------------------------------------------------------------------
-    def _torques(
-        self, eta: float, eps: float, eta_d: float, eps_d: float, i_az: float, i_el: float, acc: tuple
-    ) -> tuple[float, float, float, float, float, float]:
-        """Motor, friction and static-unbalance torques: (t_az, t_el, tm_az, tm_el, ts_az, ts_el)."""
-        p = self.params
-        ma, me = p.motor_azimuth, p.motor_elevation
-        a_v, theta_m, a_h, psi_m = acc
-        tm_az = ma.torque_constant * i_az
-        tm_el = me.torque_constant * i_el
-        # eq (15)
-        ts_el = p.inner.mass * a_v * p.inner.cg_offset * math.cos(theta_m + eps + p.inner.cg_angle)
-        ts_az = p.outer.mass * a_h * p.outer.cg_offset * math.cos(psi_m + eta + p.outer.cg_angle)
-        t_az = tm_az + ts_az + friction_torque(ma, eta_d)
-        t_el = tm_el + ts_el + friction_torque(me, eps_d)
-        return t_az, t_el, tm_az, tm_el, ts_az, ts_el
-
     def derivative(
         self, x: tuple[float, ...], u_az: float, u_el: float, w_p: tuple, w_p_dot: tuple, lin_acc: tuple
     ) -> list[float]:
         """Full state derivative (for reference integrators and tests); voltages as applied."""
-        eta, eps, eta_d, eps_d, i_az, i_el = x[:6]
-        acc = plane_components(lin_acc)
-        t_az, t_el, *_ = self._torques(eta, eps, eta_d, eps_d, i_az, i_el, acc)
-        hdd, edd, _, wae, wad, _, _ = accelerations_fast(
-            self._a, self._b, eta, eps, eta_d, eps_d, *w_p, *w_p_dot, t_az, t_el
-        )
+        eta, eps, eta_d, eps_d, i_az, i_el = (float(v) for v in x[:6])
+        par = self.kernel_params
+        unb = kernels.unbalance_terms(*self._unbalance_masses(), *plane_components(lin_acc))
+        t_az, t_el, *_ = kernels.joint_torques(par, unb, eta, eps, eta_d, eps_d, i_az, i_el)
+        hdd, edd, _, wae, wad, _, _ = kernels.accelerations_fast(
+            par[kernels.P_A : kernels.P_A + 6], par[kernels.P_B : kernels.P_B + 6],
+            eta, eps, eta_d, eps_d, *w_p, *w_p_dot, t_az, t_el,
+        )  # fmt: skip
         ma, me = self.params.motor_azimuth, self.params.motor_elevation
         di_az = (u_az - ma.resistance * i_az - ma.back_emf_constant * eta_d) / ma.inductance
         di_el = (u_el - me.resistance * i_el - me.back_emf_constant * eps_d) / me.inductance
         return [eta_d, eps_d, hdd, edd, di_az, di_el, wae, wad]
 
-    def _unbalance(self, linear_accel: tuple) -> tuple[float, float, float, float, float, float]:
-        """eq (15) inputs (k_el, theta_m, k_az, psi_m, ph_el, ph_az): T_S-EL = k_el cos(theta_m + eps
-        + theta_EL), k_el = m_EL a_v R_EL, ph_el = theta_m + theta_EL (likewise azimuth). Memoized on
-        the last acceleration (usually held for many steps)."""
+    def _unbalance_masses(self) -> tuple[float, float, float, float, float, float]:
+        par = self.kernel_params
+        return tuple(par[i] for i in (kernels.P_M_EL, kernels.P_R_CG_EL, kernels.P_CG_EL,
+                                      kernels.P_M_AZ, kernels.P_R_CG_AZ, kernels.P_CG_AZ))  # fmt: skip
+
+    def unbalance_inputs(self, linear_accel: tuple) -> tuple[float, float, float, float]:
+        """eq (15)'s terms (kernels.U_*) for a base linear acceleration (frame P, m/s^2), held over a
+        step. Memoized on the last acceleration (usually held for many steps)."""
         la = linear_accel if type(linear_accel) is tuple else tuple(linear_accel)
         # == does not see the sign of a zero, which atan2 does when a_i < 0: recompute then.
         if la == self._unb_in and not (la[0] < 0.0 and (la[1] == 0.0 or la[2] == 0.0)):
             return self._unb
-        p = self.params
-        a_v, theta_m, a_h, psi_m = plane_components(linear_accel)
-        k_el = p.inner.mass * a_v * p.inner.cg_offset
-        k_az = p.outer.mass * a_h * p.outer.cg_offset
-        u = (k_el, theta_m, k_az, psi_m, theta_m + p.inner.cg_angle, psi_m + p.outer.cg_angle)
+        u = kernels.unbalance_terms(*self._unbalance_masses(), *plane_components(linear_accel))
         self._unb_in, self._unb = la, u
         return u
 
     # --- outputs --------------------------------------------------------------------------
     def outputs(self, base: BaseSample) -> PlantOutputs:
         """Outputs for the current state and the base sample of the same instant."""
-        k_el, theta_m, k_az, psi_m, _, _ = self._unbalance(base.linear_accel)
         wpi, wpj, wpk = base.omega
         dpi, dpj, dpk = base.omega_dot
-        p = self.params
-        o = kernels.outputs(
-            *self.state, wpi, wpj, wpk, dpi, dpj, dpk, k_el, theta_m, k_az, psi_m,
-            self._motor_const, p.inner.cg_angle, p.outer.cg_angle, self._a, self._b,
+        o = kernels.plant_outputs(
+            self.kernel_params, self.state, float(wpi), float(wpj), float(wpk),
+            float(dpi), float(dpj), float(dpk), self.unbalance_inputs(base.linear_accel),
         )  # fmt: skip
-        return PlantOutputs(o[0], o[1], o[2], o[3], o[4:7], o[7:10], *o[10:])
+        return outputs_of(o)
 
     # --- integration ----------------------------------------------------------------------
     def _coeffs(self, h: float, g: int) -> tuple[EtdCoefficients, tuple[float, ...]]:
-        """Coefficients for substep h at grid point g, with M(eps_g)^-1 (row-major) and K_t."""
+        """Coefficients for substep h at grid point g, with M(eps_g)^-1 (row-major)."""
         key = (self._lin_key, h, g)
         c = _COEFF_CACHE.get(key)
         if c is None:
@@ -298,9 +280,10 @@ class GimbalPlant:
             _COEFF_CACHE[key] = c
         return c
 
-    def _flat_coeffs(self, h: float, g: int) -> tuple[float, ...]:
-        """The coefficients step() uses, flat: E(h/2) and E(h) columns 2-5, (h/2) phi1(hL/2) columns
-        2-5, F1, F2, F3 columns 2-3, h phi1(hL) columns 4-5 (each row-major), then M(eps_g)^-1."""
+    def coefficients(self, h: float, g: int) -> tuple[float, ...]:
+        """The kernels.N_COEFFICIENTS floats kernels.etdrk4_substep takes for substep h at grid point
+        g, flat: E(h/2) and E(h) columns 2-5, (h/2) phi1(hL/2) columns 2-5, F1, F2, F3 columns 2-3,
+        h phi1(hL) columns 4-5 (each row-major), then M(eps_g)^-1."""
         cf, mi = self._coeffs(h, g)
         for m in (cf.e2, cf.e):  # L's columns 0, 1 are zero, so E's are exactly e_0, e_1
             if any(m[6 * r + c] != (1.0 if r == c else 0.0) for r in range(6) for c in (0, 1)):
@@ -309,14 +292,15 @@ class GimbalPlant:
         for m, cols in ((cf.e2, (2, 3, 4, 5)), (cf.e, (2, 3, 4, 5)), (cf.p2, (2, 3, 4, 5)),
                         (cf.f1, (2, 3)), (cf.f2, (2, 3)), (cf.f3, (2, 3)), (cf.phi, (4, 5))):  # fmt: skip
             flat.extend(m[6 * r + c] for r in range(6) for c in cols)
-        c = (*flat, *mi)
-        self._flat[(h, g)] = c
-        return c
+        return (*flat, *mi)
+
+    def substep_length(self, dt: float) -> float:
+        return kernels.substep_length(self.kernel_params, dt)
 
     def step(
         self, v_az: float, v_el: float, base: BaseSample, dt: float, base_next: BaseSample | None = None
     ) -> PlantState:
-        """Advance one control step of dt seconds with ZOH voltages.
+        """Advance one control step of dt seconds with ZOH voltages (kernels.plant_step).
 
         Base rate within the step: w_k + w_dot_k (t - t_k) (docs/architecture.md). If ``base_next``
         (the sample of t_k+1) is given, the secant slope (w_k+1 - w_k) / dt replaces w_dot_k, so the
@@ -325,35 +309,46 @@ class GimbalPlant:
         """
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f"dt must be positive and finite, got {dt!r}")
-        p = self.params
-        ma, me = p.motor_azimuth, p.motor_elevation
-        x = self.state
-        u_az = applied_voltage(ma, float(v_az), x.i_az, x.eta_d)
-        u_el = applied_voltage(me, float(v_el), x.i_el, x.eps_d)
-        self.last_applied_voltage = (u_az, u_el)
-        n = p.integrator.substeps
-        h = dt / n
-        f_az = u_az / ma.inductance
-        f_el = u_el / me.inductance
-        # static unbalance inputs (eq (15)), held over the step
-        k_el, _, k_az, _, ph_el, ph_az = self._unbalance(base.linear_accel)
-        w0i, w0j, w0k = base.omega
-        w0i, w0j, w0k = float(w0i), float(w0j), float(w0k)
+        v_az, v_el = float(v_az), float(v_el)
+        for v in (v_az, v_el):
+            if not math.isfinite(v):
+                raise ValueError(f"armature voltage command must be finite, got {v!r}")
+        w0i, w0j, w0k = (float(v) for v in base.omega)
         if base_next is None:
-            wdi, wdj, wdk = base.omega_dot
-            wdi, wdj, wdk = float(wdi), float(wdj), float(wdk)
+            wdi, wdj, wdk = (float(v) for v in base.omega_dot)
         else:
             w1i, w1j, w1k = base_next.omega
-            wdi, wdj, wdk = (float(w1i) - w0i) / dt, (float(w1j) - w0j) / dt, (float(w1k) - w0k) / dt
-        c = (*self._motor_const, k_az, k_el, ph_az, ph_el, *self._a, *self._b)  # kernels.PLANT_CONST
-        z0, z1, z2, z3, z4, z5, le, ld = x
-        for j in range(n):
-            g = kernels.grid_index(z1)
-            cf = self._flat.get((h, g))
-            if cf is None:
-                cf = self._flat_coeffs(h, g)
-            z0, z1, z2, z3, z4, z5, le, ld = kernels.etdrk4_substep(
-                z0, z1, z2, z3, z4, z5, le, ld, j * h, h, w0i, w0j, w0k, wdi, wdj, wdk, f_az, f_el, c, cf
-            )
-        self.state = PlantState(z0, z1, z2, z3, z4, z5, le, ld)
+            wdi, wdj, wdk = kernels.base_rate_slope(w0i, w0j, w0k, float(w1i), float(w1j), float(w1k), dt)
+        h = self.substep_length(dt)
+        table, have = self.coefficient_table(h)
+        unb = self.unbalance_inputs(base.linear_accel)
+        while True:
+            g, u_az, u_el, x = kernels.plant_step(
+                self.kernel_params, self.state, v_az, v_el, w0i, w0j, w0k, wdi, wdj, wdk, unb, dt,
+                table, have,
+            )  # fmt: skip
+            if g < 0:
+                break
+            table[g], have[g] = self.coefficients(h, g), True
+        self.last_applied_voltage = (u_az, u_el)
+        self.state = PlantState(*x)
         return self.state
+
+    def coefficient_table(self, h: float) -> tuple[list, list[bool]]:
+        """This plant's (table, have) for substep h as kernels.plant_step reads them: table[g] the
+        coefficients of grid point g once have[g]."""
+        t = self._tables.get(h)
+        if t is None:
+            t = self._tables[h] = ([None] * GRID, [False] * GRID)
+        return t
+
+
+def outputs_of(o: tuple[float, ...]) -> PlantOutputs:
+    """PlantOutputs from kernels.plant_outputs' tuple (by the kernels' named indices)."""
+    k = kernels
+    return PlantOutputs(
+        o[k.O_ETA], o[k.O_EPS], o[k.O_ETA_D], o[k.O_EPS_D],
+        (o[k.O_W_AR], o[k.O_W_AE], o[k.O_W_AD]), (o[k.O_W_BN], o[k.O_W_BE], o[k.O_W_BK]),
+        o[k.O_I_AZ], o[k.O_I_EL], o[k.O_TM_AZ], o[k.O_TM_EL], o[k.O_TD_AZ], o[k.O_TD_EL],
+        o[k.O_TS_AZ], o[k.O_TS_EL], o[k.O_LOS_E], o[k.O_LOS_D],
+    )  # fmt: skip

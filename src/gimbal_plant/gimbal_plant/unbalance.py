@@ -15,6 +15,8 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+from gimbal_plant.kernels import static_unbalance, unbalance_terms
+
 
 def plane_components(linear_accel: Sequence[float]) -> tuple[float, float, float, float]:
     """(a_v, theta_m, a_h, psi_m) of a base acceleration given in frame P."""
@@ -40,7 +42,7 @@ def static_unbalance_torques(
     """(T_S-AZ about k, T_S-EL about e), N m, eq (15):
     T_S-EL = m_EL a_v R_EL cos(theta_m + eps + theta_EL), T_S-AZ = m_AZ a_h R_AZ cos(psi_m + eta + theta_AZ).
     """
-    a_v, theta_m, a_h, psi_m = plane_components(linear_accel)
-    t_el = m_el * a_v * r_el * math.cos(theta_m + eps + theta_el)
-    t_az = m_az * a_h * r_az * math.cos(psi_m + eta + theta_az)
-    return t_az, t_el
+    k_el, ph_el, k_az, ph_az = unbalance_terms(
+        m_el, r_el, theta_el, m_az, r_az, theta_az, *plane_components(linear_accel)
+    )
+    return static_unbalance(k_az, ph_az, eta), static_unbalance(k_el, ph_el, eps)

@@ -33,7 +33,10 @@ def zoh_matrices(wn: float, zeta: float, dt: float) -> tuple[np.ndarray, np.ndar
 
 
 class RateGyro:
-    """Three-axis rate gyro (r, e, d), rad/s in and out. Deterministic for a given seed."""
+    """Three-axis rate gyro (r, e, d), rad/s in and out. Deterministic for a given seed.
+
+    A holder: ``kernel_params`` (gimbal_sensors.kernels.G_*) and ``state`` (S_*) for the kernels
+    gyro_init and gyro_step, which it calls with the draws of its seeded generator."""
 
     def __init__(self, params: GyroParams | None = None, dt: float = 1e-3, seed: int = 0) -> None:
         if not (math.isfinite(dt) and dt > 0):
@@ -41,69 +44,66 @@ class RateGyro:
         self.params = params or GyroParams()
         self.dt = dt
         self.seed = seed
-        p = self.params
-        self._phi, self._gam = zoh_matrices(p.natural_frequency, p.damping_ratio, dt)
-        self._scale = 1.0 + np.asarray(p.scale_factor_error)
-        self._bias = np.asarray(p.bias_dps) * DEG
-        # ARW N deg/sqrt(h) -> N * pi/180 / 60 rad/sqrt(s); white rate noise std per sample N/sqrt(dt).
-        self._arw_std = p.arw_deg_per_sqrt_h * DEG / 60.0 / math.sqrt(dt)
-        bi = p.bias_instability
-        self._bi_sigma = bi.sigma_dps * DEG
-        if bi.model == "gauss_markov":
-            self._bi_phi = math.exp(-dt / bi.correlation_time)
-            self._bi_std = self._bi_sigma * math.sqrt(1.0 - self._bi_phi**2)
-        elif bi.model == "random_walk":
-            self._bi_phi = 1.0
-            self._bi_std = self._bi_sigma * math.sqrt(dt / bi.correlation_time)
-        else:
-            self._bi_phi, self._bi_std = 1.0, 0.0
-        self._limit = p.input_range_dps * DEG if p.saturate else math.inf
-        self._lsb = p.quantization_dps * DEG
-        # Scalar copies for the per-sample path (plain floats beat numpy on 3 x 2 states by ~10x).
-        (p00, p01), (p10, p11) = self._phi.tolist()
-        self._coef = (p00, p01, p10, p11, *self._gam.tolist())
-        self._scale3 = tuple(self._scale.tolist())
-        self._bias3 = tuple(self._bias.tolist())
+        self.kernel_params = pack_params(self.params, dt)
         self.reset()
 
     def reset(self) -> None:
         """Back to the state before initial_output(); the noise sequence restarts from the seed."""
         self._rng = np.random.default_rng(self.seed)
-        self._xs: tuple[float, ...] = (0.0,) * 6  # (y, y') of r, e, d
-        self._bis = (0.0, 0.0, 0.0)
+        self.state: tuple[float, ...] = (0.0,) * kernels.N_GYRO_STATE
 
     @property
     def filter_state(self) -> np.ndarray:
         """Copy of the (3, 2) state [y, y'] per axis (r, e, d)."""
-        return np.array(self._xs).reshape(3, 2)
+        return np.array(self.state[: kernels.S_VD + 1]).reshape(3, 2)
+
+    def draw_noise(self, count: int) -> list[float]:
+        """The next ``count`` standard-normal draws of this gyro's generator (the kernels' noise)."""
+        return self._rng.standard_normal(count).tolist() if count else []
 
     def initial_output(self, true_rate3: Sequence[float]) -> tuple[float, float, float]:
         """y_0 for the true rate at step 0: filter at rest, or at the steady state of that rate."""
         ur, ue, ud = _vec3(true_rate3)
-        if self.params.initial_state == "steady":
-            self._xs = (ur, 0.0, ue, 0.0, ud, 0.0)  # eq (18) has unit DC gain
-        if self._bi_std > 0.0 and self.params.bias_instability.model == "gauss_markov":
-            s = self._bi_sigma
-            br, be, bd = self._rng.standard_normal(3).tolist()  # start in the stationary law
-            self._bis = (s * br, s * be, s * bd)
-        return self._measure()
+        par = self.kernel_params
+        noise = self.draw_noise(kernels.gyro_init_draws(par))
+        self.state, y, _ = kernels.gyro_init(par, ur, ue, ud, noise, 0)
+        return y
 
     def step(self, true_rate3: Sequence[float]) -> tuple[float, float, float]:
         """Advance one sample with true_rate3 (step k) held; return the measurement y_{k+1}."""
         ur, ue, ud = _vec3(true_rate3)
-        self._xs = kernels.gyro_filter_step(*self._xs, *self._coef, ur, ue, ud)
-        if self._bi_std > 0.0:
-            noise = self._rng.standard_normal(3).tolist()
-            self._bis = kernels.bias_instability_step(self._bi_phi, self._bi_std, *self._bis, *noise)
-        return self._measure()
+        par = self.kernel_params
+        noise = self.draw_noise(kernels.gyro_step_draws(par))
+        self.state, y, _ = kernels.gyro_step(par, self.state, ur, ue, ud, noise, 0)
+        return y
 
-    def _measure(self) -> tuple[float, float, float]:
-        xs = self._xs
-        noise = self._rng.standard_normal(3).tolist() if self._arw_std > 0.0 else (0.0, 0.0, 0.0)
-        return kernels.gyro_measure(
-            xs[0], xs[2], xs[4], *self._scale3, *self._bias3, *self._bis, self._arw_std, *noise,
-            self._limit, self._lsb,
-        )  # fmt: skip
+
+def pack_params(p: GyroParams, dt: float) -> tuple[float, ...]:
+    """The gyro's parameters for sample period dt in the kernels' layout (kernels.G_*)."""
+    k = kernels
+    par = [0.0] * k.N_GYRO_PARAMS
+    phi, gam = zoh_matrices(p.natural_frequency, p.damping_ratio, dt)
+    (par[k.G_P00], par[k.G_P01]), (par[k.G_P10], par[k.G_P11]) = phi.tolist()
+    par[k.G_G0], par[k.G_G1] = gam.tolist()
+    par[k.G_SCALE : k.G_SCALE + 3] = (1.0 + np.asarray(p.scale_factor_error)).tolist()
+    par[k.G_BIAS : k.G_BIAS + 3] = (np.asarray(p.bias_dps) * DEG).tolist()
+    # ARW N deg/sqrt(h) -> N * pi/180 / 60 rad/sqrt(s); white rate noise std per sample N/sqrt(dt).
+    par[k.G_ARW_STD] = p.arw_deg_per_sqrt_h * DEG / 60.0 / math.sqrt(dt)
+    bi = p.bias_instability
+    sigma = bi.sigma_dps * DEG
+    if bi.model == "gauss_markov":
+        phi_b = math.exp(-dt / bi.correlation_time)
+        std_b = sigma * math.sqrt(1.0 - phi_b**2)
+    elif bi.model == "random_walk":
+        phi_b, std_b = 1.0, sigma * math.sqrt(dt / bi.correlation_time)
+    else:
+        phi_b, std_b = 1.0, 0.0
+    par[k.G_BI_PHI], par[k.G_BI_STD], par[k.G_BI_SIGMA] = phi_b, std_b, sigma
+    par[k.G_LIMIT] = p.input_range_dps * DEG if p.saturate else math.inf
+    par[k.G_LSB] = p.quantization_dps * DEG
+    par[k.G_STEADY_START] = 1.0 if p.initial_state == "steady" else 0.0
+    par[k.G_GM_START] = 1.0 if bi.model == "gauss_markov" else 0.0
+    return tuple(float(v) for v in par)
 
 
 def _vec3(v: Sequence[float]) -> tuple[float, float, float]:

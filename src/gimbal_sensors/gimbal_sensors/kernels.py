@@ -1,11 +1,39 @@
-"""The sensors' per-sample arithmetic as plain functions of floats (see gimbal_plant.kernels: the
-nodes run these in the interpreter, the compiled engine compiles the same functions). Noise values
-come in as arguments: the caller draws them (numpy Generator, standard normal) in a fixed order.
+"""The sensors' per-sample arithmetic and control flow as plain functions of floats (the rules of
+gimbal_plant.kernels: RateGyro, RatePickoff and so the nodes call these in the interpreter, the
+engine's loop calls the same functions, interpreted or compiled).
+
+Noise comes in as a sequence of standard-normal draws and an index into it: each kernel takes the
+draws it needs from ``noise[i:]`` in its fixed order and returns the index after them, so the draw
+order lives here once. The holders draw exactly ``*_draws(par)`` values per call from their seeded
+numpy generators; the engine draws a whole run's at once (one numpy stream gives the same numbers
+drawn one at a time or all at once).
+
+Layouts: G_* the gyro's parameters (RateGyro.kernel_params), S_* its state, K_* the pick-off's
+parameters (RatePickoff.kernel_params).
 """
 
 from __future__ import annotations
 
 import math
+
+# gyro parameters
+G_P00, G_P01, G_P10, G_P11, G_G0, G_G1 = range(6)  # eq (18)'s ZOH Phi (row-major) and Gam
+G_SCALE = 6  # 3 floats: 1 + scale-factor error, per axis (r, e, d)
+G_BIAS = 9  # 3 floats: constant bias, rad/s
+G_ARW_STD = 12  # white rate noise per sample, rad/s (0: off)
+G_LIMIT = 13  # saturation, rad/s (inf: off)
+G_LSB = 14  # quantization step, rad/s (0: off)
+G_BI_PHI, G_BI_STD, G_BI_SIGMA = 15, 16, 17  # bias instability b+ = phi b + std n; stationary sigma
+G_STEADY_START = 18  # 1: the filter starts at the steady state of the first true rate
+G_GM_START = 19  # 1: the bias instability starts in its stationary law (Gauss-Markov)
+N_GYRO_PARAMS = 20
+# gyro state: (y, y') of r, e, d, then the bias instability of r, e, d
+S_XR, S_VR, S_XE, S_VE, S_XD, S_VD, S_BR, S_BE, S_BD = range(9)
+N_GYRO_STATE = 9
+# pick-off parameters
+K_SOURCE, K_STD, K_LSB = 0, 1, 2  # source: PICKOFF_INERTIAL or PICKOFF_RELATIVE
+N_PICKOFF_PARAMS = 3
+PICKOFF_INERTIAL, PICKOFF_RELATIVE = 0.0, 1.0
 
 
 def gyro_filter_step(
@@ -63,5 +91,96 @@ def pickoff_sense(rate: float, std: float, noise: float, lsb: float) -> float:
     if std > 0.0:
         rate += std * noise
     if lsb > 0.0:
-        rate = lsb * round(rate / lsb)
+        rate = quantize(rate, lsb)
     return rate
+
+
+def gyro_init_draws(par) -> int:
+    """Standard-normal draws gyro_init takes."""
+    n = 0
+    if par[G_BI_STD] > 0.0 and par[G_GM_START] != 0.0:
+        n += 3
+    if par[G_ARW_STD] > 0.0:
+        n += 3
+    return n
+
+
+def gyro_step_draws(par) -> int:
+    """Standard-normal draws gyro_step takes."""
+    n = 0
+    if par[G_BI_STD] > 0.0:
+        n += 3
+    if par[G_ARW_STD] > 0.0:
+        n += 3
+    return n
+
+
+def gyro_output(par, st, noise, i: int) -> tuple[tuple[float, float, float], int]:
+    """The measurement of state st: the angle-random-walk draws (when on), then gyro_measure."""
+    nr = ne = nd = 0.0
+    if par[G_ARW_STD] > 0.0:
+        nr, ne, nd = noise[i], noise[i + 1], noise[i + 2]
+        i += 3
+    y = gyro_measure(
+        st[S_XR], st[S_XE], st[S_XD], par[G_SCALE], par[G_SCALE + 1], par[G_SCALE + 2],
+        par[G_BIAS], par[G_BIAS + 1], par[G_BIAS + 2], st[S_BR], st[S_BE], st[S_BD],
+        par[G_ARW_STD], nr, ne, nd, par[G_LIMIT], par[G_LSB],
+    )  # fmt: skip
+    return y, i
+
+
+def gyro_init(par, ur: float, ue: float, ud: float, noise, i: int):
+    """The gyro's start for the true rate (ur, ue, ud) of step 0: the filter at rest or at that rate's
+    steady state (eq (18) has unit DC gain), the bias instability at 0 or drawn from its stationary
+    law. Returns (state, y_0, i)."""
+    if par[G_STEADY_START] != 0.0:
+        xr, xe, xd = ur, ue, ud
+    else:
+        xr = xe = xd = 0.0
+    br = be = bd = 0.0
+    if par[G_BI_STD] > 0.0 and par[G_GM_START] != 0.0:
+        s = par[G_BI_SIGMA]
+        br, be, bd = s * noise[i], s * noise[i + 1], s * noise[i + 2]
+        i += 3
+    st = (xr, 0.0, xe, 0.0, xd, 0.0, br, be, bd)
+    y, i = gyro_output(par, st, noise, i)
+    return st, y, i
+
+
+def gyro_step(par, st, ur: float, ue: float, ud: float, noise, i: int):
+    """One sample with the true rate (ur, ue, ud) of step k held: the filter, the bias instability
+    (draws), the measurement (draws). Returns (state, y_k+1, i)."""
+    xr, vr, xe, ve, xd, vd = gyro_filter_step(
+        st[S_XR], st[S_VR], st[S_XE], st[S_VE], st[S_XD], st[S_VD],
+        par[G_P00], par[G_P01], par[G_P10], par[G_P11], par[G_G0], par[G_G1], ur, ue, ud,
+    )  # fmt: skip
+    br, be, bd = st[S_BR], st[S_BE], st[S_BD]
+    if par[G_BI_STD] > 0.0:
+        br, be, bd = bias_instability_step(
+            par[G_BI_PHI], par[G_BI_STD], br, be, bd, noise[i], noise[i + 1], noise[i + 2]
+        )
+        i += 3
+    new = (xr, vr, xe, ve, xd, vd, br, be, bd)
+    y, i = gyro_output(par, new, noise, i)
+    return new, y, i
+
+
+def pickoff_draws(par) -> int:
+    """Standard-normal draws pickoff_measure takes (azimuth's, then elevation's)."""
+    return 2 if par[K_STD] > 0.0 else 0
+
+
+def pickoff_measure(
+    par, eta_d: float, eps_d: float, omega_bk: float, omega_ae: float, noise, i: int
+) -> tuple[float, float, int]:
+    """(az, el) pick-off readings and the next draw index: the source (inertial w_Bk, w_Ae or
+    relative eta_dot, eps_dot), then pickoff_sense per axis."""
+    if par[K_SOURCE] == PICKOFF_INERTIAL:
+        az, el = omega_bk, omega_ae
+    else:
+        az, el = eta_d, eps_d
+    n_az = n_el = 0.0
+    if par[K_STD] > 0.0:
+        n_az, n_el = noise[i], noise[i + 1]
+        i += 2
+    return pickoff_sense(az, par[K_STD], n_az, par[K_LSB]), pickoff_sense(el, par[K_STD], n_el, par[K_LSB]), i

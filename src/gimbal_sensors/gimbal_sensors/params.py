@@ -18,7 +18,6 @@ __all__ = [
     "ParameterError",
     "PickoffParams",
     "load_gyro_params",
-    "load_pickoff_params",
 ]
 
 
@@ -68,8 +67,3 @@ class PickoffParams(FlatParams):
 def load_gyro_params(path: str | Path) -> GyroParams:
     """GyroParams from a ROS 2 parameter YAML (e.g. config/gyro.yaml)."""
     return GyroParams.load(path)
-
-
-def load_pickoff_params(path: str | Path) -> PickoffParams:
-    """PickoffParams from a ROS 2 parameter YAML (e.g. config/pickoff.yaml)."""
-    return PickoffParams.load(path)

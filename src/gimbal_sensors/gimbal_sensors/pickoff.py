@@ -9,41 +9,46 @@ Source ``relative``: the joint rates eta_dot, eps_dot (tachometer or encoder).
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 
-from gimbal_sensors.kernels import pickoff_sense
+from gimbal_sensors import kernels
 from gimbal_sensors.params import PickoffParams
 
 DEG = math.pi / 180.0
 
 
 class RatePickoff:
-    """Measured (azimuth, elevation) motor-axis rates, rad/s. Deterministic for a given seed."""
+    """Measured (azimuth, elevation) motor-axis rates, rad/s. Deterministic for a given seed.
+
+    A holder: ``kernel_params`` (gimbal_sensors.kernels.K_*) for the kernel pickoff_measure, which it
+    calls with the draws of its seeded generator."""
 
     def __init__(self, params: PickoffParams | None = None, seed: int = 0) -> None:
         self.params = params or PickoffParams()
         self.seed = seed
-        self._std = self.params.noise_dps * DEG
-        self._lsb = self.params.quantization_dps * DEG
+        p = self.params
+        par = [0.0] * kernels.N_PICKOFF_PARAMS
+        par[kernels.K_SOURCE] = (
+            kernels.PICKOFF_INERTIAL if p.source == "inertial" else kernels.PICKOFF_RELATIVE
+        )
+        par[kernels.K_STD] = p.noise_dps * DEG
+        par[kernels.K_LSB] = p.quantization_dps * DEG
+        self.kernel_params = tuple(par)
         self.reset()
 
     def reset(self) -> None:
         self._rng = np.random.default_rng(self.seed)
 
+    def draw_noise(self, count: int) -> list[float]:
+        """The next ``count`` standard-normal draws of this pick-off's generator (the kernel's noise)."""
+        return self._rng.standard_normal(count).tolist() if count else []
+
     def measure(self, eta_d: float, eps_d: float, omega_B_k: float, omega_A_e: float) -> tuple[float, float]:
         """(az, el) rate for the current step from the plant's joint and inertial rates."""
-        if self.params.source == "inertial":
-            az, el = omega_B_k, omega_A_e
-        else:
-            az, el = eta_d, eps_d
-        return self._sense(float(az)), self._sense(float(el))
-
-    def measure_outputs(self, outputs: Any) -> tuple[float, float]:
-        """Same, from a gimbal_plant PlantOutputs (eta_d, eps_d, omega_B[2], omega_A[1])."""
-        return self.measure(outputs.eta_d, outputs.eps_d, outputs.omega_B[2], outputs.omega_A[1])
-
-    def _sense(self, rate: float) -> float:
-        noise = float(self._rng.standard_normal()) if self._std > 0.0 else 0.0
-        return pickoff_sense(rate, self._std, noise, self._lsb)
+        par = self.kernel_params
+        noise = self.draw_noise(kernels.pickoff_draws(par))
+        az, el, _ = kernels.pickoff_measure(
+            par, float(eta_d), float(eps_d), float(omega_B_k), float(omega_A_e), noise, 0
+        )
+        return az, el
