@@ -191,7 +191,12 @@ def run_loop(
     lin = np.empty((n, 3))
     for i, sig in enumerate(objs.base_motion.linear_accel_profiles):
         lin[:, i] = _value_column(sig, ts[:n])
-    unb = np.array([plant.unbalance_inputs(tuple(row)) for row in lin.tolist()]).reshape(n, pk.N_UNBALANCE)
+    # eq (15) terms per step: GimbalPlant.unbalance_inputs where the acceleration's bits change, held
+    changed = np.ones(n, dtype=bool)
+    bits = lin.view(np.int64)
+    changed[1:] = np.any(bits[1:] != bits[:-1], axis=1)
+    terms = [plant.unbalance_inputs(tuple(lin[k].tolist())) for k in np.flatnonzero(changed)]
+    unb = np.array(terms, dtype=float).reshape(-1, pk.N_UNBALANCE)[np.cumsum(changed) - 1]
     c = objs.commands
     cmds = np.empty((n, 4))
     for i, sig in enumerate((c.rate_el, c.rate_az, c.angle_el, c.angle_az)):

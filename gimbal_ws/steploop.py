@@ -73,16 +73,14 @@ def run_steps(
             )  # fmt: skip
             if g >= 0:
                 return k, NEED_COEFFICIENTS, g, 0.0
-            for i in range(N_STATE):
-                x[i] = xn[i]
+            x[0:N_STATE] = xn
         w, wd = base_w[k], base_wd[k]
         o = plant_outputs(plant_par, x, w[0], w[1], w[2], wd[0], wd[1], wd[2], unb[k])
         w_ar, w_ae, w_ad = o[O_W_AR], o[O_W_AE], o[O_W_AD]
         if k == 0:
             gs, y0, p = gyro_init(gyro_par, w_ar, w_ae, w_ad, gyro_noise, gyro_ptr[0])
-            for i in range(N_GYRO_STATE):
-                gyro_st[i] = gs[i]
-            y[0], y[1], y[2] = y0[0], y0[1], y0[2]
+            gyro_st[0:N_GYRO_STATE] = gs
+            y[0:3] = y0
             gyro_ptr[0] = p
         # the controllers, each with its pick-off, on what the plant published for step k
         w_bk = outer_axis_rate(o[O_EPS], w_ar, w_ad)
@@ -99,21 +97,18 @@ def run_steps(
             )
             if code != 0:
                 return k, NOT_FINITE, code, bad
-            for i in range(N_CONTROLLER_STATE):
-                cs[i] = st[i]
+            cs[0:N_CONTROLLER_STATE] = st
             if cp[C_EL + CH_SERVED] != 0.0:
                 v_el = c_el
             if cp[C_AZ + CH_SERVED] != 0.0:
                 v_az = c_az
         row = rec[k]
-        for i in range(N_OUTPUTS):
-            row[i] = o[i]
-        row[REC_GYRO], row[REC_GYRO + 1], row[REC_GYRO + 2] = y[0], y[1], y[2]
+        row[0:N_OUTPUTS] = o
+        row[REC_GYRO : REC_GYRO + 3] = y
         row[REC_V_AZ], row[REC_V_EL] = v_az, v_el
         # the gyro's sample k+1, from step k's true rate
         gs, yn, p = gyro_step(gyro_par, gyro_st, w_ar, w_ae, w_ad, gyro_noise, gyro_ptr[0])
-        for i in range(N_GYRO_STATE):
-            gyro_st[i] = gs[i]
-        y[0], y[1], y[2] = yn[0], yn[1], yn[2]
+        gyro_st[0:N_GYRO_STATE] = gs
+        y[0:3] = yn
         gyro_ptr[0] = p
     return k1, DONE, 0, 0.0

@@ -16,6 +16,8 @@ from gimbal_control.loops import StabilizationLoop, TrackingLoop
 from gimbal_control.params import ControllerParams
 
 GYRO_AXIS = {"elevation": 1, "azimuth": 2}  # index into the gyro's (r, e, d)
+_UNSERVED = (0.0,) * kernels.N_CHANNEL_PARAMS  # an unserved channel's parameters (CH_SERVED = 0)
+_IDLE = (0.0,) * kernels.N_CHANNEL_STATE
 
 
 class GimbalController:
@@ -50,11 +52,19 @@ class GimbalController:
         traditional loop, signals of an unserved channel) may be NaN.
         """
         code, bad, v_az, v_el, st = kernels.controller_step(
-            self.kernel_params, self.kernel_state,
-            float(rate_cmd_el), float(rate_cmd_az), float(angle_cmd_el), float(angle_cmd_az),
-            float(gyro_rate_rde[GYRO_AXIS["elevation"]]), float(gyro_rate_rde[GYRO_AXIS["azimuth"]]),
-            float(pickoff_az), float(pickoff_el), float(los_angle_el), float(los_angle_az),
-        )  # fmt: skip
+            self.kernel_params,
+            self.kernel_state,
+            rate_cmd_el,
+            rate_cmd_az,
+            angle_cmd_el,
+            angle_cmd_az,
+            float(gyro_rate_rde[1]),
+            float(gyro_rate_rde[2]),
+            pickoff_az,
+            pickoff_el,
+            los_angle_el,
+            los_angle_az,
+        )  # fmt: skip  (GYRO_AXIS: e, d)
         if code:
             raise ValueError(input_error(code, bad))
         self.load_state(st)
@@ -64,32 +74,29 @@ class GimbalController:
     @property
     def kernel_params(self) -> tuple[float, ...]:
         """This controller's parameters in the kernels' layout (gimbal_control.kernels.C_*)."""
-        unserved = (0.0,) * kernels.N_CHANNEL_PARAMS
         el, az = self.loops.get("elevation"), self.loops.get("azimuth")
-        t = self.tracking.time_constant if self.tracking is not None else 0.0
+        t = float(self.tracking.time_constant) if self.tracking is not None else 0.0
         return (
-            float(t),
-            *(el.kernel_params if el is not None else unserved),
-            *(az.kernel_params if az is not None else unserved),
+            (t,)
+            + (el.kernel_params if el is not None else _UNSERVED)
+            + (az.kernel_params if az is not None else _UNSERVED)
         )
 
     @property
     def kernel_state(self) -> tuple[float, ...]:
         """This controller's state in the kernels' layout (gimbal_control.kernels.CST_*)."""
-        idle = (0.0,) * kernels.N_CHANNEL_STATE
         el, az = self.loops.get("elevation"), self.loops.get("azimuth")
-        return (
-            *(el.kernel_state if el is not None else idle),
-            *(az.kernel_state if az is not None else idle),
-        )
+        return (el.kernel_state if el is not None else _IDLE) + (az.kernel_state if az is not None else _IDLE)
 
     def load_state(self, st) -> None:
         """Take the state a kernel returned (gimbal_control.kernels.CST_*)."""
-        for ch, s0 in (("elevation", kernels.CST_EL), ("azimuth", kernels.CST_AZ)):
-            loop = self.loops.get(ch)
-            if loop is not None:
-                loop.load_state(st[s0 : s0 + kernels.N_CHANNEL_STATE])
-                self.last_rate_cmd[ch] = loop.rate_command
+        el, az = self.loops.get("elevation"), self.loops.get("azimuth")
+        if el is not None:
+            el.load_state(st[kernels.CST_EL : kernels.CST_EL + kernels.N_CHANNEL_STATE])
+            self.last_rate_cmd["elevation"] = el.rate_command
+        if az is not None:
+            az.load_state(st[kernels.CST_AZ : kernels.CST_AZ + kernels.N_CHANNEL_STATE])
+            self.last_rate_cmd["azimuth"] = az.rate_command
 
     def set_gains(
         self,

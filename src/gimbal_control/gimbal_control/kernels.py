@@ -90,21 +90,28 @@ def channel_step(par, p0: int, st, s0: int, cmd: float, gyro: float, pickoff: fl
     )  # fmt: skip
 
 
+def _channel_state(st, s0: int):
+    """The channel state st[s0 : s0 + N_CHANNEL_STATE] as a tuple."""
+    return (
+        st[s0], st[s0 + 1], st[s0 + 2], st[s0 + 3], st[s0 + 4], st[s0 + 5], st[s0 + 6], st[s0 + 7]
+    )  # fmt: skip
+
+
 def _serve(par, p0: int, st, s0: int, tracking_t: float, rate_cmd: float, angle_cmd: float,
            angle_measured: float, gyro: float, pickoff: float, channel: int):  # fmt: skip
     """(status, bad value, v, new state) of one channel of controller_step."""
-    old = (
-        st[s0], st[s0 + 1], st[s0 + 2], st[s0 + 3], st[s0 + 4], st[s0 + 5], st[s0 + 6], st[s0 + 7]
-    )  # fmt: skip
     if par[p0 + CH_SERVED] == 0.0:
-        return 0, 0.0, 0.0, old
+        return 0, 0.0, 0.0, _channel_state(st, s0)
     cmd = tracking_rate_command(angle_cmd, angle_measured, tracking_t) if tracking_t > 0.0 else rate_cmd
+    code, bad = 0, 0.0
     if not math.isfinite(cmd):
-        return 1 + 3 * channel, cmd, 0.0, old
-    if not math.isfinite(gyro):
-        return 2 + 3 * channel, gyro, 0.0, old
-    if par[p0 + CH_CASCADE] != 0.0 and not math.isfinite(pickoff):
-        return 3 + 3 * channel, pickoff, 0.0, old
+        code, bad = 1 + 3 * channel, cmd
+    elif not math.isfinite(gyro):
+        code, bad = 2 + 3 * channel, gyro
+    elif par[p0 + CH_CASCADE] != 0.0 and not math.isfinite(pickoff):
+        code, bad = 3 + 3 * channel, pickoff
+    if code != 0:
+        return code, bad, 0.0, _channel_state(st, s0)
     v, new = channel_step(par, p0, st, s0, cmd, gyro, pickoff)
     return 0, 0.0, v, new
 
@@ -131,10 +138,7 @@ def controller_step(
             par, C_AZ, st, CST_AZ, t, rate_cmd_az, angle_cmd_az, los_d, gyro_d, pickoff_az, 1
         )
     if code != 0:
-        return code, bad, 0.0, 0.0, (
-            st[0], st[1], st[2], st[3], st[4], st[5], st[6], st[7],
-            st[8], st[9], st[10], st[11], st[12], st[13], st[14], st[15],
-        )  # fmt: skip
+        return code, bad, 0.0, 0.0, _channel_state(st, CST_EL) + _channel_state(st, CST_AZ)
     return 0, 0.0, v_az, v_el, s_el + s_az
 
 

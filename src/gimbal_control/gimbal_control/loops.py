@@ -15,6 +15,15 @@ from gimbal_control.kernels import tracking_rate_command
 from gimbal_control.params import AzimuthGains, ControllerParams, ElevationGains
 from gimbal_control.pi import PIController
 
+# kernel_params, kernel_state and load_state spell the channel's layout out in this order
+_CS_ORDER = (
+    kernels.CS_I_OUTER, kernels.CS_E_OUTER, kernels.CS_I_INNER, kernels.CS_E_INNER,
+    kernels.CS_RATE_REF, kernels.CS_RATE_CMD, kernels.CS_SAT_OUTER, kernels.CS_SAT_INNER,
+)  # fmt: skip
+_CH_ORDER = (kernels.CH_SERVED, kernels.CH_CASCADE, kernels.CH_OUTER, kernels.CH_INNER)
+if tuple(range(kernels.N_CHANNEL_STATE)) != _CS_ORDER or _CH_ORDER != (0, 1, 2, 2 + kernels.N_PI_PARAMS):
+    raise ImportError("gimbal_control.loops: the kernel_* spellings do not follow kernels.CH_*, CS_*")
+
 
 class StabilizationLoop:
     """Rate loop of one channel; step() returns the armature voltage (V)."""
@@ -55,33 +64,37 @@ class StabilizationLoop:
     @property
     def kernel_params(self) -> tuple[float, ...]:
         """This channel's parameters in the kernels' layout (gimbal_control.kernels.CH_*)."""
-        inner = self.inner if self.inner is not None else self.outer  # unused by the traditional loop
-        return (1.0, 0.0 if self.inner is None else 1.0, *self.outer.kernel_params, *inner.kernel_params)
+        if self.inner is None:  # the inner PI's slot is unused by the traditional loop
+            return (1.0, 0.0) + self.outer.kernel_params + self.outer.kernel_params
+        return (1.0, 1.0) + self.outer.kernel_params + self.inner.kernel_params
 
     @property
     def kernel_state(self) -> tuple[float, ...]:
         """This channel's state in the kernels' layout (gimbal_control.kernels.CS_*)."""
         o, i = self.outer, self.inner
-        st = [0.0] * kernels.N_CHANNEL_STATE
-        st[kernels.CS_I_OUTER], st[kernels.CS_E_OUTER] = o.integral, o.e_prev
-        st[kernels.CS_SAT_OUTER] = 1.0 if o.saturated else 0.0
-        if i is not None:
-            st[kernels.CS_I_INNER], st[kernels.CS_E_INNER] = i.integral, i.e_prev
-            st[kernels.CS_SAT_INNER] = 1.0 if i.saturated else 0.0
-        st[kernels.CS_RATE_REF] = self.rate_reference
-        st[kernels.CS_RATE_CMD] = self.rate_command
-        return tuple(st)
+        if i is None:
+            i_inner = e_inner = sat_inner = 0.0
+        else:
+            i_inner, e_inner, sat_inner = i.integral, i.e_prev, 1.0 if i.saturated else 0.0
+        sat_outer = 1.0 if o.saturated else 0.0
+        return (
+            o.integral,
+            o.e_prev,
+            i_inner,
+            e_inner,
+            self.rate_reference,
+            self.rate_command,
+            sat_outer,
+            sat_inner,
+        )  # fmt: skip  (_CS_ORDER)
 
     def load_state(self, st) -> None:
         """Take the state a kernel returned (gimbal_control.kernels.CS_*)."""
+        i_outer, e_outer, i_inner, e_inner, self.rate_reference, self.rate_command, s_o, s_i = st  # _CS_ORDER
         o, i = self.outer, self.inner
-        o.integral, o.e_prev = st[kernels.CS_I_OUTER], st[kernels.CS_E_OUTER]
-        o.saturated = st[kernels.CS_SAT_OUTER] != 0.0
+        o.integral, o.e_prev, o.saturated = i_outer, e_outer, s_o != 0.0
         if i is not None:
-            i.integral, i.e_prev = st[kernels.CS_I_INNER], st[kernels.CS_E_INNER]
-            i.saturated = st[kernels.CS_SAT_INNER] != 0.0
-        self.rate_reference = st[kernels.CS_RATE_REF]
-        self.rate_command = st[kernels.CS_RATE_CMD]
+            i.integral, i.e_prev, i.saturated = i_inner, e_inner, s_i != 0.0
 
     def set_gains(
         self, outer: tuple[float, float] | None = None, inner: tuple[float, float] | None = None

@@ -62,15 +62,14 @@ class PIController:
                 raise ValueError(f"{name}: must be finite and >= 0, got {v!r}")
         self.kp = float(kp)
         self.ki = float(ki)
+        self.kernel_params = self._pack()  # the kernels' layout (gimbal_control.kernels.PI_*)
 
     def reset(self, integral: float = 0.0) -> None:
         self.integral = float(integral)
         self.e_prev = 0.0  # the error of the last step (the Tustin trapezoid's other end)
         self.saturated = False
 
-    @property
-    def kernel_params(self) -> tuple[float, ...]:
-        """This PI's parameters in the kernels' layout (gimbal_control.kernels.PI_*)."""
+    def _pack(self) -> tuple[float, ...]:
         par = [0.0] * kernels.N_PI_PARAMS
         par[kernels.PI_KP], par[kernels.PI_KI], par[kernels.PI_DT] = self.kp, self.ki, self.dt
         par[kernels.PI_LIMIT], par[kernels.PI_KB] = self.limit, self.kb

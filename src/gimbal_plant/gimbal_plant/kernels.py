@@ -186,16 +186,15 @@ def accelerations_fast(
 def remainder(
     eta: float, eps: float, eta_d: float, eps_d: float, i_az: float, i_el: float,
     wpi: float, wpj: float, wpk: float, wdi: float, wdj: float, wdk: float,
-    par, unb, mi11: float, mi12: float, mi21: float, mi22: float,
+    par, a, b, unb, mi11: float, mi12: float, mi21: float, mi22: float,
 ) -> tuple[float, float, float, float]:  # fmt: skip
     """ETDRK4's nonlinear remainder (eta_dd, eps_dd rows) and (w_Ae, w_Ad): the exact rigid-body
     accelerations (accelerations_fast) under the net joint torques (joint_torques) minus the frozen
-    linear part M(eps_g)^-1 (K_t i - b q_dot)."""
+    linear part M(eps_g)^-1 (K_t i - b q_dot). a, b: the inertias of par (passed to save slicing)."""
     t_az, t_el, tm_az, tm_el, _, _ = joint_torques(par, unb, eta, eps, eta_d, eps_d, i_az, i_el)
     hdd, edd, _, wae, wad, _, _ = accelerations_fast(
-        par[P_A : P_A + 6], par[P_B : P_B + 6], eta, eps, eta_d, eps_d, wpi, wpj, wpk, wdi, wdj, wdk,
-        t_az, t_el,
-    )  # fmt: skip
+        a, b, eta, eps, eta_d, eps_d, wpi, wpj, wpk, wdi, wdj, wdk, t_az, t_el
+    )
     lin_az = tm_az - par[P_B_AZ] * eta_d  # the linear part's torques
     lin_el = tm_el - par[P_B_EL] * eps_d
     return hdd - (mi11 * lin_az + mi12 * lin_el), edd - (mi21 * lin_az + mi22 * lin_el), wae, wad
@@ -204,12 +203,13 @@ def remainder(
 def etdrk4_substep(
     z0: float, z1: float, z2: float, z3: float, z4: float, z5: float, le: float, ld: float,
     t0: float, h: float, w0i: float, w0j: float, w0k: float, wdi: float, wdj: float, wdk: float,
-    f_az: float, f_el: float, par, unb, cf,
+    f_az: float, f_el: float, par, a, b, unb, cf,
 ) -> tuple[float, float, float, float, float, float, float, float]:  # fmt: skip
     """One ETDRK4 substep of length h from t0 (seconds into the control step) of the state
     (eta, eps, eta_d, eps_d, i_az, i_el) and RK4 of the LOS angles (le, ld); base rate
     w0 + wd t; constant voltage forcing (f_az, f_el) = u / L_a. ``cf``: the coefficients of the grid
-    point of z1 (GimbalPlant.coefficients); ``par``: the plant parameters (P_*), ``unb``: the eq (15)
+    point of z1 (GimbalPlant.coefficients); ``par``: the plant parameters (P_*) and a, b their inertias
+    (par[P_A : P_A + 6], par[P_B : P_B + 6]), ``unb``: the eq (15)
     terms of the step (U_*). Cox & Matthews (2002):
     z+ = E z + F1 N(z) + F2 (N(a) + N(b)) + F3 N(c)."""
     (
@@ -243,7 +243,7 @@ def etdrk4_substep(
     u4 = p44 * f_az + p45 * f_el
     u5 = p54 * f_az + p55 * f_el
     nu0, nu1, nu2, nu3 = remainder(
-        z0, z1, z2, z3, z4, z5, wi0, wj0, wk0, wdi, wdj, wdk, par, unb, mi11, mi12, mi21, mi22
+        z0, z1, z2, z3, z4, z5, wi0, wj0, wk0, wdi, wdj, wdk, par, a, b, unb, mi11, mi12, mi21, mi22
     )
     ez0 = z0 + a02 * z2 + a03 * z3 + a04 * z4 + a05 * z5
     ez1 = z1 + a12 * z2 + a13 * z3 + a14 * z4 + a15 * z5
@@ -258,7 +258,7 @@ def etdrk4_substep(
     s4 = ez4 + (p42 * nu0 + p43 * nu1) + u4
     s5 = ez5 + (p52 * nu0 + p53 * nu1) + u5
     na0, na1, na2, na3 = remainder(
-        s0, s1, s2, s3, s4, s5, wi1, wj1, wk1, wdi, wdj, wdk, par, unb, mi11, mi12, mi21, mi22
+        s0, s1, s2, s3, s4, s5, wi1, wj1, wk1, wdi, wdj, wdk, par, a, b, unb, mi11, mi12, mi21, mi22
     )
     b0 = ez0 + (p02 * na0 + p03 * na1) + u0
     b1 = ez1 + (p12 * na0 + p13 * na1) + u1
@@ -267,7 +267,7 @@ def etdrk4_substep(
     b4 = ez4 + (p42 * na0 + p43 * na1) + u4
     b5 = ez5 + (p52 * na0 + p53 * na1) + u5
     nb0, nb1, nb2, nb3 = remainder(
-        b0, b1, b2, b3, b4, b5, wi1, wj1, wk1, wdi, wdj, wdk, par, unb, mi11, mi12, mi21, mi22
+        b0, b1, b2, b3, b4, b5, wi1, wj1, wk1, wdi, wdj, wdk, par, a, b, unb, mi11, mi12, mi21, mi22
     )
     d0 = 2.0 * nb0 - nu0
     d1 = 2.0 * nb1 - nu1
@@ -278,7 +278,7 @@ def etdrk4_substep(
     c4 = (a42 * s2 + a43 * s3 + a44 * s4 + a45 * s5) + (p42 * d0 + p43 * d1) + u4
     c5 = (a52 * s2 + a53 * s3 + a54 * s4 + a55 * s5) + (p52 * d0 + p53 * d1) + u5
     nc0, nc1, nc2, nc3 = remainder(
-        c0, c1, c2, c3, c4, c5, wi2, wj2, wk2, wdi, wdj, wdk, par, unb, mi11, mi12, mi21, mi22
+        c0, c1, c2, c3, c4, c5, wi2, wj2, wk2, wdi, wdj, wdk, par, a, b, unb, mi11, mi12, mi21, mi22
     )
     d0 = na0 + nb0
     d1 = na1 + nb1
@@ -343,14 +343,15 @@ def plant_step(
     f_az = u_az / par[P_L_AZ]
     f_el = u_el / par[P_L_EL]
     h = substep_length(par, dt)
+    a, b = par[P_A : P_A + 6], par[P_B : P_B + 6]
     z0, z1, z2, z3, z4, z5, zl, zd = eta, eps, eta_d, eps_d, i_az, i_el, le, ld
     for j in range(int(par[P_SUBSTEPS])):
         g = grid_index(z1)
         if not have[g]:
             return g, u_az, u_el, (eta, eps, eta_d, eps_d, i_az, i_el, le, ld)
         z0, z1, z2, z3, z4, z5, zl, zd = etdrk4_substep(
-            z0, z1, z2, z3, z4, z5, zl, zd, j * h, h, w0i, w0j, w0k, wdi, wdj, wdk, f_az, f_el, par, unb,
-            table[g],
+            z0, z1, z2, z3, z4, z5, zl, zd, j * h, h, w0i, w0j, w0k, wdi, wdj, wdk, f_az, f_el, par, a, b,
+            unb, table[g],
         )  # fmt: skip
     return -1, u_az, u_el, (z0, z1, z2, z3, z4, z5, zl, zd)
 
