@@ -15,11 +15,11 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+from gimbal_common.timebase import step_time
 from gimbal_control.controller import GimbalController, input_error
 from gimbal_plant.base import BaseMotion, BaseSample, CommandProfile
 from gimbal_plant.plant import GimbalPlant
 from gimbal_plant.profiles import Constant
-from gimbal_plant.timebase import step_time
 from gimbal_sensors.gyro import RateGyro
 
 from gimbal_control import kernels as ck
@@ -54,11 +54,11 @@ class RunObjects:
 
 class _Recorder:
     """Writes each step's messages as the graph's nodes publish them (the same CDR encoders,
-    ``gimbal_plant.ros.wire``, in the same order)."""
+    ``gimbal_common.ros.wire``, in the same order)."""
 
     def __init__(self, path: Path, config: RunConfig) -> None:
-        from gimbal_plant.ros import topics as tp
-        from gimbal_plant.ros import wire as m
+        from gimbal_common.ros import topics as tp
+        from gimbal_common.ros import wire as m
 
         from gimbal_ws.recording.writer import RunWriter
 
