@@ -1,9 +1,10 @@
-"""The compiled engine loop (gimbal_ws.compiled) equals the interpreted one bit for bit.
+"""The engine's loop (gimbal_ws.steploop) compiled by numba (gimbal_ws.jit) equals it interpreted,
+bit for bit.
 
 Both run the same kernel functions (gimbal_*.kernels); these cases switch on every branch the loop
 has: both loop structures, tracking, split controllers, every gyro and pick-off error source,
 friction, current limit, substeps, base vibration and IMU replay. The graph-vs-engine tests
-(test_graph_lockstep.py) then hold the nodes to the compiled loop.
+(test_graph_lockstep.py) then hold the nodes, which call the core classes, to the loop.
 """
 
 from __future__ import annotations
@@ -133,8 +134,32 @@ def test_recordings_of_both_loops_are_identical(tmp_path):
     assert bags[0] == bags[1]
 
 
-def test_non_finite_input_falls_back_to_the_interpreted_loop_and_its_error():
+@pytest.mark.parametrize("compiled", [True, False])
+def test_non_finite_input_raises_the_controllers_error(compiled):
     cfg = _config("test2_a2", "cascade", {}, {}, {})
     cfg.motion = {**cfg.motion, "commands": {**cfg.motion["commands"], "rate_el": None, "rate_az": None}}
-    with pytest.raises(ValueError, match="not finite"):
-        run_engine(cfg)
+    with pytest.raises(ValueError, match=r"^elevation: input cmd is not finite \(nan\)$"):
+        run_engine(cfg, compiled=compiled)
+
+
+def test_jit_compiles_every_function_the_loop_reaches():
+    """Every function run_steps calls, directly or through other kernels, lives in a module that
+    gimbal_ws.jit registers and hashes into the cache key (a kernel elsewhere would fail to compile,
+    or run stale after an edit)."""
+    import inspect
+
+    from gimbal_ws import jit, steploop
+
+    modules = {m.__name__ for m in jit.kernel_modules()}
+    seen, todo = set(), [steploop.run_steps]
+    while todo:
+        f = todo.pop()
+        if f in seen:
+            continue
+        seen.add(f)
+        assert f.__module__ in modules, f"{f.__module__}.{f.__name__} is not in jit.kernel_modules()"
+        for name in f.__code__.co_names:
+            g = f.__globals__.get(name)
+            if inspect.isfunction(g):
+                todo.append(g)
+    assert len(seen) > 20  # the walk did reach the kernels
