@@ -117,10 +117,8 @@ def measure(
     kind, _, axis = inp.partition(".")
     if kind == "base":
         x = traces.base_omega[:, "ijk".index(axis)]
-    elif kind == "cmd":
+    else:  # cmd (torque inputs are refused before any run)
         x = traces.cmd_los_rate[:, OUTPUTS.index(axis)]
-    else:
-        x = traces.external_torque[:, ("azimuth", "elevation").index(axis)]
     y = traces.los_rate[:, 1 if out == "elevation" else 2]
     x, y = x[settle:], y[settle:]
     fs = 1.0 / dt
