@@ -128,9 +128,12 @@ def write_summary(summary: dict[str, Any], path: Path) -> None:
 
 
 def _figure_metrics(frame, study: Study) -> list[str]:
-    """The metric columns worth plotting: every spec'd one, then the main ones with data."""
-    main = ("overshoot_pct", "settling_time_s", "rms_error", "los_jitter_urad", "peak_current_A")
+    """The metric columns worth plotting: the spec'd ones, else the main ones with data (a figure
+    of every metric against every parameter costs more than the runs of a small study)."""
+    main = ("overshoot_pct", "settling_time_s", "rms_error", "los_jitter_urad")
     cols = list(study.spec)
+    if cols:
+        return cols
     for c in metric_columns():
         if c.split(".", 1)[1] in main and c not in cols and frame[c].notna().any():
             cols.append(c)
