@@ -87,24 +87,31 @@ def main() -> int:
     ap.add_argument("--out", type=Path, default=REPO / "bench/study_results.json")
     args = ap.parse_args()
     results: dict = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0]}}
+
+    def save() -> None:  # after every stage: an interrupted bench keeps what it measured
+        args.out.write_text(json.dumps(results, indent=2) + "\n")
+
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         # Warm the numba cache so no measurement includes a compilation.
         subprocess.run([str(GIMBAL_WS), "study", str(_study_file(tmp, 1)), "--workers", "1",
                         "--out", str(tmp / "warm"), "--no-progress"], capture_output=True)  # fmt: skip
         results["freqresp_4_frequencies"] = freqresp(tmp)
+        save()
         print("freqresp", results["freqresp_4_frequencies"]["wall_s"], "s", flush=True)
         one = study(tmp, args.scaling_runs, 1)
         two = study(tmp, args.scaling_runs, 2)
         speedup = round(two["runs_per_s"] / one["runs_per_s"], 2)
         results["scaling"] = {"workers_1": one, "workers_2": two, "speedup_2_over_1": speedup}
+        save()
         print("scaling", one["runs_per_s"], two["runs_per_s"], flush=True)
         results["monte_carlo"] = study(tmp, args.runs, 2)
+        save()
         print("monte carlo", args.runs, results["monte_carlo"]["wall_s"], "s", flush=True)
         if args.big:
             results["monte_carlo_big"] = study(tmp, args.big, 2)
             print("monte carlo", args.big, results["monte_carlo_big"]["wall_s"], "s", flush=True)
-    args.out.write_text(json.dumps(results, indent=2) + "\n")
+    save()
     print(f"wrote {args.out}")
     return 0
 
