@@ -31,7 +31,7 @@ def test_config_file_equals_defaults_and_cites_paper_gains() -> None:
         ({"structure": "pid"}, "structure: must be one of cascade, traditional"),
         ({"azimuth.inner.ki": -1.0}, "azimuth.inner.ki: must be >= 0"),
         ({"tracking.time_constant": 0.0}, "tracking.time_constant: must be > 0"),
-        ({"voltage_limit": "27"}, "voltage_limit: must be a float"),
+        ({"voltage_limit": "27"}, "voltage_limit: must be a number"),
         ({"elevation.outer.kp": math.inf}, "elevation.outer.kp: must be finite"),
         ({"elevation.middle.kp": 1.0}, "elevation.middle.kp: unknown parameter"),
     ],

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 import rclpy
-from gimbal_common.paramfile import read_ros_params
+from gimbal_common.params import read_ros_params
 from gimbal_control.controller_node import ControllerNode
 from gimbal_plant.base_motion_node import BaseMotionNode
 from gimbal_plant.plant_node import PlantNode

@@ -89,7 +89,7 @@ def test_yaml_file_errors(tmp_path: Path) -> None:
 
 def test_one_parameter_error_and_one_file_reader_for_every_core_package(tmp_path: Path) -> None:
     """Plant, sensor and controller parameters refuse with the same error type and read files the
-    same way (gimbal_common.paramfile): an empty file is the defaults for the plant."""
+    same way (gimbal_common.params): an empty file is the defaults for the plant."""
     from gimbal_control.params import ParameterError as ControlError
     from gimbal_sensors.params import ParameterError as SensorError
 

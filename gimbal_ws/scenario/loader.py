@@ -200,7 +200,7 @@ def load_scenario_data(
     for section in ovr.SECTIONS:
         tree = getattr(spec.overrides, section)
         try:
-            resolved[section] = ovr.check_section(section, ovr.flatten(section, tree))
+            resolved[section] = ovr.check_section(section, ovr.with_paths(section, tree))
         except ovr.OverrideError as exc:
             raise fail(exc.path, exc.message) from None
     base = _base_motion(spec, base_dir or Path.cwd(), fail)

@@ -1,4 +1,5 @@
-"""Parameter overrides: flatten, and check names and values against the core packages' params.
+"""Parameter overrides: flat names with their place in the file, checked for names and values
+against the core packages' params.
 
 Each section maps to a params class with ``from_flat`` / ``to_flat`` (flat dotted ROS parameter
 names). When the class cannot be imported the overrides are only type-checked (scalars or lists of
@@ -32,7 +33,7 @@ class OverrideError(ValueError):
         super().__init__(message)
 
 
-def flatten(section: str, tree: Mapping[str, Any]) -> dict[str, tuple[Any, Path]]:
+def with_paths(section: str, tree: Mapping[str, Any]) -> dict[str, tuple[Any, Path]]:
     """{flat name: (value, path in the file)}; nested mappings become dotted prefixes."""
     out: dict[str, tuple[Any, Path]] = {}
 

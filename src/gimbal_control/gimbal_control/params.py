@@ -10,8 +10,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from gimbal_common.paramtools import FlatParams, ParameterError, nested, param, read_ros_params
+from gimbal_common.params import FlatParams, ParameterError, nested, param, read_ros_params
 from gimbal_sensors.params import PickoffParams
+
+from gimbal_control.pi import ANTI_WINDUP, DISCRETIZATIONS
 
 __all__ = [
     "ChannelGains",
@@ -28,8 +30,6 @@ STRUCTURES = ("cascade", "traditional")
 MODES = ("stabilization", "tracking")
 CHANNELS = ("both", "elevation", "azimuth")
 FEEDBACKS = ("inertial", "relative")
-DISCRETIZATIONS = ("tustin", "backward_euler")
-ANTI_WINDUP = ("back_calculation", "conditional", "none")
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from gimbal_common.paramtools import FlatParams, ParameterError, nested, param
+from gimbal_common.params import FlatParams, ParameterError, nested, param
 
 __all__ = [
     "BiasInstabilityParams",
