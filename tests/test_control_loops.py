@@ -104,3 +104,15 @@ def test_runtime_gain_change_and_unserved_channel() -> None:
 def test_make_pickoff_follows_inner_feedback() -> None:
     c = GimbalController(ControllerParams(inner_feedback="relative"), DT)
     assert c.make_pickoff().measure(1.0, 2.0, 3.0, 4.0) == (1.0, 2.0)
+
+
+def test_a_partial_parameter_set_changes_only_what_it_names(tmp_path) -> None:
+    """from_flat starts from each nested section's own defaults (the outer PI's ki is 12.5, not
+    PIGains' 0), whether from a dict or a parameter file naming one gain."""
+    default = ControllerParams()
+    partial = ControllerParams.from_flat({"elevation.outer.kp": 0.2})
+    assert partial.elevation.outer.ki == default.elevation.outer.ki != 0.0
+    assert partial.elevation.inner == default.elevation.inner
+    path = tmp_path / "gain.yaml"
+    path.write_text("/**:\n  ros__parameters:\n    elevation:\n      outer: {kp: 0.2}\n")
+    assert ControllerParams.load(path) == partial
