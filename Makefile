@@ -1,23 +1,30 @@
 # Two commands do everything on a fresh machine: `make paper` and `make test`.
+# Requirements come in three pinned layers (requirements/*.lock, `make lock`): `make paper` installs
+# run.lock only, `make test` adds test.lock, `make setup` (lint, bench, colcon) adds dev.lock.
 PYTHON ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
+RUN_STAMP := $(VENV)/.gimbal-run-stamp
+TEST_STAMP := $(VENV)/.gimbal-test-stamp
 STAMP := $(VENV)/.gimbal-setup-stamp
 PTH := $(VENV)/lib/python3.11/site-packages/gimbal_ament_prefix.pth
 OUT ?= out/paper
 PIP_VERSION := 26.3
+PIP := $(BIN)/python -m pip install --quiet --disable-pip-version-check
 
-.PHONY: setup paper test test-full lint bench colcon clean lock
+.PHONY: setup setup-run setup-test paper test test-full lint bench colcon clean lock
 
 setup: $(STAMP)
+setup-run: $(RUN_STAMP)
+setup-test: $(TEST_STAMP)
 
-$(STAMP): requirements.lock pyproject.toml src/*/setup.py src/*/package.xml
+$(RUN_STAMP): requirements/run.lock pyproject.toml src/*/setup.py src/*/package.xml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	@# A pinned pip: the one bundled with the venv (23.x) installs setup.py-only packages in legacy
 	@# develop mode, which puts the node executables in lib/<pkg> instead of bin/.
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check pip==$(PIP_VERSION)
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r requirements.lock
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation \
+	$(PIP) pip==$(PIP_VERSION)
+	$(PIP) -r requirements/run.lock
+	$(PIP) --no-deps --no-build-isolation \
 		-e src/gimbal_plant -e src/gimbal_sensors -e src/gimbal_control -e .
 	@# Editable installs skip data_files: register each package in the venv's ament index by hand,
 	@# linking its package.xml and config/ so `get_package_share_directory` finds the live files.
@@ -31,17 +38,25 @@ $(STAMP): requirements.lock pyproject.toml src/*/setup.py src/*/package.xml
 	@echo "import os, sys; os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)" > $(PTH)
 	@grep -q AMENT_PREFIX_PATH $(BIN)/activate || \
 		echo 'export AMENT_PREFIX_PATH="$$VIRTUAL_ENV"' >> $(BIN)/activate
+	@touch $(RUN_STAMP)
+
+$(TEST_STAMP): $(RUN_STAMP) requirements/test.lock
+	$(PIP) -r requirements/test.lock
+	@touch $(TEST_STAMP)
+
+$(STAMP): $(TEST_STAMP) requirements/dev.lock
+	$(PIP) -r requirements/dev.lock
 	@touch $(STAMP)
 
 # Every run through the ROS 2 node graph, its nodes composed in one process per run (70 s here;
 # each node its own process: drop --composed, 218 s; the recordings are the same, a test checks).
-paper: setup
+paper: setup-run
 	$(BIN)/gimbal-ws paper --out $(OUT) --force --composed
 
-test: setup
+test: setup-test
 	$(BIN)/python -m pytest
 
-test-full: setup
+test-full: setup-test
 	$(BIN)/python -m pytest -m ""
 
 lint: setup
@@ -51,17 +66,13 @@ lint: setup
 bench: setup
 	$(BIN)/python bench/run_bench.py --out bench/results.json
 
+# colcon's own log goes under build/ (not src/log); colcon-bash writes install/setup.bash.
 colcon: setup
-	cd src && ../$(BIN)/colcon build --base-paths . --build-base ../build --install-base ../install
+	$(BIN)/colcon --log-base build/log build --base-paths src --build-base build --install-base install
 
 clean:
-	rm -rf build install log out
+	rm -rf build install log src/log out
 
-# Re-resolve requirements.in (top-level pins) into the full pinned set, requirements.lock.
-lock: setup
-	$(BIN)/python -m pip install --dry-run --ignore-installed --quiet --report .lock-report.json -r requirements.in
-	$(BIN)/python -c "import json; r = json.load(open('.lock-report.json')); \
-	pins = sorted({(i['metadata']['name'].lower(), i['metadata']['version']) for i in r['install']}); \
-	open('requirements.lock', 'w').write('# Every dependency pinned (generated from requirements.in by make lock).\n' \
-	+ ''.join(f'{n}=={v}\n' for n, v in pins))"
-	rm -f .lock-report.json
+# Re-resolve requirements/{run,test,dev}.in (top-level pins) into the pinned locks.
+lock: setup-run
+	$(BIN)/python requirements/lock.py

@@ -6,16 +6,8 @@
   <description>Traditional and cascade PI stabilization loops and the tracking loop for the two-axis gimbal; controller node.</description>
   <maintainer email="gimbal-sim@example.com">gimbal_sim team</maintainer>
   <license>Apache-2.0</license>
-  <exec_depend>rclpy</exec_depend>
   <exec_depend>gimbal_plant</exec_depend>
   <exec_depend>gimbal_sensors</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
-  <exec_depend>geometry_msgs</exec_depend>
-  <exec_depend>sensor_msgs</exec_depend>
-  <exec_depend>diagnostic_msgs</exec_depend>
-  <exec_depend>rcl_interfaces</exec_depend>
-  <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <export>
     <build_type>ament_python</build_type>
