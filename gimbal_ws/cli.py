@@ -12,7 +12,10 @@ import sys
 
 from gimbal_ws.errors import RunFailed, UserError
 
-VERBS = ("run", "paper", "inspect", "export", "plot", "validate", "analyze", "param")
+VERBS = (
+    "run", "paper", "inspect", "export", "plot", "validate", "analyze",
+    "up", "topic", "node", "param", "record",
+)  # fmt: skip
 
 
 def _load(verb: str):
@@ -24,7 +27,9 @@ def _load(verb: str):
         raise
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every verb, or (``only``) of that verb alone: a command imports only its own
+    module (``gimbal-ws topic list`` must not pay for matplotlib)."""
     parser = argparse.ArgumentParser(
         prog="gimbal-ws",
         description="Two-axis gimbal simulator on ROS 2 Jazzy: run, record, inspect, report.",
@@ -32,6 +37,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="verb", metavar="VERB")
     sub.required = True
     for verb in VERBS:
+        if only is not None and verb != only:
+            sub.add_parser(verb)
+            continue
         module = _load(verb)
         if module is None:
             p = sub.add_parser(verb, help="(not built yet)")
@@ -44,7 +52,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    words = sys.argv[1:] if argv is None else argv
+    verb = next((w for w in words if not w.startswith("-")), None)
+    parser = build_parser(verb if verb in VERBS else None)
     args = parser.parse_args(argv)
     if args._module is None:
         print(f"gimbal-ws {args.verb}: not built yet in this version", file=sys.stderr)

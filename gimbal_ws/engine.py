@@ -60,7 +60,7 @@ class _Recorder:
         from gimbal_ws.recording.writer import RunWriter
 
         self.m, self.tp = m, tp
-        self.writer = RunWriter(path, config.metadata())
+        self.writer = RunWriter(path, config.metadata(), derive_tf=True)
         self.registered: set[str] = set()
 
     def write_cdr(self, topic: str, data: bytes, t_ns: int) -> None:

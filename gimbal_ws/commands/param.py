@@ -1,74 +1,146 @@
-"""gimbal-ws param: get or set a running node's ROS parameters (the ``ros2 param`` of this venv).
+"""gimbal-ws param: list, get, set and dump a running node's ROS parameters (``ros2 param``).
 
-``gimbal-ws param controller elevation.outer.kp=0.2`` sets a gain at run time (the controller applies
-it bumplessly or refuses it with a reason); ``gimbal-ws param controller elevation.outer.kp`` reads it.
-Uses the node's standard parameter services, so it works on any ROS 2 node in the same domain.
+``gimbal-ws param set controller elevation.outer.kp 0.2`` changes a gain at run time (the controller
+applies it bumplessly or refuses it with a reason); ``get`` reads it; ``list`` names every parameter;
+``dump`` prints (or ``-o FILE`` writes) a ROS 2 parameter file that the node accepts back with
+``--params-file``. Uses the node's standard parameter services, so it works on any ROS 2 node.
+
+Why a call took 5.5-7.4 s before (measured with cProfile on this 2-core machine): the import of
+rosidl_generator_py's code generator by every message module (2.7 s under load; see
+``gimbal_ws.live.rosimport``), the type-description service of the probe's own node (service_msgs and
+numpy: 3.2 s), and every command module of the CLI (matplotlib: 5 s of CPU under load) were imported
+for nothing; now a call costs ~0.4 s of CPU.
 """
 
 from __future__ import annotations
 
 import argparse
-
-import yaml
+import sys
 
 from gimbal_ws.errors import RunFailed, UserError
 
-HELP = "get or set parameters of a running node (e.g. change a gain at run time)"
+HELP = "list, get, set or dump parameters of a running node (the ros2 param of this venv)"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("node", help="node name, e.g. controller or /controller")
-    p.add_argument(
-        "items", nargs="+", help="NAME to read, NAME=VALUE to set (VALUE is YAML: 0.2, [1, 2], true)"
-    )
-    p.add_argument("--timeout", type=float, default=5.0, help="s to wait for the node's parameter services")
+    sub = p.add_subparsers(dest="action", metavar="ACTION", required=True)
+
+    def action(name: str, text: str) -> argparse.ArgumentParser:
+        a = sub.add_parser(name, help=text, description=text)
+        a.add_argument("node", help="node name, e.g. controller or /controller")
+        a.add_argument("--timeout", type=float, default=5.0, help="s to wait for the node (default 5)")
+        return a
+
+    action("list", "the names of a node's parameters")
+    get = action("get", "a parameter's value")
+    get.add_argument("name", help="parameter name, e.g. elevation.outer.kp")
+    setp = action("set", "set a parameter (refused with the node's reason if it may not change)")
+    setp.add_argument("name", help="parameter name, e.g. elevation.outer.kp")
+    setp.add_argument("value", help="new value as YAML: 0.2, [1.0, 2.0], true, traditional")
+    dump = action("dump", "every parameter as a ROS 2 parameter file (--params-file accepts it back)")
+    dump.add_argument("-o", "--output", help="write the file here instead of printing it")
+
+
+def _type_label(value) -> str:
+    from rcl_interfaces.msg import ParameterType
+
+    return {
+        ParameterType.PARAMETER_BOOL: "Boolean value is",
+        ParameterType.PARAMETER_INTEGER: "Integer value is",
+        ParameterType.PARAMETER_DOUBLE: "Double value is",
+        ParameterType.PARAMETER_STRING: "String value is",
+        ParameterType.PARAMETER_BYTE_ARRAY: "Byte values are",
+        ParameterType.PARAMETER_BOOL_ARRAY: "Boolean values are",
+        ParameterType.PARAMETER_INTEGER_ARRAY: "Integer values are",
+        ParameterType.PARAMETER_DOUBLE_ARRAY: "Double values are",
+        ParameterType.PARAMETER_STRING_ARRAY: "String values are",
+    }.get(value.type, "Parameter not set")
 
 
 def run(args: argparse.Namespace) -> int:
-    import rclpy
-    from rclpy.parameter import Parameter, parameter_value_to_python
+    from gimbal_ws.live.probe import probe_node
+
+    node_name = args.node if args.node.startswith("/") else f"/{args.node}"
+    with probe_node("gimbal_ws_param") as node:
+        client = _client(node, node_name, args.timeout)
+        return {"list": _list, "get": _get, "set": _set, "dump": _dump}[args.action](node, client, args)
+
+
+def _client(node, node_name: str, timeout: float):
     from rclpy.parameter_client import AsyncParameterClient
 
-    sets, gets = {}, []
-    for item in args.items:
-        name, sep, text = item.partition("=")
-        if not name:
-            raise UserError(f"bad item {item!r}: expected NAME or NAME=VALUE")
-        if sep:
-            try:
-                sets[name] = yaml.safe_load(text)
-            except yaml.YAMLError as exc:
-                raise UserError(f"{name}: value {text!r} is not valid YAML: {exc}") from exc
-        else:
-            gets.append(name)
-    node_name = args.node if args.node.startswith("/") else f"/{args.node}"
-    rclpy.init()
-    node = rclpy.create_node("gimbal_ws_param")
+    client = AsyncParameterClient(node, node_name)
+    if not client.wait_for_services(timeout_sec=timeout):
+        raise RunFailed(f"node {node_name} not found in ROS domain (is it running, same ROS_DOMAIN_ID?)")
+    from rclpy.executors import SingleThreadedExecutor
+
+    client.node_name = node_name
+    client.timeout = timeout
+    client.executor = SingleThreadedExecutor(context=node.context)
+    client.executor.add_node(node)
+    return client
+
+
+def _wait(node, client, future):
+    client.executor.spin_until_future_complete(future, timeout_sec=client.timeout)
+    if not future.done():
+        raise RunFailed(f"{client.node_name} did not answer within {client.timeout} s")
+    return future.result()
+
+
+def _names(node, client) -> list[str]:
+    return sorted(_wait(node, client, client.list_parameters([], 0)).result.names)
+
+
+def _list(node, client, args) -> int:
+    print(f"{client.node_name}:")
+    for name in _names(node, client):
+        print(f"  {name}")
+    return 0
+
+
+def _get(node, client, args) -> int:
+    from rclpy.parameter import parameter_value_to_python
+
+    value = _wait(node, client, client.get_parameters([args.name])).values
+    if not value or value[0].type == 0:
+        print(f"Parameter not set: {args.name}")
+        return 1
+    print(f"{_type_label(value[0])}: {parameter_value_to_python(value[0])}")
+    return 0
+
+
+def _set(node, client, args) -> int:
+    import yaml
+    from rclpy.parameter import Parameter
+
     try:
-        client = AsyncParameterClient(node, node_name)
-        if not client.wait_for_services(timeout_sec=args.timeout):
-            raise RunFailed(f"node {node_name} not found in ROS domain (is it running, same ROS_DOMAIN_ID?)")
+        value = yaml.safe_load(args.value)
+    except yaml.YAMLError as exc:
+        raise UserError(f"{args.name}: value {args.value!r} is not valid YAML: {exc}") from exc
+    try:
+        param = Parameter(args.name, value=value)
+    except (TypeError, ValueError) as exc:
+        raise UserError(f"{args.name}: value {args.value!r} is not a ROS parameter value: {exc}") from exc
+    result = _wait(node, client, client.set_parameters([param])).results[0]
+    if result.successful:
+        print("Set parameter successful")
+        return 0
+    print(f"Setting parameter failed: {result.reason}")
+    return 1
 
-        def wait(future):
-            rclpy.spin_until_future_complete(node, future, timeout_sec=args.timeout)
-            if not future.done():
-                raise RunFailed(f"{node_name} did not answer within {args.timeout} s")
-            return future.result()
 
-        failed = 0
-        if sets:
-            params = [Parameter(k, value=v) for k, v in sets.items()]
-            for p, result in zip(params, wait(client.set_parameters(params)).results, strict=True):
-                if result.successful:
-                    print(f"{p.name} = {p.value!r}: set")
-                else:
-                    failed += 1
-                    print(f"{p.name} = {p.value!r}: refused: {result.reason}")
-        if gets:
-            values = wait(client.get_parameters(gets)).values
-            for name, value in zip(gets, values, strict=True):
-                print(f"{name} = {parameter_value_to_python(value)!r}")
-        return 1 if failed else 0
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+def _dump(node, client, args) -> int:
+    import yaml
+    from rclpy.parameter import parameter_value_to_python
+
+    names = _names(node, client)
+    values = _wait(node, client, client.get_parameters(names)).values
+    params = {n: parameter_value_to_python(v) for n, v in zip(names, values, strict=True) if v.type != 0}
+    text = yaml.safe_dump({client.node_name: {"ros__parameters": params}}, sort_keys=True)
+    if args.output:
+        with open(args.output, "w") as f:
+            f.write(text)
+    else:
+        sys.stdout.write(text)
+    return 0

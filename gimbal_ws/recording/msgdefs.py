@@ -41,6 +41,12 @@ _FIELD_TYPE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
 _MAX_DEPTH = 50
 
 
+# Definitions of types this venv has no package for (no wheel): the standard text of ROS 2 Jazzy.
+LOCAL_DEFINITIONS = {
+    "tf2_msgs/msg/TFMessage": "geometry_msgs/TransformStamped[] transforms\n",
+}
+
+
 class DefinitionNotFound(LookupError):
     """No ``.msg`` file for a type in the ament index."""
 
@@ -71,8 +77,14 @@ def _share_dir(package: str) -> Path:
 @cache
 def msg_text(type_name: str) -> str:
     """The raw ``.msg`` text of one type."""
-    pkg, ns, name = normalize_type(type_name).split("/")
-    path = _share_dir(pkg) / ns / f"{name}.msg"
+    full = normalize_type(type_name)
+    pkg, ns, name = full.split("/")
+    try:
+        path = _share_dir(pkg) / ns / f"{name}.msg"
+    except DefinitionNotFound:
+        if full in LOCAL_DEFINITIONS:
+            return LOCAL_DEFINITIONS[full]
+        raise
     if not path.is_file():
         raise DefinitionNotFound(f"no message definition {path} for {type_name}")
     return path.read_text()

@@ -31,7 +31,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from gimbal_ws.recording import msgdefs
 from gimbal_ws.recording.qos import Qos
-from gimbal_ws.recording.writer import RunWriter
+from gimbal_ws.recording.writer import DERIVED_TYPES, RunWriter
 
 # /gimbal/lockstep/ready is the lockstep start handshake (transient local), not data.
 DEFAULT_EXCLUDE = ("/rosout", "/parameter_events", "/gimbal/lockstep/ready")
@@ -57,11 +57,16 @@ class RecorderNode(Node):
         node_name: str = "gimbal_recorder",
         poll_period_s: float = 0.1,
         exclude: Iterable[str] = DEFAULT_EXCLUDE,
+        include: Iterable[str] | None = None,
+        derive_tf: bool = True,
         **node_kwargs,
     ) -> None:
         super().__init__(node_name, **node_kwargs)
-        self.writer = RunWriter(Path(out), metadata)
-        self._exclude = set(exclude)
+        self.writer = RunWriter(Path(out), metadata, derive_tf=derive_tf)
+        # Derived topics (/tf, /tf_static, /robot_description) are written by the writer from the
+        # joint states; a DDS copy of them (e.g. a robot_state_publisher's) is not recorded twice.
+        self._exclude = set(exclude) | (set(DERIVED_TYPES) if derive_tf else set())
+        self._include = None if include is None else set(include)
         self._stamped: dict[str, bool] = {}
         self._subs: dict[str, object] = {}
         self._timer = self.create_timer(poll_period_s, self._on_timer)
@@ -80,6 +85,8 @@ class RecorderNode(Node):
             return
         for topic, types in self.get_topic_names_and_types():
             if topic in self._subs or topic in self._exclude or not types:
+                continue
+            if self._include is not None and topic not in self._include:
                 continue
             pubs = self.get_publishers_info_by_topic(topic)
             if not pubs:

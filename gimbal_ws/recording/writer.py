@@ -24,6 +24,17 @@ from gimbal_ws.recording import cdr, msgdefs
 from gimbal_ws.recording.bag import ROS_DISTRO, BagInfo, TopicInfo
 from gimbal_ws.recording.qos import LOOP_QOS, Qos, qos_yaml
 
+JOINT_STATES_TOPIC = "/gimbal/joint_states"
+DERIVED_TYPES = {
+    "/tf": "tf2_msgs/msg/TFMessage",
+    "/tf_static": "tf2_msgs/msg/TFMessage",
+    "/robot_description": "std_msgs/msg/String",
+}
+# The latched topics as robot_state_publisher offers them (a player republishes them so).
+DERIVED_QOS = {
+    "/tf_static": Qos(durability="transient_local", depth=1),
+    "/robot_description": Qos(durability="transient_local", depth=1),
+}
 CHUNK_BYTES = 256 * 1024  # ~200 control steps of the full gimbal graph per chunk
 FLUSH_INTERVAL_S = 1.0
 _VERSION_PACKAGES = (
@@ -70,6 +81,7 @@ class RunWriter:
         *,
         chunk_bytes: int = CHUNK_BYTES,
         flush_interval_s: float = FLUSH_INTERVAL_S,
+        derive_tf: bool = False,
     ) -> None:
         self.path = Path(path)
         self.path.mkdir(parents=True, exist_ok=True)
@@ -90,6 +102,12 @@ class RunWriter:
         self._last_flush = time.monotonic()
         self._closed = False
         records = {k: dict(v) for k, v in (metadata or {}).items()}
+        # /tf, /tf_static and /robot_description written with the joint states (gimbal_ws.recording.tf)
+        self._tf = None
+        if derive_tf:
+            from gimbal_ws.recording.tf import TfDeriver, urdf_from_metadata
+
+            self._tf = TfDeriver(urdf_from_metadata(records))
         records.setdefault("versions", software_versions())
         for name, data in records.items():
             self.add_metadata(name, data)
@@ -142,6 +160,10 @@ class RunWriter:
             sequence=info.count,
         )
         info.count += 1
+        if self._tf is not None and topic == JOINT_STATES_TOPIC:
+            for derived, data, t_ns in self._tf.on_joint_states(cdr):
+                self.add_topic(derived, DERIVED_TYPES[derived], DERIVED_QOS.get(derived))
+                self.write(derived, data, t_ns, t_ns)
         if self._info.start_ns is None or log_time_ns < self._info.start_ns:
             self._info.start_ns = log_time_ns
         if self._info.end_ns is None or log_time_ns > self._info.end_ns:

@@ -1,0 +1,22 @@
+"""gimbal-ws node list: the nodes of the ROS domain, one fully qualified name a line (``ros2 node list``)."""
+
+from __future__ import annotations
+
+import argparse
+
+HELP = "list the nodes in the ROS domain (the ros2 node list of this venv)"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    sub = p.add_subparsers(dest="action", metavar="ACTION", required=True)
+    sub.add_parser("list", help="the nodes in the ROS domain", description="the nodes in the ROS domain")
+
+
+def run(args: argparse.Namespace) -> int:
+    from gimbal_ws.live.probe import probe_node, settled_graph
+
+    with probe_node() as node:
+        names, _topics = settled_graph(node)
+    for name, namespace in names:
+        print(f"{namespace.rstrip('/')}/{name}")
+    return 0

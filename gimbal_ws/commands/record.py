@@ -1,0 +1,86 @@
+"""gimbal-ws record: record topics of a running graph into one bag (``ros2 bag record``).
+
+Every topic by default (``TOPICS...`` to choose), in the runner's format (rosbag2 directory with one
+MCAP: ``ros2msg`` schemas, CDR as received, /tf, /tf_static and /robot_description derived from the
+joint states). Ctrl-C (or SIGTERM) stops it: it drains what is in flight, finalizes the bag and
+prints the per-topic counts. Log and publish times are each message's header stamp (the plant's
+simulation time), else the receive time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from gimbal_ws.errors import UserError
+
+HELP = "record topics of a running graph to a bag directory (the ros2 bag record of this venv)"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("topics", nargs="*", metavar="TOPIC", help="topics to record (default: every topic)")
+    p.add_argument(
+        "-o", "--out", type=Path, help="bag directory to create (default rosbag2_<date>-<time>, as ros2 bag)"
+    )
+    p.add_argument("--no-tf", action="store_true", help="do not derive /tf, /tf_static, /robot_description")
+
+
+def run(args: argparse.Namespace) -> int:
+    import signal
+
+    out = args.out or Path(time.strftime("rosbag2_%Y_%m_%d-%H_%M_%S"))
+    if out.exists():
+        raise UserError(f"{out} exists: choose another --out (a bag directory holds one recording)")
+    for topic in args.topics:
+        if not topic.startswith("/"):
+            raise UserError(f"topic {topic!r}: expected an absolute name such as /gimbal/los_rate")
+
+    from gimbal_ws.live import rosimport
+
+    rosimport.install()
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    from gimbal_ws.recording.recorder_node import RecorderNode, drain
+
+    stop = False
+
+    def on_signal(_signum: int, _frame: object) -> None:
+        nonlocal stop
+        stop = True
+
+    context = Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    node = RecorderNode(
+        out,
+        {"run": {"recorded_by": "gimbal-ws record", "topics": " ".join(args.topics) or "all"}},
+        node_name="gimbal_ws_record",
+        include=args.topics or None,
+        derive_tf=not args.no_tf,
+        context=context,
+    )
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    print(f"recording to {out} (Ctrl-C to stop)", flush=True)
+    announced: set[str] = set()
+    try:
+        while not stop:
+            executor.spin_once(timeout_sec=0.1)
+            for topic in sorted(node.subscribed - announced):
+                print(f"subscribed to {topic}", flush=True)
+            announced |= node.subscribed
+        drain(node, executor, None, quiet_s=0.3, max_s=5.0)
+    finally:
+        counts = node.close()
+        node.destroy_node()
+        context.try_shutdown()
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    for topic, n in sorted(counts.items()):
+        print(f"{topic}: {n} messages")
+    print(f"bag: {out}")
+    return 0

@@ -1,0 +1,139 @@
+"""gimbal-ws topic: list, echo and measure the rate of topics of a running graph (``ros2 topic``).
+
+``list`` prints every topic (``-t``: with its type), ``echo TOPIC`` prints each message as YAML
+followed by ``---`` (``--once``: the first one only; ``--field F``: one field, e.g. ``vector.y``),
+``hz TOPIC`` prints the receive rate every second as ``ros2 topic hz`` does. Messages are taken as
+CDR bytes and decoded from their ``ros2msg`` definitions, as the recorder does.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+
+from gimbal_ws.errors import RunFailed
+
+HELP = "list, echo or measure the rate of topics of a running graph (the ros2 topic of this venv)"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    sub = p.add_subparsers(dest="action", metavar="ACTION", required=True)
+    ls = sub.add_parser("list", help="the topics in the ROS domain", description="the topics in the domain")
+    ls.add_argument("-t", "--show-types", action="store_true", help="print each topic's type too")
+    ls.add_argument("--include-hidden", action="store_true", help="also /rosout and /parameter_events")
+    echo = sub.add_parser(
+        "echo", help="print a topic's messages as YAML", description="print messages as YAML"
+    )
+    echo.add_argument("topic", help="topic name, e.g. /gimbal/los_rate")
+    echo.add_argument("--once", action="store_true", help="print the first message and exit")
+    echo.add_argument("--field", help="print only this field (dotted path, e.g. vector.y or position.0)")
+    echo.add_argument("--timeout", type=float, default=5.0, help="s to wait for a publisher (default 5)")
+    hz = sub.add_parser("hz", help="print a topic's receive rate", description="print the receive rate")
+    hz.add_argument("topic", help="topic name, e.g. /gimbal/joint_states")
+    hz.add_argument(
+        "--window", type=int, default=10000, help="intervals the statistics cover (default 10000)"
+    )
+    hz.add_argument("--timeout", type=float, default=5.0, help="s to wait for a publisher (default 5)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from gimbal_ws.live.probe import probe_node
+
+    with probe_node() as node:
+        try:
+            return {"list": _list, "echo": _echo, "hz": _hz}[args.action](node, args)
+        except KeyboardInterrupt:
+            return 0
+
+
+def _list(node, args) -> int:
+    from gimbal_ws.live.probe import topic_types
+
+    for topic, types in sorted(topic_types(node, args.include_hidden).items()):
+        print(f"{topic} [{', '.join(types)}]" if args.show_types else topic)
+    return 0
+
+
+def _subscribe(node, topic: str, timeout: float, callback):
+    from gimbal_ws.live.probe import matching_qos, message_class, wait_topic_type
+
+    type_name = wait_topic_type(node, topic, timeout)
+    node.create_subscription(message_class(type_name), topic, callback, matching_qos(node, topic), raw=True)
+    return type_name
+
+
+def _spin(node, until) -> None:
+    from rclpy.executors import SingleThreadedExecutor
+
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    try:
+        while not until():
+            executor.spin_once(timeout_sec=0.1)
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+
+
+def _echo(node, args) -> int:
+    from gimbal_ws.live.probe import decoder, field, to_plain, to_yaml, wait_topic_type
+
+    decode = decoder(wait_topic_type(node, args.topic, args.timeout))
+    printed = 0
+
+    def on_message(raw: bytes) -> None:
+        nonlocal printed
+        if args.once and printed:
+            return
+        value = to_plain(decode(raw))
+        if args.field:
+            value = field(value, args.field)
+        sys.stdout.write(to_yaml(value) + "---\n")
+        sys.stdout.flush()
+        printed += 1
+
+    _subscribe(node, args.topic, args.timeout, on_message)
+    _spin(node, lambda: args.once and printed > 0)
+    return 0
+
+
+def _hz(node, args) -> int:
+    arrivals: list[float] = []
+
+    def on_message(_raw: bytes) -> None:
+        arrivals.append(time.monotonic())
+        if len(arrivals) > args.window + 1:
+            del arrivals[0]
+
+    _subscribe(node, args.topic, args.timeout, on_message)
+    next_report = time.monotonic() + 1.0
+
+    def report() -> bool:
+        nonlocal next_report
+        now = time.monotonic()
+        if now < next_report:
+            return False
+        next_report = now + 1.0
+        if len(arrivals) < 2:
+            print("no new messages")
+        else:
+            print(rate_report(arrivals))
+        sys.stdout.flush()
+        return False
+
+    _spin(node, report)
+    return 0
+
+
+def rate_report(arrivals: list[float]) -> str:
+    """``ros2 topic hz``'s report of arrival times (s): rate, min/max/std of the intervals, window."""
+    gaps = [b - a for a, b in zip(arrivals, arrivals[1:], strict=False)]
+    mean = sum(gaps) / len(gaps)
+    std = math.sqrt(sum((g - mean) ** 2 for g in gaps) / len(gaps))
+    if mean <= 0:
+        raise RunFailed("messages arrived with zero spacing")
+    return (
+        f"average rate: {1.0 / mean:.3f}\n"
+        f"\tmin: {min(gaps):.3f}s max: {max(gaps):.3f}s std dev: {std:.5f}s window: {len(gaps) + 1}"
+    )

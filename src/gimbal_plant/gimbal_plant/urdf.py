@@ -1,0 +1,98 @@
+"""The gimbal as a URDF: base, outer (azimuth) and inner (elevation) gimbals, from the model's
+parameters, so a 3D view (Foxglove, RViz, robot_state_publisher) shows what the plant computes.
+
+Links (docs/model.md frames): ``base_link`` (REP-103 FLU body frame, the root) → fixed, π about x →
+``base`` = the paper's P (i forward, j right, k down) → joint ``azimuth`` (η, about k = z) →
+``gimbal_outer`` = B (n, e, k) → joint ``elevation`` (ε, about e = y) → ``gimbal_inner`` = A
+(r, e, d; r is the line of sight). All frames share the pivot, as the paper's do. A positive joint
+angle is a right-handed rotation of the child about the axis, as in eqs (4), (5).
+
+Joint limits from the motor parameters: effort = the stall torque at the voltage limit
+(K_T·u_max/R), velocity = the no-load speed (u_max/K_e). Azimuth turns without limit (continuous);
+elevation is limited to ±90° where the model's kinematics is singular (gimbal lock). Inertials are
+the bodies' tensors about the pivot (motor rotors included, as the dynamics uses them) and their
+masses; shapes are simple (a disc for the inner gimbal's load, a yoke for the outer).
+"""
+
+from __future__ import annotations
+
+import math
+
+from gimbal_plant.params import MotorParams, PlantParams
+
+ROOT_LINK = "base_link"
+ELEVATION_LIMIT = math.pi / 2
+
+
+def _inertial(mass: float, t) -> str:
+    return (
+        f'    <inertial><origin xyz="0 0 0"/><mass value="{max(mass, 1e-6):.6g}"/>'
+        f'<inertia ixx="{t[0][0]:.6g}" ixy="{t[0][1]:.6g}" ixz="{t[0][2]:.6g}" '
+        f'iyy="{t[1][1]:.6g}" iyz="{t[1][2]:.6g}" izz="{t[2][2]:.6g}"/></inertial>\n'
+    )
+
+
+def _visual(shape: str, xyz: str = "0 0 0", rpy: str = "0 0 0", color: str = "grey") -> str:
+    return (
+        f'    <visual><origin xyz="{xyz}" rpy="{rpy}"/><geometry>{shape}</geometry>'
+        f'<material name="{color}"/></visual>\n'
+    )
+
+
+def _limits(motor: MotorParams) -> tuple[float, float]:
+    effort = motor.torque_constant * motor.voltage_limit / motor.resistance
+    velocity = motor.voltage_limit / motor.back_emf_constant
+    return effort, velocity
+
+
+def gimbal_urdf(params: PlantParams | None = None, name: str = "gimbal") -> str:
+    """The URDF text of the gimbal described by ``params`` (defaults: the paper's)."""
+    p = params or PlantParams()
+    a, b = p.body_inertias()
+    eff_az, vel_az = _limits(p.motor_azimuth)
+    eff_el, vel_el = _limits(p.motor_elevation)
+    yoke = '<box size="0.04 0.02 0.30"/>'
+    return (
+        f'<?xml version="1.0"?>\n<robot name="{name}">\n'
+        '  <material name="grey"><color rgba="0.55 0.55 0.6 1"/></material>\n'
+        '  <material name="blue"><color rgba="0.2 0.4 0.8 1"/></material>\n'
+        '  <material name="orange"><color rgba="0.95 0.55 0.1 1"/></material>\n'
+        f'  <link name="{ROOT_LINK}"/>\n'
+        '  <link name="base">\n'
+        + _visual('<cylinder radius="0.2" length="0.02"/>', xyz="0 0 0.2")
+        + "  </link>\n"
+        '  <link name="gimbal_outer">\n'
+        + _visual(yoke, xyz="0 0.17 0", color="blue")
+        + _visual(yoke, xyz="0 -0.17 0", color="blue")
+        + _visual('<box size="0.04 0.36 0.02"/>', xyz="0 0 0.16", color="blue")
+        + _inertial(p.outer.mass, b)
+        + "  </link>\n"
+        '  <link name="gimbal_inner">\n'
+        # the disc load (M = 1 kg, r = 0.14 m, Sec. 5) faces along r, the line of sight
+        + _visual('<cylinder radius="0.14" length="0.02"/>', rpy=f"0 {math.pi / 2:.6f} 0", color="orange")
+        + _visual('<cylinder radius="0.01" length="0.3"/>', xyz="0.15 0 0", rpy=f"0 {math.pi / 2:.6f} 0")
+        + _inertial(p.inner.mass, a)
+        + "  </link>\n"
+        f'  <joint name="base_frd" type="fixed"><parent link="{ROOT_LINK}"/><child link="base"/>'
+        f'<origin xyz="0 0 0" rpy="{math.pi:.6f} 0 0"/></joint>\n'
+        '  <joint name="azimuth" type="continuous"><parent link="base"/><child link="gimbal_outer"/>'
+        f'<origin xyz="0 0 0"/><axis xyz="0 0 1"/><limit effort="{eff_az:.6g}" velocity="{vel_az:.6g}"/>'
+        "</joint>\n"
+        '  <joint name="elevation" type="revolute"><parent link="gimbal_outer"/><child link="gimbal_inner"/>'
+        f'<origin xyz="0 0 0"/><axis xyz="0 1 0"/><limit lower="{-ELEVATION_LIMIT:.6f}" '
+        f'upper="{ELEVATION_LIMIT:.6f}" effort="{eff_el:.6g}" velocity="{vel_el:.6g}"/></joint>\n'
+        "</robot>\n"
+    )
+
+
+def joint_rotations(eta: float, eps: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Quaternions (x, y, z, w) of base → gimbal_outer (η about z) and gimbal_outer → gimbal_inner
+    (ε about y), the transforms a robot_state_publisher computes from the URDF's joints."""
+    return (
+        (0.0, 0.0, math.sin(eta / 2.0), math.cos(eta / 2.0)),
+        (0.0, math.sin(eps / 2.0), 0.0, math.cos(eps / 2.0)),
+    )
+
+
+# base_link (FLU) → base (FRD): the URDF's fixed joint, a rotation of π about x.
+STATIC_ROTATION = (1.0, 0.0, 0.0, 0.0)
