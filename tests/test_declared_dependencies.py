@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-ROS_PACKAGES = ("gimbal_plant", "gimbal_sensors", "gimbal_control")
+ROS_PACKAGES = ("gimbal_common", "gimbal_plant", "gimbal_sensors", "gimbal_control")
 # rosdep keys of the Python modules the nodes import (rosdistro's python.yaml).
 ROSDEP_KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml", "scipy": "python3-scipy"}
 # Distributions that provide a ROS package's Python module in this venv (ros-jazzy-* wheels).

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 from gimbal_plant.params import PlantParams
-from gimbal_plant.ros import wire
+from gimbal_common.ros import wire
 from gimbal_plant.urdf import gimbal_urdf
 
 from gimbal_ws.recording import tf

@@ -108,7 +108,7 @@ class TfDeriver:
         self.started = False
 
     def on_joint_states(self, cdr: bytes) -> list[tuple[str, bytes, int]]:
-        from gimbal_plant.ros import wire
+        from gimbal_common.ros import wire
 
         try:
             decoded = wire.read_joint_state(cdr)

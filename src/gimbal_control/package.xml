@@ -6,7 +6,7 @@
   <description>Traditional and cascade PI stabilization loops and the tracking loop for the two-axis gimbal; controller node.</description>
   <maintainer email="gimbal-sim@example.com">gimbal_sim team</maintainer>
   <license>Apache-2.0</license>
-  <exec_depend>gimbal_plant</exec_depend>
+  <exec_depend>gimbal_common</exec_depend>
   <exec_depend>gimbal_sensors</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <export>

@@ -6,10 +6,9 @@
   <description>Rate gyro and rate pick-off sensor models for the two-axis gimbal; gyro node.</description>
   <maintainer email="gimbal-sim@example.com">gimbal_sim team</maintainer>
   <license>Apache-2.0</license>
-  <exec_depend>gimbal_plant</exec_depend>
+  <exec_depend>gimbal_common</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <export>
     <build_type>ament_python</build_type>
