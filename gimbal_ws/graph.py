@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from gimbal_plant.ros.runtime import DIAG_PERIOD_S
+from gimbal_common.ros.runtime import DIAG_PERIOD_S
 
 from gimbal_ws.errors import RunFailed
 from gimbal_ws.isolation import claim_domain, isolated_env
@@ -64,7 +64,7 @@ class GraphResult:
         return self.sim_s / self.wall_s if self.wall_s > 0 else float("nan")
 
 
-def _executable(name: str) -> str:
+def executable(name: str) -> str:
     """The node executable next to this Python (the venv's console scripts), else on PATH."""
     candidate = Path(sys.executable).parent / name
     return str(candidate) if candidate.exists() else name
@@ -135,7 +135,23 @@ def node_parameter_sets(config: RunConfig, mode: str, timeout: float, recorded: 
     return params
 
 
-def _write_params(path: Path, node: str, params: dict[str, Any]) -> None:
+def run_parameters(
+    config: RunConfig, mode: str, timeout: float, executor: str, recorded: bool
+) -> dict[str, dict]:
+    """Every node's parameters for one run of ``config`` in ``mode`` (the runner's and ``gimbal-ws
+    up``'s): realtime runs put every node but the plant on the plant's /clock (idle once it is done)
+    and gate the plant's start on the graph being up."""
+    params = node_parameter_sets(config, mode, timeout, recorded=recorded)
+    for name, p in params.items():
+        p["executor"] = executor
+        if mode == "realtime" and name != "plant":
+            p["use_sim_time"] = True
+        if mode == "realtime" and name == "plant":
+            p["start_gate"] = True
+    return params
+
+
+def write_params(path: Path, node: str, params: dict[str, Any]) -> None:
     path.write_text(yaml.safe_dump({f"/{node}": {"ros__parameters": params}}, sort_keys=True))
 
 
@@ -269,15 +285,9 @@ def run_graph(
     log_dir = out_dir / "logs" / config.run_name
     param_dir = log_dir / "params"
     param_dir.mkdir(parents=True, exist_ok=True)
-    params = node_parameter_sets(config, mode, timeout, recorded=True)
+    params = run_parameters(config, mode, timeout, executor, recorded=True)
     for name, p in params.items():
-        p["executor"] = executor
-        if realtime and name != "plant":  # everyone on the plant's /clock: idle once it is done
-            p["use_sim_time"] = True
-        if realtime and name == "plant":
-            p["start_gate"] = True
-    for name, p in params.items():
-        _write_params(param_dir / f"{name}.yaml", name, p)
+        write_params(param_dir / f"{name}.yaml", name, p)
     meta_file = log_dir / "metadata.json"
     metadata = config.metadata()
     metadata["run"]["time_mode"] = mode
@@ -311,7 +321,7 @@ def run_graph(
                 "recorder", rec_argv, env, log_dir / "recorder.log", lines, plan.get("recorder")
             )
             for name in params:
-                exe = _executable(EXECUTABLES[name.split("_")[0] if name.startswith("controller") else name])
+                exe = executable(EXECUTABLES[name.split("_")[0] if name.startswith("controller") else name])
                 argv = [
                     exe,
                     "--ros-args",

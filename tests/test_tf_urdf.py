@@ -9,8 +9,8 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
-from gimbal_plant.params import PlantParams
 from gimbal_common.ros import wire
+from gimbal_plant.params import PlantParams
 from gimbal_plant.urdf import gimbal_urdf
 
 from gimbal_ws.recording import tf

@@ -16,9 +16,11 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 
 from gimbal_ws.errors import RunFailed, UserError
 
+ATTEMPT_S = 1.0
 HELP = "list, get, set or dump parameters of a running node (the ros2 param of this venv)"
 
 
@@ -81,20 +83,30 @@ def _client(node, node_name: str, timeout: float):
     return client
 
 
-def _wait(node, client, future):
-    client.executor.spin_until_future_complete(future, timeout_sec=client.timeout)
-    if not future.done():
-        raise RunFailed(f"{client.node_name} did not answer within {client.timeout} s")
-    return future.result()
+def _wait(node, client, request):
+    """The answer to ``request()`` (a function that sends it and returns its future). A request
+    sent just after discovery can go unanswered (the service may not have matched this client's
+    response reader yet, and the response is then sent to nobody), so an unanswered request is sent
+    again every ATTEMPT_S, until ``--timeout``; every request here may be repeated safely."""
+    deadline = time.monotonic() + client.timeout
+    while True:
+        future = request()
+        client.executor.spin_until_future_complete(future, timeout_sec=min(ATTEMPT_S, client.timeout))
+        if future.done():
+            return future.result()
+        future.cancel()
+        if time.monotonic() >= deadline:
+            raise RunFailed(f"{client.node_name} did not answer within {client.timeout} s")
 
 
 def _names(node, client) -> list[str]:
-    return sorted(_wait(node, client, client.list_parameters([], 0)).result.names)
+    return sorted(_wait(node, client, lambda: client.list_parameters([], 0)).result.names)
 
 
 def _list(node, client, args) -> int:
+    names = _names(node, client)
     print(f"{client.node_name}:")
-    for name in _names(node, client):
+    for name in names:
         print(f"  {name}")
     return 0
 
@@ -102,7 +114,7 @@ def _list(node, client, args) -> int:
 def _get(node, client, args) -> int:
     from rclpy.parameter import parameter_value_to_python
 
-    value = _wait(node, client, client.get_parameters([args.name])).values
+    value = _wait(node, client, lambda: client.get_parameters([args.name])).values
     if not value or value[0].type == 0:
         print(f"Parameter not set: {args.name}")
         return 1
@@ -122,7 +134,7 @@ def _set(node, client, args) -> int:
         param = Parameter(args.name, value=value)
     except (TypeError, ValueError) as exc:
         raise UserError(f"{args.name}: value {args.value!r} is not a ROS parameter value: {exc}") from exc
-    result = _wait(node, client, client.set_parameters([param])).results[0]
+    result = _wait(node, client, lambda: client.set_parameters([param])).results[0]
     if result.successful:
         print("Set parameter successful")
         return 0
@@ -135,7 +147,7 @@ def _dump(node, client, args) -> int:
     from rclpy.parameter import parameter_value_to_python
 
     names = _names(node, client)
-    values = _wait(node, client, client.get_parameters(names)).values
+    values = _wait(node, client, lambda: client.get_parameters(names)).values
     params = {n: parameter_value_to_python(v) for n, v in zip(names, values, strict=True) if v.type != 0}
     text = yaml.safe_dump({client.node_name: {"ros__parameters": params}}, sort_keys=True)
     if args.output:

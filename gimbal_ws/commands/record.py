@@ -73,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
             for topic in sorted(node.subscribed - announced):
                 print(f"subscribed to {topic}", flush=True)
             announced |= node.subscribed
-        drain(node, executor, None, quiet_s=0.3, max_s=5.0)
+        drain(node, executor, None, quiet_s=0.3, max_s=1.0)  # a live graph is never quiet
     finally:
         counts = node.close()
         node.destroy_node()

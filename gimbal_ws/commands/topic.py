@@ -39,8 +39,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import signal
+
     from gimbal_ws.live.probe import probe_node
 
+    # Ctrl-C and SIGTERM end a verb quietly (exit 0), even when started in a shell's background,
+    # where SIGINT is ignored by default.
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, signal.default_int_handler)
     with probe_node() as node:
         try:
             return {"list": _list, "echo": _echo, "hz": _hz}[args.action](node, args)
@@ -65,15 +71,30 @@ def _subscribe(node, topic: str, timeout: float, callback):
 
 
 def _spin(node, until) -> None:
-    from rclpy.executors import SingleThreadedExecutor
+    """Spin until ``until()`` or SIGINT/SIGTERM (handled here: a process started in the background
+    of a shell ignores SIGINT's default, and a KeyboardInterrupt inside a callback is lost)."""
+    import signal
 
-    executor = SingleThreadedExecutor(context=node.context)
+    stopped = False
+
+    def on_signal(_signum: int, _frame: object) -> None:
+        nonlocal stopped
+        stopped = True
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    # EventsExecutor driven by spin_once: the cheapest delivery per message in this rclpy (bench/),
+    # so hz measures the topic, not the executor.
+    from rclpy.experimental import EventsExecutor
+
+    executor = EventsExecutor(context=node.context)
     executor.add_node(node)
     try:
-        while not until():
+        while not stopped and not until():
             executor.spin_once(timeout_sec=0.1)
     finally:
         executor.shutdown(timeout_sec=1.0)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
 
 
 def _echo(node, args) -> int:

@@ -15,7 +15,8 @@ from gimbal_ws.live import rosimport
 
 # What the ros2 CLI hides too: its own parameter/log plumbing is shown only with --include-hidden.
 HIDDEN_TOPICS = ("/parameter_events", "/rosout")
-DISCOVERY_MAX_S = 3.0  # longest wait for the graph to settle (a loaded machine is slow)
+UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"
+DISCOVERY_MAX_S = 5.0  # longest wait for the graph to settle (a loaded machine is slow)
 DISCOVERY_QUIET_S = 0.5  # the graph has settled when nothing new appeared for this long
 
 
@@ -46,11 +47,12 @@ def probe_node(name: str = "gimbal_ws_cli") -> Iterator[Any]:
 
 
 def graph_snapshot(node: Any) -> tuple[list[tuple[str, str]], dict[str, list[str]], bool]:
-    """(nodes, topics with their types, complete): ``complete`` once every node seen (they come with
-    each participant's announcement) has its publishers discovered too (they come later, endpoint by
-    endpoint; every rclpy node publishes at least /parameter_events)."""
+    """(nodes, topics with their types, complete). Endpoints come with each participant's endpoint
+    discovery, node names with its graph announcement (``ros_discovery_info``), which can arrive
+    seconds later on a loaded machine: ``complete`` once every node has its publishers and every
+    publisher's node is named (until then rmw reports it as ``_NODE_NAME_UNKNOWN_``)."""
     names = sorted((n, ns) for n, ns in node.get_node_names_and_namespaces() if n != node.get_name())
-    complete = True
+    complete = bool(names)
     for name, namespace in names:
         try:
             if not node.get_publisher_names_and_types_by_node(name, namespace):
@@ -58,20 +60,29 @@ def graph_snapshot(node: Any) -> tuple[list[tuple[str, str]], dict[str, list[str
         except Exception:  # noqa: BLE001 - a node that left meanwhile
             complete = False
     topics = {t: list(types) for t, types in node.get_topic_names_and_types()}
+    if complete:
+        for topic in topics:
+            if any(p.node_name == UNKNOWN_NODE for p in node.get_publishers_info_by_topic(topic)):
+                complete = False
+                break
     return names, topics, complete
 
 
 def settled_graph(node: Any) -> tuple[list[tuple[str, str]], dict[str, list[str]]]:
     """The graph once discovery has settled: complete and unchanged for DISCOVERY_QUIET_S (at most
     DISCOVERY_MAX_S)."""
-    deadline = time.monotonic() + DISCOVERY_MAX_S
-    last, since = graph_snapshot(node), time.monotonic()
+    start = time.monotonic()
+    deadline = start + DISCOVERY_MAX_S
+    last, since = graph_snapshot(node), start
     while time.monotonic() < deadline:
         time.sleep(0.03)
         value = graph_snapshot(node)
+        now = time.monotonic()
         if value != last:
-            last, since = value, time.monotonic()
-        elif last[2] and last[0] and time.monotonic() - since >= DISCOVERY_QUIET_S:
+            last, since = value, now
+        # Quiet for DISCOVERY_QUIET_S, or for half the time discovery has taken so far: a loaded
+        # machine discovers slowly, and a short pause between two participants is not the end.
+        elif last[2] and now - since >= max(DISCOVERY_QUIET_S, (since - start) / 2):
             break
     return last[0], last[1]
 

@@ -1,0 +1,61 @@
+"""gimbal-ws up: the whole node graph for interactive use, in your ROS domain (``ros2 launch``).
+
+Without a scenario every node runs with its package's parameter files (``config/*.yaml``: still
+base, zero command, cascade loop); with one, with the parameters the runner would give it. Realtime
+by default (as on hardware); ``--mode lockstep`` steps deterministically. ``--record DIR`` records
+every topic (the runner's bag format); ``--foxglove [PORT]`` serves every topic to Foxglove
+(ws://localhost:PORT, default 8765). Ctrl-C stops everything cleanly.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from gimbal_ws.errors import UserError
+
+HELP = "start the whole graph in your ROS domain for interactive use (the ros2 launch of this venv)"
+FOXGLOVE_PORT = 8765
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", type=Path, nargs="?", help="scenario YAML (default: the nodes' own defaults)")
+    p.add_argument(
+        "--mode", choices=("realtime", "lockstep"), default="realtime", help="time mode (default realtime)"
+    )
+    p.add_argument(
+        "--loop", choices=("cascade", "traditional"), help="with a scenario: which loop (default its first)"
+    )
+    p.add_argument("--record", type=Path, metavar="DIR", help="record every topic to this bag directory")
+    p.add_argument(
+        "--foxglove",
+        type=int,
+        nargs="?",
+        const=FOXGLOVE_PORT,
+        metavar="PORT",
+        help=f"serve every topic to Foxglove on ws://localhost:PORT (default {FOXGLOVE_PORT})",
+    )
+    p.add_argument(
+        "--run-dir",
+        type=Path,
+        help="where the nodes' parameter files go (default runs/up-<time>)",
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    from gimbal_ws.live.up import bring_up
+
+    if args.scenario is not None and not args.scenario.is_file():
+        raise UserError(f"{args.scenario}: no such scenario file")
+    if args.record is not None and args.record.exists():
+        raise UserError(f"{args.record} exists: a bag directory holds one recording")
+    run_dir = args.run_dir or Path("runs") / f"up-{time.strftime('%Y%m%d-%H%M%S')}"
+    return bring_up(
+        args.scenario,
+        loop=args.loop,
+        mode=args.mode,
+        record=args.record,
+        foxglove_port=args.foxglove,
+        run_dir=run_dir,
+    )

@@ -1,0 +1,204 @@
+"""``gimbal-ws up``: the whole graph for interactive use, in the user's own ROS domain (the
+launch-file equivalent; no private domain, so the user's tools see it).
+
+Each node runs as its own process with its parameter files: the packages' ``config/*.yaml`` (the
+nodes' defaults) without a scenario, the runner's resolved parameters with one. Optional: the
+recorder (``--record DIR``) and the Foxglove bridge (``--foxglove [PORT]``). Each process's output
+is printed with its name in front, as ``ros2 launch`` does. Ctrl-C (or SIGTERM) stops the recorder
+first (it drains and finalizes the bag), then the bridge and the nodes; each gets STOP_GRACE_S to
+exit before it is killed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+NODES = ("plant", "base_motion", "gyro", "controller")
+EXECUTABLES = {
+    "plant": "plant_node",
+    "base_motion": "base_motion_node",
+    "gyro": "gyro_node",
+    "controller": "controller_node",
+}
+# Each node's parameter files in its package's share directory (config/), model first.
+PARAM_FILES = {
+    "plant": ("gimbal_plant", ("plant.yaml", "plant_node.yaml")),
+    "base_motion": ("gimbal_plant", ("base_motion.yaml",)),
+    "gyro": ("gimbal_sensors", ("gyro.yaml", "gyro_node.yaml")),
+    "controller": ("gimbal_control", ("controller.yaml", "controller_node.yaml")),
+}
+STOP_GRACE_S = 10.0
+RECORDER_DRAIN_S = 1.0  # s the recorder takes what is in flight at stop (the graph runs on)
+# The runner's protocol lines on the nodes' stdout: not for the user's terminal.
+PROTOCOL_PREFIXES = ("GIMBAL_", '{"counts"')
+
+
+def default_param_files(node: str) -> list[Path]:
+    from ament_index_python.packages import get_package_share_directory
+
+    package, files = PARAM_FILES[node]
+    share = Path(get_package_share_directory(package)) / "config"
+    return [share / f for f in files]
+
+
+@dataclass
+class Launched:
+    name: str
+    popen: subprocess.Popen
+    pump: threading.Thread = field(init=False)
+
+    def start_pump(self, out, lock: threading.Lock) -> None:
+        def pump() -> None:
+            assert self.popen.stdout is not None
+            for line in self.popen.stdout:
+                if line.startswith(PROTOCOL_PREFIXES):
+                    continue
+                with lock:
+                    out.write(f"[{self.name}] {line}")
+                    out.flush()
+
+        self.pump = threading.Thread(target=pump, name=f"pump-{self.name}", daemon=True)
+        self.pump.start()
+
+    def stop(self, signum: int = signal.SIGINT) -> int:
+        if self.popen.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(self.popen.pid, signum)
+        try:
+            code = self.popen.wait(timeout=STOP_GRACE_S)
+        except subprocess.TimeoutExpired:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(self.popen.pid, signal.SIGKILL)
+            self.popen.wait(timeout=5.0)
+            code = -9
+        self.pump.join(timeout=2.0)
+        return code
+
+
+def node_commands(
+    scenario: Path | None, loop: str | None, mode: str, param_dir: Path, recorded: bool
+) -> dict[str, list[str]]:
+    """argv of every node: its parameter files, then the mode (and, in lockstep without a scenario,
+    whom the plant waits for)."""
+    from gimbal_ws.graph import executable
+
+    commands: dict[str, list[str]] = {}
+    if scenario is None:
+        for name in NODES:
+            argv = [executable(EXECUTABLES[name]), "--ros-args", "-r", f"__node:={name}"]
+            for path in default_param_files(name):
+                argv += ["--params-file", str(path)]
+            argv += ["-p", f"mode:={mode}"]
+            if name == "plant" and mode == "lockstep":
+                argv += ["-p", f"await_ready:=[{', '.join(n for n in NODES if n != 'plant')}]"]
+            commands[name] = argv
+        return commands
+
+    from gimbal_ws.commands.run import load_configs
+    from gimbal_ws.graph import run_parameters, write_params
+
+    configs = load_configs(scenario, loop, False)
+    params = run_parameters(configs[0], mode, timeout=5.0, executor="events", recorded=recorded)
+    param_dir.mkdir(parents=True, exist_ok=True)
+    for name, p in params.items():
+        path = param_dir / f"{name}.yaml"
+        write_params(path, name, p)
+        exe = EXECUTABLES[name.split("_")[0] if name.startswith("controller") else name]
+        commands[name] = [executable(exe), "--ros-args", "-r", f"__node:={name}", "--params-file", str(path)]
+    return commands
+
+
+def bring_up(
+    scenario: Path | None,
+    *,
+    loop: str | None = None,
+    mode: str = "realtime",
+    record: Path | None = None,
+    foxglove_port: int | None = None,
+    run_dir: Path,
+    out=sys.stdout,
+) -> int:
+    """Start everything, wait for Ctrl-C/SIGTERM (or for a node to exit), stop everything; the exit
+    code is 0 when every process exited cleanly."""
+    commands = node_commands(scenario, loop, mode, run_dir / "params", recorded=record is not None)
+    extra: dict[str, list[str]] = {}
+    if record is not None:
+        # The graph keeps publishing while the recorder stops: no quiet to wait for, a short drain.
+        extra["recorder"] = [sys.executable, "-m", "gimbal_ws.recording.recorder_node", "--out", str(record)]
+        extra["recorder"] += ["--drain-max", str(RECORDER_DRAIN_S)]
+    if foxglove_port is not None:
+        extra["foxglove"] = [
+            sys.executable,
+            "-m",
+            "gimbal_ws.live.foxglove_bridge",
+            "--port",
+            str(foxglove_port),
+        ]
+
+    stop = threading.Event()
+    previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+    lock = threading.Lock()
+    procs: dict[str, Launched] = {}
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    try:
+        for name, argv in {**extra, **commands}.items():  # recorder and bridge first: they miss nothing
+            popen = subprocess.Popen(
+                argv,
+                env=env,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT,
+                stdin=subprocess.DEVNULL,
+                text=True,
+                start_new_session=True,  # Ctrl-C reaches `up` only; it stops the others in order
+            )
+            procs[name] = Launched(name, popen)
+            procs[name].start_pump(out, lock)
+        with lock:
+            domain = os.environ.get("ROS_DOMAIN_ID", "0")
+            out.write(
+                f"gimbal-ws up: {', '.join(procs)} running in ROS domain {domain} ({mode}); Ctrl-C stops\n"
+            )
+            out.flush()
+        failed = None
+        while not stop.wait(0.2):
+            for name, proc in procs.items():
+                if proc.popen.poll() is not None:
+                    failed = f"{name} exited with code {proc.popen.returncode}"
+                    break
+            if failed:
+                break
+    finally:
+        codes = {}
+        for name in [n for n in ("recorder", "foxglove") if n in procs] + [n for n in procs if n in commands]:
+            codes[name] = procs[name].stop()
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    bad = {n: c for n, c in codes.items() if c != 0}
+    with lock:
+        if failed:
+            out.write(f"gimbal-ws up: stopped because {failed}\n")
+        if bad:
+            out.write(f"gimbal-ws up: processes that did not exit cleanly: {bad}\n")
+        else:
+            out.write("gimbal-ws up: every process stopped cleanly\n")
+        if record is not None:
+            out.write(f"gimbal-ws up: recording in {record}\n")
+        out.flush()
+    return 1 if (bad or failed) else 0
+
+
+def wait_until(predicate, timeout: float) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(0.05)
+    return False
