@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import os
+import sys
 import threading
 import time
 import traceback
@@ -68,12 +69,21 @@ def _graph_job(config: RunConfig, out_dir: Path, mode: str, **kwargs):
     return result.wall_s, *_load(result.bag, mode)
 
 
+PLAIN_PROGRESS_PERIOD_S = 5.0  # without a terminal: one progress line this often
+
+
 class _Progress:
+    """A progress bar on a terminal; elsewhere (a log, CI) one plain line every few seconds instead
+    of hundreds of carriage-return updates."""
+
     def __init__(self, total: int, enabled: bool) -> None:
         self.lock = threading.Lock()
         self.bar = None
         self.done: dict[str, int] = {}
-        if enabled:
+        self.total = total
+        self.plain = enabled and not sys.stderr.isatty()
+        self.last_line = time.monotonic()
+        if enabled and not self.plain:
             from tqdm import tqdm
 
             self.bar = tqdm(total=total, unit="step", unit_scale=True, dynamic_ncols=True, leave=True)
@@ -85,6 +95,11 @@ class _Progress:
                 self.done[key] = k
                 if self.bar is not None:
                     self.bar.update(delta)
+                elif self.plain and time.monotonic() - self.last_line >= PLAIN_PROGRESS_PERIOD_S:
+                    self.last_line = time.monotonic()
+                    steps = sum(self.done.values())
+                    print(f"progress: {steps}/{self.total} steps ({100 * steps / max(1, self.total):.0f} %)",
+                          file=sys.stderr, flush=True)  # fmt: skip
 
     def close(self) -> None:
         if self.bar is not None:

@@ -7,7 +7,9 @@ User mistakes raise ``UserError`` and are printed as one line with a non-zero ex
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import os
 import sys
 
 from gimbal_ws.errors import RunFailed, UserError
@@ -27,6 +29,15 @@ def _load(verb: str):
         raise
 
 
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("gimbal_ws")
+    except PackageNotFoundError:
+        return "unknown (not installed)"
+
+
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     """The parser of every verb, or (``only``) of that verb alone: a command imports only its own
     module (``gimbal-ws topic list`` must not pay for matplotlib)."""
@@ -34,6 +45,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         prog="gimbal-ws",
         description="Two-axis gimbal simulator on ROS 2 Jazzy: run, record, inspect, report.",
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = parser.add_subparsers(dest="verb", metavar="VERB")
     sub.required = True
     for verb in VERBS:
@@ -68,8 +80,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"gimbal-ws {args.verb}: run failed: {exc}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
+        if getattr(args._module, "STOPS_ON_CTRL_C", False):  # a verb that runs until Ctrl-C
+            return 0
         print(f"gimbal-ws {args.verb}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `gimbal-ws topic echo ... | head`: the reader left
+        with contextlib.suppress(OSError):
+            sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - no flush error at exit
+        return 0
 
 
 if __name__ == "__main__":

@@ -28,7 +28,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--split-controllers", action="store_true", help="one controller node per channel")
     p.add_argument("--timeout", type=float, default=5.0, help="s a node may stay silent before failing")
-    p.add_argument("--executor", choices=("events", "single_threaded"), default="events")
+    p.add_argument(
+        "--executor",
+        choices=("events", "single_threaded"),
+        default="events",
+        help="the nodes' rclpy executor: events (EventsExecutor, default, ~3x faster) or single_threaded",
+    )
     p.add_argument(
         "--open-network", action="store_true", help="discovery beyond localhost (hardware in the loop)"
     )
@@ -49,21 +54,26 @@ def _fmt(v: float, digits: int = 3) -> str:
 
 
 def summary_table(outcomes: list[RunOutcome]) -> str:
-    cols = ("OS %", "rise s", "settle s", "ss err", "rms", "RTF")
-    widths = (7, 7, 8, 8, 8, 6)
+    """One row per run and channel: overshoot (%), rise and settling time (s), steady-state and RMS
+    error in the commanded quantity's unit (deg/s for rate runs, deg for tracking runs), and the
+    real-time factor (simulated s per wall s)."""
+    cols = ("OS %", "rise s", "settle s", "ss err", "rms err", "unit", "RTF")
+    widths = (7, 7, 8, 8, 8, 5, 6)
     head = f"{'run':34} {'channel':9} " + " ".join(f"{c:>{w}}" for c, w in zip(cols, widths, strict=True))
     rows = [head, "-" * len(head)]
     for o in outcomes:
         if not o.ok:
             rows.append(f"{o.config.run_name:34} FAILED: {o.error.splitlines()[0]}")
             continue
+        unit = "deg" if o.config.kind == "angle" else "deg/s"
         for m in o.metrics:
             rows.append(
                 f"{o.config.run_name:34} {m['channel']:9} {_fmt(m['overshoot_pct'], 1):>7} "
                 f"{_fmt(m['rise_time_s']):>7} {_fmt(m['settling_time_s']):>8} "
-                f"{_fmt(m['steady_state_error']):>8} {_fmt(m['rms_error']):>8} "
+                f"{_fmt(m['steady_state_error']):>8} {_fmt(m['rms_error']):>8} {unit:>5} "
                 f"{_fmt(o.real_time_factor, 1):>6}"
             )
+    rows.append("RTF: simulated seconds per wall second of stepping; settle: 2 % band")
     return "\n".join(rows)
 
 
