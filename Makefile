@@ -12,7 +12,7 @@ OUT ?= out/paper
 PIP_VERSION := 26.3
 PIP := $(BIN)/python -m pip install --quiet --disable-pip-version-check
 
-.PHONY: setup setup-run setup-test paper test test-full lint bench colcon clean lock
+.PHONY: setup setup-run setup-test paper test test-full lint bench colcon colcon-test clean lock
 
 setup: $(STAMP)
 setup-run: $(RUN_STAMP)
@@ -69,6 +69,11 @@ bench: setup
 # colcon's own log goes under build/ (not src/log); colcon-bash writes install/setup.bash.
 colcon: setup
 	$(BIN)/colcon --log-base build/log build --base-paths src --build-base build --install-base install
+
+# Each ament package's test/ (package checks and core tests) through colcon, results under build/.
+colcon-test: colcon
+	$(BIN)/colcon --log-base build/log test --base-paths src --build-base build --install-base install
+	$(BIN)/colcon --log-base build/log test-result --test-result-base build --verbose
 
 clean:
 	rm -rf build install log src/log out

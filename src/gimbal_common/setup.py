@@ -12,6 +12,7 @@ setup(
     ],
     install_requires=["setuptools"],
     zip_safe=True,
+    extras_require={"test": ["pytest"]},  # colcon test runs test/ with pytest
     maintainer="gimbal_sim team",
     maintainer_email="gimbal-sim@example.com",
     description=(
