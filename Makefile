@@ -65,6 +65,7 @@ lint: setup
 
 bench: setup
 	$(BIN)/python bench/run_bench.py --out bench/results.json
+	$(BIN)/python bench/study_bench.py --out bench/study_results.json
 
 # colcon's own log goes under build/ (not src/log); colcon-bash writes install/setup.bash.
 colcon: setup

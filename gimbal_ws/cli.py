@@ -15,7 +15,7 @@ import sys
 from gimbal_ws.errors import RunFailed, UserError
 
 VERBS = (
-    "run", "paper", "inspect", "export", "plot", "validate", "analyze",
+    "run", "paper", "study", "freqresp", "inspect", "export", "plot", "validate", "analyze",
     "up", "topic", "node", "param", "record",
 )  # fmt: skip
 

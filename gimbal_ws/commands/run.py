@@ -38,13 +38,29 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--open-network", action="store_true", help="discovery beyond localhost (hardware in the loop)"
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_set_argument(p)
 
 
-def load_configs(path: Path, loop: str | None, split: bool) -> list:
+def add_set_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", dest="settings",
+        help="change a scenario field or parameter, validated like the file (repeatable): "
+        'duration="20 s", base.angular_rate.j="5 deg/s", plant.motor.elevation.resistance=5.0, '
+        "controller.elevation.outer.kp=0.2, plant.inner.inertia[1]=0.01 (keys: docs/scenarios.md)",
+    )  # fmt: skip
+
+
+def parse_settings(texts: list[str]) -> list:
+    from gimbal_ws.scenario.settings import parse_assignment
+
+    return [parse_assignment(t) for t in texts]
+
+
+def load_configs(path: Path, loop: str | None, split: bool, settings: list | None = None) -> list:
     from gimbal_ws.runconfig import from_scenario
     from gimbal_ws.scenario.loader import load_scenario
 
-    scenario = load_scenario(path)
+    scenario = load_scenario(path, settings=settings)
     loops = scenario.loops if loop is None else (["traditional", "cascade"] if loop == "both" else [loop])
     return [from_scenario(scenario, lp, split_controllers=split) for lp in loops]
 
@@ -55,10 +71,10 @@ def _fmt(v: float, digits: int = 3) -> str:
 
 def summary_table(outcomes: list[RunOutcome]) -> str:
     """One row per run and channel: overshoot (%), rise and settling time (s), steady-state and RMS
-    error in the commanded quantity's unit (deg/s for rate runs, deg for tracking runs), and the
-    real-time factor (simulated s per wall s)."""
-    cols = ("OS %", "rise s", "settle s", "ss err", "rms err", "unit", "RTF")
-    widths = (7, 7, 8, 8, 8, 5, 6)
+    error in the commanded quantity's unit (deg/s for rate runs, deg for tracking runs), LOS jitter
+    (µrad) and the real-time factor (simulated s per wall s)."""
+    cols = ("OS %", "rise s", "settle s", "ss err", "rms err", "unit", "jit µrad", "RTF")
+    widths = (7, 7, 8, 8, 8, 5, 9, 6)
     head = f"{'run':34} {'channel':9} " + " ".join(f"{c:>{w}}" for c, w in zip(cols, widths, strict=True))
     rows = [head, "-" * len(head)]
     for o in outcomes:
@@ -71,7 +87,7 @@ def summary_table(outcomes: list[RunOutcome]) -> str:
                 f"{o.config.run_name:34} {m['channel']:9} {_fmt(m['overshoot_pct'], 1):>7} "
                 f"{_fmt(m['rise_time_s']):>7} {_fmt(m['settling_time_s']):>8} "
                 f"{_fmt(m['steady_state_error']):>8} {_fmt(m['rms_error']):>8} {unit:>5} "
-                f"{_fmt(o.real_time_factor, 1):>6}"
+                f"{_fmt(m.get('los_jitter_urad'), 1):>9} {_fmt(o.real_time_factor, 1):>6}"
             )
     rows.append("RTF: simulated seconds per wall second of stepping; settle: 2 % band")
     return "\n".join(rows)
@@ -82,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserError("--jobs must be at least 1")
     if args.mode == "realtime" and args.engine == "core":
         raise UserError("--mode realtime needs --engine graph (the engine has no wall clock)")
-    configs = load_configs(args.scenario, args.loop, args.split_controllers)
+    configs = load_configs(args.scenario, args.loop, args.split_controllers, parse_settings(args.settings))
     out = args.out or Path("runs") / f"{configs[0].scenario}-{time.strftime('%Y%m%d-%H%M%S')}"
     outcomes = execute(
         configs, out, engine=args.engine, mode=args.mode, jobs=args.jobs, composed=args.composed,

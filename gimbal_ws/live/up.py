@@ -22,12 +22,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 NODES = ("plant", "base_motion", "gyro", "controller")
-EXECUTABLES = {
-    "plant": "plant_node",
-    "base_motion": "base_motion_node",
-    "gyro": "gyro_node",
-    "controller": "controller_node",
-}
 # Each node's parameter files in its package's share directory (config/), model first.
 PARAM_FILES = {
     "plant": ("gimbal_plant", ("plant.yaml", "plant_node.yaml")),
@@ -88,12 +82,14 @@ def node_commands(
 ) -> dict[str, list[str]]:
     """argv of every node: its parameter files, then the mode (and, in lockstep without a scenario,
     whom the plant waits for)."""
+    from gimbal_common.ros import ports
+
     from gimbal_ws.graph import executable
 
     commands: dict[str, list[str]] = {}
     if scenario is None:
         for name in NODES:
-            argv = [executable(EXECUTABLES[name]), "--ros-args", "-r", f"__node:={name}"]
+            argv = [executable(ports.spec_of(name).executable), "--ros-args", "-r", f"__node:={name}"]
             for path in default_param_files(name):
                 argv += ["--params-file", str(path)]
             argv += ["-p", f"mode:={mode}"]
@@ -111,7 +107,7 @@ def node_commands(
     for name, p in params.items():
         path = param_dir / f"{name}.yaml"
         write_params(path, name, p)
-        exe = EXECUTABLES[name.split("_")[0] if name.startswith("controller") else name]
+        exe = ports.spec_of(name).executable
         commands[name] = [executable(exe), "--ros-args", "-r", f"__node:={name}", "--params-file", str(path)]
     return commands
 
