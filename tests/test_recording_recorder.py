@@ -43,9 +43,19 @@ def publisher(ros_domain):
 
 def _start(ros_procs, bag: Path):
     return ros_procs.start(
-        [sys.executable, "-m", "gimbal_ws.recording.recorder_node", "--out", str(bag), "--meta",
-         "run.scenario=recorder_test", "--poll-period", "0.05"]
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "gimbal_ws.recording.recorder_node",
+            "--out",
+            str(bag),
+            "--meta",
+            "run.scenario=recorder_test",
+            "--poll-period",
+            "0.05",
+            "--no-tf",
+        ]
+    )  # fmt: skip  (the derived /tf is tested in test_tf_urdf.py and test_live_by_hand.py)
 
 
 def _wait_subscribed(pubs, proc, timeout=10.0) -> None:
@@ -139,7 +149,7 @@ def test_drain_takes_over_from_a_stalled_executor(publisher, tmp_path):
     from gimbal_ws.recording.recorder_node import RecorderNode, drain
 
     node, pubs = publisher
-    recorder = RecorderNode(tmp_path / "rec", context=node.context, poll_period_s=0.05)
+    recorder = RecorderNode(tmp_path / "rec", context=node.context, poll_period_s=0.05, derive_tf=False)
     try:
         deadline = time.monotonic() + 10.0
         while any(p.get_subscription_count() < 1 for p in pubs.values()):

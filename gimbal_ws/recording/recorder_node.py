@@ -208,6 +208,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--metadata-json", type=Path, help="JSON file {record name: {key: value}}")
     parser.add_argument("--drain", type=float, default=DRAIN_S, help="s of quiet to wait for at stop")
     parser.add_argument("--drain-max", type=float, default=DRAIN_MAX_S, help="longest drain at stop, s")
+    parser.add_argument(
+        "--no-tf", action="store_true", help="do not derive /tf, /tf_static, /robot_description"
+    )
     parser.add_argument("--expect", type=Path, help="JSON {topic: count}: at stop, drain until recorded")
     args = parser.parse_args(argv)
     metadata = _parse_meta(args.meta, False)
@@ -226,7 +229,9 @@ def main(argv: list[str] | None = None) -> int:
     rclpy.init(signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
-    node = RecorderNode(args.out, metadata, poll_period_s=args.poll_period, exclude=args.exclude)
+    node = RecorderNode(
+        args.out, metadata, poll_period_s=args.poll_period, exclude=args.exclude, derive_tf=not args.no_tf
+    )
     # EventsExecutor driven by spin_once: the fastest way this rclpy takes messages (bench/).
     executor = EventsExecutor()
     executor.add_node(node)
