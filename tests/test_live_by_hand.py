@@ -114,39 +114,6 @@ def test_topic_list_shows_every_topic(graph) -> None:
     assert listed["/gimbal/gyro"] == "[sensor_msgs/msg/Imu]"
 
 
-def test_topic_echo_prints_yaml_like_ros2(graph) -> None:
-    out = cli(graph["env"], "topic", "echo", "/gimbal/los_rate", "--once", "--timeout", "20")
-    assert out.returncode == 0, out.stderr
-    doc = out.stdout.split("---")[0]
-    msg = yaml.safe_load(doc)
-    assert msg["header"]["frame_id"] == "gimbal_inner"
-    assert set(msg["header"]["stamp"]) == {"sec", "nanosec"}
-    assert set(msg["vector"]) == {"x", "y", "z"}
-    assert out.stdout.rstrip().endswith("---")
-    field = cli(
-        graph["env"], "topic", "echo", "/gimbal/joint_states", "--once", "--field", "name", "--timeout", "20"
-    )
-    assert yaml.safe_load(field.stdout.split("---")[0]) == ["azimuth", "elevation"]
-    bad = cli(
-        graph["env"], "topic", "echo", "/gimbal/joint_states", "--once", "--field", "nope", "--timeout", "20"
-    )
-    assert bad.returncode == 2 and "no field 'nope'" in bad.stderr and "Traceback" not in bad.stderr
-
-
-def test_topic_hz_reports_the_rate(graph) -> None:
-    proc = subprocess.Popen(
-        [str(BIN / "gimbal-ws"), "topic", "hz", "/gimbal/joint_states", "--timeout", "20"],
-        env=graph["env"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
-    )  # fmt: skip
-    time.sleep(15)
-    os.killpg(proc.pid, signal.SIGINT)
-    out, err = proc.communicate(timeout=30)
-    assert proc.returncode == 0, err
-    rates = [float(line.split(":")[1]) for line in out.splitlines() if line.startswith("average rate:")]
-    assert rates, out
-    assert 10 < rates[-1] < 400  # 250 Hz, as a loaded 2-core machine delivers it
-
-
 def test_node_list(graph) -> None:
     # Discovery on this loaded 2-core machine can take longer than a call waits (DISCOVERY_MAX_S):
     # a user would run it again, and so does the test, at most three times.
@@ -193,6 +160,39 @@ def test_param_list_get_set_dump_and_the_dump_is_accepted_back(graph, tmp_path) 
             node.wait(timeout=30)
             node.stdout.close()
         assert node.returncode == 0
+
+
+def test_topic_echo_prints_yaml_like_ros2(graph) -> None:
+    out = cli(graph["env"], "topic", "echo", "/gimbal/los_rate", "--once", "--timeout", "20")
+    assert out.returncode == 0, out.stderr
+    doc = out.stdout.split("---")[0]
+    msg = yaml.safe_load(doc)
+    assert msg["header"]["frame_id"] == "gimbal_inner"
+    assert set(msg["header"]["stamp"]) == {"sec", "nanosec"}
+    assert set(msg["vector"]) == {"x", "y", "z"}
+    assert out.stdout.rstrip().endswith("---")
+    field = cli(
+        graph["env"], "topic", "echo", "/gimbal/joint_states", "--once", "--field", "name", "--timeout", "20"
+    )
+    assert yaml.safe_load(field.stdout.split("---")[0]) == ["azimuth", "elevation"]
+    bad = cli(
+        graph["env"], "topic", "echo", "/gimbal/joint_states", "--once", "--field", "nope", "--timeout", "20"
+    )
+    assert bad.returncode == 2 and "no field 'nope'" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_topic_hz_reports_the_rate(graph) -> None:
+    proc = subprocess.Popen(
+        [str(BIN / "gimbal-ws"), "topic", "hz", "/gimbal/joint_states", "--timeout", "20"],
+        env=graph["env"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+    )  # fmt: skip
+    time.sleep(15)
+    os.killpg(proc.pid, signal.SIGINT)
+    out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err
+    rates = [float(line.split(":")[1]) for line in out.splitlines() if line.startswith("average rate:")]
+    assert rates, out
+    assert 10 < rates[-1] < 400  # 250 Hz, as a loaded 2-core machine delivers it
 
 
 def test_record_topics_until_ctrl_c(graph, tmp_path) -> None:
