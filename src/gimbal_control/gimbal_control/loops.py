@@ -10,9 +10,19 @@ from __future__ import annotations
 
 import math
 
+from gimbal_control import kernels
 from gimbal_control.kernels import tracking_rate_command
 from gimbal_control.params import AzimuthGains, ControllerParams, ElevationGains
 from gimbal_control.pi import PIController
+
+# kernel_params, kernel_state and load_state spell the channel's layout out in this order
+_CS_ORDER = (
+    kernels.CS_I_OUTER, kernels.CS_E_OUTER, kernels.CS_I_INNER, kernels.CS_E_INNER,
+    kernels.CS_RATE_REF, kernels.CS_RATE_CMD, kernels.CS_SAT_OUTER, kernels.CS_SAT_INNER,
+)  # fmt: skip
+_CH_ORDER = (kernels.CH_SERVED, kernels.CH_CASCADE, kernels.CH_OUTER, kernels.CH_INNER)
+if tuple(range(kernels.N_CHANNEL_STATE)) != _CS_ORDER or _CH_ORDER != (0, 1, 2, 2 + kernels.N_PI_PARAMS):
+    raise ImportError("gimbal_control.loops: the kernel_* spellings do not follow kernels.CH_*, CS_*")
 
 
 class StabilizationLoop:
@@ -37,15 +47,54 @@ class StabilizationLoop:
                 gains.inner.kp, gains.inner.ki, dt, limit=params.voltage_limit, **common
             )
         self.rate_reference = math.nan  # last cascade inner-loop reference, rad/s (NaN: traditional)
+        self.rate_command = math.nan  # last rate command, rad/s
 
     def step(self, rate_cmd: float, gyro_rate: float, pickoff_rate: float | None = None) -> float:
-        u = self.outer.step(rate_cmd - gyro_rate)
-        if self.inner is None:
-            return u
-        if pickoff_rate is None:
+        """The armature voltage for this step (kernels.channel_step)."""
+        if self.inner is not None and pickoff_rate is None:
             raise ValueError("cascade loop needs the pick-off rate")
-        self.rate_reference = u
-        return self.inner.step(u - pickoff_rate)
+        cmd, gyro = float(rate_cmd), float(gyro_rate)
+        pick = math.nan if pickoff_rate is None else float(pickoff_rate)
+        if not math.isfinite(cmd - gyro) or (self.inner is not None and not math.isfinite(pick)):
+            raise ValueError(f"loop inputs must be finite, got cmd {cmd!r}, gyro {gyro!r}, pickoff {pick!r}")
+        u, st = kernels.channel_step(self.kernel_params, 0, self.kernel_state, 0, cmd, gyro, pick)
+        self.load_state(st)
+        return u
+
+    @property
+    def kernel_params(self) -> tuple[float, ...]:
+        """This channel's parameters in the kernels' layout (gimbal_control.kernels.CH_*)."""
+        if self.inner is None:  # the inner PI's slot is unused by the traditional loop
+            return (1.0, 0.0) + self.outer.kernel_params + self.outer.kernel_params
+        return (1.0, 1.0) + self.outer.kernel_params + self.inner.kernel_params
+
+    @property
+    def kernel_state(self) -> tuple[float, ...]:
+        """This channel's state in the kernels' layout (gimbal_control.kernels.CS_*)."""
+        o, i = self.outer, self.inner
+        if i is None:
+            i_inner = e_inner = sat_inner = 0.0
+        else:
+            i_inner, e_inner, sat_inner = i.integral, i.e_prev, 1.0 if i.saturated else 0.0
+        sat_outer = 1.0 if o.saturated else 0.0
+        return (
+            o.integral,
+            o.e_prev,
+            i_inner,
+            e_inner,
+            self.rate_reference,
+            self.rate_command,
+            sat_outer,
+            sat_inner,
+        )  # fmt: skip  (_CS_ORDER)
+
+    def load_state(self, st) -> None:
+        """Take the state a kernel returned (gimbal_control.kernels.CS_*)."""
+        i_outer, e_outer, i_inner, e_inner, self.rate_reference, self.rate_command, s_o, s_i = st  # _CS_ORDER
+        o, i = self.outer, self.inner
+        o.integral, o.e_prev, o.saturated = i_outer, e_outer, s_o != 0.0
+        if i is not None:
+            i.integral, i.e_prev, i.saturated = i_inner, e_inner, s_i != 0.0
 
     def set_gains(
         self, outer: tuple[float, float] | None = None, inner: tuple[float, float] | None = None
@@ -63,6 +112,7 @@ class StabilizationLoop:
         if self.inner is not None:
             self.inner.reset()
         self.rate_reference = math.nan
+        self.rate_command = math.nan
 
 
 class TrackingLoop:
