@@ -15,6 +15,7 @@ A node that exits early, a plant that reports a stall (naming the silent node), 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import os
 import queue
@@ -30,13 +31,18 @@ from typing import Any
 
 import yaml
 from gimbal_common.ros import ports
+from gimbal_common.ros.lifeline import child_env
 
 from gimbal_common import protocol
-from gimbal_ws.errors import RunFailed
+from gimbal_ws.errors import RunFailed, RunInterrupted
+from gimbal_ws.interrupt import RunStop
 from gimbal_ws.isolation import claim_domain, isolated_env
+from gimbal_ws.realtime_report import build_report
 from gimbal_ws.runconfig import RunConfig
 
-STOP_GRACE_S = 10.0
+STOP_GRACE_S = 10.0  # a node's clean stop at the end of a run (the recorder's drain included)
+INTERRUPT_GRACE_S = 5.0  # after SIGINT/SIGTERM: then SIGKILL (measured: every node is gone in < 2 s)
+HURRY_GRACE_S = 0.5  # after a second signal: the recorder closes what it has, then SIGKILL
 
 
 @dataclass
@@ -88,6 +94,8 @@ def node_parameter_sets(config: RunConfig, mode: str, timeout: float, recorded: 
     for node, items in await_matched(config, list(params), recorded).items():
         params[node]["await_matched"] = items
     params["plant"]["await_ready"] = [name for name in params if name != "plant"]
+    for node in params.values():  # the runner stops the nodes itself, in order (recorder first)
+        node["exit_when_done"] = False
     params["plant"]["input_timeout"] = float(timeout)
     return params
 
@@ -152,10 +160,10 @@ class _Proc:
     ) -> None:
         self.name = name
         self.log_path = log
-        self.log = open(log, "w")  # noqa: SIM115 (closed in close())
+        self.log = open(log, "w", buffering=1)  # noqa: SIM115 (closed in close()); line-buffered: tail -f
         self.popen = subprocess.Popen(
             argv,
-            env=env,
+            env=child_env(env),  # tied to this process: it ends when we die (lifeline)
             stdout=subprocess.PIPE,
             stderr=self.log,
             stdin=subprocess.DEVNULL,
@@ -166,6 +174,7 @@ class _Proc:
             _pin(self.popen.pid, cpus)
         self.sent: dict[str, int] = {}
         self.recorded: dict[str, int] = {}
+        self.realtime: protocol.Realtime | None = None
         self.thread = threading.Thread(target=self._pump, args=(lines,), daemon=True)
         self.thread.start()
 
@@ -179,6 +188,8 @@ class _Proc:
                     self.sent[topic] = self.sent.get(topic, 0) + n
             elif isinstance(report, protocol.Recorded):
                 self.recorded = report.counts
+            elif isinstance(report, protocol.Realtime):  # the plant's ticks, overruns and jitter
+                self.realtime = report
             elif report is not None:
                 lines.put((self.name, report))
 
@@ -189,11 +200,15 @@ class _Proc:
 
     def wait(self, timeout: float) -> int | None:
         try:
-            code = self.popen.wait(timeout=timeout)
+            code = self.popen.wait(timeout=max(0.0, timeout))
         except subprocess.TimeoutExpired:
             return None
         self.thread.join(timeout=2.0)
         return code
+
+    @property
+    def running(self) -> bool:
+        return self.popen.poll() is None
 
     def kill(self) -> None:
         self.signal(signal.SIGKILL)
@@ -223,6 +238,7 @@ def run_graph(
     progress: Callable[[int, int], None] | None = None,
     kill_after_steps: tuple[str, int] | None = None,
     pin_cpus: bool = True,
+    stop: RunStop | None = None,
 ) -> GraphResult:
     """Run ``config`` through the node graph; the bag goes to ``out_dir / config.run_name``.
 
@@ -230,11 +246,18 @@ def run_graph(
     clock, the base-motion and gyro nodes on its /clock (use_sim_time), the controller answering each
     plant sample; the plant stops integrating after ``duration``. Such a run depends on machine load,
     is not repeatable, and its recording starts when the plant does; lost messages are reported in
-    ``GraphResult.extra['lost']`` rather than failing the run.
+    ``GraphResult.extra['lost']`` rather than failing the run, and ``extra['realtime']`` holds the
+    run's ``RealtimeReport`` (expected/sent/recorded per topic, plant overruns and jitter, whether
+    the run was degraded; also ``logs/<run>/realtime.json``).
 
     ``pin_cpus`` (one process per node): the plant and controllers share one CPU, the other nodes
     the rest (``cpu_plan``).
+
+    ``stop`` (SIGINT/SIGTERM, ``gimbal_ws.interrupt``): once requested, every node is stopped at
+    once, the recording finalized, and ``RunInterrupted`` raised; a run not started yet is not.
     """
+    if stop is not None and stop.requested.is_set():
+        raise RunInterrupted(f"{config.run_name}: not started (interrupted)")
     if mode not in ("lockstep", "realtime"):
         raise ValueError(f"mode must be lockstep or realtime, got {mode!r}")
     realtime = mode == "realtime"
@@ -290,9 +313,19 @@ def run_graph(
                 ]
                 procs[name] = _Proc(name, argv, env, log_dir / f"{name}.log", lines, plan.get(name))
         plant = "composed" if composed else "plant"
-        done, failure = _supervise(procs, plant, lines, config.n_steps, timeout, progress, kill_after_steps)
+        done, failure = _supervise(
+            procs, plant, lines, config.n_steps, timeout, progress, kill_after_steps, stop
+        )
         wall = time.monotonic() - t_start
-        return _shutdown(procs, plant, bag, config, done, failure, wall, claim.domain_id, log_dir, realtime)
+        if failure == INTERRUPTED:
+            _stop_all(procs, stop)
+            raise RunInterrupted(
+                f"{config.run_name}: interrupted by {signal.Signals(stop.signum).name} "
+                f"(logs: {log_dir}; recording so far: {bag})"
+            )
+        return _shutdown(
+            procs, plant, bag, config, done, failure, wall, claim.domain_id, log_dir, realtime, stop
+        )
     finally:
         for proc in procs.values():
             if proc.popen.poll() is None:
@@ -301,7 +334,10 @@ def run_graph(
         claim.release()
 
 
-def _supervise(procs, plant, lines, n_steps, timeout, progress, kill_after_steps):
+INTERRUPTED = "interrupted"
+
+
+def _supervise(procs, plant, lines, n_steps, timeout, progress, kill_after_steps, stop=None):
     """Follow the run until the plant is done; return (wall seconds of the run, failure text)."""
     startup_deadline = time.monotonic() + 60.0
     last_progress = time.monotonic()
@@ -312,6 +348,8 @@ def _supervise(procs, plant, lines, n_steps, timeout, progress, kill_after_steps
         except queue.Empty:
             name, report = None, None
         now = time.monotonic()
+        if stop is not None and stop.requested.is_set():
+            return None, INTERRUPTED
         if name != plant:
             report = None
         if isinstance(report, protocol.Progress):
@@ -339,17 +377,50 @@ def _supervise(procs, plant, lines, n_steps, timeout, progress, kill_after_steps
             return None, f"no progress for {timeout + 5.0:.0f} s (plant silent)"
 
 
-def _stop(proc: _Proc, signum: int = signal.SIGINT) -> int:
+def _stop(proc: _Proc, stop: RunStop | None = None, signum: int = signal.SIGINT) -> int:
+    """Stop one process cleanly within STOP_GRACE_S (a second user signal: HURRY_GRACE_S), else
+    SIGKILL it; its exit code (-9 when killed)."""
     proc.signal(signum)
-    code = proc.wait(STOP_GRACE_S)
-    if code is None:
-        proc.kill()
-        return -9
-    return code
+    deadline = time.monotonic() + STOP_GRACE_S
+    hurried = False
+    while True:
+        code = proc.wait(min(0.1, deadline - time.monotonic()))
+        if code is not None:
+            return code
+        if not hurried and stop is not None and stop.hurry.is_set():
+            hurried = True
+            proc.signal(signum)  # the second signal: a recorder closes the bag with what it has
+            deadline = min(deadline, time.monotonic() + HURRY_GRACE_S)
+        if time.monotonic() >= deadline:
+            proc.kill()
+            return -9
+
+
+def _stop_all(procs: dict[str, _Proc], stop: RunStop | None) -> dict[str, int]:
+    """Interrupted: SIGINT to every process at once (each node stops within a spin, the recorder
+    drains until quiet and finalizes the bag); SIGKILL what is left after INTERRUPT_GRACE_S, or
+    HURRY_GRACE_S after a second signal (which is passed on first). Returns the exit codes."""
+    for proc in procs.values():
+        proc.signal(signal.SIGINT)
+    deadline = time.monotonic() + INTERRUPT_GRACE_S
+    hurried = False
+    while any(p.running for p in procs.values()) and time.monotonic() < deadline:
+        time.sleep(0.02)
+        if not hurried and stop is not None and stop.hurry.is_set():
+            hurried = True
+            for proc in procs.values():
+                proc.signal(signal.SIGINT)
+            deadline = min(deadline, time.monotonic() + HURRY_GRACE_S)
+    codes = {}
+    for name, proc in procs.items():
+        if proc.running:
+            proc.kill()
+        codes[name] = proc.wait(1.0)
+    return codes
 
 
 def _shutdown(
-    procs, plant, bag, config, done, failure, wall, domain_id, log_dir, realtime=False
+    procs, plant, bag, config, done, failure, wall, domain_id, log_dir, realtime=False, stop=None
 ) -> GraphResult:
     exit_codes: dict[str, int] = {}
     rec_name = "recorder" if "recorder" in procs else plant
@@ -359,10 +430,17 @@ def _shutdown(
     # The recorder first: the graph is idle (lockstep: the plant is done; realtime: the plant's
     # /clock has stopped, and every other node runs on it), so it drains what is in flight and
     # finalizes; stopping a publisher first would drop its unacknowledged samples.
+    # A failed run: the graph may still be running (a realtime plant ticks on), so the plant (the
+    # time source) stops first, then everything else at once; the recorder drains until quiet.
+    if failure is not None:
+        if plant in procs and plant != rec_name and procs[plant].running:
+            exit_codes[plant] = _stop(procs[plant], stop)
+        exit_codes.update({n: p.popen.poll() for n, p in procs.items() if not p.running})
+        exit_codes.update(_stop_all({n: p for n, p in procs.items() if n not in exit_codes}, stop))
     order = [rec_name] + [n for n in procs if n != rec_name]
-    for name in order:
+    for name in (n for n in order if n not in exit_codes):
         proc = procs[name]
-        exit_codes[name] = proc.popen.poll() if proc.popen.poll() is not None else _stop(proc)
+        exit_codes[name] = proc.popen.poll() if proc.popen.poll() is not None else _stop(proc, stop)
     recorded = procs[rec_name].recorded
     sent: dict[str, int] = {}
     for proc in procs.values():
@@ -389,4 +467,11 @@ def _shutdown(
         sim_s=config.duration,
     )
     result.extra["lost"] = {t: s - r for t, (s, r) in lost.items()}
+    if realtime:
+        plant_proc = procs.get("plant") or procs[plant]
+        plant_report = dataclasses.asdict(plant_proc.realtime) if plant_proc.realtime else {}
+        expected = expected_counts(config, list(config.node_parameters()))
+        report = build_report(config.duration, expected, sent, recorded, plant_report)
+        (log_dir / "realtime.json").write_text(json.dumps(report.as_dict(), indent=1))
+        result.extra["realtime"] = report
     return result

@@ -18,6 +18,7 @@ import argparse
 import sys
 import time
 
+from gimbal_ws.commands.argtypes import positive_float
 from gimbal_ws.errors import RunFailed, UserError
 
 ATTEMPT_S = 1.0
@@ -30,7 +31,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     def action(name: str, text: str) -> argparse.ArgumentParser:
         a = sub.add_parser(name, help=text, description=text)
         a.add_argument("node", help="node name, e.g. controller or /controller")
-        a.add_argument("--timeout", type=float, default=5.0, help="s to wait for the node (default 5)")
+        a.add_argument(
+            "--timeout", type=positive_float, default=5.0, help="s to wait for the node (default 5)"
+        )
         return a
 
     action("list", "the names of a node's parameters")

@@ -6,7 +6,9 @@ reliable (best effort only if a publisher offers only that, as a reliable reader
 it), volatile (matches every publisher), KEEP_ALL history, so in lockstep nothing the DDS layer
 delivered is dropped by the reader. Log and publish time = the header stamp (simulation time) of
 messages whose first field is a ``std_msgs/Header`` (or ``builtin_interfaces/Time``: ``/clock``),
-else the node's clock. SIGINT/SIGTERM close the bag (summary, index, metadata.yaml) and exit 0.
+else the node's clock. SIGINT/SIGTERM close the bag (summary, index, metadata.yaml) and exit 0,
+after a bounded drain of what is in flight (a second signal cuts it short); started by the runner,
+it stops the same way when the runner dies (``gimbal_common.ros.lifeline``).
 
 Run: ``python -m gimbal_ws.recording.recorder_node --out DIR [--meta run.loop=cascade] ...``;
 at exit it reports its per-topic counts (``gimbal_common.protocol.Recorded``). Or compose
@@ -17,28 +19,29 @@ from __future__ import annotations
 
 import argparse
 import json
-import signal
 import struct
-import sys
 import time
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 
 import rclpy
 from gimbal_common.ros import ports
+from gimbal_common.ros.runtime import StopFlag, exit_process
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from gimbal_common import protocol
 from gimbal_ws.recording import msgdefs
-from gimbal_ws.recording.qos import Qos
+from gimbal_ws.recording.qos import Qos, completed
 from gimbal_ws.recording.writer import DERIVED_TYPES, RunWriter
 
 # ROS's own topics, and the graph's unrecorded ones (the lockstep start handshake: not data).
 DEFAULT_EXCLUDE = ("/rosout", "/parameter_events", *ports.unrecorded())
-DRAIN_S = 0.3
+DRAIN_S = 0.2  # quiet at stop without expected counts (a stopped graph's last messages come in ms)
+SETTLE_S = 0.1  # then this long on a wait-set executor
 DRAIN_MAX_S = 15.0
+ORPHAN_DRAIN_MAX_S = 1.0  # the runner is dead: finalize within its 2 s
 
 
 def stamp_ns(cdr: bytes) -> int:
@@ -102,7 +105,8 @@ class RecorderNode(Node):
                 self.get_logger().error(f"not recording {topic}: {exc}")
                 self._exclude.add(topic)
                 continue
-            offered = [Qos.from_rclpy(p.qos_profile) for p in pubs]
+            # Discovery does not carry history/depth: the graph's own topics get their publishers'.
+            offered = [completed(Qos.from_rclpy(p.qos_profile), topic, topic in ports.RECORDED) for p in pubs]
             # Best effort only when a publisher really offers only that (a QoS not yet fully
             # discovered may read as unknown; a reliable reader still matches reliable writers).
             reliable = not any(q.reliability == "best_effort" for q in offered)
@@ -134,18 +138,24 @@ class RecorderNode(Node):
 
 
 def drain(
-    node: RecorderNode, executor, expected: dict[str, int] | None, quiet_s: float, max_s: float
+    node: RecorderNode,
+    executor,
+    expected: dict[str, int] | None,
+    quiet_s: float,
+    max_s: float,
+    give_up: Callable[[], bool] | None = None,
 ) -> None:
     """At stop, take what is still in flight. With ``expected`` (exact counts per topic, the
     runner's completed lockstep runs) wait until every count is reached: a sample the transport
     dropped under load comes back only with the writer's next heartbeat, after any short quiet
     window. Without it (a failed run, a realtime run, a recorder started by hand), wait for
-    ``quiet_s`` of silence, then for ``quiet_s`` more on a wait-set executor.
+    ``quiet_s`` of silence, then for ``SETTLE_S`` more on a wait-set executor.
 
     The wait-set executor is there because under heavy load this rclpy's EventsExecutor was seen
     to stop delivering one subscription (/clock stuck at 1755 of 3000 while every other topic was
     complete); a wait-set executor polls every reader itself. With ``expected`` it takes over when
-    the events executor makes no progress for a second; without, it always has the last word."""
+    the events executor makes no progress for a second; without, it always has the last word.
+    ``give_up()`` true (a second signal): stop draining now; the bag is finalized with what it has."""
     from rclpy.executors import SingleThreadedExecutor
 
     deadline = time.monotonic() + max_s
@@ -160,6 +170,9 @@ def drain(
         switched, last_change = True, time.monotonic()
 
     while time.monotonic() < deadline:
+        if give_up is not None and give_up():
+            node.get_logger().warning("drain cut short by a second signal")
+            return
         executor.spin_once(timeout_sec=0.02)
         counts = node.counts()
         total = sum(counts.values())
@@ -167,7 +180,7 @@ def drain(
             before, last_change = total, time.monotonic()
         quiet = time.monotonic() - last_change
         if expected is None:
-            if quiet >= quiet_s:
+            if quiet >= (SETTLE_S if switched else quiet_s):
                 if switched:
                     return
                 switch()
@@ -220,15 +233,9 @@ def main(argv: list[str] | None = None) -> int:
     for name, data in _parse_meta(args.meta_file, True).items():
         metadata.setdefault(name, {}).update(data)
 
-    stop = False
-
-    def on_signal(signum: int, _frame: object) -> None:
-        nonlocal stop
-        stop = True
-
+    stop = StopFlag()  # SIGINT/SIGTERM; a second one cuts the drain short; tied to the runner
     rclpy.init(signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
+    stop.install()
     node = RecorderNode(
         args.out, metadata, poll_period_s=args.poll_period, exclude=args.exclude, derive_tf=not args.no_tf
     )
@@ -236,10 +243,12 @@ def main(argv: list[str] | None = None) -> int:
     executor = EventsExecutor()
     executor.add_node(node)
     try:
-        while not stop:
+        while not stop.should_stop():
             executor.spin_once(timeout_sec=0.05)
         expected = json.loads(args.expect.read_text()) if args.expect and args.expect.exists() else None
-        drain(node, executor, expected, quiet_s=args.drain, max_s=args.drain_max)
+        # Orphaned (the runner died): its publishers die with it, so what is in flight comes soon.
+        max_s = min(args.drain_max, ORPHAN_DRAIN_MAX_S) if stop.lifeline.parent_gone() else args.drain_max
+        drain(node, executor, expected, quiet_s=args.drain, max_s=max_s, give_up=lambda: stop.hurry)
     finally:
         counts = node.close()
         node.destroy_node()
@@ -249,4 +258,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    exit_process(main())

@@ -9,6 +9,7 @@ Each report is one line ``GIMBAL_<KIND> <payload>``:
 ``GIMBAL_FAILED reason``  the plant gave up (a stalled input, an incomplete graph); exit code 1
 ``GIMBAL_INTERRUPTED k n`` a lockstep plant stopped by a signal at step k of n
 ``GIMBAL_JITTER p50 p99`` a realtime plant's own period jitter at exit, µs
+``GIMBAL_REALTIME {json}`` a realtime plant's ticks, overruns, wall time and jitter at exit
 ``GIMBAL_SENT {json}``    a node's per-topic publish counts at exit: {"node": name, "sent": {...}}
 ``GIMBAL_RECORDED {json}`` the recorder's per-topic counts once its bag is closed: {topic: n}
 ========================  =================================================================
@@ -21,6 +22,7 @@ the runner's reading side) and nothing else. Plain Python: no rclpy.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
 from dataclasses import dataclass
@@ -57,6 +59,18 @@ class Jitter:
 
 
 @dataclass(frozen=True)
+class Realtime:
+    """A bounded realtime plant's run at exit: ticks, overruns (ticks more than one period after
+    the previous), wall time of its n_steps ticks (None if it did not finish) and period jitter."""
+
+    ticks: int
+    overruns: int
+    wall_s: float | None = None
+    jitter_p50_us: float | None = None
+    jitter_p99_us: float | None = None
+
+
+@dataclass(frozen=True)
 class Sent:
     node: str
     sent: dict[str, int]
@@ -67,7 +81,7 @@ class Recorded:
     counts: dict[str, int]
 
 
-Message = Progress | Done | Failed | Interrupted | Jitter | Sent | Recorded
+Message = Progress | Done | Failed | Interrupted | Jitter | Realtime | Sent | Recorded
 
 PREFIX = "GIMBAL_"
 KIND = {
@@ -76,6 +90,7 @@ KIND = {
     Failed: "GIMBAL_FAILED",
     Interrupted: "GIMBAL_INTERRUPTED",
     Jitter: "GIMBAL_JITTER",
+    Realtime: "GIMBAL_REALTIME",
     Sent: "GIMBAL_SENT",
     Recorded: "GIMBAL_RECORDED",
 }
@@ -95,6 +110,8 @@ def format_line(msg: Message) -> str:
         payload = f"{msg.p50_us:.1f} {msg.p99_us:.1f}"
     elif isinstance(msg, Sent):
         payload = json.dumps({"node": msg.node, "sent": msg.sent})
+    elif isinstance(msg, Realtime):
+        payload = json.dumps(dataclasses.asdict(msg))
     else:
         payload = json.dumps(msg.counts)
     return f"{kind} {payload}"
@@ -123,6 +140,8 @@ def parse(line: str) -> Message | None:
             return Sent(str(info["node"]), {str(k): int(v) for k, v in info["sent"].items()})
         if cls is Recorded:
             return Recorded({str(k): int(v) for k, v in json.loads(payload).items()})
+        if cls is Realtime:
+            return Realtime(**json.loads(payload))
     except (ValueError, KeyError, TypeError, AttributeError):
         return None
     return None

@@ -22,13 +22,12 @@ feedback) are fixed while the node runs.
 from __future__ import annotations
 
 import math
-import sys
 import time
 
 from gimbal_common.ros import messages, ports, qos, topics, wire
 from gimbal_common.ros.lockstep import StepJoin, step_index
 from gimbal_common.ros.parameters import CoreParameters, declare, declare_timing
-from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, run_nodes
+from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, exit_process, run_nodes
 
 from gimbal_control.controller import GimbalController
 from gimbal_control.inputs import ControllerInputs, outer_axis_rate
@@ -41,8 +40,8 @@ CORE_RENAME = ROS_NAMES  # the node's own ``mode`` is realtime/lockstep (DESIGN.
 class ControllerNode(GimbalNode):
     def __init__(self, name: str = "controller", **kwargs) -> None:
         super().__init__(name, **kwargs)
-        self.mode, self.dt_ns, self.dt, _ = declare_timing(
-            self, "realtime (answers samples) or lockstep (answers each step)", with_duration=False
+        self.mode, self.dt_ns, self.dt, self.n_steps = declare_timing(
+            self, "realtime (answers samples) or lockstep (answers each step)"
         )
         self.seed = declare(self, "seed", 0, "pick-off noise seed")
         self.max_rate = declare(self, "max_input_rate", 100.0, "refuse |rate| inputs above this, rad/s")
@@ -211,6 +210,8 @@ class ControllerNode(GimbalNode):
             self.diagnostics_tick(self.k)
             self._compute(self.k * self.dt_ns, x)
             self.k += 1
+            if self.n_steps and self.k == self.n_steps:
+                self.run_done()
 
     def _on_timer(self) -> None:
         x = self.inputs.snapshot()
@@ -230,7 +231,7 @@ class ControllerNode(GimbalNode):
 
 
 def main(argv: list[str] | None = None) -> None:
-    sys.exit(run_nodes([ControllerNode], argv))
+    exit_process(run_nodes([ControllerNode], argv))
 
 
 if __name__ == "__main__":

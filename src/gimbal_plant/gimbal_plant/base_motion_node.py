@@ -15,12 +15,11 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 
 from gimbal_common.ros import messages, ports, qos, topics, wire
 from gimbal_common.ros.lockstep import step_index
 from gimbal_common.ros.parameters import declare, declare_timing
-from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, run_nodes
+from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, exit_process, run_nodes
 from gimbal_common.timebase import step_time
 
 from gimbal_plant.base import BaseMotion, CommandProfile
@@ -147,6 +146,8 @@ class BaseMotionNode(GimbalNode):
             self.diagnostics_tick(j)
             self.publish_step(j, j * self.dt_ns, step_time(j, self.dt))
             self.next_k += 1
+            if self.n_steps and j == self.n_steps:
+                self.run_done()
 
     def _on_timer(self) -> None:
         now_ns = self.get_clock().now().nanoseconds
@@ -161,7 +162,7 @@ def _or_zero(v: float) -> float:
 
 
 def main(argv: list[str] | None = None) -> None:
-    sys.exit(run_nodes([BaseMotionNode], argv))
+    exit_process(run_nodes([BaseMotionNode], argv))
 
 
 if __name__ == "__main__":

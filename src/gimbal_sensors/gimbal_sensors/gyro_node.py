@@ -11,12 +11,10 @@ Realtime: a timer at ``sample_rate`` advances the filter with the latest true ra
 
 from __future__ import annotations
 
-import sys
-
 from gimbal_common.ros import messages, ports, qos, topics, wire
 from gimbal_common.ros.lockstep import step_index
 from gimbal_common.ros.parameters import CoreParameters, declare, declare_timing
-from gimbal_common.ros.runtime import GimbalNode, run_nodes
+from gimbal_common.ros.runtime import GimbalNode, exit_process, run_nodes
 
 from gimbal_sensors.gyro import RateGyro
 from gimbal_sensors.params import GyroParams
@@ -76,6 +74,8 @@ class GyroNode(GimbalNode):
         y = self.gyro.step(self.true_rate)
         if self.n_steps == 0 or k + 1 < self.n_steps:
             self._publish((k + 1) * self.dt_ns, y)
+        if self.n_steps and k + 1 == self.n_steps:
+            self.run_done()
 
     def _status(self) -> tuple[str, str, dict]:
         refused = self.guard.total
@@ -92,7 +92,7 @@ class GyroNode(GimbalNode):
 
 
 def main(argv: list[str] | None = None) -> None:
-    sys.exit(run_nodes([GyroNode], argv))
+    exit_process(run_nodes([GyroNode], argv))
 
 
 if __name__ == "__main__":
