@@ -66,7 +66,7 @@ class _Recorder:
 
         self.m, self.tp, self.types = m, tp, ports.RECORDED
         self.offered = offered  # the QoS the nodes publish each topic with
-        self.writer = RunWriter(path, config.metadata())
+        self.writer = RunWriter(path, config.metadata(), derive_tf=True)
         self.registered: set[str] = set()
 
     def write_cdr(self, topic: str, data: bytes, t_ns: int) -> None:

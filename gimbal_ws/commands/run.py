@@ -35,7 +35,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--timeout", type=positive_float, default=5.0, help="s a node may stay silent before failing"
     )
-    p.add_argument("--executor", choices=("events", "single_threaded"), default="events")
+    p.add_argument(
+        "--executor",
+        choices=("events", "single_threaded"),
+        default="events",
+        help="the nodes' rclpy executor: events (EventsExecutor, default, ~3x faster) or single_threaded",
+    )
     p.add_argument(
         "--open-network", action="store_true", help="discovery beyond localhost (hardware in the loop)"
     )
@@ -72,10 +77,13 @@ def _fmt(v: float, digits: int = 3) -> str:
 
 
 def summary_table(outcomes: list[RunOutcome]) -> str:
-    """One row per run and channel; a failed or interrupted run says so; a degraded realtime run
-    (gimbal_ws.realtime_report: > 1 % lost, unsent or late) is marked and its shortfalls listed."""
-    cols = ("OS %", "rise s", "settle s", "ss err", "rms", "jit µrad", "RTF", "status")
-    widths = (7, 7, 8, 8, 8, 9, 6, 8)
+    """One row per run and channel: overshoot (%), rise and settling time (s), steady-state and RMS
+    error in the commanded quantity's unit (deg/s for rate runs, deg for tracking runs), LOS jitter
+    (µrad), the real-time factor (simulated s per wall s); a failed or interrupted run says so; a
+    degraded realtime run (gimbal_ws.realtime_report: > 1 % lost, unsent or late) is marked and its
+    shortfalls listed."""
+    cols = ("OS %", "rise s", "settle s", "ss err", "rms err", "unit", "jit µrad", "RTF", "status")
+    widths = (7, 7, 8, 8, 8, 5, 9, 6, 8)
     head = f"{'run':34} {'channel':9} " + " ".join(f"{c:>{w}}" for c, w in zip(cols, widths, strict=True))
     rows = [head, "-" * len(head)]
     for o in outcomes:
@@ -83,16 +91,18 @@ def summary_table(outcomes: list[RunOutcome]) -> str:
             what = "INTERRUPTED" if o.interrupted else "FAILED"
             rows.append(f"{o.config.run_name:34} {what}: {o.error.splitlines()[0]}")
             continue
+        unit = "deg" if o.config.kind == "angle" else "deg/s"
         for m in o.metrics:
             rows.append(
                 f"{o.config.run_name:34} {m['channel']:9} {_fmt(m['overshoot_pct'], 1):>7} "
                 f"{_fmt(m['rise_time_s']):>7} {_fmt(m['settling_time_s']):>8} "
-                f"{_fmt(m['steady_state_error']):>8} {_fmt(m['rms_error']):>8} "
+                f"{_fmt(m['steady_state_error']):>8} {_fmt(m['rms_error']):>8} {unit:>5} "
                 f"{_fmt(m.get('los_jitter_urad'), 1):>9} {_fmt(o.real_time_factor, 1):>6}"
                 f" {'degraded' if o.degraded else 'ok':>8}"
             )
         if o.degraded:
             rows.append(f"{'':34} degraded: " + "; ".join(o.degraded))
+    rows.append("RTF: simulated seconds per wall second of stepping; settle: 2 % band")
     return "\n".join(rows)
 
 
