@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import os
 import threading
 import time
 import traceback
@@ -12,6 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from gimbal_ws.catalog import default_jobs  # noqa: F401 (re-exported)
 from gimbal_ws.errors import RunFailed, UserError
 from gimbal_ws.runconfig import RunConfig
 
@@ -33,10 +33,6 @@ class RunOutcome:
     @property
     def real_time_factor(self) -> float:
         return self.config.duration / self.wall_s if self.wall_s > 0 else float("nan")
-
-
-def default_jobs() -> int:
-    return max(1, os.cpu_count() or 1)
 
 
 def _load(bag: Path, mode: str):

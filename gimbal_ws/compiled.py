@@ -160,6 +160,7 @@ def _loop(
     o_pos,
     o_vel,
     o_torque,
+    o_current,
     o_volt,
     o_dyn,
     o_static,
@@ -267,6 +268,7 @@ def _loop(
         o_pos[k, 0], o_pos[k, 1] = eta, eps
         o_vel[k, 0], o_vel[k, 1] = eta_d, eps_d
         o_torque[k, 0], o_torque[k, 1] = o[12], o[13]
+        o_current[k, 0], o_current[k, 1] = o[10], o[11]
         o_volt[k, 0], o_volt[k, 1] = v_az, v_el
         o_dyn[k, 0], o_dyn[k, 1] = o[14], o[15]
         o_static[k, 0], o_static[k, 1] = o[16], o[17]
@@ -538,6 +540,7 @@ def run_compiled(
         tr.joint_position,
         tr.joint_velocity,
         tr.motor_torque,
+        tr.motor_current,
         tr.voltage,
         tr.disturbance_dynamic,
         tr.disturbance_static,

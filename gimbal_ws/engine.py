@@ -13,10 +13,11 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from gimbal_control.controller import GimbalController
 from gimbal_control.inputs import outer_axis_rate
-from gimbal_plant.base import BaseMotion, BaseSample, CommandProfile
+from gimbal_plant.base import BaseMotion, CommandProfile
 from gimbal_plant.plant import GimbalPlant
 from gimbal_plant.timebase import step_time
 from gimbal_sensors.gyro import RateGyro
@@ -49,78 +50,87 @@ class RunObjects:
         self.tracking = self.commands.has_angles
 
 
-class _Recorder:
-    """Writes each step's messages as the graph's nodes publish them (the same CDR encoders,
-    ``gimbal_plant.ros.wire``, in the same order)."""
+def message_plan(objs: RunObjects) -> list[tuple[str, bytes]]:
+    """The messages of one step in the order the graph's nodes publish them: (topic, a message of
+    that stream encoded by ``gimbal_plant.ros.wire`` at t = 0 with zero values, the template of
+    the stream's layout). Base motion: clock, twist, accel, the commands of the run; plant: joint
+    states, LOS rate and angle, disturbance, motor current; gyro; each controller's voltage."""
+    from gimbal_plant.ros import wire as m
 
-    def __init__(self, path: Path, config: RunConfig) -> None:
-        from gimbal_plant.ros import topics as tp
-        from gimbal_plant.ros import wire as m
+    from gimbal_ws import schema as s
 
-        from gimbal_ws.recording.writer import RunWriter
+    z3 = (0.0, 0.0, 0.0)
+    plan = [(s.CLOCK, m.clock(0)), (s.BASE_TWIST, m.base_twist(0, z3))]
+    plan.append((s.BASE_ACCEL, m.base_accel(0, z3, z3)))
+    if objs.has_rates:
+        plan.append((s.CMD_LOS_RATE, m.los_command(0, 0.0, 0.0)))
+    if objs.tracking:
+        plan.append((s.CMD_LOS_ANGLE, m.los_command(0, 0.0, 0.0)))
+    plan += [
+        (s.JOINT_STATES, m.joint_states(0, (0.0, 0.0), (0.0, 0.0), (0.0, 0.0))),
+        (s.LOS_RATE, m.los_rate(0, z3)),
+        (s.LOS_ANGLE, m.los_angle(0, 0.0, 0.0)),
+        (s.DISTURBANCE, m.disturbance(0, 0.0, 0.0, 0.0, 0.0)),
+        (s.MOTOR_CURRENT, m.motor_current(0, (0.0, 0.0))),
+        (s.GYRO, m.gyro(0, z3)),
+    ]
+    plan += [(s.MOTOR_VOLTAGE, m.motor_voltage(0, joints, [0.0] * len(joints))) for joints in objs.served]
+    return plan
 
-        self.m, self.tp = m, tp
-        self.writer = RunWriter(path, config.metadata())
-        self.registered: set[str] = set()
 
-    def write_cdr(self, topic: str, data: bytes, t_ns: int) -> None:
-        if topic not in self.registered:
-            self.writer.add_topic(topic, self.tp.TYPES[topic])
-            self.registered.add(topic)
-        self.writer.write(topic, data, t_ns, t_ns)
+def encode_stream(topic: str, template: bytes, tr: RunTraces, stamps_ns) -> Any:
+    """Every step's message of one stream, (n, L) uint8: the template's layout filled with the
+    traces' values of the fields ``gimbal_ws.schema`` maps to that topic."""
+    from gimbal_ws import schema
+    from gimbal_ws.recording.bulk import layout_of
+    from gimbal_ws.recording.topics import TOPICS
 
-    def write_run(self, tr: RunTraces, dt_ns: int, has_rates: bool, tracking: bool,
-                  served: list[list[str]], base_end: BaseSample) -> None:  # fmt: skip
-        """Every step's messages, from the traces (the very floats the step computed), in the order
-        the nodes publish them; then the base motion of step N, which the last step integrated
-        towards."""
-        m, tp = self.m, self.tp
-        w = self.write_cdr
-        rows = zip(
-            tr.cmd_los_rate.tolist(), tr.cmd_los_angle.tolist(), tr.joint_position.tolist(),
-            tr.joint_velocity.tolist(), tr.motor_torque.tolist(), tr.los_rate.tolist(), tr.los_angle.tolist(),
-            tr.disturbance_dynamic.tolist(), tr.disturbance_static.tolist(), tr.gyro.tolist(),
-            tr.voltage.tolist(), tr.base_omega.tolist(), tr.base_omega_dot.tolist(),
-            tr.base_linear_accel.tolist(), strict=True,
-        )  # fmt: skip
-        for k, (
-            rate,
-            angle,
-            pos,
-            vel,
-            eff,
-            los_rate,
-            los_angle,
-            dyn,
-            st,
-            gyro,
-            volt,
-            w_b,
-            wd_b,
-            a_b,
-        ) in enumerate(rows):
-            t_ns = k * dt_ns
-            w(tp.CLOCK, m.clock(t_ns), t_ns)
-            w(tp.BASE_TWIST, m.base_twist(t_ns, w_b), t_ns)
-            w(tp.BASE_ACCEL, m.base_accel(t_ns, wd_b, a_b), t_ns)
-            if has_rates:
-                w(tp.CMD_LOS_RATE, m.los_command(t_ns, rate[0], rate[1]), t_ns)
-            if tracking:
-                w(tp.CMD_LOS_ANGLE, m.los_command(t_ns, angle[0], angle[1]), t_ns)
-            w(tp.JOINT_STATES, m.joint_states(t_ns, pos, vel, eff), t_ns)
-            w(tp.LOS_RATE, m.los_rate(t_ns, los_rate), t_ns)
-            w(tp.LOS_ANGLE, m.los_angle(t_ns, los_angle[0], los_angle[1]), t_ns)
-            w(tp.DISTURBANCE, m.disturbance(t_ns, dyn[0], dyn[1], st[0], st[1]), t_ns)
-            w(tp.GYRO, m.gyro(t_ns, gyro), t_ns)
-            v = {"azimuth": volt[0], "elevation": volt[1]}
-            for joints in served:
-                w(tp.MOTOR_VOLTAGE, m.motor_voltage(t_ns, joints, [v[j] for j in joints]), t_ns)
-        t_ns = len(tr.t) * dt_ns
-        w(tp.BASE_TWIST, m.base_twist(t_ns, base_end.omega), t_ns)
-        w(tp.BASE_ACCEL, m.base_accel(t_ns, base_end.omega_dot, base_end.linear_accel), t_ns)
+    layout = layout_of(TOPICS[topic], template)
+    if layout is None:
+        raise ValueError(f"{topic}: no bulk layout for the template {template.hex()}")
+    values = {}
+    for f in schema.fields_of(topic):
+        data = getattr(tr, f.name)
+        for col, key in enumerate(f.source.keys):
+            key = key if f.source.array is None else (f.source.array, key)
+            if key in layout.slots:  # e.g. a per-channel controller's voltage carries one joint
+                values[key] = data[:, col]
+    return layout.encode(stamps_ns, values)
 
-    def close(self) -> dict[str, int]:
-        return self.writer.close()
+
+def _record(config: RunConfig, objs: RunObjects, tr: RunTraces, path: Path) -> None:
+    """Write every step's messages (the very floats the step computed, in the order the nodes
+    publish them, the bytes ``wire`` encodes) and then the base motion of step N, which the last
+    step integrated towards: step 0 message by message (topics register on first use, as a
+    recorder sees them), steps 1..N-1 a stream at a time (``RunWriter.write_block``)."""
+    import numpy as np
+    from gimbal_plant.ros import wire as m
+
+    from gimbal_ws import schema
+    from gimbal_ws.recording.topics import TOPICS
+    from gimbal_ws.recording.writer import RunWriter
+
+    n, dt_ns = tr.n_steps, config.dt_ns
+    stamps = np.arange(n, dtype=np.int64) * dt_ns
+    plan = message_plan(objs)
+    payloads = [encode_stream(topic, template, tr, stamps) for topic, template in plan]
+    writer = RunWriter(path, config.metadata())
+    try:
+        if n:
+            for (topic, _), rows in zip(plan, payloads, strict=True):
+                writer.add_topic(topic, TOPICS[topic])
+                writer.write(topic, rows[0].tobytes(), 0, 0)
+            writer.write_block([t for t, _ in plan], [p[1:] for p in payloads], stamps[1:])
+        base_end = objs.base_motion.sample(step_time(config.n_steps, config.dt))
+        t_ns = n * dt_ns
+        for topic, data in (
+            (schema.BASE_TWIST, m.base_twist(t_ns, base_end.omega)),
+            (schema.BASE_ACCEL, m.base_accel(t_ns, base_end.omega_dot, base_end.linear_accel)),
+        ):
+            writer.add_topic(topic, TOPICS[topic])
+            writer.write(topic, data, t_ns, t_ns)
+    finally:
+        writer.close()
 
 
 def run_engine(
@@ -152,15 +162,6 @@ def run_engine(
     if record is not None:
         _record(config, objs, tr, record)
     return tr
-
-
-def _record(config: RunConfig, objs: RunObjects, tr: RunTraces, path: Path) -> None:
-    base_end = objs.base_motion.sample(step_time(config.n_steps, config.dt))
-    rec = _Recorder(path, config)
-    try:
-        rec.write_run(tr, config.dt_ns, objs.has_rates, objs.tracking, objs.served, base_end)
-    finally:
-        rec.close()
 
 
 def _run_interpreted(
@@ -225,6 +226,7 @@ def _store(tr: RunTraces, k: int, t: float, cmd, has_rates, tracking, out, gyro_
     tr.joint_position[k] = (out.eta, out.eps)
     tr.joint_velocity[k] = (out.eta_d, out.eps_d)
     tr.motor_torque[k] = (out.torque_motor_az, out.torque_motor_el)
+    tr.motor_current[k] = (out.current_az, out.current_el)
     tr.voltage[k] = (v["azimuth"], v["elevation"])
     tr.disturbance_dynamic[k] = (out.disturbance_dynamic_az, out.disturbance_dynamic_el)
     tr.disturbance_static[k] = (out.disturbance_static_az, out.disturbance_static_el)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import struct
 from collections import defaultdict
 from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -22,10 +23,18 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
+from gimbal_ws import schema
 from gimbal_ws.errors import UserError
-from gimbal_ws.recording.fastdecode import has_chunk_index, iter_chunk_messages
-from gimbal_ws.recording.reader import iter_decoded, read_summary, require_gimbal_run
-from gimbal_ws.recording.topics import STEP_TOPIC, TOPICS
+from gimbal_ws.recording import bulk
+from gimbal_ws.recording.fastdecode import (
+    has_chunk_index,
+    indexed_per_message,
+    iter_channel_blocks,
+    iter_chunk_messages,
+)
+from gimbal_ws.recording.reader import iter_decoded, load_yaml, read_summary, require_gimbal_run
+from gimbal_ws.recording.topics import TOPICS
+from gimbal_ws.schema import STEP_TOPIC
 from gimbal_ws.traces import RunTraces
 
 
@@ -54,49 +63,6 @@ def _normalize(msg: Any) -> tuple:
     if hasattr(msg, "effort"):
         return (s, list(msg.name), tuple(msg.position), tuple(msg.velocity), tuple(msg.effort))
     return (s,)
-
-
-_JOINTS = ("azimuth", "elevation")
-_VECTOR_FIELD = {"/gimbal/cmd/los_rate": "cmd_los_rate", "/gimbal/cmd/los_angle": "cmd_los_angle"}
-
-
-def _joint_cols(
-    names: list[str], values: tuple[float, ...], keys: tuple[str, ...]
-) -> list[tuple[int, float]]:
-    got = dict(zip(names, values, strict=False))
-    return [(i, got[j]) for i, j in enumerate(keys) if j in got]
-
-
-def _rows(topic: str, m: tuple) -> dict[str, list[tuple[int, float]]]:
-    """Trace field -> [(column, value)] carried by one message (as the tuple of ``_normalize``)."""
-    if topic in ("/gimbal/cmd/los_rate", "/gimbal/cmd/los_angle", "/gimbal/los_angle"):
-        return {_VECTOR_FIELD.get(topic, "los_angle"): [(0, m[2]), (1, m[3])]}
-    if topic == "/gimbal/los_rate":
-        return {"los_rate": [(0, m[1]), (1, m[2]), (2, m[3])]}
-    if topic == "/gimbal/gyro":
-        return {"gyro": [(0, m[1]), (1, m[2]), (2, m[3])]}
-    if topic == "/base/twist":
-        return {"base_omega": [(0, m[4]), (1, m[5]), (2, m[6])]}
-    if topic == "/base/accel":
-        return {
-            "base_omega_dot": [(0, m[4]), (1, m[5]), (2, m[6])],
-            "base_linear_accel": [(0, m[1]), (1, m[2]), (2, m[3])],
-        }
-    if topic == "/gimbal/joint_states":
-        _, names, position, velocity, effort = m
-        return {
-            "joint_position": _joint_cols(names, position, _JOINTS),
-            "joint_velocity": _joint_cols(names, velocity, _JOINTS),
-            "motor_torque": _joint_cols(names, effort, _JOINTS),
-        }
-    if topic == "/gimbal/motor/voltage":
-        return {"voltage": _joint_cols(m[1], m[4], _JOINTS)}
-    if topic == "/gimbal/disturbance":
-        return {
-            f"disturbance_{kind}": _joint_cols(m[1], m[4], tuple(f"{j}/{kind}" for j in _JOINTS))
-            for kind in ("dynamic", "static")
-        }
-    return {}
 
 
 def iter_normalized(path: Path, topics: list[str]) -> Iterator[tuple[str, int, tuple]]:
@@ -141,36 +107,181 @@ def iter_normalized(path: Path, topics: list[str]) -> Iterator[tuple[str, int, t
         raise UserError(f"{path}: cannot decode messages ({type(exc).__name__}: {exc})") from None
 
 
+@dataclass
+class _Block:
+    """Messages of one topic: stamps, log times, file order, and each slot's values (keys as in
+    ``gimbal_ws.recording.bulk.Layout.slots``)."""
+
+    stamps: np.ndarray
+    logs: np.ndarray
+    order: np.ndarray
+    values: dict[Any, np.ndarray]
+
+
+def _tuple_slots(type_name: str, values: tuple) -> dict[Any, float]:
+    """The slots of a message as ``gimbal_plant.ros.wire`` reads it (or ``_normalize`` gives it)."""
+    if type_name == bulk.JOINT_STATE:
+        _, names, *arrays = values
+        out = {}
+        for a, arr in zip(_ARRAYS, arrays, strict=True):
+            out.update(((a, name), v) for name, v in zip(names, arr, strict=False))
+        return out
+    if type_name in bulk.STAMPED_TYPES:  # the wire readers return Imu's angular_velocity only
+        first = 13 if type_name == "sensor_msgs/msg/Imu" else 0
+        return {first + i: v for i, v in enumerate(values[1:])}
+    return {}
+
+
+_ARRAYS = ("position", "velocity", "effort")
+_MAX_LAYOUTS = 8  # per channel (e.g. one per controller on /gimbal/motor/voltage)
+
+
+def _one_by_one(type_name: str, items: list[tuple[int, int, tuple]]) -> Iterator[_Block]:
+    """Blocks from messages decoded one at a time ((log time, order, wire tuple) each), one per set
+    of slots carried (e.g. per joint of a per-channel controller's voltage)."""
+    by_keys: dict[tuple, list[tuple[tuple[int, int, tuple], dict[Any, float]]]] = defaultdict(list)
+    for item in items:
+        slots = _tuple_slots(type_name, item[2])
+        by_keys[tuple(slots)].append((item, slots))
+    for keys, group in by_keys.items():
+        yield _Block(
+            np.array([it[2][0] for it, _ in group], dtype=np.int64),
+            np.array([it[0] for it, _ in group], dtype=np.int64),
+            np.array([it[1] for it, _ in group], dtype=np.int64),
+            {k: np.array([sl[k] for _, sl in group], dtype=float) for k in keys},
+        )
+
+
+def _layout_checked(type_name: str, row: np.ndarray) -> bulk.Layout | None:
+    """The bulk layout of a message, if decoding it that way gives what ``wire`` reads."""
+    data = row.tobytes()
+    layout = bulk.layout_of(type_name, data)
+    fast = wire.READERS.get(type_name)
+    if layout is None or fast is None:
+        return None
+    try:
+        expected = _tuple_slots(type_name, fast(data))
+    except wire.WireError:
+        return None
+    stamps, got = layout.decode(row[None, :])
+    same = all(np.array_equal(got[k], [v], equal_nan=True) for k, v in expected.items() if k in got)
+    return layout if same and int(stamps[0]) == fast(data)[0] else None
+
+
+def _channel_blocks(
+    summary: Any, channel: Any, logs: np.ndarray, order: np.ndarray, rows: np.ndarray
+) -> Iterator[tuple[str, _Block]]:
+    """A channel's messages of one length: each layout's decoded together, the rest one by one."""
+    schema = summary.schemas.get(channel.schema_id)
+    type_name = schema.name if schema is not None else ""
+    left = np.ones(rows.shape[0], dtype=bool)
+    for _ in range(_MAX_LAYOUTS):
+        if not left.any() or channel.message_encoding != "cdr":
+            break
+        layout = _layout_checked(type_name, rows[np.argmax(left)])
+        if layout is None:
+            break
+        mine = left & layout.matches(rows)
+        stamps, values = layout.decode(rows[mine])
+        yield channel.topic, _Block(stamps, logs[mine], order[mine], values)
+        left &= ~mine
+    if left.any():
+        items = [
+            (int(lt), int(o), _decode_one(summary, channel, r.tobytes()))
+            for lt, o, r in zip(logs[left], order[left], rows[left], strict=True)
+        ]
+        for block in _one_by_one(type_name, items):
+            yield channel.topic, block
+
+
+def _blocks(path: Path, topics: list[str]) -> Iterator[tuple[str, _Block]]:
+    """Every message of ``topics`` as blocks: a channel's messages of one layout decoded together
+    (``gimbal_ws.recording.bulk``), anything else one by one (``iter_normalized``)."""
+    try:
+        with path.open("rb") as f:
+            reader = make_reader(f)
+            summary = reader.get_summary()
+            fast_file = summary is not None and indexed_per_message(reader)
+            if fast_file:
+                wanted = {cid for cid, c in summary.channels.items() if c.topic in topics}
+                grouped: dict[tuple[int, int], list[tuple[np.ndarray, ...]]] = defaultdict(list)
+                for cid, logs, order, rows in iter_channel_blocks(reader, wanted):
+                    grouped[(cid, rows.shape[1])].append((logs, order, rows))
+                for (cid, _length), parts in grouped.items():
+                    logs, order, rows = (np.concatenate(x) for x in zip(*parts, strict=True))
+                    yield from _channel_blocks(summary, summary.channels[cid], logs, order, rows)
+    except (McapError, EOFError, ValueError, struct.error) as exc:
+        raise UserError(f"{path}: cannot decode messages ({type(exc).__name__}: {exc})") from None
+    if not fast_file:
+        per_topic: dict[str, list[tuple[int, int, tuple]]] = defaultdict(list)
+        for i, (topic, log_time, values) in enumerate(iter_normalized(path, topics)):
+            per_topic[topic].append((log_time, i, values))
+        channels = summary.channels.values() if summary is not None else ()
+        types = {
+            c.topic: summary.schemas[c.schema_id].name for c in channels if c.schema_id in summary.schemas
+        }
+        for topic, items in per_topic.items():
+            for block in _one_by_one(types.get(topic, TOPICS.get(topic, "")), items):
+                yield topic, block
+
+
+_GENERIC = DecoderFactory()
+
+
+def _decode_one(summary: Any, channel: Any, data: bytes) -> tuple:
+    """One message as the tuple ``wire`` reads (its reader, else the generic decoder)."""
+    schema = summary.schemas.get(channel.schema_id)
+    fast = wire.READERS.get(schema.name) if schema is not None else None
+    if fast is not None and channel.message_encoding == "cdr":
+        try:
+            return fast(data)
+        except wire.WireError:
+            pass
+    decode = _GENERIC.decoder_for(channel.message_encoding, schema)
+    if decode is None:
+        raise ValueError(f"no decoder for {channel.message_encoding} {channel.topic}")
+    return _normalize(decode(data))
+
+
 def load_traces(path: Path | str) -> RunTraces:
-    """Decode a recorded gimbal run into ``RunTraces`` (one row per control step)."""
+    """Decode a recorded gimbal run into ``RunTraces`` (one row per control step), every field
+    where ``gimbal_ws.schema`` says it is recorded."""
     summary = read_summary(path)
     require_gimbal_run(summary)
-    present = [
-        t.name for t in summary.topics if t.name in TOPICS and t.name not in ("/clock", "/diagnostics")
-    ]
-    # field -> (log time, stamp, col, value)
-    samples: dict[str, list[tuple[int, int, int, float]]] = defaultdict(list)
-    step_stamps: list[int] = []
-    for topic, log_time, values in iter_normalized(summary.path, present):
-        s = values[0]
-        if topic == STEP_TOPIC:
-            step_stamps.append(s)
-        for field, cols in _rows(topic, values).items():
-            samples[field].extend((log_time, s, c, v) for c, v in cols)
-    stamps = np.unique(np.asarray(step_stamps, dtype=np.int64))
+    traced = set(schema.traced_topics())
+    present = [t.name for t in summary.topics if t.name in traced]
+    per_topic: dict[str, list[_Block]] = defaultdict(list)
+    for topic, block in _blocks(summary.path, present):
+        per_topic[topic].append(block)
+    step = per_topic.get(STEP_TOPIC, [])
+    stamps = np.unique(np.concatenate([b.stamps for b in step])) if step else np.zeros(0, np.int64)
+    if stamps.size == 0:
+        raise UserError(f"{summary.path}: no {STEP_TOPIC} message could be read")
     dt_ns = _dt_ns(summary.metadata, stamps, summary.path)
     t0 = int(stamps[0])
     n = int(round((int(stamps[-1]) - t0) / dt_ns)) + 1
     traces = RunTraces.empty(n)
     traces.t = (t0 + np.arange(n) * dt_ns) / 1e9
-    for field, rows in samples.items():
-        # Log-time order (file order breaks ties, as mcap's ordered reader does): of two messages for
-        # the same cell, the later one wins.
-        order = np.argsort(np.asarray([r[0] for r in rows], dtype=np.int64), kind="stable")
-        arr = np.asarray([r[1:] for r in rows], dtype=float)[order]
-        k = np.rint((arr[:, 0] - t0) / dt_ns).astype(np.int64)
+    for field in schema.FIELDS:
+        if field.source is None:
+            continue
+        src = field.source
+        parts = []
+        for block in per_topic.get(src.topic, []):
+            for col, key in enumerate(src.keys):
+                key = key if src.array is None else (src.array, key)
+                if key in block.values:
+                    v = block.values[key]
+                    parts.append((block.logs, block.order, block.stamps, np.full(v.shape, col), v))
+        if not parts:
+            continue
+        logs, order, st, cols, vals = (np.concatenate(x) for x in zip(*parts, strict=True))
+        # Log-time order (file order breaks ties, as mcap's ordered reader does): of two messages
+        # for the same cell, the later one wins.
+        idx = np.lexsort((order, logs))
+        k = np.rint((st[idx] - t0) / dt_ns).astype(np.int64)
         keep = (k >= 0) & (k < n)
-        getattr(traces, field)[k[keep], arr[keep, 1].astype(int)] = arr[keep, 2]
+        getattr(traces, field.name)[k[keep], cols[idx][keep]] = vals[idx][keep]
     traces.metadata = run_metadata(summary.metadata)
     traces.metadata["source"] = {"path": str(summary.path), "dt_ns": dt_ns}
     return traces
@@ -178,7 +289,7 @@ def load_traces(path: Path | str) -> RunTraces:
 
 def _value(text: str) -> Any:
     try:
-        return yaml.safe_load(text)
+        return load_yaml(text)
     except yaml.YAMLError:
         return text
 
@@ -225,18 +336,9 @@ def traces_frame(traces: RunTraces):
     """One pandas DataFrame of a run: index t (s), columns ``field.column`` (e.g. voltage.azimuth)."""
     import pandas as pd
 
-    from gimbal_ws.traces import BASE_COLUMNS, JOINT_COLUMNS, LOS_COLUMNS, RATE_COLUMNS
-
-    names = {
-        "cmd_los_rate": LOS_COLUMNS, "cmd_los_angle": LOS_COLUMNS, "los_angle": LOS_COLUMNS,
-        "los_rate": RATE_COLUMNS, "gyro": RATE_COLUMNS,
-        "base_omega": BASE_COLUMNS, "base_omega_dot": BASE_COLUMNS, "base_linear_accel": BASE_COLUMNS,
-    }  # fmt: skip
     data = {}
     for field, arr in traces.arrays().items():
-        if field == "t":
-            continue
-        for i, col in enumerate(names.get(field, JOINT_COLUMNS)):
+        for i, col in enumerate(schema.FIELD[field].columns):
             data[f"{field}.{col}"] = arr[:, i]
     return pd.DataFrame(data, index=pd.Index(traces.t, name="t"))
 

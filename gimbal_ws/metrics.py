@@ -25,9 +25,9 @@ from typing import Any
 
 import numpy as np
 
+from gimbal_ws.schema import column
 from gimbal_ws.traces import RunTraces
 
-DEFAULT_KT = 0.85  # N m/A, Table 1, used when the traces' metadata carry no torque constant
 RAD2DEG = 180.0 / math.pi
 NAN = math.nan
 
@@ -103,23 +103,6 @@ def _last_change(t: np.ndarray, r: np.ndarray) -> float | None:
     return t_s if t_s <= t[0] + 0.5 * (t[-1] - t[0]) else None
 
 
-# channel -> (column in LOS arrays [el, az], column in los_rate [r, e, d], joint column [az, el])
-_COLUMNS = {"elevation": (0, 1, 1), "azimuth": (1, 2, 0)}
-
-
-def _torque_constant(meta: dict[str, Any], channel: str) -> tuple[float, str]:
-    short = {"azimuth": "az", "elevation": "el"}[channel]
-    for key in (f"motor.{channel}.torque_constant", f"torque_constant_{short}", "torque_constant", "kt"):
-        for src in (
-            meta,
-            meta.get("params", {}).get("plant", {}) if isinstance(meta.get("params"), dict) else {},
-        ):
-            value = src.get(key) if isinstance(src, dict) else None
-            if isinstance(value, int | float) and value > 0:
-                return float(value), "metadata"
-    return DEFAULT_KT, "default (Table 1)"
-
-
 def compute_metrics(
     traces: RunTraces,
     *,
@@ -127,37 +110,33 @@ def compute_metrics(
     band: float | None = None,
     window: float | None = None,
 ) -> list[dict[str, Any]]:
-    """One dict per judged channel; settings default to ``traces.metadata['metrics']``, then 2 % / 10 %."""
+    """Metrics of a run from its traces, one dict per judged channel: the engine's traces in memory
+    (``run_engine``) or a recording loaded back (``gimbal_ws.loader.load_traces``) give the same
+    rows. Settings default to ``traces.metadata['metrics']``, then 2 % / 10 %.
+
+    Besides the step and error metrics (module docstring): ``max_abs_error``, ``command_final`` (the
+    command's last value), ``peak_voltage_V``, ``peak_current_A`` (the recorded armature current,
+    /gimbal/motor/current; NaN in recordings without it) and ``peak_static_disturbance_Nm`` (the
+    largest |eq-15 torque|, None when not recorded)."""
     meta = traces.metadata or {}
+    run = traces.run
     settings = meta.get("metrics") if isinstance(meta.get("metrics"), dict) else {}
     channels = channels or settings.get("channels") or ["elevation", "azimuth"]
     band = band if band is not None else float(settings.get("settling_band", 0.02))
     window = window if window is not None else float(settings.get("steady_state_window", 0.1))
-    mode = meta.get("mode")
-    kind = "angle" if mode == "tracking" or meta.get("kind") == "angle" else "rate"
-    if (
-        mode is None
-        and np.isfinite(traces.cmd_los_angle).any()
-        and not np.isfinite(traces.cmd_los_rate).any()
-    ):
-        kind = "angle"
+    response, command, _si = run.judged
+    unit = "deg" if run.kind == "angle" else "deg/s"
     t = traces.t
     rows = []
     for channel in channels:
-        los, rate_col, joint = _COLUMNS[channel]
-        if kind == "angle":
-            y, r, unit = traces.los_angle[:, los] * RAD2DEG, traces.cmd_los_angle[:, los] * RAD2DEG, "deg"
-        else:
-            y, r, unit = (
-                traces.los_rate[:, rate_col] * RAD2DEG,
-                traces.cmd_los_rate[:, los] * RAD2DEG,
-                "deg/s",
-            )
+        joint = column("voltage", channel)
+        y = getattr(traces, response)[:, column(response, channel)] * RAD2DEG
+        r = getattr(traces, command)[:, column(command, channel)] * RAD2DEG
         row: dict[str, Any] = {
-            "scenario": meta.get("scenario", meta.get("name", "")),
-            "loop": meta.get("loop", ""),
+            "scenario": run.scenario,
+            "loop": run.loop,
             "channel": channel,
-            "kind": kind,
+            "kind": run.kind,
             "unit": unit,
         }
         t_s = _last_change(t, r)
@@ -167,12 +146,19 @@ def compute_metrics(
             row.update(step_metrics(t, y, float(r[-1]), t_step=t_s, band=band))
         row.update(error_metrics(t, y, r, window))
         row["max_abs_error"] = float(np.max(np.abs(r - y)))
-        kt, kt_source = _torque_constant(meta, channel)
-        row["peak_voltage_V"] = float(np.max(np.abs(traces.voltage[:, joint])))
-        row["peak_current_A"] = float(np.max(np.abs(traces.motor_torque[:, joint])) / kt)
-        row["kt_source"] = kt_source
+        row["command_final"] = float(r[-1])
+        row["peak_voltage_V"] = _peak(traces.voltage[:, joint])
+        row["peak_current_A"] = _peak(traces.motor_current[:, column("motor_current", channel)])
+        static = _peak(traces.disturbance_static[:, column("disturbance_static", channel)])
+        row["peak_static_disturbance_Nm"] = static if math.isfinite(static) else None
         rows.append(row)
     return rows
+
+
+def _peak(x: np.ndarray) -> float:
+    """max |x| over the recorded samples; NaN when none was recorded."""
+    finite = np.isfinite(x)
+    return float(np.max(np.abs(x[finite]))) if finite.any() else NAN
 
 
 def to_jsonable(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:

@@ -1,8 +1,10 @@
 """Run traces as numpy arrays: what the engine returns and what the MCAP loader reads back.
 
-One row per control step k (time ``t[k] = k * dt``). Column order is fixed and documented per field;
-LOS quantities follow the topic layout (elevation = y, azimuth = z), joint quantities follow the
-joint order (azimuth, elevation). Missing signals (e.g. no angle command in a rate run) are NaN.
+One row per control step k (time ``t[k] = k * dt``). Every field, its columns, unit and the topic
+it is recorded on are in ``gimbal_ws.schema.FIELDS`` (LOS quantities in the topic layout:
+elevation = y, azimuth = z; joint quantities in joint order: azimuth, elevation). Missing signals
+(e.g. no angle command in a rate run, or no motor current in a recording older than that topic)
+are NaN.
 """
 
 from __future__ import annotations
@@ -12,10 +14,9 @@ from typing import Any
 
 import numpy as np
 
-LOS_COLUMNS = ("elevation", "azimuth")  # cmd_los_rate, cmd_los_angle, los_angle
-RATE_COLUMNS = ("r", "e", "d")  # los_rate, gyro (frame gimbal_inner / A)
-JOINT_COLUMNS = ("azimuth", "elevation")  # joint_*, motor_torque, voltage, disturbance_*
-BASE_COLUMNS = ("x", "y", "z")  # base_* in frame base (P: i, j, k)
+from gimbal_ws.schema import BASE_COLUMNS, FIELD, JOINT_COLUMNS, LOS_COLUMNS, RATE_COLUMNS, RunMeta
+
+__all__ = ["BASE_COLUMNS", "JOINT_COLUMNS", "LOS_COLUMNS", "RATE_COLUMNS", "RunTraces"]
 
 
 @dataclass
@@ -29,6 +30,7 @@ class RunTraces:
     joint_position: np.ndarray  # (N, 2) [azimuth η, elevation ε], rad
     joint_velocity: np.ndarray  # (N, 2) relative joint rates [η̇, ε̇], rad/s
     motor_torque: np.ndarray  # (N, 2) motor torque [azimuth, elevation], N m
+    motor_current: np.ndarray  # (N, 2) armature current [azimuth, elevation], A
     voltage: np.ndarray  # (N, 2) armature voltage command [azimuth, elevation], V
     disturbance_dynamic: np.ndarray  # (N, 2) cross-coupling / dynamic-unbalance torque [az, el], N m
     disturbance_static: np.ndarray  # (N, 2) static-unbalance torque [az, el], N m
@@ -36,6 +38,11 @@ class RunTraces:
     base_omega_dot: np.ndarray  # (N, 3) its derivative, rad/s^2
     base_linear_accel: np.ndarray  # (N, 3) base linear acceleration in P, m/s^2
     metadata: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def run(self) -> RunMeta:
+        """The run's typed metadata (scenario, loop, kind, dt, ...), from ``metadata``."""
+        return RunMeta.from_record(self.metadata or {})
 
     @property
     def n_steps(self) -> int:
@@ -60,26 +67,11 @@ class RunTraces:
 
     @classmethod
     def empty(cls, n: int) -> RunTraces:
+        """All NaN (``t`` zero), ``n`` rows."""
         widths = {f.name: _WIDTH[f.name] for f in fields(cls) if f.name != "metadata"}
         return cls(
             **{name: (np.zeros(n) if w == 0 else np.full((n, w), np.nan)) for name, w in widths.items()}
         )
 
 
-_WIDTH = {
-    "t": 0,
-    "cmd_los_rate": 2,
-    "cmd_los_angle": 2,
-    "los_rate": 3,
-    "los_angle": 2,
-    "gyro": 3,
-    "joint_position": 2,
-    "joint_velocity": 2,
-    "motor_torque": 2,
-    "voltage": 2,
-    "disturbance_dynamic": 2,
-    "disturbance_static": 2,
-    "base_omega": 3,
-    "base_omega_dot": 3,
-    "base_linear_accel": 3,
-}
+_WIDTH = {name: FIELD[name].width for name in FIELD}

@@ -60,7 +60,7 @@ def test_export_csv(runs, tmp_path, capsys):
     assert len(rows) == 2 * STEPS
     assert float(rows[2]["time_s"]) == pytest.approx(1e-3)
     assert rows[0]["effort.azimuth"] and not rows[0]["effort.elevation"]
-    assert len(list((tmp_path / "csv").glob("*.csv"))) == 12
+    assert len(list((tmp_path / "csv").glob("*.csv"))) == 13  # one per topic, /gimbal/motor/current included
 
 
 def test_plot_overlay(runs, tmp_path):

@@ -89,8 +89,9 @@ def _traces(kind: str) -> RunTraces:
         tr.los_angle[:, 1] = resp
     tr.voltage[:, 0] = 3.0 * np.sin(t)  # azimuth
     tr.voltage[:, 1] = -5.0 * np.exp(-t)  # elevation
-    tr.motor_torque[:, 0] = 0.17
-    tr.motor_torque[:, 1] = -0.425
+    tr.motor_current[:, 0] = 0.2
+    tr.motor_current[:, 1] = -0.5
+    tr.disturbance_static[:, 1] = -0.3 * np.cos(t)
     tr.metadata = {
         "scenario": "s",
         "loop": "cascade",
@@ -111,17 +112,22 @@ def test_compute_metrics_rate_run() -> None:
     assert az["rise_time_s"] == pytest.approx(0.1 * math.log(9), abs=DT)
     assert abs(el["steady_state_error"]) < 1e-3
     assert el["peak_voltage_V"] == pytest.approx(5.0) and az["peak_voltage_V"] == pytest.approx(3.0, abs=1e-6)
-    assert el["peak_current_A"] == pytest.approx(0.5) and az["peak_current_A"] == pytest.approx(0.2)
-    assert el["kt_source"].startswith("default")
+    assert el["peak_current_A"] == 0.5 and az["peak_current_A"] == 0.2  # the recorded current, A
+    assert el["peak_static_disturbance_Nm"] == pytest.approx(0.3) and az["peak_static_disturbance_Nm"] is None
+    assert el["command_final"] == pytest.approx(10.0) and az["command_final"] == pytest.approx(10.0)
 
 
-def test_compute_metrics_angle_run_and_kt_from_metadata() -> None:
+def test_compute_metrics_angle_run_without_current() -> None:
+    """A tracking run (older recordings say ``mode: tracking``, newer ``kind: angle``); a recording
+    without /gimbal/motor/current reports no peak current rather than one derived from the torque."""
     tr = _traces("angle")
-    tr.metadata["params"] = {"plant": {"motor.elevation.torque_constant": 0.425}}
+    tr.motor_current[:] = np.nan
     el, az = compute_metrics(tr)
     assert el["kind"] == "angle" and el["unit"] == "deg"
     assert el["rise_time_s"] == pytest.approx(az["rise_time_s"])
-    assert el["peak_current_A"] == pytest.approx(1.0) and el["kt_source"] == "metadata"
+    assert math.isnan(el["peak_current_A"])
+    tr.metadata = {"kind": "angle", "scenario": "s", "loop": "cascade"}
+    assert compute_metrics(tr)[0]["kind"] == "angle"
 
 
 def test_zero_command_reports_rms_only() -> None:

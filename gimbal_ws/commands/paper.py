@@ -16,21 +16,19 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
-from gimbal_ws.batch import RunOutcome, default_jobs, execute
+from gimbal_ws.catalog import PAPER_SCENARIOS, SCENARIO_DIR, default_jobs
 from gimbal_ws.errors import RunFailed, UserError
-from gimbal_ws.paper_figures import PAPER_FIGURES, paper_figures
-from gimbal_ws.scenario import PAPER_SCENARIOS, SCENARIO_DIR, load_scenario
+
+if TYPE_CHECKING:
+    from gimbal_ws.batch import RunOutcome
 
 HELP = "run every experiment of the paper with both loops through the node graph: figures, metrics, report"
 DEFAULT_OUT = Path("out/paper")
 QUICK_DURATION = 0.5  # s per run with --quick
 LOOPS = ("traditional", "cascade")
 MARKER = ".gimbal-ws-paper"
-RAD2DEG = 180.0 / math.pi
 _CONTRACT = ("scenario", "loop", "channel", "overshoot_pct", "rise_time_s", "settling_time_s")
 _CONTRACT += ("steady_state_error", "rms_error")
 
@@ -84,6 +82,8 @@ class PaperResult:
 
 
 def _own_names() -> set[str]:
+    from gimbal_ws.paper_figures import PAPER_FIGURES
+
     names = {MARKER, "metrics.json", "report.md", *(f.filename for f in PAPER_FIGURES)}
     return names | {f"{s}__{lp}" for s in PAPER_SCENARIOS for lp in LOOPS}
 
@@ -128,6 +128,7 @@ def select(only: str | None) -> list[str]:
 def load_configs(names: list[str], scenario_dir: Path, duration: float | None) -> list[Any]:
     """RunConfigs for each named scenario with both loops (a bad file is a UserError)."""
     from gimbal_ws.runconfig import from_scenario
+    from gimbal_ws.scenario import load_scenario
 
     missing = [n for n in names if not (scenario_dir / f"{n}.yaml").is_file()]
     if missing:
@@ -159,8 +160,8 @@ def _run_fields(o: RunOutcome, engine: str) -> dict[str, Any]:
 
 
 def metrics_rows(outcomes: list[RunOutcome], engine: str) -> list[dict[str, Any]]:
-    """metrics.json rows: the batch's metrics of each run and channel, plus the command's final value,
-    the peak static-unbalance torque and the run's timing; failed runs get rows with null metrics."""
+    """metrics.json rows: the batch's metrics of each run and channel (gimbal_ws.metrics) and the
+    run's timing; failed runs get rows with null metrics."""
     rows = []
     for o in outcomes:
         if not o.ok:
@@ -170,18 +171,9 @@ def metrics_rows(outcomes: list[RunOutcome], engine: str) -> list[dict[str, Any]
                 row.update(status="failed", error=(o.error or "").splitlines()[0], **_run_fields(o, engine))
                 rows.append(row)
             continue
-        tr = o.traces
         for m in o.metrics:
             row = {k: m.get(k) for k in _CONTRACT}
             row.update({k: v for k, v in m.items() if k not in row})
-            los, joint = (0, 1) if m["channel"] == "elevation" else (1, 0)
-            if tr is not None:
-                cmd = tr.cmd_los_angle if m.get("kind") == "angle" else tr.cmd_los_rate
-                row["command_final"] = float(cmd[-1, los] * RAD2DEG)
-                static = tr.disturbance_static[:, joint]
-                row["peak_static_disturbance_Nm"] = (
-                    float(np.nanmax(np.abs(static))) if np.isfinite(static).any() else None
-                )
             row.update(status="ok", **_run_fields(o, engine))
             rows.append(row)
     return rows
@@ -218,7 +210,9 @@ def run_paper(
     log=print,
 ) -> PaperResult:
     """Run the paper's experiments and write the recordings, figures, metrics.json and report.md."""
+    from gimbal_ws.batch import execute
     from gimbal_ws.metrics import write_metrics_json
+    from gimbal_ws.paper_figures import paper_figures
     from gimbal_ws.report import judge_claims, linear_analysis, markdown
 
     t_start = time.perf_counter()

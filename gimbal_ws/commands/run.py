@@ -6,9 +6,13 @@ import argparse
 import math
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from gimbal_ws.batch import RunOutcome, default_jobs, execute
+from gimbal_ws.catalog import default_jobs
 from gimbal_ws.errors import RunFailed, UserError
+
+if TYPE_CHECKING:
+    from gimbal_ws.batch import RunOutcome
 
 HELP = "run a scenario through the ROS 2 node graph (or the in-process engine) and record it to MCAP"
 
@@ -72,6 +76,8 @@ def run(args: argparse.Namespace) -> int:
         raise UserError("--jobs must be at least 1")
     if args.mode == "realtime" and args.engine == "core":
         raise UserError("--mode realtime needs --engine graph (the engine has no wall clock)")
+    from gimbal_ws.batch import execute
+
     configs = load_configs(args.scenario, args.loop, args.split_controllers)
     out = args.out or Path("runs") / f"{configs[0].scenario}-{time.strftime('%Y%m%d-%H%M%S')}"
     outcomes = execute(

@@ -1,5 +1,6 @@
-"""Fast path of ``gimbal_ws.loader``: the Message records of an indexed MCAP read chunk by chunk
-(the message payloads themselves are read by ``gimbal_plant.ros.wire``, as the nodes read them).
+"""Fast paths of ``gimbal_ws.loader``: the Message records of an indexed MCAP read chunk by chunk,
+record by record (``iter_chunk_messages``) or, through each chunk's message indexes, a channel's
+messages at once as one array (``iter_channel_blocks``; decoded by ``gimbal_ws.recording.bulk``).
 """
 
 from __future__ import annotations
@@ -8,13 +9,18 @@ import struct
 from collections.abc import Iterator
 from typing import Any
 
+import numpy as np
 from mcap.data_stream import ReadDataStream
 from mcap.records import Chunk
 from mcap.stream_reader import get_chunk_data_stream
+from numpy.lib.stride_tricks import sliding_window_view
 
 _RECORD = struct.Struct("<BQ")  # opcode, length
 _MESSAGE = struct.Struct("<HIQ")  # channel_id, sequence, log_time (publish_time follows)
+_INDEX_HEAD = struct.Struct("<HI")  # channel_id, byte length of the (log_time, offset) pairs
 _OP_MESSAGE = 0x05
+BATCH_BYTES = 64 << 20  # uncompressed chunk bytes decoded together (bounds the loader's memory)
+_OP_MESSAGE_INDEX = 0x07
 
 
 def iter_chunk_messages(reader: Any, channel_ids: set[int]) -> Iterator[tuple[int, int, bytes]]:
@@ -48,3 +54,86 @@ def iter_chunk_messages(reader: Any, channel_ids: set[int]) -> Iterator[tuple[in
 def has_chunk_index(reader: Any) -> bool:
     summary = reader.get_summary()
     return summary is not None and len(summary.chunk_indexes) > 0
+
+
+def indexed_per_message(reader: Any) -> bool:
+    """True when every chunk of the file has its message indexes (what ``iter_channel_blocks``
+    reads); a file written without them is read record by record (``iter_chunk_messages``)."""
+    summary = reader.get_summary()
+    return has_chunk_index(reader) and all(c.message_index_offsets for c in summary.chunk_indexes)
+
+
+def iter_channel_blocks(
+    reader: Any, channel_ids: set[int], batch_bytes: int = BATCH_BYTES
+) -> Iterator[tuple[int, np.ndarray, np.ndarray, np.ndarray]]:
+    """``(channel_id, log_times, order, rows)``: the messages of a channel with one data length as
+    one (M, L) uint8 array, found through the chunks' message indexes (no record parsed in Python),
+    a batch of chunks (up to ``batch_bytes`` uncompressed) at a time. ``order``: the messages'
+    position in the file (int64, increasing in file order), for ties of equal log time. Needs
+    ``indexed_per_message(reader)``."""
+    summary = reader.get_summary()
+    stream = reader._stream  # noqa: SLF001 - the file the reader seeks in
+    chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+    batch: list[tuple[int, Any]] = []
+    size = 0
+    for rank, index in enumerate(chunks):
+        if channel_ids.isdisjoint(index.message_index_offsets):
+            continue
+        batch.append((rank, index))
+        size += index.uncompressed_size
+        if size >= batch_bytes:
+            yield from _batch_blocks(stream, batch, channel_ids)
+            batch, size = [], 0
+    if batch:
+        yield from _batch_blocks(stream, batch, channel_ids)
+
+
+def _batch_blocks(
+    stream: Any, batch: list[tuple[int, Any]], channel_ids: set[int]
+) -> Iterator[tuple[int, np.ndarray, np.ndarray, np.ndarray]]:
+    buffers: list[bytes] = []
+    entries: dict[int, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
+    base = 0
+    for rank, index in batch:
+        stream.seek(index.chunk_start_offset + 1 + 8)
+        chunk = Chunk.read(ReadDataStream(stream))
+        body, size = get_chunk_data_stream(chunk, validate_crc=False)
+        buffers.append(body.read(size))
+        end_of_chunk = index.chunk_start_offset + index.chunk_length
+        stream.seek(end_of_chunk)
+        indexes = stream.read(index.message_index_length)
+        for cid, at in index.message_index_offsets.items():
+            if cid not in channel_ids:
+                continue
+            pos = at - end_of_chunk
+            opcode, _length = _RECORD.unpack_from(indexes, pos)
+            channel, n_bytes = _INDEX_HEAD.unpack_from(indexes, pos + 9)
+            if opcode != _OP_MESSAGE_INDEX or channel != cid:
+                raise struct.error(f"MCAP message index of channel {cid}: not at its offset")
+            pairs = np.frombuffer(indexes, dtype="<u8", count=n_bytes // 8, offset=pos + 15).reshape(-1, 2)
+            offsets = pairs[:, 1].astype(np.int64)
+            if offsets.size and int(offsets.max()) + 31 > size:
+                raise struct.error(f"MCAP message index of channel {cid}: offset past the chunk")
+            order = (np.int64(rank) << 40) + offsets
+            entries.setdefault(cid, []).append((pairs[:, 0].astype(np.int64), offsets + base, order))
+        base += size
+    buf = np.frombuffer(b"".join(buffers), dtype=np.uint8)
+    windows8 = sliding_window_view(buf, 8)
+    for cid, parts in entries.items():
+        logs, offsets, order = (np.concatenate(x) for x in zip(*parts, strict=True))
+        if offsets.size == 0:
+            continue
+        lengths = windows8[offsets + 1].view("<u8").reshape(-1).astype(np.int64)
+        channels = windows8[offsets + 9][:, :2].copy().view("<u2").reshape(-1)
+        if np.any(buf[offsets] != _OP_MESSAGE) or np.any(channels != cid):
+            raise struct.error(f"MCAP message index of channel {cid}: an entry is not its message")
+        data_len = lengths - 22
+        if int(data_len.min()) < 0 or int((offsets + 9 + lengths).max()) > buf.size:
+            raise struct.error("MCAP chunk: a record runs past the end of the chunk")
+        for length in np.unique(data_len).tolist():
+            sel = data_len == length
+            if length == 0:
+                rows = np.zeros((int(sel.sum()), 0), np.uint8)
+            else:  # one row per message: its data, copied out of a strided view of the chunks
+                rows = sliding_window_view(buf[31:], length)[offsets[sel]]
+            yield cid, logs[sel], order[sel], rows

@@ -20,6 +20,12 @@ from gimbal_ws.errors import UserError
 from gimbal_ws.recording.topics import STEP_TOPIC, TOPICS
 
 MAGIC = b"\x89MCAP0\r\n"
+_SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml: ~20x faster, same results
+
+
+def load_yaml(text: str) -> Any:
+    """``yaml.safe_load`` through libyaml when PyYAML has it."""
+    return yaml.load(text, Loader=_SAFE_LOADER)  # noqa: S506 - a safe loader
 
 
 @dataclass
@@ -61,7 +67,7 @@ def resolve_mcap(path: Path | str) -> Path:
         meta = p / "metadata.yaml"
         if meta.is_file():
             try:
-                info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
+                info = load_yaml(meta.read_text())["rosbag2_bagfile_information"]
                 files = [p / f for f in info["relative_file_paths"]]
             except (yaml.YAMLError, KeyError, TypeError) as exc:
                 raise UserError(f"{meta}: not a rosbag2 metadata file ({exc})") from None

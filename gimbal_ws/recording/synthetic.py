@@ -112,6 +112,8 @@ def write_synthetic_run(
                     w.write_message("/gimbal/motor/voltage", _joints(t_ns, [name], effort=[v]), t_ns)
             else:
                 w.write_message("/gimbal/motor/voltage", _joints(t_ns, list(JOINTS), effort=volts), t_ns)
+            amps = [0.012 * (1 - resp), 0.024 * (1 - resp)]
+            w.write_message("/gimbal/motor/current", _joints(t_ns, list(JOINTS), effort=amps), t_ns)
             dist = [0.001 * math.sin(2 * math.pi * t), 0.002 * math.sin(2 * math.pi * t), 0.0005, -0.0005]
             w.write_message("/gimbal/disturbance", _joints(t_ns, list(DISTURBANCE_NAMES), effort=dist), t_ns)
             if k % 100 == 0:

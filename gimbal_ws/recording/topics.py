@@ -13,6 +13,7 @@ TOPICS: dict[str, str] = {
     "/gimbal/los_angle": "geometry_msgs/msg/Vector3Stamped",
     "/gimbal/gyro": "sensor_msgs/msg/Imu",
     "/gimbal/motor/voltage": "sensor_msgs/msg/JointState",
+    "/gimbal/motor/current": "sensor_msgs/msg/JointState",
     "/gimbal/disturbance": "sensor_msgs/msg/JointState",
     "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
 }

@@ -11,12 +11,16 @@ a killed writer loses at most its last open chunk (a streaming reader reads ever
 from __future__ import annotations
 
 import platform
+import struct
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+from mcap.opcode import Opcode
+from mcap.records import MessageIndex
 from mcap.writer import CompressionType
 from mcap.writer import Writer as McapWriter
 
@@ -24,6 +28,7 @@ from gimbal_ws.recording import cdr, msgdefs
 from gimbal_ws.recording.bag import ROS_DISTRO, BagInfo, TopicInfo
 from gimbal_ws.recording.qos import LOOP_QOS, Qos, qos_yaml
 
+MESSAGE_OVERHEAD = 31  # bytes of a Message record besides its data: opcode, length, channel .. publish time
 CHUNK_BYTES = 256 * 1024  # ~200 control steps of the full gimbal graph per chunk
 FLUSH_INTERVAL_S = 1.0
 _VERSION_PACKAGES = (
@@ -35,6 +40,34 @@ _VERSION_PACKAGES = (
     "mcap",
     "numpy",
 )
+
+
+# A Message record's fields before its data (little endian, packed): what write_block lays out.
+_MESSAGE_HEAD = np.dtype(
+    {
+        "names": ["opcode", "length", "channel", "sequence", "log_time", "publish_time"],
+        "formats": ["u1", "<u8", "<u2", "<u4", "<u8", "<u8"],
+        "offsets": [0, 1, 9, 11, 15, 23],
+        "itemsize": MESSAGE_OVERHEAD,
+    }
+)
+
+
+class _PackedIndex(MessageIndex):
+    """A chunk's MessageIndex whose entries are (log_time, offset) tuples appended one message at a
+    time (mcap's ChunkBuilder) or packed ``<u8`` pairs appended a block at a time (write_block);
+    written as MessageIndex.write writes them."""
+
+    def write(self, stream: Any) -> None:
+        data = b"".join(r if isinstance(r, bytes) else _PAIR.pack(*r) for r in self.records)
+        stream.start_record(Opcode.MESSAGE_INDEX)
+        stream.write2(self.channel_id)
+        stream.write4(len(data))
+        stream.write(data)
+        stream.finish_record()
+
+
+_PAIR = struct.Struct("<QQ")
 
 
 def software_versions() -> dict[str, str]:
@@ -146,9 +179,105 @@ class RunWriter:
             self._info.start_ns = log_time_ns
         if self._info.end_ns is None or log_time_ns > self._info.end_ns:
             self._info.end_ns = log_time_ns
-        self._pending += len(cdr) + 31  # message record overhead in the chunk
+        self._pending += len(cdr) + MESSAGE_OVERHEAD
         if self._pending >= self._chunk_bytes or time.monotonic() - self._last_flush >= self._flush_interval:
             self.flush()
+
+    def write_block(
+        self, topics: Sequence[str], payloads: Sequence[np.ndarray], log_times: np.ndarray
+    ) -> None:
+        """Append n steps of messages at once, with the bytes, order, sequence numbers and chunks of
+
+            for k in range(n): for j, topic in enumerate(topics): write(topic, payloads[j][k], log_times[k])
+
+        ``payloads[j]``: (n, L_j) uint8, row k = the CDR message of stream j at step k (a topic may
+        appear more than once: e.g. one voltage message per controller); publish time = log time.
+        Chunks close by size as ``write`` closes them (the wall-time flush does not apply: the block
+        is written in one go). Every topic must be registered."""
+        if self._closed:
+            raise RuntimeError(f"{self.mcap_path} is closed")
+        missing = [t for t in topics if t not in self._channels]
+        if missing:
+            raise KeyError(f"topics {missing} not registered: call add_topic first")
+        log_times = np.asarray(log_times, dtype=np.uint64)
+        n, m = int(log_times.shape[0]), len(topics)
+        if n == 0 or m == 0:
+            return
+        sizes = np.array([MESSAGE_OVERHEAD + p.shape[1] for p in payloads], dtype=np.int64)
+        records = np.empty((n, int(sizes.sum())), dtype=np.uint8)
+        per_step = {t: topics.count(t) for t in topics}
+        rank: dict[str, int] = {}
+        off = 0
+        for j, (topic, payload) in enumerate(zip(topics, payloads, strict=True)):
+            if payload.shape[0] != n or payload.dtype != np.uint8:
+                got = f"{payload.shape} {payload.dtype}"
+                raise ValueError(f"payload {j} ({topic}): expected ({n}, L) uint8, got {got}")
+            head = np.empty(n, dtype=_MESSAGE_HEAD)
+            head["opcode"] = Opcode.MESSAGE
+            head["length"] = sizes[j] - 9
+            head["channel"] = self._channels[topic]
+            first = self._info.topics[topic].count + rank.get(topic, 0)
+            head["sequence"] = first + per_step[topic] * np.arange(n, dtype=np.uint64)
+            head["log_time"] = log_times
+            head["publish_time"] = log_times
+            rank[topic] = rank.get(topic, 0) + 1
+            records[:, off : off + MESSAGE_OVERHEAD] = head.view(np.uint8).reshape(n, MESSAGE_OVERHEAD)
+            records[:, off + MESSAGE_OVERHEAD : off + sizes[j]] = payload
+            off += int(sizes[j])
+        for topic, count in per_step.items():
+            self._info.topics[topic].count += count * n
+        lo, hi = int(log_times.min()), int(log_times.max())
+        self._info.start_ns = lo if self._info.start_ns is None else min(lo, self._info.start_ns)
+        self._info.end_ns = hi if self._info.end_ns is None else max(hi, self._info.end_ns)
+        channels = np.tile(np.array([self._channels[t] for t in topics], dtype=np.int64), n)
+        lengths = np.tile(sizes, n)
+        ends = np.cumsum(lengths)  # byte end of each message in ``records``
+        starts = ends - lengths
+        logs = np.repeat(log_times, m)
+        flat = records.reshape(-1)
+        first = 0
+        while first < n * m:
+            # Close the chunk after the message that brings it to chunk_bytes, as write() does.
+            base = int(starts[first])
+            last = int(np.searchsorted(ends, base + self._chunk_bytes - self._pending, side="left"))
+            last = min(last, n * m - 1)
+            sel = slice(first, last + 1)
+            self._append_records(flat[base : int(ends[last])], channels[sel], logs[sel], starts[sel] - base)
+            self._pending += int(ends[last]) - base
+            first = last + 1
+            if self._pending >= self._chunk_bytes:
+                self.flush()
+
+    def _append_records(
+        self, data: np.ndarray, channels: np.ndarray, logs: np.ndarray, offsets: np.ndarray
+    ) -> None:
+        """Message records (bytes ``data``; per message its channel, log time and offset in
+        ``data``) into the open chunk, with the chunk's message indexes and the file's statistics
+        updated as ``mcap.writer.Writer.add_message`` updates them one message at a time."""
+        builder = self._mcap._Writer__chunk_builder  # noqa: SLF001 - mcap is pinned (requirements.lock)
+        stats = self._mcap._Writer__statistics  # noqa: SLF001
+        start = builder.count
+        lo, hi = int(logs.min()), int(logs.max())
+        builder.message_start_time = lo if builder.num_messages == 0 else min(lo, builder.message_start_time)
+        builder.message_end_time = max(hi, builder.message_end_time)
+        builder.num_messages += int(channels.size)
+        stats.message_start_time = lo if stats.message_count == 0 else min(lo, stats.message_start_time)
+        stats.message_end_time = max(hi, stats.message_end_time)
+        stats.message_count += int(channels.size)
+        # channels in the order of their first message here (the chunk's index order)
+        _, first_at = np.unique(channels, return_index=True)
+        for cid in channels[np.sort(first_at)].tolist():
+            mine = channels == cid
+            stats.channel_message_counts[cid] += int(np.count_nonzero(mine))
+            pairs = np.empty((int(np.count_nonzero(mine)), 2), dtype="<u8")
+            pairs[:, 0] = logs[mine]
+            pairs[:, 1] = offsets[mine] + start
+            index = builder.message_indices.get(cid)
+            if not isinstance(index, _PackedIndex):
+                index = _PackedIndex(cid, list(index.records) if index is not None else [])
+                builder.message_indices[cid] = index
+            index.records.append(pairs.tobytes())
+        builder.record_writer.write(memoryview(data))
 
     def write_message(self, topic: str, msg: Any, t_ns: int, qos: Qos | None = None) -> None:
         """Serialize an rclpy message (exact wire CDR) and append it; registers the topic on first use."""

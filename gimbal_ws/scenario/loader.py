@@ -16,19 +16,12 @@ from gimbal_plant.base import BaseMotion, CommandProfile
 from gimbal_plant.profiles import Constant
 from pydantic import BaseModel, ValidationError
 
+from gimbal_ws.catalog import PAPER_SCENARIOS, REPO, SCENARIO_DIR  # noqa: F401 (re-exported)
 from gimbal_ws.errors import UserError
 from gimbal_ws.scenario import overrides as ovr
 from gimbal_ws.scenario import replay, units
 from gimbal_ws.scenario.schema import SCHEMA_VERSION, ScenarioSpec
 from gimbal_ws.scenario.yamlsrc import YamlSourceError, format_path, line_of, load_with_lines
-
-REPO = Path(__file__).resolve().parents[2]
-SCENARIO_DIR = REPO / "scenarios"
-PAPER_SCENARIOS = (
-    *(f"test1_S{i}" for i in range(1, 5)),
-    *(f"test2_a{i}" for i in range(1, 5)),
-    *(f"tracking_a{i}" for i in range(1, 5)),
-)
 
 
 class ScenarioError(UserError):

@@ -10,6 +10,7 @@ LOS_RATE = "/gimbal/los_rate"
 LOS_ANGLE = "/gimbal/los_angle"
 GYRO = "/gimbal/gyro"
 MOTOR_VOLTAGE = "/gimbal/motor/voltage"
+MOTOR_CURRENT = "/gimbal/motor/current"
 DISTURBANCE = "/gimbal/disturbance"
 DIAGNOSTICS = "/diagnostics"
 
@@ -33,6 +34,7 @@ TYPES = {
     LOS_ANGLE: "geometry_msgs/msg/Vector3Stamped",
     GYRO: "sensor_msgs/msg/Imu",
     MOTOR_VOLTAGE: "sensor_msgs/msg/JointState",
+    MOTOR_CURRENT: "sensor_msgs/msg/JointState",
     DISTURBANCE: "sensor_msgs/msg/JointState",
     DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
 }

@@ -152,6 +152,11 @@ def motor_voltage(t_ns: int, joints: Sequence[str], volts: Sequence[float]) -> b
     return joint_state(t_ns, joints, effort=volts)
 
 
+def motor_current(t_ns: int, currents: Sequence[float]) -> bytes:
+    """Armature current (A) per joint (azimuth, elevation) in ``effort``."""
+    return joint_state(t_ns, topics.JOINTS, effort=currents)
+
+
 def disturbance(t_ns: int, dynamic_az: float, dynamic_el: float, static_az: float, static_el: float) -> bytes:
     """Disturbance torques (N·m) per axis in ``effort``, named per DISTURBANCE_NAMES."""
     return joint_state(t_ns, topics.DISTURBANCE_NAMES, effort=(dynamic_az, dynamic_el, static_az, static_el))

@@ -1,0 +1,236 @@
+"""The one run-data schema: what a run's traces hold, where each field is on the wire, what a run is.
+
+Every reader and writer of run data derives from these tables instead of keeping its own copy:
+the engine fills ``RunTraces`` (one array per ``TraceField``, ``len(columns)`` wide), the recording
+encodes each topic's messages from the fields whose ``source`` names that topic
+(``gimbal_ws.recording.bulk``), the loader decodes them back through the same table, and metrics,
+plots and figures pick a channel's column with ``column(field, channel)``.
+
+- ``TraceField``: a trace array: its columns, unit, and ``source`` (topic + message slice), or no
+  source for the time axis.
+- ``Slice``: where a field's columns are in a message: for the stamped types (Vector3Stamped,
+  TwistStamped, AccelStamped, Imu: every field after the Header is float64) the indices of the
+  float64 values after the Header; for a JointState the array (``position``, ``velocity``,
+  ``effort``) and the joint name of each column.
+- ``RunMeta``: the run's typed metadata (scenario, loop, kind rate/angle, time mode, engine, dt),
+  parsed once from the MCAP ``run`` record or a ``RunConfig``; ``kind`` is read, never inferred.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+# Topic names as the graph publishes them (the contract table: README "Topics").
+CLOCK = "/clock"
+BASE_TWIST = "/base/twist"
+BASE_ACCEL = "/base/accel"
+CMD_LOS_RATE = "/gimbal/cmd/los_rate"
+CMD_LOS_ANGLE = "/gimbal/cmd/los_angle"
+JOINT_STATES = "/gimbal/joint_states"
+LOS_RATE = "/gimbal/los_rate"
+LOS_ANGLE = "/gimbal/los_angle"
+GYRO = "/gimbal/gyro"
+MOTOR_VOLTAGE = "/gimbal/motor/voltage"
+MOTOR_CURRENT = "/gimbal/motor/current"
+DISTURBANCE = "/gimbal/disturbance"
+
+# The topic whose stamps define the steps of a run (one message per step, from the plant).
+STEP_TOPIC = JOINT_STATES
+JOINTS = ("azimuth", "elevation")
+CHANNELS = ("elevation", "azimuth")
+
+LOS_COLUMNS = ("elevation", "azimuth")  # LOS commands and angles: Vector3 y, z
+RATE_COLUMNS = ("r", "e", "d")  # rates in frame gimbal_inner (A)
+JOINT_COLUMNS = JOINTS
+BASE_COLUMNS = ("x", "y", "z")  # frame base (P: i, j, k)
+
+# Which column of each column set is a channel's (rates in A: elevation = e, azimuth = d).
+_CHANNEL_COLUMN = {
+    LOS_COLUMNS: {"elevation": "elevation", "azimuth": "azimuth"},
+    RATE_COLUMNS: {"elevation": "e", "azimuth": "d"},
+    JOINT_COLUMNS: {"elevation": "elevation", "azimuth": "azimuth"},
+}
+
+
+@dataclass(frozen=True)
+class Slice:
+    """Where a trace field's columns are in a message of ``topic``.
+
+    Stamped types: ``keys`` are indices into the float64 values after the Header (Vector3Stamped
+    x, y, z = 0, 1, 2; Twist/AccelStamped linear x..z = 0..2, angular x..z = 3..5; Imu
+    angular_velocity = 13..15, after the orientation and its covariance). JointState: ``array`` is
+    position, velocity or effort and ``keys`` the joint name of each column."""
+
+    topic: str
+    keys: tuple[Any, ...]
+    array: str | None = None  # JointState array; None for the stamped types
+    text: str = ""  # the slice as a reader sees it, e.g. "vector.y, vector.z"
+
+
+@dataclass(frozen=True)
+class TraceField:
+    name: str
+    columns: tuple[str, ...]
+    unit: str
+    description: str
+    source: Slice | None
+
+    @property
+    def width(self) -> int:
+        return len(self.columns)
+
+
+def _vec(topic: str, axes: str) -> Slice:
+    return Slice(topic, tuple("xyz".index(a) for a in axes), None, ", ".join(f"vector.{a}" for a in axes))
+
+
+def _joint(topic: str, array: str, names: tuple[str, ...]) -> Slice:
+    return Slice(topic, names, array, ", ".join(f"{array}[{n}]" for n in names))
+
+
+FIELDS: tuple[TraceField, ...] = (
+    TraceField("t", (), "s", "simulation time of step k", None),
+    TraceField("cmd_los_rate", LOS_COLUMNS, "rad/s", "commanded inertial LOS rate", _vec(CMD_LOS_RATE, "yz")),
+    TraceField("cmd_los_angle", LOS_COLUMNS, "rad", "commanded LOS angle", _vec(CMD_LOS_ANGLE, "yz")),
+    TraceField(
+        "los_rate",
+        RATE_COLUMNS,
+        "rad/s",
+        "true inertial rate of the inner gimbal in A",
+        _vec(LOS_RATE, "xyz"),
+    ),
+    TraceField("los_angle", LOS_COLUMNS, "rad", "integrated inertial LOS angle", _vec(LOS_ANGLE, "yz")),
+    TraceField(
+        "gyro",
+        RATE_COLUMNS,
+        "rad/s",
+        "gyro-measured rate",
+        Slice(GYRO, (13, 14, 15), None, "angular_velocity.x, .y, .z"),
+    ),
+    TraceField(
+        "joint_position", JOINT_COLUMNS, "rad", "joint angles η, ε", _joint(JOINT_STATES, "position", JOINTS)
+    ),
+    TraceField(
+        "joint_velocity",
+        JOINT_COLUMNS,
+        "rad/s",
+        "relative joint rates η̇, ε̇",
+        _joint(JOINT_STATES, "velocity", JOINTS),
+    ),
+    TraceField("motor_torque", JOINT_COLUMNS, "N m", "motor torque", _joint(JOINT_STATES, "effort", JOINTS)),
+    TraceField(
+        "motor_current", JOINT_COLUMNS, "A", "armature current", _joint(MOTOR_CURRENT, "effort", JOINTS)
+    ),
+    TraceField(
+        "voltage", JOINT_COLUMNS, "V", "armature voltage command", _joint(MOTOR_VOLTAGE, "effort", JOINTS)
+    ),
+    TraceField(
+        "disturbance_dynamic",
+        JOINT_COLUMNS,
+        "N m",
+        "cross-coupling / dynamic-unbalance torque",
+        _joint(DISTURBANCE, "effort", ("azimuth/dynamic", "elevation/dynamic")),
+    ),
+    TraceField(
+        "disturbance_static",
+        JOINT_COLUMNS,
+        "N m",
+        "static-unbalance torque (eq 15)",
+        _joint(DISTURBANCE, "effort", ("azimuth/static", "elevation/static")),
+    ),
+    TraceField(
+        "base_omega",
+        BASE_COLUMNS,
+        "rad/s",
+        "base inertial angular rate in P",
+        Slice(BASE_TWIST, (3, 4, 5), None, "twist.angular.x, .y, .z"),
+    ),
+    TraceField(
+        "base_omega_dot",
+        BASE_COLUMNS,
+        "rad/s^2",
+        "derivative of the base angular rate",
+        Slice(BASE_ACCEL, (3, 4, 5), None, "accel.angular.x, .y, .z"),
+    ),
+    TraceField(
+        "base_linear_accel",
+        BASE_COLUMNS,
+        "m/s^2",
+        "base linear acceleration in P",
+        Slice(BASE_ACCEL, (0, 1, 2), None, "accel.linear.x, .y, .z"),
+    ),
+)
+
+FIELD: dict[str, TraceField] = {f.name: f for f in FIELDS}
+
+
+def fields_of(topic: str) -> list[TraceField]:
+    """The trace fields a message of ``topic`` carries."""
+    return [f for f in FIELDS if f.source is not None and f.source.topic == topic]
+
+
+def traced_topics() -> list[str]:
+    """Every topic some trace field comes from, in FIELDS order."""
+    out: list[str] = []
+    for f in FIELDS:
+        if f.source is not None and f.source.topic not in out:
+            out.append(f.source.topic)
+    return out
+
+
+def column(field: str, channel: str) -> int:
+    """The column of ``field`` that belongs to ``channel`` (elevation or azimuth)."""
+    f = FIELD[field]
+    try:
+        return f.columns.index(_CHANNEL_COLUMN[f.columns][channel])
+    except KeyError:
+        raise KeyError(f"trace field {field!r} has no {channel!r} column (columns {f.columns})") from None
+
+
+# ------------------------------------------------------------------------------------ run metadata
+KINDS = ("rate", "angle")  # what a run commands and is judged on: LOS rate or LOS angle (tracking)
+
+
+@dataclass(frozen=True)
+class RunMeta:
+    """A run's typed metadata (the MCAP ``run`` record, docs/recording.md)."""
+
+    scenario: str = ""
+    loop: str = ""  # cascade | traditional
+    kind: str = "rate"  # rate | angle
+    time_mode: str = "lockstep"  # lockstep | realtime
+    engine: str = ""  # graph | core
+    dt: float = math.nan  # control period, s
+    duration: float = math.nan  # s
+    n_steps: int = 0
+
+    @classmethod
+    def from_record(cls, run: Mapping[str, Any]) -> RunMeta:
+        """From the ``run`` record (values as strings or parsed). Recordings written before the
+        record had ``kind`` carried ``mode: tracking`` for angle runs: read as kind angle."""
+        kind = str(run.get("kind") or ("angle" if run.get("mode") == "tracking" else "rate"))
+        if kind not in KINDS:
+            raise ValueError(f"run.kind: expected one of {KINDS}, got {kind!r}")
+        dt = run.get("dt")
+        if dt is None and run.get("control_rate_hz") not in (None, ""):
+            dt = 1.0 / float(run["control_rate_hz"])
+        return cls(
+            scenario=str(run.get("scenario", run.get("name", "")) or ""),
+            loop=str(run.get("loop", "") or ""),
+            kind=kind,
+            time_mode=str(run.get("time_mode", "lockstep") or "lockstep"),
+            engine=str(run.get("engine", "") or ""),
+            dt=float(dt) if dt is not None else math.nan,
+            duration=float(run.get("duration_s", math.nan)),
+            n_steps=int(run.get("n_steps", 0) or 0),
+        )
+
+    @property
+    def judged(self) -> tuple[str, str, str]:
+        """(response field, command field, unit) a run of this kind is judged on."""
+        if self.kind == "angle":
+            return "los_angle", "cmd_los_angle", "rad"
+        return "los_rate", "cmd_los_rate", "rad/s"
