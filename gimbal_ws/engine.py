@@ -15,11 +15,11 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from gimbal_common.timebase import step_time
 from gimbal_control.controller import GimbalController
 from gimbal_control.inputs import outer_axis_rate
 from gimbal_plant.base import BaseMotion, CommandProfile
 from gimbal_plant.plant import GimbalPlant
-from gimbal_plant.timebase import step_time
 from gimbal_sensors.gyro import RateGyro
 
 from gimbal_ws.runconfig import RunConfig
@@ -52,10 +52,10 @@ class RunObjects:
 
 def message_plan(objs: RunObjects) -> list[tuple[str, bytes]]:
     """The messages of one step in the order the graph's nodes publish them: (topic, a message of
-    that stream encoded by ``gimbal_plant.ros.wire`` at t = 0 with zero values, the template of
+    that stream encoded by ``gimbal_common.ros.wire`` at t = 0 with zero values, the template of
     the stream's layout). Base motion: clock, twist, accel, the commands of the run; plant: joint
     states, LOS rate and angle, disturbance, motor current; gyro; each controller's voltage."""
-    from gimbal_plant.ros import wire as m
+    from gimbal_common.ros import wire as m
 
     from gimbal_ws import schema as s
 
@@ -104,7 +104,7 @@ def _record(config: RunConfig, objs: RunObjects, tr: RunTraces, path: Path) -> N
     step integrated towards: step 0 message by message (topics register on first use, as a
     recorder sees them), steps 1..N-1 a stream at a time (``RunWriter.write_block``)."""
     import numpy as np
-    from gimbal_plant.ros import wire as m
+    from gimbal_common.ros import wire as m
 
     from gimbal_ws import schema
     from gimbal_ws.recording.topics import TOPICS

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 import yaml
-from gimbal_plant.ros import wire
+from gimbal_common.ros import wire
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
@@ -48,7 +48,7 @@ def _xyz(v: Any) -> tuple[float, float, float]:
 
 
 def _normalize(msg: Any) -> tuple:
-    """A generically decoded message as the tuple ``gimbal_plant.ros.wire`` reads for its type."""
+    """A generically decoded message as the tuple ``gimbal_common.ros.wire`` reads for its type."""
     s = _stamp_ns(msg)
     if hasattr(msg, "clock"):
         return (s,)
@@ -68,7 +68,7 @@ def _normalize(msg: Any) -> tuple:
 def iter_normalized(path: Path, topics: list[str]) -> Iterator[tuple[str, int, tuple]]:
     """``(topic, log_time_ns, values)`` in file order (chunk by chunk; the caller orders by log
     time: mcap's log-time merge queue costs more than the decoding): the fixed types decoded
-    straight from their CDR (``gimbal_plant.ros.wire``, the nodes' readers), anything else (or
+    straight from their CDR (``gimbal_common.ros.wire``, the nodes' readers), anything else (or
     data they refuse) by the generic decoder."""
     factory = DecoderFactory()
     generic: dict[int, Any] = {}
@@ -119,7 +119,7 @@ class _Block:
 
 
 def _tuple_slots(type_name: str, values: tuple) -> dict[Any, float]:
-    """The slots of a message as ``gimbal_plant.ros.wire`` reads it (or ``_normalize`` gives it)."""
+    """The slots of a message as ``gimbal_common.ros.wire`` reads it (or ``_normalize`` gives it)."""
     if type_name == bulk.JOINT_STATE:
         _, names, *arrays = values
         out = {}

@@ -4,7 +4,7 @@ Within a run, the messages of one stream (a topic from one publisher) differ onl
 float64 values: same frame or joint names, same sequence lengths, hence the same bytes elsewhere. A
 ``Layout`` is one message of that shape (the template) plus where its stamp and each value are; n
 messages are then one (n, L) uint8 array, filled or read column by column with numpy, instead of n
-calls of a Python encoder or decoder (~1-2 µs each in ``gimbal_plant.ros.wire``, ~15 µs in the mcap
+calls of a Python encoder or decoder (~1-2 µs each in ``gimbal_common.ros.wire``, ~15 µs in the mcap
 reader). The layout is found from a message the wire module encoded or accepts, and checked
 against it, so the bytes stay exactly what ``wire`` writes and reads.
 
@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from gimbal_plant.ros import wire
+from gimbal_common.ros import wire
 
 STAMP = slice(4, 12)  # sec (int32), nanosec (uint32) after the 4-byte encapsulation header
 STAMPED_TYPES = (
