@@ -1,5 +1,6 @@
 """Many runs at once: each through the node graph (its own private domain) or the in-process engine,
-``jobs`` in parallel, with one progress bar; every run's metrics are computed from its recording."""
+``jobs`` in parallel, with one progress bar. A graph run's metrics come from its recording; an
+engine run's from its traces in memory (equal to its recording: a test checks)."""
 
 from __future__ import annotations
 
@@ -20,11 +21,12 @@ from gimbal_ws.runconfig import RunConfig
 class RunOutcome:
     config: RunConfig
     bag: Path
-    wall_s: float = float("nan")
+    wall_s: float = float("nan")  # wall time of the stepping (s): the graph's lockstep, the engine's loop
     error: str | None = None
     metrics: list[dict[str, Any]] = field(default_factory=list)
-    traces: Any = field(default=None, repr=False)  # RunTraces from the recording, with keep_traces
-    load_s: float = float("nan")  # wall time of loading the recording back (s)
+    traces: Any = field(default=None, repr=False)  # RunTraces, with keep_traces
+    load_s: float = float("nan")  # wall time of loading the recording back (s); 0: traces from memory
+    total_s: float = float("nan")  # wall time of the whole run: start-up, stepping, recording, traces
 
     @property
     def ok(self) -> bool:
@@ -32,7 +34,13 @@ class RunOutcome:
 
     @property
     def real_time_factor(self) -> float:
+        """Simulated seconds per wall second of the stepping alone."""
         return self.config.duration / self.wall_s if self.wall_s > 0 else float("nan")
+
+    @property
+    def run_real_time_factor(self) -> float:
+        """Simulated seconds per wall second of the whole run (what a user waits for, per run)."""
+        return self.config.duration / self.total_s if self.total_s > 0 else float("nan")
 
 
 def _load(bag: Path, mode: str):
@@ -47,21 +55,24 @@ def _load(bag: Path, mode: str):
 
 
 def _engine_job(config: RunConfig, bag: Path):
-    """In a worker process: run, then load the recording there too (in parallel with other runs)."""
+    """In a worker process: run and record; the metrics come from the traces in memory, which
+    equal the recording (tests/test_engine_recording.py), so nothing is loaded back."""
     from gimbal_ws.engine import run_engine
 
     t0 = time.perf_counter()
-    run_engine(config, record=bag)
-    wall = time.perf_counter() - t0
-    return wall, *_load(bag, "lockstep")
+    timings: dict[str, float] = {}
+    traces = run_engine(config, record=bag, timings=timings)
+    return timings["stepping_s"], traces, 0.0, time.perf_counter() - t0
 
 
 def _graph_job(config: RunConfig, out_dir: Path, mode: str, **kwargs):
     """In a worker thread: run through the graph, then load the recording while other runs go on."""
     from gimbal_ws.graph import run_graph
 
+    t0 = time.perf_counter()
     result = run_graph(config, out_dir, mode=mode, **kwargs)
-    return result.wall_s, *_load(result.bag, mode)
+    traces, load_s = _load(result.bag, mode)
+    return result.wall_s, traces, load_s, time.perf_counter() - t0
 
 
 class _Progress:
@@ -133,7 +144,7 @@ def execute(
             futures.append((outcome, fut))
         for outcome, fut in futures:
             try:
-                outcome.wall_s, traces, outcome.load_s = fut.result()
+                outcome.wall_s, traces, outcome.load_s, outcome.total_s = fut.result()
                 outcome.metrics = compute_metrics(traces)
                 if keep_traces:
                     outcome.traces = traces

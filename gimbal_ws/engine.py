@@ -11,6 +11,7 @@ when numba is importable, gimbal_ws.compiled (the same kernel functions compiled
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -138,14 +139,18 @@ def run_engine(
     record: Path | None = None,
     progress: Callable[[int, int], None] | None = None,
     compiled: bool | None = None,
+    timings: dict[str, float] | None = None,
 ) -> RunTraces:
-    """Simulate ``config`` for its n_steps; return the traces (and write a bag at ``record``).
+    """Simulate ``config`` for its n_steps; return the traces (and write a bag at ``record``: its
+    messages are the traces, a test checks ``load_traces(record)`` equals them).
 
     ``compiled``: None runs the numba-compiled loop (gimbal_ws.compiled, the same kernels, bit-identical
     traces) when numba is importable and the interpreted loop otherwise; True insists on the
     compiled loop; False runs the interpreted one. A run the compiled loop refuses (a non-finite
-    input) runs interpreted, which raises the precise error.
+    input) runs interpreted, which raises the precise error. ``timings`` (if given) receives the
+    wall seconds of ``stepping_s`` (objects built, loop run) and ``recording_s``.
     """
+    t0 = time.perf_counter()
     tr = None
     objs = RunObjects(config)
     if compiled is None or compiled:
@@ -159,8 +164,11 @@ def run_engine(
             objs = RunObjects(config)  # the compiled attempt drew from the noise generators
     if tr is None:
         tr = _run_interpreted(config, objs, progress)
+    t1 = time.perf_counter()
     if record is not None:
         _record(config, objs, tr, record)
+    if timings is not None:
+        timings.update(stepping_s=t1 - t0, recording_s=time.perf_counter() - t1)
     return tr
 
 

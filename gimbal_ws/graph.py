@@ -83,6 +83,7 @@ def await_matched(config: RunConfig, controllers: list[str], recorded: bool) -> 
         "/gimbal/joint_states": n + r,
         "/gimbal/los_angle": (n if tracking else 0) + r,
         "/gimbal/disturbance": r,
+        "/gimbal/motor/current": r,
         "/diagnostics": r,
     }
     base = {"/base/twist": 1 + r, "/base/accel": 1 + r}
@@ -107,6 +108,7 @@ def expected_counts(config: RunConfig, n_controllers: int) -> dict[str, int]:
         "/gimbal/los_rate": n,
         "/gimbal/los_angle": n,
         "/gimbal/disturbance": n,
+        "/gimbal/motor/current": n,
         "/gimbal/gyro": n,
         "/gimbal/motor/voltage": n * n_controllers,
         "/base/twist": n + 1,  # base motion up to step N: the last step integrates towards it

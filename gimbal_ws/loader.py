@@ -261,7 +261,7 @@ def load_traces(path: Path | str) -> RunTraces:
     t0 = int(stamps[0])
     n = int(round((int(stamps[-1]) - t0) / dt_ns)) + 1
     traces = RunTraces.empty(n)
-    traces.t = (t0 + np.arange(n) * dt_ns) / 1e9
+    traces.t = t0 / 1e9 + np.arange(n) * (dt_ns / 1e9)  # t_k = k dt, as the engine steps it
     for field in schema.FIELDS:
         if field.source is None:
             continue

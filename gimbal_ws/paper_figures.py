@@ -18,13 +18,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from gimbal_ws.schema import RunMeta, column
 from gimbal_ws.traces import RunTraces  # noqa: E402
 
 DEG = 180.0 / np.pi
 LOOPS = ("traditional", "cascade")
 LOOP_TITLES = {"traditional": "traditional loop (Fig 2)", "cascade": "cascade loop (Fig 6)"}
 # channel -> (column in LOS arrays [el, az], column in los_rate [r, e, d], symbol)
-_CHANNEL = {"elevation": (0, 1, "ω_Ae"), "azimuth": (1, 2, "ω_Ad")}
+_RATE_SYMBOL = {"elevation": "ω_Ae", "azimuth": "ω_Ad"}
 _ANGLE_SYMBOL = {"elevation": "ε_LOS", "azimuth": "η_LOS"}
 
 
@@ -84,7 +85,7 @@ _TEST.update({"13": "tracking, Test 2, T = 0.08 s", "14": "tracking, Test 2, T =
 def caption(spec: FigureSpec) -> str:
     """What the figure shows, for the report."""
     what = (
-        f"inertial LOS rate {_CHANNEL[spec.channel][2]} (deg/s) against the rate command"
+        f"inertial LOS rate {_RATE_SYMBOL[spec.channel]} (deg/s) against the rate command"
         if spec.kind == "rate"
         else f"LOS angle {_ANGLE_SYMBOL[spec.channel]} (deg) against the angle command"
     )
@@ -96,10 +97,11 @@ def caption(spec: FigureSpec) -> str:
 
 
 def _signals(tr: RunTraces, spec: FigureSpec) -> tuple[np.ndarray, np.ndarray]:
-    los, rate_col, _ = _CHANNEL[spec.channel]
-    if spec.kind == "rate":
-        return tr.los_rate[:, rate_col] * DEG, tr.cmd_los_rate[:, los] * DEG
-    return tr.los_angle[:, los] * DEG, tr.cmd_los_angle[:, los] * DEG
+    meta = RunMeta(kind=spec.kind)
+    response, command, _unit = meta.judged
+    y = getattr(tr, response)[:, column(response, spec.channel)]
+    r = getattr(tr, command)[:, column(command, spec.channel)]
+    return y * DEG, r * DEG
 
 
 def plot_figure(
@@ -115,7 +117,7 @@ def plot_figure(
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     unit = "deg/s" if spec.kind == "rate" else "deg"
     ylabel = (
-        f"LOS rate {_CHANNEL[spec.channel][2]} ({unit})"
+        f"LOS rate {_RATE_SYMBOL[spec.channel]} ({unit})"
         if spec.kind == "rate"
         else f"LOS angle {_ANGLE_SYMBOL[spec.channel]} ({unit})"
     )

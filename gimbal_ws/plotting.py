@@ -10,11 +10,15 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from gimbal_ws import schema
+from gimbal_ws.schema import column
 from gimbal_ws.traces import RunTraces  # noqa: E402
 
 DEG = 180.0 / np.pi
-# Channel -> (index in LOS arrays [el, az], index in rate arrays [r, e, d], index in joint arrays [az, el])
-CHANNELS = {"elevation": (0, 1, 1), "azimuth": (1, 2, 0)}
+# Channel -> its column in the LOS, rate and joint arrays (gimbal_ws.schema)
+CHANNELS = {
+    ch: (column("cmd_los_rate", ch), column("los_rate", ch), column("voltage", ch)) for ch in schema.CHANNELS
+}
 
 
 def run_label(traces: RunTraces, fallback: str) -> str:
@@ -26,11 +30,8 @@ def run_label(traces: RunTraces, fallback: str) -> str:
 
 
 def _is_tracking(tr: RunTraces) -> bool:
-    """A tracking run: says so in its metadata, or carries a non-zero angle command."""
-    if (tr.metadata or {}).get("mode") == "tracking":
-        return True
-    cmd = tr.cmd_los_angle[np.isfinite(tr.cmd_los_angle)]
-    return bool(cmd.size and np.any(cmd != 0.0))
+    """A tracking run (kind angle in its run metadata)."""
+    return tr.run.kind == "angle"
 
 
 def plot_runs(runs: list[tuple[str, RunTraces]], out: Path) -> Path:

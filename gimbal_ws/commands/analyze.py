@@ -8,8 +8,6 @@ import math
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from gimbal_ws.errors import UserError
 
 HELP = "Linear analysis (margins, bandwidths, isolation, tracking poles) of both loops, with Bode plots"
@@ -70,6 +68,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _jsonable(x: Any) -> Any:
+    import numpy as np
+
     if isinstance(x, dict):
         return {k: _jsonable(v) for k, v in x.items()}
     if isinstance(x, list | tuple):

@@ -11,7 +11,6 @@ import argparse
 from pathlib import Path
 
 from gimbal_ws.errors import UserError
-from gimbal_ws.loader import load_topic_frames
 
 HELP = "export a recorded run to CSV (one file per topic, flattened fields, time in seconds)"
 
@@ -22,6 +21,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from gimbal_ws.loader import load_topic_frames
+
     frames = load_topic_frames(args.file)
     try:
         args.csv.mkdir(parents=True, exist_ok=True)

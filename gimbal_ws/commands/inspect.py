@@ -11,10 +11,10 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from gimbal_ws.loader import load_traces
-from gimbal_ws.recording.reader import RunSummary, read_summary, require_gimbal_run
+if TYPE_CHECKING:
+    from gimbal_ws.recording.reader import RunSummary
 
 HELP = "show a recorded run: topics, types, counts, rates, duration, metadata and metrics"
 # Metrics decode every message (~25 µs each) into arrays that grow with the run: above this size
@@ -39,6 +39,8 @@ def compute_metrics(path: Any) -> tuple[list[dict] | None, str | None]:
         if exc.name == "gimbal_ws.metrics":
             return None, "metrics unavailable: gimbal_ws.metrics is not part of this version"
         raise
+    from gimbal_ws.loader import load_traces
+
     return list(metrics.compute_metrics(load_traces(path))), None
 
 
@@ -101,6 +103,8 @@ def _fmt(v: Any) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from gimbal_ws.recording.reader import read_summary, require_gimbal_run
+
     summary = read_summary(args.file)
     require_gimbal_run(summary)
     size = summary.path.stat().st_size

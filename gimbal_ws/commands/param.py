@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import argparse
 
-import yaml
-
 from gimbal_ws.errors import RunFailed, UserError
 
 HELP = "get or set parameters of a running node (e.g. change a gain at run time)"
@@ -26,6 +24,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     import rclpy
+    import yaml
     from rclpy.parameter import Parameter, parameter_value_to_python
     from rclpy.parameter_client import AsyncParameterClient
 

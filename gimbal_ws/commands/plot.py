@@ -7,8 +7,6 @@ import argparse
 from pathlib import Path
 
 from gimbal_ws.errors import UserError
-from gimbal_ws.loader import load_traces
-from gimbal_ws.plotting import plot_runs, run_label
 
 HELP = "plot recorded runs (LOS rate vs command, error, voltage, disturbance, joint angles) to a PNG"
 
@@ -19,6 +17,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from gimbal_ws.loader import load_traces
+    from gimbal_ws.plotting import plot_runs, run_label
+
     if args.out.suffix.lower() != ".png":
         raise UserError(f"{args.out}: output must be a .png file")
     runs = []

@@ -53,8 +53,11 @@ def _fmt(v: float, digits: int = 3) -> str:
 
 
 def summary_table(outcomes: list[RunOutcome]) -> str:
-    cols = ("OS %", "rise s", "settle s", "ss err", "rms", "RTF")
-    widths = (7, 7, 8, 8, 8, 6)
+    """Per run and channel: the step metrics and two real-time factors (simulated s per wall s),
+    ``step`` of the stepping alone and ``run`` of the run's whole job (start-up, stepping,
+    recording, metrics), which is what the user waits for."""
+    cols = ("OS %", "rise s", "settle s", "ss err", "rms", "RTF step", "RTF run")
+    widths = (7, 7, 8, 8, 8, 8, 7)
     head = f"{'run':34} {'channel':9} " + " ".join(f"{c:>{w}}" for c, w in zip(cols, widths, strict=True))
     rows = [head, "-" * len(head)]
     for o in outcomes:
@@ -66,9 +69,15 @@ def summary_table(outcomes: list[RunOutcome]) -> str:
                 f"{o.config.run_name:34} {m['channel']:9} {_fmt(m['overshoot_pct'], 1):>7} "
                 f"{_fmt(m['rise_time_s']):>7} {_fmt(m['settling_time_s']):>8} "
                 f"{_fmt(m['steady_state_error']):>8} {_fmt(m['rms_error']):>8} "
-                f"{_fmt(o.real_time_factor, 1):>6}"
+                f"{_fmt(o.real_time_factor, 1):>8} {_fmt(o.run_real_time_factor, 1):>7}"
             )
     return "\n".join(rows)
+
+
+def wall_line(outcomes: list[RunOutcome], wall_s: float) -> str:
+    """The command's wall time against the simulated time of its runs."""
+    sim = sum(o.config.duration for o in outcomes)
+    return f"wall time {wall_s:.1f} s for {sim:g} s simulated ({sim / wall_s:.1f}x real time)"
 
 
 def run(args: argparse.Namespace) -> int:
@@ -78,6 +87,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserError("--mode realtime needs --engine graph (the engine has no wall clock)")
     from gimbal_ws.batch import execute
 
+    t0 = time.perf_counter()
     configs = load_configs(args.scenario, args.loop, args.split_controllers)
     out = args.out or Path("runs") / f"{configs[0].scenario}-{time.strftime('%Y%m%d-%H%M%S')}"
     outcomes = execute(
@@ -87,6 +97,7 @@ def run(args: argparse.Namespace) -> int:
         show_progress=not args.no_progress,
     )  # fmt: skip
     print(summary_table(outcomes))
+    print(wall_line(outcomes, time.perf_counter() - t0))
     print(f"recordings: {out}")
     failed = [o for o in outcomes if not o.ok]
     if failed:

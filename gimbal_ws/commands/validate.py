@@ -9,7 +9,6 @@ import argparse
 import sys
 
 from gimbal_ws.errors import UserError
-from gimbal_ws.scenario import load_scenario
 
 HELP = "check scenario files against the schema (file, line, field and what was expected on error)"
 
@@ -19,6 +18,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from gimbal_ws.scenario import load_scenario
+
     failed = 0
     for file in args.files:
         try:

@@ -93,6 +93,7 @@ class PlantNode(GimbalNode):
         self.pub_rate = self.counted_publisher(messages.Vector3Stamped, topics.LOS_RATE, qos.LOOP)
         self.pub_angle = self.counted_publisher(messages.Vector3Stamped, topics.LOS_ANGLE, qos.LOOP)
         self.pub_dist = self.counted_publisher(messages.JointState, topics.DISTURBANCE, qos.LOOP)
+        self.pub_current = self.counted_publisher(messages.JointState, topics.MOTOR_CURRENT, qos.LOOP)
         self.pub_diag = self.counted_publisher(messages.DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
         self.wire_subscription(messages.TwistStamped, topics.BASE_TWIST, self._on_twist, qos.LOOP)
         self.wire_subscription(messages.AccelStamped, topics.BASE_ACCEL, self._on_accel, qos.LOOP)
@@ -228,6 +229,7 @@ class PlantNode(GimbalNode):
                 out.disturbance_static_el,
             )
         )
+        self.pub_current.publish(wire.motor_current(t_ns, (out.current_az, out.current_el)))
         self.published += 1
 
     def _diag_values(self) -> dict[str, object]:
