@@ -32,10 +32,14 @@ from typing import Any
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import speed  # noqa: E402 - bench/speed.py
+from tables import format_table  # noqa: E402 - bench/tables.py
+
 ROOT = Path(__file__).resolve().parent.parent
 BENCH = Path(__file__).resolve().parent
 SCENARIO = ROOT / "scenarios" / "test2_a2.yaml"
-SECTIONS = ("engine", "graph", "rates", "hop", "recorder", "realtime", "profile")
+SECTIONS = ("engine", "graph", "rates", "hop", "recorder", "realtime", "profile", "speed")
 RATES = (250.0, 500.0, 1000.0, 2000.0, 4000.0)
 PYSPY_RATE = 250
 TICKS = os.sysconf("SC_CLK_TCK")
@@ -776,6 +780,7 @@ def main(argv: list[str] | None = None) -> int:
         "--paper", action="store_true", help="also time `gimbal-ws paper` end to end (minutes)"
     )
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--baseline", default=speed.BASELINE, help="speed: the commit to compare against")
     a = parser.parse_args(argv)
     sections = [s for s in a.sections.split(",") if s]
     unknown = set(sections) - set(SECTIONS)
@@ -809,6 +814,7 @@ def main(argv: list[str] | None = None) -> int:
         "recorder": lambda: bench_recorder(a),
         "realtime": lambda: bench_realtime(a),
         "profile": lambda: bench_profile(a),
+        "speed": lambda: speed.bench_speed(a.quick, a.baseline, a.paper),
     }
     for name in SECTIONS:
         if name in sections:
@@ -849,6 +855,9 @@ def main(argv: list[str] | None = None) -> int:
     a.out.parent.mkdir(parents=True, exist_ok=True)
     a.out.write_text(json.dumps(results, indent=1) + "\n")
     print(table(results))
+    if "speed" in results and "error" not in results["speed"]:
+        header = ["issue 16 target", "unit", "baseline", "new", "ratio", "target", "met"]
+        print(format_table(header, speed.table(results["speed"])))
     print(f"written {a.out}")
     return 0
 

@@ -94,3 +94,20 @@ def test_pyspy_raw_parsing(tmp_path: Path) -> None:
     assert self_share == {"publish (publisher.py)": 0.6, "step (plant.py)": 0.3, "main (a.py)": 0.1}
     incl = {e["function"]: e["share"] for e in top["inclusive"]}
     assert incl["main (a.py)"] == 1.0 and incl["spin (b.py)"] == 0.9
+
+
+def test_speed_table_reports_each_target_beside_its_baseline() -> None:
+    """bench/speed.py's report: baseline and new medians, their ratio, the target and whether met."""
+    sys.path.insert(0, str(SCRIPT.parent))
+    import speed  # bench/speed.py
+    from tables import format_table
+
+    r = {
+        "help_s": {"baseline x": {"median": 1.0}, "new": {"median": 0.2}},
+        "graph_rtf": {"baseline x": {"median": 0.8}, "new": {"median": 0.9}},
+    }
+    rows = speed.table(r)
+    assert rows[0][:5] == ["gimbal-ws --help", "s", "1", "0.2", "0.20"] and rows[0][-1] == "yes"
+    assert rows[1][-1] == "no" and rows[1][5] == "≥ 1"
+    text = format_table(["target", "unit", "baseline", "new", "ratio", "target", "met"], rows)
+    assert len(text.splitlines()) == 4 and "gimbal-ws --help" in text

@@ -195,6 +195,13 @@ def _runs_table(outcomes: list[RunOutcome]) -> list[dict[str, Any]]:
     ]
 
 
+def execute(configs: list[Any], out_dir: Path, **kwargs: Any) -> list[RunOutcome]:
+    """``gimbal_ws.batch.execute``, imported when a paper runs (building the CLI must not)."""
+    from gimbal_ws.batch import execute as execute_runs
+
+    return execute_runs(configs, out_dir, **kwargs)
+
+
 def run_paper(
     out: Path = DEFAULT_OUT,
     *,
@@ -210,7 +217,6 @@ def run_paper(
     log=print,
 ) -> PaperResult:
     """Run the paper's experiments and write the recordings, figures, metrics.json and report.md."""
-    from gimbal_ws.batch import execute
     from gimbal_ws.metrics import write_metrics_json
     from gimbal_ws.paper_figures import paper_figures
     from gimbal_ws.report import judge_claims, linear_analysis, markdown

@@ -69,6 +69,7 @@ class _PackedIndex(MessageIndex):
 
 
 _PAIR = struct.Struct("<QQ")
+_HEAD = struct.Struct("<BQHIQQ")  # a Message record's fields before its data (as _MESSAGE_HEAD)
 
 
 def software_versions() -> dict[str, str]:
@@ -122,6 +123,8 @@ class RunWriter:
         self._flush_interval = flush_interval_s
         self._pending = 0
         self._last_flush = time.monotonic()
+        self._queue: list[bytes] = []  # Message records written since the last _drain
+        self._queue_meta: list[tuple[int, int, int]] = []  # their (channel, log time, record size)
         self._closed = False
         records = {k: dict(v) for k, v in (metadata or {}).items()}
         records.setdefault("versions", software_versions())
@@ -134,12 +137,14 @@ class RunWriter:
         bad = [k for k, v in data.items() if not isinstance(k, str) or not isinstance(v, str)]
         if bad:
             raise TypeError(f"metadata {name!r}: keys and values must be str (offending keys: {bad})")
+        self._drain()
         self._mcap.add_metadata(name, dict(data))
 
     def add_topic(self, topic: str, type_name: str, qos: Qos | list[Qos] | None = None) -> None:
         """Register a topic (idempotent); ``qos`` is what its publishers offer (default LOOP_QOS)."""
         if topic in self._channels:
             return
+        self._drain()  # schema and channel records follow the messages written so far
         full = msgdefs.normalize_type(type_name)
         schema_id = self._schemas.get(full)
         if schema_id is None:
@@ -168,13 +173,14 @@ class RunWriter:
         if channel is None:
             raise KeyError(f"topic {topic!r} not registered: call add_topic first")
         info = self._info.topics[topic]
-        self._mcap.add_message(
-            channel_id=channel,
-            log_time=log_time_ns,
-            data=bytes(cdr),
-            publish_time=log_time_ns if publish_time_ns is None else publish_time_ns,
-            sequence=info.count,
+        data = bytes(cdr)
+        publish = log_time_ns if publish_time_ns is None else publish_time_ns
+        # Queued as its Message record; moved into the open chunk a batch at a time (_drain).
+        self._queue.append(
+            _HEAD.pack(Opcode.MESSAGE, 22 + len(data), channel, info.count, log_time_ns, publish)
         )
+        self._queue.append(data)
+        self._queue_meta.append((channel, log_time_ns, MESSAGE_OVERHEAD + len(data)))
         info.count += 1
         if self._info.start_ns is None or log_time_ns < self._info.start_ns:
             self._info.start_ns = log_time_ns
@@ -200,6 +206,7 @@ class RunWriter:
         missing = [t for t in topics if t not in self._channels]
         if missing:
             raise KeyError(f"topics {missing} not registered: call add_topic first")
+        self._drain()
         log_times = np.asarray(log_times, dtype=np.uint64)
         n, m = int(log_times.shape[0]), len(topics)
         if n == 0 or m == 0:
@@ -286,10 +293,23 @@ class RunWriter:
             self.add_topic(topic, ros_type_name(msg), qos)
         self.write(topic, cdr.serialize(msg, self._info.topics[topic].type), t_ns, t_ns)
 
+    def _drain(self) -> None:
+        """Move the queued Message records into the open chunk (what ``mcap``'s add_message does one
+        message at a time, ~10 µs each in Python; here a batch is one join and a few numpy calls)."""
+        if not self._queue_meta:
+            return
+        meta = np.array(self._queue_meta, dtype=np.int64).reshape(-1, 3)
+        data = np.frombuffer(b"".join(self._queue), dtype=np.uint8)
+        self._queue.clear()
+        self._queue_meta.clear()
+        offsets = np.cumsum(meta[:, 2]) - meta[:, 2]
+        self._append_records(data, meta[:, 0], meta[:, 1], offsets)
+
     def flush(self) -> None:
         """Close the open chunk and hand everything to the OS (survives a SIGKILL from here on)."""
         if self._closed:
             return
+        self._drain()
         self._mcap.flush()
         self._pending = 0
         self._last_flush = time.monotonic()
@@ -307,6 +327,7 @@ class RunWriter:
         """Write the rosbag2 record, summary and index, then ``metadata.yaml``; returns the counts."""
         if self._closed:
             return self.counts()
+        self._drain()
         self._mcap.add_metadata(
             "rosbag2", {"serialized_metadata": self._info.to_yaml(), "ROS_DISTRO": ROS_DISTRO}
         )

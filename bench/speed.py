@@ -1,0 +1,253 @@
+"""Issue 16's targets, each beside its baseline measured in the same run: whole-command time of the
+CLI, of ``gimbal-ws run`` (engine and graph) and of ``gimbal-ws paper``, and the recording's cost
+per message.
+
+The baseline is the code before issue 16 (``BASELINE``, or ``--baseline REV``), checked out in a
+temporary ``git worktree`` and run by the same venv with that tree first on ``PYTHONPATH`` (so its
+own ``gimbal_ws``, ``gimbal_plant``, ... are imported, node executables included). Old and new run
+alternately, ``repeats`` times each; figures are medians. The machine is shared: compare ratios.
+
+    python bench/speed.py [--quick] [--baseline REV] [--paper] [--out speed.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parent.parent
+BASELINE = "ae8229c"  # main before issue 16 (lazy CLI, bulk recording, schema)
+SCENARIO = ROOT / "scenarios" / "test1_S3.yaml"
+PACKAGES = ("", "src/gimbal_plant", "src/gimbal_sensors", "src/gimbal_control", "src/gimbal_common")
+GIMBAL_WS = [sys.executable, "-c", "import sys; from gimbal_ws.cli import main; sys.exit(main())"]
+
+# (key, what, unit, target, goal): targets of issue 16, lower is better unless unit is "x"
+TARGETS = (
+    ("help_s", "gimbal-ws --help", "s", 0.3, None),
+    ("run_help_s", "gimbal-ws run --help", "s", 0.3, None),
+    ("engine_run_s", "run --engine core, 20 s, recorded, whole process", "s", 1.5, 1.0),
+    ("recording_us_per_msg", "recording written + read, per message", "µs", 2.0, None),
+    ("graph_rtf", "run, graph one process per node, whole process", "x", 1.0, None),
+    ("composed_rtf", "run, graph composed, whole process", "x", 2.0, None),
+    ("graph_outside_stepping_s", "graph start-up + shutdown (whole run − stepping)", "s", 2.0, None),
+    ("composed_outside_stepping_s", "composed start-up + shutdown", "s", 0.5, None),
+    ("paper_s", "gimbal-ws paper --composed", "s", 30.0, None),
+)
+
+
+class Tree:
+    """A source tree to run commands from: this checkout, or the baseline's worktree."""
+
+    def __init__(self, name: str, root: Path) -> None:
+        self.name, self.root = name, root
+
+    def env(self) -> dict[str, str]:
+        env = dict(os.environ)
+        paths = [str(self.root / p) for p in PACKAGES if (self.root / p).is_dir()]
+        env["PYTHONPATH"] = os.pathsep.join([*paths, env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+        return env
+
+    def run(self, argv: list[str], timeout: float = 1800.0) -> tuple[float, subprocess.CompletedProcess]:
+        t0 = time.perf_counter()
+        proc = subprocess.run(
+            argv, env=self.env(), capture_output=True, text=True, timeout=timeout, cwd=self.root
+        )
+        return time.perf_counter() - t0, proc
+
+
+def baseline_tree(rev: str, tmp: Path) -> Tree:
+    path = tmp / "baseline"
+    subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(path), rev], check=True,
+                   capture_output=True)  # fmt: skip
+    return Tree(f"baseline {rev}", path)
+
+
+def remove_tree(tree: Tree) -> None:
+    subprocess.run(
+        ["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree.root)], capture_output=True
+    )
+
+
+def scenario_copy(tmp: Path, duration: float) -> Path:
+    """test1_S3 (cascade) lengthened to ``duration`` seconds, recorded like any run."""
+    text = SCENARIO.read_text()
+    text = re.sub(r"^duration: .*$", f"duration: {duration:g} s", text, flags=re.M)
+    text = re.sub(r"^loop: .*$", "loop: cascade", text, flags=re.M)
+    path = tmp / f"test1_S3_{duration:g}s.yaml"
+    path.write_text(text.replace("name: test1_S3", "name: test1_S3"))
+    return path
+
+
+def _check(proc: subprocess.CompletedProcess, what: str) -> None:
+    if proc.returncode != 0:
+        raise RuntimeError(f"{what}: exit {proc.returncode}: {proc.stderr[-800:]}")
+
+
+def alternate(trees: list[Tree], repeats: int, measure: Callable[[Tree, int], float]) -> dict[str, Any]:
+    """``measure(tree, i)`` for each tree in turn, ``repeats`` rounds; medians and all values."""
+    values: dict[str, list[float]] = {t.name: [] for t in trees}
+    for i in range(repeats):
+        for tree in trees:
+            values[tree.name].append(measure(tree, i))
+    return {name: {"median": statistics.median(v), "values": v} for name, v in values.items()}
+
+
+_RECORDING = """
+import json, sys, time
+from pathlib import Path
+from gimbal_ws.engine import RunObjects, _record, run_engine
+from gimbal_ws.loader import load_traces
+from gimbal_ws.recording.reader import read_summary
+from gimbal_ws.runconfig import from_scenario
+from gimbal_ws.scenario.loader import load_scenario
+cfg = from_scenario(load_scenario(Path(sys.argv[1])), "cascade")
+tr = run_engine(cfg)
+out = Path(sys.argv[2])
+t0 = time.perf_counter(); _record(cfg, RunObjects(cfg), tr, out); t1 = time.perf_counter()
+load_traces(out); t2 = time.perf_counter()
+n = read_summary(out).message_count
+print(json.dumps({"messages": n, "write_s": t1 - t0, "read_s": t2 - t1}))
+"""
+
+
+def bench_speed(quick: bool = False, baseline: str = BASELINE, paper: bool = False) -> dict[str, Any]:
+    tmp = Path(tempfile.mkdtemp(prefix="bench_speed_"))
+    new = Tree("new", ROOT)
+    old = baseline_tree(baseline, tmp)
+    trees = [old, new]
+    duration = 2.0 if quick else 20.0
+    repeats = 1 if quick else 3
+    scen = scenario_copy(tmp, duration)
+    out: dict[str, Any] = {"baseline": baseline, "duration_s": duration, "repeats": repeats}
+    try:
+        out["python_startup_s"] = alternate(
+            trees[1:], 5, lambda t, i: t.run([sys.executable, "-c", "pass"])[0]
+        )
+        for key, argv in (("help_s", ["--help"]), ("run_help_s", ["run", "--help"])):
+            out[key] = alternate(trees, 5, lambda t, i, argv=argv: _timed(t, GIMBAL_WS + argv, "help"))
+
+        def engine_run(t: Tree, i: int) -> float:
+            return _timed(t, [*GIMBAL_WS, "run", str(scen), "--engine", "core", "--no-progress",
+                              "--out", str(tmp / f"eng_{t.root.name}_{i}")], "engine run")  # fmt: skip
+
+        for t in trees:  # warm-up: numba compiles each tree's kernels once (cached afterwards)
+            engine_run(t, 99)
+        out["engine_run_s"] = alternate(trees, repeats, engine_run)
+
+        def recording(t: Tree, i: int) -> float:
+            wall, proc = t.run(
+                [sys.executable, "-c", _RECORDING, str(scen), str(tmp / f"rec_{t.root.name}_{i}")]
+            )
+            _check(proc, "recording")
+            r = json.loads(proc.stdout.strip().splitlines()[-1])
+            return (r["write_s"] + r["read_s"]) / r["messages"] * 1e6
+
+        out["recording_us_per_msg"] = alternate(trees, repeats, recording)
+
+        for key, extra in (("graph", []), ("composed", ["--composed"])):
+            walls: dict[str, list[float]] = {}
+
+            def graph_run(t: Tree, i: int, key=key, extra=extra, walls=walls) -> float:
+                wall, proc = t.run([*GIMBAL_WS, "run", str(scen), "--no-progress", *extra,
+                                    "--out", str(tmp / f"{key}_{t.root.name}_{i}")])  # fmt: skip
+                _check(proc, f"{key} run")
+                walls.setdefault(t.name, []).append(wall)
+                return duration / wall
+
+            out[f"{key}_rtf"] = alternate(trees, 1 if quick else 2, graph_run)
+            for name in out[f"{key}_rtf"]:
+                stepping = [_stepping_s(tmp, key, tr.root.name, i) for tr in trees if tr.name == name
+                            for i in range(len(walls[name]))]  # fmt: skip
+                outside = [w - s for w, s in zip(walls[name], stepping, strict=True)]
+                out.setdefault(f"{key}_outside_stepping_s", {})[name] = {
+                    "median": statistics.median(outside), "values": outside, "whole_s": walls[name]
+                }  # fmt: skip
+        out["imports_s"] = {
+            m: alternate(trees, 3, lambda t, i, m=m: _timed(t, [sys.executable, "-c", f"import {m}"], m))
+            for m in ("gimbal_plant.plant_node", "gimbal_ws.recording.recorder_node", "gimbal_ws.composed")
+        }
+        if paper and not quick:
+            out["paper_s"] = alternate(
+                trees,
+                1,
+                lambda t, i: _timed(
+                    t,
+                    [
+                        *GIMBAL_WS,
+                        "paper",
+                        "--composed",
+                        "--no-progress",
+                        "--out",
+                        str(tmp / f"paper_{t.root.name}"),
+                    ],
+                    "paper",
+                ),  # fmt: skip
+            )
+    finally:
+        remove_tree(old)
+        shutil.rmtree(tmp, ignore_errors=True)
+    return out
+
+
+def _timed(t: Tree, argv: list[str], what: str) -> float:
+    wall, proc = t.run(argv)
+    _check(proc, what)
+    return wall
+
+
+def _stepping_s(tmp: Path, key: str, tree_dir: str, i: int) -> float:
+    """The plant's stepping time of a graph run, from its log (GIMBAL_DONE n wall)."""
+    logs = tmp / f"{key}_{tree_dir}_{i}" / "logs"
+    for log in logs.rglob("*.log"):
+        for line in log.read_text(errors="replace").splitlines():
+            if line.startswith("GIMBAL_DONE "):
+                return float(line.split()[2])
+    raise RuntimeError(f"no GIMBAL_DONE in {logs}")
+
+
+def table(speed: dict[str, Any]) -> list[list[str]]:
+    """Rows: target, unit, baseline, new, new/baseline, target (goal), met."""
+    rows = []
+    for key, what, unit, target, goal in TARGETS:
+        if key not in speed:
+            continue
+        names = list(speed[key])
+        old, new = (speed[key][n]["median"] for n in names)
+        better = new >= target if unit == "x" else new <= target
+        rows.append([
+            what, unit, f"{old:.3g}", f"{new:.3g}", f"{new / old:.2f}",
+            f"{'≥' if unit == 'x' else '≤'} {target:g}" + (f" (goal {goal:g})" if goal else ""),
+            "yes" if better else "no",
+        ])  # fmt: skip
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--quick", action="store_true")
+    p.add_argument("--baseline", default=BASELINE)
+    p.add_argument("--paper", action="store_true", help="also time gimbal-ws paper --composed (minutes)")
+    p.add_argument("--out", type=Path)
+    a = p.parse_args(argv)
+    from tables import format_table  # bench/tables.py
+
+    r = bench_speed(a.quick, a.baseline, a.paper)
+    print(format_table(["target", "unit", "baseline", "new", "ratio", "target", "met"], table(r)))
+    if a.out:
+        a.out.write_text(json.dumps(r, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
