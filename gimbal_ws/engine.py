@@ -82,9 +82,10 @@ def message_plan(objs: RunObjects) -> list[tuple[str, bytes]]:
 def encode_stream(topic: str, template: bytes, tr: RunTraces, stamps_ns) -> Any:
     """Every step's message of one stream, (n, L) uint8: the template's layout filled with the
     traces' values of the fields ``gimbal_ws.schema`` maps to that topic."""
+    from gimbal_common.ros.ports import RECORDED as TOPICS
+
     from gimbal_ws import schema
     from gimbal_ws.recording.bulk import layout_of
-    from gimbal_ws.recording.topics import TOPICS
 
     layout = layout_of(TOPICS[topic], template)
     if layout is None:
@@ -106,9 +107,9 @@ def _record(config: RunConfig, objs: RunObjects, tr: RunTraces, path: Path) -> N
     recorder sees them), steps 1..N-1 a stream at a time (``RunWriter.write_block``)."""
     import numpy as np
     from gimbal_common.ros import wire as m
+    from gimbal_common.ros.ports import RECORDED as TOPICS
 
     from gimbal_ws import schema
-    from gimbal_ws.recording.topics import TOPICS
     from gimbal_ws.recording.writer import RunWriter
 
     n, dt_ns = tr.n_steps, config.dt_ns

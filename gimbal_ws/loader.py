@@ -18,7 +18,8 @@ from typing import Any
 
 import numpy as np
 import yaml
-from gimbal_common.ros import wire
+from gimbal_common.ros import ports, wire
+from gimbal_common.ros.ports import RECORDED as TOPICS
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
@@ -33,7 +34,6 @@ from gimbal_ws.recording.fastdecode import (
     iter_chunk_messages,
 )
 from gimbal_ws.recording.reader import iter_decoded, load_yaml, read_summary, require_gimbal_run
-from gimbal_ws.recording.topics import TOPICS
 from gimbal_ws.schema import STEP_TOPIC
 from gimbal_ws.traces import RunTraces
 
@@ -328,7 +328,7 @@ def _dt_ns(metadata: dict[str, dict[str, str]], stamps: np.ndarray, path: Path) 
         except ValueError:
             raise UserError(f"{path}: metadata run.dt = {dt!r} is not a number (s)") from None
     if stamps.size < 2:
-        raise UserError(f"{path}: one {STEP_TOPIC} message and no run.dt metadata: step unknown")
+        raise UserError(f"{path}: one {ports.STEP_TOPIC} message and no run.dt metadata: step unknown")
     return int(np.median(np.diff(stamps)))
 
 

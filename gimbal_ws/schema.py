@@ -23,23 +23,23 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-# Topic names as the graph publishes them (the contract table: README "Topics").
-CLOCK = "/clock"
-BASE_TWIST = "/base/twist"
-BASE_ACCEL = "/base/accel"
-CMD_LOS_RATE = "/gimbal/cmd/los_rate"
-CMD_LOS_ANGLE = "/gimbal/cmd/los_angle"
-JOINT_STATES = "/gimbal/joint_states"
-LOS_RATE = "/gimbal/los_rate"
-LOS_ANGLE = "/gimbal/los_angle"
-GYRO = "/gimbal/gyro"
-MOTOR_VOLTAGE = "/gimbal/motor/voltage"
-MOTOR_CURRENT = "/gimbal/motor/current"
-DISTURBANCE = "/gimbal/disturbance"
+from gimbal_common.ros.ports import STEP_TOPIC  # noqa: F401 (re-exported)
+from gimbal_common.ros.topics import (  # noqa: F401 (re-exported: the topic names, one home)
+    BASE_ACCEL,
+    BASE_TWIST,
+    CLOCK,
+    CMD_LOS_ANGLE,
+    CMD_LOS_RATE,
+    DISTURBANCE,
+    GYRO,
+    JOINT_STATES,
+    JOINTS,
+    LOS_ANGLE,
+    LOS_RATE,
+    MOTOR_CURRENT,
+    MOTOR_VOLTAGE,
+)
 
-# The topic whose stamps define the steps of a run (one message per step, from the plant).
-STEP_TOPIC = JOINT_STATES
-JOINTS = ("azimuth", "elevation")
 CHANNELS = ("elevation", "azimuth")
 
 LOS_COLUMNS = ("elevation", "azimuth")  # LOS commands and angles: Vector3 y, z
