@@ -113,6 +113,7 @@ def _record(config: RunConfig, objs: RunObjects, tr: RunTraces, path: Path) -> N
     from gimbal_common.ros.ports import RECORDED as TOPICS
 
     from gimbal_ws import schema
+    from gimbal_ws.recording.qos import offered  # the QoS the nodes publish each topic with
     from gimbal_ws.recording.writer import RunWriter
 
     n, dt_ns = tr.n_steps, config.dt_ns
@@ -123,7 +124,7 @@ def _record(config: RunConfig, objs: RunObjects, tr: RunTraces, path: Path) -> N
     try:
         if n:
             for (topic, _), rows in zip(plan, payloads, strict=True):
-                writer.add_topic(topic, TOPICS[topic])
+                writer.add_topic(topic, TOPICS[topic], offered(topic))
                 writer.write(topic, rows[0].tobytes(), 0, 0)
             writer.write_block([t for t, _ in plan], [p[1:] for p in payloads], stamps[1:])
         base_end = objs.base_motion.sample(step_time(config.n_steps, config.dt))
@@ -132,7 +133,7 @@ def _record(config: RunConfig, objs: RunObjects, tr: RunTraces, path: Path) -> N
             (schema.BASE_TWIST, m.base_twist(t_ns, base_end.omega)),
             (schema.BASE_ACCEL, m.base_accel(t_ns, base_end.omega_dot, base_end.linear_accel)),
         ):
-            writer.add_topic(topic, TOPICS[topic])
+            writer.add_topic(topic, TOPICS[topic], offered(topic))
             writer.write(topic, data, t_ns, t_ns)
     finally:
         writer.close()

@@ -109,7 +109,7 @@ class RunConfig:
                 "controller" if flat.get("channels", "both") == "both" else f"controller_{flat['channels']}"
             )
             ros = {CONTROLLER_ROS_NAMES.get(k, k): v for k, v in flat.items()}
-            nodes[name] = {"mode": mode, "control_rate": self.control_rate, "seed": self.pickoff_seed, **ros}
+            nodes[name] = {**common, "control_rate": self.control_rate, "seed": self.pickoff_seed, **ros}
             served = topics.JOINTS if flat.get("channels", "both") == "both" else (flat["channels"],)
             joints += [j for j in served if j not in joints]
         nodes["plant"]["voltage_joints"] = [j for j in topics.JOINTS if j in joints]

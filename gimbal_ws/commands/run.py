@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from gimbal_ws.catalog import default_jobs
+from gimbal_ws.commands.argtypes import positive_float, positive_int
 from gimbal_ws.errors import RunFailed, UserError
+from gimbal_ws.interrupt import RunStop
 
 if TYPE_CHECKING:
     from gimbal_ws.batch import RunOutcome
@@ -23,7 +26,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, help="output directory (default runs/<scenario>-<time>)")
     p.add_argument("--engine", choices=("graph", "core"), default="graph", help="node graph or in-process")
     p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep", help="graph time mode")
-    p.add_argument("--jobs", type=int, default=default_jobs(), help="runs in parallel (default: cores)")
+    p.add_argument(
+        "--jobs", type=positive_int, default=default_jobs(), help="runs in parallel (default: cores)"
+    )
     p.add_argument("--composed", action="store_true", help="all nodes in one process, one executor")
     p.add_argument(
         "--no-pin",
@@ -31,7 +36,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="do not pin the plant and controllers to one CPU and the other nodes to the rest",
     )
     p.add_argument("--split-controllers", action="store_true", help="one controller node per channel")
-    p.add_argument("--timeout", type=float, default=5.0, help="s a node may stay silent before failing")
+    p.add_argument(
+        "--timeout", type=positive_float, default=5.0, help="s a node may stay silent before failing"
+    )
     p.add_argument("--executor", choices=("events", "single_threaded"), default="events")
     p.add_argument(
         "--open-network", action="store_true", help="discovery beyond localhost (hardware in the loop)"
@@ -69,16 +76,19 @@ def _fmt(v: float, digits: int = 3) -> str:
 
 
 def summary_table(outcomes: list[RunOutcome]) -> str:
-    """Per run and channel: the step metrics, the LOS jitter and two real-time factors (simulated
-    s per wall s): ``step`` of the stepping alone and ``run`` of the run's whole job (start-up,
-    stepping, recording, metrics), which is what the user waits for."""
-    cols = ("OS %", "rise s", "settle s", "ss err", "rms", "jit µrad", "RTF step", "RTF run")
-    widths = (7, 7, 8, 8, 8, 9, 8, 7)
+    """One row per run and channel: the step metrics, the LOS jitter and two real-time factors
+    (simulated s per wall s): ``step`` of the stepping alone and ``run`` of the run's whole job
+    (start-up, stepping, recording, metrics), which is what the user waits for; a failed or
+    interrupted run says so; a degraded realtime run (gimbal_ws.realtime_report: > 1 % lost,
+    unsent or late) is marked and its shortfalls listed."""
+    cols = ("OS %", "rise s", "settle s", "ss err", "rms", "jit µrad", "RTF step", "RTF run", "status")
+    widths = (7, 7, 8, 8, 8, 9, 8, 7, 8)
     head = f"{'run':34} {'channel':9} " + " ".join(f"{c:>{w}}" for c, w in zip(cols, widths, strict=True))
     rows = [head, "-" * len(head)]
     for o in outcomes:
         if not o.ok:
-            rows.append(f"{o.config.run_name:34} FAILED: {o.error.splitlines()[0]}")
+            what = "INTERRUPTED" if o.interrupted else "FAILED"
+            rows.append(f"{o.config.run_name:34} {what}: {o.error.splitlines()[0]}")
             continue
         for m in o.metrics:
             rows.append(
@@ -87,7 +97,10 @@ def summary_table(outcomes: list[RunOutcome]) -> str:
                 f"{_fmt(m['steady_state_error']):>8} {_fmt(m['rms_error']):>8} "
                 f"{_fmt(m.get('los_jitter_urad'), 1):>9} "
                 f"{_fmt(o.real_time_factor, 1):>8} {_fmt(o.run_real_time_factor, 1):>7}"
+                f" {'degraded' if o.degraded else 'ok':>8}"
             )
+        if o.degraded:
+            rows.append(f"{'':34} degraded: " + "; ".join(o.degraded))
     return "\n".join(rows)
 
 
@@ -107,15 +120,19 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     configs = load_configs(args.scenario, args.loop, args.split_controllers, parse_settings(args.settings))
     out = args.out or Path("runs") / f"{configs[0].scenario}-{time.strftime('%Y%m%d-%H%M%S')}"
-    outcomes = execute(
-        configs, out, engine=args.engine, mode=args.mode, jobs=args.jobs, composed=args.composed,
-        localhost_only=not args.open_network, timeout=args.timeout, executor=args.executor,
-        pin_cpus=not args.no_pin,
-        show_progress=not args.no_progress,
-    )  # fmt: skip
+    with RunStop().installed() as stop:
+        outcomes = execute(
+            configs, out, engine=args.engine, mode=args.mode, jobs=args.jobs, composed=args.composed,
+            localhost_only=not args.open_network, timeout=args.timeout, executor=args.executor,
+            pin_cpus=not args.no_pin, show_progress=not args.no_progress, stop=stop,
+        )  # fmt: skip
     print(summary_table(outcomes))
     print(wall_line(outcomes, time.perf_counter() - t0))
     print(f"recordings: {out}")
+    if stop.requested.is_set():
+        ran = sum(o.ok for o in outcomes)
+        print(f"interrupted: {ran} of {len(outcomes)} run(s) completed", file=sys.stderr)
+        return stop.exit_code
     failed = [o for o in outcomes if not o.ok]
     if failed:
         raise RunFailed(f"{len(failed)} of {len(outcomes)} run(s) failed")

@@ -2,7 +2,9 @@
 
 rclpy's own signal handlers are replaced by ours: SIGINT and SIGTERM set a flag, the spin loop sees
 it within one ``spin_once`` timeout, the node finalizes (``GimbalNode.finish``), and the process
-exits 0. A node that fails (e.g. a lockstep input timed out) sets ``exit_code`` and stops.
+exits 0. A node the runner started is tied to it (``gimbal_common.ros.lifeline``): it gets SIGTERM
+when the runner dies and stops itself once re-parented. A node that fails (e.g. a lockstep input
+timed out) sets ``exit_code`` and stops.
 
 Executor: ``rclpy.experimental.EventsExecutor`` driven by ``spin_once`` (measured on this machine:
 218 µs per two-process round trip against 560 µs with SingleThreadedExecutor; bench/ reports it).
@@ -10,12 +12,16 @@ Executor: ``rclpy.experimental.EventsExecutor`` driven by ``spin_once`` (measure
 
 from __future__ import annotations
 
+import contextlib
+import os
 import signal
 import sys
+import time
 from collections import Counter
 from collections.abc import Callable, Sequence
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -23,6 +29,8 @@ from rclpy.signals import SignalHandlerOptions
 from gimbal_common import protocol
 from gimbal_common.ros import topics, wire
 from gimbal_common.ros.hygiene import InputGuard
+from gimbal_common.ros.lifeline import CHECK_PERIOD_S, Lifeline, tie_to_parent
+from gimbal_common.ros.paramcheck import params_file_problems, undeclared
 from gimbal_common.ros.ports import DIAG_PERIOD_S
 
 EXECUTORS = ("events", "single_threaded")
@@ -39,6 +47,7 @@ class GimbalNode(Node):
         self.publishers_by_topic: dict[str, object] = {}
         self._ready_timer = None
         self.guard = InputGuard(self)
+        self.exit_when_done = False  # set by declare_timing: lockstep by hand with a duration
 
     def wire_subscription(self, msg_type, topic: str, callback: Callable[[tuple], None], qos_profile):
         """A raw subscription whose CDR ``gimbal_common.ros.wire`` reads into the tuple ``callback``
@@ -132,6 +141,20 @@ class GimbalNode(Node):
         """Report the per-topic publish counts to the runner (``protocol.Sent``)."""
         protocol.emit(protocol.Sent(self.get_name(), dict(self.sent)))
 
+    def run_done(self) -> None:
+        """The node has published the last message of its bounded lockstep run. Started by hand
+        (``exit_when_done``), it exits 0 once its subscribers acknowledged what it sent (1 s at
+        most per publisher); under the runner it waits to be stopped in order."""
+        if not self.exit_when_done:
+            return
+        from rclpy.duration import Duration
+
+        for pub in self.publishers_by_topic.values():
+            with contextlib.suppress(Exception):  # best effort: the node exits regardless
+                pub.wait_for_all_acked(Duration(seconds=1.0))
+        self.get_logger().info("duration done: exiting")
+        self.request_stop(0)
+
     def request_stop(self, exit_code: int = 0) -> None:
         self.stop_requested = True
         self.exit_code = max(self.exit_code, exit_code)
@@ -151,15 +174,44 @@ def make_executor(kind: str = "events") -> Executor:
 
 
 class StopFlag:
+    """SIGINT/SIGTERM set ``signalled`` (the first signal's number) and count; a second signal asks
+    for a shorter stop (e.g. the composed recorder's drain gives up). ``lifeline``: the tie to the
+    runner that started this process (a re-parented process stops itself)."""
+
     def __init__(self) -> None:
         self.signalled = 0
+        self.count = 0
+        self.lifeline: Lifeline = Lifeline(None)
+        self._next_check = 0.0
 
     def install(self) -> None:
         signal.signal(signal.SIGINT, self._handler)
         signal.signal(signal.SIGTERM, self._handler)
+        self.lifeline = tie_to_parent(signal.SIGTERM)
 
     def _handler(self, signum: int, _frame) -> None:
-        self.signalled = signum
+        self.signalled = self.signalled or signum
+        self.count += 1
+
+    @property
+    def hurry(self) -> bool:
+        return self.count >= 2
+
+    def should_stop(self) -> bool:
+        """A signal came, or (checked every CHECK_PERIOD_S) the runner that started us is gone."""
+        if self.signalled:
+            return True
+        now = time.monotonic()
+        if now >= self._next_check:
+            self._next_check = now + CHECK_PERIOD_S
+            if self.lifeline.parent_gone():
+                print(
+                    f"the runner (pid {self.lifeline.parent}) is gone; stopping", file=sys.stderr, flush=True
+                )
+                self.signalled = signal.SIGTERM
+                self.count += 1
+                return True
+        return False
 
 
 def spin_nodes(
@@ -174,9 +226,13 @@ def spin_nodes(
     for node in nodes:
         executor.add_node(node)
     try:
-        while not stop.signalled and not any(n.stop_requested for n in nodes) and rclpy.ok():
+        while not stop.should_stop() and not any(n.stop_requested for n in nodes) and rclpy.ok():
             executor.spin_once(timeout_sec=poll_s)
         if before_finish is not None:
+            # The nodes stop working first (a composed recorder's drain spins the executor, which
+            # would otherwise go on stepping the graph); DDS still delivers what they sent.
+            for node in nodes:
+                executor.remove_node(node)
             before_finish()
     finally:
         for node in nodes:
@@ -195,20 +251,39 @@ def run_nodes(
     *,
     executor_kind: str | None = None,
     attach: Callable[[Executor], Callable[[], None]] | None = None,
+    stop: StopFlag | None = None,
 ) -> int:
     """Entry point body: init rclpy, build the nodes, spin, shut down cleanly, return the exit code.
 
     ``executor_kind`` overrides the nodes' ``executor`` parameter. ``attach(executor)`` is called
     once the executor exists (to add nodes that are not GimbalNodes, such as a composed recorder)
-    and returns what to run when spinning stops, before the nodes finish."""
-    stop = StopFlag()
+    and returns what to run when spinning stops, before the nodes finish. ``stop``: the process's
+    stop flag (made here when not given), so that ``attach``'s code sees a second signal.
+
+    Before anything starts: a ``--params-file`` that is missing or not a parameter file, and
+    (once each node is built) a parameter given that the node does not declare, end the process
+    with one line each and exit code 2 (``gimbal_common.ros.paramcheck``)."""
+    args = list(sys.argv if argv is None else argv)
+    problems = params_file_problems(args)  # rclpy would end these with a traceback
+    if problems:
+        for line in problems:
+            print(f"error: {line}", file=sys.stderr)
+        return 2
+    stop = stop or StopFlag()
     stop.install()
-    rclpy.init(args=list(sys.argv if argv is None else argv), signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except RCLError as exc:  # any other bad --ros-args argument
+        print(f"error: {str(exc).splitlines()[0]}", file=sys.stderr)
+        return 2
     nodes: list[GimbalNode] = []
     code = 0
     try:
         for factory in factories:
             nodes.append(factory())
+            problems = undeclared(nodes[-1]) + params_file_problems(args, [nodes[-1].get_name()])
+            if problems:  # a misspelled parameter would otherwise run the node on its default
+                raise NodeConfigError("; ".join(problems))
         if executor_kind is None:
             executor_kind = "events"
             for node in nodes:
@@ -227,6 +302,16 @@ def run_nodes(
         if rclpy.ok():
             rclpy.shutdown()
     return code
+
+
+def exit_process(code: int) -> None:
+    """End a node process with ``code`` once ``run_nodes`` has returned (every node finalized and
+    destroyed, rclpy shut down): flush stdio and leave without the interpreter's teardown of every
+    module, which took ~0.2 s (1 s on a loaded machine) of a stop that must end within 2 s."""
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError, ValueError):
+            stream.flush()
+    os._exit(code)
 
 
 class NodeConfigError(Exception):
