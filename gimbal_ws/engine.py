@@ -120,7 +120,7 @@ def _record(config: RunConfig, objs: RunObjects, tr: RunTraces, path: Path) -> N
     stamps = np.arange(n, dtype=np.int64) * dt_ns
     plan = message_plan(objs)
     payloads = [encode_stream(topic, template, tr, stamps) for topic, template in plan]
-    writer = RunWriter(path, config.metadata())
+    writer = RunWriter(path, config.metadata(), derive_tf=True)
     try:
         if n:
             for (topic, _), rows in zip(plan, payloads, strict=True):

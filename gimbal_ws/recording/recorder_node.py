@@ -34,7 +34,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from gimbal_common import protocol
 from gimbal_ws.recording import msgdefs
 from gimbal_ws.recording.qos import Qos, completed
-from gimbal_ws.recording.writer import RunWriter
+from gimbal_ws.recording.writer import DERIVED_TYPES, RunWriter
 
 # ROS's own topics, and the graph's unrecorded ones (the lockstep start handshake: not data).
 DEFAULT_EXCLUDE = ("/rosout", "/parameter_events", *ports.unrecorded())
@@ -62,11 +62,16 @@ class RecorderNode(Node):
         node_name: str = "gimbal_recorder",
         poll_period_s: float = 0.1,
         exclude: Iterable[str] = DEFAULT_EXCLUDE,
+        include: Iterable[str] | None = None,
+        derive_tf: bool = True,
         **node_kwargs,
     ) -> None:
         super().__init__(node_name, **node_kwargs)
-        self.writer = RunWriter(Path(out), metadata)
-        self._exclude = set(exclude)
+        self.writer = RunWriter(Path(out), metadata, derive_tf=derive_tf)
+        # Derived topics (/tf, /tf_static, /robot_description) are written by the writer from the
+        # joint states; a DDS copy of them (e.g. a robot_state_publisher's) is not recorded twice.
+        self._exclude = set(exclude) | (set(DERIVED_TYPES) if derive_tf else set())
+        self._include = None if include is None else set(include)
         self._stamped: dict[str, bool] = {}
         self._subs: dict[str, object] = {}
         self._timer = self.create_timer(poll_period_s, self._on_timer)
@@ -85,6 +90,8 @@ class RecorderNode(Node):
             return
         for topic, types in self.get_topic_names_and_types():
             if topic in self._subs or topic in self._exclude or not types:
+                continue
+            if self._include is not None and topic not in self._include:
                 continue
             pubs = self.get_publishers_info_by_topic(topic)
             if not pubs:
@@ -214,6 +221,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--metadata-json", type=Path, help="JSON file {record name: {key: value}}")
     parser.add_argument("--drain", type=float, default=DRAIN_S, help="s of quiet to wait for at stop")
     parser.add_argument("--drain-max", type=float, default=DRAIN_MAX_S, help="longest drain at stop, s")
+    parser.add_argument(
+        "--no-tf", action="store_true", help="do not derive /tf, /tf_static, /robot_description"
+    )
     parser.add_argument("--expect", type=Path, help="JSON {topic: count}: at stop, drain until recorded")
     args = parser.parse_args(argv)
     metadata = _parse_meta(args.meta, False)
@@ -226,7 +236,9 @@ def main(argv: list[str] | None = None) -> int:
     stop = StopFlag()  # SIGINT/SIGTERM; a second one cuts the drain short; tied to the runner
     rclpy.init(signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     stop.install()
-    node = RecorderNode(args.out, metadata, poll_period_s=args.poll_period, exclude=args.exclude)
+    node = RecorderNode(
+        args.out, metadata, poll_period_s=args.poll_period, exclude=args.exclude, derive_tf=not args.no_tf
+    )
     # EventsExecutor driven by spin_once: the fastest way this rclpy takes messages (bench/).
     executor = EventsExecutor()
     executor.add_node(node)
