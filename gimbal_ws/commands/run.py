@@ -7,11 +7,15 @@ import math
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from gimbal_ws.batch import RunOutcome, default_jobs, execute
+from gimbal_ws.catalog import default_jobs
 from gimbal_ws.commands.argtypes import positive_float, positive_int
 from gimbal_ws.errors import RunFailed, UserError
 from gimbal_ws.interrupt import RunStop
+
+if TYPE_CHECKING:
+    from gimbal_ws.batch import RunOutcome
 
 HELP = "run a scenario through the ROS 2 node graph (or the in-process engine) and record it to MCAP"
 
@@ -79,11 +83,14 @@ def _fmt(v: float, digits: int = 3) -> str:
 def summary_table(outcomes: list[RunOutcome]) -> str:
     """One row per run and channel: overshoot (%), rise and settling time (s), steady-state and RMS
     error in the commanded quantity's unit (deg/s for rate runs, deg for tracking runs), LOS jitter
-    (µrad), the real-time factor (simulated s per wall s); a failed or interrupted run says so; a
+    (µrad), two real-time factors (simulated s per wall s): ``RTF step`` of the stepping alone and
+    ``RTF run`` of the run's whole job (start-up, stepping, recording, metrics), what the user waits
+    for; a failed or interrupted run says so; a
     degraded realtime run (gimbal_ws.realtime_report: > 1 % lost, unsent or late) is marked and its
     shortfalls listed."""
-    cols = ("OS %", "rise s", "settle s", "ss err", "rms err", "unit", "jit µrad", "RTF", "status")
-    widths = (7, 7, 8, 8, 8, 5, 9, 6, 8)
+    cols = ("OS %", "rise s", "settle s", "ss err", "rms err", "unit", "jit µrad", "RTF step", "RTF run")
+    cols += ("status",)
+    widths = (7, 7, 8, 8, 8, 5, 9, 8, 7, 8)
     head = f"{'run':34} {'channel':9} " + " ".join(f"{c:>{w}}" for c, w in zip(cols, widths, strict=True))
     rows = [head, "-" * len(head)]
     for o in outcomes:
@@ -97,7 +104,8 @@ def summary_table(outcomes: list[RunOutcome]) -> str:
                 f"{o.config.run_name:34} {m['channel']:9} {_fmt(m['overshoot_pct'], 1):>7} "
                 f"{_fmt(m['rise_time_s']):>7} {_fmt(m['settling_time_s']):>8} "
                 f"{_fmt(m['steady_state_error']):>8} {_fmt(m['rms_error']):>8} {unit:>5} "
-                f"{_fmt(m.get('los_jitter_urad'), 1):>9} {_fmt(o.real_time_factor, 1):>6}"
+                f"{_fmt(m.get('los_jitter_urad'), 1):>9} {_fmt(o.real_time_factor, 1):>8} "
+                f"{_fmt(o.run_real_time_factor, 1):>7}"
                 f" {'degraded' if o.degraded else 'ok':>8}"
             )
         if o.degraded:
@@ -106,11 +114,20 @@ def summary_table(outcomes: list[RunOutcome]) -> str:
     return "\n".join(rows)
 
 
+def wall_line(outcomes: list[RunOutcome], wall_s: float) -> str:
+    """The command's wall time against the simulated time of its runs."""
+    sim = sum(o.config.duration for o in outcomes)
+    return f"wall time {wall_s:.1f} s for {sim:g} s simulated ({sim / wall_s:.1f}x real time)"
+
+
 def run(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         raise UserError("--jobs must be at least 1")
     if args.mode == "realtime" and args.engine == "core":
         raise UserError("--mode realtime needs --engine graph (the engine has no wall clock)")
+    from gimbal_ws.batch import execute
+
+    t0 = time.perf_counter()
     configs = load_configs(args.scenario, args.loop, args.split_controllers, parse_settings(args.settings))
     out = args.out or Path("runs") / f"{configs[0].scenario}-{time.strftime('%Y%m%d-%H%M%S')}"
     with RunStop().installed() as stop:
@@ -120,6 +137,7 @@ def run(args: argparse.Namespace) -> int:
             pin_cpus=not args.no_pin, show_progress=not args.no_progress, stop=stop,
         )  # fmt: skip
     print(summary_table(outcomes))
+    print(wall_line(outcomes, time.perf_counter() - t0))
     print(f"recordings: {out}")
     if stop.requested.is_set():
         ran = sum(o.ok for o in outcomes)

@@ -40,7 +40,6 @@ class Bridge:
 
     def channel(self, topic: str, type_name: str) -> Any:
         import foxglove
-
         from gimbal_ws.recording import msgdefs
 
         if topic not in self.channels:
@@ -115,7 +114,6 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     import foxglove
-
     from gimbal_ws.live.probe import probe_node
 
     stop = False

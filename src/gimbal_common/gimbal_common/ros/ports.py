@@ -97,6 +97,7 @@ TOPICS: dict[str, Topic] = {
         Topic(t.GYRO, "sensor_msgs/msg/Imu"),
         Topic(t.MOTOR_VOLTAGE, "sensor_msgs/msg/JointState"),
         Topic(t.DISTURBANCE, "sensor_msgs/msg/JointState"),
+        Topic(t.MOTOR_CURRENT, "sensor_msgs/msg/JointState"),
         Topic(t.DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray"),
         Topic(t.LOCKSTEP_READY, "std_msgs/msg/String", recorded=False),
     )
@@ -122,6 +123,7 @@ NODES: dict[str, NodeSpec] = {
                 Port(t.JOINT_STATES),
                 Port(t.LOS_ANGLE),
                 Port(t.DISTURBANCE),
+                Port(t.MOTOR_CURRENT),
                 _DIAG,
             ),
             subscribes=(

@@ -11,6 +11,7 @@ LOS_RATE = "/gimbal/los_rate"
 LOS_ANGLE = "/gimbal/los_angle"
 GYRO = "/gimbal/gyro"
 MOTOR_VOLTAGE = "/gimbal/motor/voltage"
+MOTOR_CURRENT = "/gimbal/motor/current"
 DISTURBANCE = "/gimbal/disturbance"
 DIAGNOSTICS = "/diagnostics"
 LOCKSTEP_READY = "/gimbal/lockstep/ready"  # the lockstep start handshake (std_msgs/String, not recorded)
