@@ -10,7 +10,8 @@ import yaml
 from gimbal_common.ros import qos
 
 from gimbal_ws.engine import run_engine
-from gimbal_ws.recording.qos import offered
+from gimbal_ws.recording.qos import LOOP_QOS, offered
+from gimbal_ws.recording.writer import DERIVED_QOS, DERIVED_TYPES
 from gimbal_ws.runconfig import from_scenario
 from gimbal_ws.scenario.loader import load_scenario
 
@@ -38,8 +39,11 @@ def test_engine_records_the_nodes_offered_qos(tmp_path):
     profiles = _profiles(tmp_path / "engine")
     assert profiles["/gimbal/gyro"][0]["depth"] == qos.LOOP_DEPTH == 10000
     assert profiles["/clock"][0]["depth"] == qos.CLOCK.depth
+    assert set(DERIVED_TYPES) <= set(profiles)
     for topic, got in profiles.items():
-        assert got == [offered(topic).to_rosbag2()], topic
+        # /tf, /tf_static, /robot_description are derived by the writer, not offered by a node
+        expected = DERIVED_QOS.get(topic, LOOP_QOS) if topic in DERIVED_TYPES else offered(topic)
+        assert got == [expected.to_rosbag2()], topic
 
 
 @pytest.mark.ros
