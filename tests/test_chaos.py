@@ -22,6 +22,7 @@ from run_procs import assert_finalized, children_of, kill_all
 
 from gimbal_ws.errors import RunFailed
 from gimbal_ws.graph import run_graph
+from gimbal_ws.recording.writer import DERIVED_TYPES
 from gimbal_ws.runconfig import from_scenario
 from gimbal_ws.scenario.loader import load_scenario
 
@@ -135,7 +136,10 @@ def test_two_runs_at_once_in_one_output_root(ros_domain, tmp_path):
     for config in configs:
         result = results[config.run_name]
         assert not isinstance(result, Exception), result
-        assert result.recorded == result.sent  # nothing lost, nothing from the other run
+        # nothing lost, nothing from the other run; /tf & co. are derived by the recorder, not sent
+        sent_topics = {k: v for k, v in result.recorded.items() if k not in DERIVED_TYPES}
+        assert sent_topics == result.sent
+        assert result.recorded["/tf"] == result.recorded["/gimbal/joint_states"]
         assert result.recorded["/gimbal/los_rate"] == config.n_steps
         assert result.bag == tmp_path / config.run_name
     assert results[configs[0].run_name].domain_id != results[configs[1].run_name].domain_id
