@@ -20,7 +20,7 @@ REPO_SCENARIO = "scenarios/test1_S1.yaml"
         ["paper", "--jobs", "-3"],
         ["paper", "--timeout", "inf"],
         ["paper", "--duration", "-2"],
-        ["param", "controller", "x", "--timeout", "-5"],
+        ["param", "get", "controller", "x", "--timeout", "-5"],
     ],
 )
 def test_bad_option_value_is_one_line_and_exit_2(argv, capsys, tmp_path):
