@@ -1,6 +1,6 @@
 # Two commands do everything on a fresh machine: `make paper` and `make test`.
 # Requirements come in three pinned layers (requirements/*.lock, `make lock`): `make paper` installs
-# run.lock only, `make test` adds test.lock, `make setup` (lint, bench, colcon) adds dev.lock.
+# run.lock only, `make test` adds test.lock (with colcon), `make setup` (lint, bench) adds dev.lock.
 PYTHON ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin

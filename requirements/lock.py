@@ -17,7 +17,7 @@ HERE = Path(__file__).resolve().parent
 LAYERS = (
     ("run", None, "RUNTIME: what `make paper` installs (the nodes, the runner, the CLI)."),
     ("test", "run", "TEST: what `make test` adds on top of run.lock."),
-    ("dev", "test", "DEVELOPMENT: what `make setup` adds on top of test.lock (lint, profilers, colcon)."),
+    ("dev", "test", "DEVELOPMENT: what `make setup` adds on top of test.lock (lint, profilers)."),
 )
 
 
