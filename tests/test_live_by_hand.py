@@ -100,7 +100,7 @@ def graph(ros_domain: int, tmp_path_factory):
 
 
 def test_topic_list_shows_every_topic(graph) -> None:
-    out = cli(graph["env"], "topic", "list", "-t")
+    out = cli(graph["env"], "topic", "list", "-t", "--spin-time", "2")
     assert out.returncode == 0, out.stderr
     listed = dict(line.split(" ", 1) for line in out.stdout.splitlines())
     for topic in (
@@ -115,10 +115,11 @@ def test_topic_list_shows_every_topic(graph) -> None:
 
 
 def test_node_list(graph) -> None:
-    # Discovery on this loaded 2-core machine can take longer than a call waits (DISCOVERY_MAX_S):
-    # a user would run it again, and so does the test, at most three times.
-    for _ in range(3):
-        out = cli(graph["env"], "node", "list")
+    # A fresh participant on a loaded 2-core machine can hear some nodes seconds after others, so
+    # the quiet rule alone may end too early: a user would listen longer (--spin-time, as with
+    # ros2 node list) and run it again; so does the test, at most three times, longer each time.
+    for spin_time in (2.0, 4.0, 8.0):
+        out = cli(graph["env"], "node", "list", "--spin-time", str(spin_time))
         assert out.returncode == 0, out.stderr
         if set(NODES) <= set(out.stdout.split()):
             break

@@ -9,14 +9,17 @@ HELP = "list the nodes in the ROS domain (the ros2 node list of this venv)"
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     sub = p.add_subparsers(dest="action", metavar="ACTION", required=True)
-    sub.add_parser("list", help="the nodes in the ROS domain", description="the nodes in the ROS domain")
+    from gimbal_ws.live.probe import add_spin_time
+
+    ls = sub.add_parser("list", help="the nodes in the ROS domain", description="the nodes in the ROS domain")
+    add_spin_time(ls)
 
 
 def run(args: argparse.Namespace) -> int:
     from gimbal_ws.live.probe import probe_node, settled_graph
 
     with probe_node() as node:
-        names, _topics = settled_graph(node)
+        names, _topics = settled_graph(node, args.spin_time)
     for name, namespace in names:
         print(f"{namespace.rstrip('/')}/{name}")
     return 0

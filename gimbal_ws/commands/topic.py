@@ -20,10 +20,13 @@ HELP = "list, echo or measure the rate of topics of a running graph (the ros2 to
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    from gimbal_ws.live.probe import add_spin_time
+
     sub = p.add_subparsers(dest="action", metavar="ACTION", required=True)
     ls = sub.add_parser("list", help="the topics in the ROS domain", description="the topics in the domain")
     ls.add_argument("-t", "--show-types", action="store_true", help="print each topic's type too")
     ls.add_argument("--include-hidden", action="store_true", help="also /rosout and /parameter_events")
+    add_spin_time(ls)
     echo = sub.add_parser(
         "echo", help="print a topic's messages as YAML", description="print messages as YAML"
     )
@@ -58,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
 def _list(node, args) -> int:
     from gimbal_ws.live.probe import topic_types
 
-    for topic, types in sorted(topic_types(node, args.include_hidden).items()):
+    for topic, types in sorted(topic_types(node, args.include_hidden, args.spin_time).items()):
         print(f"{topic} [{', '.join(types)}]" if args.show_types else topic)
     return 0
 

@@ -68,11 +68,13 @@ def graph_snapshot(node: Any) -> tuple[list[tuple[str, str]], dict[str, list[str
     return names, topics, complete
 
 
-def settled_graph(node: Any) -> tuple[list[tuple[str, str]], dict[str, list[str]]]:
+def settled_graph(node: Any, spin_time: float = 0.0) -> tuple[list[tuple[str, str]], dict[str, list[str]]]:
     """The graph once discovery has settled: complete and unchanged for DISCOVERY_QUIET_S (at most
-    DISCOVERY_MAX_S)."""
+    DISCOVERY_MAX_S). ``spin_time`` (the ros2 CLI's ``--spin-time``) is a least time to listen: a
+    participant that answers late on a loaded machine is missed by the quiet rule alone."""
     start = time.monotonic()
-    deadline = start + DISCOVERY_MAX_S
+    spin_until = start + max(spin_time, 0.0)
+    deadline = max(start + DISCOVERY_MAX_S, spin_until + DISCOVERY_QUIET_S)
     last, since = graph_snapshot(node), start
     while time.monotonic() < deadline:
         time.sleep(0.03)
@@ -82,14 +84,26 @@ def settled_graph(node: Any) -> tuple[list[tuple[str, str]], dict[str, list[str]
             last, since = value, now
         # Quiet for DISCOVERY_QUIET_S, or for half the time discovery has taken so far: a loaded
         # machine discovers slowly, and a short pause between two participants is not the end.
-        elif last[2] and now - since >= max(DISCOVERY_QUIET_S, (since - start) / 2):
+        elif last[2] and now >= spin_until and now - since >= max(DISCOVERY_QUIET_S, (since - start) / 2):
             break
     return last[0], last[1]
 
 
-def topic_types(node: Any, include_hidden: bool = False) -> dict[str, list[str]]:
-    topics = settled_graph(node)[1]
+def topic_types(node: Any, include_hidden: bool = False, spin_time: float = 0.0) -> dict[str, list[str]]:
+    topics = settled_graph(node, spin_time)[1]
     return {t: v for t, v in topics.items() if include_hidden or t not in HIDDEN_TOPICS}
+
+
+def add_spin_time(parser: Any) -> None:
+    """The ros2 CLI's ``--spin-time`` for the verbs that list what discovery found."""
+    parser.add_argument(
+        "--spin-time",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="listen at least S seconds for discovery (default: until the graph is quiet, at most "
+        f"{DISCOVERY_MAX_S:g} s); raise it on a loaded machine or a large graph",
+    )
 
 
 def wait_topic_type(node: Any, topic: str, timeout: float) -> str:
