@@ -225,7 +225,7 @@ def run_loop(
     tr.base_linear_accel[:] = lin
 
     # parameters and state, as the core objects pack them
-    plant_par = plant.kernel_params
+    plant_par = tuple(plant.kernel_params)  # fixed-size parameters as tuples (see gimbal_ws.jit)
     h = plant.substep_length(dt)
     if arrays:
         table, have = np.zeros((pk.GRID, pk.N_COEFFICIENTS)), np.zeros(pk.GRID, dtype=np.bool_)
@@ -241,10 +241,11 @@ def run_loop(
     ctl_par = [ctl.kernel_params for ctl in controllers]
     ctl_st = [list(ctl.kernel_state) for ctl in controllers]
     pick_par = [pick.kernel_params for pick in pickoffs]
+    gyro_par = tuple(gyro_par)
     x, gyro_st, y = list(plant.state), list(gyro.state), [0.0, 0.0, 0.0]
     if arrays:
         vec = np.asarray
-        plant_par, x, gyro_par, gyro_st, y = vec(plant_par), vec(x), vec(gyro_par), vec(gyro_st), vec(y)
+        x, gyro_st, y = vec(x), vec(gyro_st), vec(y)
         gyro_noise, pick_noise = vec(gyro_noise, dtype=float), vec(pick_noise, dtype=float).reshape(-1, 2 * n)
         pick_par = vec(pick_par, dtype=float).reshape(-1, sk.N_PICKOFF_PARAMS)
         ctl_par = vec(ctl_par, dtype=float).reshape(-1, ck.N_CONTROLLER_PARAMS)

@@ -7,6 +7,13 @@ and cached on disk under ``~/.cache/gimbal_ws/numba/<hash>`` (or $GIMBAL_NUMBA_C
 covering numba's version and the source of every kernel module and of this file: numba itself
 checks only the decorated function's own file, so an edited kernel would otherwise run stale code.
 The first run in a fresh environment compiles for several seconds (bench/ measures it).
+
+What keeps the compiled step fast (bench/loop_speed.py measures it against the old loop): the
+kernels are separate compiled functions, and an array handed to one is reference-counted (an
+atomic increment and decrement per array per call, tens of ns each here). So the plant's and the
+gyro's parameters, of fixed size, travel as tuples (by value; a constant index folds), the plant
+hands its inertias and eq (15) terms to the substeps as tuples, and ``_entry`` gives run_steps
+views of its arrays without an owner (``_unowned``): nothing is counted inside the loop.
 """
 
 from __future__ import annotations
@@ -17,6 +24,8 @@ import os
 from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
+
+from gimbal_ws import steploop
 
 
 class Unsupported(Exception):
@@ -46,6 +55,7 @@ def cache_dir() -> Path:
 
 
 _LOOP: Callable | None = None
+_unowned: Callable | None = None  # the intrinsic (_make_unowned), made with the loop
 
 
 def loop() -> Callable:
@@ -58,11 +68,11 @@ def loop() -> Callable:
         from numba.extending import register_jitable
     except ImportError as e:  # pragma: no cover - numba is in requirements; a bare install may lack it
         raise Unsupported(f"numba is not importable ({e})") from e
-    from gimbal_ws import steploop
-
+    global _unowned
+    _unowned = _make_unowned()
     for m in kernel_modules():
         for _name, f in inspect.getmembers(m, inspect.isfunction):
-            if f.__module__ == m.__name__ and f is not steploop.run_steps:
+            if f.__module__ == m.__name__:
                 register_jitable(f)
     cache = True
     try:
@@ -71,5 +81,43 @@ def loop() -> Callable:
         numba.config.CACHE_DIR = str(d)
     except OSError:
         cache = False  # no writable cache: compile in every process
-    _LOOP = numba.njit(cache=cache, nogil=True)(steploop.run_steps)
+    _LOOP = numba.njit(cache=cache, nogil=True)(_entry)
     return _LOOP
+
+
+def _entry(k0, k1, *args):
+    """steploop.run_steps over unowned views of its arrays (see _unowned)."""
+    return steploop.run_steps(k0, k1, *_unowned(args))
+
+
+def _make_unowned():
+    from numba.core import cgutils, types
+    from numba.extending import intrinsic
+
+    @intrinsic
+    def unowned(typingctx, args):
+        """The tuple ``args`` with each array replaced by a view of the same memory without an owner
+        (meminfo NULL). numba keeps an array's owner alive by reference counting: every view taken
+        and every array handed to a kernel costs an atomic increment and decrement, tens of ns each
+        on this machine and ~100 per step. The loop's arrays are owned by its caller for the whole
+        call and nothing of them escapes it, so the counting is not needed there."""
+
+        def codegen(context, builder, sig, llargs):
+            (tup,) = llargs
+            items = []
+            for i, ty in enumerate(args.types):
+                v = builder.extract_value(tup, i)
+                if isinstance(ty, types.Array):
+                    a = context.make_array(ty)(context, builder, value=v)
+                    a.meminfo = cgutils.get_null_value(a.meminfo.type)
+                    a.parent = cgutils.get_null_value(a.parent.type)
+                    v = a._getvalue()
+                else:
+                    context.nrt.incref(builder, ty, v)
+                items.append(v)
+            return context.make_tuple(builder, sig.return_type, items)
+
+        return args(args), codegen
+
+    return unowned
+

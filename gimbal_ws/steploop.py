@@ -11,7 +11,8 @@ of a step has happened and resumes there.
 
 The same function runs interpreted (gimbal_ws.engine passes Python lists and tuples: plain floats
 are what CPython computes fastest) or compiled by numba (gimbal_ws.jit; the engine passes numpy
-arrays of the same layouts). Rules: only kernels, indexing and arithmetic; no objects, no raising.
+arrays of the same layouts, and the plant's and gyro's parameters as tuples). Rules: only kernels,
+indexing and arithmetic; no objects, no raising.
 
 The per-step record ``rec[k]`` (REC_* columns): the plant outputs (gimbal_plant.kernels.O_*), then
 the gyro measurement and the voltages the controllers command.

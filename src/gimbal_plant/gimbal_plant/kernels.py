@@ -4,8 +4,8 @@ its step's control flow.
 GimbalPlant (and so the plant node) calls these in the interpreter; the in-process engine's loop
 (gimbal_ws.steploop) calls the very same functions, interpreted or compiled by numba
 (gimbal_ws.jit), so both execute the same operations in the same order. Rules for this module:
-scalars and indexable float containers (tuples in the interpreter, 1-D float arrays compiled) in,
-tuples of floats out; math only; no raising, no objects. Every function here is compiled
+scalars and indexable float containers (tuples or lists in the interpreter; tuples or 1-D float
+arrays compiled) in, tuples of floats out; math only; no raising, no objects. Every function here is compiled
 (gimbal_ws.jit registers them all).
 
 Layouts (named indices, never positions):
@@ -63,6 +63,14 @@ def grid_index(eps: float) -> int:
     return round((eps % TWO_PI) / TWO_PI * GRID) % GRID
 
 
+def inertias(par) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """The flat inertias of A and B (par[P_A : P_A + 6], par[P_B : P_B + 6]) as tuples."""
+    return (
+        (par[P_A], par[P_A + 1], par[P_A + 2], par[P_A + 3], par[P_A + 4], par[P_A + 5]),
+        (par[P_B], par[P_B + 1], par[P_B + 2], par[P_B + 3], par[P_B + 4], par[P_B + 5]),
+    )
+
+
 def substep_length(par, dt: float) -> float:
     """The integrator's substep h for a control step dt."""
     return dt / par[P_SUBSTEPS]
@@ -99,6 +107,12 @@ def unbalance_terms(
     """eq (15)'s terms (U_*) from the plane components of the base acceleration
     (unbalance.plane_components): k_el = m_EL a_v R_EL, ph_el = theta_m + theta_EL, likewise azimuth."""
     return m_el * a_v * r_el, theta_m + cg_el, m_az * a_h * r_az, psi_m + cg_az
+
+
+def unbalance_row(unb) -> tuple[float, float, float, float]:
+    """The eq (15) terms unb (U_*) as a tuple (the compiled loop passes tuples, not array views, to
+    the per-substep kernels)."""
+    return unb[U_K_EL], unb[U_PH_EL], unb[U_K_AZ], unb[U_PH_AZ]
 
 
 def static_unbalance(k: float, phase: float, q: float) -> float:
@@ -343,7 +357,8 @@ def plant_step(
     f_az = u_az / par[P_L_AZ]
     f_el = u_el / par[P_L_EL]
     h = substep_length(par, dt)
-    a, b = par[P_A : P_A + 6], par[P_B : P_B + 6]
+    a, b = inertias(par)
+    u = unbalance_row(unb)
     z0, z1, z2, z3, z4, z5, zl, zd = eta, eps, eta_d, eps_d, i_az, i_el, le, ld
     for j in range(int(par[P_SUBSTEPS])):
         g = grid_index(z1)
@@ -351,7 +366,7 @@ def plant_step(
             return g, u_az, u_el, (eta, eps, eta_d, eps_d, i_az, i_el, le, ld)
         z0, z1, z2, z3, z4, z5, zl, zd = etdrk4_substep(
             z0, z1, z2, z3, z4, z5, zl, zd, j * h, h, w0i, w0j, w0k, wdi, wdj, wdk, f_az, f_el, par, a, b,
-            unb, table[g],
+            u, table[g],
         )  # fmt: skip
     return -1, u_az, u_el, (z0, z1, z2, z3, z4, z5, zl, zd)
 
@@ -362,8 +377,10 @@ def plant_outputs(
     """The plant outputs (O_*) of state x and the base sample (rate w_p, its derivative dw_p) of the
     same instant, with the eq (15) terms unb."""
     eta, eps, eta_d, eps_d, i_az, i_el, los_e, los_d = x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7]
-    t_az, t_el, tm_az, tm_el, ts_az, ts_el = joint_torques(par, unb, eta, eps, eta_d, eps_d, i_az, i_el)
-    a, b = par[P_A : P_A + 6], par[P_B : P_B + 6]
+    t_az, t_el, tm_az, tm_el, ts_az, ts_el = joint_torques(
+        par, unbalance_row(unb), eta, eps, eta_d, eps_d, i_az, i_el
+    )
+    a, b = inertias(par)
     hdd, edd, war, wae, wad, wbn, wbe = accelerations_fast(
         a, b, eta, eps, eta_d, eps_d, wpi, wpj, wpk, dpi, dpj, dpk, t_az, t_el
     )
