@@ -15,6 +15,11 @@ deg. Step metrics refer to the command's final value r_f and its last change t_s
 - los_jitter_urad: LOS jitter, the RMS about its mean of the LOS angle error (the integrated inertial
   LOS angle minus the commanded angle: the integral of the rate command in rate runs) over the last
   ``jitter_window`` fraction of the run (default 0.5: after the transient), in µrad.
+- saturated_s, current_limited_s, at_stop_s: seconds of the run the channel's drive applied its
+  voltage limit, its current foldback was active, the joint was past its travel (a hard stop), each
+  step judged by the plant's own kernels (gimbal_plant.kernels.drive_limits, at_stop) on the recorded
+  command and joint state, as the plant's /diagnostics count them; NaN when the run's plant
+  parameters are not recorded.
 Step metrics are NaN when r_f = 0 (e.g. vibration runs: judge rms_error), when the command keeps
 changing (last change after the first half of the run), or when y(t_s) already equals r_f.
 """
@@ -28,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from gimbal_plant import kernels as pk
 from gimbal_ws.schema import column
 from gimbal_ws.traces import RunTraces
 
@@ -147,6 +153,8 @@ def compute_metrics(
     unit = "deg" if run.kind == "angle" else "deg/s"
     jitter_window = float(settings.get("jitter_window", 0.5))
     t = traces.t
+    plant_par = _plant_kernel_params(meta)
+    dt = float(t[1] - t[0]) if t.size > 1 else NAN
     rows = []
     for channel in channels:
         joint = column("voltage", channel)
@@ -177,8 +185,55 @@ def compute_metrics(
         row["peak_current_A"] = _peak(traces.motor_current[:, column("motor_current", channel)])
         static = _peak(traces.disturbance_static[:, column("disturbance_static", channel)])
         row["peak_static_disturbance_Nm"] = static if math.isfinite(static) else None
+        row.update(limit_seconds(traces, channel, plant_par, dt))
         rows.append(row)
     return rows
+
+
+LIMIT_METRICS = ("saturated_s", "current_limited_s", "at_stop_s")
+_LIMIT_PARAMS = {  # joint -> (voltage limit, current limit, R, K_e, travel): the kernels' P_* layout
+    "azimuth": (pk.P_VLIM_AZ, pk.P_ILIM_AZ, pk.P_R_AZ, pk.P_KE_AZ, pk.P_TRAVEL_AZ),
+    "elevation": (pk.P_VLIM_EL, pk.P_ILIM_EL, pk.P_R_EL, pk.P_KE_EL, pk.P_TRAVEL_EL),
+}
+
+
+def _plant_kernel_params(meta: dict[str, Any]) -> tuple[float, ...] | None:
+    """The run's plant parameters in the kernels' layout, from ``metadata['params']['plant']`` (the
+    plant node's recorded parameters; the engine's traces carry the same), None if absent or invalid."""
+    from gimbal_plant.params import PlantParams
+    from gimbal_plant.plant import pack_params
+
+    params = meta.get("params")
+    flat = params.get("plant") if isinstance(params, dict) else None
+    if not isinstance(flat, dict):
+        return None
+    known = PlantParams().to_flat()
+    try:
+        return pack_params(PlantParams.from_flat({k: v for k, v in flat.items() if k in known}))
+    except (ValueError, TypeError):
+        return None
+
+
+def limit_seconds(
+    traces: RunTraces, channel: str, plant_par: tuple[float, ...] | None, dt: float
+) -> dict[str, float]:
+    """``saturated_s``, ``current_limited_s``, ``at_stop_s`` of one channel (module docstring): each
+    step with a recorded voltage command and joint state, judged by the plant's kernels, times dt."""
+    if plant_par is None or not math.isfinite(dt):
+        return dict.fromkeys(LIMIT_METRICS, NAN)
+    j = column("voltage", channel)
+    vlim, ilim, r, ke, travel = (plant_par[i] for i in _LIMIT_PARAMS[channel])
+    drive = (vlim, ilim, r, ke)
+    v, q, q_d = traces.voltage[:, j], traces.joint_position[:, j], traces.joint_velocity[:, j]
+    sat = cur = stop = 0
+    for vk, qk, qdk in zip(v.tolist(), q.tolist(), q_d.tolist(), strict=True):
+        if math.isfinite(qk):
+            stop += pk.at_stop(travel, qk) > 0.0
+            if math.isfinite(vk) and math.isfinite(qdk):
+                s, c = pk.drive_limits(vk, *drive, qdk)
+                sat += s > 0.0
+                cur += c > 0.0
+    return {"saturated_s": sat * dt, "current_limited_s": cur * dt, "at_stop_s": stop * dt}
 
 
 def _peak(x: np.ndarray) -> float:

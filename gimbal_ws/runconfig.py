@@ -80,6 +80,7 @@ class RunConfig:
             "torque_constant_az": float(plant["motor.azimuth.torque_constant"]),
             "torque_constant_el": float(plant["motor.elevation.torque_constant"]),
             "metrics": self.metric_settings,
+            "params": {"plant": plant},  # as the loader reads the plant node's recorded parameters
         }
 
     def core_objects(self) -> tuple[PlantParams, GyroParams, list[ControllerParams]]:

@@ -3,7 +3,7 @@ bit for bit.
 
 Both run the same kernel functions (gimbal_*.kernels); these cases switch on every branch the loop
 has: both loop structures, tracking, split controllers, every gyro and pick-off error source,
-friction, current limit, substeps, base vibration and IMU replay. The graph-vs-engine tests
+friction, current limit, substeps, hard stops, base vibration and IMU replay. The graph-vs-engine tests
 (test_graph_lockstep.py) then hold the nodes, which call the core classes, to the loop.
 """
 
@@ -35,6 +35,11 @@ NOISY_GYRO = {
     "quantization_dps": 0.001,
     "input_range_dps": 2.0,  # below vibration_2hz's LOS rate: the gyro saturates
     "saturate": True,
+}
+STOPS = {  # travel a tracking run passes: both joints meet their stops
+    "limits.azimuth.travel": 0.3,
+    "limits.elevation.travel": 0.2,
+    "limits.elevation.stop_stiffness": 600.0,
 }
 CASES = {
     "test2_a2 cascade": ("test2_a2", "cascade", {}, {}, {}),
@@ -72,6 +77,7 @@ CASES = {
         {"anti_windup": "none"},
     ),
     "IMU replay": ("vehicle_replay", "cascade", {}, {}, {}),
+    "hard stops on both joints": ("tracking_a1", "traditional", STOPS, {}, {}),
 }
 
 
@@ -118,6 +124,9 @@ def test_the_case_list_exercises_what_it_claims():
     assert run_engine(cfg, compiled=True).voltage.std() > 0
     cfg = _config("tracking_a1", "cascade", {}, {}, {})
     assert np.isfinite(run_engine(cfg, compiled=True).cmd_los_angle).all()
+    tr = run_engine(_config(*CASES["hard stops on both joints"]), compiled=True)
+    travel = np.array([STOPS["limits.azimuth.travel"], STOPS["limits.elevation.travel"]])
+    assert (np.abs(tr.joint_position) > travel).any(axis=0).all()  # both joints in contact
 
 
 def test_recordings_of_both_loops_are_identical(tmp_path):

@@ -39,6 +39,13 @@ def test_urdf_joints_and_limits_come_from_the_parameters() -> None:
     limit = joints["elevation"].find("limit")
     assert float(limit.get("effort")) == pytest_approx(m.torque_constant * m.voltage_limit / m.resistance)
     assert float(limit.get("velocity")) == pytest_approx(m.voltage_limit / m.back_emf_constant)
+    travel = params.limits_elevation.travel  # the plant's hard stops
+    assert joints["elevation"].get("type") == "revolute"
+    assert (float(limit.get("lower")), float(limit.get("upper"))) == (-travel, travel)
+    stops = PlantParams.from_flat({"limits.azimuth.travel": 3.0, "limits.elevation.travel": 0.0})
+    joints = {j.get("name"): j for j in ET.fromstring(gimbal_urdf(stops)).iter("joint")}
+    assert joints["azimuth"].get("type") == "revolute" and joints["elevation"].get("type") == "continuous"
+    assert float(joints["azimuth"].find("limit").get("upper")) == 3.0
     inner = next(link for link in robot.iter("link") if link.get("name") == "gimbal_inner")
     iyy = float(inner.find("inertial/inertia").get("iyy"))
     assert iyy == pytest_approx(params.body_inertias()[0][1, 1])

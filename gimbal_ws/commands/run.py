@@ -80,6 +80,24 @@ def _fmt(v: float, digits: int = 3) -> str:
     return "—" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.{digits}f}"
 
 
+LIMIT_WORDS = {
+    "saturated_s": "voltage saturated",
+    "current_limited_s": "current limited",
+    "at_stop_s": "at stop",
+}
+
+
+def limit_note(metrics: list[dict]) -> str:
+    """Where a run's drives or joints were at a limit (gimbal_ws.metrics.LIMIT_METRICS), e.g.
+    "elevation at stop 3.37 s, voltage saturated 3.05 s"; "" when nowhere."""
+    parts = []
+    for m in metrics:
+        said = [f"{w} {m[k]:.2f} s" for k, w in LIMIT_WORDS.items() if (m.get(k) or 0.0) > 0.0]
+        if said:
+            parts.append(f"{m['channel']} " + ", ".join(said))
+    return "; ".join(parts)
+
+
 def summary_table(outcomes: list[RunOutcome]) -> str:
     """One row per run and channel: overshoot (%), rise and settling time (s), steady-state and RMS
     error in the commanded quantity's unit (deg/s for rate runs, deg for tracking runs), LOS jitter
@@ -87,7 +105,7 @@ def summary_table(outcomes: list[RunOutcome]) -> str:
     ``RTF run`` of the run's whole job (start-up, stepping, recording, metrics), what the user waits
     for; a failed or interrupted run says so; a
     degraded realtime run (gimbal_ws.realtime_report: > 1 % lost, unsent or late) is marked and its
-    shortfalls listed."""
+    shortfalls listed; a run whose drives saturated or whose joints met their stops says for how long."""
     cols = ("OS %", "rise s", "settle s", "ss err", "rms err", "unit", "jit µrad", "RTF step", "RTF run")
     cols += ("status",)
     widths = (7, 7, 8, 8, 8, 5, 9, 8, 7, 8)
@@ -110,6 +128,9 @@ def summary_table(outcomes: list[RunOutcome]) -> str:
             )
         if o.degraded:
             rows.append(f"{'':34} degraded: " + "; ".join(o.degraded))
+        limits = limit_note(o.metrics)
+        if limits:
+            rows.append(f"{'':34} limits: {limits}")
     rows.append("RTF: simulated seconds per wall second of stepping; settle: 2 % band")
     return "\n".join(rows)
 

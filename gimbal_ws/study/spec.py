@@ -34,6 +34,9 @@ METRICS = (
     "los_jitter_urad",
     "peak_voltage_V",
     "peak_current_A",
+    "saturated_s",
+    "current_limited_s",
+    "at_stop_s",
 )
 SI_UNITS = {
     units.ANGLE: "rad",

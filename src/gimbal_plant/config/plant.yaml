@@ -38,6 +38,15 @@
         coulomb_smoothing_rate: 0.001
         voltage_limit: 27.0
         current_limit: 0.0
+    limits:  # travel and hard stops (docs/model.md#travel-limits-and-hard-stops)
+      azimuth:
+        travel: 0.0            # rad, stops at +-this; 0 = none (continuous azimuth)
+        stop_stiffness: 400.0  # N m / rad, k of the one-sided spring-damper past the stop
+        stop_damping: 2.0      # N m s / rad, c (the stop only pushes)
+      elevation:
+        travel: 2.0            # rad, +-114.6 deg: past every elevation the paper's scenarios reach
+        stop_stiffness: 400.0
+        stop_damping: 2.0
     initial:
       azimuth: 0.0          # rad, eta
       elevation: 0.0        # rad, eps

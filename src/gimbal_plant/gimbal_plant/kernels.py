@@ -40,7 +40,9 @@ P_VLIM_EL, P_ILIM_EL, P_R_EL, P_KE_EL, P_L_EL = 25, 26, 27, 28, 29  # elevation 
 P_M_EL, P_R_CG_EL, P_CG_EL = 30, 31, 32  # inner gimbal: mass, CG offset, CG angle (eq 15)
 P_M_AZ, P_R_CG_AZ, P_CG_AZ = 33, 34, 35  # outer gimbal
 P_SUBSTEPS = 36  # integrator substeps per control step
-N_PARAMS = 37
+P_TRAVEL_AZ, P_STOP_K_AZ, P_STOP_C_AZ = 37, 38, 39  # azimuth travel +-rad (0: none), stop N m/rad, N m s/rad
+P_TRAVEL_EL, P_STOP_K_EL, P_STOP_C_EL = 40, 41, 42  # elevation travel and its stops
+N_PARAMS = 43
 
 # eq (15) terms: T_S-EL = k_el cos(ph_el + eps), T_S-AZ = k_az cos(ph_az + eta)
 U_K_EL, U_PH_EL, U_K_AZ, U_PH_AZ = range(4)
@@ -84,6 +86,35 @@ def clip_voltage(
     return u
 
 
+def drive_limits(
+    u_cmd: float, voltage_limit: float, current_limit: float, resistance: float, back_emf: float,
+    q_dot: float,
+) -> tuple[float, float]:  # fmt: skip
+    """Which limit the drive applies to the command u_cmd at joint rate q_dot (clip_voltage):
+    (saturated, current_limited), 1.0 or 0.0. Saturated: the applied voltage is at +-voltage_limit;
+    current limited: the current foldback moved it."""
+    u_clip = min(max(u_cmd, -voltage_limit), voltage_limit)
+    u = clip_voltage(u_cmd, voltage_limit, current_limit, resistance, back_emf, q_dot)
+    return (1.0 if abs(u) >= voltage_limit else 0.0), (1.0 if u != u_clip else 0.0)
+
+
+def stop_torque(travel: float, stiffness: float, damping: float, q: float, q_dot: float) -> float:
+    """Hard-stop torque on a joint with travel +-travel (0: no stop, a continuous joint), N m: a
+    one-sided spring-damper (Kelvin-Voigt) that only pushes, -max(0, k d + c d_dot) with d the
+    penetration past the stop (docs/model.md#travel-limits-and-hard-stops). 0.0 off the stops."""
+    if travel > 0.0:
+        if q > travel:
+            return -max(0.0, stiffness * (q - travel) + damping * q_dot)
+        if q < -travel:
+            return max(0.0, stiffness * (-travel - q) - damping * q_dot)
+    return 0.0
+
+
+def at_stop(travel: float, q: float) -> float:
+    """1.0 when the joint at q is past its travel +-travel (in contact with a hard stop), else 0.0."""
+    return 1.0 if travel > 0.0 and abs(q) > travel else 0.0
+
+
 def friction(viscous: float, coulomb: float, smoothing_rate: float, q_dot: float) -> float:
     """Viscous plus smoothed Coulomb friction torque on the joint, N m (motor.friction_torque)."""
     t = -viscous * q_dot
@@ -110,13 +141,21 @@ def joint_torques(
     par, unb, eta: float, eps: float, eta_d: float, eps_d: float, i_az: float, i_el: float
 ) -> tuple[float, float, float, float, float, float]:
     """Net torques on the joints (t_az about k, t_el about e) and their motor (tm) and static
-    unbalance (ts) parts: (t_az, t_el, tm_az, tm_el, ts_az, ts_el), N m."""
+    unbalance (ts) parts: (t_az, t_el, tm_az, tm_el, ts_az, ts_el), N m. The net torques include
+    friction and, past a travel limit, the hard stop's torque (stop_torque; added only in contact,
+    so a run that never reaches a stop computes the very same floats as without stops)."""
     tm_az = par[P_KT_AZ] * i_az
     tm_el = par[P_KT_EL] * i_el
     ts_az = static_unbalance(unb[U_K_AZ], unb[U_PH_AZ], eta)
     ts_el = static_unbalance(unb[U_K_EL], unb[U_PH_EL], eps)
     t_az = tm_az + ts_az + friction(par[P_B_AZ], par[P_C_AZ], par[P_S_AZ], eta_d)
     t_el = tm_el + ts_el + friction(par[P_B_EL], par[P_C_EL], par[P_S_EL], eps_d)
+    s_az = stop_torque(par[P_TRAVEL_AZ], par[P_STOP_K_AZ], par[P_STOP_C_AZ], eta, eta_d)
+    if s_az != 0.0:
+        t_az += s_az
+    s_el = stop_torque(par[P_TRAVEL_EL], par[P_STOP_K_EL], par[P_STOP_C_EL], eps, eps_d)
+    if s_el != 0.0:
+        t_el += s_el
     return t_az, t_el, tm_az, tm_el, ts_az, ts_el
 
 

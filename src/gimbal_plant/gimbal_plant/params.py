@@ -15,8 +15,8 @@ import numpy as np
 from gimbal_common.params import FlatParams, ParameterError, check_number, nested, param
 
 __all__ = [
-    "GimbalBodyParams", "InertiaTensor", "InitialState", "IntegratorParams", "MotorParams",
-    "ParameterError", "PlantParams", "load_plant_params",
+    "GimbalBodyParams", "InertiaTensor", "InitialState", "IntegratorParams", "JointLimitParams",
+    "MotorParams", "ParameterError", "PlantParams", "load_plant_params",
 ]  # fmt: skip
 
 
@@ -123,6 +123,21 @@ class MotorParams(FlatParams):
 
 
 @dataclass(frozen=True)
+class JointLimitParams(FlatParams):
+    """A joint's mechanical travel and its hard stops: a one-sided spring-damper past +-travel
+    (gimbal_plant.kernels.stop_torque; the model and its stability bound in docs/model.md)."""
+
+    travel: float = param(0.0, rule="nonnegative", doc="rad: stops at +-this; 0 = none (continuous joint)")
+    stop_stiffness: float = param(400.0, rule="positive", doc="N m / rad, k of the stop")
+    stop_damping: float = param(2.0, rule="nonnegative", doc="N m s / rad, c of the stop (pushes only)")
+
+
+def _default_elevation_limits() -> JointLimitParams:
+    # +-2.0 rad: past the largest elevation of the paper's scenarios (1.842 rad, docs/model.md)
+    return JointLimitParams(travel=2.0)
+
+
+@dataclass(frozen=True)
 class InitialState(FlatParams):
     """Initial joint state (rad, rad/s); currents and LOS angles start at zero."""
 
@@ -155,6 +170,8 @@ class PlantParams(FlatParams):
     outer: GimbalBodyParams = nested(_default_outer)
     motor_azimuth: MotorParams = nested(MotorParams, flat="motor.azimuth")
     motor_elevation: MotorParams = nested(MotorParams, flat="motor.elevation")
+    limits_azimuth: JointLimitParams = nested(JointLimitParams, flat="limits.azimuth")
+    limits_elevation: JointLimitParams = nested(_default_elevation_limits, flat="limits.elevation")
     initial: InitialState = nested(InitialState)
     integrator: IntegratorParams = nested(IntegratorParams)
 
@@ -163,6 +180,14 @@ class PlantParams(FlatParams):
         a, b = self.body_inertias()
         check_inertia("inner.inertia (with motor.elevation.rotor_inertia about e)", a)
         check_inertia("outer.inertia (with motor.azimuth.rotor_inertia about k)", b)
+        for name, lim, start in (
+            ("azimuth", self.limits_azimuth, self.initial.azimuth),
+            ("elevation", self.limits_elevation, self.initial.elevation),
+        ):
+            if lim.travel > 0.0 and abs(start) > lim.travel:
+                raise ParameterError(
+                    f"initial.{name}", f"must be within the travel +-{lim.travel} rad (limits.{name}.travel)"
+                )
 
     def body_inertias(self) -> tuple[np.ndarray, np.ndarray]:
         """Full body tensors for the dynamics: rotor inertia J_m added about e (A) and about k (B)."""

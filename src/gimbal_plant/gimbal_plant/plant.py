@@ -26,7 +26,7 @@ from gimbal_plant import kernels
 from gimbal_plant.base import BaseSample
 from gimbal_plant.dynamics import flat_inertia, mass_matrix
 from gimbal_plant.kernels import GRID
-from gimbal_plant.params import PlantParams
+from gimbal_plant.params import ParameterError, PlantParams
 from gimbal_plant.unbalance import plane_components
 
 
@@ -166,7 +166,45 @@ def pack_params(p: PlantParams) -> tuple[float, ...]:
         p.outer.mass, p.outer.cg_offset, p.outer.cg_angle,
     )  # fmt: skip
     par[kernels.P_SUBSTEPS] = p.integrator.substeps
+    for lim, (q, k, c) in (
+        (p.limits_azimuth, (kernels.P_TRAVEL_AZ, kernels.P_STOP_K_AZ, kernels.P_STOP_C_AZ)),
+        (p.limits_elevation, (kernels.P_TRAVEL_EL, kernels.P_STOP_K_EL, kernels.P_STOP_C_EL)),
+    ):
+        par[q], par[k], par[c] = lim.travel, lim.stop_stiffness, lim.stop_damping
     return tuple(float(v) for v in par)
+
+
+STOP_STABILITY = 1.0  # largest |lambda| h of a hard stop's spring-damper per substep (docs/model.md)
+
+
+def stop_rates(params: PlantParams) -> dict[str, float]:
+    """Per joint with a stop: the largest |lambda| (rad/s) of its spring-damper on the gimbal,
+    s^2 + c m s + k m = 0 with m the largest diagonal entry of M(eps)^-1 where the stop can act
+    (at eps = +-travel for elevation; over every elevation for azimuth)."""
+    a, b = params.body_inertias()
+    out: dict[str, float] = {}
+    for j, name, lim in ((0, "azimuth", params.limits_azimuth), (1, "elevation", params.limits_elevation)):
+        if lim.travel <= 0.0:
+            continue
+        angles = (lim.travel, -lim.travel) if j == 1 else [2.0 * math.pi * g / GRID for g in range(GRID)]
+        m = max(float(_inv2(mass_matrix(a, b, e))[j, j]) for e in angles)
+        k, c = lim.stop_stiffness * m, lim.stop_damping * m
+        disc = c * c - 4.0 * k
+        out[name] = math.sqrt(k) if disc < 0.0 else 0.5 * (c + math.sqrt(disc))
+    return out
+
+
+def check_stop_stability(params: PlantParams, h: float) -> None:
+    """Refuse hard stops too stiff for the substep h: the stop's spring-damper is integrated
+    explicitly (ETDRK4's remainder), stable and accurate while |lambda| h <= STOP_STABILITY."""
+    for name, rate in stop_rates(params).items():
+        if rate * h > STOP_STABILITY:
+            need = math.ceil(rate * h * params.integrator.substeps / STOP_STABILITY)
+            raise ParameterError(
+                f"limits.{name}",
+                f"stop too stiff for the substep {h:g} s (|lambda| h = {rate * h:.2f} > {STOP_STABILITY}):"
+                f" lower stop_stiffness/stop_damping or set integrator.substeps >= {need}",
+            )
 
 
 class GimbalPlant:
@@ -190,6 +228,7 @@ class GimbalPlant:
             ),
         )
         self.last_applied_voltage = (0.0, 0.0)
+        self._checked_h: set[float] = set()
         # per substep length h: (coefficients per grid point or None, whether each is filled)
         self._tables: dict[float, tuple[list, list[bool]]] = {}
         self._unb_in: object = None  # last base linear acceleration seen, and its eq (15) terms
@@ -221,6 +260,7 @@ class GimbalPlant:
             float(los_d),
         )
         self.last_applied_voltage = (0.0, 0.0)
+        self.limit_steps = LimitSteps()
 
     # --- right-hand side ------------------------------------------------------------------
     def derivative(
@@ -295,7 +335,12 @@ class GimbalPlant:
         return (*flat, *mi)
 
     def substep_length(self, dt: float) -> float:
-        return kernels.substep_length(self.kernel_params, dt)
+        """The substep h for a control step dt; ParameterError if a hard stop is too stiff for it."""
+        h = kernels.substep_length(self.kernel_params, dt)
+        if h not in self._checked_h:
+            check_stop_stability(self.params, h)
+            self._checked_h.add(h)
+        return h
 
     def step(
         self, v_az: float, v_el: float, base: BaseSample, dt: float, base_next: BaseSample | None = None
@@ -331,6 +376,7 @@ class GimbalPlant:
                 break
             table[g], have[g] = self.coefficients(h, g), True
         self.last_applied_voltage = (u_az, u_el)
+        self.limit_steps.count(self.kernel_params, self.state, v_az, v_el)
         self.state = PlantState(*x)
         return self.state
 
@@ -341,6 +387,39 @@ class GimbalPlant:
         if t is None:
             t = self._tables[h] = ([None] * GRID, [False] * GRID)
         return t
+
+
+class LimitSteps:
+    """Steps a plant spent at a limit, per joint (azimuth, elevation): the applied voltage at its
+    limit (saturated), current foldback active (current_limited), past the travel (at_stop; at the
+    step's start). Judged by the kernels the metrics use (kernels.drive_limits, kernels.at_stop), so
+    /diagnostics and gimbal_ws.metrics count the same steps."""
+
+    def __init__(self) -> None:
+        self.saturated = [0, 0]
+        self.current_limited = [0, 0]
+        self.at_stop = [0, 0]
+
+    def count(self, par: tuple[float, ...], x: PlantState, v_az: float, v_el: float) -> None:
+        k = kernels
+        for j, (v, q, q_d, lim) in enumerate(
+            (
+                (v_az, x.eta, x.eta_d, (k.P_VLIM_AZ, k.P_ILIM_AZ, k.P_R_AZ, k.P_KE_AZ, k.P_TRAVEL_AZ)),
+                (v_el, x.eps, x.eps_d, (k.P_VLIM_EL, k.P_ILIM_EL, k.P_R_EL, k.P_KE_EL, k.P_TRAVEL_EL)),
+            )
+        ):
+            sat, cur = k.drive_limits(v, par[lim[0]], par[lim[1]], par[lim[2]], par[lim[3]], q_d)
+            self.saturated[j] += int(sat)
+            self.current_limited[j] += int(cur)
+            self.at_stop[j] += int(k.at_stop(par[lim[4]], q))
+
+    def seconds(self, dt: float) -> dict[str, float]:
+        """``<what>_s.<joint>``: seconds at each limit (steps times dt)."""
+        out = {}
+        for what in ("saturated", "current_limited", "at_stop"):
+            for j, joint in enumerate(("azimuth", "elevation")):
+                out[f"{what}_s.{joint}"] = getattr(self, what)[j] * dt
+        return out
 
 
 def outputs_of(o: tuple[float, ...]) -> PlantOutputs:

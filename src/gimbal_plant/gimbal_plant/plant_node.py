@@ -257,6 +257,8 @@ class PlantNode(GimbalNode):
         values: dict[str, object] = {"step": self.k, "sim_time_s": f"{self.k * self.dt:.6f}"}
         values["published_steps"] = self.published
         values.update(self.guard.summary())
+        # seconds at the voltage limit, in current foldback, past the travel (GimbalPlant.limit_steps)
+        values.update({k: f"{v:.3f}" for k, v in self.plant.limit_steps.seconds(self.dt).items()})
         if self.mode == "realtime":
             values["watchdog"] = (
                 f"engaged on {', '.join(self.starved)} (0 V applied)" if self.starved else "ok"

@@ -8,8 +8,9 @@ Links (docs/model.md frames): ``base_link`` (REP-103 FLU body frame, the root) �
 angle is a right-handed rotation of the child about the axis, as in eqs (4), (5).
 
 Joint limits from the motor parameters: effort = the stall torque at the voltage limit
-(K_T·u_max/R), velocity = the no-load speed (u_max/K_e). Azimuth turns without limit (continuous);
-elevation is limited to ±90° where the model's kinematics is singular (gimbal lock). Inertials are
+(K_T·u_max/R), velocity = the no-load speed (u_max/K_e); travel from ``limits.<joint>.travel``
+(the plant's hard stops, docs/model.md): a joint without stops (travel 0, the azimuth by default) is
+``continuous``, one with stops ``revolute`` with lower/upper = ±travel. Inertials are
 the bodies' tensors about the pivot (motor rotors included, as the dynamics uses them) and their
 masses; shapes are simple (a disc for the inner gimbal's load, a yoke for the outer).
 """
@@ -21,7 +22,6 @@ import math
 from gimbal_plant.params import MotorParams, PlantParams
 
 ROOT_LINK = "base_link"
-ELEVATION_LIMIT = math.pi / 2
 
 
 def _inertial(mass: float, t) -> str:
@@ -39,18 +39,23 @@ def _visual(shape: str, xyz: str = "0 0 0", rpy: str = "0 0 0", color: str = "gr
     )
 
 
-def _limits(motor: MotorParams) -> tuple[float, float]:
+def _joint(name: str, parent: str, child: str, axis: str, motor: MotorParams, travel: float) -> str:
+    """A joint with the motor's effort and velocity limits and the travel of its stops."""
     effort = motor.torque_constant * motor.voltage_limit / motor.resistance
     velocity = motor.voltage_limit / motor.back_emf_constant
-    return effort, velocity
+    kind = "revolute" if travel > 0.0 else "continuous"
+    span = f'lower="{-travel:.6f}" upper="{travel:.6f}" ' if travel > 0.0 else ""
+    return (
+        f'  <joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
+        f'<origin xyz="0 0 0"/><axis xyz="{axis}"/>'
+        f'<limit {span}effort="{effort:.6g}" velocity="{velocity:.6g}"/></joint>\n'
+    )
 
 
 def gimbal_urdf(params: PlantParams | None = None, name: str = "gimbal") -> str:
     """The URDF text of the gimbal described by ``params`` (defaults: the paper's)."""
     p = params or PlantParams()
     a, b = p.body_inertias()
-    eff_az, vel_az = _limits(p.motor_azimuth)
-    eff_el, vel_el = _limits(p.motor_elevation)
     yoke = '<box size="0.04 0.02 0.30"/>'
     return (
         f'<?xml version="1.0"?>\n<robot name="{name}">\n'
@@ -75,13 +80,11 @@ def gimbal_urdf(params: PlantParams | None = None, name: str = "gimbal") -> str:
         + "  </link>\n"
         f'  <joint name="base_frd" type="fixed"><parent link="{ROOT_LINK}"/><child link="base"/>'
         f'<origin xyz="0 0 0" rpy="{math.pi:.6f} 0 0"/></joint>\n'
-        '  <joint name="azimuth" type="continuous"><parent link="base"/><child link="gimbal_outer"/>'
-        f'<origin xyz="0 0 0"/><axis xyz="0 0 1"/><limit effort="{eff_az:.6g}" velocity="{vel_az:.6g}"/>'
-        "</joint>\n"
-        '  <joint name="elevation" type="revolute"><parent link="gimbal_outer"/><child link="gimbal_inner"/>'
-        f'<origin xyz="0 0 0"/><axis xyz="0 1 0"/><limit lower="{-ELEVATION_LIMIT:.6f}" '
-        f'upper="{ELEVATION_LIMIT:.6f}" effort="{eff_el:.6g}" velocity="{vel_el:.6g}"/></joint>\n'
-        "</robot>\n"
+        + _joint("azimuth", "base", "gimbal_outer", "0 0 1", p.motor_azimuth, p.limits_azimuth.travel)
+        + _joint(
+            "elevation", "gimbal_outer", "gimbal_inner", "0 1 0", p.motor_elevation, p.limits_elevation.travel
+        )
+        + "</robot>\n"
     )
 
 
