@@ -86,7 +86,7 @@ def expected_counts(config: RunConfig, nodes: Sequence[str]) -> dict[str, int]:
     """Messages a completed lockstep run publishes per topic (by construction of the nodes, from
     the port table): the recorder drains until it has them all; the runner then checks the
     publishers' own counts."""
-    return ports.expected_counts(nodes, run_shape(config), config.n_steps, config.dt)
+    return ports.expected_counts(nodes, run_shape(config), config.n_steps, config.dt_ns)
 
 
 def node_parameter_sets(config: RunConfig, mode: str, timeout: float, recorded: bool) -> dict[str, dict]:

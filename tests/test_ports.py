@@ -66,8 +66,8 @@ def test_awaits_count_every_reader_and_the_recorder(tracking):
 
 def test_expected_counts_per_step():
     shape = Shape(tracking=False, rate_commands=True, angle_commands=False)
-    n, dt = 2500, 0.001
-    counts = ports.expected_counts(["plant", "base_motion", "gyro", "controller"], shape, n, dt)
+    n, dt_ns = 2500, 1_000_000
+    counts = ports.expected_counts(["plant", "base_motion", "gyro", "controller"], shape, n, dt_ns)
     assert counts[topics.JOINT_STATES] == counts[topics.GYRO] == counts[topics.MOTOR_VOLTAGE] == n
     assert counts[topics.BASE_TWIST] == counts[topics.CMD_LOS_RATE] == n + 1
     assert topics.CMD_LOS_ANGLE not in counts

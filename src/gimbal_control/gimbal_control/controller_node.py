@@ -27,7 +27,7 @@ import time
 from gimbal_common.ros import messages, ports, qos, topics, wire
 from gimbal_common.ros.lockstep import StepJoin, step_index
 from gimbal_common.ros.parameters import CoreParameters, declare, declare_timing
-from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, exit_process, run_nodes
+from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, Status, exit_process, run_nodes
 
 from gimbal_control.controller import GimbalController
 from gimbal_control.inputs import ControllerInputs, outer_axis_rate
@@ -220,14 +220,14 @@ class ControllerNode(GimbalNode):
         if self._gyro_fresh():
             self._compute(self.get_clock().now().nanoseconds, x)
 
-    def _status(self) -> tuple[str, str, dict]:
-        refused = self.guard.total
-        values = {"structure": self.cfg.value.structure, "mode": self.cfg.value.mode, **self.guard.summary()}
+    def _status(self) -> Status:
+        values: dict[str, object] = {"structure": self.cfg.value.structure, "mode": self.cfg.value.mode}
         if self.mode == "realtime":
             values["stale_gyro_samples"] = self.stale_gyro_samples
+        level, text, values = self.refusal_status(values)
         if self.stale_now:
             return "WARN", "gyro stale: skipping samples", values
-        return ("WARN" if refused else "OK", f"{refused} input(s) refused" if refused else "running", values)
+        return level, text, values
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -19,7 +19,7 @@ import math
 from gimbal_common.ros import messages, ports, qos, topics, wire
 from gimbal_common.ros.lockstep import step_index
 from gimbal_common.ros.parameters import declare, declare_timing
-from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, exit_process, run_nodes
+from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, Status, exit_process, run_nodes
 from gimbal_common.timebase import step_time
 
 from gimbal_plant.base import BaseMotion, CommandProfile
@@ -117,10 +117,8 @@ class BaseMotionNode(GimbalNode):
             self.t_start_ns: int | None = None
             self.create_timer(self.dt, self._on_timer)
 
-    def _status(self) -> tuple[str, str, dict]:
-        refused = self.guard.total
-        values = {"next_step": self.next_k, **self.guard.summary()}
-        return ("WARN" if refused else "OK", f"{refused} input(s) refused" if refused else "running", values)
+    def _status(self) -> Status:
+        return self.refusal_status({"next_step": self.next_k})
 
     def publish_step(self, k: int, t_ns: int, t: float) -> None:
         sample = self.base.sample(t)

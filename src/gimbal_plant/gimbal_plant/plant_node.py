@@ -1,13 +1,20 @@
 """plant_node: integrates the two-axis gimbal (gimbal_plant.plant) and owns simulation time.
 
-Lockstep (the runner's mode): publish /clock(t_k); once base(k) is in, publish the plant outputs of
-step k; once every served joint's voltage(k) is in, integrate [t_k, t_k+1] with those voltages held
-and go on with k+1 (docs/architecture.md). A missing input is reported by topic and by the node that
-should send it after ``input_timeout`` seconds, and the node exits 1: never a hang.
+The node holds what both time modes share (parameters, the plant, its publishers and input
+hygiene, the outputs of a step, /diagnostics); how time advances is one of two small strategies,
+both behind the common start gate (``gimbal_common.ros.supervisor``: bounded, and saying every
+2 s what it waits for):
 
-Realtime (the default, as on hardware): a steady wall-clock timer at ``control_rate``; each tick
-integrates one period with the latest voltage and base motion and publishes the new outputs and
-/clock. The watchdog applies 0 V when no voltage arrived for ``watchdog_periods`` periods.
+* ``Lockstep`` (the runner's mode): publish /clock(t_k); once base(k) is in, publish the plant
+  outputs of step k; once every served joint's voltage(k) and base(k+1) are in, integrate
+  [t_k, t_k+1] with those voltages held and go on with k+1 (docs/architecture.md). The common
+  ``LockstepSupervisor`` reports progress and, after ``input_timeout`` seconds without progress,
+  fails naming the missing input and the node that should send it, exit 1: never a hang.
+* ``Realtime`` (the default, as on hardware): a steady wall-clock timer at ``control_rate``; each
+  tick integrates one period with the latest voltage and base motion and publishes the new outputs
+  and /clock. The watchdog applies 0 V to a joint when no accepted voltage for it arrived for
+  ``watchdog_periods`` periods. Ticks, overruns and period jitter are counted and reported (on
+  /diagnostics and, at exit, ``protocol.Realtime``).
 """
 
 from __future__ import annotations
@@ -18,10 +25,9 @@ from collections import deque
 from gimbal_common.ros import messages, ports, qos, topics, wire
 from gimbal_common.ros.lockstep import StepJoin, step_index
 from gimbal_common.ros.parameters import CoreParameters, declare, declare_timing
-from gimbal_common.ros.ports import DIAG_PERIOD_S
-from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, exit_process, run_nodes
+from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, Status, exit_process, run_nodes
 from gimbal_common.ros.scheduling import set_fifo_priority
-from rclpy.clock import Clock, ClockType
+from gimbal_common.ros.supervisor import LockstepSupervisor, StartGate, steady_clock
 
 from gimbal_common import protocol
 from gimbal_plant.base import BaseSample
@@ -29,8 +35,8 @@ from gimbal_plant.params import PlantParams
 from gimbal_plant.plant import GimbalPlant
 
 INPUTS = [port.topic for port in ports.NODES["plant"].subscribes]
-WAIT_REPORT_S = 2.0  # the start gate says what it waits for this often
 JITTER_WINDOW = 10_000  # realtime ticks kept for the period-jitter percentiles
+PROGRESS_PERIOD_NS = 500_000_000  # realtime progress by wall time: a slow tick is still progress
 
 
 class PlantNode(GimbalNode):
@@ -70,11 +76,9 @@ class PlantNode(GimbalNode):
                 f"{name}: parameter realtime_priority must be an integer 0..99,"
                 f" got {self.realtime_priority!r}"
             )
-        self.priority_status = "normal (realtime_priority 0)"
         self.max_input_voltage = declare(self, "max_input_voltage", 100.0, "refuse |voltage| above this, V")
         self.max_base_rate = declare(self, "max_base_rate", 50.0, "refuse |base rate| above this, rad/s")
         self.max_base_accel = declare(self, "max_base_accel", 1.0e6, "refuse |base accel| above this")
-        self.diag_period = DIAG_PERIOD_S  # /diagnostics period, as every node's (simulation time in lockstep)
         declare(self, "executor", "events", "events or single_threaded")
         self.cfg = CoreParameters(
             self,
@@ -93,141 +97,62 @@ class PlantNode(GimbalNode):
         self.pub_angle = self.counted_publisher(messages.Vector3Stamped, topics.LOS_ANGLE, qos.LOOP)
         self.pub_dist = self.counted_publisher(messages.JointState, topics.DISTURBANCE, qos.LOOP)
         self.pub_current = self.counted_publisher(messages.JointState, topics.MOTOR_CURRENT, qos.LOOP)
-        self.pub_diag = self.counted_publisher(messages.DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
         self.wire_subscription(messages.TwistStamped, topics.BASE_TWIST, self._on_twist, qos.LOOP)
         self.wire_subscription(messages.AccelStamped, topics.BASE_ACCEL, self._on_accel, qos.LOOP)
         self.wire_subscription(messages.JointState, topics.MOTOR_VOLTAGE, self._on_voltage, qos.LOOP)
 
         self.k = 0
         self.published = 0
+        self.done = False
         self.base = BaseSample.still()
         self.voltage = {j: 0.0 for j in topics.JOINTS}
-        self.base_join = StepJoin(frozenset({"twist", "accel"}))
-        self.volt_join = StepJoin(frozenset(f"v:{j}" for j in self.voltage_joints))
-        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.last_progress = time.monotonic()
-        self.started = False
-        self.done = False
-        self.outputs_sent = False
         self.clock_sent = False  # /clock t_k goes out once per step, with or before its outputs
-        self.step_base: BaseSample | None = None
-        self.gate_since = time.monotonic()
-        self.last_wait_report = self.gate_since  # the first report after WAIT_REPORT_S
-        self.start_gate = declare(
+        start_gate = declare(
             self, "start_gate", self.mode == "lockstep", "wait for await_ready/await_matched before step 0"
         )
-        if self.start_gate:
-            from std_msgs.msg import String
-
-            self.ready: set[str] = set()
-            self.create_subscription(
-                String, topics.LOCKSTEP_READY, lambda m: self.ready.add(m.data), qos.READY
-            )
-        if self.mode == "lockstep":
-            self.create_timer(0.05, self._lockstep_supervise, clock=self.steady)
-            self.diag_every = max(1, round(self.diag_period / self.dt))
-            self.start_wall = time.monotonic()
-            self.last_print = 0.0
-        else:
-            # Per joint: the last step with an accepted voltage (a refused one is no command).
-            self.last_voltage_step = {j: -(10**9) for j in self.voltage_joints}
-            self.starved: tuple[str, ...] = ()
-            self.ticks = 0
-            self.last_progress_ns = 0
-            self.rt_wall_s: float | None = None  # wall time of a bounded run's n_steps ticks
-            self.overruns = 0  # ticks more than one period after the previous one
-            self.tick_jitter_ns: deque[int] = deque(maxlen=JITTER_WINDOW)
-            self.last_tick_ns = 0
-            self.rt_start = time.monotonic()
-            self.create_timer(self.diag_period, self._publish_diag, clock=self.steady)
-            if self.start_gate:  # the runner's realtime runs: start once the graph is up
-                self.gate_timer = self.create_timer(0.05, self._realtime_gate, clock=self.steady)
-            else:
-                self._realtime_start()
-
-    def _realtime_start(self) -> None:
-        if self.realtime_priority:
-            # Every thread of the process now; threads started later (the executor's) inherit it.
-            refused = set_fifo_priority(self.realtime_priority)
-            if refused:
-                self.priority_status = f"normal: SCHED_FIFO {self.realtime_priority} refused, {refused}"
-                self.get_logger().warn(
-                    f"realtime_priority {self.realtime_priority}: {refused}; running at normal priority"
-                )
-            else:
-                self.priority_status = f"SCHED_FIFO {self.realtime_priority}"
-                self.get_logger().info(f"running at SCHED_FIFO priority {self.realtime_priority}")
-        self.rt_start = time.monotonic()
-        self.create_timer(self.dt, self._realtime_tick, clock=self.steady)
-        self._publish_outputs(self.base)
-
-    def _realtime_gate(self) -> None:
-        lacking = self._graph_ready()
-        if not lacking:
-            self.gate_timer.cancel()
-            self._realtime_start()
-        elif self._waited(lacking) > self.startup_timeout:  # a bounded wait, as in lockstep
-            self.gate_timer.cancel()
-            self._fail(f"graph incomplete after {self.startup_timeout:.1f} s: " + "; ".join(lacking))
-
-    def _waited(self, lacking: list[str]) -> float:
-        """Seconds spent waiting at the start gate; every WAIT_REPORT_S says what for (a graph
-        started by hand shows what is missing: which node has not announced, which topic lacks
-        subscribers)."""
-        now = time.monotonic()
-        if now - self.last_wait_report >= WAIT_REPORT_S:
-            self.last_wait_report = now
-            self.get_logger().info("waiting to start: " + "; ".join(lacking))
-        return now - self.gate_since
+        self.gate = (
+            StartGate(self, self.await_matched, self.await_ready, INPUTS, self.startup_timeout)
+            if start_gate
+            else None
+        )
+        self.clock_mode: Lockstep | Realtime = (Lockstep if self.mode == "lockstep" else Realtime)(self)
+        self.setup_diagnostics(
+            self.mode, self.dt_ns, self._status, stamp_ns=lambda: self.k * self.dt_ns, clock=steady_clock()
+        )
+        self.clock_mode.begin()
 
     # ---------------------------------------------------------------- inputs
     def _on_twist(self, msg: tuple) -> None:  # (t_ns, linear xyz, angular xyz): wire
         w = msg[4:7]
         ok = self.guard.accept(topics.BASE_TWIST, w, self.max_base_rate, "base rate")
-        self._base_input(msg[0], "twist", w if ok else None)
+        self.clock_mode.on_base(msg[0], "twist", w if ok else self.base.omega)  # refused: hold
 
     def _on_accel(self, msg: tuple) -> None:  # (t_ns, linear xyz, angular xyz): wire
         wd, lin = msg[4:7], msg[1:4]
         ok = self.guard.accept(topics.BASE_ACCEL, wd + lin, self.max_base_accel, "base acceleration")
-        self._base_input(msg[0], "accel", (wd, lin) if ok else None)
-
-    def _base_input(self, t_ns: int, key: str, value) -> None:
-        if value is None:  # refused: hold the last good value
-            value = self.base.omega if key == "twist" else (self.base.omega_dot, self.base.linear_accel)
-        if self.mode == "realtime":
-            if key == "twist":
-                self.base = BaseSample(value, self.base.omega_dot, self.base.linear_accel)
-            else:
-                self.base = BaseSample(self.base.omega, value[0], value[1])
-            return
-        k = step_index(t_ns, self.dt_ns)
-        self.base_join.add(k, key, value)
-        if k in (self.k, self.k + 1):  # step k's own base motion, or the next step's (secant)
-            self._lockstep_advance()
+        held = (self.base.omega_dot, self.base.linear_accel)
+        self.clock_mode.on_base(msg[0], "accel", (wd, lin) if ok else held)
 
     def _on_voltage(self, msg: tuple) -> None:  # (t_ns, names, position, velocity, effort): wire
         t_ns, names, _position, _velocity, effort = msg
         if len(names) != len(effort):
             self.guard.refuse(topics.MOTOR_VOLTAGE, "name and effort lengths differ")
             return
-        k = step_index(t_ns, self.dt_ns)
+        received, accepted = [], []
         for joint, volts in zip(names, effort, strict=True):
             if joint not in self.voltage:
                 self.guard.refused[topics.MOTOR_VOLTAGE] += 1
                 continue
             if self.guard.accept(topics.MOTOR_VOLTAGE, (volts,), self.max_input_voltage, f"{joint} voltage"):
                 self.voltage[joint] = float(volts)
-                if self.mode == "realtime" and joint in self.last_voltage_step:
-                    self.last_voltage_step[joint] = self.k  # only a good value feeds the watchdog
-            if self.mode == "lockstep":
-                self.volt_join.add(k, f"v:{joint}", self.voltage[joint])
-        if self.mode == "lockstep" and k == self.k:
-            self._lockstep_advance()
+                accepted.append(joint)
+            received.append(joint)  # a refused value holds the last good one
+        self.clock_mode.on_voltage(step_index(t_ns, self.dt_ns), received, accepted)
 
     # -------------------------------------------------------------- outputs
-    def _publish_outputs(self, base: BaseSample) -> None:
+    def publish_outputs(self, base: BaseSample) -> None:
         """Step k's outputs: first what the controller waits for (the loop's critical path), then
-        (lockstep) /clock t_k if it is still due, then what only recorders read."""
+        /clock t_k if it is still due, then what only recorders read."""
         t_ns = self.k * self.dt_ns
         out = self.plant.outputs(base)
         self.pub_joints.publish(
@@ -239,7 +164,7 @@ class PlantNode(GimbalNode):
             )
         )
         self.pub_rate.publish(wire.los_rate(t_ns, out.omega_A))
-        self._publish_clock_once()
+        self.publish_clock_once()
         self.pub_angle.publish(wire.los_angle(t_ns, out.los_angle_e, out.los_angle_d))
         self.pub_dist.publish(
             wire.disturbance(
@@ -253,19 +178,235 @@ class PlantNode(GimbalNode):
         self.pub_current.publish(wire.motor_current(t_ns, (out.current_az, out.current_el)))
         self.published += 1
 
-    def _diag_values(self) -> dict[str, object]:
+    def publish_clock_once(self) -> None:
+        if not self.clock_sent:
+            self.pub_clock.publish(wire.clock(self.k * self.dt_ns))
+            self.clock_sent = True
+
+    def next_step(self) -> None:
+        self.k += 1
+        self.clock_sent = False
+
+    def finish_run(self) -> None:
+        """The last step is done: a last /diagnostics ("run complete")."""
+        self.done = True
+        self.publish_diagnostics(self.k * self.dt_ns)
+
+    def _status(self) -> Status:
         values: dict[str, object] = {"step": self.k, "sim_time_s": f"{self.k * self.dt:.6f}"}
         values["published_steps"] = self.published
-        values.update(self.guard.summary())
-        if self.mode == "realtime":
-            values["watchdog"] = (
-                f"engaged on {', '.join(self.starved)} (0 V applied)" if self.starved else "ok"
+        values.update(self.clock_mode.diagnostic_values())
+        level, text, values = self.refusal_status(values)
+        level, text = self.clock_mode.status(level, text)
+        return level, "run complete" if self.done else text, values
+
+    def finish(self) -> None:
+        self.clock_mode.finish()
+
+
+class Lockstep:
+    """Time advances when the inputs of a step are in (the start gate and the supervisor are the
+    common ones)."""
+
+    def __init__(self, node: PlantNode) -> None:
+        self.node = node
+        self.base_join = StepJoin(frozenset({"twist", "accel"}))
+        self.volt_join = StepJoin(frozenset(f"v:{j}" for j in node.voltage_joints))
+        self.outputs_sent = False
+        self.step_base: BaseSample | None = None
+        if node.gate is None:
+            raise NodeConfigError(f"{node.get_name()}: lockstep needs the start gate (start_gate: true)")
+        self.supervisor = LockstepSupervisor(
+            node,
+            node.gate,
+            n_steps=node.n_steps,
+            dt_ns=node.dt_ns,
+            input_timeout=node.input_timeout,
+            step=lambda: node.k,
+            start=self._start,
+            waiting_for=self._waiting_for,
+        )
+
+    def begin(self) -> None:
+        self.supervisor.begin()
+
+    def _start(self) -> None:
+        self.node.k = 0
+        self.outputs_sent = False
+        self.node.clock_sent = False
+        self.advance()
+
+    def on_base(self, t_ns: int, key: str, value) -> None:
+        k = step_index(t_ns, self.node.dt_ns)
+        self.base_join.add(k, key, value)
+        if k in (self.node.k, self.node.k + 1):  # step k's own base motion, or the next step's (secant)
+            self.advance()
+
+    def on_voltage(self, k: int, received: list[str], _accepted: list[str]) -> None:
+        for joint in received:
+            self.volt_join.add(k, f"v:{joint}", self.node.voltage[joint])
+        if k == self.node.k:
+            self.advance()
+
+    def advance(self) -> None:
+        """Do whatever step k's inputs now allow (outputs, then integration); loop into later steps."""
+        node, sup = self.node, self.supervisor
+        while sup.started and not node.done:
+            if not self.outputs_sent:
+                joined = self.base_join.take(node.k)
+                if joined is None:  # the base-motion node publishes base(k) on /clock t_(k-L)
+                    node.publish_clock_once()
+                    return
+                self.step_base = _base_sample(joined)
+                node.base = self.step_base
+                node.publish_outputs(self.step_base)
+                self.outputs_sent = True
+                sup.progressed()
+                node.diagnostics_tick(node.k)
+            # The base motion of step k+1 (published one step ahead) makes the base rate within
+            # the step the secant to the next sample: continuous across steps (docs/model.md).
+            upcoming = self.base_join.pending.get(node.k + 1)
+            if upcoming is None or not self.base_join.required.issubset(upcoming):
+                return
+            volts = self.volt_join.take(node.k)
+            if volts is None:
+                return
+            node.plant.step(
+                volts.get("v:azimuth", 0.0),
+                volts.get("v:elevation", 0.0),
+                self.step_base,
+                node.dt,
+                base_next=_base_sample(upcoming),
             )
-            values["ticks"] = self.ticks
-            values["overruns"] = self.overruns
-            values["scheduling"] = self.priority_status
-            values.update(self.jitter_summary())
-        return values
+            sup.progressed()
+            if node.n_steps and node.k + 1 >= node.n_steps:
+                node.finish_run()
+                sup.done()
+                node.run_done()
+                return
+            node.next_step()
+            self.outputs_sent = False
+
+    def _waiting_for(self) -> list[tuple[str, str]]:
+        """(topic, what) the current step still lacks."""
+        k = self.node.k
+        base_topics = (("twist", topics.BASE_TWIST), ("accel", topics.BASE_ACCEL))
+        if not self.outputs_sent:
+            keys = self.base_join.missing(k)
+            return [(topic, topic) for key, topic in base_topics if key in keys]
+        missing = [
+            (topics.MOTOR_VOLTAGE, f"{topics.MOTOR_VOLTAGE} ({key[2:]})") for key in self.volt_join.missing(k)
+        ]
+        ahead = self.base_join.missing(k + 1)
+        missing += [(topic, f"{topic} (step {k + 1})") for key, topic in base_topics if key in ahead]
+        return missing
+
+    def diagnostic_values(self) -> dict[str, object]:
+        return {}
+
+    def status(self, level: str, text: str) -> tuple[str, str]:
+        return level, text
+
+    def finish(self) -> None:
+        node = self.node
+        if not node.done and node.exit_code == 0 and node.n_steps:
+            protocol.emit(protocol.Interrupted(node.k, node.n_steps))
+
+
+class Realtime:
+    """Time advances on a steady wall-clock timer; the latest inputs are held."""
+
+    def __init__(self, node: PlantNode) -> None:
+        self.node = node
+        # Per joint: the last step with an accepted voltage (a refused one is no command).
+        self.last_voltage_step = {j: -(10**9) for j in node.voltage_joints}
+        self.starved: tuple[str, ...] = ()
+        self.ticks = 0
+        self.overruns = 0  # ticks more than one period after the previous one
+        self.tick_jitter_ns: deque[int] = deque(maxlen=JITTER_WINDOW)
+        self.last_tick_ns = 0
+        self.last_progress_ns = 0
+        self.start_wall = time.monotonic()
+        self.wall_s: float | None = None  # wall time of a bounded run's n_steps ticks
+        self.priority_status = "normal (realtime_priority 0)"
+
+    def begin(self) -> None:
+        node = self.node
+        if node.gate is not None:  # the runner's realtime runs: start once the graph is up (bounded)
+            node.gate.open_when_complete(self._start, lambda: node.k * node.dt_ns)
+        else:
+            self._start()
+
+    def _start(self) -> None:
+        node = self.node
+        if node.realtime_priority:
+            # Every thread of the process now; threads started later (the executor's) inherit it.
+            refused = set_fifo_priority(node.realtime_priority)
+            if refused:
+                self.priority_status = f"normal: SCHED_FIFO {node.realtime_priority} refused, {refused}"
+                node.get_logger().warn(
+                    f"realtime_priority {node.realtime_priority}: {refused}; running at normal priority"
+                )
+            else:
+                self.priority_status = f"SCHED_FIFO {node.realtime_priority}"
+                node.get_logger().info(f"running at SCHED_FIFO priority {node.realtime_priority}")
+        self.start_wall = time.monotonic()
+        node.create_timer(node.dt, self._tick, clock=steady_clock())
+        node.publish_outputs(node.base)
+
+    def on_base(self, _t_ns: int, key: str, value) -> None:
+        node = self.node
+        if key == "twist":
+            node.base = BaseSample(value, node.base.omega_dot, node.base.linear_accel)
+        else:
+            node.base = BaseSample(node.base.omega, value[0], value[1])
+
+    def on_voltage(self, _k: int, _received: list[str], accepted: list[str]) -> None:
+        for joint in accepted:  # only a good value feeds the watchdog
+            if joint in self.last_voltage_step:
+                self.last_voltage_step[joint] = self.node.k
+
+    def _tick(self) -> None:
+        node = self.node
+        if node.done:
+            return
+        if node.n_steps and node.k >= node.n_steps:  # a bounded realtime run (the runner's --mode realtime)
+            self.wall_s = time.monotonic() - self.start_wall
+            node.finish_run()
+            protocol.emit(protocol.Done(node.n_steps, self.wall_s))
+            return
+        now_ns = time.perf_counter_ns()
+        if now_ns - self.last_progress_ns >= PROGRESS_PERIOD_NS:
+            self.last_progress_ns = now_ns
+            protocol.emit(protocol.Progress(node.k, node.n_steps))
+        if self.last_tick_ns:
+            interval = now_ns - self.last_tick_ns
+            self.tick_jitter_ns.append(abs(interval - node.dt_ns))
+            self.overruns += interval > 2 * node.dt_ns
+        self.last_tick_ns = now_ns
+        self.ticks += 1
+        self._watch_voltages()
+        v_az = 0.0 if "azimuth" in self.starved else node.voltage["azimuth"]
+        v_el = 0.0 if "elevation" in self.starved else node.voltage["elevation"]
+        node.plant.step(v_az, v_el, node.base, node.dt)
+        node.next_step()
+        node.publish_outputs(node.base)
+
+    def _watch_voltages(self) -> None:
+        """The watchdog: which joints had no accepted voltage for ``watchdog_periods`` periods."""
+        node = self.node
+        starved = tuple(j for j, k in self.last_voltage_step.items() if node.k - k > node.watchdog_periods)
+        if starved == self.starved:
+            return
+        self.starved = starved
+        if starved:
+            node.get_logger().warn(
+                f"watchdog: no valid voltage for {', '.join(starved)} in {node.watchdog_periods}"
+                " periods, applying 0 V"
+            )
+        else:
+            node.get_logger().info("watchdog: voltage commands are back")
+        node.publish_diagnostics(node.k * node.dt_ns)
 
     def jitter_summary(self) -> dict[str, str]:
         """Control-period jitter of the realtime timer, |tick interval - period|, over the last
@@ -276,198 +417,28 @@ class PlantNode(GimbalNode):
         pick = lambda q: jit[min(len(jit) - 1, int(q * len(jit)))] / 1000.0  # noqa: E731
         return {"period_jitter_p50_us": f"{pick(0.5):.1f}", "period_jitter_p99_us": f"{pick(0.99):.1f}"}
 
-    def _publish_diag(self) -> None:
-        level, text = "OK", "running"
-        if self.mode == "realtime" and self.starved:
-            level, text = (
-                "WARN",
-                f"watchdog: no valid voltage command for {', '.join(self.starved)}, applying 0 V",
-            )
-        elif self.guard.total:
-            level, text = "WARN", f"{self.guard.total} input(s) refused"
-        if self.done:
-            text = "run complete"
-        self.pub_diag.publish(
-            messages.diagnostics(self.k * self.dt_ns, self.get_name(), level, text, self._diag_values())
-        )
+    def diagnostic_values(self) -> dict[str, object]:
+        return {
+            "watchdog": f"engaged on {', '.join(self.starved)} (0 V applied)" if self.starved else "ok",
+            "ticks": self.ticks,
+            "overruns": self.overruns,
+            "scheduling": self.priority_status,
+            **self.jitter_summary(),
+        }
 
-    # ------------------------------------------------------------- lockstep
-    def _graph_ready(self) -> list[str]:
-        """What the graph still lacks before step 0: topics without enough subscribers or publishers."""
-        lacking = self.unmatched(self.await_matched)
-        lacking += [
-            f"{name} not ready (not running, or its publishers not matched)"
-            for name in self.await_ready
-            if name not in self.ready
-        ]
-        for topic in INPUTS:
-            if self.count_publishers(topic) == 0:
-                lacking.append(f"{topic} has no publisher ({_expected_publisher(topic)} missing)")
-        return lacking
-
-    def _lockstep_supervise(self) -> None:
-        now = time.monotonic()
-        if self.done:
-            return
-        if not self.started:
-            lacking = self._graph_ready()
-            if not lacking:
-                self.started = True
-                self.last_progress = now
-                self.start_wall = now  # GIMBAL_DONE reports the stepping time, start-up excluded
-                self._begin_step(0)
-            elif self._waited(lacking) > self.startup_timeout:
-                self._fail(f"graph incomplete after {self.startup_timeout:.1f} s: " + "; ".join(lacking))
-            return
-        if now - self.last_print > 0.5:
-            self.last_print = now
-            protocol.emit(protocol.Progress(self.k, self.n_steps))
-        if now - self.last_progress > self.input_timeout:
-            self._fail(self._describe_stall())
-
-    def _describe_stall(self) -> str:
-        missing = []
-        if not self.outputs_sent:
-            keys = self.base_join.missing(self.k)
-            if "twist" in keys:
-                missing.append(topics.BASE_TWIST)
-            if "accel" in keys:
-                missing.append(topics.BASE_ACCEL)
-        else:
-            missing += [f"{topics.MOTOR_VOLTAGE} ({k[2:]})" for k in self.volt_join.missing(self.k)]
-            ahead = self.base_join.missing(self.k + 1)
-            missing += [
-                f"{t} (step {self.k + 1})"
-                for key, t in (("twist", topics.BASE_TWIST), ("accel", topics.BASE_ACCEL))
-                if key in ahead
-            ]
-        parts = []
-        for item in missing:
-            topic = item.split(" ")[0]
-            pubs = sorted({i.node_name for i in self.get_publishers_info_by_topic(topic)})
-            who = ", ".join(pubs) if pubs else f"no publisher: {_expected_publisher(topic)} is not running"
-            parts.append(f"{item} from {who}")
-        return (
-            f"step {self.k} (t = {self.k * self.dt:.3f} s) stalled for {self.input_timeout:g} s waiting for "
-            + "; ".join(parts)
-        )
-
-    def _fail(self, reason: str) -> None:
-        self.get_logger().error(reason)
-        protocol.emit(protocol.Failed(reason))
-        self.pub_diag.publish(
-            messages.diagnostics(self.k * self.dt_ns, self.get_name(), "ERROR", reason, self._diag_values())
-        )
-        self.request_stop(1)
-
-    def _begin_step(self, k: int) -> None:
-        self.k = k
-        self.outputs_sent = False
-        self.clock_sent = False
-        self._lockstep_advance()
-
-    def _publish_clock_once(self) -> None:
-        if not self.clock_sent:
-            self.pub_clock.publish(wire.clock(self.k * self.dt_ns))
-            self.clock_sent = True
-
-    def _lockstep_advance(self) -> None:
-        """Do whatever step k's inputs now allow (outputs, then integration); loop into later steps."""
-        while self.started and not self.done:
-            if not self.outputs_sent:
-                joined = self.base_join.take(self.k)
-                if joined is None:  # the base-motion node publishes base(k) on /clock t_(k-L)
-                    self._publish_clock_once()
-                    return
-                self.step_base = _base_sample(joined)
-                self.base = self.step_base
-                self._publish_outputs(self.step_base)
-                self.outputs_sent = True
-                self.last_progress = time.monotonic()
-                if self.k % self.diag_every == 0:
-                    self._publish_diag()
-            # The base motion of step k+1 (published one step ahead) makes the base rate within
-            # the step the secant to the next sample: continuous across steps (docs/model.md).
-            upcoming = self.base_join.pending.get(self.k + 1)
-            if upcoming is None or not self.base_join.required.issubset(upcoming):
-                return
-            volts = self.volt_join.take(self.k)
-            if volts is None:
-                return
-            self.plant.step(
-                volts.get("v:azimuth", 0.0),
-                volts.get("v:elevation", 0.0),
-                self.step_base,
-                self.dt,
-                base_next=_base_sample(upcoming),
-            )
-            self.last_progress = time.monotonic()
-            if self.n_steps and self.k + 1 >= self.n_steps:
-                self.done = True
-                self._publish_diag()
-                wall = time.monotonic() - self.start_wall
-                protocol.emit(protocol.Done(self.n_steps, wall))
-                self.run_done()
-                return
-            self.k += 1
-            self.outputs_sent = False
-            self.clock_sent = False
-
-    # ------------------------------------------------------------- realtime
-    def _realtime_tick(self) -> None:
-        if self.done:
-            return
-        if self.n_steps and self.k >= self.n_steps:  # a bounded realtime run (the runner's --mode realtime)
-            self.done = True
-            self.rt_wall_s = time.monotonic() - self.rt_start
-            self._publish_diag()
-            protocol.emit(protocol.Done(self.n_steps, time.monotonic() - self.rt_start))
-            return
-        now_ns = time.perf_counter_ns()
-        if now_ns - self.last_progress_ns >= 500_000_000:  # by wall time: a slow tick is still progress
-            self.last_progress_ns = now_ns
-            protocol.emit(protocol.Progress(self.k, self.n_steps))
-        if self.last_tick_ns:
-            interval = now_ns - self.last_tick_ns
-            self.tick_jitter_ns.append(abs(interval - self.dt_ns))
-            self.overruns += interval > 2 * self.dt_ns
-        self.last_tick_ns = now_ns
-        self.ticks += 1
-        starved = tuple(j for j, k in self.last_voltage_step.items() if self.k - k > self.watchdog_periods)
-        if starved != self.starved:
-            self.starved = starved
-            if starved:
-                self.get_logger().warn(
-                    f"watchdog: no valid voltage for {', '.join(starved)} in {self.watchdog_periods}"
-                    " periods, applying 0 V"
-                )
-            else:
-                self.get_logger().info("watchdog: voltage commands are back")
-            self._publish_diag()
-        v_az = 0.0 if "azimuth" in starved else self.voltage["azimuth"]
-        v_el = 0.0 if "elevation" in starved else self.voltage["elevation"]
-        self.plant.step(v_az, v_el, self.base, self.dt)
-        self.k += 1
-        self.clock_sent = False
-        self._publish_outputs(self.base)
+    def status(self, level: str, text: str) -> tuple[str, str]:
+        if self.starved:
+            return "WARN", f"watchdog: no valid voltage command for {', '.join(self.starved)}, applying 0 V"
+        return level, text
 
     def finish(self) -> None:
-        if self.mode == "realtime" and self.ticks:
-            j = self.jitter_summary()
-            p50, p99 = (
-                (float(j[k]) for k in ("period_jitter_p50_us", "period_jitter_p99_us")) if j else (None, None)
-            )
-            protocol.emit(protocol.Realtime(self.ticks, self.overruns, self.rt_wall_s, p50, p99))
-        if self.mode == "realtime" and len(self.tick_jitter_ns) >= 2:
-            j = self.jitter_summary()
-            protocol.emit(protocol.Jitter(float(j["period_jitter_p50_us"]), float(j["period_jitter_p99_us"])))
-        if self.mode == "lockstep" and not self.done and self.exit_code == 0 and self.n_steps:
-            protocol.emit(protocol.Interrupted(self.k, self.n_steps))
-
-
-def _expected_publisher(topic: str) -> str:
-    """The executable that should publish ``topic`` (for errors naming the culprit)."""
-    return " or ".join(ports.NODES[role].executable for role in ports.publishers_of(topic))
+        if not self.ticks:
+            return
+        j = self.jitter_summary()
+        p50, p99 = (float(j["period_jitter_p50_us"]), float(j["period_jitter_p99_us"])) if j else (None, None)
+        protocol.emit(protocol.Realtime(self.ticks, self.overruns, self.wall_s, p50, p99))
+        if j:
+            protocol.emit(protocol.Jitter(p50, p99))
 
 
 def _base_sample(joined: dict) -> BaseSample:

@@ -14,7 +14,7 @@ from __future__ import annotations
 from gimbal_common.ros import messages, ports, qos, topics, wire
 from gimbal_common.ros.lockstep import step_index
 from gimbal_common.ros.parameters import CoreParameters, declare, declare_timing
-from gimbal_common.ros.runtime import GimbalNode, exit_process, run_nodes
+from gimbal_common.ros.runtime import GimbalNode, Status, exit_process, run_nodes
 
 from gimbal_sensors.gyro import RateGyro
 from gimbal_sensors.params import GyroParams
@@ -77,10 +77,8 @@ class GyroNode(GimbalNode):
         if self.n_steps and k + 1 == self.n_steps:
             self.run_done()
 
-    def _status(self) -> tuple[str, str, dict]:
-        refused = self.guard.total
-        return ("WARN" if refused else "OK", f"{refused} input(s) refused" if refused else "running",
-                {"seed": self.seed, **self.guard.summary()})  # fmt: skip
+    def _status(self) -> Status:
+        return self.refusal_status({"seed": self.seed})
 
     def _on_timer(self) -> None:
         now_ns = self.get_clock().now().nanoseconds

@@ -238,16 +238,16 @@ def by_hand_ready(node_name: str) -> list[str]:
     return [n for n in BY_HAND if n != role_of(node_name)]
 
 
-def diag_every(dt: float) -> int:
-    """Every node's /diagnostics period in steps of ``dt`` s."""
-    return max(1, round(DIAG_PERIOD_S / dt))
+def diag_every(dt_ns: int) -> int:
+    """Every node's /diagnostics period in steps of ``dt_ns``."""
+    return max(1, round(DIAG_PERIOD_S * 1e9 / dt_ns))
 
 
-def expected_counts(nodes: Iterable[str], shape: Shape, n_steps: int, dt: float) -> dict[str, int]:
+def expected_counts(nodes: Iterable[str], shape: Shape, n_steps: int, dt_ns: int) -> dict[str, int]:
     """Messages a completed lockstep run of ``n_steps`` publishes per topic, by construction of the
     nodes: each publishes every port once per step it serves (0..N-1, or 0..N with
     ``extra_steps``), and /diagnostics every ``diag_every`` of those steps (plus its final ones)."""
-    every = diag_every(dt)
+    every = diag_every(dt_ns)
     counts: dict[str, int] = {}
     for node in nodes:
         spec = spec_of(node)

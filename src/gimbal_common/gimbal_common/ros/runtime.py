@@ -31,7 +31,9 @@ from gimbal_common.ros import topics, wire
 from gimbal_common.ros.hygiene import InputGuard
 from gimbal_common.ros.lifeline import CHECK_PERIOD_S, Lifeline, tie_to_parent
 from gimbal_common.ros.paramcheck import params_file_problems, undeclared
-from gimbal_common.ros.ports import DIAG_PERIOD_S
+from gimbal_common.ros.ports import DIAG_PERIOD_S, diag_every
+
+Status = tuple[str, str, dict[str, object]]  # /diagnostics level, message, values
 
 EXECUTORS = ("events", "single_threaded")
 
@@ -81,28 +83,52 @@ class GimbalNode(Node):
         self.publishers_by_topic[topic] = pub
         return pub
 
-    def setup_diagnostics(self, mode: str, dt_ns: int, status: Callable[[], tuple[str, str, dict]]) -> None:
-        """/diagnostics once a second: on a wall-clock timer in realtime; in lockstep every
-        DIAG_PERIOD_S of simulation time via ``diagnostics_tick(k)`` (stamped t_k, so recordings
-        repeat). ``status()`` returns (level, message, values)."""
+    def setup_diagnostics(
+        self,
+        mode: str,
+        dt_ns: int,
+        status: Callable[[], Status],
+        *,
+        stamp_ns: Callable[[], int] | None = None,
+        clock=None,
+    ) -> None:
+        """/diagnostics, every node's one mechanism: once a second on a timer in realtime (of
+        ``clock``, the node's by default, stamped ``stamp_ns()``, the node's time by default); in
+        lockstep every DIAG_PERIOD_S of simulation time via ``diagnostics_tick(k)`` (stamped t_k,
+        so recordings repeat). ``status()`` returns (level, message, values)."""
         from gimbal_common.ros import messages, qos
 
         self._diag_status = status
-        self._diag_every = max(1, round(DIAG_PERIOD_S * 1e9 / dt_ns))
+        self._diag_every = diag_every(dt_ns)
         self._diag_dt_ns = dt_ns
         self._diag_pub = self.counted_publisher(messages.DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
         if mode == "realtime":
-            self.create_timer(DIAG_PERIOD_S, lambda: self._diag_publish(self.get_clock().now().nanoseconds))
+            now = stamp_ns or (lambda: self.get_clock().now().nanoseconds)
+            self.create_timer(DIAG_PERIOD_S, lambda: self.publish_diagnostics(now()), clock=clock)
 
     def diagnostics_tick(self, k: int) -> None:
+        """Lockstep: publish /diagnostics if step k is a diagnostics step."""
         if k % self._diag_every == 0:
-            self._diag_publish(k * self._diag_dt_ns)
+            self.publish_diagnostics(k * self._diag_dt_ns)
 
-    def _diag_publish(self, t_ns: int) -> None:
+    def publish_diagnostics(self, t_ns: int, override: tuple[str, str] | None = None) -> None:
+        """Publish the node's status now, stamped ``t_ns``; ``override`` = (level, message) replaces
+        the status's own (e.g. the ERROR of a failed run)."""
         from gimbal_common.ros import messages
 
         level, text, values = self._diag_status()
+        if override is not None:
+            level, text = override
         self._diag_pub.publish(messages.diagnostics(t_ns, self.get_name(), level, text, values))
+
+    def refusal_status(self, values: dict[str, object]) -> Status:
+        """The status every node reports unless something more urgent holds: WARN with the count if
+        any input was refused (``guard``), else OK; ``values`` plus the refused count per topic."""
+        refused = self.guard.total
+        values = {**values, **self.guard.summary()}
+        if refused:
+            return "WARN", f"{refused} input(s) refused", values
+        return "OK", "running", values
 
     def unmatched(self, await_matched: Sequence[str]) -> list[str]:
         """Which of this node's publishers ('topic=count') have fewer matched subscriptions than
