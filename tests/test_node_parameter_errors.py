@@ -66,3 +66,12 @@ def test_shipped_params_files_are_accepted(ros_domain):
         "-p", "mode:=nonsense", ros_domain=ros_domain,
     )  # fmt: skip
     assert code == 2 and len(err) == 1 and "parameter mode must be" in err[0], err
+
+
+def test_a_stop_too_stiff_for_the_control_period_stops_the_plant(ros_domain):
+    code, err = _run(
+        "plant_node", "-p", "limits.elevation.stop_stiffness:=100000.0", "-p", "control_rate:=200.0",
+        ros_domain=ros_domain,
+    )  # fmt: skip
+    assert code == 2 and len(err) == 1, err
+    assert "limits.elevation: stop too stiff" in err[0] and "integrator.substeps >=" in err[0], err

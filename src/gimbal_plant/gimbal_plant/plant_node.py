@@ -90,6 +90,10 @@ class PlantNode(GimbalNode):
             ),
         )
         self.plant = GimbalPlant(self.cfg.value)
+        try:  # hard stops too stiff for the control period: refused before the first step
+            self.plant.substep_length(self.dt)
+        except ValueError as exc:
+            raise NodeConfigError(f"{name}: {exc}") from None
 
         self.pub_clock = self.counted_publisher(messages.Clock, topics.CLOCK, qos.CLOCK)
         self.pub_joints = self.counted_publisher(messages.JointState, topics.JOINT_STATES, qos.LOOP)
