@@ -10,4 +10,5 @@
     executor: events            # events | single_threaded
     seed: 0                     # noise seed: the same seed repeats the same noise
     max_input_rate: 100.0       # rad/s: refuse |true LOS rate| above this (counted on /diagnostics)
+    rate_timeout_periods: 20    # realtime: publish nothing once no true rate arrived for this many periods; 0 = off
     await_matched: ["/gimbal/gyro=1"]   # lockstep: topic=matched subscriptions before ready

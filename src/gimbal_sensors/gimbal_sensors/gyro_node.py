@@ -6,15 +6,22 @@ Subscribes to the plant's true LOS rate (/gimbal/los_rate) and publishes the mea
 Lockstep: the exact ZOH discretization is strictly proper, so on los_rate(k) the node advances its
 filter and publishes gyro(k+1) at once (and gyro(0) before that on the first step): the gyro's hop
 overlaps the controller's instead of adding to the critical path (docs/architecture.md).
-Realtime: a timer at ``sample_rate`` advances the filter with the latest true rate.
+Realtime: a timer at ``sample_rate`` advances the filter with the latest true rate. When no accepted
+true rate has arrived for ``rate_timeout_periods`` periods (by this node's steady clock, as the
+controller's gyro timeout), the gyro publishes nothing instead of measuring a frozen rate (a dead
+or stalled plant must not look like a still gimbal): the controller's gyro timeout then stops the
+loop and the plant's watchdog applies 0 V. /diagnostics says so (WARN "true rate stale", count
+``stale_rate_samples``); it resumes with the next accepted rate.
 """
 
 from __future__ import annotations
 
+import time
+
 from gimbal_common.ros import messages, ports, qos, topics, wire
 from gimbal_common.ros.lockstep import step_index
 from gimbal_common.ros.parameters import CoreParameters, declare, declare_timing
-from gimbal_common.ros.runtime import GimbalNode, Status, exit_process, run_nodes
+from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, Status, exit_process, run_nodes
 
 from gimbal_sensors.gyro import RateGyro
 from gimbal_sensors.params import GyroParams
@@ -31,6 +38,19 @@ class GyroNode(GimbalNode):
         )
         self.seed = declare(self, "seed", 0, "noise seed: the same seed repeats the same noise")
         self.max_rate = declare(self, "max_input_rate", 100.0, "refuse |true rate| above this, rad/s")
+        self.rate_timeout_periods = declare(
+            self,
+            "rate_timeout_periods",
+            20,
+            "realtime: publish nothing once no true rate arrived for this many periods; 0 = off",
+        )
+        if isinstance(self.rate_timeout_periods, bool) or self.rate_timeout_periods < 0:
+            raise NodeConfigError(
+                f"{name}: parameter rate_timeout_periods must be >= 0, got {self.rate_timeout_periods}"
+            )
+        self.rate_received_ns: int | None = None  # steady clock of the last accepted true rate
+        self.stale_rate_samples = 0  # realtime samples not published for a stale true rate
+        self.stale_now = False
         declare(self, "executor", "events", "events or single_threaded")
         self.await_matched = declare(
             self,
@@ -64,6 +84,7 @@ class GyroNode(GimbalNode):
         w = msg[1:4]
         if self.guard.accept(topics.LOS_RATE, w, self.max_rate, "true LOS rate"):
             self.true_rate = w
+            self.rate_received_ns = time.monotonic_ns()  # only an accepted rate is a fresh one
         if self.mode != "lockstep":
             return
         k = step_index(msg[0], self.dt_ns)
@@ -78,9 +99,35 @@ class GyroNode(GimbalNode):
             self.run_done()
 
     def _status(self) -> Status:
-        return self.refusal_status({"seed": self.seed})
+        values: dict[str, object] = {"seed": self.seed}
+        if self.mode == "realtime":
+            values["stale_rate_samples"] = self.stale_rate_samples
+        level, text, values = self.refusal_status(values)
+        if self.stale_now:
+            return "WARN", "true rate stale: not publishing", values
+        return level, text, values
+
+    def _rate_fresh(self) -> bool:
+        """Realtime: whether the latest true rate arrived recently enough to measure it."""
+        if self.rate_timeout_periods == 0 or self.rate_received_ns is None:
+            return True
+        age_ns = time.monotonic_ns() - self.rate_received_ns
+        fresh = age_ns <= self.rate_timeout_periods * self.dt_ns
+        if not fresh:
+            self.stale_rate_samples += 1
+            self.get_logger().warn(
+                f"true LOS rate is {age_ns / 1e6:.1f} ms old (limit {self.rate_timeout_periods} periods):"
+                " not publishing",
+                throttle_duration_sec=1.0,
+            )
+        elif self.stale_now:
+            self.get_logger().info("true LOS rate is fresh again")
+        self.stale_now = not fresh
+        return fresh
 
     def _on_timer(self) -> None:
+        if not self._rate_fresh():
+            return
         now_ns = self.get_clock().now().nanoseconds
         if not self.started:
             self.started = True
