@@ -1,11 +1,12 @@
-"""Smoke run of bench/run_bench.py in its tiny configuration: it runs and writes well-formed results.
+"""Smoke run of bench/run_bench.py in its tiny configuration: it runs and writes well-formed results;
+the statistics of single benchmarks (bench/bench_<name>.py).
 
 Not a timed test: the figures are only checked to be measured (finite, positive, consistent counts).
 """
 
 from __future__ import annotations
 
-import importlib.util
+import importlib
 import json
 import math
 import subprocess
@@ -18,11 +19,11 @@ ROOT = Path(__file__).resolve().parent.parent
 SCRIPT = ROOT / "bench" / "run_bench.py"
 
 
-def _bench_module():
-    spec = importlib.util.spec_from_file_location("run_bench", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+def _bench_module(name: str):
+    """bench/<name>.py, imported as run_bench imports it (bench/ on the path)."""
+    if str(SCRIPT.parent) not in sys.path:
+        sys.path.insert(0, str(SCRIPT.parent))
+    return importlib.import_module(name)
 
 
 def _positive(x: float) -> bool:
@@ -69,10 +70,10 @@ def test_unknown_section_is_refused(tmp_path: Path) -> None:
 
 
 def test_jitter_statistics() -> None:
-    bench = _bench_module()
+    bench = _bench_module("bench_realtime")
     # Intervals of 1000 us except one 1300 us and one 700 us: deviations 0 (x98), 300 (x2).
     intervals_ns = [1_000_000] * 98 + [1_300_000, 700_000]
-    j = bench._jitter(intervals_ns, 1000.0)
+    j = bench.jitter(intervals_ns, 1000.0)
     assert j["samples"] == 100
     assert j["jitter_p50_us"] == pytest.approx(0.0, abs=1e-9)
     assert j["jitter_max_us"] == pytest.approx(300.0)
@@ -81,14 +82,14 @@ def test_jitter_statistics() -> None:
 
 
 def test_pyspy_raw_parsing(tmp_path: Path) -> None:
-    bench = _bench_module()
+    bench = _bench_module("bench_profile")
     raw = tmp_path / "raw.txt"
     raw.write_text(
         "main (a.py:1);spin (b.py:2);publish (publisher.py:9) 6\n"
         "main (a.py:1);spin (b.py:2);step (plant.py:3) 3\n"
         "main (a.py:1) 1\n"
     )
-    top = bench._pyspy_top(raw, 5)
+    top = bench.pyspy_top(raw, 5)
     assert top["samples"] == 10
     self_share = {e["function"]: e["share"] for e in top["self"]}
     assert self_share == {"publish (publisher.py)": 0.6, "step (plant.py)": 0.3, "main (a.py)": 0.1}
