@@ -24,10 +24,12 @@ from gimbal_plant.plant import GimbalPlant
 from gimbal_plant.profiles import Constant
 from gimbal_sensors.gyro import RateGyro
 
+from gimbal_common import faults as faults_mod
 from gimbal_control import kernels as ck
 from gimbal_plant import kernels as pk
 from gimbal_sensors import kernels as sk
 from gimbal_ws import jit, steploop
+from gimbal_ws.errors import UserError
 from gimbal_ws.runconfig import RunConfig
 from gimbal_ws.traces import RunTraces
 
@@ -163,6 +165,12 @@ def run_engine(
         except jit.Unsupported:
             if compiled:
                 raise
+    kills = faults_mod.kills(config.fault_list(), config.dt)
+    if kills:
+        raise UserError(
+            f"{config.scenario}: faults: node_kill ({', '.join(n for n, _ in kills)}) needs the node graph"
+            " (--engine graph): the in-process engine has no nodes to kill"
+        )
     objs = RunObjects(config)
     tr = run_loop(config, objs, loop, progress)
     t1 = time.perf_counter()
@@ -254,10 +262,12 @@ def run_loop(
     else:
         gyro_ptr = [0]
         rec = [[0.0] * steploop.N_REC for _ in range(n)]
+    faults = config.fault_list()
+    fault = np.array([faults_mod.fault_row(faults, k, dt) for k in range(n + 1)], dtype=float)
     args = (
         dt, rows(base_w), rows(base_wd), rows(unb), rows(rate_cmd), rows(angle_cmd),
         plant_par, x, table, have, gyro_par, gyro_st, y, gyro_noise, gyro_ptr,
-        pick_par, pick_noise, ctl_par, ctl_st, rec,
+        pick_par, pick_noise, ctl_par, ctl_st, rec, rows(fault.reshape(n + 1, faults_mod.N_FAULT)),
     )  # fmt: skip
     k = 0
     while k < n:

@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from gimbal_common.faults import kills
 from gimbal_common.ros import ports
 from gimbal_common.ros.lifeline import child_env
 
@@ -250,6 +251,10 @@ def run_graph(
     run's ``RealtimeReport`` (expected/sent/recorded per topic, plant overruns and jitter, whether
     the run was degraded; also ``logs/<run>/realtime.json``).
 
+    ``kill_after_steps`` (node, k): SIGKILL that node at the plant's first progress report at or
+    after step k (the chaos tests'; a scenario's ``node_kill`` fault by default); the run then fails,
+    naming the node.
+
     ``pin_cpus`` (one process per node): the plant and controllers share one CPU, the other nodes
     the rest (``cpu_plan``).
 
@@ -258,6 +263,8 @@ def run_graph(
     """
     if stop is not None and stop.requested.is_set():
         raise RunInterrupted(f"{config.run_name}: not started (interrupted)")
+    if kill_after_steps is None:  # a scenario's node_kill fault (gimbal_common.faults)
+        kill_after_steps = next(iter(kills(config.fault_list(), config.dt)), None)
     if mode not in ("lockstep", "realtime"):
         raise ValueError(f"mode must be lockstep or realtime, got {mode!r}")
     realtime = mode == "realtime"

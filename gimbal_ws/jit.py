@@ -25,13 +25,17 @@ class Unsupported(Exception):
 
 def kernel_modules() -> tuple[ModuleType, ...]:
     """The modules whose every function is compiled: the components' kernels and the loop."""
+    import gimbal_common.faults
     import gimbal_control.kernels
     import gimbal_plant.kernels
     import gimbal_sensors.kernels
 
     from gimbal_ws import steploop
 
-    return gimbal_plant.kernels, gimbal_sensors.kernels, gimbal_control.kernels, steploop
+    # gimbal_common.faults: the F_* layout the kernels read (its Python-only helpers are registered
+    # but never called from the loop, so never compiled)
+    kernels = gimbal_plant.kernels, gimbal_sensors.kernels, gimbal_control.kernels
+    return (*kernels, gimbal_common.faults, steploop)
 
 
 def cache_dir() -> Path:

@@ -11,6 +11,8 @@ import json
 from dataclasses import dataclass, field
 from typing import Any
 
+from gimbal_common.faults import Fault
+from gimbal_common.faults import dumps as faults_param
 from gimbal_common.ros import topics
 from gimbal_common.ros.lockstep import period_ns
 from gimbal_common.timebase import step_count
@@ -47,6 +49,10 @@ class RunConfig:
     split_controllers: bool = False  # one controller node per channel
     scenario_text: str = ""
     metric_settings: dict[str, Any] = field(default_factory=dict)
+    faults: list[dict[str, Any]] = field(default_factory=list)  # gimbal_common.faults specs (SI)
+
+    def fault_list(self) -> list[Fault]:
+        return [Fault.from_spec(f) for f in self.faults]
 
     @property
     def dt_ns(self) -> int:
@@ -114,6 +120,11 @@ class RunConfig:
             served = topics.JOINTS if flat.get("channels", "both") == "both" else (flat["channels"],)
             joints += [j for j in served if j not in joints]
         nodes["plant"]["voltage_joints"] = [j for j in topics.JOINTS if j in joints]
+        if self.faults:  # the nodes that apply faults (node_kill is the runner's)
+            text = faults_param(self.fault_list())
+            for name in nodes:
+                if name in ("plant", "gyro") or name.startswith("controller"):
+                    nodes[name]["faults"] = text
         return nodes
 
     def metadata(self) -> dict[str, dict[str, str]]:
@@ -166,4 +177,5 @@ def from_scenario(scenario: Any, loop: str, split_controllers: bool = False) -> 
         split_controllers=split_controllers,
         scenario_text=scenario.text,
         metric_settings=spec.metrics.model_dump(),
+        faults=scenario.fault_specs(),
     )

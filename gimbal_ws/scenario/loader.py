@@ -95,6 +95,10 @@ class Scenario:
             out["pickoff"]["source"] = self.spec.inner_feedback
         return out
 
+    def fault_specs(self) -> list[dict[str, Any]]:
+        """The scenario's faults as gimbal_common.faults specs (SI): RunConfig.faults."""
+        return [f.to_spec() for f in self.spec.faults]
+
     def motion_spec(self) -> dict[str, Any]:
         """JSON-able {base, commands} in SI: the base_motion_node's ``motion`` parameter."""
         return {"base": self._base.to_spec(), "commands": self.commands().to_spec()}
@@ -343,6 +347,14 @@ def _semantic_checks(spec: ScenarioSpec, fail) -> None:
             raise fail(("commands", name, "rate"), "a tracking run ('mode: tracking') takes angle commands")
     if spec.inner_feedback is not None and spec.loop == "traditional":
         raise fail(("inner_feedback",), "only the cascade loop has an inner loop: remove it")
+    killed = False
+    for i, f in enumerate(spec.faults):
+        if f.at >= spec.duration:
+            raise fail(("faults", i, "at"), f"{f.at:g} s is not before the run's end ({spec.duration:g} s)")
+        if f.kind == "node_kill":
+            if killed:
+                raise fail(("faults", i, "kind"), "one node_kill per scenario (the run fails at the first)")
+            killed = True
 
 
 def _base_motion(spec: ScenarioSpec, base_dir: Path, fail) -> BaseMotion:

@@ -312,6 +312,59 @@ class MetricSettings(Strict):
     jitter_window: Annotated[Number, _check("in (0, 1]", lambda v: 0 < v <= 1)] = 0.5
 
 
+Rate = _quantity(ANGULAR_RATE)
+PositiveRate = Annotated[Rate, _check("> 0 rad/s", lambda v: v > 0)]
+FaultKind = Literal[
+    "gyro_stuck", "gyro_bias", "gyro_noise", "pickoff_failure", "motor_open", "command_loss", "node_kill"
+]  # gimbal_common.faults.KINDS
+# which optional fields each kind takes (and needs): docs/scenarios.md#faults
+FAULT_FIELDS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {  # kind -> (required, allowed)
+    "gyro_stuck": ((), ()),
+    "gyro_bias": (("bias",), ("bias",)),
+    "gyro_noise": (("sigma",), ("sigma", "seed")),
+    "pickoff_failure": ((), ()),
+    "motor_open": ((), ("joints",)),
+    "command_loss": ((), ("joints",)),
+    "node_kill": (("node",), ("node",)),
+}
+OPTIONAL_FAULT_FIELDS = ("bias", "sigma", "seed", "joints", "node")
+
+
+class FaultSpec(Strict):
+    """One fault: what fails (``kind``), from ``at`` for ``duration`` (none: to the end)."""
+
+    kind: FaultKind
+    at: Time0
+    duration: PositiveTime | None = None
+    bias: Annotated[list[Rate], Field(min_length=3, max_length=3)] | None = None  # r, e, d
+    sigma: PositiveRate | None = None
+    seed: Seed | None = None
+    joints: Annotated[list[Channel], Field(min_length=1)] | None = None
+    node: Literal["plant", "base_motion", "gyro", "controller", "recorder"] | None = None
+
+    @model_validator(mode="after")
+    def _fields_of_kind(self) -> Self:
+        required, allowed = FAULT_FIELDS[self.kind]
+        for name in OPTIONAL_FAULT_FIELDS:
+            given = getattr(self, name) is not None
+            if given and name not in allowed:
+                raise ValueError(f"'{name}' is not a field of a {self.kind} fault")
+            if not given and name in required:
+                raise ValueError(f"a {self.kind} fault needs '{name}'")
+        if self.kind == "node_kill" and self.duration is not None:
+            raise ValueError("a node_kill has no duration (the node stays dead)")
+        return self
+
+    def to_spec(self) -> dict[str, Any]:
+        """gimbal_common.faults.Fault's spec (SI)."""
+        return {
+            "kind": self.kind, "start": self.at, "duration": self.duration,
+            "joints": list(self.joints or ("azimuth", "elevation")),
+            "bias": list(self.bias or (0.0, 0.0, 0.0)), "sigma": self.sigma or 0.0,
+            "seed": self.seed or 0, "node": self.node or "",
+        }  # fmt: skip
+
+
 class ScenarioSpec(Strict):
     version: Literal[1]
     name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]+$", min_length=1, max_length=100)]
@@ -329,3 +382,4 @@ class ScenarioSpec(Strict):
     overrides: Overrides = Overrides()
     seeds: Seeds = Seeds()
     metrics: MetricSettings = MetricSettings()
+    faults: list[FaultSpec] = []

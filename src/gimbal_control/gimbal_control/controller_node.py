@@ -26,9 +26,10 @@ import time
 
 from gimbal_common.ros import messages, ports, qos, topics, wire
 from gimbal_common.ros.lockstep import StepJoin, step_index
-from gimbal_common.ros.parameters import CoreParameters, declare, declare_timing
+from gimbal_common.ros.parameters import CoreParameters, declare, declare_faults, declare_timing
 from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, Status, exit_process, run_nodes
 
+from gimbal_common import faults
 from gimbal_control.controller import GimbalController
 from gimbal_control.inputs import ControllerInputs, outer_axis_rate
 from gimbal_control.params import ROS_NAMES, ControllerParams
@@ -59,6 +60,7 @@ class ControllerNode(GimbalNode):
                 f"{name}: parameter gyro_timeout_periods must be >= 0, got {self.gyro_timeout_periods}"
             )
         declare(self, "executor", "events", "events or single_threaded")
+        self.faults = declare_faults(self)
         self.await_matched = declare(
             self,
             "await_matched",
@@ -196,6 +198,10 @@ class ControllerNode(GimbalNode):
         eta, eps, eta_d, eps_d = x["joints"]
         w_ar, w_ae, w_ad = x["los_rate"]
         pick_az, pick_el = self.pickoff.measure(eta_d, eps_d, outer_axis_rate(eps, w_ar, w_ad), w_ae)
+        if self.faults:  # a failed pick-off reads 0 (its noise is still drawn, as in the engine)
+            row = faults.fault_row(self.faults, step_index(t_ns, self.dt_ns), self.dt)
+            if row[faults.F_PICKOFF_FAIL] != 0.0:
+                pick_az = pick_el = 0.0
         rate_el, rate_az = x.get("rate_cmd", (math.nan, math.nan))
         angle_el, angle_az = x.get("angle_cmd", (math.nan, math.nan))
         los_el, los_az = x.get("los_angle", (math.nan, math.nan))

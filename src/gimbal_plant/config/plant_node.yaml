@@ -19,3 +19,4 @@
     max_input_voltage: 100.0    # V: refuse |voltage| above this (counted on /diagnostics)
     max_base_rate: 50.0         # rad/s: refuse |base rate| above this
     max_base_accel: 1000000.0   # rad/s^2 and m/s^2: refuse |base acceleration| above this
+    faults: ""                  # JSON fault list (the runner passes a scenario's faults:); empty = none

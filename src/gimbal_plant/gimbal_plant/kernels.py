@@ -417,3 +417,15 @@ def plant_outputs(
         a[1] * dw_ae - t_el,  # T_D-EL of (B.4)/(B.5)
         ts_az, ts_el, los_e, los_d,
     )  # fmt: skip
+
+
+def faulty_voltage(v: float, lost: float, open_circuit: float, back_emf: float, q_dot: float) -> float:
+    """The voltage command a joint's drive acts on under its faults (gimbal_common.faults): a lost
+    command is 0 V; an open armature circuit carries no current, modelled as the drive's voltage
+    following the back-EMF K_e q_dot, so the current decays at R/L (0.67 ms) and the torque with it
+    (docs/scenarios.md#faults). No fault: v itself."""
+    if open_circuit != 0.0:
+        return back_emf * q_dot
+    if lost != 0.0:
+        return 0.0
+    return v

@@ -21,6 +21,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+from gimbal_common.faults import F_LOSS_AZ, F_LOSS_EL, F_OPEN_AZ, F_OPEN_EL
 
 from gimbal_plant import kernels
 from gimbal_plant.base import BaseSample
@@ -343,7 +344,13 @@ class GimbalPlant:
         return h
 
     def step(
-        self, v_az: float, v_el: float, base: BaseSample, dt: float, base_next: BaseSample | None = None
+        self,
+        v_az: float,
+        v_el: float,
+        base: BaseSample,
+        dt: float,
+        base_next: BaseSample | None = None,
+        fault: tuple[float, ...] | None = None,
     ) -> PlantState:
         """Advance one control step of dt seconds with ZOH voltages (kernels.plant_step).
 
@@ -351,6 +358,8 @@ class GimbalPlant:
         (the sample of t_k+1) is given, the secant slope (w_k+1 - w_k) / dt replaces w_dot_k, so the
         base rate is continuous across steps (w_k + w_dot_k dt != w_k+1 otherwise, an O(dt) error in
         the LOS rate under base angular acceleration that changes). Linear acceleration: base's, held.
+        ``fault``: the step's fault row (gimbal_common.faults F_*): a lost command or an open
+        armature circuit changes the voltage the drive acts on (kernels.faulty_voltage).
         """
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f"dt must be positive and finite, got {dt!r}")
@@ -358,6 +367,15 @@ class GimbalPlant:
         for v in (v_az, v_el):
             if not math.isfinite(v):
                 raise ValueError(f"armature voltage command must be finite, got {v!r}")
+        self.limit_steps.count(self.kernel_params, self.state, v_az, v_el)  # on the command, as metrics
+        if fault is not None:
+            ke_az, ke_el, x = (
+                self.kernel_params[kernels.P_KE_AZ],
+                self.kernel_params[kernels.P_KE_EL],
+                self.state,
+            )
+            v_az = kernels.faulty_voltage(v_az, fault[F_LOSS_AZ], fault[F_OPEN_AZ], ke_az, x.eta_d)
+            v_el = kernels.faulty_voltage(v_el, fault[F_LOSS_EL], fault[F_OPEN_EL], ke_el, x.eps_d)
         w0i, w0j, w0k = (float(v) for v in base.omega)
         if base_next is None:
             wdi, wdj, wdk = (float(v) for v in base.omega_dot)
@@ -376,7 +394,6 @@ class GimbalPlant:
                 break
             table[g], have[g] = self.coefficients(h, g), True
         self.last_applied_voltage = (u_az, u_el)
-        self.limit_steps.count(self.kernel_params, self.state, v_az, v_el)
         self.state = PlantState(*x)
         return self.state
 

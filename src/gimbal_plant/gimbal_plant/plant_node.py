@@ -24,12 +24,12 @@ from collections import deque
 
 from gimbal_common.ros import messages, ports, qos, topics, wire
 from gimbal_common.ros.lockstep import StepJoin, step_index
-from gimbal_common.ros.parameters import CoreParameters, declare, declare_timing
+from gimbal_common.ros.parameters import CoreParameters, declare, declare_faults, declare_timing
 from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, Status, exit_process, run_nodes
 from gimbal_common.ros.scheduling import set_fifo_priority
 from gimbal_common.ros.supervisor import LockstepSupervisor, StartGate, steady_clock
 
-from gimbal_common import protocol
+from gimbal_common import faults, protocol
 from gimbal_plant.base import BaseSample
 from gimbal_plant.params import PlantParams
 from gimbal_plant.plant import GimbalPlant
@@ -80,6 +80,7 @@ class PlantNode(GimbalNode):
         self.max_base_rate = declare(self, "max_base_rate", 50.0, "refuse |base rate| above this, rad/s")
         self.max_base_accel = declare(self, "max_base_accel", 1.0e6, "refuse |base accel| above this")
         declare(self, "executor", "events", "events or single_threaded")
+        self.faults = declare_faults(self)
         self.cfg = CoreParameters(
             self,
             "",
@@ -182,6 +183,10 @@ class PlantNode(GimbalNode):
         self.pub_current.publish(wire.motor_current(t_ns, (out.current_az, out.current_el)))
         self.published += 1
 
+    def fault_row(self) -> tuple[float, ...] | None:
+        """The fault row of step k (gimbal_common.faults), None without faults."""
+        return faults.fault_row(self.faults, self.k, self.dt) if self.faults else None
+
     def publish_clock_once(self) -> None:
         if not self.clock_sent:
             self.pub_clock.publish(wire.clock(self.k * self.dt_ns))
@@ -283,6 +288,7 @@ class Lockstep:
                 self.step_base,
                 node.dt,
                 base_next=_base_sample(upcoming),
+                fault=node.fault_row(),
             )
             sup.progressed()
             if node.n_steps and node.k + 1 >= node.n_steps:
@@ -394,7 +400,7 @@ class Realtime:
         self._watch_voltages()
         v_az = 0.0 if "azimuth" in self.starved else node.voltage["azimuth"]
         v_el = 0.0 if "elevation" in self.starved else node.voltage["elevation"]
-        node.plant.step(v_az, v_el, node.base, node.dt)
+        node.plant.step(v_az, v_el, node.base, node.dt, fault=node.fault_row())
         node.next_step()
         node.publish_outputs(node.base)
 

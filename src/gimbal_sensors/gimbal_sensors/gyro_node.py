@@ -20,10 +20,12 @@ import time
 
 from gimbal_common.ros import messages, ports, qos, topics, wire
 from gimbal_common.ros.lockstep import step_index
-from gimbal_common.ros.parameters import CoreParameters, declare, declare_timing
+from gimbal_common.ros.parameters import CoreParameters, declare, declare_faults, declare_timing
 from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, Status, exit_process, run_nodes
 
+from gimbal_common import faults
 from gimbal_sensors.gyro import RateGyro
+from gimbal_sensors.kernels import faulty_gyro_output
 from gimbal_sensors.params import GyroParams
 
 
@@ -52,6 +54,8 @@ class GyroNode(GimbalNode):
         self.stale_rate_samples = 0  # realtime samples not published for a stale true rate
         self.stale_now = False
         declare(self, "executor", "events", "events or single_threaded")
+        self.faults = declare_faults(self)
+        self.last_published = (0.0, 0.0, 0.0)
         self.await_matched = declare(
             self,
             "await_matched",
@@ -77,7 +81,14 @@ class GyroNode(GimbalNode):
         if self.mode == "realtime":
             self.create_timer(self.dt, self._on_timer)
 
-    def _publish(self, t_ns: int, y) -> None:
+    def _publish(self, t_ns: int, y, first: bool = False) -> None:
+        """Publish sample t_ns = k dt of model output y, under the step's faults (stuck: the last
+        published value; bias, noise: added), as the engine's loop does."""
+        if self.faults:
+            row = faults.fault_row(self.faults, step_index(t_ns, self.dt_ns), self.dt)
+            last = tuple(y) if first else self.last_published
+            y = faulty_gyro_output(row, y[0], y[1], y[2], last[0], last[1], last[2])
+        self.last_published = tuple(y)
         self.pub.publish(wire.gyro(t_ns, y))
 
     def _on_rate(self, msg: tuple) -> None:  # (t_ns, x, y, z): wire
@@ -90,7 +101,7 @@ class GyroNode(GimbalNode):
         k = step_index(msg[0], self.dt_ns)
         if not self.started:
             self.started = True
-            self._publish(k * self.dt_ns, self.gyro.initial_output(self.true_rate))
+            self._publish(k * self.dt_ns, self.gyro.initial_output(self.true_rate), first=True)
         self.diagnostics_tick(k)
         y = self.gyro.step(self.true_rate)
         if self.n_steps == 0 or k + 1 < self.n_steps:
@@ -131,7 +142,7 @@ class GyroNode(GimbalNode):
         now_ns = self.get_clock().now().nanoseconds
         if not self.started:
             self.started = True
-            self._publish(now_ns, self.gyro.initial_output(self.true_rate))
+            self._publish(now_ns, self.gyro.initial_output(self.true_rate), first=True)
             return
         self._publish(now_ns, self.gyro.step(self.true_rate))
 

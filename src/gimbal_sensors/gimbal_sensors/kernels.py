@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import math
 
+from gimbal_common.faults import F_GYRO_ADD, F_GYRO_STUCK
+
 # gyro parameters
 G_P00, G_P01, G_P10, G_P11, G_G0, G_G1 = range(6)  # eq (18)'s ZOH Phi (row-major) and Gam
 G_SCALE = 6  # 3 floats: 1 + scale-factor error, per axis (r, e, d)
@@ -184,3 +186,17 @@ def pickoff_measure(
         n_az, n_el = noise[i], noise[i + 1]
         i += 2
     return pickoff_sense(az, par[K_STD], n_az, par[K_LSB]), pickoff_sense(el, par[K_STD], n_el, par[K_LSB]), i
+
+
+def faulty_gyro_output(
+    row, y0: float, y1: float, y2: float, l0: float, l1: float, l2: float
+) -> tuple[float, float, float]:
+    """What the gyro publishes for a sample whose model output is y under the fault row ``row``
+    (gimbal_common.faults F_*): the last published value l while stuck, else y plus the additive
+    faults (bias steps, noise bursts). The row of no fault gives y itself."""
+    if row[F_GYRO_STUCK] != 0.0:
+        return l0, l1, l2
+    a0, a1, a2 = row[F_GYRO_ADD], row[F_GYRO_ADD + 1], row[F_GYRO_ADD + 2]
+    if a0 == 0.0 and a1 == 0.0 and a2 == 0.0:
+        return y0, y1, y2  # exactly y (y + 0.0 would turn a -0.0 into 0.0)
+    return y0 + a0, y1 + a1, y2 + a2

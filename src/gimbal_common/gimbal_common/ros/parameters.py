@@ -126,3 +126,16 @@ def declare_timing(
         )
         node.exit_when_done = bool(exit_when_done) and mode == "lockstep" and n_steps > 0
     return mode, dt_ns, dt_ns / 1e9, n_steps
+
+
+def declare_faults(node: Node) -> list:
+    """The ``faults`` parameter of the nodes that apply faults (plant, gyro, controller): the JSON
+    fault list the runner passes from a scenario's ``faults:`` (gimbal_common.faults); "" = none.
+    A malformed list stops the node with one line."""
+    from gimbal_common import faults
+
+    text = declare(node, "faults", "", "JSON fault list (a scenario's faults:); empty = none")
+    try:
+        return faults.loads(text)
+    except ValueError as exc:
+        raise NodeConfigError(f"{node.get_name()}: parameter faults: {exc}") from None

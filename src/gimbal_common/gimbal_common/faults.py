@@ -1,0 +1,136 @@
+"""Faults as scenario features (docs/scenarios.md#faults): what fails, from when, for how long.
+
+The one home of a fault's timing and of the per-step *fault row* (F_* layout) that the engine's loop
+(gimbal_ws.steploop, a row per step) and the nodes (each computing the row of the step it is at)
+apply through the same kernels (gimbal_sensors.kernels.faulty_gyro_output,
+gimbal_plant.kernels.faulty_voltage, the pick-off's zero in steploop and the controller node), so the
+engine and the lockstep graph agree bit for bit. No rclpy.
+
+Kinds:
+  gyro_stuck       the gyro's output holds its last value (the filter runs on underneath)
+  gyro_bias        a bias step ``bias`` [r, e, d] rad/s added to the gyro's output
+  gyro_noise       a noise burst: white noise of ``sigma`` rad/s added to the gyro's output, drawn
+                   per sample from (seed, step) so every process draws the same numbers
+  pickoff_failure  the rate pick-off reads 0 (the cascade's inner loop loses its feedback)
+  motor_open       the ``joints``' armature circuits open: no current, no torque
+  command_loss     the ``joints``' voltage commands are lost: the drive applies 0 V
+  node_kill        ``node`` is killed (SIGKILL) at ``start`` (graph only: the engine has no nodes)
+A fault is active for start <= t_k < start + duration (duration None: to the end of the run).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import random
+from dataclasses import dataclass
+from typing import Any
+
+from gimbal_common.timebase import step_time
+
+KINDS = (
+    "gyro_stuck",
+    "gyro_bias",
+    "gyro_noise",
+    "pickoff_failure",
+    "motor_open",
+    "command_loss",
+    "node_kill",
+)
+JOINTS = ("azimuth", "elevation")
+KILLABLE = ("plant", "base_motion", "gyro", "controller", "recorder")
+
+# the fault row of one step
+F_GYRO_STUCK = 0  # 1.0: the gyro's output holds its previous value
+F_GYRO_ADD = 1  # 3 floats (r, e, d), rad/s: added to the gyro's output (bias steps, noise bursts)
+F_PICKOFF_FAIL = 4  # 1.0: the pick-off reads 0 on both joints
+F_OPEN_AZ, F_OPEN_EL = 5, 6  # 1.0: the joint's armature circuit is open
+F_LOSS_AZ, F_LOSS_EL = 7, 8  # 1.0: the joint's voltage command is lost
+N_FAULT = 9
+NO_FAULT = (0.0,) * N_FAULT
+
+
+@dataclass(frozen=True)
+class Fault:
+    kind: str
+    start: float  # s
+    duration: float | None = None  # s; None: to the end of the run
+    joints: tuple[str, ...] = JOINTS  # motor_open, command_loss
+    bias: tuple[float, float, float] = (0.0, 0.0, 0.0)  # gyro_bias, rad/s (r, e, d)
+    sigma: float = 0.0  # gyro_noise, rad/s
+    seed: int = 0  # gyro_noise
+    node: str = ""  # node_kill
+
+    def active(self, t: float) -> bool:
+        return self.start <= t and (self.duration is None or t < self.start + self.duration)
+
+    def to_spec(self) -> dict[str, Any]:
+        return {
+            "kind": self.kind, "start": self.start, "duration": self.duration, "joints": list(self.joints),
+            "bias": list(self.bias), "sigma": self.sigma, "seed": self.seed, "node": self.node,
+        }  # fmt: skip
+
+    @classmethod
+    def from_spec(cls, d: dict[str, Any]) -> Fault:
+        return cls(
+            str(d["kind"]), float(d["start"]), None if d.get("duration") is None else float(d["duration"]),
+            tuple(d.get("joints", JOINTS)), tuple(float(v) for v in d.get("bias", (0.0, 0.0, 0.0))),
+            float(d.get("sigma", 0.0)), int(d.get("seed", 0)), str(d.get("node", "")),
+        )  # fmt: skip
+
+
+def dumps(faults: list[Fault]) -> str:
+    """The ``faults`` node parameter: a JSON list of fault specs ("" for none)."""
+    return json.dumps([f.to_spec() for f in faults]) if faults else ""
+
+
+def loads(text: str) -> list[Fault]:
+    """Faults from the ``faults`` node parameter; ValueError naming what is wrong."""
+    if not text:
+        return []
+    try:
+        faults = [Fault.from_spec(d) for d in json.loads(text)]
+    except (ValueError, KeyError, TypeError) as exc:
+        raise ValueError(f"not a fault list (JSON [{{kind, start, duration, ...}}]): {exc}") from None
+    for f in faults:
+        if f.kind not in KINDS:
+            raise ValueError(f"unknown fault kind {f.kind!r}; expected one of {', '.join(KINDS)}")
+    return faults
+
+
+def noise(seed: int, k: int, sigma: float) -> tuple[float, float, float]:
+    """The burst's draws of sample k: a pure function of (seed, k), the same in every process."""
+    rng = random.Random(seed * 1_000_003 + k)
+    return sigma * rng.gauss(0.0, 1.0), sigma * rng.gauss(0.0, 1.0), sigma * rng.gauss(0.0, 1.0)
+
+
+def fault_row(faults: list[Fault], k: int, dt: float) -> tuple[float, ...]:
+    """The F_* row of step k (time step_time(k, dt)); NO_FAULT when nothing is active."""
+    t = step_time(k, dt)
+    active = [f for f in faults if f.kind != "node_kill" and f.active(t)]
+    if not active:
+        return NO_FAULT
+    row = [0.0] * N_FAULT
+    for f in active:
+        if f.kind == "gyro_stuck":
+            row[F_GYRO_STUCK] = 1.0
+        elif f.kind == "gyro_bias":
+            for i in range(3):
+                row[F_GYRO_ADD + i] += f.bias[i]
+        elif f.kind == "gyro_noise":
+            for i, v in enumerate(noise(f.seed, k, f.sigma)):
+                row[F_GYRO_ADD + i] += v
+        elif f.kind == "pickoff_failure":
+            row[F_PICKOFF_FAIL] = 1.0
+        elif f.kind in ("motor_open", "command_loss"):
+            az, el = (F_OPEN_AZ, F_OPEN_EL) if f.kind == "motor_open" else (F_LOSS_AZ, F_LOSS_EL)
+            if "azimuth" in f.joints:
+                row[az] = 1.0
+            if "elevation" in f.joints:
+                row[el] = 1.0
+    return tuple(row)
+
+
+def kills(faults: list[Fault], dt: float) -> list[tuple[str, int]]:
+    """(node, step) of each node_kill: killed once the run has done that step."""
+    return [(f.node, max(0, math.ceil(f.start / dt - 1e-9))) for f in faults if f.kind == "node_kill"]

@@ -1,0 +1,131 @@
+"""Faults as scenario features (gimbal_common.faults, docs/scenarios.md#faults): validated like every
+scenario field; each does in the engine what it says; the compiled loop equals the interpreted
+one; a run without faults is untouched; node_kill is the graph's (the engine refuses it). The
+lockstep graph against the engine: tests/test_faults_graph.py."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gimbal_common import faults
+from gimbal_ws.engine import run_engine
+from gimbal_ws.errors import UserError
+from gimbal_ws.runconfig import from_scenario
+from gimbal_ws.scenario.loader import ScenarioError, load_scenario, load_scenario_text
+
+REPO = Path(__file__).resolve().parents[1]
+DEMO = REPO / "scenarios" / "faults_demo.yaml"
+DEG = math.pi / 180
+
+
+def _runs(loop: str):
+    """Engine runs of the demo: with its faults, without any, and without the additive gyro faults
+    (the reference their offsets are measured against), and the config."""
+    config = from_scenario(load_scenario(DEMO), loop)
+    clean = from_scenario(load_scenario(DEMO), loop)
+    clean.faults = []
+    base = from_scenario(load_scenario(DEMO), loop)
+    base.faults = [f for f in base.faults if f["kind"] not in ("gyro_bias", "gyro_noise")]
+    return run_engine(config), run_engine(clean), run_engine(base), config
+
+
+def _window(tr, kind: str, config) -> np.ndarray:
+    f = next(f for f in config.fault_list() if f.kind == kind)
+    return (tr.t >= f.start - 1e-12) & (tr.t < f.start + f.duration - 1e-12)
+
+
+@pytest.mark.parametrize("loop", ["cascade", "traditional"])
+def test_each_fault_does_what_it_says(loop):
+    tr, clean, base, config = _runs(loop)
+    first = min(f.start for f in config.fault_list())
+    before = tr.t < first
+    for name, x in tr.arrays().items():  # nothing changes before the first fault
+        y = getattr(clean, name)
+        assert np.array_equal(x[before].view(np.int64), y[before].view(np.int64)), name
+    stuck = _window(tr, "gyro_stuck", config)
+    k0 = np.flatnonzero(stuck)[0]
+    assert (tr.gyro[stuck] == tr.gyro[k0 - 1]).all()  # holds the last sample before the fault
+    bias = _window(tr, "gyro_bias", config)
+    # the bias is on the output: the run moves away from the reference as the loop reacts to it
+    offset = tr.gyro[bias][0] - base.gyro[bias][0]
+    assert np.allclose(offset, [0.0, 2 * DEG, -2 * DEG], rtol=0.0, atol=1e-12)
+    burst = _window(tr, "gyro_noise", config)
+    k1 = np.flatnonzero(burst)[0]
+    noise = np.array([faults.noise(7, k, 0.5 * DEG) for k in range(k1, k1 + int(burst.sum()))])
+    assert 0.4 * DEG < float(np.std(noise)) < 0.6 * DEG  # sigma 0.5 deg/s
+    assert np.all(tr.gyro[k1] - noise[0] != base.gyro[k1])  # the draws are on the sample
+    opened = _window(tr, "motor_open", config)
+    late = opened & (tr.t >= tr.t[opened][0] + 0.01)  # 15 L/R after the circuit opened
+    # elevation: (almost) no current, so no torque, where the motor held the unbalance; what is left
+    # is the back-EMF's change within a step (the drive's voltage follows it per step: ~1 %)
+    assert np.abs(clean.motor_current[late, 1]).min() > 0.1
+    assert np.abs(tr.motor_current[late, 1]).max() < 0.02 * np.abs(clean.motor_current[late, 1]).min()
+    assert np.isfinite(tr.los_rate).all()
+    # the loop recovers: after the last fault the gap to the fault-free run closes
+    end = max(f.start + f.duration for f in config.fault_list())
+    gap = np.degrees(np.abs(tr.los_rate[:, 1:] - clean.los_rate[:, 1:])).max(axis=1)
+    after = gap[(tr.t >= end) & (tr.t < end + 0.1)].max()
+    assert gap[tr.t > tr.t[-1] - 0.2].max() < 0.5 * after
+
+
+def test_compiled_loop_equals_interpreted_with_every_fault():
+    pytest.importorskip("numba")
+    config = from_scenario(load_scenario(DEMO), "cascade")
+    config.duration = 2.6
+    a, b = run_engine(config, compiled=True), run_engine(config, compiled=False)
+    for name, x in a.arrays().items():
+        assert np.array_equal(x.view(np.int64), getattr(b, name).view(np.int64)), name
+
+
+def test_the_fault_row_is_the_one_layout():
+    demo = from_scenario(load_scenario(DEMO), "cascade").fault_list()
+    assert faults.fault_row([], 5, 0.001) == faults.NO_FAULT
+    row = faults.fault_row(demo, 2150, 0.001)  # motor_open on elevation only
+    assert row[faults.F_OPEN_EL] == 1.0 and row[faults.F_OPEN_AZ] == 0.0
+    row = faults.fault_row(demo, 2520, 0.001)  # command_loss on both
+    assert row[faults.F_LOSS_EL] == row[faults.F_LOSS_AZ] == 1.0
+    assert faults.noise(7, 1400, 1.0) == faults.noise(7, 1400, 1.0) != faults.noise(7, 1401, 1.0)
+    assert faults.loads(faults.dumps(demo)) == demo
+
+
+BAD = [
+    ("bias: [0 deg/s, 2 deg/s, -2 deg/s]", "bias: [0 deg/s, 2 deg/s]", "faults[1].bias", "at least 3"),
+    ("kind: gyro_stuck", "kind: gyro_stuk", "faults[0].kind", "'gyro_stuck'"),
+    ("seed: 7}", "seed: 7, joints: [azimuth]}", "faults[2]", "'joints' is not a field of a gyro_noise"),
+    ("sigma: 0.5 deg/s, ", "", "faults[2]", "needs 'sigma'"),
+    ("at: 2.5 s", "at: 4 s", "faults[5].at", "not before the run's end"),
+    ("duration: 0.05 s}", "duration: -1 s}", "faults[3].duration", "> 0 s"),
+    ("joints: [elevation]", "joints: [pitch]", "faults[4].joints[0]", "'elevation'"),
+]
+
+
+@pytest.mark.parametrize(("good", "bad", "field", "words"), BAD, ids=[b[2] + ":" + b[3] for b in BAD])
+def test_bad_faults_are_refused_with_file_line_and_field(tmp_path, good, bad, field, words):
+    text = DEMO.read_text()
+    assert good in text
+    path = tmp_path / "bad.yaml"
+    path.write_text(text.replace(good, bad, 1))
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    err = info.value
+    assert err.field == field and words in err.expected, str(err)
+    assert str(err).startswith(f"{path}:{err.line}: {field}: ") and err.line > 0
+
+
+def test_node_kill_is_refused_by_the_engine_and_one_per_scenario(tmp_path):
+    text = DEMO.read_text() + "  - {kind: node_kill, node: controller, at: 1 s}\n"
+    config = from_scenario(load_scenario_text(text), "cascade")
+    assert faults.kills(config.fault_list(), config.dt) == [("controller", 1000)]
+    with pytest.raises(UserError, match="node_kill .*needs the node graph"):
+        run_engine(config)
+    path = tmp_path / "two.yaml"
+    path.write_text(text + "  - {kind: node_kill, node: gyro, at: 1.5 s}\n")
+    with pytest.raises(ScenarioError, match="one node_kill per scenario"):
+        load_scenario(path)
+    path.write_text(text.replace("at: 1 s}", "at: 1 s, duration: 1 s}"))
+    with pytest.raises(ScenarioError, match="no duration"):
+        load_scenario(path)

@@ -1,0 +1,64 @@
+"""Faults in the lockstep node graph equal the engine's (gimbal_common.faults; each node applies the
+fault row of its step through the kernels the engine's loop calls), and a scenario's node_kill
+fails the graph run naming the node."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_graph_lockstep import _assert_same
+
+from gimbal_ws.engine import run_engine
+from gimbal_ws.errors import RunFailed
+from gimbal_ws.graph import run_graph
+from gimbal_ws.loader import load_traces
+from gimbal_ws.runconfig import from_scenario
+from gimbal_ws.scenario.loader import load_scenario_text
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+SCENARIO = """
+version: 1
+name: faults_short
+duration: 0.45 s
+control_rate: 1000 Hz
+loop: cascade
+mode: stabilization
+start: stabilized
+commands:
+  elevation: {rate: {step: {at: 0 s, to: 10 deg/s}}}
+  azimuth: {rate: {step: {at: 0 s, to: 10 deg/s}}}
+base:
+  angular_rate:
+    j: {sinusoid: {amplitude: 5 deg/s, frequency: 2 Hz}}
+  linear_accel:
+    i: 30 g
+faults:
+  - {kind: gyro_stuck, at: 0.05 s, duration: 0.03 s}
+  - {kind: gyro_bias, at: 0.1 s, duration: 0.05 s, bias: [0 deg/s, 2 deg/s, -2 deg/s]}
+  - {kind: gyro_noise, at: 0.17 s, duration: 0.05 s, sigma: 0.5 deg/s, seed: 7}
+  - {kind: pickoff_failure, at: 0.24 s, duration: 0.02 s}
+  - {kind: motor_open, at: 0.28 s, duration: 0.04 s, joints: [elevation]}
+  - {kind: command_loss, at: 0.35 s, duration: 0.02 s}
+"""
+
+
+@pytest.mark.parametrize("loop", ["cascade", "traditional"])
+def test_graph_equals_engine_under_every_fault(ros_domain, tmp_path, loop):
+    config = from_scenario(load_scenario_text(SCENARIO), loop)
+    result = run_graph(config, tmp_path / "graph")
+    assert all(code == 0 for code in result.exit_codes.values())
+    graph = load_traces(result.bag)
+    engine = run_engine(config)
+    _assert_same(graph, engine, 0.0)  # bit for bit
+    clean = from_scenario(load_scenario_text(SCENARIO), loop)
+    clean.faults = []
+    # the faults changed the run (so the comparison is not between two fault-free runs)
+    assert np.abs(engine.gyro - run_engine(clean).gyro).max() > 0.01
+
+
+def test_node_kill_fails_the_graph_run_naming_the_node(ros_domain, tmp_path):
+    text = SCENARIO.replace("faults:\n", "faults:\n  - {kind: node_kill, node: gyro, at: 0.2 s}\n")
+    config = from_scenario(load_scenario_text(text), "cascade")
+    with pytest.raises(RunFailed, match="gyro"):
+        run_graph(config, tmp_path / "graph")
