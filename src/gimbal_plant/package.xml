@@ -7,8 +7,6 @@
   <maintainer email="gimbal-sim@example.com">gimbal_sim team</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>gimbal_common</exec_depend>
-  <exec_depend>rclpy</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <export>
