@@ -314,6 +314,59 @@ def summarize(model: Model | None = None) -> dict[str, Any]:
     }
 
 
+def paper_analysis(config: Any) -> dict[str, Any]:
+    """The paper report's linear analysis (gimbal_ws.report shows it; its claims' notes cite it):
+    rate-loop DC gains (command and disturbance torque -> LOS rate) and the tracking loop's poles,
+    stability and dominant damping, per channel and loop, from a run config's parameters."""
+    plant_p, gyro_p, ctl_ps = config.core_objects()
+    ctl = ctl_ps[0]
+    model = default_model(ctl, gyro_p, plant_p, config.dt)
+    feedback = ctl.inner_feedback
+    out: dict[str, Any] = {"feedback": feedback, "rate_loops": [], "tracking": []}
+    for ch in CHANNELS:
+        for loop in STRUCTURES:
+            dist = disturbance_response(ch, loop, feedback, model)
+            cl = closed_loop_rate_response(ch, loop, feedback, model)
+            out["rate_loops"].append(
+                {
+                    "channel": ch,
+                    "loop": loop,
+                    "command_dc_gain": float(np.real(control.dcgain(cl))),
+                    "disturbance_dc_gain": float(np.real(control.dcgain(dist))),
+                }
+            )
+            poles = tracking_closed_loop(ch, loop, feedback, model).poles()
+            dom = sorted(poles, key=lambda p: -p.real)
+            cplx = [p for p in dom if abs(p.imag) > 1e-9]
+            damping = second = None
+            if cplx:
+                p = cplx[0]
+                damping = float(-p.real / abs(p))
+                if 0 < damping < 1:
+                    second = 100 * math.exp(-math.pi * damping / math.sqrt(1 - damping**2))
+            shown = []
+            for p in dom[:4]:
+                if p.imag < -1e-9 and any(abs(q - p.conjugate()) < 1e-9 for q in shown):
+                    continue
+                shown.append(p)
+            out["tracking"].append(
+                {
+                    "channel": ch,
+                    "loop": loop,
+                    "time_constant_s": float(ctl.tracking.time_constant),
+                    "stable": bool(np.all(poles.real < 0)),
+                    "poles": [[float(p.real), float(p.imag)] for p in dom],
+                    "dominant": ", ".join(
+                        f"{p.real:.3g} ± {abs(p.imag):.3g}j" if abs(p.imag) > 1e-9 else f"{p.real:.3g}"
+                        for p in shown[:3]
+                    ),
+                    "damping": damping,
+                    "second_order_os_pct": second,
+                }
+            )
+    return out
+
+
 def _stable(sys: Any) -> bool:
     mp = _max_pole(sys)
     return bool(mp < 1.0) if sys.isdtime(strict=True) else bool(mp < 0.0)

@@ -9,11 +9,11 @@ from gimbal_ws.report import (
     TEST2,
     TRACK,
     Claim,
-    _cell,
     judge_claims,
     markdown,
     verdict,
 )
+from gimbal_ws.report.markdown import cell
 
 
 def _row(scenario: str, loop: str, channel: str, **values) -> dict:
@@ -116,7 +116,7 @@ def test_static_unbalance_trend() -> None:
 
 
 def test_markdown_cells_escape_pipes_and_failed_runs_are_marked() -> None:
-    assert _cell("|e_ss| ≤ 2 %") == "\\|e_ss\\| ≤ 2 %"
+    assert cell("|e_ss| ≤ 2 %") == "\\|e_ss\\| ≤ 2 %"
     rows = _rows(lambda *a: {})
     runs = [
         {"run": "test1_S1__traditional", "scenario": "test1_S1", "loop": "traditional", "duration_s": 3.0,

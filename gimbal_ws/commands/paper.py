@@ -232,9 +232,10 @@ def run_paper(
     stop: RunStop | None = None,
 ) -> PaperResult:
     """Run the paper's experiments and write the recordings, figures, metrics.json and report.md."""
+    from gimbal_ws.analysis import paper_analysis
     from gimbal_ws.metrics import write_metrics_json
     from gimbal_ws.paper_figures import paper_figures
-    from gimbal_ws.report import judge_claims, linear_analysis, markdown
+    from gimbal_ws.report import judge_claims, markdown
 
     t_start = time.perf_counter()
     jobs = default_jobs() if jobs is None else jobs
@@ -250,7 +251,7 @@ def run_paper(
     prepare_out(out, force)
     (out / MARKER).write_text("written by gimbal-ws paper; --force removes only its own files\n")
     trk = [c for c in configs if c.kind == "angle"] or configs
-    analysis = linear_analysis(trk[0])
+    analysis = paper_analysis(trk[0])
     timings = {"load scenarios, linear analysis": time.perf_counter() - t_start}
 
     log(
