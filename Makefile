@@ -60,8 +60,8 @@ test-full: setup-test
 	$(BIN)/python -m pytest -m ""
 
 lint: setup
-	$(BIN)/ruff check gimbal_ws src tests bench
-	$(BIN)/ruff format --check gimbal_ws src tests bench
+	$(BIN)/ruff check gimbal_ws src tests bench examples
+	$(BIN)/ruff format --check gimbal_ws src tests bench examples
 
 bench: setup
 	$(BIN)/python bench/run_bench.py --out bench/results.json

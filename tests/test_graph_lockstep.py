@@ -98,8 +98,10 @@ def test_missing_node_at_start_is_reported_by_the_plant(ros_procs, tmp_path):
     )
     out, _ = proc.communicate(timeout=30)
     assert proc.returncode == 1
-    assert "base_motion_node missing" in out and "base_motion not ready" in out
-    assert "controller_node missing" in out and "gyro not ready" in out
+    # Nobody announced: the plant names the missing publishers of its inputs (whom else to wait for
+    # derives from the announcements: docs/third_party_controller.md).
+    assert "/base/twist has no publisher (base_motion_node missing)" in out
+    assert "/gimbal/motor/voltage has no publisher (controller_node missing)" in out
 
 
 def test_one_controller_node_per_channel(ros_domain, tmp_path):

@@ -31,8 +31,9 @@ def test_waiting_plant_says_what_it_waits_for_then_every_node_exits_0_after_dura
     text = _read_until(plant, "waiting to start", 20)
     assert "waiting to start" in text, text
     line = next(ln for ln in text.splitlines() if "waiting to start" in ln)
-    assert "base_motion not ready" in line and "controller not ready" in line, line
-    assert "/gimbal/los_rate matched 0/2 subscribers" in line, line
+    # Nobody announced: the plant names its inputs' missing publishers.
+    assert "/base/twist has no publisher (base_motion_node missing)" in line, line
+    assert "/gimbal/motor/voltage has no publisher (controller_node missing)" in line, line
     others = [
         ros_procs.start([exe, "--ros-args", *common])
         for exe in ("gyro_node", "controller_node", "base_motion_node")

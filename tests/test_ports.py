@@ -90,3 +90,19 @@ def test_recorder_topics_exclude_the_start_handshake():
     assert topics.LOCKSTEP_READY in ports.unrecorded()
     assert topics.LOCKSTEP_READY not in ports.RECORDED
     assert re.fullmatch(r"/[a-z_/]+", ports.STEP_TOPIC)
+
+
+def test_the_plant_awaits_every_announced_reader_of_its_topics():
+    from gimbal_common.ros.lockstep import parse_ready, ready_message
+
+    ours = ready_message("controller", [topics.GYRO, topics.JOINT_STATES, topics.LOS_RATE])
+    theirs = "rate_controller /gimbal/gyro /gimbal/cmd/los_rate /gimbal/joint_states"
+    announced = dict(parse_ready(m) for m in (ready_message("gyro", [topics.LOS_RATE]), theirs))
+    plant = [p.topic for p in ports.NODES["plant"].publishes]
+    # A third-party controller that does not read /gimbal/los_rate leaves one reader of it (the gyro).
+    assert ports.announced_readers(announced, plant) == {topics.LOS_RATE: 1, topics.JOINT_STATES: 1}
+    announced["controller"] = parse_ready(ours)[1]
+    assert ports.announced_readers(announced, plant) == {topics.LOS_RATE: 2, topics.JOINT_STATES: 2}
+    assert parse_ready("base_motion") == ("base_motion", ())
+    for bad in ("", "  ", "/gimbal/gyro controller", "controller gimbal/gyro"):
+        assert parse_ready(bad) is None, bad

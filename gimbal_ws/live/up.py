@@ -80,8 +80,8 @@ class Launched:
 def node_commands(
     scenario: Path | None, loop: str | None, mode: str, param_dir: Path, recorded: bool
 ) -> dict[str, list[str]]:
-    """argv of every node: its parameter files, then the mode (and, in lockstep without a scenario,
-    whom the plant waits for)."""
+    """argv of every node: its parameter files, then the mode (without a scenario, the plant's
+    lockstep start waits for whoever announced: ``gimbal_common.ros.lockstep``)."""
     from gimbal_common.ros import ports
 
     from gimbal_ws.graph import executable
@@ -93,8 +93,6 @@ def node_commands(
             for path in default_param_files(name):
                 argv += ["--params-file", str(path)]
             argv += ["-p", f"mode:={mode}"]
-            if name == "plant" and mode == "lockstep":
-                argv += ["-p", f"await_ready:=[{', '.join(n for n in NODES if n != 'plant')}]"]
             commands[name] = argv
         return commands
 

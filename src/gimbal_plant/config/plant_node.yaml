@@ -14,8 +14,8 @@
     input_timeout: 5.0          # lockstep: s to wait for a step's inputs before naming the missing one
     startup_timeout: 30.0       # lockstep: s to wait for the graph before step 0
     start_gate: false           # realtime: wait for await_ready / await_matched before step 0 (runner)
-    await_ready: [base_motion, gyro, controller]   # nodes that must announce ready first
-    await_matched: ["/clock=1", "/gimbal/los_rate=2", "/gimbal/joint_states=1"]   # topic=matched subscriptions
+    await_ready: [auto]         # nodes that must announce first; auto: every publisher of what the graph reads
+    await_matched: [auto]       # topic=count matched subscriptions; auto: every announced reader of each topic
     max_input_voltage: 100.0    # V: refuse |voltage| above this (counted on /diagnostics)
     max_base_rate: 50.0         # rad/s: refuse |base rate| above this
     max_base_accel: 1000000.0   # rad/s^2 and m/s^2: refuse |base acceleration| above this

@@ -16,7 +16,7 @@ import time
 from collections import deque
 
 from gimbal_common.ros import messages, ports, qos, topics, wire
-from gimbal_common.ros.lockstep import StepJoin, step_index
+from gimbal_common.ros.lockstep import AUTO, StepJoin, parse_ready, step_index
 from gimbal_common.ros.parameters import CoreParameters, declare, declare_timing
 from gimbal_common.ros.ports import DIAG_PERIOD_S
 from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, exit_process, run_nodes
@@ -46,11 +46,14 @@ class PlantNode(GimbalNode):
         self.await_matched = declare(
             self,
             "await_matched",
-            ports.by_hand_await("plant"),
-            "lockstep: 'topic=count' matched subscriptions to start",
+            [AUTO],
+            "start gate: 'topic=count' matched subscriptions to start; [auto] = every announced reader",
         )
         self.await_ready = declare(
-            self, "await_ready", ports.by_hand_ready("plant"), "lockstep: nodes that must be ready"
+            self,
+            "await_ready",
+            [AUTO],
+            "start gate: nodes that must have announced; [auto] = every publisher of what the graph reads",
         )
         self.voltage_joints = declare(
             self, "voltage_joints", list(topics.JOINTS), "joints whose voltage each step waits for"
@@ -119,10 +122,8 @@ class PlantNode(GimbalNode):
         if self.start_gate:
             from std_msgs.msg import String
 
-            self.ready: set[str] = set()
-            self.create_subscription(
-                String, topics.LOCKSTEP_READY, lambda m: self.ready.add(m.data), qos.READY
-            )
+            self.ready: dict[str, tuple[str, ...]] = {}  # announced node -> the topics it reads
+            self.create_subscription(String, topics.LOCKSTEP_READY, self._on_ready, qos.READY)
         if self.mode == "lockstep":
             self.create_timer(0.05, self._lockstep_supervise, clock=self.steady)
             self.diag_every = max(1, round(self.diag_period / self.dt))
@@ -292,15 +293,48 @@ class PlantNode(GimbalNode):
         )
 
     # ------------------------------------------------------------- lockstep
+    def _on_ready(self, msg) -> None:
+        announced = parse_ready(msg.data)
+        if announced is None:
+            self.get_logger().warn(f"{topics.LOCKSTEP_READY}: ignored malformed announcement {msg.data!r}")
+            return
+        self.ready[announced[0]] = announced[1]
+
     def _graph_ready(self) -> list[str]:
-        """What the graph still lacks before step 0: topics without enough subscribers or publishers."""
-        lacking = self.unmatched(self.await_matched)
-        lacking += [
-            f"{name} not ready (not running, or its publishers not matched)"
-            for name in self.await_ready
-            if name not in self.ready
-        ]
-        for topic in INPUTS:
+        """What the graph still lacks before step 0 (docs/third_party_controller.md): nodes that
+        have not announced, the plant's topics without enough matched subscribers, inputs without a
+        publisher. By default ([auto]) the awaits derive from the announcements: every node that
+        publishes a topic the plant or an announced node reads must have announced, and each of
+        the plant's publishers must have matched every announced reader (and every subscription
+        the graph shows: a reader that did not announce must not stand in for one that did). The
+        runner gives explicit lists instead."""
+        if self.await_matched == [AUTO]:
+            need = ports.announced_readers(self.ready, self.publishers_by_topic)
+            for topic, n in need.items():
+                need[topic] = max(n, self.count_subscribers(topic))
+            lacking = self.unmatched([f"{topic}={n}" for topic, n in need.items()])
+        else:
+            lacking = self.unmatched(self.await_matched)
+        read = list(INPUTS)  # topics someone needs from step 0, the plant's own publications aside
+        if self.await_ready == [AUTO]:
+            for subscribed in self.ready.values():
+                read += [t for t in subscribed if t not in self.publishers_by_topic and t not in read]
+            silent: dict[str, list[str]] = {}  # publishers that have not announced -> what they publish
+            for topic in read:
+                for name in sorted({i.node_name for i in self.get_publishers_info_by_topic(topic)}):
+                    if name != self.get_name() and name not in self.ready:
+                        silent.setdefault(name, []).append(topic)
+            lacking += [
+                f"{name} not ready (publishes {', '.join(pub)}; has not announced on {topics.LOCKSTEP_READY})"
+                for name, pub in silent.items()
+            ]
+        else:
+            lacking += [
+                f"{name} not ready (not running, or its publishers not matched)"
+                for name in self.await_ready
+                if name not in self.ready
+            ]
+        for topic in read:
             if self.count_publishers(topic) == 0:
                 lacking.append(f"{topic} has no publisher ({_expected_publisher(topic)} missing)")
         return lacking
@@ -467,7 +501,8 @@ class PlantNode(GimbalNode):
 
 def _expected_publisher(topic: str) -> str:
     """The executable that should publish ``topic`` (for errors naming the culprit)."""
-    return " or ".join(ports.NODES[role].executable for role in ports.publishers_of(topic))
+    roles = ports.publishers_of(topic) if topic in ports.TOPICS else []
+    return " or ".join(ports.NODES[role].executable for role in roles) or "its publisher"
 
 
 def _base_sample(joined: dict) -> BaseSample:

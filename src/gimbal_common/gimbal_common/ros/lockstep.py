@@ -38,3 +38,23 @@ class StepJoin:
     def missing(self, k: int) -> list[str]:
         slot = self.pending.get(k, {})
         return sorted(self.required - set(slot))
+
+
+# The lockstep start handshake (docs/third_party_controller.md): each node taking part publishes
+# one std_msgs/String on /gimbal/lockstep/ready (reliable, transient local) once its publishers
+# have matched their subscribers: its node name, then, space-separated, the absolute names of the
+# topics it subscribes to and needs from step 0 ("controller /gimbal/gyro /gimbal/joint_states").
+# A bare name (no topics) is a node that needs none of the plant's messages from step 0.
+AUTO = "auto"  # the plant's await_ready / await_matched default: derived from who announced
+
+
+def ready_message(node_name: str, topics: list[str] | tuple[str, ...]) -> str:
+    return " ".join([node_name, *topics])
+
+
+def parse_ready(data: str) -> tuple[str, tuple[str, ...]] | None:
+    """(node name, topics) of one announcement; None for an empty or malformed one."""
+    words = data.split()
+    if not words or words[0].startswith("/") or any(not w.startswith("/") for w in words[1:]):
+        return None
+    return words[0], tuple(words[1:])

@@ -3,7 +3,7 @@ messages a lockstep run of N steps publishes, which inputs each node subscribes 
 them its step waits for), and what the recorder records.
 
 Everything that used to count by hand derives from this table: the runner's start awaits
-(``await_matched``) and expected message counts, the nodes' default awaits and their lockstep join
+(``await_matched``) and expected message counts, the non-plant nodes' default awaits and their lockstep join
 keys, the recorder's topic list, the culprit a stalled plant names, and the README's topic table (a
 test compares it). Plain Python: no rclpy.
 
@@ -173,7 +173,8 @@ NODES: dict[str, NodeSpec] = {
 
 
 # The graph a user starts by hand (README, "Running the nodes by hand"): one controller for both
-# channels, stabilizing on a rate command; its awaits are the nodes' default ``await_matched``.
+# channels, stabilizing on a rate command; its awaits are the default ``await_matched`` of the
+# nodes other than the plant (whose start awaits derive from who announced: ``announced_readers``).
 BY_HAND = ("plant", "base_motion", "gyro", "controller")
 
 
@@ -233,9 +234,17 @@ def by_hand_await(node_name: str) -> list[str]:
     return await_matched(BY_HAND, Shape(), recorded=False)[role_of(node_name)]
 
 
-def by_hand_ready(node_name: str) -> list[str]:
-    """The plant's default ``await_ready``: every other node of the by-hand graph."""
-    return [n for n in BY_HAND if n != role_of(node_name)]
+def announced_readers(announced: Mapping[str, Iterable[str]], topics: Iterable[str]) -> dict[str, int]:
+    """Per topic of ``topics`` (a publisher's): how many of the ``announced`` nodes (name -> the
+    topics it subscribes to, from its lockstep announcement) read it. The plant's default start
+    awaits: each of its publishers must have matched at least these (docs/third_party_controller.md)."""
+    wanted = list(topics)
+    counts = {topic: 0 for topic in wanted}
+    for subscribed in announced.values():
+        for topic in set(subscribed):
+            if topic in counts:
+                counts[topic] += 1
+    return {topic: n for topic, n in counts.items() if n}
 
 
 def diag_every(dt: float) -> int:

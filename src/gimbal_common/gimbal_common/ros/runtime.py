@@ -45,6 +45,7 @@ class GimbalNode(Node):
         self.exit_code = 0
         self.sent: Counter[str] = Counter()
         self.publishers_by_topic: dict[str, object] = {}
+        self.subscribed_topics: list[str] = []  # what this node announces it reads (lockstep start)
         self._ready_timer = None
         self.guard = InputGuard(self)
         self.exit_when_done = False  # set by declare_timing: lockstep by hand with a duration
@@ -64,6 +65,7 @@ class GimbalNode(Node):
                 return
             callback(values)
 
+        self.subscribed_topics.append(topic)
         return self.create_subscription(msg_type, topic, on_raw, qos_profile, raw=True)
 
     def counted_publisher(self, msg_type, topic: str, qos_profile):
@@ -121,18 +123,21 @@ class GimbalNode(Node):
         return lacking
 
     def announce_ready_when_matched(self, await_matched: Sequence[str]) -> None:
-        """Lockstep start handshake: publish this node's name once on topics.LOCKSTEP_READY (transient local,
-        not recorded) when every awaited publisher is matched; the plant starts when all are ready."""
+        """Lockstep start handshake: publish this node's name and the topics it subscribes to once
+        on topics.LOCKSTEP_READY (transient local, not recorded; ``lockstep.ready_message``) when
+        every awaited publisher is matched; the plant starts when every node publishing what the
+        graph reads has announced, and its own publishers have matched every announced reader."""
         from rclpy.clock import Clock, ClockType
         from std_msgs.msg import String
 
         from gimbal_common.ros import qos
+        from gimbal_common.ros.lockstep import ready_message
 
         pub = self.create_publisher(String, topics.LOCKSTEP_READY, qos.READY)
 
         def check() -> None:
             if not self.unmatched(await_matched):
-                pub.publish(String(data=self.get_name()))
+                pub.publish(String(data=ready_message(self.get_name(), self.subscribed_topics)))
                 self._ready_timer.cancel()
 
         self._ready_timer = self.create_timer(0.02, check, clock=Clock(clock_type=ClockType.STEADY_TIME))
