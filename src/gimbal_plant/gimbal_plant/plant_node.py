@@ -93,6 +93,10 @@ class PlantNode(GimbalNode):
             ),
         )
         self.plant = GimbalPlant(self.cfg.value)
+        try:  # hard stops too stiff for the control period: refused before the first step
+            self.plant.substep_length(self.dt)
+        except ValueError as exc:
+            raise NodeConfigError(f"{name}: {exc}") from None
 
         self.pub_clock = self.counted_publisher(messages.Clock, topics.CLOCK, qos.CLOCK)
         self.pub_joints = self.counted_publisher(messages.JointState, topics.JOINT_STATES, qos.LOOP)
@@ -198,6 +202,8 @@ class PlantNode(GimbalNode):
     def _status(self) -> Status:
         values: dict[str, object] = {"step": self.k, "sim_time_s": f"{self.k * self.dt:.6f}"}
         values["published_steps"] = self.published
+        # seconds at the voltage limit, in current foldback, past the travel (GimbalPlant.limit_steps)
+        values.update({k: f"{v:.3f}" for k, v in self.plant.limit_steps.seconds(self.dt).items()})
         values.update(self.clock_mode.diagnostic_values())
         level, text, values = self.refusal_status(values)
         level, text = self.clock_mode.status(level, text)
