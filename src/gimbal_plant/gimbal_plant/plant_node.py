@@ -23,7 +23,7 @@ import time
 from collections import deque
 
 from gimbal_common.ros import messages, ports, qos, topics, wire
-from gimbal_common.ros.lockstep import StepJoin, step_index
+from gimbal_common.ros.lockstep import AUTO, StepJoin, step_index
 from gimbal_common.ros.parameters import CoreParameters, declare, declare_timing
 from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, Status, exit_process, run_nodes
 from gimbal_common.ros.scheduling import set_fifo_priority
@@ -52,11 +52,14 @@ class PlantNode(GimbalNode):
         self.await_matched = declare(
             self,
             "await_matched",
-            ports.by_hand_await("plant"),
-            "lockstep: 'topic=count' matched subscriptions to start",
+            [AUTO],
+            "start gate: 'topic=count' matched subscriptions to start; [auto] = every announced reader",
         )
         self.await_ready = declare(
-            self, "await_ready", ports.by_hand_ready("plant"), "lockstep: nodes that must be ready"
+            self,
+            "await_ready",
+            [AUTO],
+            "start gate: nodes that must have announced; [auto] = every publisher of what the graph reads",
         )
         self.voltage_joints = declare(
             self, "voltage_joints", list(topics.JOINTS), "joints whose voltage each step waits for"
@@ -90,6 +93,10 @@ class PlantNode(GimbalNode):
             ),
         )
         self.plant = GimbalPlant(self.cfg.value)
+        try:  # hard stops too stiff for the control period: refused before the first step
+            self.plant.substep_length(self.dt)
+        except ValueError as exc:
+            raise NodeConfigError(f"{name}: {exc}") from None
 
         self.pub_clock = self.counted_publisher(messages.Clock, topics.CLOCK, qos.CLOCK)
         self.pub_joints = self.counted_publisher(messages.JointState, topics.JOINT_STATES, qos.LOOP)
@@ -195,6 +202,8 @@ class PlantNode(GimbalNode):
     def _status(self) -> Status:
         values: dict[str, object] = {"step": self.k, "sim_time_s": f"{self.k * self.dt:.6f}"}
         values["published_steps"] = self.published
+        # seconds at the voltage limit, in current foldback, past the travel (GimbalPlant.limit_steps)
+        values.update({k: f"{v:.3f}" for k, v in self.plant.limit_steps.seconds(self.dt).items()})
         values.update(self.clock_mode.diagnostic_values())
         level, text, values = self.refusal_status(values)
         level, text = self.clock_mode.status(level, text)
