@@ -23,7 +23,7 @@ import time
 from collections import deque
 
 from gimbal_common.ros import messages, ports, qos, topics, wire
-from gimbal_common.ros.lockstep import StepJoin, step_index
+from gimbal_common.ros.lockstep import AUTO, StepJoin, step_index
 from gimbal_common.ros.parameters import CoreParameters, declare, declare_faults, declare_timing
 from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, Status, exit_process, run_nodes
 from gimbal_common.ros.scheduling import set_fifo_priority
@@ -52,11 +52,14 @@ class PlantNode(GimbalNode):
         self.await_matched = declare(
             self,
             "await_matched",
-            ports.by_hand_await("plant"),
-            "lockstep: 'topic=count' matched subscriptions to start",
+            [AUTO],
+            "start gate: 'topic=count' matched subscriptions to start; [auto] = every announced reader",
         )
         self.await_ready = declare(
-            self, "await_ready", ports.by_hand_ready("plant"), "lockstep: nodes that must be ready"
+            self,
+            "await_ready",
+            [AUTO],
+            "start gate: nodes that must have announced; [auto] = every publisher of what the graph reads",
         )
         self.voltage_joints = declare(
             self, "voltage_joints", list(topics.JOINTS), "joints whose voltage each step waits for"

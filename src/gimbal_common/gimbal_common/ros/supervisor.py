@@ -2,8 +2,10 @@
 supervisor, protocol code shared by whatever node drives the steps.
 
 * ``StartGate``: step 0 may go out only when every node in ``await_ready`` has announced itself on
-  the ready topic (``GimbalNode.announce_ready_when_matched``), this node's own publishers have
-  matched ``await_matched``, and every input topic has a publisher. ``lacking()`` says what is
+  the ready topic (``GimbalNode.announce_ready_when_matched``: its name and the topics it reads),
+  this node's own publishers have matched ``await_matched``, and every input topic has a
+  publisher. ``[auto]`` (the default by hand) derives both from who announced
+  (docs/third_party_controller.md); the runner gives explicit lists. ``lacking()`` says what is
   still missing, naming the executable that should provide it (from the port table);
   ``open_when_complete(start)`` polls on a steady clock, says every ``WAIT_REPORT_S`` what it
   waits for (a graph started by hand shows what is missing) and fails the run after
@@ -25,6 +27,7 @@ from rclpy.clock import Clock, ClockType
 
 from gimbal_common import protocol
 from gimbal_common.ros import ports, qos, topics
+from gimbal_common.ros.lockstep import AUTO, parse_ready
 from gimbal_common.ros.runtime import GimbalNode
 
 PROGRESS_PERIOD_S = 0.5  # protocol.Progress about twice a second
@@ -34,7 +37,8 @@ WAIT_REPORT_S = 2.0  # the start gate says what it waits for this often
 
 def expected_publisher(topic: str) -> str:
     """The executable(s) that should publish ``topic`` (for errors naming the culprit)."""
-    return " or ".join(ports.NODES[role].executable for role in ports.publishers_of(topic))
+    roles = ports.publishers_of(topic) if topic in ports.TOPICS else []
+    return " or ".join(ports.NODES[role].executable for role in roles) or "its publisher"
 
 
 def steady_clock() -> Clock:
@@ -66,21 +70,52 @@ class StartGate:
         self.await_ready = list(await_ready)
         self.inputs = list(inputs)
         self.startup_timeout = startup_timeout
-        self.ready: set[str] = set()
+        self.ready: dict[str, tuple[str, ...]] = {}  # announced node -> the topics it reads
         self.since = time.monotonic()
         self.last_wait_report = self.since  # the first report after WAIT_REPORT_S
         self._timer = None
-        node.create_subscription(String, topics.LOCKSTEP_READY, lambda m: self.ready.add(m.data), qos.READY)
+        node.create_subscription(String, topics.LOCKSTEP_READY, self._on_ready, qos.READY)
+
+    def _on_ready(self, msg) -> None:
+        announced = parse_ready(msg.data)
+        if announced is None:
+            self.node.get_logger().warn(f"{topics.LOCKSTEP_READY}: ignored malformed {msg.data!r}")
+            return
+        self.ready[announced[0]] = announced[1]
 
     def lacking(self) -> list[str]:
-        """What the graph still lacks before step 0 (empty: open)."""
-        lacking = self.node.unmatched(self.await_matched)
-        lacking += [
-            f"{name} not ready (not running, or its publishers not matched)"
-            for name in self.await_ready
-            if name not in self.ready
-        ]
-        for topic in self.inputs:
+        """What the graph still lacks before step 0 (empty: open). With ``[auto]`` (by hand):
+        every node that publishes a topic this node or an announced node reads must have
+        announced, and each of this node's publishers must have matched every announced reader of
+        its topic and every subscription the graph shows (an unannounced reader, a recorder say,
+        must not stand in for an announced one)."""
+        mine = self.node.publishers_by_topic
+        if self.await_matched == [AUTO]:
+            need = ports.announced_readers(self.ready, mine)
+            awaited = [f"{t}={max(n, self.node.count_subscribers(t))}" for t, n in need.items()]
+            lacking = self.node.unmatched(awaited)
+        else:
+            lacking = self.node.unmatched(self.await_matched)
+        read = list(self.inputs)  # what someone needs from step 0, this node's own topics aside
+        if self.await_ready == [AUTO]:
+            for subscribed in self.ready.values():
+                read += [t for t in subscribed if t not in mine and t not in read]
+            silent: dict[str, list[str]] = {}  # publishers that have not announced -> their topics
+            for topic in read:
+                for name in sorted({i.node_name for i in self.node.get_publishers_info_by_topic(topic)}):
+                    if name != self.node.get_name() and name not in self.ready:
+                        silent.setdefault(name, []).append(topic)
+            lacking += [
+                f"{name} not ready (publishes {', '.join(pub)}; has not announced on {topics.LOCKSTEP_READY})"
+                for name, pub in silent.items()
+            ]
+        else:
+            lacking += [
+                f"{name} not ready (not running, or its publishers not matched)"
+                for name in self.await_ready
+                if name not in self.ready
+            ]
+        for topic in read:
             if self.node.count_publishers(topic) == 0:
                 lacking.append(f"{topic} has no publisher ({expected_publisher(topic)} missing)")
         return lacking
