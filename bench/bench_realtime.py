@@ -14,6 +14,8 @@ from typing import Any
 import numpy as np
 from harness import BENCH, NODE_EXES, domain_env, json_line, load, pct, stop_process
 
+from gimbal_common import protocol
+
 
 def jitter(intervals_ns: list[int], period_us: float) -> dict[str, float]:
     iv = np.asarray(intervals_ns) / 1e3
@@ -42,17 +44,21 @@ def run(a) -> dict[str, Any]:
         la = load()
         plant_log = tmp / f"{name}_plant.log"
         procs = []
+        reports = protocol.Channel()  # the plant's protocol.Jitter at exit comes on it
         with open(plant_log, "w") as log:
             for exe in exes:
-                extra = plant_extra if exe == "plant_node" else []
+                plant = exe == "plant_node"
+                extra = plant_extra if plant else []
                 procs.append(
                     subprocess.Popen(
                         [str(bindir / exe), "--ros-args", "-p", "control_rate:=1000.0", *extra],
-                        env=env,
-                        stdout=log if exe == "plant_node" else subprocess.DEVNULL,
-                        stderr=subprocess.STDOUT if exe == "plant_node" else subprocess.DEVNULL,
+                        env={**env, **reports.env} if plant else env,
+                        pass_fds=reports.pass_fds if plant else (),
+                        stdout=log if plant else subprocess.DEVNULL,
+                        stderr=subprocess.STDOUT if plant else subprocess.DEVNULL,
                     )
                 )
+            reports.started()
             try:
                 probe = subprocess.run(
                     [sys.executable, str(BENCH / "rt_probe.py"), "--duration", str(a.rt_duration)],
@@ -69,7 +75,7 @@ def run(a) -> dict[str, Any]:
         if "error" in data:
             raise RuntimeError(f"realtime probe ({name}): {data['error']}")
         out[name] = {t: jitter(v, 1000.0) for t, v in data["intervals_ns"].items()} | {"loadavg": la}
-        out[name]["plant_own"] = plant_jitter(plant_log.read_text())
+        out[name]["plant_own"] = plant_jitter(plant_log.read_text() + "".join(reports.lines()))
         clk, own = out[name]["/clock"], out[name]["plant_own"]
         print(
             f"  realtime {name}: /clock jitter p50 {clk['jitter_p50_us']:.0f} us,"
@@ -81,9 +87,8 @@ def run(a) -> dict[str, Any]:
 
 
 def plant_jitter(log: str) -> dict[str, Any]:
-    """The plant's own period jitter (its ``protocol.Jitter`` report at exit) and its scheduling."""
-    from gimbal_common import protocol
-
+    """The plant's own period jitter (its ``protocol.Jitter`` report at exit) and its scheduling,
+    from its log and its reports."""
     out: dict[str, Any] = {"scheduling": "normal"}
     for line in log.splitlines():
         report = protocol.parse(line)

@@ -161,15 +161,19 @@ class _Proc:
         self.name = name
         self.log_path = log
         self.log = open(log, "w", buffering=1)  # noqa: SIM115 (closed in close()); line-buffered: tail -f
-        self.popen = subprocess.Popen(
-            argv,
-            env=child_env(env),  # tied to this process: it ends when we die (lifeline)
-            stdout=subprocess.PIPE,
-            stderr=self.log,
-            stdin=subprocess.DEVNULL,
-            text=True,
-            start_new_session=True,
-        )
+        self.reports = protocol.Channel()  # the node's reports, off its stdout
+        try:
+            self.popen = subprocess.Popen(
+                argv,
+                env=child_env({**env, **self.reports.env}),  # tied to this process: it ends when we die
+                stdout=self.log,
+                stderr=subprocess.STDOUT,
+                stdin=subprocess.DEVNULL,
+                pass_fds=self.reports.pass_fds,
+                start_new_session=True,
+            )
+        finally:
+            self.reports.started()
         if cpus:
             _pin(self.popen.pid, cpus)
         self.sent: dict[str, int] = {}
@@ -179,9 +183,8 @@ class _Proc:
         self.thread.start()
 
     def _pump(self, lines: queue.Queue) -> None:
-        assert self.popen.stdout is not None
-        for line in self.popen.stdout:
-            self.log.write(line)
+        for line in self.reports.lines():
+            self.log.write(line)  # the log keeps the reports beside the node's own output
             report = protocol.parse(line)
             if isinstance(report, protocol.Sent):
                 for topic, n in report.sent.items():

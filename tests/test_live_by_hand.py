@@ -202,7 +202,19 @@ def test_record_topics_until_ctrl_c(graph, tmp_path) -> None:
         [str(BIN / "gimbal-ws"), "record", "-o", str(bag), "/gimbal/los_rate", "/gimbal/joint_states"],
         env=graph["env"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
     )  # fmt: skip
-    time.sleep(8)
+    # Ctrl-C once it records (its start-up took over 8 s on a loaded machine), then a little more.
+    import selectors
+
+    deadline, seen = time.monotonic() + 90, ""
+    os.set_blocking(proc.stdout.fileno(), False)
+    with selectors.DefaultSelector() as sel:
+        sel.register(proc.stdout, selectors.EVENT_READ)
+        while "subscribed to /gimbal/joint_states" not in seen and time.monotonic() < deadline:
+            if sel.select(timeout=0.2):
+                seen += proc.stdout.read() or ""
+    os.set_blocking(proc.stdout.fileno(), True)
+    assert "subscribed to /gimbal/joint_states" in seen, seen
+    time.sleep(2)
     os.killpg(proc.pid, signal.SIGINT)
     out, err = proc.communicate(timeout=30)
     assert proc.returncode == 0, err
@@ -220,7 +232,7 @@ def test_record_topics_until_ctrl_c(graph, tmp_path) -> None:
     }
     assert counts["/tf"] == counts["/gimbal/joint_states"] > 0
     assert (bag / "metadata.yaml").is_file()
-    assert f"/tf: {counts['/tf']} messages" in out
+    assert f"/tf: {counts['/tf']} messages" in seen + out
 
 
 def _foxglove_messages(port: int, topics: set[str], per_topic: int, timeout: float) -> dict[str, list]:

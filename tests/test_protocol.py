@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import io
+import os
+import subprocess
+import sys
 
 import pytest
 
@@ -39,3 +42,44 @@ def test_emit_writes_one_flushed_line_to_the_channel(monkeypatch):
     monkeypatch.setattr(p, "channel", lambda: out)
     p.emit(p.Progress(1, 2))
     assert out.getvalue() == "GIMBAL_PROGRESS 1 2\n"
+
+
+_CHILD = (
+    "from gimbal_common import protocol as p; p.emit(p.Progress(1, 2)); p.emit(p.Done(2, 0.5)); print('log')"
+)
+
+
+def test_reports_travel_on_their_own_channel_not_stdout():
+    reports = p.Channel()
+    child = subprocess.run(
+        [sys.executable, "-c", _CHILD],
+        env={**os.environ, **reports.env},
+        pass_fds=reports.pass_fds,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=True,
+    )
+    assert list(reports.reports()) == [p.Progress(1, 2), p.Done(2, 0.5)]
+    assert child.stdout == "log\n"
+
+
+def test_a_process_started_by_hand_prints_no_reports():
+    env = {k: v for k, v in os.environ.items() if k != p.FD_ENV}
+    child = subprocess.run(
+        [sys.executable, "-c", _CHILD], env=env, capture_output=True, text=True, timeout=60, check=True
+    )
+    assert child.stdout == "log\n" and "GIMBAL_" not in child.stderr
+
+
+def test_a_stale_descriptor_in_the_environment_is_not_written_to():
+    """The variable without the pipe (a process that copied the environment): nothing is written,
+    not even to whatever that descriptor number is in the child (here its stderr)."""
+    child = subprocess.run(
+        [sys.executable, "-c", _CHILD],
+        env={**os.environ, p.FD_ENV: "2"},
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert child.returncode == 0 and child.stdout == "log\n" and "GIMBAL_" not in child.stderr

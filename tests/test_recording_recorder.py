@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import time
@@ -41,8 +42,10 @@ def publisher(ros_domain):
         rclpy.shutdown(context=ctx)
 
 
-def _start(ros_procs, bag: Path):
-    return ros_procs.start(
+def _start(ros_procs, bag: Path, reports: protocol.Channel | None = None):
+    """The recorder; ``reports``: the channel its protocol reports go to (as the runner gives)."""
+    extra = {"env": {**os.environ, **reports.env}, "pass_fds": reports.pass_fds} if reports else {}
+    proc = ros_procs.start(
         [
             sys.executable,
             "-m",
@@ -54,8 +57,12 @@ def _start(ros_procs, bag: Path):
             "--poll-period",
             "0.05",
             "--no-tf",
-        ]
+        ],
+        **extra,
     )  # fmt: skip  (the derived /tf is tested in test_tf_urdf.py and test_live_by_hand.py)
+    if reports:
+        reports.started()
+    return proc
 
 
 def _wait_subscribed(pubs, proc, timeout=10.0) -> None:
@@ -79,14 +86,16 @@ def _publish(pubs, ks) -> None:
 def test_records_and_finalizes_on_signal(ros_procs, publisher, tmp_path, sig):
     _node, pubs = publisher
     bag = tmp_path / "rec"
-    proc = _start(ros_procs, bag)
+    reports = protocol.Channel()
+    proc = _start(ros_procs, bag, reports)
     _wait_subscribed(pubs, proc)
     _publish(pubs, range(N))
     time.sleep(0.5)  # delivery to the reader (reliable, keep-all)
     proc.send_signal(sig)
     out, _ = proc.communicate(timeout=10)
     assert proc.returncode == 0, out
-    (counts,) = [r.counts for r in map(protocol.parse, out.splitlines()) if isinstance(r, protocol.Recorded)]
+    assert "GIMBAL_" not in out  # the reports have a channel of their own
+    (counts,) = [r.counts for r in reports.reports() if isinstance(r, protocol.Recorded)]
     assert counts == {"/gimbal/joint_states": N, "/clock": N}
     # Finalized: summary present, rosbags and mcap read every message, log time = header stamp.
     mcap_file = bag / "rec_0.mcap"

@@ -31,8 +31,6 @@ PARAM_FILES = {
 }
 STOP_GRACE_S = 10.0
 RECORDER_DRAIN_S = 1.0  # s the recorder takes what is in flight at stop (the graph runs on)
-# The runner's protocol lines on the nodes' stdout: not for the user's terminal.
-PROTOCOL_PREFIXES = ("GIMBAL_", '{"counts"')
 
 
 def default_param_files(node: str) -> list[Path]:
@@ -52,9 +50,7 @@ class Launched:
     def start_pump(self, out, lock: threading.Lock) -> None:
         def pump() -> None:
             assert self.popen.stdout is not None
-            for line in self.popen.stdout:
-                if line.startswith(PROTOCOL_PREFIXES):
-                    continue
+            for line in self.popen.stdout:  # the runner's reports never come here (gimbal_common.protocol)
                 with lock:
                     out.write(f"[{self.name}] {line}")
                     out.flush()

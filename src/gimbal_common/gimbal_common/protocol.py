@@ -14,17 +14,23 @@ Each report is one line ``GIMBAL_<KIND> <payload>``:
 ``GIMBAL_RECORDED {json}`` the recorder's per-topic counts once its bag is closed: {topic: n}
 ========================  =================================================================
 
-Transport: ``emit`` writes to ``channel()`` (the process's stdout, flushed per line); the reader
-gets lines from wherever that goes and hands each to ``parse``, which ignores any other line (log
-output shares the stream). To move the reports to a channel of their own, change ``channel`` (and
-the runner's reading side) and nothing else. Plain Python: no rclpy.
+Transport: a channel of its own, never the node's stdout, so a node started by hand prints only its
+ROS log. The process that starts a node opens a pipe (``Channel``), passes its write end to the
+child (``pass_fds``) and names it in the child's environment (``GIMBAL_PROTOCOL_FD=fd:parent pid``);
+``emit``
+writes each report as one line to that pipe. Without the variable (a node started by hand, by
+``gimbal-ws up`` or by ``ros2 run``) ``emit`` writes nothing. ``parse`` ignores any line that is no
+report. Plain Python: no rclpy.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
-import sys
+import os
+import stat
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import TextIO
 
@@ -147,12 +153,64 @@ def parse(line: str) -> Message | None:
     return None
 
 
-def channel() -> TextIO:
-    """Where this process's reports go (the transport, in one place)."""
-    return sys.stdout
+FD_ENV = "GIMBAL_PROTOCOL_FD"  # "fd:parent pid" of the reports' pipe, in a started node's environment
+_UNSET = object()
+_channel: object = _UNSET  # this process's channel once looked up: a TextIO, or None
+
+
+def channel() -> TextIO | None:
+    """Where this process's reports go: the pipe named by ``FD_ENV`` if it is one (looked up once;
+    the variable is then removed, so processes this one starts do not write to it), else None."""
+    global _channel
+    if _channel is _UNSET:
+        _channel = None
+        value = os.environ.pop(FD_ENV, "")
+        with contextlib.suppress(ValueError, OSError):
+            fd_text, _, parent = value.partition(":")
+            fd = int(fd_text)
+            # Only the pipe our own parent made: a copied environment names a descriptor that,
+            # in another process, is something else.
+            if fd > 2 and int(parent) == os.getppid() and stat.S_ISFIFO(os.fstat(fd).st_mode):
+                os.set_inheritable(fd, False)
+                _channel = os.fdopen(fd, "w", buffering=1, encoding="utf-8")
+    return _channel  # type: ignore[return-value]
 
 
 def emit(msg: Message) -> None:
     out = channel()
-    out.write(format_line(msg) + "\n")
-    out.flush()
+    if out is None:  # started by hand: nobody reads reports
+        return
+    try:
+        out.write(format_line(msg) + "\n")
+        out.flush()
+    except (BrokenPipeError, OSError, ValueError):  # the reader is gone: nothing to report to
+        pass
+
+
+class Channel:
+    """The reading side, for the process that starts a node: a pipe whose write end the child
+    inherits. Start the child with ``env`` merged into its environment and ``pass_fds``, call
+    ``started()`` right after (the parent's copy of the write end is closed, so ``lines()`` ends
+    when the child and everything that inherited the end have exited)."""
+
+    def __init__(self) -> None:
+        self.read_fd, self.write_fd = os.pipe()
+        self.env = {FD_ENV: f"{self.write_fd}:{os.getpid()}"}
+        self.pass_fds = (self.write_fd,)
+
+    def started(self) -> None:
+        if self.write_fd >= 0:
+            os.close(self.write_fd)
+            self.write_fd = -1
+
+    def lines(self) -> Iterator[str]:
+        """Every line the child reports, until it exits (closes the read end at the end)."""
+        self.started()
+        with os.fdopen(self.read_fd, "r", encoding="utf-8", errors="replace") as f:
+            yield from f
+
+    def reports(self) -> Iterator[Message]:
+        for line in self.lines():
+            report = parse(line)
+            if report is not None:
+                yield report

@@ -219,6 +219,7 @@ class StopFlag:
         signal.signal(signal.SIGINT, self._handler)
         signal.signal(signal.SIGTERM, self._handler)
         self.lifeline = tie_to_parent(signal.SIGTERM)
+        protocol.channel()  # take the reports' pipe (if a runner gave one) before anything opens files
 
     def _handler(self, signum: int, _frame) -> None:
         self.signalled = self.signalled or signum
