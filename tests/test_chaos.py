@@ -16,13 +16,13 @@ import time
 from pathlib import Path
 
 import pytest
+from gimbal_common.ros import ports
 from mcap.exceptions import McapError
 from mcap.stream_reader import StreamReader
 from run_procs import assert_finalized, children_of, kill_all
 
 from gimbal_ws.errors import RunFailed
 from gimbal_ws.graph import run_graph
-from gimbal_ws.recording.writer import DERIVED_TYPES
 from gimbal_ws.runconfig import from_scenario
 from gimbal_ws.scenario.loader import load_scenario
 
@@ -137,7 +137,7 @@ def test_two_runs_at_once_in_one_output_root(ros_domain, tmp_path):
         result = results[config.run_name]
         assert not isinstance(result, Exception), result
         # nothing lost, nothing from the other run; /tf & co. are derived by the recorder, not sent
-        sent_topics = {k: v for k, v in result.recorded.items() if k not in DERIVED_TYPES}
+        sent_topics = {k: v for k, v in result.recorded.items() if k not in ports.DERIVED}
         assert sent_topics == result.sent
         assert result.recorded["/tf"] == result.recorded["/gimbal/joint_states"]
         assert result.recorded["/gimbal/los_rate"] == config.n_steps

@@ -8,10 +8,10 @@ from pathlib import Path
 import pytest
 import yaml
 from gimbal_common.ros import qos
+from gimbal_common.ros.ports import DERIVED
 
 from gimbal_ws.engine import run_engine
-from gimbal_ws.recording.qos import LOOP_QOS, offered
-from gimbal_ws.recording.writer import DERIVED_QOS, DERIVED_TYPES
+from gimbal_ws.recording.qos import derived, offered
 from gimbal_ws.runconfig import from_scenario
 from gimbal_ws.scenario.loader import load_scenario
 
@@ -39,10 +39,10 @@ def test_engine_records_the_nodes_offered_qos(tmp_path):
     profiles = _profiles(tmp_path / "engine")
     assert profiles["/gimbal/gyro"][0]["depth"] == qos.LOOP_DEPTH == 10000
     assert profiles["/clock"][0]["depth"] == qos.CLOCK.depth
-    assert set(DERIVED_TYPES) <= set(profiles)
+    assert set(DERIVED) <= set(profiles)
     for topic, got in profiles.items():
         # /tf, /tf_static, /robot_description are derived by the writer, not offered by a node
-        expected = DERIVED_QOS.get(topic, LOOP_QOS) if topic in DERIVED_TYPES else offered(topic)
+        expected = derived(topic) if topic in DERIVED else offered(topic)
         assert got == [expected.to_rosbag2()], topic
 
 

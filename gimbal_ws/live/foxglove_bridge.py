@@ -19,6 +19,9 @@ import threading
 import time
 from typing import Any
 
+from gimbal_common.ros.ports import DERIVED
+from gimbal_common.ros.topics import JOINT_STATES
+
 POLL_PERIOD_S = 0.5
 EXCLUDE = ("/rosout", "/parameter_events", "/gimbal/lockstep/ready")
 
@@ -27,14 +30,14 @@ class Bridge:
     """Topics of ``node``'s graph to foxglove channels; call ``poll()`` now and then."""
 
     def __init__(self, node: Any, derive_tf: bool = True) -> None:
-        from gimbal_ws.recording.tf import DERIVED_TOPICS, TfDeriver, urdf_from_metadata
+        from gimbal_ws.recording.tf import TfDeriver, urdf_from_metadata
 
         self.node = node
         self.channels: dict[str, Any] = {}
         self.counts: dict[str, int] = {}
         self.latched: dict[str, tuple[bytes, int]] = {}
         self.resend = threading.Event()
-        self._derived = dict(DERIVED_TOPICS) if derive_tf else {}
+        self._derived = {name: topic.type for name, topic in DERIVED.items()} if derive_tf else {}
         self._tf = TfDeriver(urdf_from_metadata(None)) if derive_tf else None
         self._stamped: dict[str, bool] = {}
 
@@ -86,11 +89,11 @@ class Bridge:
         t_ns = stamp_ns(raw) if self._stamped.get(topic) else time.time_ns()
         self.channels[topic].log(bytes(raw), log_time=t_ns)
         self.counts[topic] += 1
-        if self._tf is not None and topic == "/gimbal/joint_states":
+        if self._tf is not None and topic == JOINT_STATES:
             for derived, data, stamp in self._tf.on_joint_states(raw):
                 self.channel(derived, self._derived[derived]).log(data, log_time=stamp)
                 self.counts[derived] += 1
-                if derived != "/tf":
+                if DERIVED[derived].latched:
                     self.latched[derived] = (data, stamp)
 
 
@@ -101,7 +104,7 @@ class _Listener:
         self.bridge = bridge
 
     def on_subscribe(self, _client: Any, channel: Any) -> None:
-        if channel.topic in ("/tf_static", "/robot_description"):
+        if channel.topic in DERIVED and DERIVED[channel.topic].latched:
             self.bridge.resend.set()
 
 

@@ -85,6 +85,15 @@ def offered(topic: str) -> Qos:
     )
 
 
+def derived(topic: str) -> Qos:
+    """What a recording says a derived topic (``gimbal_common.ros.ports.DERIVED``: /tf & co.) was
+    offered with: its latched ones as robot_state_publisher offers them (transient local, depth 1;
+    a player republishes them so), the others as the loop's."""
+    from gimbal_common.ros.ports import DERIVED
+
+    return Qos(durability="transient_local", depth=1) if DERIVED[topic].latched else LOOP_QOS
+
+
 def completed(discovered: Qos, topic: str, known: bool) -> Qos:
     """A discovered profile with the history and depth the graph's own publisher of ``topic`` uses
     (``known``: the topic is one of the graph's), which discovery reports as unknown/0."""

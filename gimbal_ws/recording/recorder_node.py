@@ -34,7 +34,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from gimbal_common import protocol
 from gimbal_ws.recording import msgdefs
 from gimbal_ws.recording.qos import Qos, completed
-from gimbal_ws.recording.writer import DERIVED_TYPES, RunWriter
+from gimbal_ws.recording.writer import RunWriter
 
 # ROS's own topics, and the graph's unrecorded ones (the lockstep start handshake: not data).
 DEFAULT_EXCLUDE = ("/rosout", "/parameter_events", *ports.unrecorded())
@@ -70,7 +70,7 @@ class RecorderNode(Node):
         self.writer = RunWriter(Path(out), metadata, derive_tf=derive_tf)
         # Derived topics (/tf, /tf_static, /robot_description) are written by the writer from the
         # joint states; a DDS copy of them (e.g. a robot_state_publisher's) is not recorded twice.
-        self._exclude = set(exclude) | (set(DERIVED_TYPES) if derive_tf else set())
+        self._exclude = set(exclude) | (set(ports.DERIVED) if derive_tf else set())
         self._include = None if include is None else set(include)
         self._stamped: dict[str, bool] = {}
         self._subs: dict[str, object] = {}

@@ -5,7 +5,8 @@ tf2_msgs has no wheel for this venv, so there is no Python class (and no DDS typ
 transforms``, as in ROS 2 Jazzy's tf2_msgs) is held in ``msgdefs.LOCAL_DEFINITIONS`` and its CDR is
 written here with ``struct``. The recorder and the engine write /tf for every
 ``/gimbal/joint_states`` message (same stamp), and /tf_static and /robot_description once at the
-first; the Foxglove bridge serves the same bytes live. On a stock ROS 2 install,
+first; the Foxglove bridge serves the same bytes live. The topics, their types and which are
+latched: ``gimbal_common.ros.ports.DERIVED``. On a stock ROS 2 install,
 robot_state_publisher fed the same URDF (``gimbal-ws up`` prints where) and /gimbal/joint_states
 publishes the same transforms over DDS.
 """
@@ -15,14 +16,9 @@ from __future__ import annotations
 import struct
 from collections.abc import Sequence
 
+from gimbal_common.ros.topics import ROBOT_DESCRIPTION, TF, TF_STATIC
 from gimbal_plant.urdf import STATIC_ROTATION, joint_rotations
 
-TF = "/tf"
-TF_STATIC = "/tf_static"
-ROBOT_DESCRIPTION = "/robot_description"
-TF_TYPE = "tf2_msgs/msg/TFMessage"
-STRING_TYPE = "std_msgs/msg/String"
-DERIVED_TOPICS = {TF: TF_TYPE, TF_STATIC: TF_TYPE, ROBOT_DESCRIPTION: STRING_TYPE}
 TF_DEFINITION = "geometry_msgs/TransformStamped[] transforms\n"
 _LE = b"\x00\x01\x00\x00"
 

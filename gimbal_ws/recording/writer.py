@@ -19,6 +19,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from gimbal_common.ros.ports import DERIVED
+from gimbal_common.ros.topics import JOINT_STATES
 from mcap.opcode import Opcode
 from mcap.records import MessageIndex
 from mcap.writer import CompressionType
@@ -27,19 +29,9 @@ from mcap.writer import Writer as McapWriter
 from gimbal_ws.recording import cdr, msgdefs
 from gimbal_ws.recording.bag import ROS_DISTRO, BagInfo, TopicInfo
 from gimbal_ws.recording.qos import LOOP_QOS, Qos, qos_yaml
+from gimbal_ws.recording.qos import derived as derived_qos
 
 MESSAGE_OVERHEAD = 31  # bytes of a Message record besides its data: opcode, length, channel .. publish time
-JOINT_STATES_TOPIC = "/gimbal/joint_states"
-DERIVED_TYPES = {
-    "/tf": "tf2_msgs/msg/TFMessage",
-    "/tf_static": "tf2_msgs/msg/TFMessage",
-    "/robot_description": "std_msgs/msg/String",
-}
-# The latched topics as robot_state_publisher offers them (a player republishes them so).
-DERIVED_QOS = {
-    "/tf_static": Qos(durability="transient_local", depth=1),
-    "/robot_description": Qos(durability="transient_local", depth=1),
-}
 CHUNK_BYTES = 256 * 1024  # ~200 control steps of the full gimbal graph per chunk
 FLUSH_INTERVAL_S = 1.0
 _VERSION_PACKAGES = (
@@ -200,9 +192,9 @@ class RunWriter:
         self._queue.append(data)
         self._queue_meta.append((channel, log_time_ns, MESSAGE_OVERHEAD + len(data)))
         info.count += 1
-        if self._tf is not None and topic == JOINT_STATES_TOPIC:
+        if self._tf is not None and topic == JOINT_STATES:
             for derived, data, t_ns in self._tf.on_joint_states(cdr):
-                self.add_topic(derived, DERIVED_TYPES[derived], DERIVED_QOS.get(derived))
+                self.add_topic(derived, DERIVED[derived].type, derived_qos(derived))
                 self.write(derived, data, t_ns, t_ns)
         if self._info.start_ns is None or log_time_ns < self._info.start_ns:
             self._info.start_ns = log_time_ns
@@ -228,7 +220,7 @@ class RunWriter:
         missing = [t for t in topics if t not in self._channels]
         if missing:
             raise KeyError(f"topics {missing} not registered: call add_topic first")
-        if self._tf is not None and JOINT_STATES_TOPIC in topics:
+        if self._tf is not None and JOINT_STATES in topics:
             # /tf is derived from each joint-state message as it is written: message by message
             for k, t_ns in enumerate(np.asarray(log_times).tolist()):
                 for topic, payload in zip(topics, payloads, strict=True):

@@ -24,9 +24,13 @@ DIAG_PERIOD_S = 1.0  # /diagnostics period of every node (simulation time in loc
 
 @dataclass(frozen=True)
 class Topic:
+    """``latched``: offered transient local, depth 1 (as robot_state_publisher offers its latched
+    topics; a player republishes them so)."""
+
     name: str
     type: str  # as rosbag2 names it, e.g. sensor_msgs/msg/JointState
     recorded: bool = True
+    latched: bool = False
 
 
 @dataclass(frozen=True)
@@ -105,6 +109,17 @@ TOPICS: dict[str, Topic] = {
 
 # The recorder's topic list: every recorded topic and its type.
 RECORDED: dict[str, str] = {name: topic.type for name, topic in TOPICS.items() if topic.recorded}
+
+# The topics a recording (graph, engine, `record`) and the Foxglove bridge derive from the joint
+# states (gimbal_ws.recording.tf): recorded, but published by no node, so not in TOPICS' counts.
+DERIVED: dict[str, Topic] = {
+    topic.name: topic
+    for topic in (
+        Topic(t.TF, "tf2_msgs/msg/TFMessage"),
+        Topic(t.TF_STATIC, "tf2_msgs/msg/TFMessage", latched=True),
+        Topic(t.ROBOT_DESCRIPTION, "std_msgs/msg/String", latched=True),
+    )
+}
 
 # The topic whose stamps define the steps of a recorded run (one message per step, from the plant).
 STEP_TOPIC = t.JOINT_STATES

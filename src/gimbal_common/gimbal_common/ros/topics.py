@@ -15,6 +15,10 @@ MOTOR_CURRENT = "/gimbal/motor/current"
 DISTURBANCE = "/gimbal/disturbance"
 DIAGNOSTICS = "/diagnostics"
 LOCKSTEP_READY = "/gimbal/lockstep/ready"  # the lockstep start handshake (std_msgs/String, not recorded)
+# Derived by every recording and the Foxglove bridge from /gimbal/joint_states (no node publishes them).
+TF = "/tf"
+TF_STATIC = "/tf_static"
+ROBOT_DESCRIPTION = "/robot_description"
 
 # Frames: the paper's frames, named (REP-103 allows named FRD frames; the paper's k axis points down).
 FRAME_BASE = "base"  # P (i, j, k)
