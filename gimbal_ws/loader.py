@@ -348,8 +348,8 @@ def load_frame(path: Path | str):
     return traces_frame(load_traces(path))
 
 
-# -- generic flattening (export) ---------------------------------------------------------------
-def flatten(msg: Any, prefix: str = "") -> dict[str, Any]:
+# -- any message as columns (export) ---------------------------------------------------------------
+def message_columns(msg: Any, prefix: str = "") -> dict[str, Any]:
     """A decoded message as flat ``a.b.c`` columns: stamps in seconds, JointState arrays by name."""
     out: dict[str, Any] = {}
     slots = getattr(type(msg), "__slots__", None)
@@ -372,9 +372,9 @@ def flatten(msg: Any, prefix: str = "") -> dict[str, Any]:
             out[key] = value.hex()
         elif isinstance(value, (list, tuple, np.ndarray)):
             for i, item in enumerate(value):
-                out.update(flatten(item, f"{key}.{i}"))
+                out.update(message_columns(item, f"{key}.{i}"))
         elif hasattr(type(value), "__slots__"):
-            out.update(flatten(value, key))
+            out.update(message_columns(value, key))
         else:
             out[key] = value
     return out
@@ -388,5 +388,5 @@ def load_topic_frames(path: Path | str) -> dict[str, Any]:
     require_gimbal_run(summary)
     rows: dict[str, list[dict[str, Any]]] = defaultdict(list)
     for topic, t, msg in iter_decoded(summary.path):
-        rows[topic].append({"time_s": t / 1e9, **flatten(msg)})
+        rows[topic].append({"time_s": t / 1e9, **message_columns(msg)})
     return {topic: pd.DataFrame(r) for topic, r in rows.items()}

@@ -45,6 +45,19 @@ def wait_gone(runner_pid: int, within_s: float) -> list[int]:
         time.sleep(0.05)
 
 
+def assert_stopped(proc: subprocess.Popen, code: int, within_s: float = 2.0) -> tuple[str, str]:
+    """Once the runner ``proc`` was signalled: every process of it ends within ``within_s`` (any
+    left are killed, then the test fails naming them) and it exits ``code``; its (stdout, stderr)."""
+    t0 = time.monotonic()
+    left = wait_gone(proc.pid, within_s)
+    stopped_s = time.monotonic() - t0
+    kill_all(left)
+    out, err = proc.communicate(timeout=20)
+    assert not left, f"still running {stopped_s:.1f} s after the signal: {left}"
+    assert proc.returncode == code, err
+    return out, err
+
+
 def kill_all(pids: list[int]) -> None:
     for pid in pids:
         with contextlib.suppress(ProcessLookupError):

@@ -14,6 +14,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import pytest
@@ -36,7 +37,8 @@ class Up:
         )
         self.lines: list[str] = []
         self.queue: queue.Queue[str] = queue.Queue()
-        threading.Thread(target=self._pump, daemon=True).start()
+        self.pump = threading.Thread(target=self._pump, daemon=True)
+        self.pump.start()
 
     def _pump(self) -> None:
         assert self.popen.stdout is not None
@@ -55,6 +57,14 @@ class Up:
                 return line
         raise AssertionError(f"no line with {text!r} within {timeout} s: {''.join(self.lines[-20:])}")
 
+    def wait_lines(self, texts: Sequence[str], timeout: float) -> None:
+        """Until every one of ``texts`` is in some line printed so far (in any order)."""
+        deadline = time.monotonic() + timeout
+        while not all(any(t in line for line in self.lines) for t in texts):
+            if time.monotonic() > deadline or self.popen.poll() is not None:
+                raise AssertionError(f"no lines with {texts} within {timeout} s: {''.join(self.lines[-20:])}")
+            time.sleep(0.1)
+
     def stop(self) -> int:
         if self.popen.poll() is None:
             os.killpg(self.popen.pid, signal.SIGINT)
@@ -69,6 +79,21 @@ def cli(env, *args: str, timeout: float = 60.0) -> subprocess.CompletedProcess:
     return subprocess.run(
         [str(BIN / "gimbal-ws"), *args], env=env, capture_output=True, text=True, timeout=timeout
     )
+
+
+def cli_until_ctrl_c(env, *args: str, ready: Sequence[str], after_s: float) -> str:
+    """``gimbal-ws ARGS`` in its own session; once it printed every line of ``ready`` (it is up:
+    a bounded wait), ``after_s`` more, then Ctrl-C (SIGINT to its group): it exits 0. Its output
+    (stdout and stderr)."""
+    up = Up([str(BIN / "gimbal-ws"), *args], env)
+    try:
+        up.wait_lines(ready, timeout=60)
+        time.sleep(after_s)
+    finally:
+        code = up.stop()
+        up.pump.join(timeout=10)
+    assert code == 0, "".join(up.lines[-20:])
+    return "".join(up.lines)
 
 
 @pytest.fixture(scope="module")
@@ -183,14 +208,10 @@ def test_topic_echo_prints_yaml_like_ros2(graph) -> None:
 
 
 def test_topic_hz_reports_the_rate(graph) -> None:
-    proc = subprocess.Popen(
-        [str(BIN / "gimbal-ws"), "topic", "hz", "/gimbal/joint_states", "--timeout", "20"],
-        env=graph["env"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+    out = cli_until_ctrl_c(
+        graph["env"], "topic", "hz", "/gimbal/joint_states", "--timeout", "20",
+        ready=["average rate:"], after_s=5,
     )  # fmt: skip
-    time.sleep(15)
-    os.killpg(proc.pid, signal.SIGINT)
-    out, err = proc.communicate(timeout=30)
-    assert proc.returncode == 0, err
     rates = [float(line.split(":")[1]) for line in out.splitlines() if line.startswith("average rate:")]
     assert rates, out
     assert 10 < rates[-1] < 400  # 250 Hz, as a loaded 2-core machine delivers it
@@ -198,14 +219,10 @@ def test_topic_hz_reports_the_rate(graph) -> None:
 
 def test_record_topics_until_ctrl_c(graph, tmp_path) -> None:
     bag = tmp_path / "bag"
-    proc = subprocess.Popen(
-        [str(BIN / "gimbal-ws"), "record", "-o", str(bag), "/gimbal/los_rate", "/gimbal/joint_states"],
-        env=graph["env"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+    out = cli_until_ctrl_c(
+        graph["env"], "record", "-o", str(bag), "/gimbal/los_rate", "/gimbal/joint_states",
+        ready=["subscribed to /gimbal/los_rate", "subscribed to /gimbal/joint_states"], after_s=3,
     )  # fmt: skip
-    time.sleep(8)
-    os.killpg(proc.pid, signal.SIGINT)
-    out, err = proc.communicate(timeout=30)
-    assert proc.returncode == 0, err
     from mcap.reader import make_reader
 
     with open(bag / "bag_0.mcap", "rb") as f:

@@ -11,6 +11,7 @@ import time
 import pytest
 from run_procs import (
     assert_finalized,
+    assert_stopped,
     children_of,
     kill_all,
     long_scenario,
@@ -48,13 +49,7 @@ def _start(tmp_path, composed: bool, extra: tuple[str, ...] = ()):
 def test_signal_stops_every_node_finalizes_and_prints_the_summary(tmp_path, composed, signum, code):
     proc = _start(tmp_path, composed)
     os.kill(proc.pid, signum)
-    t0 = time.monotonic()
-    left = wait_gone(proc.pid, 2.0)
-    stopped_s = time.monotonic() - t0
-    kill_all(left)
-    out, err = proc.communicate(timeout=20)
-    assert not left, f"still running {stopped_s:.1f} s after the signal: {left}"
-    assert proc.returncode == code, err
+    out, _ = assert_stopped(proc, code)
     assert "INTERRUPTED" in out and RUN in out, out  # the summary table of what ran
     counts = assert_finalized(tmp_path / "out" / RUN)
     assert counts.get("/gimbal/los_rate", 0) > 10
@@ -65,11 +60,7 @@ def test_second_signal_hurries_and_leaves_nothing(tmp_path):
     os.kill(proc.pid, signal.SIGINT)
     time.sleep(0.05)
     os.kill(proc.pid, signal.SIGINT)
-    left = wait_gone(proc.pid, 2.0)
-    kill_all(left)
-    out, err = proc.communicate(timeout=20)
-    assert not left
-    assert proc.returncode == 130, err
+    out, _ = assert_stopped(proc, 130)
     assert "INTERRUPTED" in out
 
 
@@ -99,11 +90,7 @@ def test_paper_interrupted_prints_the_summary_and_exits_130(tmp_path):
         proc.kill()
         raise
     os.kill(proc.pid, signal.SIGINT)
-    left = wait_gone(proc.pid, 2.0)
-    kill_all(left)
-    out, err = proc.communicate(timeout=20)
-    assert not left
-    assert proc.returncode == 130, err
+    out, _ = assert_stopped(proc, 130)
     assert "test1_S1__traditional" in out and "INTERRUPTED" in out
     assert "test1_S1__cascade" in out and "not started" in out
     assert_finalized(tmp_path / "paper" / "test1_S1__traditional")

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from study_files import small_study, write_study
 
 from gimbal_ws.cli import main
 from gimbal_ws.errors import UserError
@@ -17,29 +18,22 @@ from gimbal_ws.study.spec import load_study
 
 REPO = Path(__file__).resolve().parents[1]
 
-STUDY = f"""\
-version: 1
-name: small_mc
-scenario: {REPO}/scenarios/test2_a2.yaml
-seed: 11
-samples: 4
-set:
-  duration: 0.2 s
-vary:
-  plant.inner.cg_offset: {{normal: {{mean: 0.76 mm, std: 0.15 mm}}, min: 0 mm}}
-  plant.motor.elevation.torque_constant: {{uniform: {{low: 0.8, high: 0.9}}}}
-  plant.motor.azimuth.resistance: {{lognormal: {{median: 4.5, sigma: 0.05}}, max: 4.6}}
-  base.angular_rate.j: {{normal: {{mean: 10 deg/s, std: 1 deg/s}}}}
-spec:
-  elevation.overshoot_pct: {{max: 60}}
-"""
+STUDY = small_study(
+    "small_mc",
+    seed=11,
+    samples=4,
+    vary=(
+        "plant.motor.elevation.torque_constant: {uniform: {low: 0.8, high: 0.9}}",
+        "plant.motor.azimuth.resistance: {lognormal: {median: 4.5, sigma: 0.05}, max: 4.6}",
+        "base.angular_rate.j: {normal: {mean: 10 deg/s, std: 1 deg/s}}",
+    ),
+    tail="spec:\n  elevation.overshoot_pct: {max: 60}\n",
+)
 
 
 @pytest.fixture
 def study_file(tmp_path: Path) -> Path:
-    f = tmp_path / "small_mc.yaml"
-    f.write_text(STUDY)
-    return f
+    return write_study(tmp_path, STUDY)
 
 
 def test_sampling_is_per_index_and_within_bounds(study_file: Path) -> None:

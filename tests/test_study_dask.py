@@ -13,25 +13,20 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+from study_files import small_study, write_study
 
 from gimbal_ws.study.execute import run_study
 from gimbal_ws.study.spec import load_study
 
-REPO = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
 
-STUDY = f"""\
-version: 1
-name: dask_mc
-scenario: {REPO}/scenarios/test2_a2.yaml
-seed: 5
-samples: 6
-loop: cascade
-set: {{duration: 0.2 s}}
-vary:
-  plant.inner.cg_offset: {{normal: {{mean: 0.76 mm, std: 0.15 mm}}, min: 0 mm}}
-  plant.motor.azimuth.torque_constant: {{uniform: {{low: 0.8, high: 0.9}}}}
-"""
+STUDY = small_study(
+    "dask_mc",
+    seed=5,
+    samples=6,
+    settings=("loop: cascade",),
+    vary=("plant.motor.azimuth.torque_constant: {uniform: {low: 0.8, high: 0.9}}",),
+)
 
 
 def _free_port() -> int:
@@ -64,9 +59,7 @@ def _stop(procs: list[subprocess.Popen]) -> None:
 def test_study_on_a_dask_cluster_equals_the_local_run(tmp_path: Path) -> None:
     from distributed import Client
 
-    f = tmp_path / "dask_mc.yaml"
-    f.write_text(STUDY)
-    study = load_study(f)
+    study = load_study(write_study(tmp_path, STUDY))
     local = run_study(study, tmp_path / "local", workers=1)
 
     port = _free_port()
@@ -91,9 +84,7 @@ def test_study_on_a_dask_cluster_equals_the_local_run(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_local_cluster_of_two_workers_equals_in_process(tmp_path: Path) -> None:
-    f = tmp_path / "dask_mc.yaml"
-    f.write_text(STUDY.replace("samples: 6", "samples: 3"))
-    study = load_study(f)
+    study = load_study(write_study(tmp_path, STUDY.replace("samples: 6", "samples: 3")))
     pd.testing.assert_frame_equal(
         run_study(study, tmp_path / "two", workers=2), run_study(study, tmp_path / "one", workers=1)
     )
