@@ -87,7 +87,7 @@ def cli_until_ctrl_c(env, *args: str, ready: Sequence[str], after_s: float) -> s
     (stdout and stderr)."""
     up = Up([str(BIN / "gimbal-ws"), *args], env)
     try:
-        up.wait_lines(ready, timeout=60)
+        up.wait_lines(ready, timeout=90)  # a verb's start-up took over 8 s on a loaded machine
         time.sleep(after_s)
     finally:
         code = up.stop()
