@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from gimbal_common.faults import kills
 from gimbal_common.ros import ports
 from gimbal_common.ros.lifeline import child_env
 
@@ -86,7 +87,7 @@ def expected_counts(config: RunConfig, nodes: Sequence[str]) -> dict[str, int]:
     """Messages a completed lockstep run publishes per topic (by construction of the nodes, from
     the port table): the recorder drains until it has them all; the runner then checks the
     publishers' own counts."""
-    return ports.expected_counts(nodes, run_shape(config), config.n_steps, config.dt)
+    return ports.expected_counts(nodes, run_shape(config), config.n_steps, config.dt_ns)
 
 
 def node_parameter_sets(config: RunConfig, mode: str, timeout: float, recorded: bool) -> dict[str, dict]:
@@ -161,15 +162,19 @@ class _Proc:
         self.name = name
         self.log_path = log
         self.log = open(log, "w", buffering=1)  # noqa: SIM115 (closed in close()); line-buffered: tail -f
-        self.popen = subprocess.Popen(
-            argv,
-            env=child_env(env),  # tied to this process: it ends when we die (lifeline)
-            stdout=subprocess.PIPE,
-            stderr=self.log,
-            stdin=subprocess.DEVNULL,
-            text=True,
-            start_new_session=True,
-        )
+        self.reports = protocol.Channel()  # the node's reports, off its stdout
+        try:
+            self.popen = subprocess.Popen(
+                argv,
+                env=child_env({**env, **self.reports.env}),  # tied to this process: it ends when we die
+                stdout=self.log,
+                stderr=subprocess.STDOUT,
+                stdin=subprocess.DEVNULL,
+                pass_fds=self.reports.pass_fds,
+                start_new_session=True,
+            )
+        finally:
+            self.reports.started()
         if cpus:
             _pin(self.popen.pid, cpus)
         self.sent: dict[str, int] = {}
@@ -179,9 +184,8 @@ class _Proc:
         self.thread.start()
 
     def _pump(self, lines: queue.Queue) -> None:
-        assert self.popen.stdout is not None
-        for line in self.popen.stdout:
-            self.log.write(line)
+        for line in self.reports.lines():
+            self.log.write(line)  # the log keeps the reports beside the node's own output
             report = protocol.parse(line)
             if isinstance(report, protocol.Sent):
                 for topic, n in report.sent.items():
@@ -250,6 +254,10 @@ def run_graph(
     run's ``RealtimeReport`` (expected/sent/recorded per topic, plant overruns and jitter, whether
     the run was degraded; also ``logs/<run>/realtime.json``).
 
+    ``kill_after_steps`` (node, k): SIGKILL that node at the plant's first progress report at or
+    after step k (the chaos tests'; a scenario's ``node_kill`` fault by default); the run then fails,
+    naming the node.
+
     ``pin_cpus`` (one process per node): the plant and controllers share one CPU, the other nodes
     the rest (``cpu_plan``).
 
@@ -258,6 +266,8 @@ def run_graph(
     """
     if stop is not None and stop.requested.is_set():
         raise RunInterrupted(f"{config.run_name}: not started (interrupted)")
+    if kill_after_steps is None:  # a scenario's node_kill fault (gimbal_common.faults)
+        kill_after_steps = next(iter(kills(config.fault_list(), config.dt)), None)
     if mode not in ("lockstep", "realtime"):
         raise ValueError(f"mode must be lockstep or realtime, got {mode!r}")
     realtime = mode == "realtime"

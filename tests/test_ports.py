@@ -66,8 +66,8 @@ def test_awaits_count_every_reader_and_the_recorder(tracking):
 
 def test_expected_counts_per_step():
     shape = Shape(tracking=False, rate_commands=True, angle_commands=False)
-    n, dt = 2500, 0.001
-    counts = ports.expected_counts(["plant", "base_motion", "gyro", "controller"], shape, n, dt)
+    n, dt_ns = 2500, 1_000_000
+    counts = ports.expected_counts(["plant", "base_motion", "gyro", "controller"], shape, n, dt_ns)
     assert counts[topics.JOINT_STATES] == counts[topics.GYRO] == counts[topics.MOTOR_VOLTAGE] == n
     assert counts[topics.BASE_TWIST] == counts[topics.CMD_LOS_RATE] == n + 1
     assert topics.CMD_LOS_ANGLE not in counts
@@ -90,3 +90,19 @@ def test_recorder_topics_exclude_the_start_handshake():
     assert topics.LOCKSTEP_READY in ports.unrecorded()
     assert topics.LOCKSTEP_READY not in ports.RECORDED
     assert re.fullmatch(r"/[a-z_/]+", ports.STEP_TOPIC)
+
+
+def test_the_plant_awaits_every_announced_reader_of_its_topics():
+    from gimbal_common.ros.lockstep import parse_ready, ready_message
+
+    ours = ready_message("controller", [topics.GYRO, topics.JOINT_STATES, topics.LOS_RATE])
+    theirs = "rate_controller /gimbal/gyro /gimbal/cmd/los_rate /gimbal/joint_states"
+    announced = dict(parse_ready(m) for m in (ready_message("gyro", [topics.LOS_RATE]), theirs))
+    plant = [p.topic for p in ports.NODES["plant"].publishes]
+    # A third-party controller that does not read /gimbal/los_rate leaves one reader of it (the gyro).
+    assert ports.announced_readers(announced, plant) == {topics.LOS_RATE: 1, topics.JOINT_STATES: 1}
+    announced["controller"] = parse_ready(ours)[1]
+    assert ports.announced_readers(announced, plant) == {topics.LOS_RATE: 2, topics.JOINT_STATES: 2}
+    assert parse_ready("base_motion") == ("base_motion", ())
+    for bad in ("", "  ", "/gimbal/gyro controller", "controller gimbal/gyro"):
+        assert parse_ready(bad) is None, bad

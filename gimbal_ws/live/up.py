@@ -31,8 +31,6 @@ PARAM_FILES = {
 }
 STOP_GRACE_S = 10.0
 RECORDER_DRAIN_S = 1.0  # s the recorder takes what is in flight at stop (the graph runs on)
-# The runner's protocol lines on the nodes' stdout: not for the user's terminal.
-PROTOCOL_PREFIXES = ("GIMBAL_", '{"counts"')
 
 
 def default_param_files(node: str) -> list[Path]:
@@ -52,9 +50,7 @@ class Launched:
     def start_pump(self, out, lock: threading.Lock) -> None:
         def pump() -> None:
             assert self.popen.stdout is not None
-            for line in self.popen.stdout:
-                if line.startswith(PROTOCOL_PREFIXES):
-                    continue
+            for line in self.popen.stdout:  # the runner's reports never come here (gimbal_common.protocol)
                 with lock:
                     out.write(f"[{self.name}] {line}")
                     out.flush()
@@ -80,8 +76,8 @@ class Launched:
 def node_commands(
     scenario: Path | None, loop: str | None, mode: str, param_dir: Path, recorded: bool
 ) -> dict[str, list[str]]:
-    """argv of every node: its parameter files, then the mode (and, in lockstep without a scenario,
-    whom the plant waits for)."""
+    """argv of every node: its parameter files, then the mode (without a scenario, the plant's
+    lockstep start waits for whoever announced: ``gimbal_common.ros.lockstep``)."""
     from gimbal_common.ros import ports
 
     from gimbal_ws.graph import executable
@@ -93,8 +89,6 @@ def node_commands(
             for path in default_param_files(name):
                 argv += ["--params-file", str(path)]
             argv += ["-p", f"mode:={mode}"]
-            if name == "plant" and mode == "lockstep":
-                argv += ["-p", f"await_ready:=[{', '.join(n for n in NODES if n != 'plant')}]"]
             commands[name] = argv
         return commands
 

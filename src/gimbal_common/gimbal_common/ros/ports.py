@@ -3,7 +3,7 @@ messages a lockstep run of N steps publishes, which inputs each node subscribes 
 them its step waits for), and what the recorder records.
 
 Everything that used to count by hand derives from this table: the runner's start awaits
-(``await_matched``) and expected message counts, the nodes' default awaits and their lockstep join
+(``await_matched``) and expected message counts, the non-plant nodes' default awaits and their lockstep join
 keys, the recorder's topic list, the culprit a stalled plant names, and the README's topic table (a
 test compares it). Plain Python: no rclpy.
 
@@ -24,9 +24,13 @@ DIAG_PERIOD_S = 1.0  # /diagnostics period of every node (simulation time in loc
 
 @dataclass(frozen=True)
 class Topic:
+    """``latched``: offered transient local, depth 1 (as robot_state_publisher offers its latched
+    topics; a player republishes them so)."""
+
     name: str
     type: str  # as rosbag2 names it, e.g. sensor_msgs/msg/JointState
     recorded: bool = True
+    latched: bool = False
 
 
 @dataclass(frozen=True)
@@ -106,6 +110,17 @@ TOPICS: dict[str, Topic] = {
 # The recorder's topic list: every recorded topic and its type.
 RECORDED: dict[str, str] = {name: topic.type for name, topic in TOPICS.items() if topic.recorded}
 
+# The topics a recording (graph, engine, `record`) and the Foxglove bridge derive from the joint
+# states (gimbal_ws.recording.tf): recorded, but published by no node, so not in TOPICS' counts.
+DERIVED: dict[str, Topic] = {
+    topic.name: topic
+    for topic in (
+        Topic(t.TF, "tf2_msgs/msg/TFMessage"),
+        Topic(t.TF_STATIC, "tf2_msgs/msg/TFMessage", latched=True),
+        Topic(t.ROBOT_DESCRIPTION, "std_msgs/msg/String", latched=True),
+    )
+}
+
 # The topic whose stamps define the steps of a recorded run (one message per step, from the plant).
 STEP_TOPIC = t.JOINT_STATES
 
@@ -173,7 +188,8 @@ NODES: dict[str, NodeSpec] = {
 
 
 # The graph a user starts by hand (README, "Running the nodes by hand"): one controller for both
-# channels, stabilizing on a rate command; its awaits are the nodes' default ``await_matched``.
+# channels, stabilizing on a rate command; its awaits are the default ``await_matched`` of the
+# nodes other than the plant (whose start awaits derive from who announced: ``announced_readers``).
 BY_HAND = ("plant", "base_motion", "gyro", "controller")
 
 
@@ -233,21 +249,29 @@ def by_hand_await(node_name: str) -> list[str]:
     return await_matched(BY_HAND, Shape(), recorded=False)[role_of(node_name)]
 
 
-def by_hand_ready(node_name: str) -> list[str]:
-    """The plant's default ``await_ready``: every other node of the by-hand graph."""
-    return [n for n in BY_HAND if n != role_of(node_name)]
+def announced_readers(announced: Mapping[str, Iterable[str]], topics: Iterable[str]) -> dict[str, int]:
+    """Per topic of ``topics`` (a publisher's): how many of the ``announced`` nodes (name -> the
+    topics it subscribes to, from its lockstep announcement) read it. The plant's default start
+    awaits: each of its publishers must have matched at least these (docs/third_party_controller.md)."""
+    wanted = list(topics)
+    counts = {topic: 0 for topic in wanted}
+    for subscribed in announced.values():
+        for topic in set(subscribed):
+            if topic in counts:
+                counts[topic] += 1
+    return {topic: n for topic, n in counts.items() if n}
 
 
-def diag_every(dt: float) -> int:
-    """Every node's /diagnostics period in steps of ``dt`` s."""
-    return max(1, round(DIAG_PERIOD_S / dt))
+def diag_every(dt_ns: int) -> int:
+    """Every node's /diagnostics period in steps of ``dt_ns``."""
+    return max(1, round(DIAG_PERIOD_S * 1e9 / dt_ns))
 
 
-def expected_counts(nodes: Iterable[str], shape: Shape, n_steps: int, dt: float) -> dict[str, int]:
+def expected_counts(nodes: Iterable[str], shape: Shape, n_steps: int, dt_ns: int) -> dict[str, int]:
     """Messages a completed lockstep run of ``n_steps`` publishes per topic, by construction of the
     nodes: each publishes every port once per step it serves (0..N-1, or 0..N with
     ``extra_steps``), and /diagnostics every ``diag_every`` of those steps (plus its final ones)."""
-    every = diag_every(dt)
+    every = diag_every(dt_ns)
     counts: dict[str, int] = {}
     for node in nodes:
         spec = spec_of(node)

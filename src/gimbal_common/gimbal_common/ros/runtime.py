@@ -31,7 +31,9 @@ from gimbal_common.ros import topics, wire
 from gimbal_common.ros.hygiene import InputGuard
 from gimbal_common.ros.lifeline import CHECK_PERIOD_S, Lifeline, tie_to_parent
 from gimbal_common.ros.paramcheck import params_file_problems, undeclared
-from gimbal_common.ros.ports import DIAG_PERIOD_S
+from gimbal_common.ros.ports import DIAG_PERIOD_S, diag_every
+
+Status = tuple[str, str, dict[str, object]]  # /diagnostics level, message, values
 
 EXECUTORS = ("events", "single_threaded")
 
@@ -45,6 +47,7 @@ class GimbalNode(Node):
         self.exit_code = 0
         self.sent: Counter[str] = Counter()
         self.publishers_by_topic: dict[str, object] = {}
+        self.subscribed_topics: list[str] = []  # what this node announces it reads (lockstep start)
         self._ready_timer = None
         self.guard = InputGuard(self)
         self.exit_when_done = False  # set by declare_timing: lockstep by hand with a duration
@@ -64,6 +67,7 @@ class GimbalNode(Node):
                 return
             callback(values)
 
+        self.subscribed_topics.append(topic)
         return self.create_subscription(msg_type, topic, on_raw, qos_profile, raw=True)
 
     def counted_publisher(self, msg_type, topic: str, qos_profile):
@@ -81,28 +85,52 @@ class GimbalNode(Node):
         self.publishers_by_topic[topic] = pub
         return pub
 
-    def setup_diagnostics(self, mode: str, dt_ns: int, status: Callable[[], tuple[str, str, dict]]) -> None:
-        """/diagnostics once a second: on a wall-clock timer in realtime; in lockstep every
-        DIAG_PERIOD_S of simulation time via ``diagnostics_tick(k)`` (stamped t_k, so recordings
-        repeat). ``status()`` returns (level, message, values)."""
+    def setup_diagnostics(
+        self,
+        mode: str,
+        dt_ns: int,
+        status: Callable[[], Status],
+        *,
+        stamp_ns: Callable[[], int] | None = None,
+        clock=None,
+    ) -> None:
+        """/diagnostics, every node's one mechanism: once a second on a timer in realtime (of
+        ``clock``, the node's by default, stamped ``stamp_ns()``, the node's time by default); in
+        lockstep every DIAG_PERIOD_S of simulation time via ``diagnostics_tick(k)`` (stamped t_k,
+        so recordings repeat). ``status()`` returns (level, message, values)."""
         from gimbal_common.ros import messages, qos
 
         self._diag_status = status
-        self._diag_every = max(1, round(DIAG_PERIOD_S * 1e9 / dt_ns))
+        self._diag_every = diag_every(dt_ns)
         self._diag_dt_ns = dt_ns
         self._diag_pub = self.counted_publisher(messages.DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
         if mode == "realtime":
-            self.create_timer(DIAG_PERIOD_S, lambda: self._diag_publish(self.get_clock().now().nanoseconds))
+            now = stamp_ns or (lambda: self.get_clock().now().nanoseconds)
+            self.create_timer(DIAG_PERIOD_S, lambda: self.publish_diagnostics(now()), clock=clock)
 
     def diagnostics_tick(self, k: int) -> None:
+        """Lockstep: publish /diagnostics if step k is a diagnostics step."""
         if k % self._diag_every == 0:
-            self._diag_publish(k * self._diag_dt_ns)
+            self.publish_diagnostics(k * self._diag_dt_ns)
 
-    def _diag_publish(self, t_ns: int) -> None:
+    def publish_diagnostics(self, t_ns: int, override: tuple[str, str] | None = None) -> None:
+        """Publish the node's status now, stamped ``t_ns``; ``override`` = (level, message) replaces
+        the status's own (e.g. the ERROR of a failed run)."""
         from gimbal_common.ros import messages
 
         level, text, values = self._diag_status()
+        if override is not None:
+            level, text = override
         self._diag_pub.publish(messages.diagnostics(t_ns, self.get_name(), level, text, values))
+
+    def refusal_status(self, values: dict[str, object]) -> Status:
+        """The status every node reports unless something more urgent holds: WARN with the count if
+        any input was refused (``guard``), else OK; ``values`` plus the refused count per topic."""
+        refused = self.guard.total
+        values = {**values, **self.guard.summary()}
+        if refused:
+            return "WARN", f"{refused} input(s) refused", values
+        return "OK", "running", values
 
     def unmatched(self, await_matched: Sequence[str]) -> list[str]:
         """Which of this node's publishers ('topic=count') have fewer matched subscriptions than
@@ -121,18 +149,21 @@ class GimbalNode(Node):
         return lacking
 
     def announce_ready_when_matched(self, await_matched: Sequence[str]) -> None:
-        """Lockstep start handshake: publish this node's name once on topics.LOCKSTEP_READY (transient local,
-        not recorded) when every awaited publisher is matched; the plant starts when all are ready."""
+        """Lockstep start handshake: publish this node's name and the topics it subscribes to once
+        on topics.LOCKSTEP_READY (transient local, not recorded; ``lockstep.ready_message``) when
+        every awaited publisher is matched; the plant starts when every node publishing what the
+        graph reads has announced, and its own publishers have matched every announced reader."""
         from rclpy.clock import Clock, ClockType
         from std_msgs.msg import String
 
         from gimbal_common.ros import qos
+        from gimbal_common.ros.lockstep import ready_message
 
         pub = self.create_publisher(String, topics.LOCKSTEP_READY, qos.READY)
 
         def check() -> None:
             if not self.unmatched(await_matched):
-                pub.publish(String(data=self.get_name()))
+                pub.publish(String(data=ready_message(self.get_name(), self.subscribed_topics)))
                 self._ready_timer.cancel()
 
         self._ready_timer = self.create_timer(0.02, check, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -188,6 +219,7 @@ class StopFlag:
         signal.signal(signal.SIGINT, self._handler)
         signal.signal(signal.SIGTERM, self._handler)
         self.lifeline = tie_to_parent(signal.SIGTERM)
+        protocol.channel()  # take the reports' pipe (if a runner gave one) before anything opens files
 
     def _handler(self, signum: int, _frame) -> None:
         self.signalled = self.signalled or signum
