@@ -124,4 +124,3 @@ def _make_unowned():
         return args(args), codegen
 
     return unowned
-
