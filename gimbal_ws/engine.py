@@ -280,7 +280,7 @@ def run_loop(
         elif status == steploop.NOT_FINITE:
             raise ValueError(input_error(int(info), float(value)))
     _fill(tr, np.asarray(rec, dtype=float).reshape(n, steploop.N_REC))
-    tr.metadata = config.trace_metadata()
+    tr.metadata = config.trace_metadata(objs.plant_params)
     return tr
 
 

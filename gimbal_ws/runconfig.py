@@ -76,9 +76,10 @@ class RunConfig:
             return [dict(self.controller)]
         return [{**self.controller, "channels": ch} for ch in ("elevation", "azimuth")]
 
-    def trace_metadata(self) -> dict[str, Any]:
-        """What RunTraces.metadata holds for a run of this config (engine and loader alike)."""
-        plant = self.core_objects()[0].to_flat()
+    def trace_metadata(self, plant_params: PlantParams | None = None) -> dict[str, Any]:
+        """What RunTraces.metadata holds for a run of this config (engine and loader alike);
+        ``plant_params``: this config's, when the caller has them already (core_objects)."""
+        plant = (plant_params or self.core_objects()[0]).to_flat()
         return {
             "scenario": self.scenario,
             "loop": self.loop,
