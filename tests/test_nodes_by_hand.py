@@ -5,6 +5,7 @@ Each test runs in the session's private ROS domain (tests/conftest.py) and kills
 
 from __future__ import annotations
 
+import contextlib
 import math
 import signal
 import time
@@ -312,3 +313,76 @@ def test_plant_refuses_an_out_of_range_realtime_priority(ros_procs):
     assert proc.returncode == 2
     assert "realtime_priority must be an integer 0..99, got 100" in out
     assert "Traceback" not in out
+
+
+def _diag_sources(bag) -> set[str]:
+    """The nodes whose /diagnostics a (possibly still open) recording holds, by status name."""
+    from mcap.stream_reader import StreamReader
+    from mcap_ros2.decoder import DecoderFactory
+
+    names: set[str] = set()
+    channels: dict[int, str] = {}
+    schemas: dict[int, object] = {}
+    decode = DecoderFactory()
+    files = list(bag.glob("*.mcap"))
+    if not files:
+        return names
+    with open(files[0], "rb") as f:
+        try:
+            for record in StreamReader(f, skip_magic=False).records:
+                kind = type(record).__name__
+                if kind == "Schema":
+                    schemas[record.id] = record
+                elif kind == "Channel":
+                    channels[record.id] = (record.topic, record.schema_id, record.message_encoding)
+                elif kind == "Message" and channels.get(record.channel_id, ("",))[0] == "/diagnostics":
+                    _topic, schema_id, encoding = channels[record.channel_id]
+                    msg = decode.decoder_for(encoding, schemas[schema_id])(record.data)
+                    names |= {s.name.rsplit(":", 1)[-1].strip().lstrip("/") for s in msg.status}
+        except Exception:  # an open recording ends mid-chunk: what was read so far
+            pass
+    return names
+
+
+def test_a_by_hand_realtime_recording_is_in_simulation_time(ros_procs, tmp_path):
+    """Started by hand in realtime, the nodes other than the plant run on its /clock, so every
+    stamp (their /diagnostics, the gyro's samples, the base motion) is simulation time: a recording
+    spans the seconds it ran, not the ~57 years between the wall clock's epoch and t = 0."""
+    import os
+    import selectors
+
+    from mcap.reader import make_reader
+
+    rate = "200.0"
+    _start(ros_procs, "plant", f"control_rate:={rate}")
+    _start(ros_procs, "gyro", f"sample_rate:={rate}")
+    _start(ros_procs, "controller", "structure:=traditional", f"control_rate:={rate}")
+    _start(ros_procs, "base_motion", f"control_rate:={rate}")
+    bag = tmp_path / "bag"
+    rec = ros_procs.start(["gimbal-ws", "record", "-o", str(bag)])
+    seen, wanted = "", "subscribed to /gimbal/gyro"
+    os.set_blocking(rec.stdout.fileno(), False)
+    with selectors.DefaultSelector() as sel:
+        sel.register(rec.stdout, selectors.EVENT_READ)
+        deadline = time.monotonic() + 90
+        while not ("subscribed to /diagnostics" in seen and wanted in seen) and time.monotonic() < deadline:
+            if sel.select(timeout=0.2):
+                seen += rec.stdout.read() or ""
+    assert wanted in seen and "subscribed to /diagnostics" in seen, seen
+    os.set_blocking(rec.stdout.fileno(), True)
+    # Long enough for every node's once-a-second /diagnostics, in simulation time, at any load.
+    started = time.monotonic()
+    while time.monotonic() - started < 60:
+        time.sleep(1.0)
+        with contextlib.suppress(OSError):
+            if _diag_sources(bag) >= {"plant", "gyro", "controller", "base_motion"}:
+                break
+    rec.send_signal(signal.SIGINT)
+    out, _ = rec.communicate(timeout=30)
+    assert rec.returncode == 0, seen + out
+    with open(next(bag.glob("*.mcap")), "rb") as f:
+        stats = make_reader(f).get_summary().statistics
+    span_s = (stats.message_end_time - stats.message_start_time) / 1e9
+    wall_s = time.monotonic() - started + 90  # at most what it ran, start-up included
+    assert 0 < span_s < wall_s, span_s
+    assert _diag_sources(bag) >= {"plant", "gyro", "controller", "base_motion"}

@@ -43,6 +43,7 @@ class ControllerNode(GimbalNode):
         self.mode, self.dt_ns, self.dt, self.n_steps = declare_timing(
             self, "realtime (answers samples) or lockstep (answers each step)"
         )
+        self.follow_plant_clock(self.mode)  # realtime: the plant's /clock, unless use_sim_time is given
         self.seed = declare(self, "seed", 0, "pick-off noise seed")
         self.max_rate = declare(self, "max_input_rate", 100.0, "refuse |rate| inputs above this, rad/s")
         self.max_angle = declare(

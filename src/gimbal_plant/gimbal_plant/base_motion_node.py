@@ -61,6 +61,7 @@ class BaseMotionNode(GimbalNode):
             "realtime (timer) or lockstep (one step ahead of /clock)",
             rate_help="publication rate (realtime) / step rate (lockstep), Hz",
         )
+        self.follow_plant_clock(self.mode)  # realtime: the plant's /clock, unless use_sim_time is given
         motion = declare(self, "motion", "", "JSON motion spec {base, commands} in SI units (runner)")
         base_rate = declare(self, "base_rate", [0.0, 0.0, 0.0], "constant base rate about i, j, k, rad/s")
         linear = declare(

@@ -36,6 +36,7 @@ class GyroNode(GimbalNode):
             rate_name="sample_rate",
             rate_help="gyro sample rate, Hz (the control rate in lockstep)",
         )
+        self.follow_plant_clock(self.mode)  # realtime: the plant's /clock, unless use_sim_time is given
         self.seed = declare(self, "seed", 0, "noise seed: the same seed repeats the same noise")
         self.max_rate = declare(self, "max_input_rate", 100.0, "refuse |true rate| above this, rad/s")
         self.rate_timeout_periods = declare(

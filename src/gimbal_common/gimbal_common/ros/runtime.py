@@ -52,6 +52,18 @@ class GimbalNode(Node):
         self.guard = InputGuard(self)
         self.exit_when_done = False  # set by declare_timing: lockstep by hand with a duration
 
+    def follow_plant_clock(self, mode: str) -> None:
+        """Realtime: run on the plant's /clock (``use_sim_time`` true) unless ``use_sim_time`` was
+        given on the command line or in a parameter file. Every stamp of the graph is then the
+        plant's simulation time, also this node's own (its /diagnostics, a realtime gyro's
+        samples, the base motion's timer): started by hand on the wall clock, they made a
+        recording span ~57 years. Lockstep stamps are step times and need no clock. Call it before
+        creating timers on the node's clock."""
+        from rclpy.parameter import Parameter
+
+        if mode == "realtime" and "use_sim_time" not in self._parameter_overrides:
+            self.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, True)])
+
     def wire_subscription(self, msg_type, topic: str, callback: Callable[[tuple], None], qos_profile):
         """A raw subscription whose CDR ``gimbal_common.ros.wire`` reads into the tuple ``callback``
         gets: no message object is built (bench/: rclpy's conversion to Python objects was most of a
@@ -95,7 +107,7 @@ class GimbalNode(Node):
         clock=None,
     ) -> None:
         """/diagnostics, every node's one mechanism: once a second on a timer in realtime (of
-        ``clock``, the node's by default, stamped ``stamp_ns()``, the node's time by default); in
+        ``clock``, the steady clock by default, stamped ``stamp_ns()``, the node's time by default); in
         lockstep every DIAG_PERIOD_S of simulation time via ``diagnostics_tick(k)`` (stamped t_k,
         so recordings repeat). ``status()`` returns (level, message, values)."""
         from gimbal_common.ros import messages, qos
@@ -105,7 +117,12 @@ class GimbalNode(Node):
         self._diag_dt_ns = dt_ns
         self._diag_pub = self.counted_publisher(messages.DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
         if mode == "realtime":
+            # On the steady clock by default: a node on the plant's /clock still reports its health
+            # while there is no plant (stamped with its clock's time, 0 until /clock comes).
+            from rclpy.clock import Clock, ClockType
+
             now = stamp_ns or (lambda: self.get_clock().now().nanoseconds)
+            clock = clock or Clock(clock_type=ClockType.STEADY_TIME)
             self.create_timer(DIAG_PERIOD_S, lambda: self.publish_diagnostics(now()), clock=clock)
 
     def diagnostics_tick(self, k: int) -> None:
