@@ -224,28 +224,34 @@ def test_realtime_controller_skips_samples_while_the_gyro_is_stale(ros_procs, pr
         return found[-1] if found else None
 
     cmd_pub.publish(Vector3Stamped())
+
+    def publish_gyro_until(enough, max_s: float) -> None:
+        """Fresh gyro samples at the control rate until ``enough()`` (a loaded machine ticks slowly:
+        a count is waited for, not a number of seconds)."""
+        end = time.monotonic() + max_s
+        while time.monotonic() < end and not enough():
+            publish_gyro()
+            probe.spin(1 / rate)
+
     # Fresh gyro samples: the controller answers the plant's samples.
-    end = time.monotonic() + 3
-    while time.monotonic() < end:
-        publish_gyro()
-        probe.spin(1 / rate)
+    publish_gyro_until(lambda: len(volts) > 50, 30)
     assert len(volts) > 50, len(volts)
-    # The gyro goes silent: after gyro_timeout_periods (5) the controller stops answering.
+    # The gyro goes silent: after gyro_timeout_periods (5) the controller stops answering the plant's
+    # samples and counts them as skipped; the few answers still in flight are all it may send.
     probe.diags.clear()
-    stopped_at = time.monotonic()
-    probe.spin(2.5)
-    late = [t for t in volts if t > stopped_at + 0.5]
-    assert not late, f"{len(late)} voltages computed from a gyro sample over 0.5 s old"
-    assert (stale_count() or 0) > 100
+    answered = len(volts)
+    end = time.monotonic() + 30
+    while time.monotonic() < end and (stale_count() or 0) <= 100:
+        probe.spin(0.1)
+    assert (stale_count() or 0) > 100, stale_count()
+    late = len(volts) - answered
+    assert late <= 20, f"{late} voltages computed from a silent gyro while {stale_count()} were skipped"
     assert any(
         s.level == DiagnosticStatus.WARN and "gyro stale" in s.message for d in probe.diags for s in d.status
     )
     # Fresh samples again: it answers again.
     n = len(volts)
-    end = time.monotonic() + 2
-    while time.monotonic() < end:
-        publish_gyro()
-        probe.spin(1 / rate)
+    publish_gyro_until(lambda: len(volts) - n > 50, 30)
     assert len(volts) - n > 50
 
 
