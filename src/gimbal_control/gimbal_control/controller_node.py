@@ -90,14 +90,15 @@ class ControllerNode(GimbalNode):
 
         self.pub = self.counted_publisher(messages.JointState, topics.MOTOR_VOLTAGE, qos.LOOP)
         sub = self.wire_subscription
-        sub(messages.Imu, topics.GYRO, self._on_gyro, qos.LOOP)
-        sub(messages.JointState, topics.JOINT_STATES, self._on_joints, qos.LOOP)
-        sub(messages.Vector3Stamped, topics.LOS_RATE, self._on_los_rate, qos.LOOP)
+        reader = qos.loop_reader(self.mode)  # realtime: the latest samples, not a backlog
+        sub(messages.Imu, topics.GYRO, self._on_gyro, reader)
+        sub(messages.JointState, topics.JOINT_STATES, self._on_joints, reader)
+        sub(messages.Vector3Stamped, topics.LOS_RATE, self._on_los_rate, reader)
         if self.tracking:
-            sub(messages.Vector3Stamped, topics.CMD_LOS_ANGLE, self._on_angle_cmd, qos.LOOP)
-            sub(messages.Vector3Stamped, topics.LOS_ANGLE, self._on_los_angle, qos.LOOP)
+            sub(messages.Vector3Stamped, topics.CMD_LOS_ANGLE, self._on_angle_cmd, reader)
+            sub(messages.Vector3Stamped, topics.LOS_ANGLE, self._on_los_angle, reader)
         else:
-            sub(messages.Vector3Stamped, topics.CMD_LOS_RATE, self._on_rate_cmd, qos.LOOP)
+            sub(messages.Vector3Stamped, topics.CMD_LOS_RATE, self._on_rate_cmd, reader)
         self.trigger = declare(
             self, "trigger", "sample", "realtime: 'sample' (answer each plant sample) or 'timer' (own clock)"
         )

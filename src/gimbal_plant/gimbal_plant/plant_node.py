@@ -105,9 +105,10 @@ class PlantNode(GimbalNode):
         self.pub_angle = self.counted_publisher(messages.Vector3Stamped, topics.LOS_ANGLE, qos.LOOP)
         self.pub_dist = self.counted_publisher(messages.JointState, topics.DISTURBANCE, qos.LOOP)
         self.pub_current = self.counted_publisher(messages.JointState, topics.MOTOR_CURRENT, qos.LOOP)
-        self.wire_subscription(messages.TwistStamped, topics.BASE_TWIST, self._on_twist, qos.LOOP)
-        self.wire_subscription(messages.AccelStamped, topics.BASE_ACCEL, self._on_accel, qos.LOOP)
-        self.wire_subscription(messages.JointState, topics.MOTOR_VOLTAGE, self._on_voltage, qos.LOOP)
+        reader = qos.loop_reader(self.mode)  # realtime: the latest samples, not a backlog
+        self.wire_subscription(messages.TwistStamped, topics.BASE_TWIST, self._on_twist, reader)
+        self.wire_subscription(messages.AccelStamped, topics.BASE_ACCEL, self._on_accel, reader)
+        self.wire_subscription(messages.JointState, topics.MOTOR_VOLTAGE, self._on_voltage, reader)
 
         self.k = 0
         self.published = 0

@@ -76,7 +76,8 @@ class GyroNode(GimbalNode):
         self.true_rate = (0.0, 0.0, 0.0)
         self.started = False
         self.pub = self.counted_publisher(messages.Imu, topics.GYRO, qos.LOOP)
-        self.wire_subscription(messages.Vector3Stamped, topics.LOS_RATE, self._on_rate, qos.LOOP)
+        reader = qos.loop_reader(self.mode)  # realtime: the latest samples, not a backlog
+        self.wire_subscription(messages.Vector3Stamped, topics.LOS_RATE, self._on_rate, reader)
         self.setup_diagnostics(self.mode, self.dt_ns, self._status)
         self.announce_ready_when_matched(self.await_matched)  # the plant's start gate
         if self.mode == "realtime":

@@ -7,6 +7,11 @@
   with the load average at 7 on 2 cores). 10000 samples (10 s at 1 kHz, ~3 MB a topic at most) let
   the recorder fall a whole paper run behind without loss; the runner checks the counts anyway.
   rclpy's time source subscribes to /clock with default QoS (reliable), which these writers match.
+* A node's own loop subscriptions in realtime (``loop_reader``): RELIABLE, VOLATILE, KEEP_LAST(10).
+  A realtime node acts on the latest sample; with the writers' depth a node that fell behind on a
+  loaded machine worked through up to 10 s of stale samples, and its parameter services waited
+  behind them (``gimbal-ws param`` against a 1 kHz graph timed out after 30 s). The writers keep
+  their depth, so recorders still get everything. Lockstep readers keep LOOP: nothing may drop.
 * /diagnostics: RELIABLE, KEEP_LAST(10), as diagnostic_updater publishes.
 * /gimbal/lockstep/ready: RELIABLE, TRANSIENT_LOCAL: the start handshake (not recorded).
 * The recorder subscribes RELIABLE with a deep history (see gimbal_ws.recording).
@@ -35,6 +40,21 @@ READY = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
+REALTIME_READER_DEPTH = 10
+REALTIME_READER = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=REALTIME_READER_DEPTH,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+
+def loop_reader(mode: str) -> QoSProfile:
+    """The profile a node subscribes to a loop topic with: LOOP in lockstep, REALTIME_READER in
+    realtime."""
+    return LOOP if mode == "lockstep" else REALTIME_READER
+
+
 DIAGNOSTICS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=10,
