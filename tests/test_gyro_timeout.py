@@ -38,7 +38,8 @@ def _stale_count(probe) -> int | None:
 
 
 def test_gyro_stops_publishing_while_the_true_rate_is_stale(ros_procs, probe):
-    _start(ros_procs, "gyro", f"sample_rate:={RATE}")
+    # No plant here: the gyro on the wall clock (by hand it follows the plant's /clock by default).
+    _start(ros_procs, "gyro", f"sample_rate:={RATE}", "use_sim_time:=false")
     qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
     rate_pub = probe.node.create_publisher(Vector3Stamped, "/gimbal/los_rate", qos)
     got: list[float] = []
