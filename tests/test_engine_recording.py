@@ -79,3 +79,81 @@ def test_write_block_equals_message_by_message(tmp_path, chunk_bytes):
     assert bulk == single
     with (tmp_path / "bulk" / "run" / "run_0.mcap").open("rb") as f:
         assert sum(1 for _ in make_reader(f).iter_messages()) == 1 + 4 * 400 + 1
+
+
+def _one_by_one(self, topics, payloads, log_times) -> None:
+    """``RunWriter.write_block`` as its docstring defines it: ``write`` per message (which derives
+    /tf from each joint-state message as it is written)."""
+    for k, t_ns in enumerate(np.asarray(log_times).tolist()):
+        for topic, payload in zip(topics, payloads, strict=True):
+            self.write(topic, payload[k].tobytes(), t_ns, t_ns)
+
+
+def test_engine_recording_with_bulk_tf_equals_message_by_message(tmp_path, monkeypatch):
+    """A real run's recording (/tf derived from the joint states a block at a time) has the file
+    bytes of the same run written message by message, /tf derived per message: every chunk, index
+    and /tf quaternion bit (chunks closed by size only: the wall-time flush is off in both)."""
+    cfg = _config("test1_S3", "cascade", duration=1.5)
+    init = RunWriter.__init__
+
+    def no_wall_time_flush(self, *args, **kwargs) -> None:  # message by message takes seconds
+        init(self, *args, **kwargs, flush_interval_s=1e9)
+
+    monkeypatch.setattr(RunWriter, "__init__", no_wall_time_flush)
+    run_engine(cfg, record=tmp_path / "bulk" / "run")
+    monkeypatch.setattr(RunWriter, "write_block", _one_by_one)
+    run_engine(cfg, record=tmp_path / "single" / "run")
+    bulk, single = (tmp_path / d / "run" / "run_0.mcap" for d in ("bulk", "single"))
+    assert bulk.read_bytes() == single.read_bytes()
+    with bulk.open("rb") as f:
+        summary = make_reader(f).get_summary()
+    counts = {summary.channels[c].topic: n for c, n in summary.statistics.channel_message_counts.items()}
+    assert counts["/tf"] == counts["/gimbal/joint_states"] == cfg.n_steps
+    assert len(summary.chunk_indexes) > 3  # chunk boundaries fall at many places in the steps
+
+
+def _joint_state_rows(n: int, seed: int) -> np.ndarray:
+    from gimbal_common.ros import wire
+
+    rng = np.random.default_rng(seed)
+    angles = rng.uniform(-4.0, 4.0, (n, 2))
+    rows = [wire.joint_states(1000 * k + 5, tuple(a), (0.1, -0.2), (0.0, 0.0)) for k, a in enumerate(angles)]
+    return np.frombuffer(b"".join(rows), dtype=np.uint8).reshape(n, -1).copy()
+
+
+@pytest.mark.parametrize("chunk_bytes", [700, 4096, 256 * 1024])
+@pytest.mark.parametrize("joint_states", ["decodable", "one_odd_row"])
+def test_write_block_derives_tf_as_message_by_message(tmp_path, chunk_bytes, joint_states):
+    """With derive_tf: the same file bytes as per-message ``write`` (chunks closing between a joint
+    state and its /tf included); a block whose joint states are not all of one layout (a row with a
+    padding byte set, which the per-message decoder ignores) is derived message by message."""
+    topics = ["/clock", "/gimbal/joint_states", "/gimbal/motor/voltage"]
+    types = {"/clock": "rosgraph_msgs/msg/Clock"}
+    rng = np.random.default_rng(3)
+    n = 300
+    js = _joint_state_rows(n, seed=11)
+    if joint_states == "one_odd_row":
+        js[n // 2, 17] = 0x5A  # a padding byte after the frame id: decodes, but another layout
+    payloads = [
+        rng.integers(0, 256, (n, 12), dtype=np.uint8),
+        js,
+        rng.integers(0, 256, (n, 57), dtype=np.uint8),
+    ]
+    logs = np.arange(n, dtype=np.int64) * 1000 + 7
+
+    def write(bulk: bool) -> bytes:
+        bag = tmp_path / ("bulk" if bulk else "single") / "run"
+        w = RunWriter(
+            bag, {"run": {"scenario": "s"}}, chunk_bytes=chunk_bytes, flush_interval_s=1e9, derive_tf=True
+        )
+        for t in topics:
+            w.add_topic(t, types.get(t, "sensor_msgs/msg/JointState"))
+        (w.write_block if bulk else lambda *a: _one_by_one(w, *a))(topics, payloads, logs)
+        w.close()
+        return (bag / "run_0.mcap").read_bytes()
+
+    single, bulk = write(False), write(True)
+    assert bulk == single
+    with (tmp_path / "bulk" / "run" / "run_0.mcap").open("rb") as f:
+        tf_count = sum(1 for _s, c, _m in make_reader(f).iter_messages(topics=["/tf"]) if c.topic == "/tf")
+    assert tf_count == n

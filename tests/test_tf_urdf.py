@@ -115,3 +115,19 @@ def test_recording_derives_tf_readable_by_mcap_and_rosbags(tmp_path: Path) -> No
     static = [m for m in msgs if m.transforms[0].child_frame_id == "base"]
     assert len(static) == 1 and static[0].transforms[0].transform.rotation.x == 1.0
     assert len(msgs) == 6
+
+
+def test_joint_rotations_rows_are_joint_rotations_bit_for_bit() -> None:
+    """The bulk /tf's quaternions are the doubles ``joint_rotations`` gives pair by pair."""
+    from gimbal_plant.urdf import joint_rotations, joint_rotations_rows
+
+    rng = np.random.default_rng(5)
+    eta, eps = rng.uniform(-50.0, 50.0, 5000), rng.uniform(-1.6, 1.6, 5000)
+    eta[:3], eps[:3] = (0.0, -0.0, math.pi), (1e-300, -math.pi / 2, 7.0)
+    columns = np.array(joint_rotations_rows(eta.tolist(), eps.tolist())).T
+    pairs = np.array(
+        [sum(joint_rotations(a, b), ()) for a, b in zip(eta.tolist(), eps.tolist(), strict=True)]
+    )
+    assert columns.view(np.int64).tolist() == pairs.view(np.int64).tolist()
+    rows = tf.joint_tf_rows(np.arange(50) * 10**7, eta[:50], eps[:50])
+    assert [r.tobytes() for r in rows] == [tf.joint_tf(k * 10**7, eta[k], eps[k]) for k in range(50)]

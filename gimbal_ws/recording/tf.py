@@ -13,11 +13,13 @@ publishes the same transforms over DDS.
 
 from __future__ import annotations
 
+import functools
 import struct
 from collections.abc import Sequence
 
+import numpy as np
 from gimbal_common.ros.topics import ROBOT_DESCRIPTION, TF, TF_STATIC
-from gimbal_plant.urdf import STATIC_ROTATION, joint_rotations
+from gimbal_plant.urdf import STATIC_ROTATION, joint_rotations, joint_rotations_rows
 
 TF_DEFINITION = "geometry_msgs/TransformStamped[] transforms\n"
 _LE = b"\x00\x01\x00\x00"
@@ -72,13 +74,65 @@ def string_message(text: str) -> bytes:
     return _LE + bytes(w.buf)
 
 
+def _joint_transforms(q_outer: Sequence[float], q_inner: Sequence[float]) -> list[Transform]:
+    zero = (0.0, 0.0, 0.0)
+    return [("base", "gimbal_outer", zero, q_outer), ("gimbal_outer", "gimbal_inner", zero, q_inner)]
+
+
 def joint_tf(t_ns: int, eta: float, eps: float) -> bytes:
     """/tf: base → gimbal_outer (azimuth η) → gimbal_inner (elevation ε)."""
-    q_outer, q_inner = joint_rotations(eta, eps)
-    zero = (0.0, 0.0, 0.0)
-    return tf_message(
-        t_ns, [("base", "gimbal_outer", zero, q_outer), ("gimbal_outer", "gimbal_inner", zero, q_inner)]
-    )
+    return tf_message(t_ns, _joint_transforms(*joint_rotations(eta, eps)))
+
+
+# A stamp whose 8 bytes (sec, nanosec) occur nowhere else in a /tf message: finds the stamps' offsets.
+_PROBE_NS = 0x1A2B3C4D * 1_000_000_000 + 0x0F1E2D3C
+_PROBE_STAMP = struct.pack("<iI", *divmod(_PROBE_NS, 1_000_000_000))
+
+
+@functools.cache
+def _joint_tf_layout() -> tuple[np.ndarray, tuple[int, ...], tuple[int, ...]] | None:
+    """One /tf message as ``joint_tf`` writes it (the template) with the byte offsets of its stamps
+    and of its 8 quaternion components (outer x y z w, inner x y z w); None if the probe does not
+    give ``joint_tf``'s bytes back (then /tf is derived message by message)."""
+    values = [1.0e300 + 1.0e285 * (i + 1) for i in range(8)]  # distinct, found nowhere else
+    probe = tf_message(_PROBE_NS, _joint_transforms(values[:4], values[4:]))
+    stamps, at = [], probe.find(_PROBE_STAMP)
+    while at >= 0:
+        stamps.append(at)
+        at = probe.find(_PROBE_STAMP, at + 1)
+    quats = [probe.find(struct.pack("<d", v)) for v in values]
+    if len(stamps) != 2 or min(quats) < 0:
+        return None
+    layout = (np.frombuffer(probe, dtype=np.uint8), tuple(stamps), tuple(quats))
+    t_ns, eta, eps = 1_234_567_891, 0.3, -1.1  # the layout must encode what joint_tf encodes
+    rows = _joint_tf_rows(layout, np.array([t_ns]), np.array([eta]), np.array([eps]))
+    return layout if rows[0].tobytes() == joint_tf(t_ns, eta, eps) else None
+
+
+def _joint_tf_rows(
+    layout: tuple[np.ndarray, tuple[int, ...], tuple[int, ...]],
+    stamps_ns: np.ndarray,
+    eta: np.ndarray,
+    eps: np.ndarray,
+) -> np.ndarray:
+    template, stamp_at, quat_at = layout
+    n = int(stamps_ns.shape[0])
+    out = np.tile(template, (n, 1))
+    st = np.empty(n, dtype=[("sec", "<i4"), ("nanosec", "<u4")])
+    st["sec"], st["nanosec"] = np.divmod(np.asarray(stamps_ns, dtype=np.int64), 1_000_000_000)
+    for off in stamp_at:
+        out[:, off : off + 8] = st.view(np.uint8).reshape(n, 8)
+    columns = joint_rotations_rows(np.asarray(eta).tolist(), np.asarray(eps).tolist())
+    for column, off in zip(columns, quat_at, strict=True):
+        out[:, off : off + 8] = np.array(column, dtype="<f8").reshape(n, 1).view(np.uint8)
+    return out
+
+
+def joint_tf_rows(stamps_ns: np.ndarray, eta: np.ndarray, eps: np.ndarray) -> np.ndarray | None:
+    """(n, L) uint8: row k = ``joint_tf(stamps_ns[k], eta[k], eps[k])``, the same bytes; None if this
+    module's /tf has no fixed layout (see ``_joint_tf_layout``)."""
+    layout = _joint_tf_layout()
+    return None if layout is None else _joint_tf_rows(layout, stamps_ns, eta, eps)
 
 
 def static_tf(t_ns: int) -> bytes:
@@ -120,6 +174,23 @@ class TfDeriver:
             out += [(TF_STATIC, static_tf(t_ns), t_ns), (ROBOT_DESCRIPTION, string_message(self.urdf), t_ns)]
         out.append((TF, joint_tf(t_ns, *angles), t_ns))
         return out
+
+    def on_joint_state_rows(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """The /tf of n joint-state messages at once, ``rows`` (n, L) uint8 (one CDR message per row):
+        (stamps_ns (n,), /tf rows (n, L')), the bytes and stamps ``on_joint_states`` gives row by row.
+        None unless that is all it would give (every row of one layout with both joint angles, and
+        /tf_static already written): then derive message by message."""
+        from gimbal_ws.recording.bulk import JOINT_STATE, layout_of
+
+        if not self.started or rows.shape[0] == 0:
+            return None
+        layout = layout_of(JOINT_STATE, rows[0].tobytes())
+        keys = (("position", "azimuth"), ("position", "elevation"))
+        if layout is None or any(k not in layout.slots for k in keys) or not layout.matches(rows).all():
+            return None
+        stamps, values = layout.decode(rows)
+        tf_rows = joint_tf_rows(stamps, values[keys[0]], values[keys[1]])
+        return None if tf_rows is None else (stamps, tf_rows)
 
 
 def urdf_from_metadata(metadata: dict | None) -> str:

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 from gimbal_common.ros.ports import DERIVED
-from gimbal_common.ros.topics import JOINT_STATES
+from gimbal_common.ros.topics import JOINT_STATES, TF
 from mcap.opcode import Opcode
 from mcap.records import MessageIndex
 from mcap.writer import CompressionType
@@ -192,10 +192,6 @@ class RunWriter:
         self._queue.append(data)
         self._queue_meta.append((channel, log_time_ns, MESSAGE_OVERHEAD + len(data)))
         info.count += 1
-        if self._tf is not None and topic == JOINT_STATES:
-            for derived, data, t_ns in self._tf.on_joint_states(cdr):
-                self.add_topic(derived, DERIVED[derived].type, derived_qos(derived))
-                self.write(derived, data, t_ns, t_ns)
         if self._info.start_ns is None or log_time_ns < self._info.start_ns:
             self._info.start_ns = log_time_ns
         if self._info.end_ns is None or log_time_ns > self._info.end_ns:
@@ -203,6 +199,11 @@ class RunWriter:
         self._pending += len(cdr) + MESSAGE_OVERHEAD
         if self._pending >= self._chunk_bytes or time.monotonic() - self._last_flush >= self._flush_interval:
             self.flush()
+        if self._tf is not None and topic == JOINT_STATES:
+            # after the joint states, as if published right after them (write_block does the same)
+            for derived, data, t_ns in self._tf.on_joint_states(cdr):
+                self.add_topic(derived, DERIVED[derived].type, derived_qos(derived))
+                self.write(derived, data, t_ns, t_ns)
 
     def write_block(
         self, topics: Sequence[str], payloads: Sequence[np.ndarray], log_times: np.ndarray
@@ -213,6 +214,8 @@ class RunWriter:
 
         ``payloads[j]``: (n, L_j) uint8, row k = the CDR message of stream j at step k (a topic may
         appear more than once: e.g. one voltage message per controller); publish time = log time.
+        With ``derive_tf``, each joint-state stream's /tf is derived for the whole block at once
+        (``TfDeriver.on_joint_state_rows``) and written as a stream after it.
         Chunks close by size as ``write`` closes them (the wall-time flush does not apply: the block
         is written in one go). Every topic must be registered."""
         if self._closed:
@@ -220,15 +223,56 @@ class RunWriter:
         missing = [t for t in topics if t not in self._channels]
         if missing:
             raise KeyError(f"topics {missing} not registered: call add_topic first")
+        log_times = np.asarray(log_times, dtype=np.int64)
+        n = int(log_times.shape[0])
+        logs = np.repeat(log_times.reshape(n, 1), len(topics), axis=1)
         if self._tf is not None and JOINT_STATES in topics:
-            # /tf is derived from each joint-state message as it is written: message by message
-            for k, t_ns in enumerate(np.asarray(log_times).tolist()):
-                for topic, payload in zip(topics, payloads, strict=True):
-                    self.write(topic, payload[k].tobytes(), t_ns, t_ns)
-            return
+            k = 0
+            while k < n and not self._tf.started:  # the first /tf_static etc. register their topics
+                self._write_step(topics, payloads, k, int(log_times[k]))
+                k += 1
+            streams = self._with_tf(topics, [p[k:] for p in payloads], logs[k:])
+            if streams is None:  # not one layout throughout: message by message, as write derives
+                for i in range(k, n):
+                    self._write_step(topics, payloads, i, int(log_times[i]))
+                return
+            topics, payloads, logs = streams
+        self._write_streams(topics, payloads, logs)
+
+    def _write_step(self, topics: Sequence[str], payloads: Sequence[np.ndarray], k: int, t_ns: int) -> None:
+        for topic, payload in zip(topics, payloads, strict=True):
+            self.write(topic, payload[k].tobytes(), t_ns, t_ns)
+
+    def _with_tf(
+        self, topics: Sequence[str], payloads: Sequence[np.ndarray], logs: np.ndarray
+    ) -> tuple[list[str], list[np.ndarray], np.ndarray] | None:
+        """The streams with a /tf stream after each joint-state stream (stamped, and logged, at the
+        joint states' header stamps, as ``write`` derives them); None: derive message by message."""
+        if TF not in self._channels:
+            return None
+        out_topics: list[str] = []
+        out_payloads: list[np.ndarray] = []
+        columns: list[np.ndarray] = []
+        for j, (topic, payload) in enumerate(zip(topics, payloads, strict=True)):
+            out_topics.append(topic)
+            out_payloads.append(payload)
+            columns.append(logs[:, j])
+            if topic == JOINT_STATES:
+                derived = self._tf.on_joint_state_rows(payload)
+                if derived is None:
+                    return None
+                stamps, rows = derived
+                out_topics.append(TF)
+                out_payloads.append(rows)
+                columns.append(stamps)
+        return out_topics, out_payloads, np.stack(columns, axis=1) if columns else logs
+
+    def _write_streams(self, topics: Sequence[str], payloads: Sequence[np.ndarray], logs: np.ndarray) -> None:
+        """``write_block`` for given log times: ``logs`` (n, m), message of stream j at step k logged at
+        ``logs[k, j]``."""
         self._drain()
-        log_times = np.asarray(log_times, dtype=np.uint64)
-        n, m = int(log_times.shape[0]), len(topics)
+        logs = np.asarray(logs, dtype=np.uint64)
+        n, m = int(logs.shape[0]), len(topics)
         if n == 0 or m == 0:
             return
         sizes = np.array([MESSAGE_OVERHEAD + p.shape[1] for p in payloads], dtype=np.int64)
@@ -246,22 +290,22 @@ class RunWriter:
             head["channel"] = self._channels[topic]
             first = self._info.topics[topic].count + rank.get(topic, 0)
             head["sequence"] = first + per_step[topic] * np.arange(n, dtype=np.uint64)
-            head["log_time"] = log_times
-            head["publish_time"] = log_times
+            head["log_time"] = logs[:, j]
+            head["publish_time"] = logs[:, j]
             rank[topic] = rank.get(topic, 0) + 1
             records[:, off : off + MESSAGE_OVERHEAD] = head.view(np.uint8).reshape(n, MESSAGE_OVERHEAD)
             records[:, off + MESSAGE_OVERHEAD : off + sizes[j]] = payload
             off += int(sizes[j])
         for topic, count in per_step.items():
             self._info.topics[topic].count += count * n
-        lo, hi = int(log_times.min()), int(log_times.max())
+        lo, hi = int(logs.min()), int(logs.max())
         self._info.start_ns = lo if self._info.start_ns is None else min(lo, self._info.start_ns)
         self._info.end_ns = hi if self._info.end_ns is None else max(hi, self._info.end_ns)
         channels = np.tile(np.array([self._channels[t] for t in topics], dtype=np.int64), n)
         lengths = np.tile(sizes, n)
         ends = np.cumsum(lengths)  # byte end of each message in ``records``
         starts = ends - lengths
-        logs = np.repeat(log_times, m)
+        flat_logs = logs.reshape(-1)
         flat = records.reshape(-1)
         first = 0
         while first < n * m:
@@ -270,7 +314,9 @@ class RunWriter:
             last = int(np.searchsorted(ends, base + self._chunk_bytes - self._pending, side="left"))
             last = min(last, n * m - 1)
             sel = slice(first, last + 1)
-            self._append_records(flat[base : int(ends[last])], channels[sel], logs[sel], starts[sel] - base)
+            self._append_records(
+                flat[base : int(ends[last])], channels[sel], flat_logs[sel], starts[sel] - base
+            )
             self._pending += int(ends[last]) - base
             first = last + 1
             if self._pending >= self._chunk_bytes:

@@ -18,6 +18,7 @@ masses; shapes are simple (a disc for the inner gimbal's load, a yoke for the ou
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 from gimbal_plant.params import MotorParams, PlantParams
 
@@ -95,6 +96,19 @@ def joint_rotations(eta: float, eps: float) -> tuple[tuple[float, ...], tuple[fl
         (0.0, 0.0, math.sin(eta / 2.0), math.cos(eta / 2.0)),
         (0.0, math.sin(eps / 2.0), 0.0, math.cos(eps / 2.0)),
     )
+
+
+def joint_rotations_rows(eta: Sequence[float], eps: Sequence[float]) -> list[list[float]]:
+    """``joint_rotations`` of n angle pairs as 8 columns (outer x y z w, inner x y z w), the very
+    doubles it gives pair by pair: the same ``math`` functions of the same halves, a column at a
+    time (numpy's sin and cos are not guaranteed to round as ``math``'s do on every CPU)."""
+    half_eta = [a / 2.0 for a in eta]
+    half_eps = [b / 2.0 for b in eps]
+    zeros = [0.0] * len(half_eta)
+    return [
+        zeros, zeros, list(map(math.sin, half_eta)), list(map(math.cos, half_eta)),
+        zeros, list(map(math.sin, half_eps)), zeros, list(map(math.cos, half_eps)),
+    ]  # fmt: skip
 
 
 # base_link (FLU) → base (FRD): the URDF's fixed joint, a rotation of π about x.
