@@ -138,3 +138,26 @@ def test_example_controller_closes_the_realtime_loop(ros_procs):
     finally:
         node.destroy_node()
         rclpy.shutdown(context=context)
+
+
+def test_example_controller_copies_the_graph_contract():
+    """The example imports nothing of this project, so it copies the contract: its topic names and
+    QoS profiles must equal the graph's own (gimbal_common.ros.topics / qos)."""
+    import importlib.util
+
+    from gimbal_common.ros import qos, topics
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "rate_controller.py"
+    spec = importlib.util.spec_from_file_location("example_rate_controller", path)
+    assert spec is not None and spec.loader is not None
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+
+    assert example.LOOP_QOS == qos.LOOP
+    assert example.READY_QOS == qos.READY
+    assert (example.GYRO, example.CMD, example.JOINTS) == (
+        topics.GYRO,
+        topics.CMD_LOS_RATE,
+        topics.JOINT_STATES,
+    )
+    assert (example.VOLTAGE, example.READY) == (topics.MOTOR_VOLTAGE, topics.LOCKSTEP_READY)
