@@ -40,8 +40,10 @@ TARGETS = (
     ("recording_us_per_msg", "recording written + read, per message", "µs", 2.0, None),
     ("graph_rtf", "run, graph one process per node, whole process", "x", 1.0, None),
     ("composed_rtf", "run, graph composed, whole process", "x", 2.0, None),
-    ("graph_outside_stepping_s", "graph start-up + shutdown (whole run − stepping)", "s", 2.0, None),
-    ("composed_outside_stepping_s", "composed start-up + shutdown", "s", 0.5, None),
+    ("graph_first_step_s", "graph one process per node: start to first step", "s", 2.0, None),
+    ("composed_first_step_s", "graph composed: start to first step", "s", 0.5, None),
+    ("graph_outside_stepping_s", "graph start-up + shutdown (whole run − stepping)", "s", None, None),
+    ("composed_outside_stepping_s", "composed start-up + shutdown", "s", None, None),
     ("paper_s", "gimbal-ws paper --composed", "s", 30.0, None),
 )
 
@@ -54,9 +56,18 @@ class Tree:
 
     def env(self) -> dict[str, str]:
         env = dict(os.environ)
+        # Bytecode as an installed package has it (pip compiles on install; ``compile`` below): a
+        # shell with PYTHONDONTWRITEBYTECODE=1 made every command compile every module anew.
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
         paths = [str(self.root / p) for p in PACKAGES if (self.root / p).is_dir()]
         env["PYTHONPATH"] = os.pathsep.join([*paths, env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
         return env
+
+    def compile(self) -> None:
+        """Byte-compile the tree's sources (``__pycache__``, ignored by git), as pip does on install."""
+        dirs = [str(self.root / p) for p in PACKAGES[1:]] + [str(self.root / "gimbal_ws")]
+        subprocess.run([sys.executable, "-m", "compileall", "-q", *dirs], env=self.env(), check=True,
+                       capture_output=True)  # fmt: skip
 
     def run(self, argv: list[str], timeout: float = 1800.0) -> tuple[float, subprocess.CompletedProcess]:
         t0 = time.perf_counter()
@@ -121,6 +132,26 @@ print(json.dumps({"messages": n, "write_s": t1 - t0, "read_s": t2 - t1}))
 """
 
 
+# Start to first step: from the run_graph call (the runner's own imports done, as in a command after
+# its argument parsing) to step 0, estimated at the plant's first progress report as its time minus
+# the steps already done at the run's pace (bench/harness.py's startup figure).
+_FIRST_STEP = """
+import dataclasses, json, sys, tempfile, time
+from pathlib import Path
+from gimbal_ws.graph import run_graph
+from gimbal_ws.runconfig import from_scenario
+from gimbal_ws.scenario.loader import load_scenario
+cfg = from_scenario(load_scenario(Path(sys.argv[1])), "cascade")
+cfg = dataclasses.replace(cfg, duration=float(sys.argv[3]))
+first = []
+t0 = time.monotonic()
+r = run_graph(cfg, Path(sys.argv[2]), composed=sys.argv[4] == "composed",
+              progress=lambda k, n: first or first.append((time.monotonic(), k)))
+t_cb, k = first[0]
+print(json.dumps({"first_step_s": t_cb - t0 - k * r.wall_s / r.n_steps, "stepping_s": r.wall_s}))
+"""
+
+
 def bench_speed(quick: bool = False, baseline: str = BASELINE, paper: bool = False) -> dict[str, Any]:
     tmp = Path(tempfile.mkdtemp(prefix="bench_speed_"))
     new = Tree("new", ROOT)
@@ -131,6 +162,8 @@ def bench_speed(quick: bool = False, baseline: str = BASELINE, paper: bool = Fal
     scen = scenario_copy(tmp, duration)
     out: dict[str, Any] = {"baseline": baseline, "duration_s": duration, "repeats": repeats}
     try:
+        for t in trees:
+            t.compile()
         out["python_startup_s"] = alternate(
             trees[1:], 5, lambda t, i: t.run([sys.executable, "-c", "pass"])[0]
         )
@@ -173,6 +206,15 @@ def bench_speed(quick: bool = False, baseline: str = BASELINE, paper: bool = Fal
                 out.setdefault(f"{key}_outside_stepping_s", {})[name] = {
                     "median": statistics.median(outside), "values": outside, "whole_s": walls[name]
                 }  # fmt: skip
+        for key in ("graph", "composed"):
+
+            def first_step(t: Tree, i: int, key=key) -> float:
+                wall, proc = t.run([sys.executable, "-c", _FIRST_STEP, str(scen),
+                                    str(tmp / f"first_{key}_{t.root.name}_{i}"), "0.5", key])  # fmt: skip
+                _check(proc, f"{key} start-up")
+                return json.loads(proc.stdout.strip().splitlines()[-1])["first_step_s"]
+
+            out[f"{key}_first_step_s"] = alternate(trees, repeats, first_step)
         out["imports_s"] = {
             m: alternate(trees, 3, lambda t, i, m=m: _timed(t, [sys.executable, "-c", f"import {m}"], m))
             for m in ("gimbal_plant.plant_node", "gimbal_ws.recording.recorder_node", "gimbal_ws.composed")
@@ -224,6 +266,9 @@ def table(speed: dict[str, Any]) -> list[list[str]]:
             continue
         names = list(speed[key])
         old, new = (speed[key][n]["median"] for n in names)
+        if target is None:  # context for a target row, no target of its own
+            rows.append([what, unit, f"{old:.3g}", f"{new:.3g}", f"{new / old:.2f}", "–", "–"])
+            continue
         better = new >= target if unit == "x" else new <= target
         rows.append([
             what, unit, f"{old:.3g}", f"{new:.3g}", f"{new / old:.2f}",

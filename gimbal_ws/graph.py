@@ -293,6 +293,9 @@ def run_graph(
         rec_argv = [sys.executable, "-m", "gimbal_ws.recording.recorder_node", "--out", str(bag)]
         expect_file = log_dir / "expected_counts.json"  # written at the end of a completed lockstep run
         rec_argv += ["--metadata-json", str(meta_file), "--expect", str(expect_file)]
+        for topic in expected_counts(config, list(config.node_parameters())):  # subscribed at start
+            if topic in ports.RECORDED:
+                rec_argv += ["--graph-topic", topic]
         if composed:
             argv = [
                 sys.executable,

@@ -171,3 +171,58 @@ def test_drain_takes_over_from_a_stalled_executor(publisher, tmp_path):
     finally:
         recorder.close()
         recorder.destroy_node()
+
+
+def test_graph_topics_are_subscribed_at_start_and_registered_when_published(publisher, tmp_path):
+    """``graph_topics``: readers exist before any publisher (a publisher matches the recorder as
+    soon as discovery pairs them); a topic enters the bag only once someone publishes it, with
+    what its publishers offer (one never published is not in the bag)."""
+    from gimbal_ws.recording.recorder_node import RecorderNode
+
+    node, pubs = publisher
+    graph = ["/gimbal/joint_states", "/clock", "/gimbal/gyro"]
+    recorder = RecorderNode(
+        tmp_path / "rec", context=node.context, poll_period_s=0.05, derive_tf=False, graph_topics=graph
+    )
+    try:
+        assert recorder.subscribed == set(graph)  # at construction, a publisher or not
+        assert "/gimbal/gyro" not in recorder.writer.topics  # nobody publishes it
+        deadline = time.monotonic() + 10.0
+        while any(p.get_subscription_count() < 1 for p in pubs.values()):
+            assert time.monotonic() < deadline, "publishers did not match the recorder"
+            time.sleep(0.05)
+        _publish(pubs, range(N))
+        executor = rclpy.executors.SingleThreadedExecutor(context=node.context)
+        executor.add_node(recorder)
+        while sum(recorder.counts().values()) < 2 * N:
+            assert time.monotonic() < deadline + 10.0, f"recorded {recorder.counts()}"
+            executor.spin_once(timeout_sec=0.05)
+        counts = recorder.close()
+        assert counts == {"/gimbal/joint_states": N, "/clock": N}
+        executor.remove_node(recorder)
+    finally:
+        recorder.close()
+        recorder.destroy_node()
+    with (tmp_path / "rec" / "rec_0.mcap").open("rb") as f:
+        summary = make_reader(f).get_summary()
+    channels = {c.topic: c for c in summary.channels.values()}
+    assert set(channels) == {"/gimbal/joint_states", "/clock"}
+    assert "depth: 1000" in channels["/clock"].metadata["offered_qos_profiles"]  # the publisher's
+
+
+def test_type_support_without_the_message_generator():
+    """A node process imports message type support without rosidl_generator_py's code generator."""
+    import subprocess
+
+    code = (
+        "import sys\n"
+        "from gimbal_common.ros.typesupport import skip_generator\n"
+        "skip_generator()\n"
+        "from geometry_msgs.msg import Vector3Stamped\n"
+        "from rclpy.type_support import check_for_type_support\n"
+        "check_for_type_support(Vector3Stamped)\n"
+        "assert Vector3Stamped._TYPE_SUPPORT is not None\n"
+        "assert 'rosidl_generator_py.generate_py_impl' not in sys.modules\n"
+        "assert 'lark' not in sys.modules\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=60)

@@ -1,7 +1,10 @@
 """The recorder node: every topic of the graph, as the serialized CDR received, into one run bag.
 
-Topics are discovered by polling the graph (``get_topic_names_and_types``), not listed. Each is
-subscribed with ``raw=True`` (no deserialization, no re-encoding) and this QoS, on purpose:
+Topics are discovered by polling the graph (``get_topic_names_and_types``), not listed; the
+runner also names the graph's own topics of the run (``--graph-topic``), which are subscribed at
+start so that publishers match the recorder without waiting for it to discover them. Each is
+registered in the bag with what its publishers offer when discovery shows them, and subscribed
+with ``raw=True`` (no deserialization, no re-encoding) and this QoS, on purpose:
 reliable (best effort only if a publisher offers only that, as a reliable reader would not match
 it), volatile (matches every publisher), KEEP_ALL history, so in lockstep nothing the DDS layer
 delivered is dropped by the reader. Log and publish time = the header stamp (simulation time) of
@@ -27,13 +30,14 @@ from pathlib import Path
 import rclpy
 from gimbal_common.ros import ports
 from gimbal_common.ros.runtime import StopFlag, exit_process
+from gimbal_common.ros.typesupport import skip_generator
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from gimbal_common import protocol
 from gimbal_ws.recording import msgdefs
-from gimbal_ws.recording.qos import Qos, completed
+from gimbal_ws.recording.qos import Qos, completed, offered
 from gimbal_ws.recording.writer import RunWriter
 
 # ROS's own topics, and the graph's unrecorded ones (the lockstep start handshake: not data).
@@ -64,8 +68,10 @@ class RecorderNode(Node):
         exclude: Iterable[str] = DEFAULT_EXCLUDE,
         include: Iterable[str] | None = None,
         derive_tf: bool = True,
+        graph_topics: Iterable[str] = (),
         **node_kwargs,
     ) -> None:
+        skip_generator()  # type support without the message code generator (0.2 s of CPU)
         super().__init__(node_name, **node_kwargs)
         self.writer = RunWriter(Path(out), metadata, derive_tf=derive_tf)
         # Derived topics (/tf, /tf_static, /robot_description) are written by the writer from the
@@ -73,7 +79,17 @@ class RecorderNode(Node):
         self._exclude = set(exclude) | (set(ports.DERIVED) if derive_tf else set())
         self._include = None if include is None else set(include)
         self._stamped: dict[str, bool] = {}
+        self._types: dict[str, str] = {}
         self._subs: dict[str, object] = {}
+        # The graph's own topics of this run, subscribed before anyone publishes them: a publisher
+        # then matches this reader as soon as DDS discovery pairs the two processes, not after this
+        # node has seen the topic in its graph cache and subscribed (bench/: that second round made
+        # the last node of a multi-process graph wait 1.5-2.4 s for its publishers to match).
+        for topic in graph_topics:
+            if topic not in self._exclude and (self._include is None or topic in self._include):
+                self._subscribe(
+                    topic, ports.RECORDED[topic], reliable=offered(topic).reliability == "reliable"
+                )
         self._timer = self.create_timer(poll_period_s, self._on_timer)
         self.poll_topics()
 
@@ -85,11 +101,12 @@ class RecorderNode(Node):
         return self.writer.counts()
 
     def poll_topics(self) -> None:
-        """Subscribe to every topic with a publisher that is not subscribed yet."""
+        """Subscribe to every topic with a publisher that is not subscribed yet, and register each
+        in the bag with what its publishers offer."""
         if self.writer.closed:
             return
         for topic, types in self.get_topic_names_and_types():
-            if topic in self._subs or topic in self._exclude or not types:
+            if topic in self.writer.topics or topic in self._exclude or not types:
                 continue
             if self._include is not None and topic not in self._include:
                 continue
@@ -99,31 +116,52 @@ class RecorderNode(Node):
             type_name = types[0]
             if len(types) > 1:
                 self.get_logger().warning(f"{topic} has several types {types}; recording {type_name}")
-            try:
-                self._stamped[topic] = msgdefs.first_field_is_stamp(type_name)
-            except msgdefs.DefinitionNotFound as exc:
-                self.get_logger().error(f"not recording {topic}: {exc}")
-                self._exclude.add(topic)
-                continue
-            # Discovery does not carry history/depth: the graph's own topics get their publishers'.
-            offered = [completed(Qos.from_rclpy(p.qos_profile), topic, topic in ports.RECORDED) for p in pubs]
+            profiles = self._offered(topic, pubs)
             # Best effort only when a publisher really offers only that (a QoS not yet fully
             # discovered may read as unknown; a reliable reader still matches reliable writers).
-            reliable = not any(q.reliability == "best_effort" for q in offered)
-            qos = QoSProfile(
-                history=HistoryPolicy.KEEP_ALL,
-                reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-                durability=DurabilityPolicy.VOLATILE,
-            )
-            self.writer.add_topic(topic, type_name, offered)
-            msg_type = _import_type(type_name)
-            self._subs[topic] = self.create_subscription(
-                msg_type, topic, lambda raw, topic=topic: self._on_message(topic, raw), qos, raw=True
-            )
+            reliable = not any(q.reliability == "best_effort" for q in profiles)
+            if topic not in self._subs and not self._subscribe(topic, type_name, reliable):
+                continue
+            self.writer.add_topic(topic, type_name, profiles)
+
+    @staticmethod
+    def _offered(topic: str, pubs) -> list[Qos]:
+        """What ``pubs`` offer; discovery does not carry history/depth: the graph's own topics get
+        their publishers'. No publisher discovered yet (a message came first): the graph's own."""
+        if not pubs and topic in ports.RECORDED:
+            return [offered(topic)]
+        return [completed(Qos.from_rclpy(p.qos_profile), topic, topic in ports.RECORDED) for p in pubs]
+
+    def _subscribe(self, topic: str, type_name: str, reliable: bool) -> bool:
+        """A raw subscription of ``topic`` (False: its type has no definition; not recorded)."""
+        try:
+            self._stamped[topic] = msgdefs.first_field_is_stamp(type_name)
+        except msgdefs.DefinitionNotFound as exc:
+            self.get_logger().error(f"not recording {topic}: {exc}")
+            self._exclude.add(topic)
+            return False
+        qos = QoSProfile(
+            history=HistoryPolicy.KEEP_ALL,
+            reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+            durability=DurabilityPolicy.VOLATILE,
+        )
+        self._types[topic] = type_name
+        self._subs[topic] = self.create_subscription(
+            _import_type(type_name),
+            topic,
+            lambda raw, topic=topic: self._on_message(topic, raw),
+            qos,
+            raw=True,
+        )
+        return True
 
     def _on_message(self, topic: str, raw: bytes) -> None:
         if self.writer.closed:
             return
+        if topic not in self.writer.topics:  # subscribed ahead; its first message came before the poll
+            self.writer.add_topic(
+                topic, self._types[topic], self._offered(topic, self.get_publishers_info_by_topic(topic))
+            )
         t = stamp_ns(raw) if self._stamped[topic] else self.get_clock().now().nanoseconds
         self.writer.write(topic, raw, t, t)
 
@@ -225,6 +263,12 @@ def main(argv: list[str] | None = None) -> int:
         "--no-tf", action="store_true", help="do not derive /tf, /tf_static, /robot_description"
     )
     parser.add_argument("--expect", type=Path, help="JSON {topic: count}: at stop, drain until recorded")
+    parser.add_argument(
+        "--graph-topic",
+        action="append",
+        default=[],
+        help="one of the graph's own topics (gimbal_common.ros.ports): subscribed at start, not on discovery",
+    )
     args = parser.parse_args(argv)
     metadata = _parse_meta(args.meta, False)
     if args.metadata_json is not None:
@@ -236,8 +280,16 @@ def main(argv: list[str] | None = None) -> int:
     stop = StopFlag()  # SIGINT/SIGTERM; a second one cuts the drain short; tied to the runner
     rclpy.init(signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     stop.install()
+    unknown = [t for t in args.graph_topic if t not in ports.RECORDED]
+    if unknown:
+        parser.error(f"--graph-topic {unknown}: not recorded topics of the graph ({sorted(ports.RECORDED)})")
     node = RecorderNode(
-        args.out, metadata, poll_period_s=args.poll_period, exclude=args.exclude, derive_tf=not args.no_tf
+        args.out,
+        metadata,
+        poll_period_s=args.poll_period,
+        exclude=args.exclude,
+        derive_tf=not args.no_tf,
+        graph_topics=args.graph_topic,
     )
     # EventsExecutor driven by spin_once: the fastest way this rclpy takes messages (bench/).
     executor = EventsExecutor()

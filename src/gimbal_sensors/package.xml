@@ -8,7 +8,6 @@
   <license>Apache-2.0</license>
   <exec_depend>gimbal_common</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-scipy</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <export>
     <build_type>ament_python</build_type>

@@ -22,6 +22,7 @@ from typing import NamedTuple
 
 import numpy as np
 from gimbal_common.faults import F_LOSS_AZ, F_LOSS_EL, F_OPEN_AZ, F_OPEN_EL
+from gimbal_common.linalg import expm
 
 from gimbal_plant import kernels
 from gimbal_plant.base import BaseSample
@@ -91,22 +92,6 @@ def linear_matrix(params: PlantParams, eps_g: float) -> np.ndarray:
     return lin
 
 
-def _expm(a: np.ndarray) -> np.ndarray:
-    """Matrix exponential by scaling and squaring of a degree-18 Taylor polynomial (matmuls only:
-    scipy's expm calls threaded LAPACK, ~100x slower on a loaded 2-core machine for these sizes)."""
-    norm = float(np.abs(a).sum(axis=0).max())
-    s = max(0, math.ceil(math.log2(norm / 0.25))) if norm > 0.25 else 0
-    x = a / 2.0**s
-    term = np.eye(a.shape[0])
-    out = term.copy()
-    for k in range(1, 19):
-        term = term @ x / k
-        out += term
-    for _ in range(s):
-        out = out @ out
-    return out
-
-
 def _phi(lin: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """e^{hL}, h phi1(hL), h phi2(hL), h phi3(hL) from one augmented matrix exponential."""
     n = lin.shape[0]
@@ -114,7 +99,7 @@ def _phi(lin: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray,
     aug[:n, :n] = lin * h
     for k in range(3):
         aug[k * n : (k + 1) * n, (k + 1) * n : (k + 2) * n] = np.eye(n)
-    ex = _expm(aug)
+    ex = expm(aug)
     blocks = [ex[:n, k * n : (k + 1) * n] for k in range(4)]
     return blocks[0], h * blocks[1], h * blocks[2], h * blocks[3]
 

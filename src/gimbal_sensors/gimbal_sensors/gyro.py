@@ -13,7 +13,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.linalg import expm
+from gimbal_common.linalg import expm
 
 from gimbal_sensors import kernels
 from gimbal_sensors.params import GyroParams

@@ -32,6 +32,7 @@ from gimbal_common.ros.hygiene import InputGuard
 from gimbal_common.ros.lifeline import CHECK_PERIOD_S, Lifeline, tie_to_parent
 from gimbal_common.ros.paramcheck import params_file_problems, undeclared
 from gimbal_common.ros.ports import DIAG_PERIOD_S, diag_every
+from gimbal_common.ros.typesupport import skip_generator
 
 Status = tuple[str, str, dict[str, object]]  # /diagnostics level, message, values
 
@@ -42,6 +43,7 @@ class GimbalNode(Node):
     """A node that can ask the process to stop, with an exit code."""
 
     def __init__(self, name: str, **kwargs) -> None:
+        skip_generator()  # before the first type support is imported (Node's parameter events)
         super().__init__(name, **kwargs)
         self.stop_requested = False
         self.exit_code = 0
