@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from gimbal_common.timebase import step_time
 from gimbal_control.controller import GimbalController, input_error
-from gimbal_plant.base import BaseMotion, CommandProfile
+from gimbal_plant.base import BaseMotion, CommandProfile, DisturbanceTorque
 from gimbal_plant.plant import GimbalPlant
 from gimbal_plant.profiles import Constant
 from gimbal_sensors.gyro import RateGyro
@@ -52,6 +52,7 @@ class RunObjects:
         self.served = [[j for j in ("azimuth", "elevation") if j in p.served()] for p in ctl_ps]
         self.base_motion = BaseMotion.from_spec(config.motion["base"])
         self.commands = CommandProfile.from_spec(config.motion["commands"])
+        self.disturbance_torque = DisturbanceTorque.from_spec(config.disturbance_torque)
         self.has_rates = self.commands.rate_el is not None or self.commands.rate_az is not None
         self.tracking = self.commands.has_angles
 
@@ -196,6 +197,7 @@ def run_loop(
     plant, gyro, controllers, pickoffs = objs.plant, objs.gyro, objs.controllers, objs.pickoffs
     arrays = compiled_loop is not None
     step_fn = compiled_loop if arrays else steploop.run_steps
+    fill_coefficients = jit.coefficients() if arrays else None
 
     def rows(a: np.ndarray):  # numpy for the compiled loop, Python floats for the interpreter
         return np.ascontiguousarray(a, dtype=float) if arrays else a.tolist()
@@ -215,7 +217,13 @@ def run_loop(
     bits = lin.view(np.int64)
     changed[1:] = np.any(bits[1:] != bits[:-1], axis=1)
     terms = [plant.unbalance_inputs(tuple(lin[k].tolist())) for k in np.flatnonzero(changed)]
-    unb = np.array(terms, dtype=float).reshape(-1, pk.N_UNBALANCE)[np.cumsum(changed) - 1]
+    unb = np.zeros((n, pk.N_UNBALANCE))
+    unb[:, : pk.U_TX_AZ] = np.array(terms, dtype=float).reshape(-1, pk.U_TX_AZ)[np.cumsum(changed) - 1]
+    # the external disturbance torques, sampled at t_k and held (as the plant node does)
+    tx = objs.disturbance_torque
+    for col, sig in ((pk.U_TX_AZ, tx.azimuth), (pk.U_TX_EL, tx.elevation)):
+        if sig is not None:
+            unb[:, col] = _value_column(sig, ts[:n])
     c = objs.commands
     cmds = np.empty((n, 4))
     for i, sig in enumerate((c.rate_el, c.rate_az, c.angle_el, c.angle_az)):
@@ -275,8 +283,12 @@ def run_loop(
         if progress is not None and k % CHUNK == 0:
             progress(k, n)
         k, status, info, value = step_fn(k, min(n, k - k % CHUNK + CHUNK), *args)
-        if status == steploop.NEED_COEFFICIENTS:
-            table[info], have[info] = plant.coefficients(h, int(info)), True
+        if status == steploop.NEED_COEFFICIENTS:  # the same kernel, compiled or interpreted
+            if fill_coefficients is not None:
+                fill_coefficients(plant_par, h, int(info), table[info])
+            else:
+                table[info] = plant.coefficients(h, int(info))
+            have[info] = True
         elif status == steploop.NOT_FINITE:
             raise ValueError(input_error(int(info), float(value)))
     _fill(tr, np.asarray(rec, dtype=float).reshape(n, steploop.N_REC))

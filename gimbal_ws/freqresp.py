@@ -1,14 +1,17 @@
 """Frequency response of the nonlinear loop by stepped sines, beside the linear prediction.
 
-For each frequency the scenario's parameters and operating point are kept, its base motion and
-commands replaced by one sine on the chosen input (base rate about i, j or k; a LOS-rate command),
-run on the compiled engine, settled for ``settle_time`` (at least 1.5 s and two periods), then
-measured over ``SEGMENTS`` segments of whole periods. The gain and phase are the cross-spectrum over
-the input's auto-spectrum at the excitation frequency (scipy.signal.csd / welch, rectangular window
-on whole periods, so the frequency sits exactly on a bin), with the magnitude-squared coherence
-over the same segments (scipy.signal.coherence). Output: the true inertial LOS rate of the channel
-(ω_Ae elevation, ω_Ad azimuth), so gains are rad/s per rad/s. The linear prediction is
-gimbal_ws.analysis's discrete closed loop from the same parameters.
+For each frequency the scenario's parameters and operating point are kept, its base motion,
+commands and disturbance torques replaced by one sine on the chosen input (base rate about i, j or
+k; a LOS-rate command; an external disturbance torque on a joint, the scenario's
+``disturbance_torque:``), run on the compiled engine, settled for ``settle_time`` (at least 1.5 s
+and two periods), then measured over ``SEGMENTS`` segments of whole periods. The gain and phase
+are the cross-spectrum over the input's auto-spectrum at the excitation frequency
+(scipy.signal.csd / welch, rectangular window on whole periods, so the frequency sits exactly on a
+bin), with the magnitude-squared coherence over the same segments (scipy.signal.coherence).
+Output: the true inertial LOS rate of the channel (ω_Ae elevation, ω_Ad azimuth), so gains are
+rad/s per rad/s (base and command inputs) or rad/s per N m (torque inputs). The linear prediction
+is gimbal_ws.analysis's discrete closed loop from the same parameters (the torque held over each
+control step, as the plant holds it, is its ZOH input).
 """
 
 from __future__ import annotations
@@ -28,6 +31,14 @@ HEADER = "freq_hz,gain_db,phase_deg,coherence,linear_gain_db,linear_phase_deg"
 SEGMENTS = 4
 MIN_SEGMENT_S = 0.5
 DEG = math.pi / 180
+# default excitation amplitude per input kind (SI): 1 deg/s of base rate or command; 0.01 N m of
+# torque (at most ~5 deg/s of LOS rate, at the traditional loop's resonance near 2 Hz, under 1 V)
+DEFAULT_AMPLITUDE = {"base": 1.0 * DEG, "cmd": 1.0 * DEG, "torque": 0.01}
+
+
+def input_unit(inp: str) -> str:
+    """The SI unit of the input ``inp`` (its amplitude's, the gain's denominator)."""
+    return "N m" if inp.startswith("torque.") else "rad/s"
 
 
 @dataclass
@@ -68,17 +79,21 @@ def excitation_settings(inp: str, freq: float, amplitude: float, duration_s: flo
     from gimbal_ws.scenario.settings import Setting
 
     src = f"--input {inp}"
-    sine = {"sinusoid": {"amplitude": f"{amplitude!r} rad/s", "frequency": f"{freq!r} Hz"}}
+    sine = {"sinusoid": {"amplitude": f"{amplitude!r} {input_unit(inp)}", "frequency": f"{freq!r} Hz"}}
     base: dict[str, Any] = {}
     commands: dict[str, Any] = {"elevation": {"rate": "0 rad/s"}, "azimuth": {"rate": "0 rad/s"}}
+    torque: dict[str, Any] = {}
     kind, _, axis = inp.partition(".")
     if kind == "base":
         base = {"angular_rate": {axis: sine}}
     elif kind == "cmd":
         commands[axis] = {"rate": sine}
+    else:
+        torque = {axis: sine}
     return [
         Setting("base", base, src),
         Setting("commands", commands, src),
+        Setting("disturbance_torque", torque, src),
         Setting("mode", "stabilization", src),
         Setting("duration", f"{duration_s!r} s", src),
     ]
@@ -108,17 +123,28 @@ def _evaluate(sys, freq: float, dt: float) -> complex:
     return complex(sys(np.exp(1j * 2 * math.pi * freq * dt)))
 
 
-def measure(
-    traces, inp: str, out: str, settle: int, seg: int, dt: float, freq: float
-) -> tuple[complex, float]:
-    """(H = Y/X at freq, coherence) over the segments after ``settle``."""
-    from scipy.signal import coherence, csd, welch
-
+def excitation(traces, config, inp: str) -> np.ndarray:
+    """The input ``inp`` at each step of a run: the base rate or command from its traces, a torque
+    (not a recorded stream) sampled from the run's own profile as the plant samples it."""
     kind, _, axis = inp.partition(".")
     if kind == "base":
-        x = traces.base_omega[:, "ijk".index(axis)]
-    else:  # cmd (torque inputs are refused before any run)
-        x = traces.cmd_los_rate[:, OUTPUTS.index(axis)]
+        return traces.base_omega[:, "ijk".index(axis)]
+    if kind == "cmd":
+        return traces.cmd_los_rate[:, OUTPUTS.index(axis)]
+    from gimbal_plant.base import DisturbanceTorque
+
+    joint = 0 if axis == "azimuth" else 1  # DisturbanceTorque.sample: (azimuth, elevation)
+    torque = DisturbanceTorque.from_spec(config.disturbance_torque)
+    return np.array([torque.sample(t)[joint] for t in traces.t.tolist()], dtype=float)
+
+
+def measure(
+    traces, x: np.ndarray, out: str, settle: int, seg: int, dt: float, freq: float
+) -> tuple[complex, float]:
+    """(H = Y/X at freq, coherence) of the input x and the channel's LOS rate over the segments after
+    ``settle``."""
+    from scipy.signal import coherence, csd, welch
+
     y = traces.los_rate[:, 1 if out == "elevation" else 2]
     x, y = x[settle:], y[settle:]
     fs = 1.0 / dt
@@ -137,14 +163,9 @@ def run_freqresp(scenario_path: Path, inp: str, out: str, freqs: list[float], am
     from gimbal_ws.runconfig import from_scenario
     from gimbal_ws.scenario.loader import load_scenario
 
-    if inp.startswith("torque."):
-        raise UserError(
-            f"--input {inp}: the engine has no external disturbance-torque input in this version; "
-            "use base.* or cmd.* (gimbal_ws.analysis.disturbance_response gives the linear torque response)"
-        )
     if not freqs or any(not (math.isfinite(f) and f > 0) for f in freqs):
         raise UserError(f"--freqs {freqs}: expected positive frequencies in Hz, e.g. 0.5,1,2,5")
-    amp = amplitude if amplitude is not None else 1.0 * DEG
+    amp = amplitude if amplitude is not None else DEFAULT_AMPLITUDE[inp.partition(".")[0]]
     base = load_scenario(scenario_path, settings=settings)
     loop = loop or ("cascade" if len(base.loops) > 1 else base.loops[0])
     points, lin, config = [], None, None
@@ -158,7 +179,7 @@ def run_freqresp(scenario_path: Path, inp: str, out: str, freqs: list[float], am
         if lin is None:
             lin = linear_response(config, inp, out)
         tr = run_engine(config)
-        h, coh = measure(tr, inp, out, settle, seg, config.dt, freq)
+        h, coh = measure(tr, excitation(tr, config, inp), out, settle, seg, config.dt, freq)
         hl = _evaluate(lin, freq, config.dt)
         points.append(Point(freq, 20 * math.log10(abs(h)), math.degrees(np.angle(h)), coh,
                             20 * math.log10(abs(hl)) if math.isfinite(abs(hl)) else math.nan,

@@ -25,6 +25,8 @@ from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
 
+import gimbal_plant.kernels
+
 from gimbal_ws import steploop
 
 
@@ -59,6 +61,7 @@ def cache_dir() -> Path:
 
 
 _LOOP: Callable | None = None
+_COEFFICIENTS: Callable | None = None
 _unowned: Callable | None = None  # the intrinsic (_make_unowned), made with the loop
 
 
@@ -85,8 +88,22 @@ def loop() -> Callable:
         numba.config.CACHE_DIR = str(d)
     except OSError:
         cache = False  # no writable cache: compile in every process
+    global _COEFFICIENTS
+    _COEFFICIENTS = numba.njit(cache=cache, nogil=True)(_coefficients_entry)
     _LOOP = numba.njit(cache=cache, nogil=True)(_entry)
     return _LOOP
+
+
+def coefficients() -> Callable:
+    """``gimbal_plant.kernels.etd_coefficients`` compiled (with the loop): fills a grid point's
+    table row in microseconds where the interpreter takes about a millisecond; the same floats."""
+    loop()
+    assert _COEFFICIENTS is not None
+    return _COEFFICIENTS
+
+
+def _coefficients_entry(par, h, g, out):
+    gimbal_plant.kernels.etd_coefficients(par, h, g, out)
 
 
 def _entry(k0, k1, *args):

@@ -50,6 +50,8 @@ class RunConfig:
     scenario_text: str = ""
     metric_settings: dict[str, Any] = field(default_factory=dict)
     faults: list[dict[str, Any]] = field(default_factory=list)  # gimbal_common.faults specs (SI)
+    # external disturbance torques per joint (gimbal_plant.base.DisturbanceTorque spec, SI); {}: none
+    disturbance_torque: dict[str, Any] = field(default_factory=dict)
 
     def fault_list(self) -> list[Fault]:
         return [Fault.from_spec(f) for f in self.faults]
@@ -121,6 +123,8 @@ class RunConfig:
             served = topics.JOINTS if flat.get("channels", "both") == "both" else (flat["channels"],)
             joints += [j for j in served if j not in joints]
         nodes["plant"]["voltage_joints"] = [j for j in topics.JOINTS if j in joints]
+        if self.disturbance_torque:  # the plant samples them itself (only given when there are any)
+            nodes["plant"]["disturbance_torque"] = json.dumps(self.disturbance_torque)
         if self.faults:  # the nodes that apply faults (node_kill is the runner's)
             text = faults_param(self.fault_list())
             for name in nodes:
@@ -179,4 +183,5 @@ def from_scenario(scenario: Any, loop: str, split_controllers: bool = False) -> 
         scenario_text=scenario.text,
         metric_settings=spec.metrics.model_dump(),
         faults=scenario.fault_specs(),
+        disturbance_torque=scenario.disturbance_torque().to_spec(),
     )

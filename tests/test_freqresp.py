@@ -28,6 +28,37 @@ def test_measured_isolation_matches_the_linear_prediction(loop: str, inp: str, o
         assert abs(p.phase_deg - p.linear_phase_deg) < 5.0, p
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("loop", ["traditional", "cascade"])
+@pytest.mark.parametrize("joint", ["elevation", "azimuth"])
+def test_measured_torque_response_matches_the_linear_prediction(loop: str, joint: str) -> None:
+    # An external torque on a joint -> its channel's LOS rate (rad/s per N m), against
+    # gimbal_ws.analysis.disturbance_response of the same loop and parameters.
+    points, lin, _ = run_freqresp(TEST2, f"torque.{joint}", joint, FREQS, None, loop)
+    assert lin is not None
+    for p in points:
+        assert p.coherence > 0.99
+        assert abs(p.gain_db - p.linear_gain_db) < 1.0, p
+        assert abs(p.phase_deg - p.linear_phase_deg) < 5.0, p
+
+
+def test_cli_torque_input(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    rc = main(["freqresp", str(TEST2), "--input", "torque.elevation", "--output", "elevation", "--freqs", "2",
+               "--loop", "traditional", "--amplitude", "5 mN m", "--out", str(tmp_path)])  # fmt: skip
+    assert rc == 0
+    assert "rad/s per N m" in capsys.readouterr().out
+    lines = (tmp_path / "freqresp.csv").read_text().splitlines()
+    assert lines[0] == "freq_hz,gain_db,phase_deg,coherence,linear_gain_db,linear_phase_deg"
+    row = [float(x) for x in lines[1].split(",")]
+    assert row[0] == 2.0 and abs(row[1] - row[4]) < 1.0
+    # a torque input takes a torque amplitude: a rate is refused, exit 2, one line
+    rc = main(["freqresp", str(TEST2), "--input", "torque.azimuth", "--output", "azimuth", "--freqs", "2",
+               "--amplitude", "1 deg/s", "--out", str(tmp_path / "bad")])  # fmt: skip
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert "--amplitude 1 deg/s" in err and "torque" in err
+
+
 def test_cli_writes_csv_and_bode(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     rc = main(["freqresp", str(TEST2), "--input", "cmd.elevation", "--output", "elevation", "--freqs", "1,5",
                "--loop", "cascade", "--amplitude", "2 deg/s", "--out", str(tmp_path)])  # fmt: skip

@@ -53,6 +53,26 @@ def test_graph_equals_engine_under_base_motion_and_unbalance(ros_domain, tmp_pat
     assert np.max(np.abs(graph.disturbance_static)) > 0.5
 
 
+def test_graph_equals_engine_under_disturbance_torque(ros_domain, tmp_path):
+    # The plant node samples the scenario's disturbance_torque itself (its parameter), the engine
+    # into its per-step input array: the same floats.
+    text = (REPO / "scenarios" / "test2_a2.yaml").read_text() + (
+        "disturbance_torque:\n  elevation: {sinusoid: {amplitude: 0.05 N m, frequency: 5 Hz}}\n"
+        "  azimuth: {step: {at: 0.1 s, to: -0.04 N m}}\n"
+    )
+    path = tmp_path / "torque.yaml"
+    path.write_text(text)
+    config = from_scenario(load_scenario(path), "cascade")
+    config.duration = 0.3
+    result = run_graph(config, tmp_path / "graph", composed=True)
+    assert result.exit_codes and all(code == 0 for code in result.exit_codes.values())
+    graph = load_traces(result.bag)
+    engine = run_engine(config)
+    _assert_same(graph, engine, 1e-12)
+    without = _config("test2_a2", "cascade", 0.3)
+    assert np.max(np.abs(engine.motor_torque - run_engine(without).motor_torque)) > 0.01
+
+
 def test_two_graph_runs_record_identical_data(ros_domain, tmp_path):
     config = _config("test1_S3", "cascade", 0.2)
     first = run_graph(config, tmp_path / "a")

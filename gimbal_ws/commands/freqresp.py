@@ -19,7 +19,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--output", required=True, choices=("elevation", "azimuth"), help="LOS rate of this channel"
     )
     p.add_argument("--freqs", required=True, help="frequencies in Hz, comma-separated (e.g. 0.5,1,2,5)")
-    p.add_argument("--amplitude", help='sine amplitude with a unit (default "1 deg/s"; e.g. "2 deg/s")')
+    p.add_argument(
+        "--amplitude",
+        help='sine amplitude with a unit: a rate for base.* and cmd.* (default "1 deg/s"), a torque for'
+        ' torque.* (default "0.01 N m")',
+    )
     p.add_argument(
         "--loop", choices=("cascade", "traditional"), help="default: the scenario's (cascade if both)"
     )
@@ -41,13 +45,14 @@ def _freqs(text: str) -> list[float]:
     return out
 
 
-def _amplitude(text: str | None) -> float | None:
+def _amplitude(text: str | None, inp: str) -> float | None:
     if text is None:
         return None
     from gimbal_ws.scenario import units
 
+    dim = units.TORQUE if inp.startswith("torque.") else units.ANGULAR_RATE
     try:
-        value = units.to_si(text, units.ANGULAR_RATE)
+        value = units.to_si(text, dim)
     except units.UnitError as exc:
         raise UserError(f"--amplitude {text}: {exc}") from None
     if not value > 0:
@@ -57,18 +62,19 @@ def _amplitude(text: str | None) -> float | None:
 
 def run(args: argparse.Namespace) -> int:
     from gimbal_ws.commands.run import parse_settings
-    from gimbal_ws.freqresp import bode_png, run_freqresp, write_csv
+    from gimbal_ws.freqresp import bode_png, input_unit, run_freqresp, write_csv
 
     freqs = _freqs(args.freqs)
-    amp = _amplitude(args.amplitude)
+    amp = _amplitude(args.amplitude, args.input)
     points, lin, config = run_freqresp(
         args.scenario, args.input, args.output, freqs, amp, args.loop, parse_settings(args.settings)
     )
     args.out.mkdir(parents=True, exist_ok=True)
     write_csv(points, args.out / "freqresp.csv")
     title = f"{config.scenario} ({config.loop}): {args.input} -> LOS rate {args.output}"
-    bode_png(points, lin, config.dt, title, args.out / "freqresp.png")
-    print(f"{title}, rad/s per rad/s")
+    unit = f"rad/s per {input_unit(args.input)}"
+    bode_png(points, lin, config.dt, f"{title} (gain: {unit})", args.out / "freqresp.png")
+    print(f"{title}, {unit}")
     print(f"{'f Hz':>7} {'gain dB':>9} {'phase':>8} {'coh':>6} {'lin dB':>8} {'lin ph':>8}")
     for p in points:
         print(f"{p.freq_hz:7.3g} {p.gain_db:9.2f} {p.phase_deg:8.1f} {p.coherence:6.3f} "

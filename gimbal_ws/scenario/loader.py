@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from gimbal_plant.base import BaseMotion, CommandProfile
+from gimbal_plant.base import BaseMotion, CommandProfile, DisturbanceTorque
 from gimbal_plant.profiles import Constant
 from pydantic import BaseModel, ValidationError
 
@@ -83,6 +83,13 @@ class Scenario:
         el = c.elevation.rate.signal() if c.elevation.rate else Constant(0.0)
         az = c.azimuth.rate.signal() if c.azimuth.rate else Constant(0.0)
         return CommandProfile(rate_el=el, rate_az=az)
+
+    def disturbance_torque(self) -> DisturbanceTorque:
+        """The external disturbance torques on the joints (none unless ``disturbance_torque:``)."""
+        d = self.spec.disturbance_torque
+        return DisturbanceTorque(
+            d.azimuth.signal() if d.azimuth else None, d.elevation.signal() if d.elevation else None
+        )
 
     def resolved_overrides(self, loop: str) -> dict[str, dict[str, Any]]:
         """Overrides plus what the scenario's own fields set (loop, mode, inner feedback, seeds)."""

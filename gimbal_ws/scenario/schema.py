@@ -24,7 +24,7 @@ from gimbal_plant.profiles import (
 from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 
 from gimbal_ws.scenario import units
-from gimbal_ws.scenario.units import ANGLE, ANGULAR_RATE, FREQUENCY, LINEAR_ACCEL, TIME, Dim
+from gimbal_ws.scenario.units import ANGLE, ANGULAR_RATE, FREQUENCY, LINEAR_ACCEL, TIME, TORQUE, Dim
 
 SCHEMA_VERSION = 1
 
@@ -216,6 +216,7 @@ PROFILE_KINDS = ("constant", "step", "ramp", "sinusoid", "sum", "table", "psd")
 RateProfile = profile_model(ANGULAR_RATE)
 AngleProfile = profile_model(ANGLE)
 AccelProfile = profile_model(LINEAR_ACCEL)
+TorqueProfile = profile_model(TORQUE)
 
 
 class ChannelCommand(Strict):
@@ -238,6 +239,14 @@ class AccelAxes(Strict):
     i: AccelProfile | None = None  # type: ignore[valid-type]
     j: AccelProfile | None = None  # type: ignore[valid-type]
     k: AccelProfile | None = None  # type: ignore[valid-type]
+
+
+class JointTorques(Strict):
+    """External disturbance torque on each joint (N m, about the joint's motor axis: k for azimuth,
+    e for elevation), added to the plant's joint torque; sampled at each step and held over it."""
+
+    azimuth: TorqueProfile | None = None  # type: ignore[valid-type]
+    elevation: TorqueProfile | None = None  # type: ignore[valid-type]
 
 
 def _unit_of(dim: Dim) -> Any:
@@ -379,6 +388,7 @@ class ScenarioSpec(Strict):
     start: Literal["locked", "stabilized"] = "locked"
     commands: Commands = Commands()
     base: Base = Base()
+    disturbance_torque: JointTorques = JointTorques()
     overrides: Overrides = Overrides()
     seeds: Seeds = Seeds()
     metrics: MetricSettings = MetricSettings()

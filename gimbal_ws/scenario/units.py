@@ -24,6 +24,7 @@ LENGTH: Dim = ("length", 0)
 LINEAR_ACCEL: Dim = ("length", -2)
 TIME: Dim = ("none", 1)
 FREQUENCY: Dim = ("none", -1)
+TORQUE: Dim = ("torque", 0)
 
 _NUMERATORS: dict[str, tuple[str, float, int]] = {
     # name: (base, factor to SI, extra time power)
@@ -38,6 +39,12 @@ _NUMERATORS: dict[str, tuple[str, float, int]] = {
     "s": ("none", 1.0, 1),
     "ms": ("none", 1e-3, 1),
     "Hz": ("none", 1.0, -1),
+    "N m": ("torque", 1.0, 0),
+    "N*m": ("torque", 1.0, 0),
+    "Nm": ("torque", 1.0, 0),
+    "mN m": ("torque", 1e-3, 0),
+    "mN*m": ("torque", 1e-3, 0),
+    "mNm": ("torque", 1e-3, 0),
 }
 _TIME_DENOMINATORS = {"s": 1.0, "ms": 1e-3}
 
@@ -51,6 +58,8 @@ _NAMES = {
     ("length", -3): "a jerk",
     TIME: "a time",
     FREQUENCY: "a frequency",
+    TORQUE: "a torque",
+    ("torque", -1): "a torque rate",
 }
 EXAMPLES = {
     ANGLE: ("deg", "rad", "mrad"),
@@ -61,6 +70,8 @@ EXAMPLES = {
     ("length", -3): ("m/s^3", "g/s"),
     TIME: ("s", "ms"),
     FREQUENCY: ("Hz",),
+    TORQUE: ("N m", "mN m"),
+    ("torque", -1): ("N m/s",),
 }
 
 _QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([^\s].*?)?\s*$")

@@ -127,3 +127,45 @@ class CommandProfile:
     @classmethod
     def from_spec(cls, spec: dict[str, Any]) -> CommandProfile:
         return cls(**{name: signal_from_spec(spec.get(name)) for name in cls.__slots__})
+
+
+class DisturbanceTorque:
+    """External disturbance torques on the joints as functions of time (N m): azimuth about k,
+    elevation about e, added to each joint's net torque (docs/scenarios.md#disturbance-torque).
+    The plant samples them at each step's time and holds them over the step (as the voltages).
+    ``sample(t) -> (azimuth, elevation)``; an absent signal is 0."""
+
+    __slots__ = ("azimuth", "elevation")
+
+    def __init__(self, azimuth: Signal | None = None, elevation: Signal | None = None) -> None:
+        self.azimuth = azimuth
+        self.elevation = elevation
+
+    @property
+    def is_zero(self) -> bool:
+        """No torque on either joint (so a run computes the very floats it did without one)."""
+        return self.azimuth is None and self.elevation is None
+
+    def sample(self, t: float) -> tuple[float, float]:
+        az = 0.0 if self.azimuth is None else self.azimuth.value(t)
+        el = 0.0 if self.elevation is None else self.elevation.value(t)
+        return az, el
+
+    def to_spec(self) -> dict[str, Any]:
+        """JSON-able, SI; {} when there is none."""
+        out = {}
+        for name in self.__slots__:
+            sig = getattr(self, name)
+            if sig is not None:
+                out[name] = sig.to_spec()
+        return out
+
+    @classmethod
+    def from_spec(cls, spec: dict[str, Any] | None) -> DisturbanceTorque:
+        spec = spec or {}
+        unknown = set(spec) - set(cls.__slots__)
+        if unknown:
+            raise ValueError(
+                f"disturbance torque: unknown joint(s) {sorted(unknown)}; expected azimuth, elevation"
+            )
+        return cls(**{name: signal_from_spec(spec.get(name)) for name in cls.__slots__})

@@ -8,8 +8,8 @@ Integrator: exponential RK4 of Cox and Matthews (ETDRK4). With z = (eta, eps, et
   dz/dt = L(eps_g) z + (0, 0, n(x, t), u/L_a)
 where L(eps_g) holds the motors exactly (L_a di/dt = u - R i - K_e q_dot) and the joint accelerations
 M(eps_g)^-1 (K_t i - b q_dot) with the 2x2 mass matrix M of dynamics.mass_matrix frozen at the grid
-point eps_g nearest to the step's initial elevation (grid of 2 pi / 1024; its matrix exponentials
-and phi-functions are computed once per grid point and cached). The remainder
+point eps_g nearest to the step's initial elevation (grid of 2 pi / 1024; its matrix exponential
+and phi-functions are computed once per grid point, kernels.etd_coefficients, and cached). The remainder
 n = q_dd(exact rigid body) - M(eps_g)^-1 (K_t i - b q_dot) carries base motion, gyroscopic coupling,
 unbalance, Coulomb friction and the tiny mass-matrix change within the step, so the stiff electrical
 pole (-1486 rad/s) is integrated exactly. The LOS angles use classical RK4 (the same scheme with L = 0).
@@ -67,7 +67,7 @@ class PlantOutputs(NamedTuple):
 
 
 # ETDRK4 coefficients per (linear-part parameters, h, grid point), shared by all plants in a process
-_COEFF_CACHE: dict[tuple, tuple[EtdCoefficients, tuple[float, ...]]] = {}
+_COEFF_CACHE: dict[tuple, tuple[float, ...]] = {}
 
 
 def _inv2(m: np.ndarray) -> np.ndarray:
@@ -89,58 +89,6 @@ def linear_matrix(params: PlantParams, eps_g: float) -> np.ndarray:
     lin[5, 3] = -me.back_emf_constant / me.inductance
     lin[5, 5] = -me.resistance / me.inductance
     return lin
-
-
-def _expm(a: np.ndarray) -> np.ndarray:
-    """Matrix exponential by scaling and squaring of a degree-18 Taylor polynomial (matmuls only:
-    scipy's expm calls threaded LAPACK, ~100x slower on a loaded 2-core machine for these sizes)."""
-    norm = float(np.abs(a).sum(axis=0).max())
-    s = max(0, math.ceil(math.log2(norm / 0.25))) if norm > 0.25 else 0
-    x = a / 2.0**s
-    term = np.eye(a.shape[0])
-    out = term.copy()
-    for k in range(1, 19):
-        term = term @ x / k
-        out += term
-    for _ in range(s):
-        out = out @ out
-    return out
-
-
-def _phi(lin: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """e^{hL}, h phi1(hL), h phi2(hL), h phi3(hL) from one augmented matrix exponential."""
-    n = lin.shape[0]
-    aug = np.zeros((4 * n, 4 * n))
-    aug[:n, :n] = lin * h
-    for k in range(3):
-        aug[k * n : (k + 1) * n, (k + 1) * n : (k + 2) * n] = np.eye(n)
-    ex = _expm(aug)
-    blocks = [ex[:n, k * n : (k + 1) * n] for k in range(4)]
-    return blocks[0], h * blocks[1], h * blocks[2], h * blocks[3]
-
-
-class EtdCoefficients(NamedTuple):
-    """Row-major 6x6 floats for one (h, eps_g): E(h/2), P = (h/2) phi1(hL/2), E(h), F1, F2, F3 and
-    Phi = h phi1(hL) (weight of a constant forcing)."""
-
-    e2: tuple[float, ...]
-    p2: tuple[float, ...]
-    e: tuple[float, ...]
-    f1: tuple[float, ...]
-    f2: tuple[float, ...]
-    f3: tuple[float, ...]
-    phi: tuple[float, ...]
-
-
-def etd_coefficients(lin: np.ndarray, h: float) -> EtdCoefficients:
-    e2, p2, _, _ = _phi(lin, h / 2.0)
-    e, p1, p2h, p3h = _phi(lin, h)
-    # Cox & Matthews (2002): z+ = E z + F1 N(z) + F2 (N(a) + N(b)) + F3 N(c) with
-    # F1 = h (phi1 - 3 phi2 + 4 phi3), F2 = 2 h (phi2 - 2 phi3), F3 = h (4 phi3 - phi2)
-    f1 = p1 - 3.0 * p2h + 4.0 * p3h
-    f2 = 2.0 * (p2h - 2.0 * p3h)
-    f3 = 4.0 * p3h - p2h
-    return EtdCoefficients(*(tuple(float(v) for v in m.ravel()) for m in (e2, p2, e, f1, f2, f3, p1)))
 
 
 def pack_params(p: PlantParams) -> tuple[float, ...]:
@@ -265,12 +213,14 @@ class GimbalPlant:
 
     # --- right-hand side ------------------------------------------------------------------
     def derivative(
-        self, x: tuple[float, ...], u_az: float, u_el: float, w_p: tuple, w_p_dot: tuple, lin_acc: tuple
-    ) -> list[float]:
-        """Full state derivative (for reference integrators and tests); voltages as applied."""
+        self, x: tuple[float, ...], u_az: float, u_el: float, w_p: tuple, w_p_dot: tuple, lin_acc: tuple,
+        torque: tuple[float, float] = (0.0, 0.0),
+    ) -> list[float]:  # fmt: skip
+        """Full state derivative (for reference integrators and tests); voltages as applied,
+        ``torque``: the external disturbance torques (azimuth, elevation), N m."""
         eta, eps, eta_d, eps_d, i_az, i_el = (float(v) for v in x[:6])
         par = self.kernel_params
-        unb = kernels.unbalance_terms(*self._unbalance_masses(), *plane_components(lin_acc))
+        unb = (*kernels.unbalance_terms(*self._unbalance_masses(), *plane_components(lin_acc)), *torque)
         t_az, t_el, *_ = kernels.joint_torques(par, unb, eta, eps, eta_d, eps_d, i_az, i_el)
         hdd, edd, _, wae, wad, _, _ = kernels.accelerations_fast(
             par[kernels.P_A : kernels.P_A + 6], par[kernels.P_B : kernels.P_B + 6],
@@ -287,8 +237,8 @@ class GimbalPlant:
                                       kernels.P_M_AZ, kernels.P_R_CG_AZ, kernels.P_CG_AZ))  # fmt: skip
 
     def unbalance_inputs(self, linear_accel: tuple) -> tuple[float, float, float, float]:
-        """eq (15)'s terms (kernels.U_*) for a base linear acceleration (frame P, m/s^2), held over a
-        step. Memoized on the last acceleration (usually held for many steps)."""
+        """eq (15)'s terms (kernels.U_K_EL .. U_PH_AZ) for a base linear acceleration (frame P,
+        m/s^2), held over a step. Memoized on the last acceleration (usually held for many steps)."""
         la = linear_accel if type(linear_accel) is tuple else tuple(linear_accel)
         # == does not see the sign of a zero, which atan2 does when a_i < 0: recompute then.
         if la == self._unb_in and not (la[0] < 0.0 and (la[1] == 0.0 or la[2] == 0.0)):
@@ -297,43 +247,35 @@ class GimbalPlant:
         self._unb_in, self._unb = la, u
         return u
 
+    def torque_inputs(self, linear_accel: tuple, torque: tuple[float, float]) -> tuple[float, ...]:
+        """The torque inputs held over a step (kernels.U_*): eq (15)'s terms of the base linear
+        acceleration, then the external disturbance torques (azimuth, elevation), N m."""
+        return (*self.unbalance_inputs(linear_accel), float(torque[0]), float(torque[1]))
+
     # --- outputs --------------------------------------------------------------------------
-    def outputs(self, base: BaseSample) -> PlantOutputs:
-        """Outputs for the current state and the base sample of the same instant."""
+    def outputs(self, base: BaseSample, torque: tuple[float, float] = (0.0, 0.0)) -> PlantOutputs:
+        """Outputs for the current state and the base sample of the same instant, under the
+        external disturbance torques ``torque`` (azimuth, elevation; N m) of the step."""
         wpi, wpj, wpk = base.omega
         dpi, dpj, dpk = base.omega_dot
         o = kernels.plant_outputs(
             self.kernel_params, self.state, float(wpi), float(wpj), float(wpk),
-            float(dpi), float(dpj), float(dpk), self.unbalance_inputs(base.linear_accel),
+            float(dpi), float(dpj), float(dpk), self.torque_inputs(base.linear_accel, torque),
         )  # fmt: skip
         return outputs_of(o)
 
     # --- integration ----------------------------------------------------------------------
-    def _coeffs(self, h: float, g: int) -> tuple[EtdCoefficients, tuple[float, ...]]:
-        """Coefficients for substep h at grid point g, with M(eps_g)^-1 (row-major)."""
+    def coefficients(self, h: float, g: int) -> tuple[float, ...]:
+        """The kernels.N_COEFFICIENTS floats kernels.etdrk4_substep takes for substep h at grid point
+        g (kernels.etd_coefficients: E(h/2), E(h), the phi-functions and M(eps_g)^-1 of the linear
+        part L(eps_g) of linear_matrix), cached per process."""
         key = (self._lin_key, h, g)
         c = _COEFF_CACHE.get(key)
         if c is None:
-            eps_g = 2.0 * math.pi * g / GRID
-            lin = linear_matrix(self.params, eps_g)
-            minv = _inv2(mass_matrix(self.inertia_A, self.inertia_B, eps_g))
-            c = (etd_coefficients(lin, h), tuple(float(v) for v in minv.ravel()))
-            _COEFF_CACHE[key] = c
+            row = [0.0] * kernels.N_COEFFICIENTS
+            kernels.etd_coefficients(self.kernel_params, h, g, row)
+            c = _COEFF_CACHE[key] = tuple(row)
         return c
-
-    def coefficients(self, h: float, g: int) -> tuple[float, ...]:
-        """The kernels.N_COEFFICIENTS floats kernels.etdrk4_substep takes for substep h at grid point
-        g, flat: E(h/2) and E(h) columns 2-5, (h/2) phi1(hL/2) columns 2-5, F1, F2, F3 columns 2-3,
-        h phi1(hL) columns 4-5 (each row-major), then M(eps_g)^-1."""
-        cf, mi = self._coeffs(h, g)
-        for m in (cf.e2, cf.e):  # L's columns 0, 1 are zero, so E's are exactly e_0, e_1
-            if any(m[6 * r + c] != (1.0 if r == c else 0.0) for r in range(6) for c in (0, 1)):
-                raise ArithmeticError("ETDRK4: E(h) columns 0, 1 are not the unit vectors")
-        flat: list[float] = []
-        for m, cols in ((cf.e2, (2, 3, 4, 5)), (cf.e, (2, 3, 4, 5)), (cf.p2, (2, 3, 4, 5)),
-                        (cf.f1, (2, 3)), (cf.f2, (2, 3)), (cf.f3, (2, 3)), (cf.phi, (4, 5))):  # fmt: skip
-            flat.extend(m[6 * r + c] for r in range(6) for c in cols)
-        return (*flat, *mi)
 
     def substep_length(self, dt: float) -> float:
         """The substep h for a control step dt; ParameterError if a hard stop is too stiff for it."""
@@ -351,6 +293,7 @@ class GimbalPlant:
         dt: float,
         base_next: BaseSample | None = None,
         fault: tuple[float, ...] | None = None,
+        torque: tuple[float, float] = (0.0, 0.0),
     ) -> PlantState:
         """Advance one control step of dt seconds with ZOH voltages (kernels.plant_step).
 
@@ -360,6 +303,7 @@ class GimbalPlant:
         the LOS rate under base angular acceleration that changes). Linear acceleration: base's, held.
         ``fault``: the step's fault row (gimbal_common.faults F_*): a lost command or an open
         armature circuit changes the voltage the drive acts on (kernels.faulty_voltage).
+        ``torque``: the external disturbance torques (azimuth, elevation; N m), held over the step.
         """
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f"dt must be positive and finite, got {dt!r}")
@@ -384,7 +328,7 @@ class GimbalPlant:
             wdi, wdj, wdk = kernels.base_rate_slope(w0i, w0j, w0k, float(w1i), float(w1j), float(w1k), dt)
         h = self.substep_length(dt)
         table, have = self.coefficient_table(h)
-        unb = self.unbalance_inputs(base.linear_accel)
+        unb = self.torque_inputs(base.linear_accel, torque)
         while True:
             g, u_az, u_el, x = kernels.plant_step(
                 self.kernel_params, self.state, v_az, v_el, w0i, w0j, w0k, wdi, wdj, wdk, unb, dt,

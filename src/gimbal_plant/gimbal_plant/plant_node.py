@@ -28,9 +28,10 @@ from gimbal_common.ros.parameters import CoreParameters, declare, declare_faults
 from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, Status, exit_process, run_nodes
 from gimbal_common.ros.scheduling import set_fifo_priority
 from gimbal_common.ros.supervisor import LockstepSupervisor, StartGate, steady_clock
+from gimbal_common.timebase import step_time
 
 from gimbal_common import faults, protocol
-from gimbal_plant.base import BaseSample
+from gimbal_plant.base import BaseSample, DisturbanceTorque
 from gimbal_plant.params import PlantParams
 from gimbal_plant.plant import GimbalPlant
 
@@ -84,6 +85,7 @@ class PlantNode(GimbalNode):
         self.max_base_accel = declare(self, "max_base_accel", 1.0e6, "refuse |base accel| above this")
         declare(self, "executor", "events", "events or single_threaded")
         self.faults = declare_faults(self)
+        self.disturbance_torque = _declare_disturbance_torque(self)
         self.cfg = CoreParameters(
             self,
             "",
@@ -163,7 +165,7 @@ class PlantNode(GimbalNode):
         """Step k's outputs: first what the controller waits for (the loop's critical path), then
         /clock t_k if it is still due, then what only recorders read."""
         t_ns = self.k * self.dt_ns
-        out = self.plant.outputs(base)
+        out = self.plant.outputs(base, self.torque())
         self.pub_joints.publish(
             wire.joint_states(
                 t_ns,
@@ -186,6 +188,12 @@ class PlantNode(GimbalNode):
         )
         self.pub_current.publish(wire.motor_current(t_ns, (out.current_az, out.current_el)))
         self.published += 1
+
+    def torque(self) -> tuple[float, float]:
+        """The external disturbance torques of step k (azimuth, elevation; N m), held over it."""
+        if self.disturbance_torque.is_zero:
+            return (0.0, 0.0)
+        return self.disturbance_torque.sample(step_time(self.k, self.dt))
 
     def fault_row(self) -> tuple[float, ...] | None:
         """The fault row of step k (gimbal_common.faults), None without faults."""
@@ -293,6 +301,7 @@ class Lockstep:
                 node.dt,
                 base_next=_base_sample(upcoming),
                 fault=node.fault_row(),
+                torque=node.torque(),
             )
             sup.progressed()
             if node.n_steps and node.k + 1 >= node.n_steps:
@@ -404,7 +413,7 @@ class Realtime:
         self._watch_voltages()
         v_az = 0.0 if "azimuth" in self.starved else node.voltage["azimuth"]
         v_el = 0.0 if "elevation" in self.starved else node.voltage["elevation"]
-        node.plant.step(v_az, v_el, node.base, node.dt, fault=node.fault_row())
+        node.plant.step(v_az, v_el, node.base, node.dt, fault=node.fault_row(), torque=node.torque())
         node.next_step()
         node.publish_outputs(node.base)
 
@@ -455,6 +464,21 @@ class Realtime:
         protocol.emit(protocol.Realtime(self.ticks, self.overruns, self.wall_s, p50, p99))
         if j:
             protocol.emit(protocol.Jitter(p50, p99))
+
+
+def _declare_disturbance_torque(node: PlantNode) -> DisturbanceTorque:
+    """The ``disturbance_torque`` parameter: the JSON the runner passes from a scenario's
+    ``disturbance_torque:`` (gimbal_plant.base.DisturbanceTorque spec, SI); "" = none."""
+    import json
+
+    text = declare(
+        node, "disturbance_torque", "", "JSON external disturbance torques per joint, N m (a scenario's"
+        " disturbance_torque:); empty = none",
+    )  # fmt: skip
+    try:
+        return DisturbanceTorque.from_spec(json.loads(text) if text.strip() else None)
+    except (ValueError, TypeError, KeyError) as exc:
+        raise NodeConfigError(f"{node.get_name()}: parameter disturbance_torque: {exc}") from None
 
 
 def _base_sample(joined: dict) -> BaseSample:
