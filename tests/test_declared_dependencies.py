@@ -31,6 +31,7 @@ ROS_MODULES = {
     "diagnostic_msgs",
     "rcl_interfaces",
     "ament_index_python",
+    "rosidl_generator_py",
 }
 
 
