@@ -265,10 +265,15 @@ def run_loop(
         rec = [[0.0] * steploop.N_REC for _ in range(n)]
     faults = config.fault_list()
     fault = np.array([faults_mod.fault_row(faults, k, dt) for k in range(n + 1)], dtype=float)
+    clamp, hold = list(pk.NO_CLAMP), steploop.initial_hold()
+    if arrays:
+        clamp, hold = np.asarray(clamp, dtype=float), np.asarray(hold, dtype=float)
+    timeouts = (float(faults_mod.GYRO_TIMEOUT_PERIODS), float(faults_mod.WATCHDOG_PERIODS))
     args = (
         dt, rows(base_w), rows(base_wd), rows(unb), rows(rate_cmd), rows(angle_cmd),
         plant_par, x, table, have, gyro_par, gyro_st, y, gyro_noise, gyro_ptr,
         pick_par, pick_noise, ctl_par, ctl_st, rec, rows(fault.reshape(n + 1, faults_mod.N_FAULT)),
+        clamp, hold, timeouts,
     )  # fmt: skip
     k = 0
     while k < n:

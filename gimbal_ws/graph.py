@@ -30,8 +30,8 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from gimbal_common.faults import kills
-from gimbal_common.ros import ports
+from gimbal_common.faults import dropped_samples, kills
+from gimbal_common.ros import ports, topics
 from gimbal_common.ros.lifeline import child_env
 
 from gimbal_common import protocol
@@ -86,8 +86,12 @@ def await_matched(config: RunConfig, nodes: Sequence[str], recorded: bool) -> di
 def expected_counts(config: RunConfig, nodes: Sequence[str]) -> dict[str, int]:
     """Messages a completed lockstep run publishes per topic (by construction of the nodes, from
     the port table): the recorder drains until it has them all; the runner then checks the
-    publishers' own counts."""
-    return ports.expected_counts(nodes, run_shape(config), config.n_steps, config.dt_ns)
+    publishers' own counts. A gyro_dropout's samples are not sent (gimbal_common.faults)."""
+    counts = ports.expected_counts(nodes, run_shape(config), config.n_steps, config.dt_ns)
+    dropped = dropped_samples(config.fault_list(), config.n_steps, config.dt)
+    if dropped and topics.GYRO in counts:
+        counts[topics.GYRO] -= dropped
+    return counts
 
 
 def node_parameter_sets(config: RunConfig, mode: str, timeout: float, recorded: bool) -> dict[str, dict]:

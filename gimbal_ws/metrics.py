@@ -20,6 +20,9 @@ deg. Step metrics refer to the command's final value r_f and its last change t_s
   step judged by the plant's own kernels (gimbal_plant.kernels.drive_limits, at_stop) on the recorded
   command and joint state, as the plant's /diagnostics count them; NaN when the run's plant
   parameters are not recorded.
+- no_command_s, gyro_lost_s: seconds of the run without a recorded voltage command for the channel's
+  joint (a controller skipping steps for a stale gyro) and without a gyro sample (a gyro_dropout),
+  steps times dt (docs/scenarios.md#faults).
 Step metrics are NaN when r_f = 0 (e.g. vibration runs: judge rms_error), when the command keeps
 changing (last change after the first half of the run), or when y(t_s) already equals r_f.
 """
@@ -186,6 +189,7 @@ def compute_metrics(
         static = _peak(traces.disturbance_static[:, column("disturbance_static", channel)])
         row["peak_static_disturbance_Nm"] = static if math.isfinite(static) else None
         row.update(limit_seconds(traces, channel, plant_par, dt))
+        row.update(missing_seconds(traces, channel, dt))
         rows.append(row)
     return rows
 
@@ -234,6 +238,18 @@ def limit_seconds(
                 sat += s > 0.0
                 cur += c > 0.0
     return {"saturated_s": sat * dt, "current_limited_s": cur * dt, "at_stop_s": stop * dt}
+
+
+MISSING_METRICS = ("no_command_s", "gyro_lost_s")
+
+
+def missing_seconds(traces: RunTraces, channel: str, dt: float) -> dict[str, float]:
+    """``no_command_s`` and ``gyro_lost_s`` of one channel (module docstring)."""
+    if not math.isfinite(dt):
+        return dict.fromkeys(MISSING_METRICS, NAN)
+    no_command = int(np.isnan(traces.voltage[:, column("voltage", channel)]).sum())
+    lost = int(np.isnan(traces.gyro).all(axis=1).sum())
+    return {"no_command_s": no_command * dt, "gyro_lost_s": lost * dt}
 
 
 def _peak(x: np.ndarray) -> float:

@@ -20,7 +20,18 @@ the gyro measurement and the voltages the controllers command.
 
 from __future__ import annotations
 
-from gimbal_common.faults import F_LOSS_AZ, F_LOSS_EL, F_OPEN_AZ, F_OPEN_EL, F_PICKOFF_FAIL
+import math
+
+from gimbal_common.faults import (
+    F_GYRO_DROP,
+    F_LOSS_AZ,
+    F_LOSS_EL,
+    F_OPEN_AZ,
+    F_OPEN_EL,
+    F_PICKOFF_FAIL,
+    F_STUCK_AZ,
+    F_STUCK_EL,
+)
 from gimbal_control.kernels import C_AZ, C_EL, CH_SERVED, N_CONTROLLER_STATE, controller_step, outer_axis_rate
 from gimbal_plant.kernels import (
     N_OUTPUTS,
@@ -41,6 +52,8 @@ from gimbal_plant.kernels import (
     faulty_voltage,
     plant_outputs,
     plant_step,
+    stuck_clamp,
+    torque_row,
 )
 from gimbal_sensors.kernels import (
     N_GYRO_STATE,
@@ -57,12 +70,25 @@ N_REC = N_OUTPUTS + 5
 
 DONE, NEED_COEFFICIENTS, NOT_FINITE = 0, 1, 2  # run_steps' status
 
+# The loop's own state ``hold`` (what the graph's nodes keep between steps under a gyro_dropout):
+H_GYRO_K = 0  # the step of the last gyro sample the controllers had
+H_CMD_K = 1  # the last step a command was sent
+H_V_AZ, H_V_EL = 2, 3  # the voltages the drive acts on at this step (held while no command comes)
+N_HOLD = 4
+# ``timeouts``: (the controller's gyro timeout, the plant's watchdog), in periods (gimbal_common.faults)
+T_GYRO, T_WATCHDOG = 0, 1
+
+
+def initial_hold() -> list[float]:
+    """``hold`` before step 0: no gyro sample and no command yet, 0 V."""
+    return [-1.0e9, -1.0e9, 0.0, 0.0]
+
 
 def run_steps(
     k0, k1, dt, base_w, base_wd, unb, rate_cmd, angle_cmd,
     plant_par, x, table, have,
     gyro_par, gyro_st, y, gyro_noise, gyro_ptr,
-    pick_par, pick_noise, ctl_par, ctl_st, rec, fault,
+    pick_par, pick_noise, ctl_par, ctl_st, rec, fault, clamp, hold, timeouts,
 ):  # fmt: skip
     """Steps k0..k1-1 in place; returns (k, status, info, value) with k the step it stopped at.
 
@@ -72,7 +98,13 @@ def run_steps(
     (ETDRK4 coefficients per grid point); gyro_par, gyro_st, y (the gyro output of step k), the run's
     gyro draws and the index of the next one (gyro_ptr[0]); per controller c: pick_par[c],
     pick_noise[c] (its pick-off's draws), ctl_par[c], ctl_st[c]; fault[k] the fault row of step k
-    (gimbal_common.faults F_*, n + 1 rows: the gyro's sample k+1 reads row k+1). Output: rec[k] (REC_*).
+    (gimbal_common.faults F_*, n + 1 rows: the gyro's sample k+1 reads row k+1); clamp: the stuck
+    rotors' clamp (gimbal_plant.kernels.stuck_clamp, NO_CLAMP before step 0); hold (H_*, initial_hold)
+    and timeouts (T_*): a gyro_dropout as the graph lives it. A dropped sample does not reach the
+    controllers, which run on the last one they had until it is more than timeouts[T_GYRO] steps old;
+    then they skip the step (state held, no command: NaN in rec's voltages) and the drive holds the
+    last command for timeouts[T_WATCHDOG] steps, then applies 0 V (the plant's watchdog). Output:
+    rec[k] (REC_*; NaN gyro columns where no sample came).
 
     status DONE; NEED_COEFFICIENTS (info: the grid point whose table row must be filled before
     calling again from k); NOT_FINITE (info: controller_step's status, value: the input's value).
@@ -80,25 +112,31 @@ def run_steps(
     for k in range(k0, k1):
         if k > 0:  # the plant integrates step k-1 with its voltages
             j = k - 1
-            prev, w0, w1, fj = rec[j], base_w[j], base_w[k], fault[j]
+            w0, w1, fj = base_w[j], base_w[k], fault[j]
             wdi, wdj, wdk = base_rate_slope(w0[0], w0[1], w0[2], w1[0], w1[1], w1[2], dt)
             ke_az, ke_el = plant_par[P_KE_AZ], plant_par[P_KE_EL]
-            v_az = faulty_voltage(prev[REC_V_AZ], fj[F_LOSS_AZ], fj[F_OPEN_AZ], ke_az, x[X_ETA_D])
-            v_el = faulty_voltage(prev[REC_V_EL], fj[F_LOSS_EL], fj[F_OPEN_EL], ke_el, x[X_EPS_D])
+            v_az = faulty_voltage(hold[H_V_AZ], fj[F_LOSS_AZ], fj[F_OPEN_AZ], ke_az, x[X_ETA_D])
+            v_el = faulty_voltage(hold[H_V_EL], fj[F_LOSS_EL], fj[F_OPEN_EL], ke_el, x[X_EPS_D])
+            uj = torque_row(unb[j], clamp)  # step j's clamp: set at its outputs, below
             g, _, _, xn = plant_step(
-                plant_par, x, v_az, v_el, w0[0], w0[1], w0[2], wdi, wdj, wdk, unb[j], dt, table, have,
+                plant_par, x, v_az, v_el, w0[0], w0[1], w0[2], wdi, wdj, wdk, uj, dt, table, have,
             )  # fmt: skip
             if g >= 0:
                 return k, NEED_COEFFICIENTS, g, 0.0
             x[0:N_STATE] = xn
-        w, wd = base_w[k], base_wd[k]
-        o = plant_outputs(plant_par, x, w[0], w[1], w[2], wd[0], wd[1], wd[2], unb[k])
+        w, wd, fk = base_w[k], base_wd[k], fault[k]
+        clamp[0:4] = stuck_clamp(fk[F_STUCK_AZ], fk[F_STUCK_EL], clamp, x[0], x[1])
+        o = plant_outputs(plant_par, x, w[0], w[1], w[2], wd[0], wd[1], wd[2], torque_row(unb[k], clamp))
         w_ar, w_ae, w_ad = o[O_W_AR], o[O_W_AE], o[O_W_AD]
         if k == 0:
             gs, y0, p = gyro_init(gyro_par, w_ar, w_ae, w_ad, gyro_noise, gyro_ptr[0])
             gyro_st[0:N_GYRO_STATE] = gs
-            y[0:3] = faulty_gyro_output(fault[0], y0[0], y0[1], y0[2], y0[0], y0[1], y0[2])
+            if fk[F_GYRO_DROP] == 0.0:
+                y[0:3] = faulty_gyro_output(fk, y0[0], y0[1], y0[2], y0[0], y0[1], y0[2])
+                hold[H_GYRO_K] = 0.0
             gyro_ptr[0] = p
+        # the controllers skip the step once their gyro sample is too old (gyro_dropout)
+        skip = timeouts[T_GYRO] > 0 and k - hold[H_GYRO_K] > timeouts[T_GYRO]
         # the controllers, each with its pick-off, on what the plant published for step k
         w_bk = outer_axis_rate(o[O_EPS], w_ar, w_ad)
         rc, ac = rate_cmd[k], angle_cmd[k]
@@ -108,8 +146,10 @@ def run_steps(
             p_az, p_el, _ = pickoff_measure(
                 pp, o[O_ETA_D], o[O_EPS_D], w_bk, w_ae, pick_noise[c], k * pickoff_draws(pp)
             )
-            if fault[k][F_PICKOFF_FAIL] != 0.0:
+            if fk[F_PICKOFF_FAIL] != 0.0:
                 p_az = p_el = 0.0
+            if skip:  # the pick-off's draws are indexed by step: nothing to keep in line
+                continue
             cp, cs = ctl_par[c], ctl_st[c]
             code, bad, c_az, c_el, st = controller_step(
                 cp, cs, rc[0], rc[1], ac[0], ac[1], y[1], y[2], p_az, p_el, o[O_LOS_E], o[O_LOS_D]
@@ -123,11 +163,23 @@ def run_steps(
                 v_az = c_az
         row = rec[k]
         row[0:N_OUTPUTS] = o
-        row[REC_GYRO : REC_GYRO + 3] = y
-        row[REC_V_AZ], row[REC_V_EL] = v_az, v_el
+        if hold[H_GYRO_K] == k:
+            row[REC_GYRO : REC_GYRO + 3] = y
+        else:  # no sample of step k was sent
+            row[REC_GYRO], row[REC_GYRO + 1], row[REC_GYRO + 2] = math.nan, math.nan, math.nan
+        if skip:  # no command: the drive holds the last one, then the watchdog applies 0 V
+            row[REC_V_AZ], row[REC_V_EL] = math.nan, math.nan
+            if k - hold[H_CMD_K] > timeouts[T_WATCHDOG]:
+                hold[H_V_AZ], hold[H_V_EL] = 0.0, 0.0
+        else:
+            row[REC_V_AZ], row[REC_V_EL] = v_az, v_el
+            hold[H_CMD_K], hold[H_V_AZ], hold[H_V_EL] = k, v_az, v_el
         # the gyro's sample k+1, from step k's true rate
         gs, yn, p = gyro_step(gyro_par, gyro_st, w_ar, w_ae, w_ad, gyro_noise, gyro_ptr[0])
         gyro_st[0:N_GYRO_STATE] = gs
-        y[0:3] = faulty_gyro_output(fault[k + 1], yn[0], yn[1], yn[2], y[0], y[1], y[2])
+        fn = fault[k + 1]
+        if fn[F_GYRO_DROP] == 0.0:
+            y[0:3] = faulty_gyro_output(fn, yn[0], yn[1], yn[2], y[0], y[1], y[2])
+            hold[H_GYRO_K] = k + 1
         gyro_ptr[0] = p
     return k1, DONE, 0, 0.0

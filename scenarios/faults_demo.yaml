@@ -1,11 +1,14 @@
 # Beyond the paper: faults as scenario features (docs/scenarios.md#faults). 10 deg/s rate steps,
 # then one fault after another, each in its own window, so the response recovers in between:
 # the gyro freezes, gets a bias step and a noise burst, the pick-off fails (the cascade's inner loop
-# loses its feedback), the elevation motor's circuit opens, the voltage commands are lost. The
-# engine and the lockstep graph give the same numbers (tests/test_faults.py).
+# loses its feedback), the elevation motor's circuit opens, the voltage commands are lost, the gyro
+# goes silent (the controller runs on its last sample for 5 periods, then skips steps; the plant
+# holds the last voltage for 20 periods, then its watchdog applies 0 V), the elevation rotor sticks.
+# The engine and the lockstep graph give the same numbers (tests/test_faults.py,
+# tests/test_faults_graph.py).
 version: 1
 name: faults_demo
-description: "Faults: gyro stuck/bias/noise, pick-off failure, open motor, lost commands, one at a time"
+description: "Faults: gyro stuck/bias/noise/dropout, pick-off failure, open motor, lost commands, stuck rotor, one at a time"
 duration: 4 s
 control_rate: 1000 Hz
 loop: both
@@ -27,3 +30,5 @@ faults:
   - {kind: pickoff_failure, at: 1.7 s, duration: 0.05 s}
   - {kind: motor_open, at: 2.1 s, duration: 0.1 s, joints: [elevation]}
   - {kind: command_loss, at: 2.5 s, duration: 0.05 s}
+  - {kind: gyro_dropout, at: 2.9 s, duration: 0.1 s}
+  - {kind: stuck_rotor, at: 3.2 s, duration: 0.1 s, joints: [elevation]}

@@ -87,3 +87,13 @@ def ros_procs(ros_domain: int) -> Iterator[ProcessSet]:
         yield procs
     finally:
         procs.cleanup()
+
+
+@pytest.fixture
+def probe(ros_domain):
+    """A node listening to the graph in the session's domain (tests/ros_probe.py), closed after."""
+    from ros_probe import Probe
+
+    p = Probe("test_probe")
+    yield p
+    p.close()

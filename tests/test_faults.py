@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from gimbal_common.timebase import step_time
 
 from gimbal_common import faults
 from gimbal_ws.engine import run_engine
@@ -72,10 +73,63 @@ def test_each_fault_does_what_it_says(loop):
     assert gap[tr.t > tr.t[-1] - 0.2].max() < 0.5 * after
 
 
+def _demo_with(loop: str, faults_yaml: list[str]):
+    """The demo's engine run with only these faults (YAML flow mappings)."""
+    listed = "".join(f"  - {f}\n" for f in faults_yaml) or "  []\n"
+    text = DEMO.read_text().split("faults:\n")[0] + "faults:\n" + listed
+    return run_engine(from_scenario(load_scenario_text(text), loop), compiled=False)
+
+
+def _same(a, b) -> bool:
+    return all(np.array_equal(x, getattr(b, name), equal_nan=True) for name, x in a.arrays().items())
+
+
+@pytest.mark.parametrize("loop", ["cascade", "traditional"])
+def test_gyro_dropout_holds_the_last_sample_then_skips_then_the_watchdog_applies_0v(loop):
+    drop = "{kind: gyro_dropout, at: 2.9 s, duration: 0.1 s}"
+    tr = _demo_with(loop, [drop])
+    window = [
+        k for k in range(len(tr.t)) if faults.Fault("gyro_dropout", 2.9, 0.1).active(step_time(k, 0.001))
+    ]
+    k0, end = window[0], window[-1] + 1
+    lost = np.isnan(tr.gyro).all(axis=1)
+    assert np.flatnonzero(lost).tolist() == window
+    assert not np.isnan(tr.gyro[~lost]).any()
+    # the controller runs on the last sample for GYRO_TIMEOUT_PERIODS steps, then sends nothing
+    quiet = np.isnan(tr.voltage).all(axis=1)
+    first = k0 - 1 + faults.GYRO_TIMEOUT_PERIODS + 1
+    assert np.flatnonzero(quiet).tolist() == list(range(first, end))
+    # the drive holds the last command for WATCHDOG_PERIODS steps, then 0 V: losing the commands
+    # from there on changes nothing, losing them before does
+    zero_from = (first - 1 + faults.WATCHDOG_PERIODS + 1) / 1000
+    same = _demo_with(
+        loop, [drop, f"{{kind: command_loss, at: {zero_from} s, duration: {end / 1000 - zero_from} s}}"]
+    )
+    assert _same(tr, same)
+    held = _demo_with(loop, [drop, f"{{kind: command_loss, at: {first / 1000} s, duration: 0.01 s}}"])
+    assert np.abs(held.motor_current - tr.motor_current).max() > 0.1
+
+
+def test_stuck_rotor_holds_the_joint_at_its_angle():
+    tr = _demo_with("cascade", ["{kind: stuck_rotor, at: 3.2 s, duration: 0.1 s, joints: [elevation]}"])
+    clean = _demo_with("cascade", [])
+    w = (tr.t >= 3.2 - 1e-9) & (tr.t < 3.3 - 1e-9)
+    k0 = np.flatnonzero(w)[0]
+    assert np.array_equal(tr.joint_position[: k0 + 1], clean.joint_position[: k0 + 1])
+    # held by the clamp (the elevation stop's k = 400 N m/rad): deflected by |T| / k at most
+    dev = np.abs(tr.joint_position[w, 1] - tr.joint_position[k0, 1]).max()
+    torque = np.abs(tr.motor_torque[w, 1] + tr.disturbance_static[w, 1]).max()
+    assert dev <= 1.1 * torque / 400.0
+    assert dev < 0.5 * np.abs(clean.joint_position[w, 1] - clean.joint_position[k0, 1]).max()
+    # the azimuth is free; the elevation moves again once the rotor is freed
+    assert np.abs(tr.joint_velocity[w, 0]).max() > 0.01
+    after = (tr.t >= 3.3) & (tr.t < 3.4)
+    assert np.abs(tr.joint_position[after, 1] - tr.joint_position[k0, 1]).max() > 2 * dev
+
+
 def test_compiled_loop_equals_interpreted_with_every_fault():
     pytest.importorskip("numba")
     config = from_scenario(load_scenario(DEMO), "cascade")
-    config.duration = 2.6
     a, b = run_engine(config, compiled=True), run_engine(config, compiled=False)
     for name, x in a.arrays().items():
         assert np.array_equal(x.view(np.int64), getattr(b, name).view(np.int64)), name

@@ -40,6 +40,8 @@ faults:
   - {kind: pickoff_failure, at: 0.24 s, duration: 0.02 s}
   - {kind: motor_open, at: 0.28 s, duration: 0.04 s, joints: [elevation]}
   - {kind: command_loss, at: 0.35 s, duration: 0.02 s}
+  - {kind: gyro_dropout, at: 0.38 s, duration: 0.04 s}
+  - {kind: stuck_rotor, at: 0.42 s, duration: 0.02 s, joints: [elevation]}
 """
 
 
@@ -54,7 +56,9 @@ def test_graph_equals_engine_under_every_fault(ros_domain, tmp_path, loop):
     clean = from_scenario(load_scenario_text(SCENARIO), loop)
     clean.faults = []
     # the faults changed the run (so the comparison is not between two fault-free runs)
-    assert np.abs(engine.gyro - run_engine(clean).gyro).max() > 0.01
+    assert np.nanmax(np.abs(engine.gyro - run_engine(clean).gyro)) > 0.01
+    # the dropout: samples missing, then steps without a command, in both
+    assert np.isnan(graph.gyro).all(axis=1).sum() == 40 and np.isnan(graph.voltage).all(axis=1).sum() == 35
 
 
 def test_node_kill_fails_the_graph_run_naming_the_node(ros_domain, tmp_path):

@@ -12,29 +12,14 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Vector3Stamped
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu
-from test_nodes_by_hand import Probe, _start
+from test_nodes_by_hand import _start
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 RATE = 200.0
 
 
-@pytest.fixture
-def probe():
-    p = Probe("test_gyro_timeout_probe")
-    yield p
-    p.close()
-
-
 def _stale_count(probe) -> int | None:
-    found = [
-        int(kv.value)
-        for d in probe.diags
-        for s in d.status
-        if s.name.endswith("gyro")
-        for kv in s.values
-        if kv.key == "stale_rate_samples"
-    ]
-    return found[-1] if found else None
+    return probe.last_count("gyro", "stale_rate_samples")
 
 
 def test_gyro_stops_publishing_while_the_true_rate_is_stale(ros_procs, probe):

@@ -11,8 +11,7 @@ import signal
 import time
 
 import pytest
-import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Vector3Stamped
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -26,43 +25,6 @@ NODES = {
     "controller": "controller_node",
 }
 DEG = math.pi / 180
-
-
-class Probe:
-    """A test node that listens to the graph."""
-
-    def __init__(self, name: str) -> None:
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context)
-        self.node = rclpy.create_node(name, context=self.context)
-        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.rates: list[tuple[float, float]] = []
-        self.diags: list[DiagnosticArray] = []
-        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-        self.node.create_subscription(
-            Vector3Stamped, "/gimbal/los_rate", lambda m: self.rates.append((m.vector.y, m.vector.z)), qos
-        )
-        self.node.create_subscription(DiagnosticArray, "/diagnostics", self.diags.append, qos)
-
-    def spin(self, seconds: float) -> None:
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.01)
-
-    def node_names(self) -> set[str]:
-        return set(self.node.get_node_names())
-
-    def close(self) -> None:
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.context)
-
-
-@pytest.fixture
-def probe():
-    p = Probe("test_probe")
-    yield p
-    p.close()
 
 
 def _start(ros_procs, name: str, *params: str):
@@ -213,15 +175,7 @@ def test_realtime_controller_skips_samples_while_the_gyro_is_stale(ros_procs, pr
         gyro_pub.publish(msg)
 
     def stale_count() -> int | None:
-        found = [
-            int(kv.value)
-            for d in probe.diags
-            for s in d.status
-            if s.name.endswith("controller")
-            for kv in s.values
-            if kv.key == "stale_gyro_samples"
-        ]
-        return found[-1] if found else None
+        return probe.last_count("controller", "stale_gyro_samples")
 
     cmd_pub.publish(Vector3Stamped())
 

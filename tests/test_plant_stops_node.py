@@ -7,21 +7,13 @@ import time
 
 import pytest
 from sensor_msgs.msg import JointState
-from test_nodes_by_hand import Probe, _start
-from test_refused_input import _plant_values
+from test_nodes_by_hand import _start
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 
-@pytest.fixture
-def probe():
-    p = Probe("test_stops_probe")
-    yield p
-    p.close()
-
-
 def _latest(probe, key: str) -> float:
-    values = _plant_values(probe, key)
+    values = probe.diag_values("plant", key)
     return float(values[-1]) if values else 0.0
 
 
@@ -37,7 +29,7 @@ def test_plant_diagnostics_count_saturation_and_the_stop(ros_procs, probe):
     while time.monotonic() < end and _latest(probe, "at_stop_s.elevation") <= 0.5:
         pub.publish(JointState(name=["azimuth", "elevation"], effort=[0.0, 40.0]))
         probe.spin(0.01)
-    assert _latest(probe, "at_stop_s.elevation") > 0.5, _plant_values(probe, "at_stop_s.elevation")
+    assert _latest(probe, "at_stop_s.elevation") > 0.5, probe.diag_values("plant", "at_stop_s.elevation")
     assert _latest(probe, "saturated_s.elevation") > _latest(probe, "at_stop_s.elevation")
     assert _latest(probe, "saturated_s.azimuth") == 0.0 and _latest(probe, "at_stop_s.azimuth") == 0.0
     assert _latest(probe, "current_limited_s.elevation") == 0.0

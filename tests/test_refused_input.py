@@ -9,31 +9,13 @@ import time
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
 from sensor_msgs.msg import JointState
-from test_nodes_by_hand import Probe, _start
+from test_nodes_by_hand import _start
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 
-@pytest.fixture
-def probe():
-    p = Probe("test_refused_probe")
-    yield p
-    p.close()
-
-
-def _plant_values(probe, key: str) -> list[str]:
-    return [
-        kv.value
-        for d in probe.diags
-        for s in d.status
-        if s.name == "gimbal_sim: plant"
-        for kv in s.values
-        if kv.key == key
-    ]
-
-
 def _ticks(probe) -> int:
-    return max((int(v) for v in _plant_values(probe, "ticks")), default=0)
+    return max((int(v) for v in probe.diag_values("plant", "ticks")), default=0)
 
 
 def _stream_until(probe, pub, effort, done, max_s: float) -> None:
@@ -57,7 +39,7 @@ PERIODS = 20
 
 
 def _engaged(probe) -> bool:
-    states = _plant_values(probe, "watchdog")
+    states = probe.diag_values("plant", "watchdog")
     return bool(states) and states[-1].startswith("engaged")
 
 
@@ -66,16 +48,16 @@ def test_only_refused_voltages_trip_the_watchdog(ros_procs, probe, bad):
     pub = _connect(ros_procs, probe)
     # Good commands for 3 watchdog windows of the plant's own ticks (a loaded machine ticks slowly).
     _stream_until(probe, pub, [1.0, 10.0], lambda: _ticks(probe) > 3 * PERIODS, 30)
-    assert _plant_values(probe, "watchdog")[-1] == "ok", _plant_values(probe, "watchdog")
+    assert probe.diag_values("plant", "watchdog")[-1] == "ok", probe.diag_values("plant", "watchdog")
     t0 = _ticks(probe)
     probe.diags.clear()
     # Only refused values from now on, as often as good ones came.
     tripped = lambda: _engaged(probe) or _ticks(probe) > t0 + 3 * PERIODS  # noqa: E731
     _stream_until(probe, pub, [bad, bad], tripped, 30)
-    assert _engaged(probe), (_plant_values(probe, "watchdog"), _ticks(probe) - t0)
+    assert _engaged(probe), (probe.diag_values("plant", "watchdog"), _ticks(probe) - t0)
     assert (
-        "azimuth" in _plant_values(probe, "watchdog")[-1]
-        and "elevation" in _plant_values(probe, "watchdog")[-1]
+        "azimuth" in probe.diag_values("plant", "watchdog")[-1]
+        and "elevation" in probe.diag_values("plant", "watchdog")[-1]
     )
     warned = [s.message for d in probe.diags for s in d.status if s.level == DiagnosticStatus.WARN]
     assert any("watchdog" in m for m in warned), warned
@@ -89,5 +71,5 @@ def test_a_joint_with_only_refused_voltages_is_starved_alone(ros_procs, probe):
     _stream_until(
         probe, pub, [1.0, math.nan], lambda: _engaged(probe) or _ticks(probe) > t0 + 3 * PERIODS, 30
     )
-    states = _plant_values(probe, "watchdog")
+    states = probe.diag_values("plant", "watchdog")
     assert _engaged(probe) and "elevation" in states[-1] and "azimuth" not in states[-1], states

@@ -84,12 +84,15 @@ LIMIT_WORDS = {
     "saturated_s": "voltage saturated",
     "current_limited_s": "current limited",
     "at_stop_s": "at stop",
+    "no_command_s": "no command",  # gimbal_ws.metrics.MISSING_METRICS
+    "gyro_lost_s": "gyro lost",
 }
 
 
 def limit_note(metrics: list[dict]) -> str:
-    """Where a run's drives or joints were at a limit (gimbal_ws.metrics.LIMIT_METRICS), e.g.
-    "elevation at stop 3.37 s, voltage saturated 3.05 s"; "" when nowhere."""
+    """Where a run's drives or joints were at a limit or went without input (gimbal_ws.metrics
+    LIMIT_METRICS, MISSING_METRICS), e.g. "elevation at stop 3.37 s, voltage saturated 3.05 s";
+    "" when nowhere."""
     parts = []
     for m in metrics:
         said = [f"{w} {m[k]:.2f} s" for k, w in LIMIT_WORDS.items() if (m.get(k) or 0.0) > 0.0]

@@ -23,6 +23,7 @@ from gimbal_plant.profiles import (
 )
 from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 
+from gimbal_common import faults as fault_kinds
 from gimbal_ws.scenario import units
 from gimbal_ws.scenario.units import ANGLE, ANGULAR_RATE, FREQUENCY, LINEAR_ACCEL, TIME, Dim
 
@@ -314,9 +315,7 @@ class MetricSettings(Strict):
 
 Rate = _quantity(ANGULAR_RATE)
 PositiveRate = Annotated[Rate, _check("> 0 rad/s", lambda v: v > 0)]
-FaultKind = Literal[
-    "gyro_stuck", "gyro_bias", "gyro_noise", "pickoff_failure", "motor_open", "command_loss", "node_kill"
-]  # gimbal_common.faults.KINDS
+FaultKind = Literal[fault_kinds.KINDS]  # a tuple subscript: Literal[each kind]
 # which optional fields each kind takes (and needs): docs/scenarios.md#faults
 FAULT_FIELDS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {  # kind -> (required, allowed)
     "gyro_stuck": ((), ()),
@@ -325,6 +324,8 @@ FAULT_FIELDS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {  # kind -> 
     "pickoff_failure": ((), ()),
     "motor_open": ((), ("joints",)),
     "command_loss": ((), ("joints",)),
+    "gyro_dropout": ((), ()),
+    "stuck_rotor": ((), ("joints",)),
     "node_kill": (("node",), ("node",)),
 }
 OPTIONAL_FAULT_FIELDS = ("bias", "sigma", "seed", "joints", "node")
@@ -340,7 +341,7 @@ class FaultSpec(Strict):
     sigma: PositiveRate | None = None
     seed: Seed | None = None
     joints: Annotated[list[Channel], Field(min_length=1)] | None = None
-    node: Literal["plant", "base_motion", "gyro", "controller", "recorder"] | None = None
+    node: Literal[fault_kinds.KILLABLE] | None = None
 
     @model_validator(mode="after")
     def _fields_of_kind(self) -> Self:

@@ -37,6 +37,8 @@ METRICS = (
     "saturated_s",
     "current_limited_s",
     "at_stop_s",
+    "no_command_s",
+    "gyro_lost_s",
 )
 SI_UNITS = {
     units.ANGLE: "rad",

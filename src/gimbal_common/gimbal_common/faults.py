@@ -11,9 +11,16 @@ Kinds:
   gyro_bias        a bias step ``bias`` [r, e, d] rad/s added to the gyro's output
   gyro_noise       a noise burst: white noise of ``sigma`` rad/s added to the gyro's output, drawn
                    per sample from (seed, step) so every process draws the same numbers
+  gyro_dropout     the gyro sends no samples (its filter runs on underneath): the controller holds
+                   the last sample it had, and once that is older than ``GYRO_TIMEOUT_PERIODS``
+                   it skips the step (integrators held, no command sent: the plant holds the last
+                   voltage, then its watchdog applies 0 V after ``WATCHDOG_PERIODS``)
   pickoff_failure  the rate pick-off reads 0 (the cascade's inner loop loses its feedback)
   motor_open       the ``joints``' armature circuits open: no current, no torque
   command_loss     the ``joints``' voltage commands are lost: the drive applies 0 V
+  stuck_rotor      the ``joints`` are held at the angle they had when the fault began: a two-sided
+                   spring-damper (the joint's hard-stop stiffness and damping) about that angle
+                   reacts the torque (gimbal_plant.kernels.clamp_torque, docs/model.md)
   node_kill        ``node`` is killed (SIGKILL) at ``start`` (graph only: the engine has no nodes)
 A fault is active for start <= t_k < start + duration (duration None: to the end of the run).
 """
@@ -35,9 +42,16 @@ KINDS = (
     "pickoff_failure",
     "motor_open",
     "command_loss",
+    "gyro_dropout",
+    "stuck_rotor",
     "node_kill",
 )
 JOINTS = ("azimuth", "elevation")
+APPLIED_BY = {  # which node of the graph applies each kind (and says so on /diagnostics)
+    "gyro": ("gyro_stuck", "gyro_bias", "gyro_noise", "gyro_dropout"),
+    "controller": ("pickoff_failure",),
+    "plant": ("motor_open", "command_loss", "stuck_rotor"),
+}
 KILLABLE = ("plant", "base_motion", "gyro", "controller", "recorder")
 
 # the fault row of one step
@@ -46,8 +60,21 @@ F_GYRO_ADD = 1  # 3 floats (r, e, d), rad/s: added to the gyro's output (bias st
 F_PICKOFF_FAIL = 4  # 1.0: the pick-off reads 0 on both joints
 F_OPEN_AZ, F_OPEN_EL = 5, 6  # 1.0: the joint's armature circuit is open
 F_LOSS_AZ, F_LOSS_EL = 7, 8  # 1.0: the joint's voltage command is lost
-N_FAULT = 9
+F_GYRO_DROP = 9  # 1.0: the gyro's sample of this step is not sent
+F_STUCK_AZ, F_STUCK_EL = 10, 11  # 1.0: the joint's rotor is stuck (held at its angle)
+N_FAULT = 12
 NO_FAULT = (0.0,) * N_FAULT
+JOINT_FLAGS = {  # the per-joint kinds: their (azimuth, elevation) columns
+    "motor_open": (F_OPEN_AZ, F_OPEN_EL),
+    "command_loss": (F_LOSS_AZ, F_LOSS_EL),
+    "stuck_rotor": (F_STUCK_AZ, F_STUCK_EL),
+}
+
+# What the graph does while an input is missing, in control periods: the nodes' defaults
+# (controller_node gyro_timeout_periods, plant_node watchdog_periods) and the engine's model of them
+# under a gyro_dropout (gimbal_ws.steploop), so the engine and the lockstep graph agree.
+GYRO_TIMEOUT_PERIODS = 5  # the controller skips a step once its gyro sample is older than this
+WATCHDOG_PERIODS = 20  # the plant applies 0 V once a joint had no command for longer than this
 
 
 @dataclass(frozen=True)
@@ -55,7 +82,7 @@ class Fault:
     kind: str
     start: float  # s
     duration: float | None = None  # s; None: to the end of the run
-    joints: tuple[str, ...] = JOINTS  # motor_open, command_loss
+    joints: tuple[str, ...] = JOINTS  # motor_open, command_loss, stuck_rotor
     bias: tuple[float, float, float] = (0.0, 0.0, 0.0)  # gyro_bias, rad/s (r, e, d)
     sigma: float = 0.0  # gyro_noise, rad/s
     seed: int = 0  # gyro_noise
@@ -63,6 +90,17 @@ class Fault:
 
     def active(self, t: float) -> bool:
         return self.start <= t and (self.duration is None or t < self.start + self.duration)
+
+    def window(self) -> str:
+        """When it is active, for people: "0.5 s to 0.6 s" (or "from 0.5 s")."""
+        if self.duration is None:
+            return f"from {self.start:g} s"
+        return f"{self.start:g} s to {self.start + self.duration:g} s"
+
+    def describe(self) -> str:
+        """The fault and its window, with the joints of a per-joint kind: /diagnostics' value."""
+        joints = f" on {', '.join(self.joints)}" if self.kind in JOINT_FLAGS else ""
+        return f"{self.window()}{joints}"
 
     def to_spec(self) -> dict[str, Any]:
         return {
@@ -107,7 +145,7 @@ def noise(seed: int, k: int, sigma: float) -> tuple[float, float, float]:
 def fault_row(faults: list[Fault], k: int, dt: float) -> tuple[float, ...]:
     """The F_* row of step k (time step_time(k, dt)); NO_FAULT when nothing is active."""
     t = step_time(k, dt)
-    active = [f for f in faults if f.kind != "node_kill" and f.active(t)]
+    active = active_kinds(faults, t)
     if not active:
         return NO_FAULT
     row = [0.0] * N_FAULT
@@ -122,13 +160,26 @@ def fault_row(faults: list[Fault], k: int, dt: float) -> tuple[float, ...]:
                 row[F_GYRO_ADD + i] += v
         elif f.kind == "pickoff_failure":
             row[F_PICKOFF_FAIL] = 1.0
-        elif f.kind in ("motor_open", "command_loss"):
-            az, el = (F_OPEN_AZ, F_OPEN_EL) if f.kind == "motor_open" else (F_LOSS_AZ, F_LOSS_EL)
+        elif f.kind == "gyro_dropout":
+            row[F_GYRO_DROP] = 1.0
+        elif f.kind in JOINT_FLAGS:
+            az, el = JOINT_FLAGS[f.kind]
             if "azimuth" in f.joints:
                 row[az] = 1.0
             if "elevation" in f.joints:
                 row[el] = 1.0
     return tuple(row)
+
+
+def active_kinds(faults: list[Fault], t: float) -> list[Fault]:
+    """The faults active at time t (node_kill is not a window)."""
+    return [f for f in faults if f.kind != "node_kill" and f.active(t)]
+
+
+def dropped_samples(faults: list[Fault], n_steps: int, dt: float) -> int:
+    """How many of the gyro's samples 0..n_steps-1 a gyro_dropout keeps from being sent."""
+    drops = [f for f in faults if f.kind == "gyro_dropout"]
+    return sum(1 for k in range(n_steps) if any(f.active(step_time(k, dt)) for f in drops)) if drops else 0
 
 
 def kills(faults: list[Fault], dt: float) -> list[tuple[str, int]]:

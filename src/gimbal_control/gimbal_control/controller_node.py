@@ -14,7 +14,11 @@ instead, which adds up to two samples of delay and destabilizes the cascade's fa
 ``gyro_timeout_periods`` periods (by this node's steady clock: stamps by hand mix the plant's
 simulation time and the others' wall time), the controller skips the sample rather than integrate an
 old error (its PIs would wind up while the gyro is silent), publishes nothing (the plant holds the
-last voltage, then its watchdog applies 0 V) and reports it on /diagnostics. Gains change at run
+last voltage, then its watchdog applies 0 V) and reports it on /diagnostics. In lockstep the same
+rule holds by steps under a ``gyro_dropout`` fault: the steps without a gyro sample run on the last
+one, until it is more than ``gyro_timeout_periods`` steps old; then each step is skipped (integrators
+held) and answered with an empty voltage message (no command: the plant holds, then its watchdog
+applies 0 V), as the engine models it (gimbal_ws.steploop). Gains change at run
 time (``ros2 param set``, bumpless); structural parameters (structure, loop_mode, channels,
 feedback) are fixed while the node runs.
 """
@@ -22,9 +26,9 @@ feedback) are fixed while the node runs.
 from __future__ import annotations
 
 import math
-import time
 
 from gimbal_common.ros import messages, ports, qos, topics, wire
+from gimbal_common.ros.hygiene import StalenessWatch
 from gimbal_common.ros.lockstep import StepJoin, step_index
 from gimbal_common.ros.parameters import CoreParameters, declare, declare_faults, declare_timing
 from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, Status, exit_process, run_nodes
@@ -53,15 +57,15 @@ class ControllerNode(GimbalNode):
         self.gyro_timeout_periods = declare(
             self,
             "gyro_timeout_periods",
-            5,
-            "realtime: skip samples once no gyro sample arrived for this many periods; 0 = off",
+            faults.GYRO_TIMEOUT_PERIODS,
+            "skip samples once no gyro sample arrived for this many periods (lockstep: steps); 0 = off",
         )
         if self.gyro_timeout_periods < 0:
             raise NodeConfigError(
                 f"{name}: parameter gyro_timeout_periods must be >= 0, got {self.gyro_timeout_periods}"
             )
         declare(self, "executor", "events", "events or single_threaded")
-        self.faults = declare_faults(self)
+        self.faults = declare_faults(self, "controller")
         self.await_matched = declare(
             self,
             "await_matched",
@@ -84,9 +88,15 @@ class ControllerNode(GimbalNode):
         self.tracking = p.mode == "tracking"
         self.join = StepJoin(ports.join_keys("controller", ports.Shape(tracking=self.tracking)))
         self.k = 0
-        self.gyro_received_ns: int | None = None
-        self.stale_gyro_samples = 0  # realtime samples skipped for a stale gyro, since start
-        self.stale_now = False  # whether the last sample was skipped
+        self.gyro_watch = StalenessWatch(
+            self,
+            "gyro sample",
+            self.gyro_timeout_periods,
+            self.dt_ns,
+            "skipping this sample, holding the integrators",
+        )
+        self.held_gyro = (0.0, 0.0, 0.0)  # lockstep: the last gyro sample, and its step
+        self.held_gyro_k = -(10**9)
 
         self.pub = self.counted_publisher(messages.JointState, topics.MOTOR_VOLTAGE, qos.LOOP)
         sub = self.wire_subscription
@@ -133,7 +143,7 @@ class ControllerNode(GimbalNode):
         if self.guard.accept(topic, values, limit, what):
             self.inputs.set(key, values)
             if key == "gyro":
-                self.gyro_received_ns = time.monotonic_ns()
+                self.gyro_watch.arrived()
         if self.mode == "realtime":
             if self.trigger == "sample" and key in self.plant_keys and self.inputs.get(key) is not None:
                 self.sample_join.add(t_ns, key, self.inputs.get(key))
@@ -141,13 +151,15 @@ class ControllerNode(GimbalNode):
                 if joined is not None:
                     self.sample_join.pending = {t: v for t, v in self.sample_join.pending.items() if t > t_ns}
                     x = self.inputs.snapshot() or {}
-                    if all(k in x for k in self.join.required) and self._gyro_fresh():
+                    if all(k in x for k in self.join.required) and self.gyro_watch.fresh():
                         self._compute(t_ns, {**x, **joined})
             return
         if self.mode == "lockstep":
             k = step_index(t_ns, self.dt_ns)
             held = self.inputs.get(key)
             self.join.add(k, key, held if held is not None else tuple(0.0 for _ in values))
+            if self.faults and faults.fault_row(self.faults, k, self.dt)[faults.F_GYRO_DROP] != 0.0:
+                self.join.add(k, "gyro", None)  # no sample comes for step k (gyro_dropout)
             if k == self.k:
                 self._lockstep_step()
 
@@ -177,33 +189,21 @@ class ControllerNode(GimbalNode):
     def _on_los_angle(self, msg: tuple) -> None:
         self._input(msg[0], "los_angle", topics.LOS_ANGLE, msg[2:4], 1e6, "LOS angle")
 
-    def _gyro_fresh(self) -> bool:
-        """Realtime: whether the latest gyro sample arrived recently enough to close the loop on."""
-        if self.gyro_timeout_periods == 0 or self.gyro_received_ns is None:
-            return True
-        age_ns = time.monotonic_ns() - self.gyro_received_ns
-        fresh = age_ns <= self.gyro_timeout_periods * self.dt_ns
-        if not fresh:
-            self.stale_gyro_samples += 1
-            self.get_logger().warn(
-                f"gyro sample is {age_ns / 1e6:.1f} ms old (limit {self.gyro_timeout_periods} periods):"
-                " skipping this sample, holding the integrators",
-                throttle_duration_sec=1.0,
-            )
-        elif self.stale_now:
-            self.get_logger().info("gyro samples are fresh again")
-        self.stale_now = not fresh
-        return fresh
-
     # --------------------------------------------------------------- compute
-    def _compute(self, t_ns: int, x: dict) -> None:
+    def _compute(self, t_ns: int, x: dict, skip: bool = False) -> None:
+        """Step the controller on step t_ns's inputs x and publish its voltages; ``skip`` (lockstep,
+        a stale gyro): only the pick-off's draws go (as the engine's) and an empty voltage message
+        says that no command comes for this step."""
         eta, eps, eta_d, eps_d = x["joints"]
         w_ar, w_ae, w_ad = x["los_rate"]
         pick_az, pick_el = self.pickoff.measure(eta_d, eps_d, outer_axis_rate(eps, w_ar, w_ad), w_ae)
         if self.faults:  # a failed pick-off reads 0 (its noise is still drawn, as in the engine)
-            row = faults.fault_row(self.faults, step_index(t_ns, self.dt_ns), self.dt)
+            row = self.fault_row_at(step_index(t_ns, self.dt_ns))
             if row[faults.F_PICKOFF_FAIL] != 0.0:
                 pick_az = pick_el = 0.0
+        if skip:
+            self.pub.publish(wire.motor_voltage(t_ns, [], []))
+            return
         rate_el, rate_az = x.get("rate_cmd", (math.nan, math.nan))
         angle_el, angle_az = x.get("angle_cmd", (math.nan, math.nan))
         los_el, los_az = x.get("los_angle", (math.nan, math.nan))
@@ -216,7 +216,12 @@ class ControllerNode(GimbalNode):
     def _lockstep_step(self) -> None:
         while (x := self.join.take(self.k)) is not None:
             self.diagnostics_tick(self.k)
-            self._compute(self.k * self.dt_ns, x)
+            if x["gyro"] is None:  # a step without a gyro sample runs on the last one, while fresh
+                x["gyro"] = self.held_gyro
+            else:
+                self.held_gyro, self.held_gyro_k = x["gyro"], self.k
+            fresh = self.gyro_watch.judge((self.k - self.held_gyro_k) * self.dt_ns)
+            self._compute(self.k * self.dt_ns, x, skip=not fresh)
             self.k += 1
             if self.n_steps and self.k == self.n_steps:
                 self.run_done()
@@ -225,15 +230,15 @@ class ControllerNode(GimbalNode):
         x = self.inputs.snapshot()
         if x is None or not all(key in x for key in self.join.required):
             return  # not every input has arrived yet
-        if self._gyro_fresh():
+        if self.gyro_watch.fresh():
             self._compute(self.get_clock().now().nanoseconds, x)
 
     def _status(self) -> Status:
         values: dict[str, object] = {"structure": self.cfg.value.structure, "mode": self.cfg.value.mode}
-        if self.mode == "realtime":
-            values["stale_gyro_samples"] = self.stale_gyro_samples
-        level, text, values = self.refusal_status(values)
-        if self.stale_now:
+        if self.mode == "realtime" or self.faults:
+            values["stale_gyro_samples"] = self.gyro_watch.stale_samples
+        level, text, values = self.fault_status(*self.refusal_status(values))
+        if self.gyro_watch.stale_now:
             return "WARN", "gyro stale: skipping samples", values
         return level, text, values
 

@@ -11,7 +11,8 @@ arrays compiled) in, tuples of floats out; math only; no raising, no objects. Ev
 Layouts (named indices, never positions):
   X_*  the state (PlantState's order)
   P_*  the parameters (GimbalPlant.kernel_params, packed by gimbal_plant.plant.pack_params)
-  U_*  the eq (15) terms of one base linear acceleration, held over a step (unbalance_terms)
+  U_*  a step's torque row: the eq (15) terms of one base linear acceleration (unbalance_terms),
+       held over a step, and a stuck rotor's clamp (stuck_clamp)
   O_*  the outputs of one instant (plant_outputs; PlantOutputs names them)
   coefficients: the N_COEFFICIENTS floats of GimbalPlant.coefficients for one (h, grid point).
 """
@@ -44,9 +45,15 @@ P_TRAVEL_AZ, P_STOP_K_AZ, P_STOP_C_AZ = 37, 38, 39  # azimuth travel +-rad (0: n
 P_TRAVEL_EL, P_STOP_K_EL, P_STOP_C_EL = 40, 41, 42  # elevation travel and its stops
 N_PARAMS = 43
 
-# eq (15) terms: T_S-EL = k_el cos(ph_el + eps), T_S-AZ = k_az cos(ph_az + eta)
+# The step's external joint-torque terms (the ``unb`` row of the step and output kernels): eq (15),
+# T_S-EL = k_el cos(ph_el + eps), T_S-AZ = k_az cos(ph_az + eta) (the first N_UNBALANCE, what the base's
+# linear acceleration gives), then a stuck rotor's clamp per joint: on (1.0) or off, and the angle it
+# holds (gimbal_common.faults stuck_rotor; clamp_torque).
 U_K_EL, U_PH_EL, U_K_AZ, U_PH_AZ = range(4)
 N_UNBALANCE = 4
+U_CLAMP_AZ, U_HOLD_AZ, U_CLAMP_EL, U_HOLD_EL = 4, 5, 6, 7
+N_TORQUE_ROW = 8
+NO_CLAMP = (0.0, 0.0, 0.0, 0.0)
 
 # outputs
 O_ETA, O_EPS, O_ETA_D, O_EPS_D = 0, 1, 2, 3
@@ -140,10 +147,35 @@ def unbalance_terms(
     return m_el * a_v * r_el, theta_m + cg_el, m_az * a_h * r_az, psi_m + cg_az
 
 
-def unbalance_row(unb) -> tuple[float, float, float, float]:
-    """The eq (15) terms unb (U_*) as a tuple (the compiled loop passes tuples, not array views, to
-    the per-substep kernels)."""
-    return unb[U_K_EL], unb[U_PH_EL], unb[U_K_AZ], unb[U_PH_AZ]
+def unbalance_row(unb) -> tuple[float, float, float, float, float, float, float, float]:
+    """The torque row unb (U_*, N_TORQUE_ROW wide) as a tuple (the compiled loop passes tuples, not
+    array views, to the per-substep kernels)."""
+    return unb[0], unb[1], unb[2], unb[3], unb[4], unb[5], unb[6], unb[7]
+
+
+def torque_row(unb, clamp) -> tuple[float, float, float, float, float, float, float, float]:
+    """The step's torque row: the eq (15) terms unb (N_UNBALANCE) and the clamp (stuck_clamp's
+    (on_az, angle_az, on_el, angle_el))."""
+    return (unb[U_K_EL], unb[U_PH_EL], unb[U_K_AZ], unb[U_PH_AZ], clamp[0], clamp[1], clamp[2], clamp[3])
+
+
+def stuck_clamp(stuck_az: float, stuck_el: float, clamp, eta: float, eps: float):
+    """The clamp of a step whose fault row says which rotors are stuck (1.0), from the previous
+    step's clamp (on_az, angle_az, on_el, angle_el) and the joint angles at the step's start: a
+    rotor that sticks now is held at the angle it has; one already stuck keeps its angle; a freed
+    one is released."""
+    on_az, q_az, on_el, q_el = 0.0, 0.0, 0.0, 0.0
+    if stuck_az != 0.0:
+        on_az, q_az = 1.0, (clamp[1] if clamp[0] != 0.0 else eta)
+    if stuck_el != 0.0:
+        on_el, q_el = 1.0, (clamp[3] if clamp[2] != 0.0 else eps)
+    return on_az, q_az, on_el, q_el
+
+
+def clamp_torque(stiffness: float, damping: float, hold: float, q: float, q_dot: float) -> float:
+    """A stuck rotor's reaction torque, N m: a two-sided spring-damper -(k (q - hold) + c q_dot) about
+    the angle it stuck at, with the joint's hard-stop k and c (docs/model.md#stuck-rotor)."""
+    return -(stiffness * (q - hold) + damping * q_dot)
 
 
 def static_unbalance(k: float, phase: float, q: float) -> float:
@@ -157,7 +189,8 @@ def joint_torques(
     """Net torques on the joints (t_az about k, t_el about e) and their motor (tm) and static
     unbalance (ts) parts: (t_az, t_el, tm_az, tm_el, ts_az, ts_el), N m. The net torques include
     friction and, past a travel limit, the hard stop's torque (stop_torque; added only in contact,
-    so a run that never reaches a stop computes the very same floats as without stops)."""
+    so a run that never reaches a stop computes the very same floats as without stops), and a
+    stuck rotor's clamp (clamp_torque, while unb's U_CLAMP_* is on). unb: the torque row (U_*)."""
     tm_az = par[P_KT_AZ] * i_az
     tm_el = par[P_KT_EL] * i_el
     ts_az = static_unbalance(unb[U_K_AZ], unb[U_PH_AZ], eta)
@@ -170,6 +203,10 @@ def joint_torques(
     s_el = stop_torque(par[P_TRAVEL_EL], par[P_STOP_K_EL], par[P_STOP_C_EL], eps, eps_d)
     if s_el != 0.0:
         t_el += s_el
+    if unb[U_CLAMP_AZ] != 0.0:  # a stuck rotor (added only while stuck, as the stops)
+        t_az += clamp_torque(par[P_STOP_K_AZ], par[P_STOP_C_AZ], unb[U_HOLD_AZ], eta, eta_d)
+    if unb[U_CLAMP_EL] != 0.0:
+        t_el += clamp_torque(par[P_STOP_K_EL], par[P_STOP_C_EL], unb[U_HOLD_EL], eps, eps_d)
     return t_az, t_el, tm_az, tm_el, ts_az, ts_el
 
 

@@ -21,7 +21,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from gimbal_common.faults import F_LOSS_AZ, F_LOSS_EL, F_OPEN_AZ, F_OPEN_EL
+from gimbal_common.faults import F_LOSS_AZ, F_LOSS_EL, F_OPEN_AZ, F_OPEN_EL, F_STUCK_AZ, F_STUCK_EL
 
 from gimbal_plant import kernels
 from gimbal_plant.base import BaseSample
@@ -262,6 +262,16 @@ class GimbalPlant:
         )
         self.last_applied_voltage = (0.0, 0.0)
         self.limit_steps = LimitSteps()
+        self.clamp: tuple[float, float, float, float] = kernels.NO_CLAMP  # stuck rotors (hold_stuck)
+
+    def hold_stuck(self, fault: tuple[float, ...] | None) -> None:
+        """Apply the stuck_rotor faults of the step about to be output and integrated (fault: its
+        fault row, gimbal_common.faults): a rotor that sticks is held at its present angle until
+        the fault ends (kernels.stuck_clamp, kernels.clamp_torque)."""
+        if fault is None and self.clamp == kernels.NO_CLAMP:
+            return
+        stuck_az, stuck_el = (0.0, 0.0) if fault is None else (fault[F_STUCK_AZ], fault[F_STUCK_EL])
+        self.clamp = kernels.stuck_clamp(stuck_az, stuck_el, self.clamp, self.state.eta, self.state.eps)
 
     # --- right-hand side ------------------------------------------------------------------
     def derivative(
@@ -271,6 +281,7 @@ class GimbalPlant:
         eta, eps, eta_d, eps_d, i_az, i_el = (float(v) for v in x[:6])
         par = self.kernel_params
         unb = kernels.unbalance_terms(*self._unbalance_masses(), *plane_components(lin_acc))
+        unb = kernels.torque_row(unb, self.clamp)
         t_az, t_el, *_ = kernels.joint_torques(par, unb, eta, eps, eta_d, eps_d, i_az, i_el)
         hdd, edd, _, wae, wad, _, _ = kernels.accelerations_fast(
             par[kernels.P_A : kernels.P_A + 6], par[kernels.P_B : kernels.P_B + 6],
@@ -304,7 +315,8 @@ class GimbalPlant:
         dpi, dpj, dpk = base.omega_dot
         o = kernels.plant_outputs(
             self.kernel_params, self.state, float(wpi), float(wpj), float(wpk),
-            float(dpi), float(dpj), float(dpk), self.unbalance_inputs(base.linear_accel),
+            float(dpi), float(dpj), float(dpk),
+            kernels.torque_row(self.unbalance_inputs(base.linear_accel), self.clamp),
         )  # fmt: skip
         return outputs_of(o)
 
@@ -359,7 +371,8 @@ class GimbalPlant:
         base rate is continuous across steps (w_k + w_dot_k dt != w_k+1 otherwise, an O(dt) error in
         the LOS rate under base angular acceleration that changes). Linear acceleration: base's, held.
         ``fault``: the step's fault row (gimbal_common.faults F_*): a lost command or an open
-        armature circuit changes the voltage the drive acts on (kernels.faulty_voltage).
+        armature circuit changes the voltage the drive acts on (kernels.faulty_voltage); stuck
+        rotors are held by the clamp that ``hold_stuck`` set for the step (before its outputs).
         """
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f"dt must be positive and finite, got {dt!r}")
@@ -384,7 +397,7 @@ class GimbalPlant:
             wdi, wdj, wdk = kernels.base_rate_slope(w0i, w0j, w0k, float(w1i), float(w1j), float(w1k), dt)
         h = self.substep_length(dt)
         table, have = self.coefficient_table(h)
-        unb = self.unbalance_inputs(base.linear_accel)
+        unb = kernels.torque_row(self.unbalance_inputs(base.linear_accel), self.clamp)
         while True:
             g, u_az, u_el, x = kernels.plant_step(
                 self.kernel_params, self.state, v_az, v_el, w0i, w0j, w0k, wdi, wdj, wdk, unb, dt,

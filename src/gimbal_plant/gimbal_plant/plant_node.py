@@ -65,7 +65,7 @@ class PlantNode(GimbalNode):
             self, "voltage_joints", list(topics.JOINTS), "joints whose voltage each step waits for"
         )
         self.watchdog_periods = declare(
-            self, "watchdog_periods", 20, "realtime: periods without voltage -> 0 V"
+            self, "watchdog_periods", faults.WATCHDOG_PERIODS, "periods without an accepted voltage -> 0 V"
         )
         self.realtime_priority = declare(
             self, "realtime_priority", 0, "realtime: SCHED_FIFO priority 1..99 for this process; 0 = normal"
@@ -83,7 +83,7 @@ class PlantNode(GimbalNode):
         self.max_base_rate = declare(self, "max_base_rate", 50.0, "refuse |base rate| above this, rad/s")
         self.max_base_accel = declare(self, "max_base_accel", 1.0e6, "refuse |base accel| above this")
         declare(self, "executor", "events", "events or single_threaded")
-        self.faults = declare_faults(self)
+        self.faults = declare_faults(self, "plant")
         self.cfg = CoreParameters(
             self,
             "",
@@ -144,6 +144,9 @@ class PlantNode(GimbalNode):
 
     def _on_voltage(self, msg: tuple) -> None:  # (t_ns, names, position, velocity, effort): wire
         t_ns, names, _position, _velocity, effort = msg
+        if not names and not effort:  # no command for this step (a controller skipping it)
+            self.clock_mode.on_voltage(step_index(t_ns, self.dt_ns), list(self.voltage_joints), [])
+            return
         if len(names) != len(effort):
             self.guard.refuse(topics.MOTOR_VOLTAGE, "name and effort lengths differ")
             return
@@ -163,6 +166,8 @@ class PlantNode(GimbalNode):
         """Step k's outputs: first what the controller waits for (the loop's critical path), then
         /clock t_k if it is still due, then what only recorders read."""
         t_ns = self.k * self.dt_ns
+        if self.faults:  # stuck rotors are held from the step they stick at (GimbalPlant.hold_stuck)
+            self.plant.hold_stuck(self.fault_row())
         out = self.plant.outputs(base)
         self.pub_joints.publish(
             wire.joint_states(
@@ -189,7 +194,7 @@ class PlantNode(GimbalNode):
 
     def fault_row(self) -> tuple[float, ...] | None:
         """The fault row of step k (gimbal_common.faults), None without faults."""
-        return faults.fault_row(self.faults, self.k, self.dt) if self.faults else None
+        return self.fault_row_at(self.k) if self.faults else None
 
     def publish_clock_once(self) -> None:
         if not self.clock_sent:
@@ -211,12 +216,52 @@ class PlantNode(GimbalNode):
         # seconds at the voltage limit, in current foldback, past the travel (GimbalPlant.limit_steps)
         values.update({k: f"{v:.3f}" for k, v in self.plant.limit_steps.seconds(self.dt).items()})
         values.update(self.clock_mode.diagnostic_values())
-        level, text, values = self.refusal_status(values)
+        level, text, values = self.fault_status(*self.refusal_status(values))
         level, text = self.clock_mode.status(level, text)
         return level, "run complete" if self.done else text, values
 
     def finish(self) -> None:
         self.clock_mode.finish()
+
+
+NEVER_FED = -(10**9)  # a joint's last fed step before its first command
+
+
+class Watchdog:
+    """Per joint, the last step with an accepted voltage (a refused one, or a step a controller
+    skipped, is no command); a joint without one for more than ``periods`` steps is starved: its
+    drive gets 0 V (docs/architecture.md). Both time modes use it; ``trips`` counts engagements on
+    a joint that had had a command (not the wait for the first one)."""
+
+    def __init__(self, joints: list[str], periods: int) -> None:
+        self.last_fed = {j: NEVER_FED for j in joints}
+        self.periods = periods
+        self.starved: tuple[str, ...] = ()
+        self.trips = 0
+
+    def feed(self, joints: list[str], k: int) -> None:
+        for joint in joints:
+            if joint in self.last_fed:
+                self.last_fed[joint] = max(self.last_fed[joint], k)
+
+    def check(self, k: int) -> bool:
+        """Judge step k; True if the starved joints changed."""
+        starved = tuple(j for j, fed in self.last_fed.items() if k - fed > self.periods)
+        if starved == self.starved:
+            return False
+        new = set(starved) - set(self.starved)
+        self.trips += sum(1 for j in new if self.last_fed[j] != NEVER_FED)  # not the first wait
+        self.starved = starved
+        return True
+
+    def diagnostic_values(self) -> dict[str, object]:
+        engaged = f"engaged on {', '.join(self.starved)} (0 V applied)" if self.starved else "ok"
+        return {"watchdog": engaged, "watchdog_trips": self.trips}
+
+    def status(self, level: str, text: str) -> tuple[str, str]:
+        if self.starved:
+            return "WARN", f"watchdog: no valid voltage command for {', '.join(self.starved)}, applying 0 V"
+        return level, text
 
 
 class Lockstep:
@@ -229,6 +274,8 @@ class Lockstep:
         self.volt_join = StepJoin(frozenset(f"v:{j}" for j in node.voltage_joints))
         self.outputs_sent = False
         self.step_base: BaseSample | None = None
+        # a controller skipping steps, refused voltages: 0 V past watchdog_periods steps, by step
+        self.watchdog = Watchdog(node.voltage_joints, node.watchdog_periods)
         if node.gate is None:
             raise NodeConfigError(f"{node.get_name()}: lockstep needs the start gate (start_gate: true)")
         self.supervisor = LockstepSupervisor(
@@ -257,7 +304,8 @@ class Lockstep:
         if k in (self.node.k, self.node.k + 1):  # step k's own base motion, or the next step's (secant)
             self.advance()
 
-    def on_voltage(self, k: int, received: list[str], _accepted: list[str]) -> None:
+    def on_voltage(self, k: int, received: list[str], accepted: list[str]) -> None:
+        self.watchdog.feed(accepted, k)  # only a good value feeds the watchdog
         for joint in received:
             self.volt_join.add(k, f"v:{joint}", self.node.voltage[joint])
         if k == self.node.k:
@@ -286,9 +334,12 @@ class Lockstep:
             volts = self.volt_join.take(node.k)
             if volts is None:
                 return
+            if self.watchdog.check(node.k):
+                node.publish_diagnostics(node.k * node.dt_ns)
+            starved = self.watchdog.starved
             node.plant.step(
-                volts.get("v:azimuth", 0.0),
-                volts.get("v:elevation", 0.0),
+                0.0 if "azimuth" in starved else volts.get("v:azimuth", 0.0),
+                0.0 if "elevation" in starved else volts.get("v:elevation", 0.0),
                 self.step_base,
                 node.dt,
                 base_next=_base_sample(upcoming),
@@ -318,10 +369,10 @@ class Lockstep:
         return missing
 
     def diagnostic_values(self) -> dict[str, object]:
-        return {}
+        return self.watchdog.diagnostic_values()
 
     def status(self, level: str, text: str) -> tuple[str, str]:
-        return level, text
+        return self.watchdog.status(level, text)
 
     def finish(self) -> None:
         node = self.node
@@ -335,8 +386,7 @@ class Realtime:
     def __init__(self, node: PlantNode) -> None:
         self.node = node
         # Per joint: the last step with an accepted voltage (a refused one is no command).
-        self.last_voltage_step = {j: -(10**9) for j in node.voltage_joints}
-        self.starved: tuple[str, ...] = ()
+        self.watchdog = Watchdog(node.voltage_joints, node.watchdog_periods)
         self.ticks = 0
         self.overruns = 0  # ticks more than one period after the previous one
         self.tick_jitter_ns: deque[int] = deque(maxlen=JITTER_WINDOW)
@@ -378,9 +428,7 @@ class Realtime:
             node.base = BaseSample(node.base.omega, value[0], value[1])
 
     def on_voltage(self, _k: int, _received: list[str], accepted: list[str]) -> None:
-        for joint in accepted:  # only a good value feeds the watchdog
-            if joint in self.last_voltage_step:
-                self.last_voltage_step[joint] = self.node.k
+        self.watchdog.feed(accepted, self.node.k)  # only a good value feeds the watchdog
 
     def _tick(self) -> None:
         node = self.node
@@ -402,8 +450,9 @@ class Realtime:
         self.last_tick_ns = now_ns
         self.ticks += 1
         self._watch_voltages()
-        v_az = 0.0 if "azimuth" in self.starved else node.voltage["azimuth"]
-        v_el = 0.0 if "elevation" in self.starved else node.voltage["elevation"]
+        starved = self.watchdog.starved
+        v_az = 0.0 if "azimuth" in starved else node.voltage["azimuth"]
+        v_el = 0.0 if "elevation" in starved else node.voltage["elevation"]
         node.plant.step(v_az, v_el, node.base, node.dt, fault=node.fault_row())
         node.next_step()
         node.publish_outputs(node.base)
@@ -411,10 +460,9 @@ class Realtime:
     def _watch_voltages(self) -> None:
         """The watchdog: which joints had no accepted voltage for ``watchdog_periods`` periods."""
         node = self.node
-        starved = tuple(j for j, k in self.last_voltage_step.items() if node.k - k > node.watchdog_periods)
-        if starved == self.starved:
+        if not self.watchdog.check(node.k):
             return
-        self.starved = starved
+        starved = self.watchdog.starved
         if starved:
             node.get_logger().warn(
                 f"watchdog: no valid voltage for {', '.join(starved)} in {node.watchdog_periods}"
@@ -435,7 +483,7 @@ class Realtime:
 
     def diagnostic_values(self) -> dict[str, object]:
         return {
-            "watchdog": f"engaged on {', '.join(self.starved)} (0 V applied)" if self.starved else "ok",
+            **self.watchdog.diagnostic_values(),
             "ticks": self.ticks,
             "overruns": self.overruns,
             "scheduling": self.priority_status,
@@ -443,9 +491,7 @@ class Realtime:
         }
 
     def status(self, level: str, text: str) -> tuple[str, str]:
-        if self.starved:
-            return "WARN", f"watchdog: no valid voltage command for {', '.join(self.starved)}, applying 0 V"
-        return level, text
+        return self.watchdog.status(level, text)
 
     def finish(self) -> None:
         if not self.ticks:

@@ -12,13 +12,16 @@ controller's gyro timeout), the gyro publishes nothing instead of measuring a fr
 or stalled plant must not look like a still gimbal): the controller's gyro timeout then stops the
 loop and the plant's watchdog applies 0 V. /diagnostics says so (WARN "true rate stale", count
 ``stale_rate_samples``); it resumes with the next accepted rate.
+
+Faults (gimbal_common.faults, the row of each sample's step): stuck, bias and noise change the
+published value through the kernel the engine's loop calls; a ``gyro_dropout`` publishes nothing
+(``dropped_samples`` on /diagnostics). While a fault is active /diagnostics names it.
 """
 
 from __future__ import annotations
 
-import time
-
 from gimbal_common.ros import messages, ports, qos, topics, wire
+from gimbal_common.ros.hygiene import StalenessWatch
 from gimbal_common.ros.lockstep import step_index
 from gimbal_common.ros.parameters import CoreParameters, declare, declare_faults, declare_timing
 from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, Status, exit_process, run_nodes
@@ -51,11 +54,12 @@ class GyroNode(GimbalNode):
             raise NodeConfigError(
                 f"{name}: parameter rate_timeout_periods must be >= 0, got {self.rate_timeout_periods}"
             )
-        self.rate_received_ns: int | None = None  # steady clock of the last accepted true rate
-        self.stale_rate_samples = 0  # realtime samples not published for a stale true rate
-        self.stale_now = False
+        self.rate_watch = StalenessWatch(
+            self, "true LOS rate", self.rate_timeout_periods, self.dt_ns, "not publishing"
+        )
+        self.dropped_samples = 0  # samples not sent for a gyro_dropout fault
         declare(self, "executor", "events", "events or single_threaded")
-        self.faults = declare_faults(self)
+        self.faults = declare_faults(self, "gyro")
         self.last_published = (0.0, 0.0, 0.0)
         self.await_matched = declare(
             self,
@@ -87,7 +91,10 @@ class GyroNode(GimbalNode):
         """Publish sample t_ns = k dt of model output y, under the step's faults (stuck: the last
         published value; bias, noise: added), as the engine's loop does."""
         if self.faults:
-            row = faults.fault_row(self.faults, step_index(t_ns, self.dt_ns), self.dt)
+            row = self.fault_row_at(step_index(t_ns, self.dt_ns))
+            if row[faults.F_GYRO_DROP] != 0.0:  # nothing is sent; the last sent value stays the last
+                self.dropped_samples += 1
+                return
             last = tuple(y) if first else self.last_published
             y = faulty_gyro_output(row, y[0], y[1], y[2], last[0], last[1], last[2])
         self.last_published = tuple(y)
@@ -97,7 +104,7 @@ class GyroNode(GimbalNode):
         w = msg[1:4]
         if self.guard.accept(topics.LOS_RATE, w, self.max_rate, "true LOS rate"):
             self.true_rate = w
-            self.rate_received_ns = time.monotonic_ns()  # only an accepted rate is a fresh one
+            self.rate_watch.arrived()  # only an accepted rate is a fresh one
         if self.mode != "lockstep":
             return
         k = step_index(msg[0], self.dt_ns)
@@ -114,32 +121,16 @@ class GyroNode(GimbalNode):
     def _status(self) -> Status:
         values: dict[str, object] = {"seed": self.seed}
         if self.mode == "realtime":
-            values["stale_rate_samples"] = self.stale_rate_samples
-        level, text, values = self.refusal_status(values)
-        if self.stale_now:
+            values["stale_rate_samples"] = self.rate_watch.stale_samples
+        if self.faults:
+            values["dropped_samples"] = self.dropped_samples
+        level, text, values = self.fault_status(*self.refusal_status(values))
+        if self.rate_watch.stale_now:
             return "WARN", "true rate stale: not publishing", values
         return level, text, values
 
-    def _rate_fresh(self) -> bool:
-        """Realtime: whether the latest true rate arrived recently enough to measure it."""
-        if self.rate_timeout_periods == 0 or self.rate_received_ns is None:
-            return True
-        age_ns = time.monotonic_ns() - self.rate_received_ns
-        fresh = age_ns <= self.rate_timeout_periods * self.dt_ns
-        if not fresh:
-            self.stale_rate_samples += 1
-            self.get_logger().warn(
-                f"true LOS rate is {age_ns / 1e6:.1f} ms old (limit {self.rate_timeout_periods} periods):"
-                " not publishing",
-                throttle_duration_sec=1.0,
-            )
-        elif self.stale_now:
-            self.get_logger().info("true LOS rate is fresh again")
-        self.stale_now = not fresh
-        return fresh
-
     def _on_timer(self) -> None:
-        if not self._rate_fresh():
+        if not self.rate_watch.fresh():
             return
         now_ns = self.get_clock().now().nanoseconds
         if not self.started:

@@ -128,14 +128,17 @@ def declare_timing(
     return mode, dt_ns, dt_ns / 1e9, n_steps
 
 
-def declare_faults(node: Node) -> list:
-    """The ``faults`` parameter of the nodes that apply faults (plant, gyro, controller): the JSON
-    fault list the runner passes from a scenario's ``faults:`` (gimbal_common.faults); "" = none.
-    A malformed list stops the node with one line."""
+def declare_faults(node: Node, role: str) -> list:
+    """The ``faults`` parameter of the nodes that apply faults (``role``: plant, gyro, controller,
+    gimbal_common.faults.APPLIED_BY): the JSON fault list the runner passes from a scenario's
+    ``faults:``; "" = none. A malformed list stops the node with one line. Also sets the node's
+    ``faults`` and ``fault_role`` (GimbalNode.fault_row_at, fault_status)."""
     from gimbal_common import faults
 
     text = declare(node, "faults", "", "JSON fault list (a scenario's faults:); empty = none")
     try:
-        return faults.loads(text)
+        node.faults = faults.loads(text)
     except ValueError as exc:
         raise NodeConfigError(f"{node.get_name()}: parameter faults: {exc}") from None
+    node.fault_role = role
+    return node.faults

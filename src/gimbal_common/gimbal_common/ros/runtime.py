@@ -51,6 +51,9 @@ class GimbalNode(Node):
         self._ready_timer = None
         self.guard = InputGuard(self)
         self.exit_when_done = False  # set by declare_timing: lockstep by hand with a duration
+        self.faults: list = []  # set by parameters.declare_faults, with fault_role
+        self.fault_role = ""
+        self._faults_active: tuple = ()  # the faults this node applies, active at its latest step
 
     def follow_plant_clock(self, mode: str) -> None:
         """Realtime: run on the plant's /clock (``use_sim_time`` true) unless ``use_sim_time`` was
@@ -139,6 +142,31 @@ class GimbalNode(Node):
         if override is not None:
             level, text = override
         self._diag_pub.publish(messages.diagnostics(t_ns, self.get_name(), level, text, values))
+
+    def fault_row_at(self, k: int) -> tuple[float, ...]:
+        """The fault row of step k (gimbal_common.faults) of the node's ``faults``. When the set of
+        active faults this node applies changes, /diagnostics goes out at once (stamped t_k), so a
+        window shorter than the diagnostics period is still reported, and its end too."""
+        from gimbal_common import faults as faults_mod
+
+        row = faults_mod.fault_row(self.faults, k, self._diag_dt_ns / 1e9)
+        mine = faults_mod.APPLIED_BY.get(self.fault_role, ())
+        active = tuple(
+            f for f in faults_mod.active_kinds(self.faults, k * self._diag_dt_ns / 1e9) if f.kind in mine
+        )
+        if active != self._faults_active:
+            self._faults_active = active
+            self.publish_diagnostics(k * self._diag_dt_ns)
+        return row
+
+    def fault_status(self, level: str, text: str, values: dict[str, object]) -> Status:
+        """While faults this node applies are active: WARN naming them, and per fault
+        ``fault.<kind>``: its window (gimbal_common.faults.Fault.describe); otherwise as given."""
+        if not self._faults_active:
+            return level, text, values
+        values = {**values, **{f"fault.{f.kind}": f.describe() for f in self._faults_active}}
+        names = ", ".join(f.kind for f in self._faults_active)
+        return ("ERROR" if level == "ERROR" else "WARN"), f"fault active: {names}", values
 
     def refusal_status(self, values: dict[str, object]) -> Status:
         """The status every node reports unless something more urgent holds: WARN with the count if
