@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from run_procs import run_bounded
 
 ROOT = Path(__file__).resolve().parent.parent
 SCRIPT = ROOT / "bench" / "run_bench.py"
@@ -30,16 +31,21 @@ def _positive(x: float) -> bool:
     return isinstance(x, float) and math.isfinite(x) and x > 0
 
 
-@pytest.mark.timeout(120)
+OWN_S = 110  # the quick bench's own time (it compiles the numba loop once or twice)
+HARD_S = 900  # wall time however loaded the machine: past this it hangs
+
+
+@pytest.mark.timeout(HARD_S + 60)
 def test_quick_bench_writes_well_formed_results(tmp_path: Path) -> None:
     out = tmp_path / "results.json"
-    proc = subprocess.run(
+    # Bounded by its own time, not the machine's queue: on a loaded 2-core machine the compiles
+    # alone took ~100 s of wall time each (run_procs.run_bounded subtracts the time it waited for a CPU)
+    proc = run_bounded(
         [sys.executable, str(SCRIPT), "--quick", "--sections", "engine,recorder", "--out", str(out)],
-        capture_output=True,
-        text=True,
-        timeout=110,
+        OWN_S,
+        HARD_S,
     )
-    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.returncode == 0, f"{proc}: {proc.stderr[-2000:]}"
     r = json.loads(out.read_text())
     m = r["machine"]
     assert m["cores"] >= 1 and m["cpu"] and m["python"].count(".") == 2 and m["rclpy"]

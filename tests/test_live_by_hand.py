@@ -100,12 +100,14 @@ def cli_until_ctrl_c(env, *args: str, ready: Sequence[str], after_s: float) -> s
 def graph(ros_domain: int, tmp_path_factory):
     tmp = tmp_path_factory.mktemp("up")
     env = isolated_env(ros_domain)
-    # A scenario at 250 Hz: the verbs are what is tested, and on this loaded 2-core machine the nodes
-    # at 1 kHz fall so far behind that a parameter request waits tens of seconds in their queues.
+    # A scenario at 100 Hz: the verbs are what is tested, and on this loaded 2-core machine the nodes
+    # at 1 kHz fall so far behind that a parameter request waits tens of seconds in their queues
+    # (against a 1 kHz graph 2 of 8 controller calls went unanswered within 30 s at load 13-16;
+    # fewer samples a second leave the controller's executor time for its services).
     scenario = tmp / "slow.yaml"
     text = (REPO / "scenarios" / "test1_S1.yaml").read_text()
     text = text.replace("duration: 3 s", "duration: 600 s").replace(
-        "control_rate: 1000 Hz", "control_rate: 250 Hz"
+        "control_rate: 1000 Hz", "control_rate: 100 Hz"
     )
     scenario.write_text(text.replace("loop: both", "loop: cascade"))
     argv = [str(BIN / "gimbal-ws"), "up", str(scenario), "--record", str(tmp / "up_bag"), "--foxglove", "0"]
@@ -178,7 +180,12 @@ def test_param_list_get_set_dump_and_the_dump_is_accepted_back(graph, tmp_path) 
             env=env2, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True,
         )  # fmt: skip
         try:
-            got = cli(env2, "param", "get", "controller", "elevation.outer.kp", "--timeout", "30")
+            # until the node is up and answers (its start-up under load took over 20 s), bounded
+            deadline = time.monotonic() + 120
+            while True:
+                got = cli(env2, "param", "get", "controller", "elevation.outer.kp", "--timeout", "30")
+                if got.returncode == 0 or time.monotonic() > deadline or node.poll() is not None:
+                    break
             assert got.stdout.strip() == "Double value is: 0.25", got.stdout + got.stderr
         finally:
             with contextlib.suppress(ProcessLookupError):
@@ -214,14 +221,14 @@ def test_topic_hz_reports_the_rate(graph) -> None:
     )  # fmt: skip
     rates = [float(line.split(":")[1]) for line in out.splitlines() if line.startswith("average rate:")]
     assert rates, out
-    assert 10 < rates[-1] < 400  # 250 Hz, as a loaded 2-core machine delivers it
+    assert 10 < rates[-1] < 400  # 100 Hz, as a loaded 2-core machine delivers it
 
 
 def test_record_topics_until_ctrl_c(graph, tmp_path) -> None:
     bag = tmp_path / "bag"
     out = cli_until_ctrl_c(
         graph["env"], "record", "-o", str(bag), "/gimbal/los_rate", "/gimbal/joint_states",
-        ready=["subscribed to /gimbal/los_rate", "subscribed to /gimbal/joint_states"], after_s=3,
+        ready=["receiving /gimbal/los_rate", "receiving /gimbal/joint_states"], after_s=1,
     )  # fmt: skip
     from mcap.reader import make_reader
 

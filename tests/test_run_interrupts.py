@@ -16,7 +16,7 @@ from run_procs import (
     kill_all,
     long_scenario,
     start_runner,
-    wait_gone,
+    time_stop,
     wait_stepping,
 )
 
@@ -49,7 +49,7 @@ def _start(tmp_path, composed: bool, extra: tuple[str, ...] = ()):
 def test_signal_stops_every_node_finalizes_and_prints_the_summary(tmp_path, composed, signum, code):
     proc = _start(tmp_path, composed)
     os.kill(proc.pid, signum)
-    out, _ = assert_stopped(proc, code)
+    out, _ = assert_stopped(proc, code, signum=signum)
     assert "INTERRUPTED" in out and RUN in out, out  # the summary table of what ran
     counts = assert_finalized(tmp_path / "out" / RUN)
     assert counts.get("/gimbal/los_rate", 0) > 10
@@ -70,9 +70,9 @@ def test_killed_runner_takes_its_nodes_with_it(tmp_path, composed):
     pids = children_of(proc.pid)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait(timeout=5)
-    left = wait_gone(proc.pid, 2.0)
-    kill_all(left)
-    assert not left, f"orphans of {pids}: {left}"
+    timing = time_stop(proc.pid, 2.0)  # from the runner's death: 2 s of the nodes' own stop path
+    kill_all(timing.left)
+    assert not timing.left, f"orphans of {pids}: {timing.left}; {timing}"
     counts = assert_finalized(tmp_path / "out" / RUN)  # the recorder finalized what it had
     assert counts.get("/gimbal/los_rate", 0) > 10
 

@@ -2,7 +2,8 @@
 
 Every topic by default (``TOPICS...`` to choose), in the runner's format (rosbag2 directory with one
 MCAP: ``ros2msg`` schemas, CDR as received, /tf, /tf_static and /robot_description derived from the
-joint states). Ctrl-C (or SIGTERM) stops it: it drains what is in flight, finalizes the bag and
+joint states). It says ``subscribed to TOPIC`` once it listens and ``receiving TOPIC`` once the
+first message of TOPIC is in. Ctrl-C (or SIGTERM) stops it: it drains what is in flight, finalizes the bag and
 prints the per-topic counts. Log and publish times are each message's header stamp (the plant's
 simulation time), else the receive time.
 """
@@ -67,12 +68,17 @@ def run(args: argparse.Namespace) -> int:
     executor.add_node(node)
     print(f"recording to {out} (Ctrl-C to stop)", flush=True)
     announced: set[str] = set()
+    receiving: set[str] = set()
     try:
         while not stop:
             executor.spin_once(timeout_sec=0.1)
             for topic in sorted(node.subscribed - announced):
                 print(f"subscribed to {topic}", flush=True)
             announced |= node.subscribed
+            arrived = {t for t, n in node.counts().items() if n}
+            for topic in sorted(arrived - receiving):  # the user sees that something comes
+                print(f"receiving {topic}", flush=True)
+            receiving |= arrived
         drain(node, executor, None, quiet_s=0.3, max_s=1.0)  # a live graph is never quiet
     finally:
         counts = node.close()
