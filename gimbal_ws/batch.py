@@ -61,7 +61,11 @@ def _load(bag: Path, mode: str):
     t0 = time.perf_counter()
     traces = load_traces(bag)
     if mode == "realtime":  # topics on their own timers: judge what the nodes saw
+        from gimbal_ws.metrics import missing_by_channel
+
+        missing = missing_by_channel(traces)  # what did not come, before holding it
         traces = traces.held()
+        traces.metadata["missing_s"] = missing
     return traces, time.perf_counter() - t0
 
 

@@ -22,7 +22,8 @@ deg. Step metrics refer to the command's final value r_f and its last change t_s
   parameters are not recorded.
 - no_command_s, gyro_lost_s: seconds of the run without a recorded voltage command for the channel's
   joint (a controller skipping steps for a stale gyro) and without a gyro sample (a gyro_dropout),
-  steps times dt (docs/scenarios.md#faults).
+  steps times dt (docs/scenarios.md#faults); in a realtime run, counted before its traces are held
+  (plant samples without a controller's answer or a gyro sample, lost ones included).
 Step metrics are NaN when r_f = 0 (e.g. vibration runs: judge rms_error), when the command keeps
 changing (last change after the first half of the run), or when y(t_s) already equals r_f.
 """
@@ -189,7 +190,12 @@ def compute_metrics(
         static = _peak(traces.disturbance_static[:, column("disturbance_static", channel)])
         row["peak_static_disturbance_Nm"] = static if math.isfinite(static) else None
         row.update(limit_seconds(traces, channel, plant_par, dt))
-        row.update(missing_seconds(traces, channel, dt))
+        held = meta.get("missing_s")  # realtime: counted before the traces were held (batch)
+        row.update(
+            held[channel]
+            if isinstance(held, dict) and channel in held
+            else missing_seconds(traces, channel, dt)
+        )
         rows.append(row)
     return rows
 
@@ -250,6 +256,13 @@ def missing_seconds(traces: RunTraces, channel: str, dt: float) -> dict[str, flo
     no_command = int(np.isnan(traces.voltage[:, column("voltage", channel)]).sum())
     lost = int(np.isnan(traces.gyro).all(axis=1).sum())
     return {"no_command_s": no_command * dt, "gyro_lost_s": lost * dt}
+
+
+def missing_by_channel(traces: RunTraces) -> dict[str, dict[str, float]]:
+    """missing_seconds of both channels (a realtime run's, before its traces are held)."""
+    t = traces.t
+    dt = float(t[1] - t[0]) if t.size > 1 else NAN
+    return {channel: missing_seconds(traces, channel, dt) for channel in ("elevation", "azimuth")}
 
 
 def _peak(x: np.ndarray) -> float:

@@ -52,6 +52,10 @@ class Probe:
             if kv.key == key
         ]
 
+    def most(self, node: str, key: str) -> int:
+        """The largest integer value of ``key`` in ``node``'s /diagnostics so far (a count); 0 before any."""
+        return max((int(v) for v in self.diag_values(node, key)), default=0)
+
     def last_count(self, node: str, key: str) -> int | None:
         """The latest integer value of ``key`` in ``node``'s /diagnostics; None before any."""
         values = self.diag_values(node, key)

@@ -31,7 +31,7 @@ def _diagnostics(bag: Path) -> dict[str, list[tuple[int, str, str, dict[str, str
 
 
 def test_realtime_dropout_is_reported_and_handled(ros_domain, tmp_path):
-    config = from_scenario(load_scenario(SCENARIO), "cascade")
+    config = from_scenario(load_scenario(SCENARIO), "traditional")
     result = run_graph(config, tmp_path, mode="realtime")
     assert all(code == 0 for code in result.exit_codes.values()), result.exit_codes
     diags = _diagnostics(result.bag)

@@ -60,8 +60,8 @@ def _wait(probe, done, max_s: float) -> bool:
 
 def _overran(probe, since: tuple[int, int]) -> float:
     """The fraction of the plant's ticks since ``since`` (ticks, overruns) that overran."""
-    ticks = max((int(v) for v in probe.diag_values("plant", "ticks")), default=0)
-    overruns = max((int(v) for v in probe.diag_values("plant", "overruns")), default=0)
+    ticks = probe.most("plant", "ticks")
+    overruns = probe.most("plant", "overruns")
     return (overruns - since[1]) / max(1, ticks - since[0])
 
 
@@ -79,8 +79,8 @@ def test_realtime_loop_closes_and_watchdog_engages_when_controller_dies(ros_proc
     reporting = lambda: {s.name.split(": ")[-1] for d in probe.diags for s in d.status}  # noqa: E731
     assert _wait(probe, lambda: set(NODES) <= reporting(), 90), reporting()
     since = (
-        max((int(v) for v in probe.diag_values("plant", "ticks")), default=0),
-        max((int(v) for v in probe.diag_values("plant", "overruns")), default=0),
+        probe.most("plant", "ticks"),
+        probe.most("plant", "overruns"),
     )
 
     # The loop closes: 50 samples in a row (0.25 s) within 10 % of the command, within 20 s of the

@@ -15,7 +15,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 
 def _ticks(probe) -> int:
-    return max((int(v) for v in probe.diag_values("plant", "ticks")), default=0)
+    return probe.most("plant", "ticks")
 
 
 def _stream_until(probe, pub, effort, done, max_s: float) -> None:
@@ -45,7 +45,7 @@ def _state(probe) -> str:
 
 
 def _refused(probe) -> int:
-    return max((int(v) for v in probe.diag_values("plant", "refused /gimbal/motor/voltage")), default=0)
+    return probe.most("plant", "refused /gimbal/motor/voltage")
 
 
 def _run_on(probe, pub, effort, ticks: int) -> list[str]:
