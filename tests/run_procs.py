@@ -257,3 +257,17 @@ def run_bounded(argv: list[str], own_s: float, hard_s: float, **kwargs) -> Bound
         out.seek(0)
         err.seek(0)
         return BoundedRun(proc.returncode, out.read(), err.read(), wall, queued)
+
+
+def recorded_diagnostics(bag: Path) -> dict[str, list[tuple[int, str, str, dict[str, str]]]]:
+    """Per node: (stamp, level, message, values) of its recorded /diagnostics, in order."""
+    from gimbal_ws.recording.reader import iter_decoded, resolve_mcap
+
+    out: dict[str, list] = {}
+    for _topic, _t, msg in iter_decoded(resolve_mcap(bag), ["/diagnostics"]):
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        for s in msg.status:
+            level = s.level if isinstance(s.level, int) else int.from_bytes(s.level, "little")
+            values = {kv.key: kv.value for kv in s.values}
+            out.setdefault(s.name.split(": ")[-1], []).append((stamp, level, s.message, values))
+    return out

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from gimbal_common.timebase import step_time
+from run_procs import recorded_diagnostics
 from test_graph_lockstep import _assert_same
 
 from gimbal_ws.engine import run_engine
@@ -59,6 +61,17 @@ def test_graph_equals_engine_under_every_fault(ros_domain, tmp_path, loop):
     assert np.nanmax(np.abs(engine.gyro - run_engine(clean).gyro)) > 0.01
     # the dropout: samples missing, then steps without a command, in both
     assert np.isnan(graph.gyro).all(axis=1).sum() == 40 and np.isnan(graph.voltage).all(axis=1).sum() == 35
+    # each node that applies a fault said so on /diagnostics at its first step, stamped with it
+    diags = recorded_diagnostics(result.bag)
+    applied = {"gyro_stuck": "gyro", "gyro_dropout": "gyro", "pickoff_failure": "controller"}
+    applied |= {"motor_open": "plant", "stuck_rotor": "plant"}
+    for kind, node in applied.items():
+        f = next(f for f in config.fault_list() if f.kind == kind)
+        k0 = next(k for k in range(config.n_steps) if f.active(step_time(k, config.dt)))
+        said = [d for d in diags[node] if f"fault.{kind}" in d[3]]
+        assert said and f"fault active: {kind}" in said[0][2], (node, kind, said[:1])
+        assert said[0][0] == k0 * config.dt_ns and said[0][3][f"fault.{kind}"].startswith(f.window())
+    assert diags["plant"][-1][3]["watchdog_trips"] == "2"  # the dropout: 0 V on both joints, once
 
 
 def test_node_kill_fails_the_graph_run_naming_the_node(ros_domain, tmp_path):

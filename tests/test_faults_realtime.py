@@ -7,9 +7,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from run_procs import recorded_diagnostics
 
 from gimbal_ws.graph import run_graph
-from gimbal_ws.recording.reader import iter_decoded, resolve_mcap
 from gimbal_ws.runconfig import from_scenario
 from gimbal_ws.scenario.loader import load_scenario
 
@@ -18,23 +18,11 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "gyro_dropout_realtime.yaml"
 
 
-def _diagnostics(bag: Path) -> dict[str, list[tuple[int, str, str, dict[str, str]]]]:
-    """Per node: (stamp, level, message, values) of its recorded /diagnostics, in order."""
-    out: dict[str, list] = {}
-    for _topic, _t, msg in iter_decoded(resolve_mcap(bag), ["/diagnostics"]):
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        for s in msg.status:
-            level = s.level if isinstance(s.level, int) else int.from_bytes(s.level, "little")
-            values = {kv.key: kv.value for kv in s.values}
-            out.setdefault(s.name.split(": ")[-1], []).append((stamp, level, s.message, values))
-    return out
-
-
 def test_realtime_dropout_is_reported_and_handled(ros_domain, tmp_path):
     config = from_scenario(load_scenario(SCENARIO), "traditional")
     result = run_graph(config, tmp_path, mode="realtime")
     assert all(code == 0 for code in result.exit_codes.values()), result.exit_codes
-    diags = _diagnostics(result.bag)
+    diags = recorded_diagnostics(result.bag)
     gyro = [d for d in diags["gyro"] if "fault.gyro_dropout" in d[3]]
     # the gyro said so at the fault's start (at once, not at its next 1 s report), with the window
     assert gyro and gyro[0][2] == "fault active: gyro_dropout"

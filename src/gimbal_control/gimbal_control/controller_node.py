@@ -237,10 +237,10 @@ class ControllerNode(GimbalNode):
         values: dict[str, object] = {"structure": self.cfg.value.structure, "mode": self.cfg.value.mode}
         if self.mode == "realtime" or self.faults:
             values["stale_gyro_samples"] = self.gyro_watch.stale_samples
-        level, text, values = self.fault_status(*self.refusal_status(values))
+        level, text, values = self.refusal_status(values)
         if self.gyro_watch.stale_now:
-            return "WARN", "gyro stale: skipping samples", values
-        return level, text, values
+            level, text = "WARN", "gyro stale: skipping samples"
+        return self.fault_status(level, text, values)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -216,8 +216,9 @@ class PlantNode(GimbalNode):
         # seconds at the voltage limit, in current foldback, past the travel (GimbalPlant.limit_steps)
         values.update({k: f"{v:.3f}" for k, v in self.plant.limit_steps.seconds(self.dt).items()})
         values.update(self.clock_mode.diagnostic_values())
-        level, text, values = self.fault_status(*self.refusal_status(values))
+        level, text, values = self.refusal_status(values)
         level, text = self.clock_mode.status(level, text)
+        level, text, values = self.fault_status(level, text, values)
         return level, "run complete" if self.done else text, values
 
     def finish(self) -> None:

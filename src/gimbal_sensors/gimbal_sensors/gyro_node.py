@@ -124,10 +124,10 @@ class GyroNode(GimbalNode):
             values["stale_rate_samples"] = self.rate_watch.stale_samples
         if self.faults:
             values["dropped_samples"] = self.dropped_samples
-        level, text, values = self.fault_status(*self.refusal_status(values))
+        level, text, values = self.refusal_status(values)
         if self.rate_watch.stale_now:
-            return "WARN", "true rate stale: not publishing", values
-        return level, text, values
+            level, text = "WARN", "true rate stale: not publishing"
+        return self.fault_status(level, text, values)
 
     def _on_timer(self) -> None:
         if not self.rate_watch.fresh():

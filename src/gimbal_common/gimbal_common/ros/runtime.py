@@ -160,13 +160,16 @@ class GimbalNode(Node):
         return row
 
     def fault_status(self, level: str, text: str, values: dict[str, object]) -> Status:
-        """While faults this node applies are active: WARN naming them, and per fault
-        ``fault.<kind>``: its window (gimbal_common.faults.Fault.describe); otherwise as given."""
+        """While faults this node applies are active: WARN naming them (after what the status
+        already warns of), and per fault ``fault.<kind>``: its window
+        (gimbal_common.faults.Fault.describe); otherwise as given."""
         if not self._faults_active:
             return level, text, values
         values = {**values, **{f"fault.{f.kind}": f.describe() for f in self._faults_active}}
-        names = ", ".join(f.kind for f in self._faults_active)
-        return ("ERROR" if level == "ERROR" else "WARN"), f"fault active: {names}", values
+        said = f"fault active: {', '.join(f.kind for f in self._faults_active)}"
+        if level == "OK":
+            return "WARN", said, values
+        return level, f"{text}; {said}", values
 
     def refusal_status(self, values: dict[str, object]) -> Status:
         """The status every node reports unless something more urgent holds: WARN with the count if
