@@ -124,12 +124,24 @@ def _record(config: RunConfig, objs: RunObjects, tr: RunTraces, path: Path) -> N
     plan = message_plan(objs)
     payloads = [encode_stream(topic, template, tr, stamps) for topic, template in plan]
     writer = RunWriter(path, config.metadata(), derive_tf=True)
+    unsent = _unsent(plan, objs, tr)
     try:
         if n:
-            for (topic, _), rows in zip(plan, payloads, strict=True):
+            for topic, _ in plan:
                 writer.add_topic(topic, TOPICS[topic], offered(topic))
-                writer.write(topic, rows[0].tobytes(), 0, 0)
-            writer.write_block([t for t, _ in plan], [p[1:] for p in payloads], stamps[1:])
+            if unsent is None:
+                for (topic, _), rows in zip(plan, payloads, strict=True):
+                    writer.write(topic, rows[0].tobytes(), 0, 0)
+                writer.write_block([t for t, _ in plan], [p[1:] for p in payloads], stamps[1:])
+            else:  # a gyro_dropout: what the nodes did not send, or sent empty, message by message
+                for k in range(n):
+                    t_ns = int(stamps[k])
+                    for j, ((topic, _), rows) in enumerate(zip(plan, payloads, strict=True)):
+                        what = unsent[j][k]
+                        if what == _EMPTY:
+                            writer.write(topic, m.motor_voltage(t_ns, [], []), t_ns, t_ns)
+                        elif what == _SENT:
+                            writer.write(topic, rows[k].tobytes(), t_ns, t_ns)
         base_end = objs.base_motion.sample(step_time(config.n_steps, config.dt))
         t_ns = n * dt_ns
         for topic, data in (
@@ -140,6 +152,35 @@ def _record(config: RunConfig, objs: RunObjects, tr: RunTraces, path: Path) -> N
             writer.write(topic, data, t_ns, t_ns)
     finally:
         writer.close()
+
+
+_SENT, _NOT_SENT, _EMPTY = 0, 1, 2  # what a node sent of a stream at a step (_unsent)
+
+
+def _unsent(plan, objs: RunObjects, tr: RunTraces):
+    """Per stream of ``plan`` and step: _SENT, or under a gyro_dropout (NaN in the traces where no
+    sample came or no command was sent, gimbal_ws.steploop) _NOT_SENT for a missing gyro sample and
+    _EMPTY for a controller's skipped step (an empty voltage message, as the node sends); None when
+    everything was sent (the run's recording is then written a block at a time)."""
+    import numpy as np
+
+    from gimbal_ws import schema
+
+    lost = np.isnan(tr.gyro).all(axis=1)
+    quiet = np.isnan(tr.voltage)
+    if not lost.any() and not quiet.any():
+        return None
+    out = []
+    served = iter(objs.served)
+    for topic, _ in plan:
+        flags = np.full(tr.n_steps, _SENT, dtype=np.int8)
+        if topic == schema.GYRO:
+            flags[lost] = _NOT_SENT
+        elif topic == schema.MOTOR_VOLTAGE:
+            cols = [schema.column("voltage", j) for j in next(served)]
+            flags[quiet[:, cols].all(axis=1)] = _EMPTY
+        out.append(flags)
+    return out
 
 
 def run_engine(

@@ -183,3 +183,27 @@ def test_node_kill_is_refused_by_the_engine_and_one_per_scenario(tmp_path):
     path.write_text(text.replace("at: 1 s}", "at: 1 s, duration: 1 s}"))
     with pytest.raises(ScenarioError, match="no duration"):
         load_scenario(path)
+
+
+def test_engine_records_a_dropout_as_the_graph_sends_it(tmp_path):
+    from mcap.reader import make_reader
+
+    from gimbal_ws.loader import load_traces
+
+    text = (
+        DEMO.read_text().split("faults:\n")[0]
+        + "faults:\n  - {kind: gyro_dropout, at: 0.1 s, duration: 0.05 s}\n"
+    )
+    config = from_scenario(load_scenario_text(text.replace("duration: 4 s", "duration: 0.3 s")), "cascade")
+    tr = run_engine(config, record=tmp_path / "bag", compiled=False)
+    dropped = faults.dropped_samples(config.fault_list(), config.n_steps, config.dt)
+    assert dropped == int(np.isnan(tr.gyro).all(axis=1).sum()) > 0  # the runner expects as many fewer
+    with open(next((tmp_path / "bag").glob("*.mcap")), "rb") as f:
+        summary = make_reader(f).get_summary()
+    counts = {summary.channels[c].topic: n for c, n in summary.statistics.channel_message_counts.items()}
+    # no gyro message where the gyro sent none; a (possibly empty) voltage message every step
+    assert counts["/gimbal/gyro"] == config.n_steps - dropped
+    assert counts["/gimbal/motor/voltage"] == config.n_steps
+    back = load_traces(tmp_path / "bag")
+    for name, x in tr.arrays().items():
+        assert np.array_equal(x, getattr(back, name), equal_nan=True), name
