@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from gimbal_common.faults import dropped_samples, kills
+from gimbal_common.faults import diagnostics_events, dropped_samples, kills
 from gimbal_common.ros import ports, topics
 from gimbal_common.ros.lifeline import child_env
 
@@ -86,11 +86,18 @@ def await_matched(config: RunConfig, nodes: Sequence[str], recorded: bool) -> di
 def expected_counts(config: RunConfig, nodes: Sequence[str]) -> dict[str, int]:
     """Messages a completed lockstep run publishes per topic (by construction of the nodes, from
     the port table): the recorder drains until it has them all; the runner then checks the
-    publishers' own counts. A gyro_dropout's samples are not sent (gimbal_common.faults)."""
+    publishers' own counts. A gyro_dropout's samples are not sent, and the nodes that apply faults
+    say so on /diagnostics at each change (gimbal_common.faults)."""
     counts = ports.expected_counts(nodes, run_shape(config), config.n_steps, config.dt_ns)
-    dropped = dropped_samples(config.fault_list(), config.n_steps, config.dt)
+    faults = config.fault_list()
+    dropped = dropped_samples(faults, config.n_steps, config.dt)
     if dropped and topics.GYRO in counts:
         counts[topics.GYRO] -= dropped
+    events = diagnostics_events(faults, config.n_steps, config.dt)
+    role = lambda node: "controller" if node.startswith("controller") else node  # noqa: E731  (split controllers)
+    extra = sum(events.get(role(node), 0) for node in nodes)
+    if extra and topics.DIAGNOSTICS in counts:
+        counts[topics.DIAGNOSTICS] += extra
     return counts
 
 

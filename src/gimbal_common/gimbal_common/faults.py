@@ -182,6 +182,42 @@ def dropped_samples(faults: list[Fault], n_steps: int, dt: float) -> int:
     return sum(1 for k in range(n_steps) if any(f.active(step_time(k, dt)) for f in drops)) if drops else 0
 
 
+def applied_active(faults: list[Fault], node: str, t: float) -> tuple[Fault, ...]:
+    """The faults ``node`` applies (APPLIED_BY) that are active at time t."""
+    mine = APPLIED_BY.get(node, ())
+    return tuple(f for f in active_kinds(faults, t) if f.kind in mine)
+
+
+def diagnostics_events(faults: list[Fault], n_steps: int, dt: float) -> dict[str, int]:
+    """The /diagnostics a lockstep run of steps 0..n_steps-1 publishes for its faults beyond the
+    periodic ones, per node: one at each change of the active faults a node applies
+    (GimbalNode.fault_row_at), and the plant's at each change of its watchdog, which a gyro_dropout
+    trips (the rule gimbal_ws.steploop applies: a controller skips a step once its gyro sample is
+    more than GYRO_TIMEOUT_PERIODS steps old; a joint without a command for more than
+    WATCHDOG_PERIODS steps gets 0 V). The runner's expected counts add them."""
+    out: dict[str, int] = {}
+    for node in APPLIED_BY:
+        before: tuple[Fault, ...] = ()
+        for k in range(n_steps):
+            now = applied_active(faults, node, step_time(k, dt))
+            if now != before:
+                out[node] = out.get(node, 0) + 1
+                before = now
+    drops = [f for f in faults if f.kind == "gyro_dropout"]
+    if drops:
+        sample = command = -(10**9)
+        starved = False
+        for k in range(n_steps):
+            if not any(f.active(step_time(k, dt)) for f in drops):
+                sample = k
+            if not (GYRO_TIMEOUT_PERIODS > 0 and k - sample > GYRO_TIMEOUT_PERIODS):
+                command = k
+            if (k - command > WATCHDOG_PERIODS) != starved:
+                starved = not starved
+                out["plant"] = out.get("plant", 0) + 1
+    return out
+
+
 def kills(faults: list[Fault], dt: float) -> list[tuple[str, int]]:
     """(node, step) of each node_kill: killed once the run has done that step."""
     return [(f.node, max(0, math.ceil(f.start / dt - 1e-9))) for f in faults if f.kind == "node_kill"]

@@ -150,13 +150,12 @@ class GimbalNode(Node):
         active faults this node applies changes, /diagnostics goes out at once (stamped t_k), so a
         window shorter than the diagnostics period is still reported, and its end too."""
         from gimbal_common import faults as faults_mod
+        from gimbal_common.timebase import step_time
 
-        row = faults_mod.fault_row(self.faults, k, self._diag_dt_ns / 1e9)
-        mine = faults_mod.APPLIED_BY.get(self.fault_role, ())
-        active = tuple(
-            f for f in faults_mod.active_kinds(self.faults, k * self._diag_dt_ns / 1e9) if f.kind in mine
-        )
-        if active != self._faults_active:
+        dt = self._diag_dt_ns / 1e9
+        row = faults_mod.fault_row(self.faults, k, dt)
+        active = faults_mod.applied_active(self.faults, self.fault_role, step_time(k, dt))
+        if active != self._faults_active:  # faults.diagnostics_events counts these for the runner
             self._faults_active = active
             self.publish_diagnostics(k * self._diag_dt_ns)
         return row
