@@ -4,7 +4,9 @@ Without a scenario every node runs with its package's parameter files (``config/
 base, zero command, cascade loop); with one, with the parameters the runner would give it. Realtime
 by default (as on hardware); ``--mode lockstep`` steps deterministically. ``--record DIR`` records
 every topic (the runner's bag format); ``--foxglove [PORT]`` serves every topic to Foxglove
-(ws://localhost:PORT, default 8765). Ctrl-C stops everything cleanly.
+(ws://localhost:PORT, default 8765). Ctrl-C stops everything cleanly. A scenario runs for its
+``duration`` (``--set duration=...`` changes it): the plant then exits and ``up`` stops the rest
+and exits 0, rather than leave a graph up that publishes nothing.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ import argparse
 import time
 from pathlib import Path
 
+from gimbal_ws.commands.run import add_set_argument, parse_settings
 from gimbal_ws.errors import UserError
 
 HELP = "start the whole graph in your ROS domain for interactive use (the ros2 launch of this venv)"
@@ -36,6 +39,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="PORT",
         help=f"serve every topic to Foxglove on ws://localhost:PORT (default {FOXGLOVE_PORT})",
     )
+    add_set_argument(p)
     p.add_argument(
         "--run-dir",
         type=Path,
@@ -48,6 +52,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.scenario is not None and not args.scenario.is_file():
         raise UserError(f"{args.scenario}: no such scenario file")
+    if args.settings and args.scenario is None:
+        raise UserError("--set changes a scenario: give one (without, each node runs its config/*.yaml)")
     if args.record is not None and args.record.exists():
         raise UserError(f"{args.record} exists: a bag directory holds one recording")
     run_dir = args.run_dir or Path("runs") / f"up-{time.strftime('%Y%m%d-%H%M%S')}"
@@ -58,4 +64,5 @@ def run(args: argparse.Namespace) -> int:
         record=args.record,
         foxglove_port=args.foxglove,
         run_dir=run_dir,
+        settings=parse_settings(args.settings),
     )

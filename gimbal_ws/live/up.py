@@ -74,10 +74,17 @@ class Launched:
 
 
 def node_commands(
-    scenario: Path | None, loop: str | None, mode: str, param_dir: Path, recorded: bool
-) -> dict[str, list[str]]:
+    scenario: Path | None,
+    loop: str | None,
+    mode: str,
+    param_dir: Path,
+    recorded: bool,
+    settings: list | None = None,
+) -> tuple[dict[str, list[str]], float]:
     """argv of every node: its parameter files, then the mode (without a scenario, the plant's
-    lockstep start waits for whoever announced: ``gimbal_common.ros.lockstep``)."""
+    lockstep start waits for whoever announced: ``gimbal_common.ros.lockstep``); and the run's
+    duration in simulated seconds (0: until stopped). With a scenario the plant exits 0 after the
+    scenario's last step (``exit_when_done``), which ends ``up``."""
     from gimbal_common.ros import ports
 
     from gimbal_ws.graph import executable
@@ -90,20 +97,21 @@ def node_commands(
                 argv += ["--params-file", str(path)]
             argv += ["-p", f"mode:={mode}"]
             commands[name] = argv
-        return commands
+        return commands, 0.0
 
     from gimbal_ws.commands.run import load_configs
     from gimbal_ws.graph import run_parameters, write_params
 
-    configs = load_configs(scenario, loop, False)
+    configs = load_configs(scenario, loop, False, settings)
     params = run_parameters(configs[0], mode, timeout=5.0, executor="events", recorded=recorded)
+    params["plant"]["exit_when_done"] = True  # the end of the scenario ends `up`; the rest it stops
     param_dir.mkdir(parents=True, exist_ok=True)
     for name, p in params.items():
         path = param_dir / f"{name}.yaml"
         write_params(path, name, p)
         exe = ports.spec_of(name).executable
         commands[name] = [executable(exe), "--ros-args", "-r", f"__node:={name}", "--params-file", str(path)]
-    return commands
+    return commands, float(params["plant"]["duration"])
 
 
 def bring_up(
@@ -114,11 +122,15 @@ def bring_up(
     record: Path | None = None,
     foxglove_port: int | None = None,
     run_dir: Path,
+    settings: list | None = None,
     out=sys.stdout,
 ) -> int:
-    """Start everything, wait for Ctrl-C/SIGTERM (or for a node to exit), stop everything; the exit
-    code is 0 when every process exited cleanly."""
-    commands = node_commands(scenario, loop, mode, run_dir / "params", recorded=record is not None)
+    """Start everything, wait for Ctrl-C/SIGTERM, for the end of a scenario's duration (the plant
+    exits 0) or for a node to exit, stop everything; the exit code is 0 when every process exited
+    cleanly."""
+    commands, duration = node_commands(
+        scenario, loop, mode, run_dir / "params", recorded=record is not None, settings=settings
+    )
     extra: dict[str, list[str]] = {}
     if record is not None:
         # The graph keeps publishing while the recorder stops: no quiet to wait for, a short drain.
@@ -156,14 +168,23 @@ def bring_up(
             out.write(
                 f"gimbal-ws up: {', '.join(procs)} running in ROS domain {domain} ({mode}); Ctrl-C stops\n"
             )
+            if duration:
+                out.write(
+                    f"gimbal-ws up: the scenario runs {duration:g} s of simulation time, then everything"
+                    ' stops (--set duration="60 s" for longer)\n'
+                )
             out.flush()
-        failed = None
+        failed = finished = None
         while not stop.wait(0.2):
             for name, proc in procs.items():
-                if proc.popen.poll() is not None:
+                if proc.popen.poll() is None:
+                    continue
+                if name == "plant" and duration and proc.popen.returncode == 0:
+                    finished = f"the scenario's {duration:g} s are done"
+                else:
                     failed = f"{name} exited with code {proc.popen.returncode}"
-                    break
-            if failed:
+                break
+            if failed or finished:
                 break
     finally:
         codes = {}
@@ -173,6 +194,8 @@ def bring_up(
             signal.signal(s, handler)
     bad = {n: c for n, c in codes.items() if c != 0}
     with lock:
+        if finished:
+            out.write(f"gimbal-ws up: {finished}; stopped the graph\n")
         if failed:
             out.write(f"gimbal-ws up: stopped because {failed}\n")
         if bad:

@@ -6,7 +6,7 @@
     mode: realtime              # realtime (answers plant samples) | lockstep (answers each step)
     control_rate: 1000.0        # Hz
     duration: 0.0               # s of simulation (lockstep: exits after it, by hand); 0 = until stopped
-    exit_when_done: true        # lockstep with a duration: exit 0 once done (the runner sets false)
+    exit_when_done: true        # with a duration: exit 0 once done (realtime: the plant) (runner: false)
     executor: events            # events | single_threaded
     trigger: sample             # realtime: sample (answer each plant sample) | timer (own clock: adds delay)
     gyro_timeout_periods: 5     # realtime: skip samples while no gyro sample came for this many periods; 0 = off

@@ -5,29 +5,29 @@ loop's rate pick-off, gimbal_sensors.pickoff, applied here with no delay as a dr
 /gimbal/cmd/los_rate (stabilization) or /gimbal/cmd/los_angle with /gimbal/los_angle (tracking: the
 unity angle receiver). Output: /gimbal/motor/voltage (JointState, effort = V) for the served joints.
 
-Lockstep: computes voltage(k) once every input of step k is in. Realtime: by default
-(``trigger: sample``) it answers each plant sample as soon as the plant's outputs of that sample are
-in, with the latest gyro and command, as a drive synchronized to its encoder does, so the voltage is
-applied at the plant's next tick with no added delay; ``trigger: timer`` runs on its own clock
-instead, which adds up to two samples of delay and destabilizes the cascade's fast inner loop at
-1 kHz (docs/architecture.md). In realtime, when no gyro sample has arrived for
-``gyro_timeout_periods`` periods (by this node's steady clock: stamps by hand mix the plant's
-simulation time and the others' wall time), the controller skips the sample rather than integrate an
-old error (its PIs would wind up while the gyro is silent), publishes nothing (the plant holds the
-last voltage, then its watchdog applies 0 V) and reports it on /diagnostics. Gains change at run
-time (``ros2 param set``, bumpless); structural parameters (structure, loop_mode, channels,
-feedback) are fixed while the node runs.
+Lockstep: computes voltage(k) once every input of step k is in. Realtime: by default (``trigger:
+sample``) it answers each plant sample as soon as the plant's outputs of that sample are in, with
+the latest gyro and command, as a drive synchronized to its encoder does, so the voltage is applied
+at the plant's next tick with no added delay; ``trigger: timer`` runs on its own clock instead,
+which adds up to two samples of delay and destabilizes the cascade's fast inner loop at 1 kHz
+(docs/architecture.md). In realtime, when no gyro sample has arrived for ``gyro_timeout_periods``
+periods of the plant's samples (simulation time: a late plant ages nothing, a silent gyro ages by a
+period per plant sample; ``gimbal_common.ros.staleness``), the controller skips the sample rather
+than integrate an old error (its PIs would wind up while the gyro is silent), publishes nothing (the
+plant holds the last voltage, then its watchdog applies 0 V) and reports it on /diagnostics. Gains
+change at run time (``ros2 param set``, bumpless); structural parameters (structure, loop_mode,
+channels, feedback) are fixed while the node runs.
 """
 
 from __future__ import annotations
 
 import math
-import time
 
 from gimbal_common.ros import messages, ports, qos, topics, wire
 from gimbal_common.ros.lockstep import StepJoin, step_index
 from gimbal_common.ros.parameters import CoreParameters, declare, declare_faults, declare_timing
 from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, Status, exit_process, run_nodes
+from gimbal_common.ros.staleness import Freshness
 
 from gimbal_common import faults
 from gimbal_control.controller import GimbalController
@@ -84,9 +84,16 @@ class ControllerNode(GimbalNode):
         self.tracking = p.mode == "tracking"
         self.join = StepJoin(ports.join_keys("controller", ports.Shape(tracking=self.tracking)))
         self.k = 0
-        self.gyro_received_ns: int | None = None
-        self.stale_gyro_samples = 0  # realtime samples skipped for a stale gyro, since start
-        self.stale_now = False  # whether the last sample was skipped
+        # Realtime: the gyro's age in plant samples (the stamp of the newest one seen; skipped
+        # samples are counted in stale_samples).
+        self.gyro_age = Freshness(
+            self,
+            self.gyro_timeout_periods,
+            self.dt_ns,
+            "gyro sample",
+            "skipping samples, holding the integrators",
+        )
+        self.sample_ns: int | None = None  # stamp of the last plant sample that came in
 
         self.pub = self.counted_publisher(messages.JointState, topics.MOTOR_VOLTAGE, qos.LOOP)
         sub = self.wire_subscription
@@ -130,11 +137,14 @@ class ControllerNode(GimbalNode):
 
     # ---------------------------------------------------------------- inputs
     def _input(self, t_ns: int, key: str, topic: str, values: tuple, limit, what: str) -> None:
-        if self.guard.accept(topic, values, limit, what):
+        accepted = self.guard.accept(topic, values, limit, what)
+        if accepted:
             self.inputs.set(key, values)
-            if key == "gyro":
-                self.gyro_received_ns = time.monotonic_ns()
         if self.mode == "realtime":
+            if key in self.plant_keys:
+                self.sample_ns = t_ns
+            elif key == "gyro" and accepted and self.sample_ns is not None:
+                self.gyro_age.received(self.sample_ns)  # only an accepted sample is a fresh one
             if self.trigger == "sample" and key in self.plant_keys and self.inputs.get(key) is not None:
                 self.sample_join.add(t_ns, key, self.inputs.get(key))
                 joined = self.sample_join.take(t_ns)
@@ -178,22 +188,9 @@ class ControllerNode(GimbalNode):
         self._input(msg[0], "los_angle", topics.LOS_ANGLE, msg[2:4], 1e6, "LOS angle")
 
     def _gyro_fresh(self) -> bool:
-        """Realtime: whether the latest gyro sample arrived recently enough to close the loop on."""
-        if self.gyro_timeout_periods == 0 or self.gyro_received_ns is None:
-            return True
-        age_ns = time.monotonic_ns() - self.gyro_received_ns
-        fresh = age_ns <= self.gyro_timeout_periods * self.dt_ns
-        if not fresh:
-            self.stale_gyro_samples += 1
-            self.get_logger().warn(
-                f"gyro sample is {age_ns / 1e6:.1f} ms old (limit {self.gyro_timeout_periods} periods):"
-                " skipping this sample, holding the integrators",
-                throttle_duration_sec=1.0,
-            )
-        elif self.stale_now:
-            self.get_logger().info("gyro samples are fresh again")
-        self.stale_now = not fresh
-        return fresh
+        """Realtime: whether the latest gyro sample arrived recently enough to close the loop on:
+        within ``gyro_timeout_periods`` of the newest plant sample (``gimbal_common.ros.staleness``)."""
+        return self.sample_ns is None or self.gyro_age.fresh(self.sample_ns)
 
     # --------------------------------------------------------------- compute
     def _compute(self, t_ns: int, x: dict) -> None:
@@ -231,9 +228,9 @@ class ControllerNode(GimbalNode):
     def _status(self) -> Status:
         values: dict[str, object] = {"structure": self.cfg.value.structure, "mode": self.cfg.value.mode}
         if self.mode == "realtime":
-            values["stale_gyro_samples"] = self.stale_gyro_samples
+            values["stale_gyro_samples"] = self.gyro_age.stale_samples
         level, text, values = self.refusal_status(values)
-        if self.stale_now:
+        if self.gyro_age.stale_now:
             return "WARN", "gyro stale: skipping samples", values
         return level, text, values
 

@@ -6,7 +6,7 @@
     mode: realtime              # realtime (timer at control_rate) | lockstep (driven by the plant's /clock)
     control_rate: 1000.0        # Hz: publication rate (realtime) / step rate (lockstep)
     duration: 0.0               # s of simulation (lockstep: steps published up to duration); 0 = until stopped
-    exit_when_done: true        # lockstep with a duration: exit 0 once done (the runner sets false)
+    exit_when_done: true        # with a duration: exit 0 once done (realtime: the plant) (runner: false)
     motion: ""                  # JSON {base, commands} (the runner's); empty = the constants below
     base_rate: [0.0, 0.0, 0.0]          # rad/s about the base axes i, j, k
     linear_accel: [0.0, 0.0, 0.0]       # m/s^2 along i, j, k (static unbalance, eq 15)

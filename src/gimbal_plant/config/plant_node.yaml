@@ -6,7 +6,7 @@
     mode: realtime              # realtime (wall-clock timer, publishes /clock) | lockstep (runner)
     control_rate: 1000.0        # Hz: control / publication rate
     duration: 0.0               # s of simulation; 0 = until stopped
-    exit_when_done: true        # lockstep with a duration: exit 0 once done (the runner sets false)
+    exit_when_done: true        # with a duration: exit 0 once done (realtime: the plant) (runner: false)
     executor: events            # events | single_threaded
     watchdog_periods: 20        # realtime: periods without a voltage command -> 0 V (WARN on /diagnostics)
     realtime_priority: 0        # realtime: SCHED_FIFO priority 1..99 for the process (needs CAP_SYS_NICE); 0 = normal

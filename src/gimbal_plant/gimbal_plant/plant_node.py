@@ -390,6 +390,10 @@ class Realtime:
             self.wall_s = time.monotonic() - self.start_wall
             node.finish_run()
             protocol.emit(protocol.Done(node.n_steps, self.wall_s))
+            node.get_logger().info(
+                f"duration done: {node.n_steps} steps ({node.n_steps * node.dt:g} s) in {self.wall_s:.2f} s"
+            )
+            node.run_done()  # by hand: exit 0 (the others, on its /clock, go idle)
             return
         now_ns = time.perf_counter_ns()
         if now_ns - self.last_progress_ns >= PROGRESS_PERIOD_NS:

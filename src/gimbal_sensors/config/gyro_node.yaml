@@ -6,7 +6,7 @@
     mode: realtime              # realtime (own timer at sample_rate) | lockstep (answers /gimbal/los_rate)
     sample_rate: 1000.0         # Hz: gyro sample rate (the control rate in lockstep)
     duration: 0.0               # s of simulation; 0 = until stopped
-    exit_when_done: true        # lockstep with a duration: exit 0 once done (the runner sets false)
+    exit_when_done: true        # with a duration: exit 0 once done (realtime: the plant) (runner: false)
     executor: events            # events | single_threaded
     seed: 0                     # noise seed: the same seed repeats the same noise
     max_input_rate: 100.0       # rad/s: refuse |true LOS rate| above this (counted on /diagnostics)

@@ -7,21 +7,20 @@ Lockstep: the exact ZOH discretization is strictly proper, so on los_rate(k) the
 filter and publishes gyro(k+1) at once (and gyro(0) before that on the first step): the gyro's hop
 overlaps the controller's instead of adding to the critical path (docs/architecture.md).
 Realtime: a timer at ``sample_rate`` advances the filter with the latest true rate. When no accepted
-true rate has arrived for ``rate_timeout_periods`` periods (by this node's steady clock, as the
-controller's gyro timeout), the gyro publishes nothing instead of measuring a frozen rate (a dead
-or stalled plant must not look like a still gimbal): the controller's gyro timeout then stops the
-loop and the plant's watchdog applies 0 V. /diagnostics says so (WARN "true rate stale", count
-``stale_rate_samples``); it resumes with the next accepted rate.
+true rate has arrived for ``rate_timeout_periods`` periods of this node's clock (the plant's /clock:
+simulation time, ``gimbal_common.ros.staleness``), the gyro publishes nothing instead of measuring a
+frozen rate (a dead or stalled plant must not look like a still gimbal): the controller's gyro
+timeout then stops the loop and the plant's watchdog applies 0 V. /diagnostics says so (WARN "true
+rate stale", count ``stale_rate_samples``); it resumes with the next accepted rate.
 """
 
 from __future__ import annotations
-
-import time
 
 from gimbal_common.ros import messages, ports, qos, topics, wire
 from gimbal_common.ros.lockstep import step_index
 from gimbal_common.ros.parameters import CoreParameters, declare, declare_faults, declare_timing
 from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, Status, exit_process, run_nodes
+from gimbal_common.ros.staleness import Freshness
 
 from gimbal_common import faults
 from gimbal_sensors.gyro import RateGyro
@@ -51,9 +50,9 @@ class GyroNode(GimbalNode):
             raise NodeConfigError(
                 f"{name}: parameter rate_timeout_periods must be >= 0, got {self.rate_timeout_periods}"
             )
-        self.rate_received_ns: int | None = None  # steady clock of the last accepted true rate
-        self.stale_rate_samples = 0  # realtime samples not published for a stale true rate
-        self.stale_now = False
+        self.rate_age = Freshness(  # realtime: samples not published for a stale true rate
+            self, self.rate_timeout_periods, self.dt_ns, "true LOS rate", "not publishing"
+        )
         declare(self, "executor", "events", "events or single_threaded")
         self.faults = declare_faults(self)
         self.last_published = (0.0, 0.0, 0.0)
@@ -97,7 +96,8 @@ class GyroNode(GimbalNode):
         w = msg[1:4]
         if self.guard.accept(topics.LOS_RATE, w, self.max_rate, "true LOS rate"):
             self.true_rate = w
-            self.rate_received_ns = time.monotonic_ns()  # only an accepted rate is a fresh one
+            if self.mode == "realtime":
+                self.rate_age.received(self.get_clock().now().nanoseconds)  # only an accepted rate is fresh
         if self.mode != "lockstep":
             return
         k = step_index(msg[0], self.dt_ns)
@@ -114,34 +114,16 @@ class GyroNode(GimbalNode):
     def _status(self) -> Status:
         values: dict[str, object] = {"seed": self.seed}
         if self.mode == "realtime":
-            values["stale_rate_samples"] = self.stale_rate_samples
+            values["stale_rate_samples"] = self.rate_age.stale_samples
         level, text, values = self.refusal_status(values)
-        if self.stale_now:
+        if self.rate_age.stale_now:
             return "WARN", "true rate stale: not publishing", values
         return level, text, values
 
-    def _rate_fresh(self) -> bool:
-        """Realtime: whether the latest true rate arrived recently enough to measure it."""
-        if self.rate_timeout_periods == 0 or self.rate_received_ns is None:
-            return True
-        age_ns = time.monotonic_ns() - self.rate_received_ns
-        fresh = age_ns <= self.rate_timeout_periods * self.dt_ns
-        if not fresh:
-            self.stale_rate_samples += 1
-            self.get_logger().warn(
-                f"true LOS rate is {age_ns / 1e6:.1f} ms old (limit {self.rate_timeout_periods} periods):"
-                " not publishing",
-                throttle_duration_sec=1.0,
-            )
-        elif self.stale_now:
-            self.get_logger().info("true LOS rate is fresh again")
-        self.stale_now = not fresh
-        return fresh
-
     def _on_timer(self) -> None:
-        if not self._rate_fresh():
-            return
         now_ns = self.get_clock().now().nanoseconds
+        if not self.rate_age.fresh(now_ns):
+            return
         if not self.started:
             self.started = True
             self._publish(now_ns, self.gyro.initial_output(self.true_rate), first=True)

@@ -122,9 +122,10 @@ def declare_timing(
             node,
             "exit_when_done",
             True,
-            "lockstep with a duration: exit 0 once the run's last step is done (the runner sets false)",
+            "with a duration: exit 0 once the run's last step is done (lockstep: every node; realtime:"
+            " the plant, whose clock the others follow) (the runner sets false)",
         )
-        node.exit_when_done = bool(exit_when_done) and mode == "lockstep" and n_steps > 0
+        node.exit_when_done = bool(exit_when_done) and n_steps > 0
     return mode, dt_ns, dt_ns / 1e9, n_steps
 
 

@@ -50,7 +50,7 @@ class GimbalNode(Node):
         self.subscribed_topics: list[str] = []  # what this node announces it reads (lockstep start)
         self._ready_timer = None
         self.guard = InputGuard(self)
-        self.exit_when_done = False  # set by declare_timing: lockstep by hand with a duration
+        self.exit_when_done = False  # set by declare_timing: by hand with a duration
 
     def follow_plant_clock(self, mode: str) -> None:
         """Realtime: run on the plant's /clock (``use_sim_time`` true) unless ``use_sim_time`` was
@@ -190,7 +190,7 @@ class GimbalNode(Node):
         protocol.emit(protocol.Sent(self.get_name(), dict(self.sent)))
 
     def run_done(self) -> None:
-        """The node has published the last message of its bounded lockstep run. Started by hand
+        """The node has published the last message of its bounded run. Started by hand
         (``exit_when_done``), it exits 0 once its subscribers acknowledged what it sent (1 s at
         most per publisher); under the runner it waits to be stopped in order."""
         if not self.exit_when_done:

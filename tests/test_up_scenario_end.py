@@ -1,0 +1,66 @@
+"""``gimbal-ws up SCENARIO`` runs the scenario for its duration, then says so and stops the whole
+graph, exit 0 (it used to keep the nodes up after the plant had stopped publishing: a live-looking
+graph that published nothing), and a verb started against it receives the plant's data."""
+
+from __future__ import annotations
+
+import subprocess
+import time
+
+import pytest
+import yaml
+from test_live_by_hand import BIN, REPO, Up
+
+from gimbal_ws.isolation import isolated_env
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+DURATION_S = 10
+
+
+def test_up_ends_with_the_scenario_and_echo_receives_its_data(ros_domain: int, tmp_path) -> None:
+    env = isolated_env(ros_domain)
+    scenario = tmp_path / "s1.yaml"  # 250 Hz: light enough for a loaded 2-core machine
+    text = (
+        (REPO / "scenarios" / "test1_S1.yaml")
+        .read_text()
+        .replace("control_rate: 1000 Hz", "control_rate: 250 Hz")
+    )
+    scenario.write_text(text)
+    argv = [str(BIN / "gimbal-ws"), "up", str(scenario), "--loop", "cascade"]
+    up = Up([*argv, "--set", f"duration={DURATION_S} s", "--run-dir", str(tmp_path / "run")], env)
+    try:
+        # Started with `up`, before its plant publishes: echo waits for a publisher, then a message.
+        echo = subprocess.run(
+            [str(BIN / "gimbal-ws"), "topic", "echo", "/gimbal/los_rate", "--once", "--timeout", "60"],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        assert echo.returncode == 0, echo.stderr
+        msg = yaml.safe_load(echo.stdout.split("---")[0])
+        assert msg["header"]["frame_id"] == "gimbal_inner"
+        assert msg["header"]["stamp"]["sec"] < DURATION_S  # simulation time, within the scenario
+        up.wait_line("the scenario runs 10 s of simulation time", 30)
+        # The plant exits after its last step and `up` stops the rest: bounded by the run's own pace.
+        deadline = time.monotonic() + 180
+        while up.popen.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert up.popen.poll() == 0, "".join(up.lines[-20:])
+    finally:
+        up.stop()
+        up.pump.join(timeout=10)
+    text = "".join(up.lines)
+    assert f"the scenario's {DURATION_S} s are done; stopped the graph" in text
+    assert "every process stopped cleanly" in text
+    assert "duration done" in text  # the plant's own log line
+
+
+def test_up_refuses_set_without_a_scenario(tmp_path) -> None:
+    out = subprocess.run(
+        [str(BIN / "gimbal-ws"), "up", "--set", "duration=5", "--run-dir", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert out.returncode == 2 and "--set changes a scenario" in out.stderr and "Traceback" not in out.stderr
