@@ -42,8 +42,10 @@ def test_gyro_stops_publishing_while_the_true_rate_is_stale(ros_procs, probe):
     _start(ros_procs, "gyro", f"sample_rate:={RATE}", "use_sim_time:=false")
     qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
     rate_pub = probe.node.create_publisher(Vector3Stamped, "/gimbal/los_rate", qos)
-    got: list[float] = []
-    probe.node.create_subscription(Imu, "/gimbal/gyro", lambda m: got.append(time.monotonic()), qos)
+    got: list[int] = []  # each sample's stamp: the gyro's wall clock when it published it
+    probe.node.create_subscription(
+        Imu, "/gimbal/gyro", lambda m: got.append(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec), qos
+    )
     deadline = time.monotonic() + 20
     while time.monotonic() < deadline and (rate_pub.get_subscription_count() == 0 or not got):
         probe.spin(0.1)  # until both directions are matched (before any rate it measures zero)
@@ -61,11 +63,11 @@ def test_gyro_stops_publishing_while_the_true_rate_is_stale(ros_procs, probe):
     assert len(got) - n > 50, len(got) - n
     # Silence: within rate_timeout_periods (20 = 0.1 s) the gyro stops; 0.5 s leaves room for load.
     probe.diags.clear()
-    stopped_at = time.monotonic()
-    end = stopped_at + 10
+    stopped_at = time.time_ns()  # the gyro's clock (use_sim_time false): judged by its stamps, as
+    end = time.monotonic() + 10  # this process may take its messages late on a loaded machine
     while time.monotonic() < end and not ((_stale_count(probe) or 0) > 50):
         probe.spin(0.1)
-    late = [t for t in got if t > stopped_at + 0.5]
+    late = [t for t in got if t > stopped_at + 500_000_000]
     assert not late, f"{len(late)} gyro samples published from a true rate over 0.5 s old"
     assert (_stale_count(probe) or 0) > 50
     assert any(

@@ -13,5 +13,5 @@
     seed: 0                     # pick-off noise seed
     max_input_rate: 100.0       # rad/s: refuse |rate| inputs above this (counted on /diagnostics)
     max_input_angle: 6.283185307179586   # rad: refuse |angle command| above this
-    await_matched: ["/gimbal/motor/voltage=1"]   # lockstep: topic=matched subscriptions before ready
+    await_matched: [auto]       # lockstep: topic=count matched before ready; auto: every announced reader
     faults: ""                  # JSON fault list (the runner passes a scenario's faults:); empty = none

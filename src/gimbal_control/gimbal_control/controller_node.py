@@ -24,7 +24,7 @@ from __future__ import annotations
 import math
 
 from gimbal_common.ros import messages, ports, qos, topics, wire
-from gimbal_common.ros.lockstep import StepJoin, step_index
+from gimbal_common.ros.lockstep import AUTO, StepJoin, step_index
 from gimbal_common.ros.parameters import CoreParameters, declare, declare_faults, declare_timing
 from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, Status, exit_process, run_nodes
 from gimbal_common.ros.staleness import Freshness
@@ -65,8 +65,8 @@ class ControllerNode(GimbalNode):
         self.await_matched = declare(
             self,
             "await_matched",
-            ports.by_hand_await("controller"),
-            "lockstep: 'topic=count' matched subscriptions before ready",
+            [AUTO],
+            "lockstep: 'topic=count' matched subscriptions before ready; [auto] = every announced reader",
         )
         self.cfg = CoreParameters(
             self,

@@ -14,4 +14,4 @@
     cmd_los_angle: [0.0]                # rad [elevation, azimuth] (tracking); one element = not given
     lookahead_steps: 10         # lockstep: steps published ahead of /clock (>= 1; off the critical path)
     executor: events            # events | single_threaded
-    await_matched: ["/base/twist=1", "/base/accel=1", "/gimbal/cmd/los_rate=1"]   # lockstep: topic=matched subscriptions before ready
+    await_matched: [auto]       # lockstep: topic=count matched before ready; auto: every announced reader

@@ -16,8 +16,8 @@ from __future__ import annotations
 import json
 import math
 
-from gimbal_common.ros import messages, ports, qos, topics, wire
-from gimbal_common.ros.lockstep import step_index
+from gimbal_common.ros import messages, qos, topics, wire
+from gimbal_common.ros.lockstep import AUTO, step_index
 from gimbal_common.ros.parameters import declare, declare_timing
 from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, Status, exit_process, run_nodes
 from gimbal_common.timebase import step_time
@@ -87,8 +87,8 @@ class BaseMotionNode(GimbalNode):
         self.await_matched = declare(
             self,
             "await_matched",
-            ports.by_hand_await("base_motion"),
-            "lockstep: 'topic=count' matched subscriptions before ready",
+            [AUTO],
+            "lockstep: 'topic=count' matched subscriptions before ready; [auto] = every announced reader",
         )
         self.base, self.commands = profiles_from_parameters(
             name, motion, base_rate, linear, cmd_rate, cmd_angle
@@ -152,6 +152,7 @@ class BaseMotionNode(GimbalNode):
         now_ns = self.get_clock().now().nanoseconds
         if self.t_start_ns is None:
             self.t_start_ns = now_ns
+            self.run_started = True  # the plant's /clock runs: no more announcements
         self.publish_step(self.next_k, now_ns, (now_ns - self.t_start_ns) / 1e9)
         self.next_k += 1
 

@@ -11,5 +11,5 @@
     seed: 0                     # noise seed: the same seed repeats the same noise
     max_input_rate: 100.0       # rad/s: refuse |true LOS rate| above this (counted on /diagnostics)
     rate_timeout_periods: 20    # realtime: publish nothing once no true rate arrived for this many periods; 0 = off
-    await_matched: ["/gimbal/gyro=1"]   # lockstep: topic=matched subscriptions before ready
+    await_matched: [auto]       # lockstep: topic=count matched before ready; auto: every announced reader
     faults: ""                  # JSON fault list (the runner passes a scenario's faults:); empty = none

@@ -16,8 +16,8 @@ rate stale", count ``stale_rate_samples``); it resumes with the next accepted ra
 
 from __future__ import annotations
 
-from gimbal_common.ros import messages, ports, qos, topics, wire
-from gimbal_common.ros.lockstep import step_index
+from gimbal_common.ros import messages, qos, topics, wire
+from gimbal_common.ros.lockstep import AUTO, step_index
 from gimbal_common.ros.parameters import CoreParameters, declare, declare_faults, declare_timing
 from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, Status, exit_process, run_nodes
 from gimbal_common.ros.staleness import Freshness
@@ -59,8 +59,8 @@ class GyroNode(GimbalNode):
         self.await_matched = declare(
             self,
             "await_matched",
-            ports.by_hand_await("gyro"),
-            "lockstep: 'topic=count' matched subscriptions before ready",
+            [AUTO],
+            "lockstep: 'topic=count' matched subscriptions before ready; [auto] = every announced reader",
         )
         self.cfg = CoreParameters(
             self,

@@ -3,9 +3,10 @@ messages a lockstep run of N steps publishes, which inputs each node subscribes 
 them its step waits for), and what the recorder records.
 
 Everything that used to count by hand derives from this table: the runner's start awaits
-(``await_matched``) and expected message counts, the non-plant nodes' default awaits and their lockstep join
-keys, the recorder's topic list, the culprit a stalled plant names, and the README's topic table (a
-test compares it). Plain Python: no rclpy.
+(``await_matched``) and expected message counts, what a node must match before it announces itself
+by hand (``readers_to_match``), the lockstep join keys, the recorder's topic list, the culprit a
+stalled plant names, and the README's topic table (a test compares it).
+Plain Python: no rclpy.
 
 A port may exist only in some runs (``when``): ``tracking`` / ``stabilization`` (the controller's
 loop mode), ``rate_commands`` / ``angle_commands`` (the base-motion node publishes a command topic
@@ -187,12 +188,6 @@ NODES: dict[str, NodeSpec] = {
 }
 
 
-# The graph a user starts by hand (README, "Running the nodes by hand"): one controller for both
-# channels, stabilizing on a rate command; its awaits are the default ``await_matched`` of the
-# nodes other than the plant (whose start awaits derive from who announced: ``announced_readers``).
-BY_HAND = ("plant", "base_motion", "gyro", "controller")
-
-
 def role_of(node_name: str) -> str:
     """The role of a node instance: ``controller_elevation`` is a ``controller``."""
     return "controller" if node_name.startswith("controller") else node_name
@@ -244,11 +239,6 @@ def await_matched(nodes: Iterable[str], shape: Shape, recorded: bool) -> dict[st
     return out
 
 
-def by_hand_await(node_name: str) -> list[str]:
-    """A node's default ``await_matched``: its part of the by-hand graph's, unrecorded."""
-    return await_matched(BY_HAND, Shape(), recorded=False)[role_of(node_name)]
-
-
 def announced_readers(announced: Mapping[str, Iterable[str]], topics: Iterable[str]) -> dict[str, int]:
     """Per topic of ``topics`` (a publisher's): how many of the ``announced`` nodes (name -> the
     topics it subscribes to, from its lockstep announcement) read it. The plant's default start
@@ -260,6 +250,19 @@ def announced_readers(announced: Mapping[str, Iterable[str]], topics: Iterable[s
             if topic in counts:
                 counts[topic] += 1
     return {topic: n for topic, n in counts.items() if n}
+
+
+def readers_to_match(
+    announced: Mapping[str, Iterable[str]], topics: Iterable[str], me: str
+) -> dict[str, int]:
+    """Per topic of ``topics`` (node ``me``'s publications): the subscriptions it must have matched
+    before it announces with ``await_matched: [auto]``: the plant's, for what the plant reads (the
+    plant owns the start and announces nothing), plus one per other announced node reading it."""
+    others = {name: reads for name, reads in announced.items() if name != me}
+    counts = {topic: 0 for topic in topics}
+    counts.update(announced_readers(others, counts))
+    plant_reads = {port.topic for port in NODES["plant"].subscribes}
+    return {topic: n + (1 if topic in plant_reads else 0) for topic, n in counts.items()}
 
 
 def diag_every(dt_ns: int) -> int:

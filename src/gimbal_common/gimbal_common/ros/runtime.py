@@ -51,6 +51,7 @@ class GimbalNode(Node):
         self._ready_timer = None
         self.guard = InputGuard(self)
         self.exit_when_done = False  # set by declare_timing: by hand with a duration
+        self.run_started = False  # an input arrived (or a realtime timer fired): announcing is over
 
     def follow_plant_clock(self, mode: str) -> None:
         """Realtime: run on the plant's /clock (``use_sim_time`` true) unless ``use_sim_time`` was
@@ -72,6 +73,7 @@ class GimbalNode(Node):
         refuse = self.guard.refuse
 
         def on_raw(data: bytes) -> None:
+            self.run_started = True
             try:
                 values = read(data)
             except wire.WireError as exc:
@@ -166,24 +168,59 @@ class GimbalNode(Node):
         return lacking
 
     def announce_ready_when_matched(self, await_matched: Sequence[str]) -> None:
-        """Lockstep start handshake: publish this node's name and the topics it subscribes to once
-        on topics.LOCKSTEP_READY (transient local, not recorded; ``lockstep.ready_message``) when
+        """Lockstep start handshake: publish this node's name and the topics it subscribes to on
+        topics.LOCKSTEP_READY (transient local, not recorded; ``lockstep.ready_message``) when
         every awaited publisher is matched; the plant starts when every node publishing what the
-        graph reads has announced, and its own publishers have matched every announced reader."""
+        graph reads has announced, and its own publishers have matched every announced reader.
+
+        ``await_matched``: explicit ``topic=count`` items (the runner's) announce once. ``[auto]``
+        (by hand) derives the counts from who announced (``ports.readers_to_match``: the plant's
+        reads, every other announced reader, and at least what the graph shows) and adds the
+        matched counts to the announcement, announcing again whenever they change, until the run's
+        first input arrives: the plant waits until they cover every announced reader, so a node
+        that joins later (a controller of your own, reading only some topics) is waited for, and
+        one that reads nothing of ours is not."""
         from rclpy.clock import Clock, ClockType
         from std_msgs.msg import String
 
-        from gimbal_common.ros import qos
-        from gimbal_common.ros.lockstep import ready_message
+        from gimbal_common.ros import ports, qos
+        from gimbal_common.ros.lockstep import AUTO, parse_ready, ready_message
 
         pub = self.create_publisher(String, topics.LOCKSTEP_READY, qos.READY)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        if list(await_matched) != [AUTO]:
 
-        def check() -> None:
-            if not self.unmatched(await_matched):
-                pub.publish(String(data=ready_message(self.get_name(), self.subscribed_topics)))
+            def check() -> None:
+                if not self.unmatched(await_matched):
+                    pub.publish(String(data=ready_message(self.get_name(), self.subscribed_topics)))
+                    self._ready_timer.cancel()
+
+            self._ready_timer = self.create_timer(0.02, check, clock=steady)
+            return
+
+        announced: dict[str, tuple[str, ...]] = {}
+
+        def on_ready(msg) -> None:
+            parsed = parse_ready(msg.data)
+            if parsed is not None:
+                announced[parsed[0]] = parsed[1]
+
+        self.create_subscription(String, topics.LOCKSTEP_READY, on_ready, qos.READY)
+        last: list[dict[str, int] | None] = [None]
+
+        def check_auto() -> None:
+            if self.run_started:  # the plant has started: nothing more to announce
                 self._ready_timer.cancel()
+                return
+            mine = {t: p for t, p in self.publishers_by_topic.items() if t != topics.DIAGNOSTICS}
+            need = ports.readers_to_match(announced, mine, self.get_name())
+            matched = {t: p.get_subscription_count() for t, p in mine.items()}
+            complete = all(matched[t] >= max(n, self.count_subscribers(t)) for t, n in need.items())
+            if complete and matched != last[0]:
+                pub.publish(String(data=ready_message(self.get_name(), self.subscribed_topics, matched)))
+                last[0] = matched
 
-        self._ready_timer = self.create_timer(0.02, check, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._ready_timer = self.create_timer(0.02, check_auto, clock=steady)
 
     def report_counts(self) -> None:
         """Report the per-topic publish counts to the runner (``protocol.Sent``)."""

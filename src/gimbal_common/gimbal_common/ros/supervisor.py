@@ -4,7 +4,8 @@ supervisor, protocol code shared by whatever node drives the steps.
 * ``StartGate``: step 0 may go out only when every node in ``await_ready`` has announced itself on
   the ready topic (``GimbalNode.announce_ready_when_matched``: its name and the topics it reads),
   this node's own publishers have matched ``await_matched``, and every input topic has a
-  publisher. ``[auto]`` (the default by hand) derives both from who announced
+  publisher (and, with ``[auto]``, every announcer's publishers, by the counts it announced, have
+  matched every announced reader). ``[auto]`` (the default by hand) derives both from who announced
   (docs/third_party_controller.md); the runner gives explicit lists. ``lacking()`` says what is
   still missing, naming the executable that should provide it (from the port table);
   ``open_when_complete(start)`` polls on a steady clock, says every ``WAIT_REPORT_S`` what it
@@ -27,7 +28,7 @@ from rclpy.clock import Clock, ClockType
 
 from gimbal_common import protocol
 from gimbal_common.ros import ports, qos, topics
-from gimbal_common.ros.lockstep import AUTO, parse_ready
+from gimbal_common.ros.lockstep import AUTO, parse_announcement
 from gimbal_common.ros.runtime import GimbalNode
 
 PROGRESS_PERIOD_S = 0.5  # protocol.Progress about twice a second
@@ -71,17 +72,21 @@ class StartGate:
         self.inputs = list(inputs)
         self.startup_timeout = startup_timeout
         self.ready: dict[str, tuple[str, ...]] = {}  # announced node -> the topics it reads
+        self.matched: dict[str, dict[str, int]] = {}  # announced node -> its publishers' matches
         self.since = time.monotonic()
         self.last_wait_report = self.since  # the first report after WAIT_REPORT_S
         self._timer = None
         node.create_subscription(String, topics.LOCKSTEP_READY, self._on_ready, qos.READY)
 
     def _on_ready(self, msg) -> None:
-        announced = parse_ready(msg.data)
+        announced = parse_announcement(msg.data)
         if announced is None:
             self.node.get_logger().warn(f"{topics.LOCKSTEP_READY}: ignored malformed {msg.data!r}")
             return
-        self.ready[announced[0]] = announced[1]
+        name, reads, matched = announced
+        self.ready[name] = reads
+        if matched is not None:  # a later announcement of the same node replaces the earlier
+            self.matched[name] = matched
 
     def lacking(self) -> list[str]:
         """What the graph still lacks before step 0 (empty: open). With ``[auto]`` (by hand):
@@ -109,6 +114,7 @@ class StartGate:
                 f"{name} not ready (publishes {', '.join(pub)}; has not announced on {topics.LOCKSTEP_READY})"
                 for name, pub in silent.items()
             ]
+            lacking += self._unmatched_announcers()
         else:
             lacking += [
                 f"{name} not ready (not running, or its publishers not matched)"
@@ -118,6 +124,17 @@ class StartGate:
         for topic in read:
             if self.node.count_publishers(topic) == 0:
                 lacking.append(f"{topic} has no publisher ({expected_publisher(topic)} missing)")
+        return lacking
+
+    def _unmatched_announcers(self) -> list[str]:
+        """Announced nodes whose publishers (by the counts they announced) have not yet matched
+        every reader: the plant for what it reads, and every other announced node."""
+        lacking = []
+        for name, counts in self.matched.items():
+            need = ports.readers_to_match(self.ready, counts, name)
+            for topic, have in counts.items():
+                if have < need[topic]:
+                    lacking.append(f"{name}'s {topic} matched {have}/{need[topic]} announced readers")
         return lacking
 
     def publishers_of(self, topic: str) -> str:
