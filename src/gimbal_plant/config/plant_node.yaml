@@ -20,3 +20,4 @@
     max_base_rate: 50.0         # rad/s: refuse |base rate| above this
     max_base_accel: 1000000.0   # rad/s^2 and m/s^2: refuse |base acceleration| above this
     faults: ""                  # JSON fault list (the runner passes a scenario's faults:); empty = none
+    disturbance_torque: ""      # JSON external disturbance torques per joint, N m (a scenario's disturbance_torque:); empty = none
