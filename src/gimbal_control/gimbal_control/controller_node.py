@@ -11,12 +11,16 @@ the latest gyro and command, as a drive synchronized to its encoder does, so the
 at the plant's next tick with no added delay; ``trigger: timer`` runs on its own clock instead,
 which adds up to two samples of delay and destabilizes the cascade's fast inner loop at 1 kHz
 (docs/architecture.md). In realtime, when no gyro sample has arrived for ``gyro_timeout_periods``
-periods of the plant's samples (simulation time: a late plant ages nothing, a silent gyro ages by a
-period per plant sample; ``gimbal_common.ros.staleness``), the controller skips the sample rather
-than integrate an old error (its PIs would wind up while the gyro is silent), publishes nothing (the
-plant holds the last voltage, then its watchdog applies 0 V) and reports it on /diagnostics. Gains
-change at run time (``ros2 param set``, bumpless); structural parameters (structure, loop_mode,
-channels, feedback) are fixed while the node runs.
+periods of the plant's samples (simulation time: a late plant ages nothing, a silent gyro a period
+per plant sample; ``hygiene.StalenessWatch``), the controller skips the sample rather than integrate
+an old error (its PIs would wind up while the gyro is silent), publishes nothing (the plant holds
+the last voltage, then its watchdog applies 0 V) and reports it on /diagnostics. In lockstep the
+same rule holds by steps under a ``gyro_dropout`` fault: the steps without a gyro sample run on the
+last one, until it is more than ``gyro_timeout_periods`` steps old; then each step is skipped
+(integrators held) and answered with an empty voltage message (no command: the plant holds, then its
+watchdog applies 0 V), as the engine models it (gimbal_ws.steploop). Gains change at run time
+(``ros2 param set``, bumpless); structural parameters (structure, loop_mode, channels, feedback) are
+fixed while the node runs.
 """
 
 from __future__ import annotations
@@ -24,10 +28,10 @@ from __future__ import annotations
 import math
 
 from gimbal_common.ros import messages, ports, qos, topics, wire
+from gimbal_common.ros.hygiene import StalenessWatch
 from gimbal_common.ros.lockstep import AUTO, StepJoin, step_index
 from gimbal_common.ros.parameters import CoreParameters, declare, declare_faults, declare_timing
 from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, Status, exit_process, run_nodes
-from gimbal_common.ros.staleness import Freshness
 
 from gimbal_common import faults
 from gimbal_control.controller import GimbalController
@@ -53,15 +57,15 @@ class ControllerNode(GimbalNode):
         self.gyro_timeout_periods = declare(
             self,
             "gyro_timeout_periods",
-            5,
-            "realtime: skip samples once no gyro sample arrived for this many periods; 0 = off",
+            faults.GYRO_TIMEOUT_PERIODS,
+            "skip samples once no gyro sample arrived for this many periods (lockstep: steps); 0 = off",
         )
         if self.gyro_timeout_periods < 0:
             raise NodeConfigError(
                 f"{name}: parameter gyro_timeout_periods must be >= 0, got {self.gyro_timeout_periods}"
             )
         declare(self, "executor", "events", "events or single_threaded")
-        self.faults = declare_faults(self)
+        self.faults = declare_faults(self, "controller")
         self.await_matched = declare(
             self,
             "await_matched",
@@ -84,16 +88,16 @@ class ControllerNode(GimbalNode):
         self.tracking = p.mode == "tracking"
         self.join = StepJoin(ports.join_keys("controller", ports.Shape(tracking=self.tracking)))
         self.k = 0
-        # Realtime: the gyro's age in plant samples (the stamp of the newest one seen; skipped
-        # samples are counted in stale_samples).
-        self.gyro_age = Freshness(
+        self.gyro_watch = StalenessWatch(
             self,
+            "gyro sample",
             self.gyro_timeout_periods,
             self.dt_ns,
-            "gyro sample",
-            "skipping samples, holding the integrators",
+            "skipping this sample, holding the integrators",
         )
-        self.sample_ns: int | None = None  # stamp of the last plant sample that came in
+        self.sample_ns: int | None = None  # realtime: stamp of the last plant sample that came in
+        self.held_gyro = (0.0, 0.0, 0.0)  # lockstep: the last gyro sample, and its step
+        self.held_gyro_k = -(10**9)
 
         self.pub = self.counted_publisher(messages.JointState, topics.MOTOR_VOLTAGE, qos.LOOP)
         sub = self.wire_subscription
@@ -141,10 +145,11 @@ class ControllerNode(GimbalNode):
         if accepted:
             self.inputs.set(key, values)
         if self.mode == "realtime":
+            # The gyro's age in plant samples: the stamp of the newest one seen (StalenessWatch).
             if key in self.plant_keys:
                 self.sample_ns = t_ns
             elif key == "gyro" and accepted and self.sample_ns is not None:
-                self.gyro_age.received(self.sample_ns)  # only an accepted sample is a fresh one
+                self.gyro_watch.arrived(self.sample_ns)
             if self.trigger == "sample" and key in self.plant_keys and self.inputs.get(key) is not None:
                 self.sample_join.add(t_ns, key, self.inputs.get(key))
                 joined = self.sample_join.take(t_ns)
@@ -158,6 +163,8 @@ class ControllerNode(GimbalNode):
             k = step_index(t_ns, self.dt_ns)
             held = self.inputs.get(key)
             self.join.add(k, key, held if held is not None else tuple(0.0 for _ in values))
+            if self.faults and faults.fault_row(self.faults, k, self.dt)[faults.F_GYRO_DROP] != 0.0:
+                self.join.add(k, "gyro", None)  # no sample comes for step k (gyro_dropout)
             if k == self.k:
                 self._lockstep_step()
 
@@ -187,20 +194,21 @@ class ControllerNode(GimbalNode):
     def _on_los_angle(self, msg: tuple) -> None:
         self._input(msg[0], "los_angle", topics.LOS_ANGLE, msg[2:4], 1e6, "LOS angle")
 
-    def _gyro_fresh(self) -> bool:
-        """Realtime: whether the latest gyro sample arrived recently enough to close the loop on:
-        within ``gyro_timeout_periods`` of the newest plant sample (``gimbal_common.ros.staleness``)."""
-        return self.sample_ns is None or self.gyro_age.fresh(self.sample_ns)
-
     # --------------------------------------------------------------- compute
-    def _compute(self, t_ns: int, x: dict) -> None:
+    def _compute(self, t_ns: int, x: dict, skip: bool = False) -> None:
+        """Step the controller on step t_ns's inputs x and publish its voltages; ``skip`` (lockstep,
+        a stale gyro): only the pick-off's draws go (as the engine's) and an empty voltage message
+        says that no command comes for this step."""
         eta, eps, eta_d, eps_d = x["joints"]
         w_ar, w_ae, w_ad = x["los_rate"]
         pick_az, pick_el = self.pickoff.measure(eta_d, eps_d, outer_axis_rate(eps, w_ar, w_ad), w_ae)
         if self.faults:  # a failed pick-off reads 0 (its noise is still drawn, as in the engine)
-            row = faults.fault_row(self.faults, step_index(t_ns, self.dt_ns), self.dt)
+            row = self.fault_row_at(step_index(t_ns, self.dt_ns))
             if row[faults.F_PICKOFF_FAIL] != 0.0:
                 pick_az = pick_el = 0.0
+        if skip:
+            self.pub.publish(wire.motor_voltage(t_ns, [], []))
+            return
         rate_el, rate_az = x.get("rate_cmd", (math.nan, math.nan))
         angle_el, angle_az = x.get("angle_cmd", (math.nan, math.nan))
         los_el, los_az = x.get("los_angle", (math.nan, math.nan))
@@ -213,10 +221,20 @@ class ControllerNode(GimbalNode):
     def _lockstep_step(self) -> None:
         while (x := self.join.take(self.k)) is not None:
             self.diagnostics_tick(self.k)
-            self._compute(self.k * self.dt_ns, x)
+            if x["gyro"] is None:  # a step without a gyro sample runs on the last one, while fresh
+                x["gyro"] = self.held_gyro
+            else:
+                self.held_gyro, self.held_gyro_k = x["gyro"], self.k
+            fresh = self.gyro_watch.judge((self.k - self.held_gyro_k) * self.dt_ns)
+            self._compute(self.k * self.dt_ns, x, skip=not fresh)
             self.k += 1
             if self.n_steps and self.k == self.n_steps:
                 self.run_done()
+
+    def _gyro_fresh(self) -> bool:
+        """Realtime: whether the latest gyro sample is within ``gyro_timeout_periods`` of the newest
+        plant sample (simulation time: a late plant ages nothing)."""
+        return self.sample_ns is None or self.gyro_watch.fresh(self.sample_ns)
 
     def _on_timer(self) -> None:
         x = self.inputs.snapshot()
@@ -227,12 +245,12 @@ class ControllerNode(GimbalNode):
 
     def _status(self) -> Status:
         values: dict[str, object] = {"structure": self.cfg.value.structure, "mode": self.cfg.value.mode}
-        if self.mode == "realtime":
-            values["stale_gyro_samples"] = self.gyro_age.stale_samples
+        if self.mode == "realtime" or self.faults:
+            values["stale_gyro_samples"] = self.gyro_watch.stale_samples
         level, text, values = self.refusal_status(values)
-        if self.gyro_age.stale_now:
-            return "WARN", "gyro stale: skipping samples", values
-        return level, text, values
+        if self.gyro_watch.stale_now:
+            level, text = "WARN", "gyro stale: skipping samples"
+        return self.fault_status(level, text, values)
 
 
 def main(argv: list[str] | None = None) -> None:

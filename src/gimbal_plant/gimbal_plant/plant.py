@@ -21,7 +21,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from gimbal_common.faults import F_LOSS_AZ, F_LOSS_EL, F_OPEN_AZ, F_OPEN_EL
+from gimbal_common.faults import F_LOSS_AZ, F_LOSS_EL, F_OPEN_AZ, F_OPEN_EL, F_STUCK_AZ, F_STUCK_EL
 
 from gimbal_plant import kernels
 from gimbal_plant.base import BaseSample
@@ -210,6 +210,16 @@ class GimbalPlant:
         )
         self.last_applied_voltage = (0.0, 0.0)
         self.limit_steps = LimitSteps()
+        self.clamp: tuple[float, float, float, float] = kernels.NO_CLAMP  # stuck rotors (hold_stuck)
+
+    def hold_stuck(self, fault: tuple[float, ...] | None) -> None:
+        """Apply the stuck_rotor faults of the step about to be output and integrated (fault: its
+        fault row, gimbal_common.faults): a rotor that sticks is held at its present angle until
+        the fault ends (kernels.stuck_clamp, kernels.clamp_torque)."""
+        if fault is None and self.clamp == kernels.NO_CLAMP:
+            return
+        stuck_az, stuck_el = (0.0, 0.0) if fault is None else (fault[F_STUCK_AZ], fault[F_STUCK_EL])
+        self.clamp = kernels.stuck_clamp(stuck_az, stuck_el, self.clamp, self.state.eta, self.state.eps)
 
     # --- right-hand side ------------------------------------------------------------------
     def derivative(
@@ -221,6 +231,7 @@ class GimbalPlant:
         eta, eps, eta_d, eps_d, i_az, i_el = (float(v) for v in x[:6])
         par = self.kernel_params
         unb = (*kernels.unbalance_terms(*self._unbalance_masses(), *plane_components(lin_acc)), *torque)
+        unb = kernels.torque_row(unb, self.clamp)
         t_az, t_el, *_ = kernels.joint_torques(par, unb, eta, eps, eta_d, eps_d, i_az, i_el)
         hdd, edd, _, wae, wad, _, _ = kernels.accelerations_fast(
             par[kernels.P_A : kernels.P_A + 6], par[kernels.P_B : kernels.P_B + 6],
@@ -248,9 +259,11 @@ class GimbalPlant:
         return u
 
     def torque_inputs(self, linear_accel: tuple, torque: tuple[float, float]) -> tuple[float, ...]:
-        """The torque inputs held over a step (kernels.U_*): eq (15)'s terms of the base linear
-        acceleration, then the external disturbance torques (azimuth, elevation), N m."""
-        return (*self.unbalance_inputs(linear_accel), float(torque[0]), float(torque[1]))
+        """The torque row of a step (kernels.U_*): eq (15)'s terms of the base linear acceleration,
+        the external disturbance torques (azimuth, elevation), N m, and the stuck rotors' clamp
+        (hold_stuck)."""
+        held = (*self.unbalance_inputs(linear_accel), float(torque[0]), float(torque[1]))
+        return kernels.torque_row(held, self.clamp)
 
     # --- outputs --------------------------------------------------------------------------
     def outputs(self, base: BaseSample, torque: tuple[float, float] = (0.0, 0.0)) -> PlantOutputs:
@@ -302,7 +315,8 @@ class GimbalPlant:
         base rate is continuous across steps (w_k + w_dot_k dt != w_k+1 otherwise, an O(dt) error in
         the LOS rate under base angular acceleration that changes). Linear acceleration: base's, held.
         ``fault``: the step's fault row (gimbal_common.faults F_*): a lost command or an open
-        armature circuit changes the voltage the drive acts on (kernels.faulty_voltage).
+        armature circuit changes the voltage the drive acts on (kernels.faulty_voltage); stuck
+        rotors are held by the clamp that ``hold_stuck`` set for the step (before its outputs).
         ``torque``: the external disturbance torques (azimuth, elevation; N m), held over the step.
         """
         if not (dt > 0.0 and math.isfinite(dt)):

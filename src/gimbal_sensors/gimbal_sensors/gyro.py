@@ -13,12 +13,28 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.linalg import expm
 
 from gimbal_sensors import kernels
 from gimbal_sensors.params import GyroParams
 
 DEG = math.pi / 180.0
+
+
+def expm(a: np.ndarray) -> np.ndarray:
+    """e^A by scaling and squaring of a degree-18 Taylor polynomial, numpy only: importing
+    scipy.linalg cost the gyro's node process 0.4 s of CPU at start-up (bench/: it was the last node
+    of the graph to be up), for one 3x3 exponential."""
+    norm = float(np.abs(a).sum(axis=0).max())
+    s = max(0, math.ceil(math.log2(norm / 0.25))) if norm > 0.25 else 0
+    x = a / 2.0**s
+    term = np.eye(a.shape[0])
+    out = term.copy()
+    for k in range(1, 19):
+        term = term @ x / k
+        out += term
+    for _ in range(s):
+        out = out @ out
+    return out
 
 
 def zoh_matrices(wn: float, zeta: float, dt: float) -> tuple[np.ndarray, np.ndarray]:

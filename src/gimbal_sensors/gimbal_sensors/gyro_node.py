@@ -8,19 +8,22 @@ filter and publishes gyro(k+1) at once (and gyro(0) before that on the first ste
 overlaps the controller's instead of adding to the critical path (docs/architecture.md).
 Realtime: a timer at ``sample_rate`` advances the filter with the latest true rate. When no accepted
 true rate has arrived for ``rate_timeout_periods`` periods of this node's clock (the plant's /clock:
-simulation time, ``gimbal_common.ros.staleness``), the gyro publishes nothing instead of measuring a
+simulation time, ``hygiene.StalenessWatch``), the gyro publishes nothing instead of measuring a
 frozen rate (a dead or stalled plant must not look like a still gimbal): the controller's gyro
 timeout then stops the loop and the plant's watchdog applies 0 V. /diagnostics says so (WARN "true
-rate stale", count ``stale_rate_samples``); it resumes with the next accepted rate.
+rate stale", count ``stale_rate_samples``); it resumes with the next accepted rate. Faults
+(gimbal_common.faults, the row of each sample's step): stuck, bias and noise change the published
+value through the kernel the engine's loop calls; a ``gyro_dropout`` publishes nothing
+(``dropped_samples`` on /diagnostics). While a fault is active /diagnostics names it.
 """
 
 from __future__ import annotations
 
 from gimbal_common.ros import messages, qos, topics, wire
+from gimbal_common.ros.hygiene import StalenessWatch
 from gimbal_common.ros.lockstep import AUTO, step_index
 from gimbal_common.ros.parameters import CoreParameters, declare, declare_faults, declare_timing
 from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, Status, exit_process, run_nodes
-from gimbal_common.ros.staleness import Freshness
 
 from gimbal_common import faults
 from gimbal_sensors.gyro import RateGyro
@@ -50,11 +53,12 @@ class GyroNode(GimbalNode):
             raise NodeConfigError(
                 f"{name}: parameter rate_timeout_periods must be >= 0, got {self.rate_timeout_periods}"
             )
-        self.rate_age = Freshness(  # realtime: samples not published for a stale true rate
-            self, self.rate_timeout_periods, self.dt_ns, "true LOS rate", "not publishing"
+        self.rate_watch = StalenessWatch(
+            self, "true LOS rate", self.rate_timeout_periods, self.dt_ns, "not publishing"
         )
+        self.dropped_samples = 0  # samples not sent for a gyro_dropout fault
         declare(self, "executor", "events", "events or single_threaded")
-        self.faults = declare_faults(self)
+        self.faults = declare_faults(self, "gyro")
         self.last_published = (0.0, 0.0, 0.0)
         self.await_matched = declare(
             self,
@@ -86,7 +90,10 @@ class GyroNode(GimbalNode):
         """Publish sample t_ns = k dt of model output y, under the step's faults (stuck: the last
         published value; bias, noise: added), as the engine's loop does."""
         if self.faults:
-            row = faults.fault_row(self.faults, step_index(t_ns, self.dt_ns), self.dt)
+            row = self.fault_row_at(step_index(t_ns, self.dt_ns))
+            if row[faults.F_GYRO_DROP] != 0.0:  # nothing is sent; the last sent value stays the last
+                self.dropped_samples += 1
+                return
             last = tuple(y) if first else self.last_published
             y = faulty_gyro_output(row, y[0], y[1], y[2], last[0], last[1], last[2])
         self.last_published = tuple(y)
@@ -96,8 +103,8 @@ class GyroNode(GimbalNode):
         w = msg[1:4]
         if self.guard.accept(topics.LOS_RATE, w, self.max_rate, "true LOS rate"):
             self.true_rate = w
-            if self.mode == "realtime":
-                self.rate_age.received(self.get_clock().now().nanoseconds)  # only an accepted rate is fresh
+            if self.mode == "realtime":  # only an accepted rate is a fresh one
+                self.rate_watch.arrived(self.get_clock().now().nanoseconds)
         if self.mode != "lockstep":
             return
         k = step_index(msg[0], self.dt_ns)
@@ -114,15 +121,17 @@ class GyroNode(GimbalNode):
     def _status(self) -> Status:
         values: dict[str, object] = {"seed": self.seed}
         if self.mode == "realtime":
-            values["stale_rate_samples"] = self.rate_age.stale_samples
+            values["stale_rate_samples"] = self.rate_watch.stale_samples
+        if self.faults:
+            values["dropped_samples"] = self.dropped_samples
         level, text, values = self.refusal_status(values)
-        if self.rate_age.stale_now:
-            return "WARN", "true rate stale: not publishing", values
-        return level, text, values
+        if self.rate_watch.stale_now:
+            level, text = "WARN", "true rate stale: not publishing"
+        return self.fault_status(level, text, values)
 
     def _on_timer(self) -> None:
         now_ns = self.get_clock().now().nanoseconds
-        if not self.rate_age.fresh(now_ns):
+        if not self.rate_watch.fresh(now_ns):
             return
         if not self.started:
             self.started = True
