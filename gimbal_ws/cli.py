@@ -38,6 +38,18 @@ def _version() -> str:
         return "unknown (not installed)"
 
 
+class _VersionAction(argparse.Action):
+    """``--version``, looked up only when asked for: importlib.metadata costs every other command
+    (2.7 s of a ``topic echo``'s imports on the loaded 2-core machine, ~0.1 s on a quiet one)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):  # noqa: A002
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        print(f"{parser.prog} {_version()}")  # on stdout, as argparse's own version action
+        parser.exit()
+
+
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     """The parser of every verb, or (``only``) of that verb alone: a command imports only its own
     module (``gimbal-ws topic list`` must not pay for matplotlib)."""
@@ -45,7 +57,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         prog="gimbal-ws",
         description="Two-axis gimbal simulator on ROS 2 Jazzy: run, record, inspect, report.",
     )
-    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
+    parser.add_argument("--version", action=_VersionAction, help="show the version and exit")
     sub = parser.add_subparsers(dest="verb", metavar="VERB")
     sub.required = True
     for verb in VERBS:

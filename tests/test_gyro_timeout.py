@@ -43,27 +43,41 @@ def test_gyro_stops_publishing_while_the_true_rate_is_stale(ros_procs, probe):
             rate_pub.publish(msg)
             probe.spin(1 / RATE)
 
+    def feed_until(enough, max_s: float, value: float = 0.1) -> None:
+        """Rates until ``enough()`` (a loaded machine runs the gyro slowly: a count is waited for)."""
+        end = time.monotonic() + max_s
+        while time.monotonic() < end and not enough():
+            feed(0.1, value)
+
     n = len(got)
-    feed(2.0)
+    feed_until(lambda: len(got) - n > 50, 30)
     assert len(got) - n > 50, len(got) - n
-    # Silence: within rate_timeout_periods (20 = 0.1 s) the gyro stops; 0.5 s leaves room for load.
+    # Silence: after rate_timeout_periods (20) the gyro stops and counts every sample it does not
+    # publish. Judged by the gyro's own stamps (its wall clock here): no sample is stamped after the
+    # diagnostics that first counted 50 stale samples (this process may take both late under load).
     probe.diags.clear()
-    stopped_at = time.time_ns()  # the gyro's clock (use_sim_time false): judged by its stamps, as
-    end = time.monotonic() + 10  # this process may take its messages late on a loaded machine
+    end = time.monotonic() + 30
     while time.monotonic() < end and not ((_stale_count(probe) or 0) > 50):
         probe.spin(0.1)
-    late = [t for t in got if t > stopped_at + 500_000_000]
-    assert not late, f"{len(late)} gyro samples published from a true rate over 0.5 s old"
     assert (_stale_count(probe) or 0) > 50
+    counted_at = min(
+        d.header.stamp.sec * 10**9 + d.header.stamp.nanosec
+        for d in probe.diags
+        for s in d.status
+        if s.name.endswith("gyro")
+        for kv in s.values
+        if kv.key == "stale_rate_samples" and int(kv.value) > 50
+    )
     assert any(
         s.level == DiagnosticStatus.WARN and "true rate stale" in s.message
         for d in probe.diags
         for s in d.status
     )
     # A refused rate (NaN) is no rate: still silent.
-    n = len(got)
     feed(1.0, math.nan)
-    assert len(got) == n
+    probe.spin(0.5)  # samples still in flight arrive
+    late = [t for t in got if t > counted_at]
+    assert not late, f"{len(late)} gyro samples published after 50 were withheld for a stale true rate"
     # Fresh rates again: it publishes again.
-    feed(2.0)
-    assert len(got) - n > 50
+    feed_until(lambda: sum(t > counted_at for t in got) > 50, 30)
+    assert sum(t > counted_at for t in got) > 50

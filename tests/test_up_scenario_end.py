@@ -31,11 +31,11 @@ def test_up_ends_with_the_scenario_and_echo_receives_its_data(ros_domain: int, t
     try:
         # Started with `up`, before its plant publishes: echo waits for a publisher, then a message.
         echo = subprocess.run(
-            [str(BIN / "gimbal-ws"), "topic", "echo", "/gimbal/los_rate", "--once", "--timeout", "60"],
+            [str(BIN / "gimbal-ws"), "topic", "echo", "/gimbal/los_rate", "--once", "--timeout", "120"],
             env=env,
             capture_output=True,
             text=True,
-            timeout=120,
+            timeout=240,
         )
         assert echo.returncode == 0, echo.stderr
         msg = yaml.safe_load(echo.stdout.split("---")[0])
