@@ -1,15 +1,20 @@
-"""Study and freqresp benchmarks (issue 15 targets), end to end through the CLI.
+"""Study and freqresp benchmarks (issue 15 targets), end to end through the CLI, beside a baseline.
 
-- Monte Carlo of studies/test2_a2_tolerances.yaml (test2_a2, 3 s, both loops) with N runs: the wall
-  time of `gimbal-ws study` as a user runs it (process start, cluster start, runs, results, summary,
-  report, figures), with 2 workers (the default on this 2-core machine) and with 1 (in-process);
-  runs per second = runs / wall time.
+- Monte Carlo of studies/test2_a2_tolerances.yaml (test2_a2, 3 s, both loops) with ``--runs`` runs
+  (1000): the wall time of `gimbal-ws study` as a user runs it (process start, cluster start, runs,
+  results, summary, report, figures) with 1 worker (in-process) and with 2 (a local Dask cluster,
+  the default on this 2-core machine); runs per second = runs / wall time, and their ratio.
+- Against the baseline (``--baseline REV``, default BASELINE: main before this session's
+  coefficient and step-loop changes), checked out in a temporary git worktree and run by the same
+  venv with that tree first on PYTHONPATH (bench/speed.py's Tree): a ``--compare-runs`` Monte Carlo
+  with 1 worker and freqresp, old and new alternating, so both see the same load; the ratios.
 - `gimbal-ws freqresp` of 4 frequencies (0.5, 1, 2, 5 Hz), end to end.
 
 The machine's load is recorded beside each figure (load average, CPU steal over the measurement):
 other processes share the cores, so compare figures of one run only.
 
-    python bench/study_bench.py [--runs 1000] [--scaling-runs 200] [--big 10000] [--out FILE.json]
+    python bench/study_bench.py [--runs 1000] [--compare-runs 40] [--baseline REV] [--big 10000]
+        [--out FILE.json]
 """
 
 from __future__ import annotations
@@ -26,6 +31,10 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 STUDY = REPO / "studies/test2_a2_tolerances.yaml"
 GIMBAL_WS = Path(sys.executable).parent / "gimbal-ws"
+BASELINE = "5b48638"  # main before the block-structured ETDRK4 coefficients (issue 15, item 2)
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import speed  # noqa: E402 - bench/speed.py: Tree, baseline_tree, remove_tree
 
 
 def _steal() -> tuple[int, int]:
@@ -34,14 +43,17 @@ def _steal() -> tuple[int, int]:
     return cpu[7] if len(cpu) > 7 else 0, sum(cpu)
 
 
-def _measure(cmd: list[str]) -> dict:
+def _measure(cmd: list[str], tree: speed.Tree | None = None) -> dict:
+    """Run cmd (from ``tree``: its sources first on PYTHONPATH; default this checkout) and time it."""
+    tree = tree or speed.Tree("new", REPO)
     s0, t0c = _steal()
     load0 = os.getloadavg()[0]
     t0 = time.perf_counter()
-    proc = subprocess.run(cmd, capture_output=True, text=True)
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=tree.env(), cwd=tree.root)
     wall = time.perf_counter() - t0
     s1, t1c = _steal()
     out = {
+        "tree": tree.name,
         "command": " ".join(cmd),
         "wall_s": round(wall, 2),
         "exit": proc.returncode,
@@ -63,26 +75,38 @@ def _study_file(tmp: Path, runs: int) -> Path:
     return f
 
 
-def study(tmp: Path, runs: int, workers: int) -> dict:
+def study(tmp: Path, runs: int, workers: int, tree: speed.Tree | None = None) -> dict:
     f = _study_file(tmp, runs)
-    out = tmp / f"out_{runs}_{workers}"
+    out = tmp / f"out_{runs}_{workers}_{(tree.name if tree else 'new').replace(' ', '_')}"
     r = _measure(
-        [str(GIMBAL_WS), "study", str(f), "--workers", str(workers), "--out", str(out), "--no-progress"]
+        [str(GIMBAL_WS), "study", str(f), "--workers", str(workers), "--out", str(out), "--no-progress"],
+        tree,
     )
     r.update(runs=runs, workers=workers, run_loops=2 * runs)
     r["runs_per_s"] = round(runs / r["wall_s"], 2)
     return r
 
 
-def freqresp(tmp: Path) -> dict:
+def freqresp(tmp: Path, tree: speed.Tree | None = None) -> dict:
+    name = (tree.name if tree else "new").replace(" ", "_")
     return _measure([str(GIMBAL_WS), "freqresp", str(REPO / "scenarios/test2_a2.yaml"), "--input", "base.j",
-                     "--output", "elevation", "--freqs", "0.5,1,2,5", "--out", str(tmp / "fr")])  # fmt: skip
+                     "--output", "elevation", "--freqs", "0.5,1,2,5", "--out", str(tmp / f"fr_{name}")],
+                    tree)  # fmt: skip
+
+
+def _warm(tmp: Path, tree: speed.Tree) -> None:
+    """Fill the tree's numba cache (a compilation is no part of any figure)."""
+    _measure([str(GIMBAL_WS), "study", str(_study_file(tmp, 1)), "--workers", "1",
+              "--out", str(tmp / f"warm_{tree.name.replace(' ', '_')}"), "--no-progress"], tree)  # fmt: skip
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", type=int, default=1000, help="runs of the main Monte Carlo (2 workers)")
-    ap.add_argument("--scaling-runs", type=int, default=200, help="runs for the 1- vs 2-worker rates")
+    ap.add_argument("--runs", type=int, default=1000, help="runs of the Monte Carlo (1 and 2 workers)")
+    ap.add_argument(
+        "--compare-runs", type=int, default=40, help="runs of the Monte Carlo against the baseline"
+    )
+    ap.add_argument("--baseline", default=BASELINE, help="the baseline commit (default %(default)s)")
     ap.add_argument("--big", type=int, default=0, help="also a Monte Carlo of this many runs (e.g. 10000)")
     ap.add_argument("--out", type=Path, default=REPO / "bench/study_results.json")
     args = ap.parse_args()
@@ -93,21 +117,44 @@ def main() -> int:
 
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
-        # Warm the numba cache so no measurement includes a compilation.
-        subprocess.run([str(GIMBAL_WS), "study", str(_study_file(tmp, 1)), "--workers", "1",
-                        "--out", str(tmp / "warm"), "--no-progress"], capture_output=True)  # fmt: skip
-        results["freqresp_4_frequencies"] = freqresp(tmp)
+        new = speed.Tree("new", REPO)
+        old = speed.baseline_tree(args.baseline, tmp)
+        try:
+            for tree in (old, new):
+                _warm(tmp, tree)
+            # against the baseline, alternating (the same load for both)
+            fr_old, fr_new = freqresp(tmp, old), freqresp(tmp, new)
+            mc_old = study(tmp, args.compare_runs, 1, old)
+            mc_new = study(tmp, args.compare_runs, 1, new)
+        finally:
+            speed.remove_tree(old)
+        results["freqresp_4_frequencies"] = fr_new
+        results["baseline"] = {
+            "rev": args.baseline,
+            "freqresp_4_frequencies": fr_old,
+            "freqresp_new_over_baseline_time": round(fr_new["wall_s"] / fr_old["wall_s"], 2),
+            "monte_carlo_1_worker": mc_old,
+            "monte_carlo_1_worker_new": mc_new,
+            "runs_per_s_new_over_baseline": round(mc_new["runs_per_s"] / mc_old["runs_per_s"], 2),
+        }
         save()
-        print("freqresp", results["freqresp_4_frequencies"]["wall_s"], "s", flush=True)
-        one = study(tmp, args.scaling_runs, 1)
-        two = study(tmp, args.scaling_runs, 2)
+        b = results["baseline"]
+        ratio = b["runs_per_s_new_over_baseline"]
+        print(f"freqresp {fr_new['wall_s']} s (baseline {fr_old['wall_s']} s); {args.compare_runs} runs,"
+              f" 1 worker: {mc_new['runs_per_s']} runs/s (baseline {mc_old['runs_per_s']}, x{ratio})",
+              flush=True)  # fmt: skip
+        one = study(tmp, args.runs, 1)
+        save()
+        two = study(tmp, args.runs, 2)
         speedup = round(two["runs_per_s"] / one["runs_per_s"], 2)
-        results["scaling"] = {"workers_1": one, "workers_2": two, "speedup_2_over_1": speedup}
+        results["monte_carlo"] = {"workers_1": one, "workers_2": two, "speedup_2_over_1": speedup}
         save()
-        print("scaling", one["runs_per_s"], two["runs_per_s"], flush=True)
-        results["monte_carlo"] = study(tmp, args.runs, 2)
-        save()
-        print("monte carlo", args.runs, results["monte_carlo"]["wall_s"], "s", flush=True)
+        for label, r in (("1 worker", one), ("2 workers", two)):
+            load = f"load {r['load_avg_1min_before']} -> {r['load_avg_1min_after']}"
+            rate = f"{r['wall_s']} s, {r['runs_per_s']} runs/s"
+            print(f"monte carlo {args.runs} runs, {label}: {rate} ({load})",
+                  flush=True)  # fmt: skip
+        print(f"2 workers / 1: x{speedup}", flush=True)
         if args.big:
             results["monte_carlo_big"] = study(tmp, args.big, 2)
             print("monte carlo", args.big, results["monte_carlo_big"]["wall_s"], "s", flush=True)

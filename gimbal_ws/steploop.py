@@ -58,6 +58,13 @@ N_REC = N_OUTPUTS + 5
 DONE, NEED_COEFFICIENTS, NOT_FINITE = 0, 1, 2  # run_steps' status
 
 
+def _store(dst, d0, src, n) -> None:
+    """dst[d0 : d0 + n] = src[0:n] element by element (compiled, a tuple assigned to an array slice
+    goes through a generic sequence copy, ~30 ns more per call here)."""
+    for i in range(n):
+        dst[d0 + i] = src[i]
+
+
 def run_steps(
     k0, k1, dt, base_w, base_wd, unb, rate_cmd, angle_cmd,
     plant_par, x, table, have,
@@ -90,14 +97,14 @@ def run_steps(
             )  # fmt: skip
             if g >= 0:
                 return k, NEED_COEFFICIENTS, g, 0.0
-            x[0:N_STATE] = xn
+            _store(x, 0, xn, N_STATE)
         w, wd = base_w[k], base_wd[k]
         o = plant_outputs(plant_par, x, w[0], w[1], w[2], wd[0], wd[1], wd[2], unb[k])
         w_ar, w_ae, w_ad = o[O_W_AR], o[O_W_AE], o[O_W_AD]
         if k == 0:
             gs, y0, p = gyro_init(gyro_par, w_ar, w_ae, w_ad, gyro_noise, gyro_ptr[0])
-            gyro_st[0:N_GYRO_STATE] = gs
-            y[0:3] = faulty_gyro_output(fault[0], y0[0], y0[1], y0[2], y0[0], y0[1], y0[2])
+            _store(gyro_st, 0, gs, N_GYRO_STATE)
+            _store(y, 0, faulty_gyro_output(fault[0], y0[0], y0[1], y0[2], y0[0], y0[1], y0[2]), 3)
             gyro_ptr[0] = p
         # the controllers, each with its pick-off, on what the plant published for step k
         w_bk = outer_axis_rate(o[O_EPS], w_ar, w_ad)
@@ -116,18 +123,18 @@ def run_steps(
             )
             if code != 0:
                 return k, NOT_FINITE, code, bad
-            cs[0:N_CONTROLLER_STATE] = st
+            _store(cs, 0, st, N_CONTROLLER_STATE)
             if cp[C_EL + CH_SERVED] != 0.0:
                 v_el = c_el
             if cp[C_AZ + CH_SERVED] != 0.0:
                 v_az = c_az
         row = rec[k]
-        row[0:N_OUTPUTS] = o
-        row[REC_GYRO : REC_GYRO + 3] = y
+        _store(row, 0, o, N_OUTPUTS)
+        row[REC_GYRO], row[REC_GYRO + 1], row[REC_GYRO + 2] = y[0], y[1], y[2]
         row[REC_V_AZ], row[REC_V_EL] = v_az, v_el
         # the gyro's sample k+1, from step k's true rate
         gs, yn, p = gyro_step(gyro_par, gyro_st, w_ar, w_ae, w_ad, gyro_noise, gyro_ptr[0])
-        gyro_st[0:N_GYRO_STATE] = gs
-        y[0:3] = faulty_gyro_output(fault[k + 1], yn[0], yn[1], yn[2], y[0], y[1], y[2])
+        _store(gyro_st, 0, gs, N_GYRO_STATE)
+        _store(y, 0, faulty_gyro_output(fault[k + 1], yn[0], yn[1], yn[2], y[0], y[1], y[2]), 3)
         gyro_ptr[0] = p
     return k1, DONE, 0, 0.0
