@@ -272,7 +272,10 @@ def run_loop(
         gyro_ptr = [0]
         rec = [[0.0] * steploop.N_REC for _ in range(n)]
     faults = config.fault_list()
-    fault = np.array([faults_mod.fault_row(faults, k, dt) for k in range(n + 1)], dtype=float)
+    if faults:
+        fault = np.array([faults_mod.fault_row(faults, k, dt) for k in range(n + 1)], dtype=float)
+    else:  # every row is NO_FAULT (fault_row's answer without faults), at once
+        fault = np.tile(np.array(faults_mod.NO_FAULT, dtype=float), (n + 1, 1))
     args = (
         dt, rows(base_w), rows(base_wd), rows(unb), rows(rate_cmd), rows(angle_cmd),
         plant_par, x, table, have, gyro_par, gyro_st, y, gyro_noise, gyro_ptr,
@@ -293,6 +296,8 @@ def run_loop(
             raise ValueError(input_error(int(info), float(value)))
     _fill(tr, np.asarray(rec, dtype=float).reshape(n, steploop.N_REC))
     tr.metadata = config.trace_metadata(objs.plant_params)
+    # what gimbal_ws.metrics would otherwise parse back from metadata['params']['plant']
+    tr.metadata["plant_kernel_params"] = tuple(plant.kernel_params)
     return tr
 
 

@@ -62,6 +62,7 @@ def cache_dir() -> Path:
 
 _LOOP: Callable | None = None
 _COEFFICIENTS: Callable | None = None
+_LIMIT_COUNTS: Callable | None = None
 _unowned: Callable | None = None  # the intrinsic (_make_unowned), made with the loop
 
 
@@ -88,8 +89,9 @@ def loop() -> Callable:
         numba.config.CACHE_DIR = str(d)
     except OSError:
         cache = False  # no writable cache: compile in every process
-    global _COEFFICIENTS
+    global _COEFFICIENTS, _LIMIT_COUNTS
     _COEFFICIENTS = numba.njit(cache=cache, nogil=True)(_coefficients_entry)
+    _LIMIT_COUNTS = numba.njit(cache=cache, nogil=True)(_limit_counts_entry)
     _LOOP = numba.njit(cache=cache, nogil=True)(_entry)
     return _LOOP
 
@@ -100,6 +102,19 @@ def coefficients() -> Callable:
     loop()
     assert _COEFFICIENTS is not None
     return _COEFFICIENTS
+
+
+def limit_counts() -> Callable | None:
+    """``gimbal_plant.kernels.limit_counts`` compiled over float arrays, if this process has built
+    the compiled loop (an engine run, a study's worker); None otherwise (metrics of a recording
+    need not pay for loading or compiling the loop)."""
+    return _LIMIT_COUNTS if _LOOP is not None else None
+
+
+def _limit_counts_entry(v, q, q_d, voltage_limit, current_limit, resistance, back_emf, travel):
+    return gimbal_plant.kernels.limit_counts(
+        v, q, q_d, voltage_limit, current_limit, resistance, back_emf, travel
+    )
 
 
 def _coefficients_entry(par, h, g, out):

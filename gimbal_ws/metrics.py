@@ -203,6 +203,9 @@ def _plant_kernel_params(meta: dict[str, Any]) -> tuple[float, ...] | None:
     from gimbal_plant.params import PlantParams
     from gimbal_plant.plant import pack_params
 
+    packed = meta.get("plant_kernel_params")  # the engine's traces carry them packed
+    if isinstance(packed, tuple) and len(packed) == pk.N_PARAMS:
+        return packed
     params = meta.get("params")
     flat = params.get("plant") if isinstance(params, dict) else None
     if not isinstance(flat, dict):
@@ -225,14 +228,14 @@ def limit_seconds(
     vlim, ilim, r, ke, travel = (plant_par[i] for i in _LIMIT_PARAMS[channel])
     drive = (vlim, ilim, r, ke)
     v, q, q_d = traces.voltage[:, j], traces.joint_position[:, j], traces.joint_velocity[:, j]
-    sat = cur = stop = 0
-    for vk, qk, qdk in zip(v.tolist(), q.tolist(), q_d.tolist(), strict=True):
-        if math.isfinite(qk):
-            stop += pk.at_stop(travel, qk) > 0.0
-            if math.isfinite(vk) and math.isfinite(qdk):
-                s, c = pk.drive_limits(vk, *drive, qdk)
-                sat += s > 0.0
-                cur += c > 0.0
+    from gimbal_ws import jit
+
+    compiled = jit.limit_counts()  # the same kernel compiled (the same counts, ~100x faster), or None
+    if compiled is not None:
+        arrays = (np.ascontiguousarray(a, dtype=float) for a in (v, q, q_d))
+        sat, cur, stop = compiled(*arrays, *drive, travel)
+    else:
+        sat, cur, stop = pk.limit_counts(v.tolist(), q.tolist(), q_d.tolist(), *drive, travel)
     return {"saturated_s": sat * dt, "current_limited_s": cur * dt, "at_stop_s": stop * dt}
 
 

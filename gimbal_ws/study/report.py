@@ -177,9 +177,13 @@ def figures(frame, study: Study, out: Path) -> list[Path]:
         paths.append(p)
     keys = numeric_keys(frame, study)
     if cols and keys:
+        # a column per parameter, a row per metric, sharing their axes: tick labels on the outer
+        # axes only and a fixed layout (tight_layout's text measuring of every tick label of a
+        # 6 x 7 grid cost more CPU than the runs of a 100-run study)
         fig, axes = plt.subplots(
-            len(cols), len(keys), figsize=(3.2 * len(keys), 2.6 * len(cols)), squeeze=False
-        )
+            len(cols), len(keys), figsize=(3.2 * len(keys), 2.6 * len(cols)), squeeze=False,
+            sharex="col", sharey="row",
+        )  # fmt: skip
         for i, c in enumerate(cols):
             for j, key in enumerate(keys):
                 ax = axes[i, j]
@@ -191,9 +195,11 @@ def figures(frame, study: Study, out: Path) -> list[Path]:
                 if j == 0:
                     ax.set_ylabel(c, fontsize=8)
                 ax.tick_params(labelsize=7)
+                ax.locator_params(axis="x", nbins=4)
         axes[0, 0].legend(fontsize=7)
         fig.suptitle(f"{study.name}: metrics against the varied parameters")
-        fig.tight_layout()
+        fig.subplots_adjust(left=0.9 / (3.2 * len(keys)), right=0.99, bottom=0.55 / (2.6 * len(cols)),
+                            top=1.0 - 0.45 / (2.6 * len(cols)), wspace=0.08, hspace=0.1)  # fmt: skip
         p = out / "metric_vs_parameter.png"
         fig.savefig(p, dpi=80)
         plt.close(fig)

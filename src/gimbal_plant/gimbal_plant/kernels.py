@@ -125,6 +125,28 @@ def at_stop(travel: float, q: float) -> float:
     return 1.0 if travel > 0.0 and abs(q) > travel else 0.0
 
 
+def limit_counts(
+    v, q, q_d, voltage_limit: float, current_limit: float, resistance: float, back_emf: float,
+    travel: float,
+) -> tuple[int, int, int]:  # fmt: skip
+    """Over the steps of one joint (commanded voltage v[k], angle q[k], rate q_d[k]; NaN where not
+    recorded): the steps (saturated, current_limited, at_stop) by drive_limits and at_stop, each
+    judged where its inputs are finite (gimbal_ws.metrics' limit seconds)."""
+    sat = cur = stop = 0
+    for k in range(len(q)):
+        qk, vk, qdk = q[k], v[k], q_d[k]
+        if math.isfinite(qk):
+            if at_stop(travel, qk) > 0.0:
+                stop += 1
+            if math.isfinite(vk) and math.isfinite(qdk):
+                s, c = drive_limits(vk, voltage_limit, current_limit, resistance, back_emf, qdk)
+                if s > 0.0:
+                    sat += 1
+                if c > 0.0:
+                    cur += 1
+    return sat, cur, stop
+
+
 def friction(viscous: float, coulomb: float, smoothing_rate: float, q_dot: float) -> float:
     """Viscous plus smoothed Coulomb friction torque on the joint, N m (motor.friction_torque)."""
     t = -viscous * q_dot
