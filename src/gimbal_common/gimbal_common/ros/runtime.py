@@ -32,6 +32,7 @@ from gimbal_common.ros.hygiene import InputGuard
 from gimbal_common.ros.lifeline import CHECK_PERIOD_S, Lifeline, tie_to_parent
 from gimbal_common.ros.paramcheck import params_file_problems, undeclared
 from gimbal_common.ros.ports import DIAG_PERIOD_S, diag_every
+from gimbal_common.ros.typesupport import skip_generator
 
 Status = tuple[str, str, dict[str, object]]  # /diagnostics level, message, values
 
@@ -42,6 +43,7 @@ class GimbalNode(Node):
     """A node that can ask the process to stop, with an exit code."""
 
     def __init__(self, name: str, **kwargs) -> None:
+        skip_generator()  # before the first type support is imported (Node's parameter events)
         super().__init__(name, **kwargs)
         self.stop_requested = False
         self.exit_code = 0
@@ -51,6 +53,9 @@ class GimbalNode(Node):
         self._ready_timer = None
         self.guard = InputGuard(self)
         self.exit_when_done = False  # set by declare_timing: lockstep by hand with a duration
+        self.faults: list = []  # set by parameters.declare_faults, with fault_role
+        self.fault_role = ""
+        self._faults_active: tuple = ()  # the faults this node applies, active at its latest step
 
     def follow_plant_clock(self, mode: str) -> None:
         """Realtime: run on the plant's /clock (``use_sim_time`` true) unless ``use_sim_time`` was
@@ -139,6 +144,34 @@ class GimbalNode(Node):
         if override is not None:
             level, text = override
         self._diag_pub.publish(messages.diagnostics(t_ns, self.get_name(), level, text, values))
+
+    def fault_row_at(self, k: int) -> tuple[float, ...]:
+        """The fault row of step k (gimbal_common.faults) of the node's ``faults``. When the set of
+        active faults this node applies changes, /diagnostics goes out at once (stamped t_k), so a
+        window shorter than the diagnostics period is still reported, and its end too."""
+        from gimbal_common import faults as faults_mod
+
+        row = faults_mod.fault_row(self.faults, k, self._diag_dt_ns / 1e9)
+        mine = faults_mod.APPLIED_BY.get(self.fault_role, ())
+        active = tuple(
+            f for f in faults_mod.active_kinds(self.faults, k * self._diag_dt_ns / 1e9) if f.kind in mine
+        )
+        if active != self._faults_active:
+            self._faults_active = active
+            self.publish_diagnostics(k * self._diag_dt_ns)
+        return row
+
+    def fault_status(self, level: str, text: str, values: dict[str, object]) -> Status:
+        """While faults this node applies are active: WARN naming them (after what the status
+        already warns of), and per fault ``fault.<kind>``: its window
+        (gimbal_common.faults.Fault.describe); otherwise as given."""
+        if not self._faults_active:
+            return level, text, values
+        values = {**values, **{f"fault.{f.kind}": f.describe() for f in self._faults_active}}
+        said = f"fault active: {', '.join(f.kind for f in self._faults_active)}"
+        if level == "OK":
+            return "WARN", said, values
+        return level, f"{text}; {said}", values
 
     def refusal_status(self, values: dict[str, object]) -> Status:
         """The status every node reports unless something more urgent holds: WARN with the count if
