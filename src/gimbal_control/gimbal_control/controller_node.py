@@ -5,22 +5,22 @@ loop's rate pick-off, gimbal_sensors.pickoff, applied here with no delay as a dr
 /gimbal/cmd/los_rate (stabilization) or /gimbal/cmd/los_angle with /gimbal/los_angle (tracking: the
 unity angle receiver). Output: /gimbal/motor/voltage (JointState, effort = V) for the served joints.
 
-Lockstep: computes voltage(k) once every input of step k is in. Realtime: by default
-(``trigger: sample``) it answers each plant sample as soon as the plant's outputs of that sample are
-in, with the latest gyro and command, as a drive synchronized to its encoder does, so the voltage is
-applied at the plant's next tick with no added delay; ``trigger: timer`` runs on its own clock
-instead, which adds up to two samples of delay and destabilizes the cascade's fast inner loop at
-1 kHz (docs/architecture.md). In realtime, when no gyro sample has arrived for
-``gyro_timeout_periods`` periods (by this node's steady clock: stamps by hand mix the plant's
-simulation time and the others' wall time), the controller skips the sample rather than integrate an
-old error (its PIs would wind up while the gyro is silent), publishes nothing (the plant holds the
-last voltage, then its watchdog applies 0 V) and reports it on /diagnostics. In lockstep the same
-rule holds by steps under a ``gyro_dropout`` fault: the steps without a gyro sample run on the last
-one, until it is more than ``gyro_timeout_periods`` steps old; then each step is skipped (integrators
-held) and answered with an empty voltage message (no command: the plant holds, then its watchdog
-applies 0 V), as the engine models it (gimbal_ws.steploop). Gains change at run
-time (``ros2 param set``, bumpless); structural parameters (structure, loop_mode, channels,
-feedback) are fixed while the node runs.
+Lockstep: computes voltage(k) once every input of step k is in. Realtime: by default (``trigger:
+sample``) it answers each plant sample as soon as the plant's outputs of that sample are in, with
+the latest gyro and command, as a drive synchronized to its encoder does, so the voltage is applied
+at the plant's next tick with no added delay; ``trigger: timer`` runs on its own clock instead,
+which adds up to two samples of delay and destabilizes the cascade's fast inner loop at 1 kHz
+(docs/architecture.md). In realtime, when no gyro sample has arrived for ``gyro_timeout_periods``
+periods of the plant's samples (simulation time: a late plant ages nothing, a silent gyro a period
+per plant sample; ``hygiene.StalenessWatch``), the controller skips the sample rather than integrate
+an old error (its PIs would wind up while the gyro is silent), publishes nothing (the plant holds
+the last voltage, then its watchdog applies 0 V) and reports it on /diagnostics. In lockstep the
+same rule holds by steps under a ``gyro_dropout`` fault: the steps without a gyro sample run on the
+last one, until it is more than ``gyro_timeout_periods`` steps old; then each step is skipped
+(integrators held) and answered with an empty voltage message (no command: the plant holds, then its
+watchdog applies 0 V), as the engine models it (gimbal_ws.steploop). Gains change at run time
+(``ros2 param set``, bumpless); structural parameters (structure, loop_mode, channels, feedback) are
+fixed while the node runs.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ import math
 
 from gimbal_common.ros import messages, ports, qos, topics, wire
 from gimbal_common.ros.hygiene import StalenessWatch
-from gimbal_common.ros.lockstep import StepJoin, step_index
+from gimbal_common.ros.lockstep import AUTO, StepJoin, step_index
 from gimbal_common.ros.parameters import CoreParameters, declare, declare_faults, declare_timing
 from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, Status, exit_process, run_nodes
 
@@ -69,8 +69,8 @@ class ControllerNode(GimbalNode):
         self.await_matched = declare(
             self,
             "await_matched",
-            ports.by_hand_await("controller"),
-            "lockstep: 'topic=count' matched subscriptions before ready",
+            [AUTO],
+            "lockstep: 'topic=count' matched subscriptions before ready; [auto] = every announced reader",
         )
         self.cfg = CoreParameters(
             self,
@@ -95,6 +95,7 @@ class ControllerNode(GimbalNode):
             self.dt_ns,
             "skipping this sample, holding the integrators",
         )
+        self.sample_ns: int | None = None  # realtime: stamp of the last plant sample that came in
         self.held_gyro = (0.0, 0.0, 0.0)  # lockstep: the last gyro sample, and its step
         self.held_gyro_k = -(10**9)
 
@@ -140,18 +141,22 @@ class ControllerNode(GimbalNode):
 
     # ---------------------------------------------------------------- inputs
     def _input(self, t_ns: int, key: str, topic: str, values: tuple, limit, what: str) -> None:
-        if self.guard.accept(topic, values, limit, what):
+        accepted = self.guard.accept(topic, values, limit, what)
+        if accepted:
             self.inputs.set(key, values)
-            if key == "gyro":
-                self.gyro_watch.arrived()
         if self.mode == "realtime":
+            # The gyro's age in plant samples: the stamp of the newest one seen (StalenessWatch).
+            if key in self.plant_keys:
+                self.sample_ns = t_ns
+            elif key == "gyro" and accepted and self.sample_ns is not None:
+                self.gyro_watch.arrived(self.sample_ns)
             if self.trigger == "sample" and key in self.plant_keys and self.inputs.get(key) is not None:
                 self.sample_join.add(t_ns, key, self.inputs.get(key))
                 joined = self.sample_join.take(t_ns)
                 if joined is not None:
                     self.sample_join.pending = {t: v for t, v in self.sample_join.pending.items() if t > t_ns}
                     x = self.inputs.snapshot() or {}
-                    if all(k in x for k in self.join.required) and self.gyro_watch.fresh():
+                    if all(k in x for k in self.join.required) and self._gyro_fresh():
                         self._compute(t_ns, {**x, **joined})
             return
         if self.mode == "lockstep":
@@ -226,11 +231,16 @@ class ControllerNode(GimbalNode):
             if self.n_steps and self.k == self.n_steps:
                 self.run_done()
 
+    def _gyro_fresh(self) -> bool:
+        """Realtime: whether the latest gyro sample is within ``gyro_timeout_periods`` of the newest
+        plant sample (simulation time: a late plant ages nothing)."""
+        return self.sample_ns is None or self.gyro_watch.fresh(self.sample_ns)
+
     def _on_timer(self) -> None:
         x = self.inputs.snapshot()
         if x is None or not all(key in x for key in self.join.required):
             return  # not every input has arrived yet
-        if self.gyro_watch.fresh():
+        if self._gyro_fresh():
             self._compute(self.get_clock().now().nanoseconds, x)
 
     def _status(self) -> Status:

@@ -7,22 +7,21 @@ Lockstep: the exact ZOH discretization is strictly proper, so on los_rate(k) the
 filter and publishes gyro(k+1) at once (and gyro(0) before that on the first step): the gyro's hop
 overlaps the controller's instead of adding to the critical path (docs/architecture.md).
 Realtime: a timer at ``sample_rate`` advances the filter with the latest true rate. When no accepted
-true rate has arrived for ``rate_timeout_periods`` periods (by this node's steady clock, as the
-controller's gyro timeout), the gyro publishes nothing instead of measuring a frozen rate (a dead
-or stalled plant must not look like a still gimbal): the controller's gyro timeout then stops the
-loop and the plant's watchdog applies 0 V. /diagnostics says so (WARN "true rate stale", count
-``stale_rate_samples``); it resumes with the next accepted rate.
-
-Faults (gimbal_common.faults, the row of each sample's step): stuck, bias and noise change the
-published value through the kernel the engine's loop calls; a ``gyro_dropout`` publishes nothing
+true rate has arrived for ``rate_timeout_periods`` periods of this node's clock (the plant's /clock:
+simulation time, ``hygiene.StalenessWatch``), the gyro publishes nothing instead of measuring a
+frozen rate (a dead or stalled plant must not look like a still gimbal): the controller's gyro
+timeout then stops the loop and the plant's watchdog applies 0 V. /diagnostics says so (WARN "true
+rate stale", count ``stale_rate_samples``); it resumes with the next accepted rate. Faults
+(gimbal_common.faults, the row of each sample's step): stuck, bias and noise change the published
+value through the kernel the engine's loop calls; a ``gyro_dropout`` publishes nothing
 (``dropped_samples`` on /diagnostics). While a fault is active /diagnostics names it.
 """
 
 from __future__ import annotations
 
-from gimbal_common.ros import messages, ports, qos, topics, wire
+from gimbal_common.ros import messages, qos, topics, wire
 from gimbal_common.ros.hygiene import StalenessWatch
-from gimbal_common.ros.lockstep import step_index
+from gimbal_common.ros.lockstep import AUTO, step_index
 from gimbal_common.ros.parameters import CoreParameters, declare, declare_faults, declare_timing
 from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, Status, exit_process, run_nodes
 
@@ -64,8 +63,8 @@ class GyroNode(GimbalNode):
         self.await_matched = declare(
             self,
             "await_matched",
-            ports.by_hand_await("gyro"),
-            "lockstep: 'topic=count' matched subscriptions before ready",
+            [AUTO],
+            "lockstep: 'topic=count' matched subscriptions before ready; [auto] = every announced reader",
         )
         self.cfg = CoreParameters(
             self,
@@ -104,7 +103,8 @@ class GyroNode(GimbalNode):
         w = msg[1:4]
         if self.guard.accept(topics.LOS_RATE, w, self.max_rate, "true LOS rate"):
             self.true_rate = w
-            self.rate_watch.arrived()  # only an accepted rate is a fresh one
+            if self.mode == "realtime":  # only an accepted rate is a fresh one
+                self.rate_watch.arrived(self.get_clock().now().nanoseconds)
         if self.mode != "lockstep":
             return
         k = step_index(msg[0], self.dt_ns)
@@ -130,9 +130,9 @@ class GyroNode(GimbalNode):
         return self.fault_status(level, text, values)
 
     def _on_timer(self) -> None:
-        if not self.rate_watch.fresh():
-            return
         now_ns = self.get_clock().now().nanoseconds
+        if not self.rate_watch.fresh(now_ns):
+            return
         if not self.started:
             self.started = True
             self._publish(now_ns, self.gyro.initial_output(self.true_rate), first=True)
