@@ -84,6 +84,13 @@ def initial_hold() -> list[float]:
     return [-1.0e9, -1.0e9, 0.0, 0.0]
 
 
+def _store(dst, d0, src, n) -> None:
+    """dst[d0 : d0 + n] = src[0:n] element by element (compiled, a tuple assigned to an array slice
+    goes through a generic sequence copy, ~30 ns more per call here)."""
+    for i in range(n):
+        dst[d0 + i] = src[i]
+
+
 def run_steps(
     k0, k1, dt, base_w, base_wd, unb, rate_cmd, angle_cmd,
     plant_par, x, table, have,
@@ -123,16 +130,16 @@ def run_steps(
             )  # fmt: skip
             if g >= 0:
                 return k, NEED_COEFFICIENTS, g, 0.0
-            x[0:N_STATE] = xn
+            _store(x, 0, xn, N_STATE)
         w, wd, fk = base_w[k], base_wd[k], fault[k]
-        clamp[0:4] = stuck_clamp(fk[F_STUCK_AZ], fk[F_STUCK_EL], clamp, x[0], x[1])
+        _store(clamp, 0, stuck_clamp(fk[F_STUCK_AZ], fk[F_STUCK_EL], clamp, x[0], x[1]), 4)
         o = plant_outputs(plant_par, x, w[0], w[1], w[2], wd[0], wd[1], wd[2], torque_row(unb[k], clamp))
         w_ar, w_ae, w_ad = o[O_W_AR], o[O_W_AE], o[O_W_AD]
         if k == 0:
             gs, y0, p = gyro_init(gyro_par, w_ar, w_ae, w_ad, gyro_noise, gyro_ptr[0])
-            gyro_st[0:N_GYRO_STATE] = gs
+            _store(gyro_st, 0, gs, N_GYRO_STATE)
             if fk[F_GYRO_DROP] == 0.0:
-                y[0:3] = faulty_gyro_output(fk, y0[0], y0[1], y0[2], y0[0], y0[1], y0[2])
+                _store(y, 0, faulty_gyro_output(fk, y0[0], y0[1], y0[2], y0[0], y0[1], y0[2]), 3)
                 hold[H_GYRO_K] = 0.0
             gyro_ptr[0] = p
         # the controllers skip the step once their gyro sample is too old (gyro_dropout)
@@ -156,13 +163,13 @@ def run_steps(
             )
             if code != 0:
                 return k, NOT_FINITE, code, bad
-            cs[0:N_CONTROLLER_STATE] = st
+            _store(cs, 0, st, N_CONTROLLER_STATE)
             if cp[C_EL + CH_SERVED] != 0.0:
                 v_el = c_el
             if cp[C_AZ + CH_SERVED] != 0.0:
                 v_az = c_az
         row = rec[k]
-        row[0:N_OUTPUTS] = o
+        _store(row, 0, o, N_OUTPUTS)
         if hold[H_GYRO_K] == k:
             row[REC_GYRO : REC_GYRO + 3] = y
         else:  # no sample of step k was sent
@@ -176,10 +183,10 @@ def run_steps(
             hold[H_CMD_K], hold[H_V_AZ], hold[H_V_EL] = k, v_az, v_el
         # the gyro's sample k+1, from step k's true rate
         gs, yn, p = gyro_step(gyro_par, gyro_st, w_ar, w_ae, w_ad, gyro_noise, gyro_ptr[0])
-        gyro_st[0:N_GYRO_STATE] = gs
+        _store(gyro_st, 0, gs, N_GYRO_STATE)
         fn = fault[k + 1]
         if fn[F_GYRO_DROP] == 0.0:
-            y[0:3] = faulty_gyro_output(fn, yn[0], yn[1], yn[2], y[0], y[1], y[2])
+            _store(y, 0, faulty_gyro_output(fn, yn[0], yn[1], yn[2], y[0], y[1], y[2]), 3)
             hold[H_GYRO_K] = k + 1
         gyro_ptr[0] = p
     return k1, DONE, 0, 0.0

@@ -6,7 +6,7 @@
     mode: realtime              # realtime (wall-clock timer, publishes /clock) | lockstep (runner)
     control_rate: 1000.0        # Hz: control / publication rate
     duration: 0.0               # s of simulation; 0 = until stopped
-    exit_when_done: true        # lockstep with a duration: exit 0 once done (the runner sets false)
+    exit_when_done: true        # with a duration: exit 0 once done (realtime: the plant) (runner: false)
     executor: events            # events | single_threaded
     watchdog_periods: 20        # realtime: periods without a voltage command -> 0 V (WARN on /diagnostics)
     realtime_priority: 0        # realtime: SCHED_FIFO priority 1..99 for the process (needs CAP_SYS_NICE); 0 = normal
@@ -20,3 +20,4 @@
     max_base_rate: 50.0         # rad/s: refuse |base rate| above this
     max_base_accel: 1000000.0   # rad/s^2 and m/s^2: refuse |base acceleration| above this
     faults: ""                  # JSON fault list (the runner passes a scenario's faults:); empty = none
+    disturbance_torque: ""      # JSON external disturbance torques per joint, N m (a scenario's disturbance_torque:); empty = none

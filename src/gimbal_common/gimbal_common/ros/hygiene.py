@@ -5,7 +5,6 @@ coming is noticed, counted and logged the same way in every node (``StalenessWat
 from __future__ import annotations
 
 import math
-import time
 from collections import Counter
 from collections.abc import Sequence
 
@@ -45,11 +44,19 @@ class InputGuard:
 
 class StalenessWatch:
     """An input that must keep coming: fresh while its last accepted arrival is at most
-    ``limit_periods`` control periods old (0: never stale). Realtime nodes time it on their steady
-    clock (``arrived`` / ``fresh``: stamps by hand mix the plant's simulation time and the others'
-    wall time); the lockstep controller passes the age in steps (``judge``). Each stale sample is
-    counted (``stale_samples``, on /diagnostics), the first of a stretch logged (throttled) saying
-    what the node does instead, and the return to fresh logged once."""
+    ``limit_periods`` control periods old (0: never stale), in simulation time. Realtime nodes pass
+    the time base they run on to ``arrived`` / ``fresh``: the controller the stamp of the newest
+    plant sample it has seen (the samples it answers arrive in order, so a controller catching up
+    on a backlog does not take its own delay for a stale gyro), the gyro its node clock (the plant's
+    /clock by default; the wall clock with ``use_sim_time:=false``, e.g. a gyro without a plant).
+    Both used to time it on the steady clock: then a plant late by a few milliseconds (the graph's
+    four processes share the CPUs) made every input look stale at its next tick, the controller
+    skipped samples and the plant's watchdog engaged and released every few hundred ms on a quiet
+    machine; in simulation time a late plant ages nothing, while a dead or descheduled sender still
+    ages its input by one period per plant tick. The lockstep controller passes the age in steps
+    (``judge``). Each stale sample is counted (``stale_samples``, on /diagnostics), the first of a
+    stretch logged saying what the node does instead, and the return to fresh logged (each at
+    most once a second)."""
 
     def __init__(self, node: Node, what: str, limit_periods: int, dt_ns: int, instead: str) -> None:
         self.node = node
@@ -57,32 +64,35 @@ class StalenessWatch:
         self.limit_periods = limit_periods
         self.dt_ns = dt_ns
         self.instead = instead  # what the node does while stale
-        self.received_ns: int | None = None  # steady clock of the last accepted arrival
+        self.received_ns: int | None = None  # time (the caller's base) of the last accepted arrival
         self.stale_samples = 0
         self.stale_now = False
 
-    def arrived(self) -> None:
-        """An accepted sample came (a refused one is no sample)."""
-        self.received_ns = time.monotonic_ns()
+    def arrived(self, now_ns: int) -> None:
+        """An accepted sample came at ``now_ns`` (a refused one is no sample)."""
+        self.received_ns = now_ns
 
-    def fresh(self) -> bool:
-        """Realtime: whether the last accepted sample arrived recently enough to use it (counts
-        and logs a stale one). Before the first sample nothing is stale."""
+    def fresh(self, now_ns: int) -> bool:
+        """Realtime: whether the last accepted sample arrived recently enough at ``now_ns`` to use
+        it (counts and logs a stale one). Before the first sample nothing is stale."""
         if self.limit_periods == 0 or self.received_ns is None:
             return True
-        return self.judge(time.monotonic_ns() - self.received_ns)
+        if now_ns < self.received_ns:  # time went back (a restarted plant): age from now on
+            self.received_ns = now_ns
+        return self.judge(now_ns - self.received_ns)
 
     def judge(self, age_ns: int) -> bool:
         """Whether a sample age_ns old is fresh (counts and logs a stale one)."""
         fresh = self.limit_periods == 0 or age_ns <= self.limit_periods * self.dt_ns
         if not fresh:
             self.stale_samples += 1
-            limit = f"limit {self.limit_periods} periods"
-            self.node.get_logger().warn(
-                f"{self.what} is {age_ns / 1e6:.1f} ms old ({limit}): {self.instead}",
-                throttle_duration_sec=1.0,
-            )
+            if not self.stale_now:
+                limit = f"limit {self.limit_periods} periods"
+                self.node.get_logger().warn(
+                    f"{self.what} is {age_ns / 1e6:.1f} ms old ({limit}): {self.instead}",
+                    throttle_duration_sec=1.0,
+                )
         elif self.stale_now:
-            self.node.get_logger().info(f"{self.what} is fresh again")
+            self.node.get_logger().info(f"{self.what} is fresh again", throttle_duration_sec=1.0)
         self.stale_now = not fresh
         return fresh
