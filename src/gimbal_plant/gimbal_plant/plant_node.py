@@ -477,13 +477,16 @@ class Realtime:
         if not self.watchdog.check(node.k):
             return
         starved = self.watchdog.starved
+        # Logged at most once a second each way (a starved machine engages it several times a
+        # second); every change is on /diagnostics, with the count (watchdog_trips).
         if starved:
             node.get_logger().warn(
                 f"watchdog: no valid voltage for {', '.join(starved)} in {node.watchdog_periods}"
-                " periods, applying 0 V"
+                f" periods, applying 0 V ({self.watchdog.trips} trips so far)",
+                throttle_duration_sec=1.0,
             )
         else:
-            node.get_logger().info("watchdog: voltage commands are back")
+            node.get_logger().info("watchdog: voltage commands are back", throttle_duration_sec=1.0)
         node.publish_diagnostics(node.k * node.dt_ns)
 
     def jitter_summary(self) -> dict[str, str]:
