@@ -14,7 +14,7 @@ from test_live_by_hand import BIN, REPO, Up
 from gimbal_ws.isolation import isolated_env
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
-DURATION_S = 10
+DURATION_S = 30  # long enough for a verb started with it to come up on a loaded machine
 
 
 def test_up_ends_with_the_scenario_and_echo_receives_its_data(ros_domain: int, tmp_path) -> None:
@@ -30,20 +30,26 @@ def test_up_ends_with_the_scenario_and_echo_receives_its_data(ros_domain: int, t
     up = Up([*argv, "--set", f"duration={DURATION_S} s", "--run-dir", str(tmp_path / "run")], env)
     try:
         # Started with `up`, before its plant publishes: echo waits for a publisher, then a message.
-        echo = subprocess.run(
+        echo = subprocess.Popen(
             [str(BIN / "gimbal-ws"), "topic", "echo", "/gimbal/los_rate", "--once", "--timeout", "120"],
             env=env,
-            capture_output=True,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
             text=True,
-            timeout=240,
         )
-        assert echo.returncode == 0, echo.stderr
-        msg = yaml.safe_load(echo.stdout.split("---")[0])
+        deadline = time.monotonic() + 240
+        while echo.poll() is None and up.popen.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.2)
+        if echo.poll() is None:  # `up` ended before the plant published (or the bound passed)
+            echo.kill()
+        out, err = echo.communicate(timeout=30)
+        assert echo.returncode == 0, (err, "".join(up.lines[-20:]))
+        msg = yaml.safe_load(out.split("---")[0])
         assert msg["header"]["frame_id"] == "gimbal_inner"
         assert msg["header"]["stamp"]["sec"] < DURATION_S  # simulation time, within the scenario
-        up.wait_line("the scenario runs 10 s of simulation time", 30)
+        up.wait_line(f"the scenario runs {DURATION_S} s of simulation time", 30)
         # The plant exits after its last step and `up` stops the rest: bounded by the run's own pace.
-        deadline = time.monotonic() + 180
+        deadline = time.monotonic() + 300
         while up.popen.poll() is None and time.monotonic() < deadline:
             time.sleep(0.2)
         assert up.popen.poll() == 0, "".join(up.lines[-20:])

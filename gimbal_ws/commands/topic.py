@@ -106,21 +106,36 @@ def _echo(node, args) -> int:
 
     decode = decoder(wait_topic_type(node, args.topic, args.timeout))
     printed = 0
+    closed = False
 
     def on_message(raw: bytes) -> None:
-        nonlocal printed
-        if args.once and printed:
+        nonlocal printed, closed
+        if (args.once and printed) or closed:
             return
         value = to_plain(decode(raw))
         if args.field:
             value = field(value, args.field)
-        sys.stdout.write(to_yaml(value) + "---\n")
-        sys.stdout.flush()
+        closed = not _write(to_yaml(value) + "---\n")
         printed += 1
 
     _subscribe(node, args.topic, args.timeout, on_message)
-    _spin(node, lambda: args.once and printed > 0)
+    _spin(node, lambda: (args.once and printed > 0) or closed)
     return 0
+
+
+def _write(text: str) -> bool:
+    """Print ``text``; False once the reader has gone (``echo ... | head``): the verb then ends
+    quietly, exit 0, as a shell tool does, instead of a broken-pipe traceback."""
+    import os
+
+    try:
+        sys.stdout.write(text)
+        sys.stdout.flush()
+        return True
+    except BrokenPipeError:
+        devnull = os.open(os.devnull, os.O_WRONLY)  # the interpreter's last flush must not fail too
+        os.dup2(devnull, sys.stdout.fileno())
+        return False
 
 
 def _hz(node, args) -> int:
@@ -135,17 +150,13 @@ def _hz(node, args) -> int:
     next_report = time.monotonic() + 1.0
 
     def report() -> bool:
+        """Print the rate once a second; True (stop) once the reader has gone."""
         nonlocal next_report
         now = time.monotonic()
         if now < next_report:
             return False
         next_report = now + 1.0
-        if len(arrivals) < 2:
-            print("no new messages")
-        else:
-            print(rate_report(arrivals))
-        sys.stdout.flush()
-        return False
+        return not _write(("no new messages" if len(arrivals) < 2 else rate_report(arrivals)) + "\n")
 
     _spin(node, report)
     return 0

@@ -105,6 +105,9 @@ def node_commands(
     configs = load_configs(scenario, loop, False, settings)
     params = run_parameters(configs[0], mode, timeout=5.0, executor="events", recorded=recorded)
     params["plant"]["exit_when_done"] = True  # the end of the scenario ends `up`; the rest it stops
+    # The start gate's bound, as the runner's start-up: nodes started together on a loaded 2-core
+    # machine took over 30 s to come up.
+    params["plant"]["startup_timeout"] = max(float(params["plant"].get("startup_timeout", 0.0)), 60.0)
     param_dir.mkdir(parents=True, exist_ok=True)
     for name, p in params.items():
         path = param_dir / f"{name}.yaml"
