@@ -100,14 +100,15 @@ def cli_until_ctrl_c(env, *args: str, ready: Sequence[str], after_s: float) -> s
 def graph(ros_domain: int, tmp_path_factory):
     tmp = tmp_path_factory.mktemp("up")
     env = isolated_env(ros_domain)
-    # A scenario at 100 Hz: the verbs are what is tested, and on this loaded 2-core machine the nodes
+    # A scenario at 200 Hz: the verbs are what is tested, and on this loaded 2-core machine the nodes
     # at 1 kHz fall so far behind that a parameter request waits tens of seconds in their queues
-    # (against a 1 kHz graph 2 of 8 controller calls went unanswered within 30 s at load 13-16;
-    # fewer samples a second leave the controller's executor time for its services).
+    # (against a 1 kHz graph 2 of 8 controller calls went unanswered within 30 s at load 13-16);
+    # fewer samples a second leave the controller's executor time for its services. 200 Hz is the
+    # lowest rate the default hard stops allow at one substep (docs/model.md).
     scenario = tmp / "slow.yaml"
     text = (REPO / "scenarios" / "test1_S1.yaml").read_text()
     text = text.replace("duration: 3 s", "duration: 600 s").replace(
-        "control_rate: 1000 Hz", "control_rate: 100 Hz"
+        "control_rate: 1000 Hz", "control_rate: 200 Hz"
     )
     scenario.write_text(text.replace("loop: both", "loop: cascade"))
     argv = [str(BIN / "gimbal-ws"), "up", str(scenario), "--record", str(tmp / "up_bag"), "--foxglove", "0"]
@@ -221,7 +222,7 @@ def test_topic_hz_reports_the_rate(graph) -> None:
     )  # fmt: skip
     rates = [float(line.split(":")[1]) for line in out.splitlines() if line.startswith("average rate:")]
     assert rates, out
-    assert 10 < rates[-1] < 400  # 100 Hz, as a loaded 2-core machine delivers it
+    assert 10 < rates[-1] < 400  # 200 Hz, as a loaded 2-core machine delivers it
 
 
 def test_record_topics_until_ctrl_c(graph, tmp_path) -> None:
