@@ -174,7 +174,7 @@ def bring_up(
             if duration:
                 out.write(
                     f"gimbal-ws up: the scenario runs {duration:g} s of simulation time, then everything"
-                    ' stops (--set duration="60 s" for longer)\n'
+                    " stops (--set duration=... changes it)\n"
                 )
             out.flush()
         failed = finished = None
