@@ -157,11 +157,24 @@ def start_runner(args: list[str], cwd: Path) -> subprocess.Popen:
     )
 
 
-def wait_stepping(log: Path, timeout_s: float = 60.0, proc: subprocess.Popen | None = None) -> None:
-    """Wait until the plant's log (``<out>/logs/<run>/plant.log`` or composed.log) shows progress."""
+def _progress_step(text: str) -> int:
+    """The furthest step a plant log's ``GIMBAL_PROGRESS k n`` lines report (-1: none yet)."""
+    furthest = -1
+    for line in text.splitlines():
+        fields = line.split()
+        if len(fields) == 3 and fields[0] == "GIMBAL_PROGRESS" and fields[1].isdigit():
+            furthest = max(furthest, int(fields[1]))
+    return furthest
+
+
+def wait_stepping(
+    log: Path, timeout_s: float = 60.0, proc: subprocess.Popen | None = None, min_step: int = 0
+) -> None:
+    """Wait until the plant's log (``<out>/logs/<run>/plant.log`` or composed.log) shows progress,
+    at step ``min_step`` or later."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
-        if log.exists() and "GIMBAL_PROGRESS" in log.read_text(errors="replace"):
+        if log.exists() and _progress_step(log.read_text(errors="replace")) >= min_step:
             return
         if proc is not None and proc.poll() is not None:
             raise AssertionError(f"runner exited early ({proc.returncode}): {proc.communicate()}")

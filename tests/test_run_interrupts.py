@@ -24,7 +24,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 RUN = "long_S3__cascade"
 
 
-def _start(tmp_path, composed: bool, extra: tuple[str, ...] = ()):
+def _start(tmp_path, composed: bool, extra: tuple[str, ...] = (), min_step: int = 0):
     scenario = long_scenario(tmp_path)
     args = ["run", str(scenario), "--out", str(tmp_path / "out"), "--no-progress", *extra]
     if composed:
@@ -32,7 +32,7 @@ def _start(tmp_path, composed: bool, extra: tuple[str, ...] = ()):
     proc = start_runner(args, tmp_path)
     log = tmp_path / "out" / "logs" / RUN / ("composed.log" if composed else "plant.log")
     try:
-        wait_stepping(log, proc=proc)
+        wait_stepping(log, proc=proc, min_step=min_step)
     except BaseException:
         kill_all(children_of(proc.pid))
         proc.kill()
@@ -66,7 +66,9 @@ def test_second_signal_hurries_and_leaves_nothing(tmp_path):
 
 @pytest.mark.parametrize("composed", [False, True], ids=["multiprocess", "composed"])
 def test_killed_runner_takes_its_nodes_with_it(tmp_path, composed):
-    proc = _start(tmp_path, composed)
+    # Killed once the plant is 1000 steps in (its first progress report may come at step 6 on a
+    # loaded machine), so the recorder has had messages to finalize.
+    proc = _start(tmp_path, composed, min_step=1000)
     pids = children_of(proc.pid)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait(timeout=5)
