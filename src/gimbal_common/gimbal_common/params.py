@@ -20,6 +20,7 @@ overrides check against the same classes (``gimbal_ws.scenario.overrides``). No 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import typing
 from collections.abc import Callable, Mapping, Sequence
@@ -119,6 +120,13 @@ def check_number(name: str, value: Any, want: type = float, rule: str | None = N
     return want(value)
 
 
+@functools.cache
+def _type_hints(cls: type) -> dict[str, Any]:
+    """A params class's resolved field types, once per class: ``typing.get_type_hints`` re-evaluates
+    the postponed annotations at every call (a third of a study's per-run set-up, cProfile)."""
+    return typing.get_type_hints(cls)
+
+
 def _flat_name(f: dataclasses.Field) -> str:
     return f.metadata.get("flat") or f.name
 
@@ -128,7 +136,7 @@ class FlatParams:
     YAML loading."""
 
     def __post_init__(self) -> None:
-        hints = typing.get_type_hints(type(self))
+        hints = _type_hints(type(self))
         for f in dataclasses.fields(self):  # type: ignore[arg-type]
             value = getattr(self, f.name)
             if f.metadata.get("nested"):
@@ -156,7 +164,7 @@ class FlatParams:
     @classmethod
     def _from_flat(cls: type[T], remaining: dict[str, object], prefix: str, default: T) -> T:
         kwargs: dict[str, Any] = {}
-        hints = typing.get_type_hints(cls)
+        hints = _type_hints(cls)
         for f in dataclasses.fields(cls):  # type: ignore[arg-type]
             name = f"{prefix}{_flat_name(f)}"
             if f.metadata.get("nested"):
