@@ -60,6 +60,24 @@ def cache_dir() -> Path:
     return Path(root) / h.hexdigest()[:16]
 
 
+# Kernels numba compiles into each of their callers (inline="always", at numba's IR level) instead
+# of as functions of their own. A call between compiled kernels passes every argument flattened,
+# a tuple of the plant's 43 parameters as 43 floats on the stack, and LLVM does not inline
+# functions this large by itself: the ETDRK4 substep's four nonlinear remainders with their
+# rigid-body accelerations and joint torques, and the controller's channel chain, were most of
+# the loop's time beyond the arithmetic (bench/loop_speed.py). Each inlined copy is compiled
+# again, so the list is short: inlining everything made the first compile take minutes.
+INLINE = frozenset(
+    {
+        "gimbal_plant.kernels.remainder",
+        "gimbal_plant.kernels.joint_torques",
+        "gimbal_plant.kernels.accelerations_fast",
+        "gimbal_control.kernels._serve",
+        "gimbal_control.kernels.channel_step",
+        "gimbal_control.kernels.pi_update",
+    }
+)
+
 _LOOP: Callable | None = None
 _COEFFICIENTS: Callable | None = None
 _LIMIT_COUNTS: Callable | None = None
@@ -81,7 +99,8 @@ def loop() -> Callable:
     for m in kernel_modules():
         for _name, f in inspect.getmembers(m, inspect.isfunction):
             if f.__module__ == m.__name__:
-                register_jitable(f)
+                inline = "always" if f"{m.__name__}.{f.__name__}" in INLINE else "never"
+                register_jitable(inline=inline)(f)
     cache = True
     try:
         d = cache_dir()
