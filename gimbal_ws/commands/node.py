@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 HELP = "list the nodes in the ROS domain (the ros2 node list of this venv)"
 
@@ -19,7 +20,10 @@ def run(args: argparse.Namespace) -> int:
     from gimbal_ws.live.probe import probe_node, settled_graph
 
     with probe_node() as node:
-        names, _topics = settled_graph(node, args.spin_time)
-    for name, namespace in names:
+        graph = settled_graph(node, args.spin_time)
+    for name, namespace in graph.nodes:
         print(f"{namespace.rstrip('/')}/{name}")
+    note = graph.note("nodes")
+    if note:
+        print(f"gimbal-ws node list: {note}", file=sys.stderr)
     return 0

@@ -15,13 +15,15 @@ for nothing; now a call costs ~0.4 s of CPU.
 from __future__ import annotations
 
 import argparse
+import itertools
 import sys
 import time
 
 from gimbal_ws.commands.argtypes import positive_float
 from gimbal_ws.errors import RunFailed, UserError
 
-ATTEMPT_S = 1.0
+# An unanswered request is sent again after these waits (the last one repeats), see _wait.
+ATTEMPT_S = (0.25, 0.5, 1.0)
 HELP = "list, get, set or dump parameters of a running node (the ros2 param of this venv)"
 
 
@@ -90,11 +92,14 @@ def _wait(node, client, request):
     """The answer to ``request()`` (a function that sends it and returns its future). A request
     sent just after discovery can go unanswered (the service may not have matched this client's
     response reader yet, and the response is then sent to nobody), so an unanswered request is sent
-    again every ATTEMPT_S, until ``--timeout``; every request here may be repeated safely."""
+    again after ATTEMPT_S (soon at first: the lost first request was most of a call's time; then
+    less often, for a node that is merely slow to answer), until ``--timeout``; every request here
+    may be repeated safely."""
     deadline = time.monotonic() + client.timeout
-    while True:
+    for attempt in itertools.count():
         future = request()
-        client.executor.spin_until_future_complete(future, timeout_sec=min(ATTEMPT_S, client.timeout))
+        wait = min(ATTEMPT_S[min(attempt, len(ATTEMPT_S) - 1)], max(deadline - time.monotonic(), 0.0))
+        client.executor.spin_until_future_complete(future, timeout_sec=wait)
         if future.done():
             return future.result()
         future.cancel()

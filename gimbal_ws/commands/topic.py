@@ -59,10 +59,14 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _list(node, args) -> int:
-    from gimbal_ws.live.probe import topic_types
+    from gimbal_ws.live.probe import settled_graph
 
-    for topic, types in sorted(topic_types(node, args.include_hidden, args.spin_time).items()):
+    graph = settled_graph(node, args.spin_time)
+    for topic, types in sorted(graph.visible_topics(args.include_hidden).items()):
         print(f"{topic} [{', '.join(types)}]" if args.show_types else topic)
+    note = graph.note("topics")
+    if note:
+        print(f"gimbal-ws topic list: {note}", file=sys.stderr)
     return 0
 
 

@@ -5,9 +5,11 @@ message definitions (``gimbal_ws.recording.msgdefs``) and printed as the ros2 CL
 from __future__ import annotations
 
 import importlib
+import os
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass
 from typing import Any
 
 from gimbal_ws.errors import RunFailed, UserError
@@ -16,14 +18,20 @@ from gimbal_ws.live import rosimport
 # What the ros2 CLI hides too: its own parameter/log plumbing is shown only with --include-hidden.
 HIDDEN_TOPICS = ("/parameter_events", "/rosout")
 UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"
-DISCOVERY_MAX_S = 5.0  # longest wait for the graph to settle (a loaded machine is slow)
-DISCOVERY_QUIET_S = 0.5  # the graph has settled when nothing new appeared for this long
+# When the list verbs stop listening (gimbal_ws.live.discovery has the measurements). A fresh
+# participant announces itself 5 times in its first 0.4 s; a graph from `gimbal-ws up` announces
+# every discovery.ANNOUNCEMENT_PERIOD_S, so it has answered by ~0.7 s unless the machine is loaded.
+DISCOVERY_LISTEN_S = 0.7  # least time to listen (--spin-time raises it)
+DISCOVERY_QUIET_S = 0.3  # then: the graph is complete and unchanged for this long
+DISCOVERY_MAX_S = 2.0  # longest wait for a graph that keeps changing or stays incomplete
+DISCOVERY_EMPTY_S = 1.0  # nothing at all heard for this long: the domain is empty
 
 
 @contextmanager
 def probe_node(name: str = "gimbal_ws_cli") -> Iterator[Any]:
     """An rclpy node in its own context (no rosout, no parameter services), shut down on exit."""
     rosimport.install()
+    rosimport.lazy_numpy()
     import rclpy
     from rclpy.context import Context
     from rclpy.parameter import Parameter
@@ -68,30 +76,59 @@ def graph_snapshot(node: Any) -> tuple[list[tuple[str, str]], dict[str, list[str
     return names, topics, complete
 
 
-def settled_graph(node: Any, spin_time: float = 0.0) -> tuple[list[tuple[str, str]], dict[str, list[str]]]:
-    """The graph once discovery has settled: complete and unchanged for DISCOVERY_QUIET_S (at most
-    DISCOVERY_MAX_S). ``spin_time`` (the ros2 CLI's ``--spin-time``) is a least time to listen: a
-    participant that answers late on a loaded machine is missed by the quiet rule alone."""
+@dataclass
+class Graph:
+    """What discovery found: nodes (name, namespace), topics with their types, and whether the
+    graph had settled (complete and quiet) when listening stopped."""
+
+    nodes: list[tuple[str, str]]
+    topics: dict[str, list[str]]
+    settled: bool
+    listened_s: float
+
+    def visible_topics(self, include_hidden: bool = False) -> dict[str, list[str]]:
+        return {t: v for t, v in self.topics.items() if include_hidden or t not in HIDDEN_TOPICS}
+
+    def note(self, what: str) -> str | None:
+        """A line for stderr when the answer may be short of the truth (None when it is not)."""
+        domain = os.environ.get("ROS_DOMAIN_ID", "0")
+        longer = "--spin-time S listens longer; nodes not started by gimbal-ws up announce every 3 s"
+        if not self.nodes and not self.visible_topics():
+            return f"no {what} found in ROS domain {domain} within {self.listened_s:.1f} s ({longer})"
+        if not self.settled:
+            return (
+                f"the graph was still changing after {self.listened_s:.1f} s: some {what} may be "
+                f"missing ({longer})"
+            )
+        return None
+
+
+def settled_graph(node: Any, spin_time: float = 0.0) -> Graph:
+    """The graph once discovery has settled: listened at least DISCOVERY_LISTEN_S (or
+    ``spin_time``, the ros2 CLI's ``--spin-time``), then complete and unchanged for
+    DISCOVERY_QUIET_S; at most DISCOVERY_MAX_S (or ``spin_time`` + DISCOVERY_QUIET_S), and
+    DISCOVERY_EMPTY_S when nothing at all is heard."""
     start = time.monotonic()
-    spin_until = start + max(spin_time, 0.0)
-    deadline = max(start + DISCOVERY_MAX_S, spin_until + DISCOVERY_QUIET_S)
+    listen_until = start + max(spin_time, DISCOVERY_LISTEN_S)
+    deadline = max(start + DISCOVERY_MAX_S, listen_until + DISCOVERY_QUIET_S)
+    empty_until = start + max(spin_time, DISCOVERY_EMPTY_S)
     last, since = graph_snapshot(node), start
-    while time.monotonic() < deadline:
-        time.sleep(0.03)
-        value = graph_snapshot(node)
+    settled = False
+    while True:
         now = time.monotonic()
-        if value != last:
-            last, since = value, now
-        # Quiet for DISCOVERY_QUIET_S, or for half the time discovery has taken so far: a loaded
-        # machine discovers slowly, and a short pause between two participants is not the end.
-        elif last[2] and now >= spin_until and now - since >= max(DISCOVERY_QUIET_S, (since - start) / 2):
+        if now >= deadline:
             break
-    return last[0], last[1]
-
-
-def topic_types(node: Any, include_hidden: bool = False, spin_time: float = 0.0) -> dict[str, list[str]]:
-    topics = settled_graph(node, spin_time)[1]
-    return {t: v for t, v in topics.items() if include_hidden or t not in HIDDEN_TOPICS}
+        if last[2] and now >= listen_until and now - since >= DISCOVERY_QUIET_S:
+            settled = True
+            break
+        if not last[0] and not set(last[1]) - set(HIDDEN_TOPICS) and now >= empty_until:
+            settled = True  # nothing to wait for
+            break
+        time.sleep(0.02)
+        value = graph_snapshot(node)
+        if value != last:
+            last, since = value, time.monotonic()
+    return Graph(last[0], last[1], settled, time.monotonic() - start)
 
 
 def add_spin_time(parser: Any) -> None:
@@ -101,8 +138,9 @@ def add_spin_time(parser: Any) -> None:
         type=float,
         default=0.0,
         metavar="S",
-        help="listen at least S seconds for discovery (default: until the graph is quiet, at most "
-        f"{DISCOVERY_MAX_S:g} s); raise it on a loaded machine or a large graph",
+        help=f"listen at least S seconds for discovery (default: until the graph is complete and "
+        f"quiet, {DISCOVERY_LISTEN_S:g}-{DISCOVERY_MAX_S:g} s); raise it on a loaded machine, for a "
+        "large graph, or for nodes that were not started by gimbal-ws up (they announce every 3 s)",
     )
 
 

@@ -35,3 +35,35 @@ def install() -> None:
         return
     package.import_type_support = import_type_support
     package.__all__ = ["import_type_support"]
+
+
+class _NumpyOnFirstUse(types.ModuleType):
+    """Stands in for numpy in ``sys.modules`` until an attribute is asked for, then imports the
+    real numpy (which takes its place there) and answers from it, now and on every later access."""
+
+    def __getattr__(self, name: str):
+        if isinstance(sys.modules.get("numpy"), _NumpyOnFirstUse):
+            del sys.modules["numpy"]
+        real = importlib.import_module("numpy")
+        return getattr(real, name)
+
+
+def lazy_numpy() -> None:
+    """Make ``import numpy`` cheap until numpy is used (idempotent; nothing when already imported).
+
+    Generated message modules import numpy at their top for their fixed-size array fields
+    (geometry_msgs' covariances, service_msgs' ServiceEventInfo that every service type's support
+    pulls in), but a by-hand verb never builds such a message: it takes CDR bytes (``raw=True``)
+    and decodes them from the definition, and its parameter requests carry no arrays of that
+    kind. numpy's import was 0.22 s of CPU (0.8 s wall at load 8 on the 2-core machine) of each
+    ``topic echo`` and ``param`` call. (``importlib.util.LazyLoader`` does not help: the import
+    statement reads the module's ``__spec__``, which loads it.)"""
+    if "numpy" in sys.modules:
+        return
+    spec = importlib.util.find_spec("numpy")
+    if spec is None:
+        return
+    stub = _NumpyOnFirstUse("numpy")
+    stub.__spec__ = spec  # what the import statement reads: no attribute lookup falls through
+    stub.__file__ = spec.origin
+    sys.modules["numpy"] = stub

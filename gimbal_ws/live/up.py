@@ -152,7 +152,9 @@ def bring_up(
     previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
     lock = threading.Lock()
     procs: dict[str, Launched] = {}
-    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    from gimbal_ws.live import discovery
+
+    env = discovery.environment(dict(os.environ, PYTHONUNBUFFERED="1"), run_dir)
     try:
         for name, argv in {**extra, **commands}.items():  # recorder and bridge first: they miss nothing
             popen = subprocess.Popen(

@@ -1,0 +1,87 @@
+"""What makes the by-hand verbs quick (issue 13): ``up``'s announcement profile, numpy loaded only
+when used, and the list verbs' bounded listening, honest about an empty domain."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from gimbal_ws.isolation import claim_domain, isolated_env
+from gimbal_ws.live import discovery, probe
+
+BIN = Path(sys.executable).parent
+
+
+def test_the_profile_announces_at_the_chosen_period_and_a_users_own_profile_wins(tmp_path) -> None:
+    env = discovery.environment({"PATH": "/bin"}, tmp_path / "run")
+    text = Path(env[discovery.PROFILE_ENV]).read_text()
+    assert "<leaseAnnouncement><sec>0</sec><nanosec>300000000</nanosec></leaseAnnouncement>" in text
+    assert "<nanosec>1500000000</nanosec>" not in discovery.profile_xml(1.5)
+    assert "<sec>1</sec><nanosec>500000000</nanosec>" in discovery.profile_xml(1.5)
+    own = {discovery.PROFILE_ENV: "/etc/my_profile.xml"}
+    assert discovery.environment(own, tmp_path / "other") == own
+    assert not (tmp_path / "other").exists()
+
+
+@pytest.mark.ros
+def test_fast_dds_takes_the_profile_without_complaint(tmp_path) -> None:
+    claim = claim_domain()
+    try:
+        env = discovery.environment(isolated_env(claim.domain_id), tmp_path)
+        code = (
+            "import rclpy; rclpy.init(); n = rclpy.create_node('profile_check'); "
+            "n.destroy_node(); rclpy.shutdown(); print('ok')"
+        )
+        out = subprocess.run(
+            [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120
+        )
+    finally:
+        claim.release()
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "ok"
+    assert "error" not in out.stderr.lower(), out.stderr  # Fast DDS reports a bad profile on stderr
+
+
+def test_numpy_stays_unloaded_until_used_and_then_works() -> None:
+    code = """
+import sys
+from gimbal_ws.live import rosimport
+rosimport.install()
+rosimport.lazy_numpy()
+import geometry_msgs.msg, rcl_interfaces.srv
+from rcl_interfaces.srv import GetParameters
+GetParameters.__class__.__import_type_support__()  # pulls in service_msgs, which imports numpy
+loaded_before = type(sys.modules["numpy"]).__name__
+from geometry_msgs.msg import PoseWithCovariance
+cov = PoseWithCovariance().covariance  # a numpy array: numpy is imported now, in full
+import numpy
+print(loaded_before, type(cov).__name__, numpy.linalg.norm([3.0, 4.0]), type(sys.modules["numpy"]).__name__)
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["_NumpyOnFirstUse", "ndarray", "5.0", "module"]
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("verb", [("topic", "list"), ("node", "list")])
+def test_list_verbs_in_an_empty_domain_stop_soon_and_say_nothing_was_found(verb) -> None:
+    claim = claim_domain()  # a domain of its own: nothing runs in it
+    try:
+        env = isolated_env(claim.domain_id)
+        out = subprocess.run(
+            [str(BIN / "gimbal-ws"), *verb], env=env, capture_output=True, text=True, timeout=120
+        )
+    finally:
+        claim.release()
+    assert out.returncode == 0, out.stderr
+    assert out.stdout == ""
+    match = re.search(r"no (topics|nodes) found in ROS domain (\d+) within ([\d.]+) s", out.stderr)
+    assert match, out.stderr
+    assert int(match[2]) == claim.domain_id
+    # It listened about DISCOVERY_EMPTY_S, not the 5 s it used to wait (its own clock: the process's
+    # start-up on a loaded machine is not part of the bound).
+    assert probe.DISCOVERY_EMPTY_S <= float(match[3]) < probe.DISCOVERY_MAX_S + 1.0
