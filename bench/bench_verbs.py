@@ -54,6 +54,7 @@ def _domain_env(tree: Tree, domain: int) -> dict[str, str]:
 
 def timed(argv: list[str], env: dict[str, str], cwd: Path, timeout: float = 60.0) -> dict[str, Any]:
     """Wall and CPU time of one process, and what it printed."""
+    _children_cpu()  # what was reaped before (a graph's processes) is not this one's
     t0 = time.perf_counter()
     proc = subprocess.Popen(argv, env=env, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:

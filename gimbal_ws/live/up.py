@@ -5,8 +5,8 @@ Each node runs as its own process with its parameter files: the packages' ``conf
 nodes' defaults) without a scenario, the runner's resolved parameters with one. Optional: the
 recorder (``--record DIR``) and the Foxglove bridge (``--foxglove [PORT]``). Each process's output
 is printed with its name in front, as ``ros2 launch`` does. Ctrl-C (or SIGTERM) stops the recorder
-first (it drains and finalizes the bag), then the bridge and the nodes; each gets STOP_GRACE_S to
-exit before it is killed.
+and the bridge first (the recorder drains and finalizes the bag), then the nodes, each stage's
+processes together; a stage gets STOP_GRACE_S before what is left of it is killed.
 """
 
 from __future__ import annotations
@@ -29,7 +29,8 @@ PARAM_FILES = {
     "gyro": ("gimbal_sensors", ("gyro.yaml", "gyro_node.yaml")),
     "controller": ("gimbal_control", ("controller.yaml", "controller_node.yaml")),
 }
-STOP_GRACE_S = 10.0
+STOP_GRACE_S = 10.0  # per stop stage (stop_in_stages), then SIGKILL
+SLOW_STOP_S = 3.0  # a process that took longer to exit is named in the final report
 RECORDER_DRAIN_S = 1.0  # s the recorder takes what is in flight at stop (the graph runs on)
 
 
@@ -58,12 +59,15 @@ class Launched:
         self.pump = threading.Thread(target=pump, name=f"pump-{self.name}", daemon=True)
         self.pump.start()
 
-    def stop(self, signum: int = signal.SIGINT) -> int:
+    def signal(self, signum: int = signal.SIGINT) -> None:
         if self.popen.poll() is None:
             with contextlib.suppress(ProcessLookupError):
                 os.killpg(self.popen.pid, signum)
+
+    def wait(self, deadline: float) -> int:
+        """The exit code once it has exited (SIGKILL at ``deadline``: -9)."""
         try:
-            code = self.popen.wait(timeout=STOP_GRACE_S)
+            code = self.popen.wait(timeout=max(deadline - time.monotonic(), 0.0))
         except subprocess.TimeoutExpired:
             with contextlib.suppress(ProcessLookupError):
                 os.killpg(self.popen.pid, signal.SIGKILL)
@@ -71,6 +75,32 @@ class Launched:
             code = -9
         self.pump.join(timeout=2.0)
         return code
+
+
+def stop_in_stages(
+    procs: dict[str, Launched], stages: list[list[str]]
+) -> tuple[dict[str, int], dict[str, float]]:
+    """Stop ``procs`` stage by stage; the processes of one stage together (SIGINT to all, then one
+    STOP_GRACE_S for the stage): exit codes and each one's time to exit. One after the other, the
+    six processes of ``up --foxglove --record`` could take 6 x STOP_GRACE_S at a load of 22."""
+    codes: dict[str, int] = {}
+    took: dict[str, float] = {}
+    for stage in stages:
+        names = [n for n in stage if n in procs]
+        start = time.monotonic()
+        for name in names:
+            procs[name].signal()
+        deadline = start + STOP_GRACE_S
+        waiting = list(names)
+        while waiting and time.monotonic() < deadline:  # each one's exit seen within 50 ms
+            for name in [n for n in waiting if procs[n].popen.poll() is not None]:
+                took[name] = time.monotonic() - start
+                waiting.remove(name)
+            time.sleep(0.05)
+        for name in names:
+            codes[name] = procs[name].wait(deadline)
+            took.setdefault(name, time.monotonic() - start)
+    return codes, took
 
 
 def node_commands(
@@ -192,13 +222,18 @@ def bring_up(
             if failed or finished:
                 break
     finally:
-        codes = {}
-        for name in [n for n in ("recorder", "foxglove") if n in procs] + [n for n in procs if n in commands]:
-            codes[name] = procs[name].stop()
+        # The recorder and the bridge first (the recorder drains while the graph still runs), then
+        # the nodes.
+        codes, took = stop_in_stages(procs, [["recorder", "foxglove"], [n for n in procs if n in commands]])
         for s, handler in previous.items():
             signal.signal(s, handler)
     bad = {n: c for n, c in codes.items() if c != 0}
+    slow = {n: t for n, t in took.items() if t > SLOW_STOP_S}
     with lock:
+        if slow:
+            out.write(
+                "gimbal-ws up: slow to stop: " + ", ".join(f"{n} {t:.1f} s" for n, t in slow.items()) + "\n"
+            )
         if finished:
             out.write(f"gimbal-ws up: {finished}; stopped the graph\n")
         if failed:

@@ -20,7 +20,7 @@ both behind the common start gate (``gimbal_common.ros.supervisor``: bounded, an
 from __future__ import annotations
 
 import time
-from collections import deque
+from collections import Counter, deque
 
 from gimbal_common.ros import messages, ports, qos, topics, wire
 from gimbal_common.ros.lockstep import AUTO, StepJoin, step_index
@@ -273,6 +273,48 @@ class Watchdog:
         return level, text
 
 
+class CommandTiming:
+    """Realtime: how late the voltage commands are, in plant periods, over the whole run: the age
+    of each accepted command when it arrives (the plant's step minus the step of the sample it
+    answers) and the gap between two accepted ones. What the watchdog judges is the gap; the age
+    tells a late command (the loop behind by a few periods, commands still flowing) from none."""
+
+    def __init__(self) -> None:
+        self.ages: Counter[int] = Counter()
+        self.gaps: Counter[int] = Counter()
+        self.last_k: int | None = None
+
+    def observe(self, k_now: int, k_command: int) -> None:
+        self.ages[k_now - k_command] += 1
+        if self.last_k is not None:
+            self.gaps[k_now - self.last_k] += 1
+        self.last_k = k_now
+
+    def gaps_over(self, periods: int) -> int:
+        return sum(n for gap, n in self.gaps.items() if gap > periods)
+
+    def summary(self) -> dict[str, str]:
+        if sum(self.gaps.values()) < 2:
+            return {}
+        return {
+            "command_age_p50_periods": str(_quantile(self.ages, 0.5)),
+            "command_age_p99_periods": str(_quantile(self.ages, 0.99)),
+            "command_gap_p99_periods": str(_quantile(self.gaps, 0.99)),
+            "command_gap_p999_periods": str(_quantile(self.gaps, 0.999)),
+            "command_gap_max_periods": str(max(self.gaps)),
+        }
+
+
+def _quantile(counts: Counter[int], q: float) -> int:
+    """The q-quantile of the values counted in ``counts``."""
+    total, seen = sum(counts.values()), 0
+    for value in sorted(counts):
+        seen += counts[value]
+        if seen >= q * total:
+            return value
+    return max(counts)
+
+
 class Lockstep:
     """Time advances when the inputs of a step are in (the start gate and the supervisor are the
     common ones)."""
@@ -400,6 +442,7 @@ class Realtime:
         self.ticks = 0
         self.overruns = 0  # ticks more than one period after the previous one
         self.tick_jitter_ns: deque[int] = deque(maxlen=JITTER_WINDOW)
+        self.commands = CommandTiming()
         self.last_tick_ns = 0
         self.last_progress_ns = 0
         self.start_wall = time.monotonic()
@@ -437,8 +480,10 @@ class Realtime:
         else:
             node.base = BaseSample(node.base.omega, value[0], value[1])
 
-    def on_voltage(self, _k: int, _received: list[str], accepted: list[str]) -> None:
+    def on_voltage(self, k: int, _received: list[str], accepted: list[str]) -> None:
         self.watchdog.feed(accepted, self.node.k)  # only a good value feeds the watchdog
+        if accepted:
+            self.commands.observe(self.node.k, k)
 
     def _tick(self) -> None:
         node = self.node
@@ -505,6 +550,7 @@ class Realtime:
             "overruns": self.overruns,
             "scheduling": self.priority_status,
             **self.jitter_summary(),
+            **self.commands.summary(),
         }
 
     def status(self, level: str, text: str) -> tuple[str, str]:
@@ -513,6 +559,16 @@ class Realtime:
     def finish(self) -> None:
         if not self.ticks:
             return
+        timing = self.commands.summary()
+        if timing:
+            over = ", ".join(f">{n}: {self.commands.gaps_over(n)}" for n in (20, 50, 100, 200))
+            self.node.get_logger().info(
+                f"voltage commands: age p50 {timing['command_age_p50_periods']}, p99"
+                f" {timing['command_age_p99_periods']} periods; gap p99 {timing['command_gap_p99_periods']},"
+                f" p99.9 {timing['command_gap_p999_periods']}, max {timing['command_gap_max_periods']}"
+                f" periods; gaps {over}; watchdog ({self.node.watchdog_periods} periods) tripped"
+                f" {self.watchdog.trips} times in {self.ticks} ticks"
+            )
         j = self.jitter_summary()
         p50, p99 = (float(j["period_jitter_p50_us"]), float(j["period_jitter_p99_us"])) if j else (None, None)
         protocol.emit(protocol.Realtime(self.ticks, self.overruns, self.wall_s, p50, p99))
