@@ -9,6 +9,7 @@ import sys
 import threading
 import time
 import traceback
+from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -161,8 +162,6 @@ def execute(
     their recordings, running engine runs finish, nothing more starts; those outcomes are marked
     ``interrupted``.
     """
-    from gimbal_ws.metrics import compute_metrics
-
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     for config in configs:
@@ -171,6 +170,18 @@ def execute(
     jobs = jobs or default_jobs()
     outcomes = [RunOutcome(c, out_dir / c.run_name) for c in configs]
     progress = _Progress(sum(c.n_steps for c in configs), show_progress)
+    if engine != "graph" and (jobs == 1 or len(configs) == 1):
+        # In this process, one run after the other: a worker process would cost its start and
+        # the traces' way back, for no parallelism. SIGINT: the running run finishes (as a worker
+        # would), none more starts.
+        for outcome in outcomes:
+            if stop is not None and stop.requested.is_set():
+                outcome.error, outcome.interrupted = "not started (interrupted)", True
+                continue
+            _settle(outcome, lambda c=outcome.config, b=outcome.bag: _engine_job(c, b), keep_traces)
+            progress.update(outcome.config.run_name, outcome.config.n_steps)
+        progress.close()
+        return outcomes
     if engine == "graph":
         pool = ThreadPoolExecutor(max_workers=jobs)
     else:
@@ -193,20 +204,28 @@ def execute(
             if fut.cancelled():
                 outcome.error, outcome.interrupted = "not started (interrupted)", True
                 continue
-            try:
-                outcome.wall_s, traces, outcome.load_s, outcome.total_s, outcome.realtime = fut.result()
-                outcome.metrics = compute_metrics(traces)
-                if keep_traces:
-                    outcome.traces = traces
-            except RunInterrupted as exc:
-                outcome.error, outcome.interrupted = str(exc), True
-            except (RunFailed, UserError) as exc:
-                outcome.error = str(exc)
-            except Exception as exc:  # a bug, not a user mistake: keep the trace in the outcome
-                outcome.error = f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}"
+            _settle(outcome, fut.result, keep_traces)
             progress.update(outcome.config.run_name, outcome.config.n_steps)
     progress.close()
     return outcomes
+
+
+def _settle(outcome: RunOutcome, result: Callable[[], tuple], keep_traces: bool) -> None:
+    """Fill ``outcome`` from its job's ``result()`` (which raises what the run raised): timings,
+    metrics and traces, or the error (a user's mistake, an interrupt, or a bug with its trace)."""
+    from gimbal_ws.metrics import compute_metrics
+
+    try:
+        outcome.wall_s, traces, outcome.load_s, outcome.total_s, outcome.realtime = result()
+        outcome.metrics = compute_metrics(traces)
+        if keep_traces:
+            outcome.traces = traces
+    except RunInterrupted as exc:
+        outcome.error, outcome.interrupted = str(exc), True
+    except (RunFailed, UserError) as exc:
+        outcome.error = str(exc)
+    except Exception as exc:  # a bug, not a user mistake: keep the trace in the outcome
+        outcome.error = f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}"
 
 
 def _wait_all(futures: list[Future], stop: RunStop | None) -> None:

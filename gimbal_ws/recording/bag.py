@@ -6,9 +6,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from gimbal_ws.recording.qos import Qos
+from gimbal_ws.recording.yamlio import dump_yaml, load_yaml
 
 BAG_VERSION = 9  # rosbag2 on Jazzy
 ROS_DISTRO = "jazzy"
@@ -74,19 +73,19 @@ class BagInfo:
         }
 
     def to_yaml(self) -> str:
-        return yaml.safe_dump(self.to_dict(), sort_keys=False, default_flow_style=False)
+        return dump_yaml(self.to_dict(), sort_keys=False, default_flow_style=False)
 
     def write_metadata_yaml(self, bag_dir: Path) -> Path:
         path = bag_dir / "metadata.yaml"
         tmp = path.with_suffix(".yaml.tmp")
-        tmp.write_text(yaml.safe_dump({"rosbag2_bagfile_information": self.to_dict()}, sort_keys=False))
+        tmp.write_text(dump_yaml({"rosbag2_bagfile_information": self.to_dict()}, sort_keys=False))
         tmp.replace(path)
         return path
 
 
 def read_metadata_yaml(bag_dir: Path) -> dict[str, Any]:
     """The ``rosbag2_bagfile_information`` mapping of a bag directory."""
-    data = yaml.safe_load((bag_dir / "metadata.yaml").read_text())
+    data = load_yaml((bag_dir / "metadata.yaml").read_text())
     if not isinstance(data, dict) or "rosbag2_bagfile_information" not in data:
         raise ValueError(f"{bag_dir / 'metadata.yaml'} has no rosbag2_bagfile_information")
     return data["rosbag2_bagfile_information"]

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import asdict, dataclass, replace
 from typing import Any
 
-import yaml
+from gimbal_ws.recording.yamlio import dump_yaml
 
 _NS = 1_000_000_000
 
@@ -109,6 +110,11 @@ LOOP_QOS = Qos(depth=10000)
 
 def qos_yaml(profiles: list[Qos]) -> str:
     """The ``offered_qos_profiles`` string of an MCAP channel (rosbag2's YAML list form)."""
+    return _qos_yaml(tuple(profiles))
+
+
+@functools.cache
+def _qos_yaml(profiles: tuple[Qos, ...]) -> str:  # a run's topics share a few profiles
     if not profiles:
         return ""
-    return yaml.safe_dump([p.to_rosbag2() for p in profiles], sort_keys=False, default_flow_style=False)
+    return dump_yaml([p.to_rosbag2() for p in profiles], sort_keys=False, default_flow_style=False)

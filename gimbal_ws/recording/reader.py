@@ -18,14 +18,9 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 from gimbal_ws.errors import UserError
+from gimbal_ws.recording.yamlio import load_yaml
 
 MAGIC = b"\x89MCAP0\r\n"
-_SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml: ~20x faster, same results
-
-
-def load_yaml(text: str) -> Any:
-    """``yaml.safe_load`` through libyaml when PyYAML has it."""
-    return yaml.load(text, Loader=_SAFE_LOADER)  # noqa: S506 - a safe loader
 
 
 @dataclass
