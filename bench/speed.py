@@ -152,7 +152,15 @@ print(json.dumps({"first_step_s": t_cb - t0 - k * r.wall_s / r.n_steps, "steppin
 """
 
 
-def bench_speed(quick: bool = False, baseline: str = BASELINE, paper: bool = False) -> dict[str, Any]:
+NODE_MODULES = ("gimbal_plant.plant_node", "gimbal_ws.recording.recorder_node", "gimbal_ws.composed")
+PARTS = ("help", "engine", "recording", "graph", "first_step", "imports", "paper")
+
+
+def bench_speed(
+    quick: bool = False, baseline: str = BASELINE, paper: bool = False, only: set[str] | None = None
+) -> dict[str, Any]:
+    """Every part of PARTS (``only``: a subset; "paper" only with ``paper``)."""
+    want = set(PARTS) if only is None else set(only)
     tmp = Path(tempfile.mkdtemp(prefix="bench_speed_"))
     new = Tree("new", ROOT)
     old = baseline_tree(baseline, tmp)
@@ -168,7 +176,8 @@ def bench_speed(quick: bool = False, baseline: str = BASELINE, paper: bool = Fal
             trees[1:], 5, lambda t, i: t.run([sys.executable, "-c", "pass"])[0]
         )
         for key, argv in (("help_s", ["--help"]), ("run_help_s", ["run", "--help"])):
-            out[key] = alternate(trees, 5, lambda t, i, argv=argv: _timed(t, GIMBAL_WS + argv, "help"))
+            if "help" in want:
+                out[key] = alternate(trees, 5, lambda t, i, argv=argv: _timed(t, GIMBAL_WS + argv, "help"))
 
         def engine_run(t: Tree, i: int) -> float:
             return _timed(t, [*GIMBAL_WS, "run", str(scen), "--engine", "core", "--no-progress",
@@ -176,7 +185,8 @@ def bench_speed(quick: bool = False, baseline: str = BASELINE, paper: bool = Fal
 
         for t in trees:  # warm-up: numba compiles each tree's kernels once (cached afterwards)
             engine_run(t, 99)
-        out["engine_run_s"] = alternate(trees, repeats, engine_run)
+        if "engine" in want:
+            out["engine_run_s"] = alternate(trees, repeats, engine_run)
 
         def recording(t: Tree, i: int) -> float:
             wall, proc = t.run(
@@ -186,9 +196,10 @@ def bench_speed(quick: bool = False, baseline: str = BASELINE, paper: bool = Fal
             r = json.loads(proc.stdout.strip().splitlines()[-1])
             return (r["write_s"] + r["read_s"]) / r["messages"] * 1e6
 
-        out["recording_us_per_msg"] = alternate(trees, repeats, recording)
+        if "recording" in want:
+            out["recording_us_per_msg"] = alternate(trees, repeats, recording)
 
-        for key, extra in (("graph", []), ("composed", ["--composed"])):
+        for key, extra in (("graph", []), ("composed", ["--composed"])) if "graph" in want else ():
             walls: dict[str, list[float]] = {}
 
             def graph_run(t: Tree, i: int, key=key, extra=extra, walls=walls) -> float:
@@ -206,7 +217,7 @@ def bench_speed(quick: bool = False, baseline: str = BASELINE, paper: bool = Fal
                 out.setdefault(f"{key}_outside_stepping_s", {})[name] = {
                     "median": statistics.median(outside), "values": outside, "whole_s": walls[name]
                 }  # fmt: skip
-        for key in ("graph", "composed"):
+        for key in ("graph", "composed") if "first_step" in want else ():
 
             def first_step(t: Tree, i: int, key=key) -> float:
                 wall, proc = t.run([sys.executable, "-c", _FIRST_STEP, str(scen),
@@ -215,11 +226,12 @@ def bench_speed(quick: bool = False, baseline: str = BASELINE, paper: bool = Fal
                 return json.loads(proc.stdout.strip().splitlines()[-1])["first_step_s"]
 
             out[f"{key}_first_step_s"] = alternate(trees, repeats, first_step)
-        out["imports_s"] = {
-            m: alternate(trees, 3, lambda t, i, m=m: _timed(t, [sys.executable, "-c", f"import {m}"], m))
-            for m in ("gimbal_plant.plant_node", "gimbal_ws.recording.recorder_node", "gimbal_ws.composed")
-        }
-        if paper and not quick:
+        if "imports" in want:
+            out["imports_s"] = {
+                m: alternate(trees, 3, lambda t, i, m=m: _timed(t, [sys.executable, "-c", f"import {m}"], m))
+                for m in NODE_MODULES
+            }
+        if paper and not quick and "paper" in want:
             out["paper_s"] = alternate(
                 trees,
                 1,
@@ -284,10 +296,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--baseline", default=BASELINE)
     p.add_argument("--paper", action="store_true", help="also time gimbal-ws paper --composed (minutes)")
     p.add_argument("--out", type=Path)
+    p.add_argument("--only", help=f"comma-separated subset of {PARTS}")
     a = p.parse_args(argv)
+    only = None if a.only is None else {x for x in a.only.split(",") if x}
+    if only is not None and only - set(PARTS):
+        p.error(f"unknown parts {sorted(only - set(PARTS))}; choose from {PARTS}")
     from tables import format_table  # bench/tables.py
 
-    r = bench_speed(a.quick, a.baseline, a.paper)
+    r = bench_speed(a.quick, a.baseline, a.paper, only)
     print(format_table(["target", "unit", "baseline", "new", "ratio", "target", "met"], table(r)))
     if a.out:
         a.out.write_text(json.dumps(r, indent=2) + "\n")
