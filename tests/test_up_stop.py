@@ -38,8 +38,7 @@ def _launch(name: str, setup: str, out: Lines, lock: threading.Lock) -> up.Launc
     return launched
 
 
-def test_a_stage_stops_together_and_a_process_that_ignores_ctrl_c_is_killed(monkeypatch) -> None:
-    monkeypatch.setattr(up, "STOP_GRACE_S", 2.0)
+def test_a_stage_stops_together_and_a_process_that_ignores_ctrl_c_is_killed() -> None:
     out, lock = Lines(), threading.Lock()
     procs = {
         "stubborn": _launch("stubborn", "signal.signal(signal.SIGINT, signal.SIG_IGN)", out, lock),
@@ -51,7 +50,7 @@ def test_a_stage_stops_together_and_a_process_that_ignores_ctrl_c_is_killed(monk
         while sum("ready" in line for line in out.lines) < 3:
             assert time.monotonic() < deadline, out.lines
             time.sleep(0.05)
-        codes, took = up.stop_in_stages(procs, [["stubborn", "polite", "missing"], ["later"]])
+        codes, took = up.stop_in_stages(procs, [(["stubborn", "polite", "missing"], 2.0), (["later"], 2.0)])
     finally:
         for p in procs.values():
             if p.popen.poll() is None:
@@ -59,6 +58,6 @@ def test_a_stage_stops_together_and_a_process_that_ignores_ctrl_c_is_killed(monk
                 p.popen.wait()
     assert codes == {"stubborn": -9, "polite": 0, "later": 0}
     assert set(took) == {"stubborn", "polite", "later"}
-    assert took["stubborn"] >= up.STOP_GRACE_S  # it had the whole grace, then SIGKILL
+    assert took["stubborn"] >= 2.0  # it had the whole grace, then SIGKILL
     # The polite one was signalled with the stubborn one, not after its grace: it exited first.
     assert took["polite"] < took["stubborn"]

@@ -6,7 +6,8 @@ nodes' defaults) without a scenario, the runner's resolved parameters with one. 
 recorder (``--record DIR``) and the Foxglove bridge (``--foxglove [PORT]``). Each process's output
 is printed with its name in front, as ``ros2 launch`` does. Ctrl-C (or SIGTERM) stops the recorder
 and the bridge first (the recorder drains and finalizes the bag), then the nodes, each stage's
-processes together; a stage gets STOP_GRACE_S before what is left of it is killed.
+processes together; a stage gets its grace (RECORDER_STOP_GRACE_S, STOP_GRACE_S) before what is
+left of it is killed.
 """
 
 from __future__ import annotations
@@ -30,6 +31,9 @@ PARAM_FILES = {
     "controller": ("gimbal_control", ("controller.yaml", "controller_node.yaml")),
 }
 STOP_GRACE_S = 10.0  # per stop stage (stop_in_stages), then SIGKILL
+# The recorder's stage waits longer: a recorder killed while it finalizes loses the recording (the
+# MCAP has no summary). Measured at a load of 13: recorder 1.4 s, bridge 1.2 s, plant 1.5 s.
+RECORDER_STOP_GRACE_S = 30.0
 SLOW_STOP_S = 3.0  # a process that took longer to exit is named in the final report
 RECORDER_DRAIN_S = 1.0  # s the recorder takes what is in flight at stop (the graph runs on)
 
@@ -78,19 +82,19 @@ class Launched:
 
 
 def stop_in_stages(
-    procs: dict[str, Launched], stages: list[list[str]]
+    procs: dict[str, Launched], stages: list[tuple[list[str], float]]
 ) -> tuple[dict[str, int], dict[str, float]]:
-    """Stop ``procs`` stage by stage; the processes of one stage together (SIGINT to all, then one
-    STOP_GRACE_S for the stage): exit codes and each one's time to exit. One after the other, the
-    six processes of ``up --foxglove --record`` could take 6 x STOP_GRACE_S at a load of 22."""
+    """Stop ``procs`` stage by stage, each stage (names, grace in s) together: SIGINT to all, then
+    SIGKILL to what is left after the grace. The exit codes, and each one's time to exit. One after
+    the other, the six processes of ``up --foxglove --record`` could take 6 x STOP_GRACE_S."""
     codes: dict[str, int] = {}
     took: dict[str, float] = {}
-    for stage in stages:
+    for stage, grace in stages:
         names = [n for n in stage if n in procs]
         start = time.monotonic()
         for name in names:
             procs[name].signal()
-        deadline = start + STOP_GRACE_S
+        deadline = start + grace
         waiting = list(names)
         while waiting and time.monotonic() < deadline:  # each one's exit seen within 50 ms
             for name in [n for n in waiting if procs[n].popen.poll() is not None]:
@@ -224,7 +228,11 @@ def bring_up(
     finally:
         # The recorder and the bridge first (the recorder drains while the graph still runs), then
         # the nodes.
-        codes, took = stop_in_stages(procs, [["recorder", "foxglove"], [n for n in procs if n in commands]])
+        stages = [
+            (["recorder", "foxglove"], RECORDER_STOP_GRACE_S),
+            ([n for n in procs if n in commands], STOP_GRACE_S),
+        ]
+        codes, took = stop_in_stages(procs, stages)
         for s, handler in previous.items():
             signal.signal(s, handler)
     bad = {n: c for n, c in codes.items() if c != 0}
