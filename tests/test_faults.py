@@ -207,3 +207,15 @@ def test_engine_records_a_dropout_as_the_graph_sends_it(tmp_path):
     back = load_traces(tmp_path / "bag")
     for name, x in tr.arrays().items():
         assert np.array_equal(x, getattr(back, name), equal_nan=True), name
+
+
+def test_the_plants_default_watchdog_is_the_engines_in_lockstep_and_a_time_in_realtime() -> None:
+    # lockstep: the engine's model, at any rate (the graph == engine bit-identity rests on it)
+    assert {faults.default_watchdog_periods("lockstep", 1 / r) for r in (200, 1000, 4000)} == {
+        faults.WATCHDOG_PERIODS
+    }
+    # realtime: REALTIME_WATCHDOG_S of wall-clock periods, never fewer than the lockstep count
+    assert faults.default_watchdog_periods("realtime", 1 / 1000) == 100
+    assert faults.default_watchdog_periods("realtime", 1 / 250) == 25
+    assert faults.default_watchdog_periods("realtime", 1 / 200) == faults.WATCHDOG_PERIODS == 20
+    assert faults.default_watchdog_periods("realtime", 1 / 50) == faults.WATCHDOG_PERIODS

@@ -307,6 +307,14 @@ def test_plant_refuses_an_out_of_range_realtime_priority(ros_procs):
     assert "Traceback" not in out
 
 
+def test_plant_refuses_a_negative_watchdog_and_reports_the_realtime_default(ros_procs):
+    proc = _start(ros_procs, "plant", "watchdog_periods:=-1")
+    out, _ = proc.communicate(timeout=20)
+    assert proc.returncode == 2
+    assert "watchdog_periods must be an integer >= 0 (0: the mode's default), got -1" in out
+    assert "Traceback" not in out
+
+
 def _diag_sources(bag) -> set[str]:
     """The nodes whose /diagnostics a (possibly still open) recording holds, by status name."""
     from mcap.stream_reader import StreamReader

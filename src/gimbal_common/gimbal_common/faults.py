@@ -75,6 +75,19 @@ JOINT_FLAGS = {  # the per-joint kinds: their (azimuth, elevation) columns
 # under a gyro_dropout (gimbal_ws.steploop), so the engine and the lockstep graph agree.
 GYRO_TIMEOUT_PERIODS = 5  # the controller skips a step once its gyro sample is older than this
 WATCHDOG_PERIODS = 20  # the plant applies 0 V once a joint had no command for longer than this
+# Realtime: the plant's default watchdog as a time (docs/architecture.md, "The realtime watchdog"):
+# a command gap there is the scheduling of the controller chain, counted in milliseconds however
+# fast the loop runs, and at 1 kHz on the 2-core machine 20 periods is shorter than its stalls.
+REALTIME_WATCHDOG_S = 0.1
+
+
+def default_watchdog_periods(mode: str, dt: float) -> int:
+    """plant_node's watchdog when ``watchdog_periods`` is 0 (its default): WATCHDOG_PERIODS in
+    lockstep (the engine's model of it, bit for bit); in realtime REALTIME_WATCHDOG_S of periods,
+    at least WATCHDOG_PERIODS (200 Hz: 20, 1 kHz: 100)."""
+    if mode == "lockstep":
+        return WATCHDOG_PERIODS
+    return max(WATCHDOG_PERIODS, math.ceil(REALTIME_WATCHDOG_S / dt - 1e-9))
 
 
 @dataclass(frozen=True)

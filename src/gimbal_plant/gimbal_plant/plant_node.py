@@ -66,8 +66,22 @@ class PlantNode(GimbalNode):
             self, "voltage_joints", list(topics.JOINTS), "joints whose voltage each step waits for"
         )
         self.watchdog_periods = declare(
-            self, "watchdog_periods", faults.WATCHDOG_PERIODS, "periods without an accepted voltage -> 0 V"
+            self,
+            "watchdog_periods",
+            0,
+            "periods without an accepted voltage -> 0 V; 0 = the mode's default (lockstep"
+            f" {faults.WATCHDOG_PERIODS}, realtime {faults.REALTIME_WATCHDOG_S:g} s of periods)",
         )
+        if (
+            isinstance(self.watchdog_periods, bool)
+            or not isinstance(self.watchdog_periods, int)
+            or (self.watchdog_periods < 0)
+        ):
+            raise NodeConfigError(
+                f"{name}: parameter watchdog_periods must be an integer >= 0 (0: the mode's default),"
+                f" got {self.watchdog_periods!r}"
+            )
+        self.watchdog_periods = self.watchdog_periods or faults.default_watchdog_periods(self.mode, self.dt)
         self.realtime_priority = declare(
             self, "realtime_priority", 0, "realtime: SCHED_FIFO priority 1..99 for this process; 0 = normal"
         )
@@ -283,11 +297,15 @@ class CommandTiming:
         self.ages: Counter[int] = Counter()
         self.gaps: Counter[int] = Counter()
         self.last_k: int | None = None
+        self.max_gap_end = 0  # the step at which the longest gap ended
 
     def observe(self, k_now: int, k_command: int) -> None:
         self.ages[k_now - k_command] += 1
         if self.last_k is not None:
-            self.gaps[k_now - self.last_k] += 1
+            gap = k_now - self.last_k
+            if not self.gaps or gap > max(self.gaps):
+                self.max_gap_end = k_now
+            self.gaps[gap] += 1
         self.last_k = k_now
 
     def gaps_over(self, periods: int) -> int:
@@ -302,6 +320,7 @@ class CommandTiming:
             "command_gap_p99_periods": str(_quantile(self.gaps, 0.99)),
             "command_gap_p999_periods": str(_quantile(self.gaps, 0.999)),
             "command_gap_max_periods": str(max(self.gaps)),
+            "command_gap_max_end_step": str(self.max_gap_end),
         }
 
 
@@ -562,12 +581,15 @@ class Realtime:
         timing = self.commands.summary()
         if timing:
             over = ", ".join(f">{n}: {self.commands.gaps_over(n)}" for n in (20, 50, 100, 200))
+            t = timing
             self.node.get_logger().info(
-                f"voltage commands: age p50 {timing['command_age_p50_periods']}, p99"
-                f" {timing['command_age_p99_periods']} periods; gap p99 {timing['command_gap_p99_periods']},"
-                f" p99.9 {timing['command_gap_p999_periods']}, max {timing['command_gap_max_periods']}"
-                f" periods; gaps {over}; watchdog ({self.node.watchdog_periods} periods) tripped"
-                f" {self.watchdog.trips} times in {self.ticks} ticks"
+                f"voltage commands: age p50 {t['command_age_p50_periods']}, p99"
+                f" {t['command_age_p99_periods']}"
+                f" periods; gap p99 {t['command_gap_p99_periods']}, p99.9 {t['command_gap_p999_periods']},"
+                f" max {t['command_gap_max_periods']} periods (ending at step"
+                f" {t['command_gap_max_end_step']});"
+                f" gaps {over}; watchdog ({self.node.watchdog_periods} periods) tripped {self.watchdog.trips}"
+                f" times in {self.ticks} ticks"
             )
         j = self.jitter_summary()
         p50, p99 = (float(j["period_jitter_p50_us"]), float(j["period_jitter_p99_us"])) if j else (None, None)
