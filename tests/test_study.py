@@ -204,3 +204,22 @@ def test_graph_engine_gives_the_rows_of_the_compiled_engine(
                 assert math.isnan(g[key]), key
             else:
                 assert g[key] == pytest.approx(value, rel=1e-9, abs=1e-12), key
+
+
+def test_spearman_by_numpy_ranks_equals_scipy() -> None:
+    from scipy.stats import rankdata, spearmanr
+
+    from gimbal_ws.study.report import average_ranks, spearman
+
+    rng = np.random.default_rng(5)
+    x = rng.normal(size=300)
+    y = 0.3 * x + rng.normal(size=300)
+    tied = np.round(x * 2) / 2  # many ties
+    assert np.array_equal(average_ranks(tied), rankdata(tied))
+    for a, b in ((x, y), (tied, y), (x, np.round(y)), (tied, np.round(y))):
+        assert spearman(a, b) == pytest.approx(spearmanr(a, b).statistic, rel=1e-12, abs=1e-15)
+    with_nan = y.copy()
+    with_nan[::7] = np.nan
+    sel = np.isfinite(with_nan)
+    assert spearman(x, with_nan) == pytest.approx(spearmanr(x[sel], with_nan[sel]).statistic, rel=1e-12)
+    assert math.isnan(spearman(x[:2], y[:2])) and math.isnan(spearman(np.ones(5), y[:5]))

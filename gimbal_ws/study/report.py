@@ -60,13 +60,32 @@ def passes(frame, study: Study) -> dict[str, np.ndarray]:
     return out
 
 
-def _spearman(x: np.ndarray, y: np.ndarray) -> float:
-    from scipy.stats import spearmanr
+def average_ranks(a: np.ndarray) -> np.ndarray:
+    """Ranks 1..n of ``a``, tied values sharing the average of their ranks (as
+    scipy.stats.rankdata's default, without importing scipy.stats: seconds of a study's report)."""
+    order = np.argsort(a, kind="mergesort")
+    s = a[order]
+    first = np.empty(a.size, dtype=bool)
+    first[:1] = True
+    first[1:] = s[1:] != s[:-1]
+    starts = np.flatnonzero(first)
+    ends = np.append(starts[1:], a.size)  # a tie group holds the sorted positions starts..ends-1
+    ranks = np.empty(a.size)
+    ranks[order] = ((starts + ends + 1) / 2.0)[np.cumsum(first) - 1]
+    return ranks
 
+
+def spearman(x: np.ndarray, y: np.ndarray) -> float:
+    """Spearman's rank correlation of the finite pairs of x and y (the Pearson correlation of their
+    average ranks, as scipy.stats.spearmanr's statistic); NaN for fewer than 3 pairs or a constant."""
     sel = np.isfinite(x) & np.isfinite(y)
     if sel.sum() < 3 or np.ptp(x[sel]) == 0 or np.ptp(y[sel]) == 0:
         return math.nan
-    return float(spearmanr(x[sel], y[sel]).statistic)
+    rx, ry = average_ranks(x[sel]), average_ranks(y[sel])
+    rx -= rx.mean()
+    ry -= ry.mean()
+    r = float(np.dot(rx, ry) / math.sqrt(float(np.dot(rx, rx)) * float(np.dot(ry, ry))))
+    return max(-1.0, min(1.0, r))
 
 
 def numeric_keys(frame, study: Study) -> list[str]:
@@ -97,7 +116,7 @@ def summarize(frame, study: Study) -> dict[str, Any]:
         sens = {}
         for key in numeric_keys(frame, study):
             sens[key] = {
-                c: _spearman(ok[key].to_numpy(dtype=float), ok[c].to_numpy(dtype=float)) for c in metrics
+                c: spearman(ok[key].to_numpy(dtype=float), ok[c].to_numpy(dtype=float)) for c in metrics
             }
         entry["sensitivity_spearman"] = sens
         loops[loop] = entry
@@ -140,71 +159,117 @@ def _figure_metrics(frame, study: Study) -> list[str]:
     return cols
 
 
+COLORS = {"traditional": "tab:orange", "cascade": "tab:blue"}
+
+
 def figures(frame, study: Study, out: Path) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    """histograms.png (one panel per metric) and metric_vs_parameter.png (a scatter matrix),
+    drawn with matplotlib's Figure and Agg directly (no pyplot) and cheaply: the figures of a
+    study cost more than its runs when each of 40 panels was an Axes with its own ticks."""
     paths = []
     cols = _figure_metrics(frame, study)
     ok = frame[frame["status"] == "ok"]
-    colors = {"traditional": "tab:orange", "cascade": "tab:blue"}
     if cols:
-        n = len(cols)
-        ncol = min(4, n)
-        nrow = math.ceil(n / ncol)
-        fig, axes = plt.subplots(nrow, ncol, figsize=(4 * ncol, 3 * nrow), squeeze=False)
-        for ax, c in zip(axes.flat, cols, strict=False):
-            for loop in study.loops:
-                v = ok[ok["loop"] == loop][c].to_numpy(dtype=float)
-                v = v[np.isfinite(v)]
-                if v.size:
-                    ax.hist(v, bins=30, alpha=0.6, label=loop, color=colors.get(loop))
-            lim = study.spec.get(c)
-            for bound in (lim.min, lim.max) if lim else ():
-                if bound is not None:
-                    ax.axvline(bound, color="k", ls="--", lw=1)
-            ax.set_title(f"{c} [{UNITS[c.split('.', 1)[1]]}]", fontsize=9)
-            ax.legend(fontsize=7)
-        for ax in list(axes.flat)[n:]:
-            ax.set_visible(False)
-        fig.suptitle(f"{study.name}: distributions ({len(ok)} ok rows)")
-        fig.tight_layout()
-        p = out / "histograms.png"
-        fig.savefig(p, dpi=90)
-        plt.close(fig)
-        paths.append(p)
+        paths.append(_histograms(ok, study, cols, out / "histograms.png"))
     keys = numeric_keys(frame, study)
     if cols and keys:
-        # a column per parameter, a row per metric, sharing their axes: tick labels on the outer
-        # axes only and a fixed layout (tight_layout's text measuring of every tick label of a
-        # 6 x 7 grid cost more CPU than the runs of a 100-run study)
-        fig, axes = plt.subplots(
-            len(cols), len(keys), figsize=(3.2 * len(keys), 2.6 * len(cols)), squeeze=False,
-            sharex="col", sharey="row",
-        )  # fmt: skip
-        for i, c in enumerate(cols):
-            for j, key in enumerate(keys):
-                ax = axes[i, j]
-                for loop in study.loops:
-                    sub = ok[ok["loop"] == loop]
-                    ax.plot(sub[key], sub[c], ".", ms=2, alpha=0.5, color=colors.get(loop), label=loop)
-                if i == len(cols) - 1:
-                    ax.set_xlabel(f"{key} (SI)", fontsize=8)
-                if j == 0:
-                    ax.set_ylabel(c, fontsize=8)
-                ax.tick_params(labelsize=7)
-                ax.locator_params(axis="x", nbins=4)
-        axes[0, 0].legend(fontsize=7)
-        fig.suptitle(f"{study.name}: metrics against the varied parameters")
-        fig.subplots_adjust(left=0.9 / (3.2 * len(keys)), right=0.99, bottom=0.55 / (2.6 * len(cols)),
-                            top=1.0 - 0.45 / (2.6 * len(cols)), wspace=0.08, hspace=0.1)  # fmt: skip
-        p = out / "metric_vs_parameter.png"
-        fig.savefig(p, dpi=80)
-        plt.close(fig)
-        paths.append(p)
+        paths.append(_scatter_matrix(ok, study, cols, keys, out / "metric_vs_parameter.png"))
     return paths
+
+
+def _histograms(ok, study: Study, cols: list[str], path: Path) -> Path:
+    from matplotlib.figure import Figure
+
+    n = len(cols)
+    ncol = min(4, n)
+    nrow = math.ceil(n / ncol)
+    fig = Figure(figsize=(4 * ncol, 3 * nrow))
+    axes = fig.subplots(nrow, ncol, squeeze=False)
+    for ax, c in zip(axes.flat, cols, strict=False):
+        data = {}
+        for loop in study.loops:
+            v = ok[ok["loop"] == loop][c].to_numpy(dtype=float)
+            data[loop] = v[np.isfinite(v)]
+        for loop, v in data.items():
+            if v.size:  # a filled step outline: one artist where ax.hist draws a patch per bin
+                counts, edges = np.histogram(v, bins=30)
+                ax.stairs(counts, edges, fill=True, alpha=0.6, label=loop, color=COLORS.get(loop))
+        lim = study.spec.get(c)
+        for bound in (lim.min, lim.max) if lim else ():
+            if bound is not None:
+                ax.axvline(bound, color="k", ls="--", lw=1)
+        ax.set_title(f"{c} [{UNITS[c.split('.', 1)[1]]}]", fontsize=9)
+        ax.tick_params(labelsize=7)
+        ax.legend(fontsize=7)
+    for ax in list(axes.flat)[n:]:
+        ax.set_visible(False)
+    fig.suptitle(f"{study.name}: distributions ({len(ok)} ok rows)")
+    # a fixed layout (tight_layout measures every tick label's text)
+    fig.subplots_adjust(left=0.5 / (4 * ncol), right=0.99, bottom=0.35 / (3 * nrow),
+                        top=1.0 - 0.6 / (3 * nrow), wspace=0.2, hspace=0.35)  # fmt: skip
+    fig.savefig(path, dpi=90)
+    return path
+
+
+def _span(v: np.ndarray) -> tuple[float, float]:
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return 0.0, 1.0
+    lo, hi = float(v.min()), float(v.max())
+    return (lo - 0.5, hi + 0.5) if hi == lo else (lo, hi)
+
+
+def _scatter_matrix(ok, study: Study, cols: list[str], keys: list[str], path: Path) -> Path:
+    """Each metric (a row) against each varied parameter (a column), every cell scaled to the range
+    of its parameter and metric over all ok rows (printed at the cell edges), drawn in one Axes:
+    a line of points per loop and one outline of the cells."""
+    from matplotlib.figure import Figure
+
+    nr, nc, pad = len(cols), len(keys), 0.05
+    xspan = {k: _span(ok[k].to_numpy(dtype=float)) for k in keys}
+    yspan = {c: _span(ok[c].to_numpy(dtype=float)) for c in cols}
+    fig = Figure(figsize=(1.9 * nc + 1.8, 1.5 * nr + 1.1))
+    ax = fig.add_axes((1.6 / (1.9 * nc + 1.8), 0.6 / (1.5 * nr + 1.1), 1.9 * nc / (1.9 * nc + 1.8),
+                       1.5 * nr / (1.5 * nr + 1.1)))  # fmt: skip
+    ax.set_axis_off()
+    ax.set_xlim(-0.01, nc + 0.01)
+    ax.set_ylim(-0.01, nr + 0.01)
+    for loop in study.loops:
+        sub = ok[ok["loop"] == loop]
+        xs, ys = [], []
+        for i, c in enumerate(cols):
+            y = sub[c].to_numpy(dtype=float)
+            ylo, yhi = yspan[c]
+            for j, k in enumerate(keys):
+                xlo, xhi = xspan[k]
+                xs.append(j + pad + (1 - 2 * pad) * (sub[k].to_numpy(dtype=float) - xlo) / (xhi - xlo))
+                ys.append(nr - 1 - i + pad + (1 - 2 * pad) * (y - ylo) / (yhi - ylo))
+        if xs:
+            ax.plot(np.concatenate(xs), np.concatenate(ys), ".", ms=2, alpha=0.5, color=COLORS.get(loop),
+                    label=loop)  # fmt: skip
+    frame_x, frame_y = [], []
+    for i in range(nr):
+        for j in range(nc):
+            frame_x += [j + 0.02, j + 0.98, j + 0.98, j + 0.02, j + 0.02, math.nan]
+            frame_y += [i + 0.02, i + 0.02, i + 0.98, i + 0.98, i + 0.02, math.nan]
+    ax.plot(frame_x, frame_y, "-", color="0.6", lw=0.6)
+    for j, k in enumerate(keys):
+        lo, hi = xspan[k]
+        label = k if len(k) <= 26 else "{}\n.{}".format(*k.rsplit(".", 1))  # a long key on two lines
+        ax.text(j + 0.5, -0.08, label, ha="center", va="top", fontsize=7)
+        ax.text(j + 0.03, 0.0, f"{lo:.3g}", ha="left", va="top", fontsize=6, color="0.3")
+        ax.text(j + 0.97, 0.0, f"{hi:.3g}", ha="right", va="top", fontsize=6, color="0.3")
+    for i, c in enumerate(cols):
+        lo, hi = yspan[c]
+        row = nr - 1 - i
+        ax.text(-0.06, row + 0.5, f"{c}\n[{UNITS[c.split('.', 1)[1]]}]", ha="right", va="center", fontsize=7)
+        ax.text(0.0, row + 0.04, f"{lo:.3g}", ha="right", va="bottom", fontsize=6, color="0.3")
+        ax.text(0.0, row + 0.96, f"{hi:.3g}", ha="right", va="top", fontsize=6, color="0.3")
+    ax.legend(fontsize=7, loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=len(study.loops), markerscale=4)
+    fig.suptitle(f"{study.name}: metrics (rows) against the varied parameters (columns, SI), each cell"
+                 " spanning the ranges printed at its edges", fontsize=9)  # fmt: skip
+    fig.savefig(path, dpi=80)
+    return path
 
 
 def _f(v: Any, spec: str = ".4g") -> str:
