@@ -30,6 +30,7 @@ from gimbal_plant import kernels as pk
 from gimbal_sensors import kernels as sk
 from gimbal_ws import jit, steploop
 from gimbal_ws.errors import UserError
+from gimbal_ws.memo import Memo, freeze
 from gimbal_ws.runconfig import RunConfig
 from gimbal_ws.traces import RunTraces
 
@@ -244,15 +245,15 @@ def run_loop(
         return np.ascontiguousarray(a, dtype=float) if arrays else a.tolist()
 
     tr = RunTraces.empty(n)
-    ts = [step_time(k, dt) for k in range(n + 1)]
+    ts = _times(n, dt)
     tr.t[:] = ts[:n]
     # BaseMotion.sample and CommandProfile.sample, a column at a time (the same signal calls).
     base_w, base_wd = np.empty((n + 1, 3)), np.empty((n + 1, 3))
     for i, sig in enumerate(objs.base_motion.omega_profiles):
-        base_w[:, i], base_wd[:, i] = _both_column(sig, ts)
+        base_w[:, i], base_wd[:, i] = _both_column(sig, ts, dt)
     lin = np.empty((n, 3))
     for i, sig in enumerate(objs.base_motion.linear_accel_profiles):
-        lin[:, i] = _value_column(sig, ts[:n])
+        lin[:, i] = _value_column(sig, ts[:n], dt)
     # eq (15) terms per step: GimbalPlant.unbalance_inputs where the acceleration's bits change, held
     changed = np.ones(n, dtype=bool)
     bits = lin.view(np.int64)
@@ -264,11 +265,11 @@ def run_loop(
     tx = objs.disturbance_torque
     for col, sig in ((pk.U_TX_AZ, tx.azimuth), (pk.U_TX_EL, tx.elevation)):
         if sig is not None:
-            unb[:, col] = _value_column(sig, ts[:n])
+            unb[:, col] = _value_column(sig, ts[:n], dt)
     c = objs.commands
     cmds = np.empty((n, 4))
     for i, sig in enumerate((c.rate_el, c.rate_az, c.angle_el, c.angle_az)):
-        cmds[:, i] = math.nan if sig is None else _value_column(sig, ts[:n])
+        cmds[:, i] = math.nan if sig is None else _value_column(sig, ts[:n], dt)
     cmds = np.where(np.isnan(cmds), 0.0, cmds)  # what the controller receives from the messages
     nan2 = np.full((n, 2), math.nan)
     rate_cmd = cmds[:, 0:2] if objs.has_rates else nan2
@@ -284,8 +285,8 @@ def run_loop(
     # parameters and state, as the core objects pack them
     plant_par = tuple(plant.kernel_params)  # fixed-size parameters as tuples (see gimbal_ws.jit)
     h = plant.substep_length(dt)
-    if arrays:
-        table, have = np.zeros((pk.GRID, pk.N_COEFFICIENTS)), np.zeros(pk.GRID, dtype=np.bool_)
+    if arrays:  # shared with the runs of an equal plant (a study's loops): see _TABLES
+        table, have = _TABLES.get((np.array(plant_par).tobytes(), h), _empty_table)
     else:
         table, have = [None] * pk.GRID, [False] * pk.GRID
     gyro_par = gyro.kernel_params
@@ -361,15 +362,53 @@ def _fill(tr: RunTraces, rec: np.ndarray) -> None:
     tr.disturbance_static[:] = rec[:, [pk.O_TS_AZ, pk.O_TS_EL]]
 
 
-def _both_column(sig, ts: list[float]) -> tuple[np.ndarray, np.ndarray]:
+# The coefficient tables of recent plants (kernels.etd_coefficients' rows, filled as the loop needs
+# them, and which rows are filled), by the plant's kernel parameters and substep: a row is a function
+# of those and of its grid point only, so runs of an equal plant (the loops of a study's run) share
+# one table, the rows one run filled saving the next its fills (1 MB a table).
+_TABLES = Memo(4)
+
+
+def _empty_table() -> tuple[np.ndarray, np.ndarray]:
+    return np.zeros((pk.GRID, pk.N_COEFFICIENTS)), np.zeros(pk.GRID, dtype=np.bool_)
+
+
+# Sampled signals of recent runs (a study's runs share their base motion and commands): the step
+# times by (n, dt), a signal's column by its spec, the grid and whether values or both.
+_SAMPLED = Memo(48)
+
+
+def _times(n: int, dt: float) -> list[float]:
+    """The step times t_0..t_n (a shared list: read it, do not change it)."""
+    return _SAMPLED.get(("t", n, dt), lambda: [step_time(k, dt) for k in range(n + 1)])
+
+
+def _sampled(what: str, sig, ts: list[float], dt: float, make: Callable[[], Any]) -> Any:
+    """``make()``'s read-only arrays, shared by the runs that sample an equal signal on the same grid
+    (keyed by the signal's spec, which determines it)."""
+
+    def build() -> Any:
+        out = make()
+        for a in out if isinstance(out, tuple) else (out,):
+            a.setflags(write=False)
+        return out
+
+    return _SAMPLED.get((what, type(sig).__qualname__, freeze(sig.to_spec()), len(ts), dt), build)
+
+
+def _both_column(sig, ts: list[float], dt: float) -> tuple[np.ndarray, np.ndarray]:
     """(values, derivatives) of one signal at ts (Signal.both; a Constant is filled at once)."""
     if isinstance(sig, Constant):
         return np.full(len(ts), float(sig.level)), np.zeros(len(ts))
-    pairs = np.array([sig.both(t) for t in ts], dtype=float).reshape(len(ts), 2)
-    return pairs[:, 0], pairs[:, 1]
+
+    def make() -> tuple[np.ndarray, np.ndarray]:
+        pairs = np.array([sig.both(t) for t in ts], dtype=float).reshape(len(ts), 2)
+        return pairs[:, 0].copy(), pairs[:, 1].copy()
+
+    return _sampled("both", sig, ts, dt, make)
 
 
-def _value_column(sig, ts: list[float]) -> np.ndarray:
+def _value_column(sig, ts: list[float], dt: float) -> np.ndarray:
     if isinstance(sig, Constant):
         return np.full(len(ts), float(sig.level))
-    return np.array([sig.value(t) for t in ts], dtype=float)
+    return _sampled("value", sig, ts, dt, lambda: np.array([sig.value(t) for t in ts], dtype=float))

@@ -23,6 +23,11 @@ from gimbal_plant.params import PlantParams
 from gimbal_sensors.params import GyroParams
 
 from gimbal_ws.errors import UserError
+from gimbal_ws.memo import Memo, freeze
+
+# The parameter objects of recent configs, by their flat dicts (frozen dataclasses, so shared): a
+# study's runs share the gyro and controller parameters, and a run's loops its plant parameters.
+_PARAMS = Memo(64)
 
 # The scenario's ``pickoff`` section sets the controller's pick-off fields (the pick-off model runs
 # in the controller node: docs/architecture.md).
@@ -95,10 +100,10 @@ class RunConfig:
     def core_objects(self) -> tuple[PlantParams, GyroParams, list[ControllerParams]]:
         try:
             return (
-                PlantParams.from_flat(dict(self.plant), source=f"{self.scenario}: plant"),
-                GyroParams.from_flat(dict(self.gyro), source=f"{self.scenario}: gyro"),
+                _params(PlantParams, self.plant, f"{self.scenario}: plant"),
+                _params(GyroParams, self.gyro, f"{self.scenario}: gyro"),
                 [
-                    ControllerParams.from_flat(c, source=f"{self.scenario}: controller")
+                    _params(ControllerParams, c, f"{self.scenario}: controller")
                     for c in self.controller_configs()
                 ],
             )
@@ -151,14 +156,25 @@ class RunConfig:
         return {"run": run, "scenario": {"text": self.scenario_text}, "parameters": params}
 
 
+def _params(cls: type, flat: dict[str, Any], source: str) -> Any:
+    """``cls.from_flat(flat)``, the same object for equal dicts (a refused dict raises every time)."""
+    return _PARAMS.get((cls, freeze(flat)), lambda: cls.from_flat(dict(flat), source=source))
+
+
+def _defaults(cls: type) -> dict[str, Any]:
+    """A copy of the flat defaults of a params class (built once per process)."""
+    flat = _PARAMS.get((cls, "defaults"), lambda: cls().to_flat())
+    return {k: list(v) if isinstance(v, list) else v for k, v in flat.items()}
+
+
 def from_scenario(scenario: Any, loop: str, split_controllers: bool = False) -> RunConfig:
     """Resolve a loaded ``gimbal_ws.scenario.Scenario`` for one loop (overrides over the defaults)."""
     overrides = scenario.resolved_overrides(loop)
-    controller = {**ControllerParams().to_flat(), **overrides.get("controller", {})}
+    controller = {**_defaults(ControllerParams), **overrides.get("controller", {})}
     for key, value in overrides.get("pickoff", {}).items():
         controller[PICKOFF_TO_CONTROLLER.get(key, key)] = value
     spec = scenario.spec
-    plant = {**PlantParams().to_flat(), **overrides.get("plant", {})}
+    plant = {**_defaults(PlantParams), **overrides.get("plant", {})}
     if spec.start == "stabilized":
         omega0 = scenario.base_motion().sample(0.0).omega
         eta0, eps0 = float(plant["initial.azimuth"]), float(plant["initial.elevation"])
@@ -174,7 +190,7 @@ def from_scenario(scenario: Any, loop: str, split_controllers: bool = False) -> 
         control_rate=float(spec.control_rate),
         duration=float(spec.duration),
         plant=plant,
-        gyro={**GyroParams().to_flat(), **overrides.get("gyro", {})},
+        gyro={**_defaults(GyroParams), **overrides.get("gyro", {})},
         controller=controller,
         motion=scenario.motion_spec(),
         gyro_seed=int(spec.seeds.gyro),

@@ -1,0 +1,45 @@
+"""Per-process memos of a run's set-up: values built from plain data (parameter dicts, signal
+specs), reused by later runs of the same process while the data are equal (a study's runs differ in
+a few parameters; building every parameter object and sampling every signal again was most of a
+run's set-up)."""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from collections.abc import Callable, Hashable
+from typing import Any, TypeVar
+
+T = TypeVar("T")
+
+
+def freeze(value: Any) -> Hashable:
+    """A hashable key equal for equal plain data of the same types (True, 1 and 1.0 differ: a
+    parameter's check depends on its type)."""
+    if isinstance(value, dict):
+        return ("dict", tuple(sorted((str(k), freeze(v)) for k, v in value.items())))
+    if isinstance(value, list | tuple):
+        return (type(value).__name__, tuple(freeze(v) for v in value))
+    return (type(value).__name__, value)
+
+
+class Memo:
+    """A least-recently-used cache of at most ``size`` values. Its values are shared: callers treat
+    them as read-only (frozen objects, arrays flagged read-only)."""
+
+    def __init__(self, size: int) -> None:
+        self.size = size
+        self._items: OrderedDict[Hashable, Any] = OrderedDict()
+
+    def get(self, key: Hashable, make: Callable[[], T]) -> T:
+        try:
+            value = self._items[key]
+        except KeyError:
+            value = self._items[key] = make()
+            if len(self._items) > self.size:
+                self._items.popitem(last=False)
+            return value
+        self._items.move_to_end(key)
+        return value
+
+    def clear(self) -> None:
+        self._items.clear()
