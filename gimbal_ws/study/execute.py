@@ -182,7 +182,7 @@ def evaluate_graph(study: Study, indices: list[int], out: Path, timeout: float =
 
 def chunk_size(n_runs: int, workers: int) -> int:
     """Runs per chunk: small enough to balance ``workers`` and lose little on an interrupt."""
-    return max(1, min(50, math.ceil(n_runs / max(1, 8 * workers))))
+    return max(1, min(25, math.ceil(n_runs / max(1, 16 * workers))))
 
 
 def chunks(n_runs: int, size: int) -> list[list[int]]:
@@ -281,13 +281,20 @@ def _dask_map(study: Study, todo: list[list[int]], workers: int, scheduler: str 
         from distributed import Client, LocalCluster, as_completed
     except ImportError as exc:  # pragma: no cover - distributed is in the lock file
         raise UserError(f"Dask distributed is not importable ({exc}); use --workers 1") from None
+    import dask
+
     cluster = None
     try:
         if scheduler is None:
-            cluster = LocalCluster(
-                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                silence_logs=40,
-            )  # fmt: skip
+            _prepare_to_fork(study)
+            # the worker processes forked from this one (Linux): they start with everything above
+            # loaded, where spawned ones import Python, Dask and the engine and load the compiled
+            # loop each (seconds on this machine, the most of a small study's wall time)
+            with dask.config.set({"distributed.worker.multiprocessing-method": _start_method()}):
+                cluster = LocalCluster(
+                    n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                    silence_logs=40,
+                )  # fmt: skip
             client = Client(cluster)
         else:
             try:
@@ -308,6 +315,29 @@ def _dask_map(study: Study, todo: list[list[int]], workers: int, scheduler: str 
     finally:
         if cluster is not None:
             cluster.close(timeout=30)
+
+
+def _start_method() -> str:
+    import multiprocessing
+
+    return "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+
+
+def _prepare_to_fork(study: Study) -> None:
+    """Load what every worker needs (the compiled loop, the parsed base scenario, the modules of a
+    run) in this process, before its workers are forked from it."""
+    from gimbal_ws import engine, jit, metrics  # noqa: F401 - loaded for the forked workers
+    from gimbal_ws.runconfig import from_scenario
+
+    try:
+        jit.loop()
+    except jit.Unsupported:
+        return  # the engine runs interpreted; nothing to load
+    try:
+        _, _, scenario = run_scenario(study, 0)
+        from_scenario(scenario, study.loops[0])
+    except UserError:
+        pass  # run 0 is invalid: its row says so; the base scenario is parsed all the same
 
 
 def write_results(frame, out: Path) -> tuple[Path, Path]:
