@@ -60,13 +60,14 @@ def cache_dir() -> Path:
     return Path(root) / h.hexdigest()[:16]
 
 
-# Kernels numba compiles into each of their callers (inline="always", at numba's IR level) instead
-# of as functions of their own. A call between compiled kernels passes every argument flattened,
-# a tuple of the plant's 43 parameters as 43 floats on the stack, and LLVM does not inline
+# Kernels compiled into each of their callers (numba's forceinline: LLVM's alwaysinline) instead of
+# called as functions of their own. A call between compiled kernels passes every argument
+# flattened (the plant's 43 parameters as 43 floats on the stack), and LLVM does not inline
 # functions this large by itself: the ETDRK4 substep's four nonlinear remainders with their
-# rigid-body accelerations and joint torques, and the controller's channel chain, were most of
-# the loop's time beyond the arithmetic (bench/loop_speed.py). Each inlined copy is compiled
-# again, so the list is short: inlining everything made the first compile take minutes.
+# rigid-body accelerations and joint torques, and the controller's channel chain, cost most of the
+# loop's time beyond the arithmetic (bench/loop_speed.py). A kernel called from one of these
+# inherits the flag. numba's own inline="always" (at its IR level, each copy typed again) gave the
+# same speed at twice the compile time.
 INLINE = frozenset(
     {
         "gimbal_plant.kernels.remainder",
@@ -99,8 +100,10 @@ def loop() -> Callable:
     for m in kernel_modules():
         for _name, f in inspect.getmembers(m, inspect.isfunction):
             if f.__module__ == m.__name__:
-                inline = "always" if f"{m.__name__}.{f.__name__}" in INLINE else "never"
-                register_jitable(inline=inline)(f)
+                if f"{m.__name__}.{f.__name__}" in INLINE:
+                    register_jitable(forceinline=True)(f)
+                else:
+                    register_jitable(f)
     cache = True
     try:
         d = cache_dir()
