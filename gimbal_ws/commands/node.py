@@ -17,7 +17,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from gimbal_ws.live.probe import probe_node, settled_graph
+    from gimbal_ws.live.probe import leave, probe_node, settled_graph
 
     with probe_node() as node:
         graph = settled_graph(node, args.spin_time)
@@ -26,4 +26,4 @@ def run(args: argparse.Namespace) -> int:
     note = graph.note("nodes")
     if note:
         print(f"gimbal-ws node list: {note}", file=sys.stderr)
-    return 0
+    return leave(0)

@@ -65,12 +65,13 @@ def _type_label(value) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from gimbal_ws.live.probe import probe_node
+    from gimbal_ws.live.probe import leave, probe_node
 
     node_name = args.node if args.node.startswith("/") else f"/{args.node}"
     with probe_node("gimbal_ws_param") as node:
         client = _client(node, node_name, args.timeout)
-        return {"list": _list, "get": _get, "set": _set, "dump": _dump}[args.action](node, client, args)
+        code = {"list": _list, "get": _get, "set": _set, "dump": _dump}[args.action](node, client, args)
+    return leave(code)
 
 
 def _client(node, node_name: str, timeout: float):

@@ -45,7 +45,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import signal
 
-    from gimbal_ws.live.probe import probe_node
+    from gimbal_ws.live.probe import leave, probe_node
 
     # Ctrl-C and SIGTERM end a verb quietly (exit 0), even when started in a shell's background,
     # where SIGINT is ignored by default.
@@ -53,9 +53,10 @@ def run(args: argparse.Namespace) -> int:
         signal.signal(signum, signal.default_int_handler)
     with probe_node() as node:
         try:
-            return {"list": _list, "echo": _echo, "hz": _hz}[args.action](node, args)
+            code = {"list": _list, "echo": _echo, "hz": _hz}[args.action](node, args)
         except KeyboardInterrupt:
-            return 0
+            code = 0
+    return leave(code)
 
 
 def _list(node, args) -> int:

@@ -54,6 +54,16 @@ def probe_node(name: str = "gimbal_ws_cli") -> Iterator[Any]:
         context.try_shutdown()
 
 
+def leave(code: int) -> int:
+    """End a verb's process with ``code`` once its probe node is shut down, as the nodes end
+    (``gimbal_common.ros.runtime.exit_process``: stdio flushed, no interpreter teardown of every
+    module, ~0.2 s, 1 s on a loaded machine)."""
+    from gimbal_common.ros.runtime import exit_process
+
+    exit_process(code)
+    return code  # not reached
+
+
 def graph_snapshot(node: Any) -> tuple[list[tuple[str, str]], dict[str, list[str]], bool]:
     """(nodes, topics with their types, complete). Endpoints come with each participant's endpoint
     discovery, node names with its graph announcement (``ros_discovery_info``), which can arrive
