@@ -106,7 +106,7 @@ class RecorderNode(Node):
         if self.writer.closed:
             return
         for topic, types in self.get_topic_names_and_types():
-            if topic in self.writer.topics or topic in self._exclude or not types:
+            if self.writer.has_topic(topic) or topic in self._exclude or not types:
                 continue
             if self._include is not None and topic not in self._include:
                 continue
@@ -158,7 +158,7 @@ class RecorderNode(Node):
     def _on_message(self, topic: str, raw: bytes) -> None:
         if self.writer.closed:
             return
-        if topic not in self.writer.topics:  # subscribed ahead; its first message came before the poll
+        if not self.writer.has_topic(topic):  # subscribed ahead; its first message came before the poll
             self.writer.add_topic(
                 topic, self._types[topic], self._offered(topic, self.get_publishers_info_by_topic(topic))
             )

@@ -190,6 +190,10 @@ class RunWriter:
     def topics(self) -> dict[str, str]:
         return {name: t.type for name, t in self._info.topics.items()}
 
+    def has_topic(self, topic: str) -> bool:
+        """``topic in self.topics`` without building the mapping (the recorder asks per message)."""
+        return topic in self._channels
+
     # -- data ----------------------------------------------------------------------------------
     def write(self, topic: str, cdr: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
         """Append one serialized (CDR) message of a registered topic."""
