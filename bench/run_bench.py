@@ -109,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
         "recorder": lambda: bench_recorder.run(a),
         "realtime": lambda: bench_realtime.run(a),
         "profile": lambda: bench_profile.run(a),
-        "speed": lambda: speed.bench_speed(a.quick, a.baseline, a.paper),
+        "speed": lambda: speed.bench_speed(a.quick, a.baseline, paper=not a.quick),
     }
     for name in SECTIONS:
         if name in sections:
@@ -133,6 +133,7 @@ def main(argv: list[str] | None = None) -> int:
     if "speed" in results and "error" not in results["speed"]:
         header = ["issue 16 target", "unit", "baseline", "new", "ratio", "target", "met"]
         print(format_table(header, speed.table(results["speed"])))
+        print("\n".join(speed.stage_lines(results["speed"])))
     print(f"written {a.out}")
     return 0
 

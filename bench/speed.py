@@ -36,7 +36,7 @@ GIMBAL_WS = [sys.executable, "-c", "import sys; from gimbal_ws.cli import main; 
 TARGETS = (
     ("help_s", "gimbal-ws --help", "s", 0.3, None),
     ("run_help_s", "gimbal-ws run --help", "s", 0.3, None),
-    ("engine_run_s", "run --engine core, 20 s, recorded, whole process", "s", 1.5, 1.0),
+    ("engine_run_s", "run --engine core, {duration} s, recorded, whole process", "s", 1.5, 1.0),
     ("recording_us_per_msg", "recording written + read, per message", "µs", 2.0, None),
     ("graph_rtf", "run, graph one process per node, whole process", "x", 1.0, None),
     ("composed_rtf", "run, graph composed, whole process", "x", 2.0, None),
@@ -232,26 +232,38 @@ def bench_speed(
                 for m in NODE_MODULES
             }
         if paper and not quick and "paper" in want:
-            out["paper_s"] = alternate(
-                trees,
-                1,
-                lambda t, i: _timed(
-                    t,
-                    [
-                        *GIMBAL_WS,
-                        "paper",
-                        "--composed",
-                        "--no-progress",
-                        "--out",
-                        str(tmp / f"paper_{t.root.name}"),
-                    ],
-                    "paper",
-                ),  # fmt: skip
-            )
+            stages: dict[str, dict[str, float]] = {}
+
+            def paper_run(t: Tree, i: int) -> float:
+                paper_out = tmp / f"paper_{t.root.name}"
+                argv = [*GIMBAL_WS, "paper", "--composed", "--no-progress", "--out", str(paper_out)]
+                wall = _timed(t, argv, "paper")
+                stages[t.name] = paper_stages(paper_out / "report.md")
+                return wall
+
+            out["paper_s"] = alternate(trees, 1, paper_run)
+            out["paper_stages_s"] = stages
     finally:
         remove_tree(old)
         shutil.rmtree(tmp, ignore_errors=True)
     return out
+
+
+def paper_stages(report: Path) -> dict[str, float]:
+    """The stage timings of a paper's report.md (its "| stage | wall time (s) |" table)."""
+    stages: dict[str, float] = {}
+    if not report.exists():
+        return stages
+    rows = report.read_text(encoding="utf-8").split("| stage | wall time (s) |", 1)[-1].splitlines()[2:]
+    for row in rows:
+        cells = [c.strip() for c in row.strip().strip("|").split("|")]
+        if len(cells) != 2:
+            break
+        try:
+            stages[cells[0]] = float(cells[1])
+        except ValueError:
+            break
+    return stages
 
 
 def _timed(t: Tree, argv: list[str], what: str) -> float:
@@ -276,6 +288,7 @@ def table(speed: dict[str, Any]) -> list[list[str]]:
     for key, what, unit, target, goal in TARGETS:
         if key not in speed:
             continue
+        what = what.format(duration=f"{speed['duration_s']:g}")
         names = list(speed[key])
         old, new = (speed[key][n]["median"] for n in names)
         if target is None:  # context for a target row, no target of its own
@@ -288,6 +301,19 @@ def table(speed: dict[str, Any]) -> list[list[str]]:
             "yes" if better else "no",
         ])  # fmt: skip
     return rows
+
+
+def stage_lines(speed: dict[str, Any]) -> list[str]:
+    """The paper's stages (its report's timings), baseline and new side by side."""
+    stages = speed.get("paper_stages_s") or {}
+    if not stages:
+        return []
+    names = list(stages)
+    keys = list(dict.fromkeys(k for n in names for k in stages[n]))
+    lines = [f"gimbal-ws paper --composed, stages (s): {' / '.join(names)}"]
+    for k in keys:
+        lines.append(f"  {k:40s} " + " / ".join(f"{stages[n].get(k, float('nan')):.1f}" for n in names))
+    return lines
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -305,6 +331,7 @@ def main(argv: list[str] | None = None) -> int:
 
     r = bench_speed(a.quick, a.baseline, a.paper, only)
     print(format_table(["target", "unit", "baseline", "new", "ratio", "target", "met"], table(r)))
+    print("\n".join(stage_lines(r)))
     if a.out:
         a.out.write_text(json.dumps(r, indent=2) + "\n")
     return 0
