@@ -20,7 +20,7 @@ both behind the common start gate (``gimbal_common.ros.supervisor``: bounded, an
 from __future__ import annotations
 
 import time
-from collections import deque
+from collections import Counter, deque
 
 from gimbal_common.ros import messages, ports, qos, topics, wire
 from gimbal_common.ros.lockstep import AUTO, StepJoin, step_index
@@ -66,8 +66,22 @@ class PlantNode(GimbalNode):
             self, "voltage_joints", list(topics.JOINTS), "joints whose voltage each step waits for"
         )
         self.watchdog_periods = declare(
-            self, "watchdog_periods", faults.WATCHDOG_PERIODS, "periods without an accepted voltage -> 0 V"
+            self,
+            "watchdog_periods",
+            0,
+            "periods without an accepted voltage -> 0 V; 0 = the mode's default (lockstep"
+            f" {faults.WATCHDOG_PERIODS}, realtime {faults.REALTIME_WATCHDOG_S:g} s of periods)",
         )
+        if (
+            isinstance(self.watchdog_periods, bool)
+            or not isinstance(self.watchdog_periods, int)
+            or (self.watchdog_periods < 0)
+        ):
+            raise NodeConfigError(
+                f"{name}: parameter watchdog_periods must be an integer >= 0 (0: the mode's default),"
+                f" got {self.watchdog_periods!r}"
+            )
+        self.watchdog_periods = self.watchdog_periods or faults.default_watchdog_periods(self.mode, self.dt)
         self.realtime_priority = declare(
             self, "realtime_priority", 0, "realtime: SCHED_FIFO priority 1..99 for this process; 0 = normal"
         )
@@ -273,6 +287,53 @@ class Watchdog:
         return level, text
 
 
+class CommandTiming:
+    """Realtime: how late the voltage commands are, in plant periods, over the whole run: the age
+    of each accepted command when it arrives (the plant's step minus the step of the sample it
+    answers) and the gap between two accepted ones. What the watchdog judges is the gap; the age
+    tells a late command (the loop behind by a few periods, commands still flowing) from none."""
+
+    def __init__(self) -> None:
+        self.ages: Counter[int] = Counter()
+        self.gaps: Counter[int] = Counter()
+        self.last_k: int | None = None
+        self.max_gap_end = 0  # the step at which the longest gap ended
+
+    def observe(self, k_now: int, k_command: int) -> None:
+        self.ages[k_now - k_command] += 1
+        if self.last_k is not None:
+            gap = k_now - self.last_k
+            if not self.gaps or gap > max(self.gaps):
+                self.max_gap_end = k_now
+            self.gaps[gap] += 1
+        self.last_k = k_now
+
+    def gaps_over(self, periods: int) -> int:
+        return sum(n for gap, n in self.gaps.items() if gap > periods)
+
+    def summary(self) -> dict[str, str]:
+        if sum(self.gaps.values()) < 2:
+            return {}
+        return {
+            "command_age_p50_periods": str(_quantile(self.ages, 0.5)),
+            "command_age_p99_periods": str(_quantile(self.ages, 0.99)),
+            "command_gap_p99_periods": str(_quantile(self.gaps, 0.99)),
+            "command_gap_p999_periods": str(_quantile(self.gaps, 0.999)),
+            "command_gap_max_periods": str(max(self.gaps)),
+            "command_gap_max_end_step": str(self.max_gap_end),
+        }
+
+
+def _quantile(counts: Counter[int], q: float) -> int:
+    """The q-quantile of the values counted in ``counts``."""
+    total, seen = sum(counts.values()), 0
+    for value in sorted(counts):
+        seen += counts[value]
+        if seen >= q * total:
+            return value
+    return max(counts)
+
+
 class Lockstep:
     """Time advances when the inputs of a step are in (the start gate and the supervisor are the
     common ones)."""
@@ -400,6 +461,7 @@ class Realtime:
         self.ticks = 0
         self.overruns = 0  # ticks more than one period after the previous one
         self.tick_jitter_ns: deque[int] = deque(maxlen=JITTER_WINDOW)
+        self.commands = CommandTiming()
         self.last_tick_ns = 0
         self.last_progress_ns = 0
         self.start_wall = time.monotonic()
@@ -437,8 +499,10 @@ class Realtime:
         else:
             node.base = BaseSample(node.base.omega, value[0], value[1])
 
-    def on_voltage(self, _k: int, _received: list[str], accepted: list[str]) -> None:
+    def on_voltage(self, k: int, _received: list[str], accepted: list[str]) -> None:
         self.watchdog.feed(accepted, self.node.k)  # only a good value feeds the watchdog
+        if accepted:
+            self.commands.observe(self.node.k, k)
 
     def _tick(self) -> None:
         node = self.node
@@ -505,6 +569,7 @@ class Realtime:
             "overruns": self.overruns,
             "scheduling": self.priority_status,
             **self.jitter_summary(),
+            **self.commands.summary(),
         }
 
     def status(self, level: str, text: str) -> tuple[str, str]:
@@ -513,6 +578,19 @@ class Realtime:
     def finish(self) -> None:
         if not self.ticks:
             return
+        timing = self.commands.summary()
+        if timing:
+            over = ", ".join(f">{n}: {self.commands.gaps_over(n)}" for n in (20, 50, 100, 200))
+            t = timing
+            self.node.get_logger().info(
+                f"voltage commands: age p50 {t['command_age_p50_periods']}, p99"
+                f" {t['command_age_p99_periods']}"
+                f" periods; gap p99 {t['command_gap_p99_periods']}, p99.9 {t['command_gap_p999_periods']},"
+                f" max {t['command_gap_max_periods']} periods (ending at step"
+                f" {t['command_gap_max_end_step']});"
+                f" gaps {over}; watchdog ({self.node.watchdog_periods} periods) tripped {self.watchdog.trips}"
+                f" times in {self.ticks} ticks"
+            )
         j = self.jitter_summary()
         p50, p99 = (float(j["period_jitter_p50_us"]), float(j["period_jitter_p99_us"])) if j else (None, None)
         protocol.emit(protocol.Realtime(self.ticks, self.overruns, self.wall_s, p50, p99))
