@@ -11,7 +11,9 @@ bin), with the magnitude-squared coherence over the same segments (scipy.signal.
 Output: the true inertial LOS rate of the channel (ω_Ae elevation, ω_Ad azimuth), so gains are
 rad/s per rad/s (base and command inputs) or rad/s per N m (torque inputs). The linear prediction
 is gimbal_ws.analysis's discrete closed loop from the same parameters (the torque held over each
-control step, as the plant holds it, is its ZOH input).
+control step, as the plant holds it, is its ZOH input), evaluated in a forked process while this one
+steps the engine (importing python-control, with SciPy's signal package and pyplot, took most of a
+freqresp's time), at the measured frequencies and along the Bode plot's curve.
 """
 
 from __future__ import annotations
@@ -142,23 +144,80 @@ def measure(
     traces, x: np.ndarray, out: str, settle: int, seg: int, dt: float, freq: float
 ) -> tuple[complex, float]:
     """(H = Y/X at freq, coherence) of the input x and the channel's LOS rate over the segments after
-    ``settle``."""
-    from scipy.signal import coherence, csd, welch
-
+    ``settle``: Welch's estimates with a rectangular window on whole segments without overlap, each
+    segment's mean removed (scipy.signal.csd, welch and coherence with window "boxcar", noverlap 0,
+    detrend "constant": their scale factors cancel in both ratios), at the bin nearest ``freq``."""
     y = traces.los_rate[:, 1 if out == "elevation" else 2]
     x, y = x[settle:], y[settle:]
-    fs = 1.0 / dt
-    kw = {"fs": fs, "window": "boxcar", "nperseg": seg, "noverlap": 0, "detrend": "constant"}
-    f, pxy = csd(x, y, **kw)
-    _, pxx = welch(x, **kw)
-    _, coh = coherence(x, y, **kw)
-    k = int(np.argmin(np.abs(f - freq)))
-    return complex(pxy[k] / pxx[k]), float(coh[k])
+    n_seg = len(x) // seg
+    xs = x[: n_seg * seg].reshape(n_seg, seg)
+    ys = y[: n_seg * seg].reshape(n_seg, seg)
+    fx = np.fft.rfft(xs - xs.mean(axis=1, keepdims=True), axis=1)
+    fy = np.fft.rfft(ys - ys.mean(axis=1, keepdims=True), axis=1)
+    k = int(np.argmin(np.abs(np.fft.rfftfreq(seg, dt) - freq)))
+    pxy = np.mean(np.conj(fx[:, k]) * fy[:, k])
+    pxx, pyy = np.mean(np.abs(fx[:, k]) ** 2), np.mean(np.abs(fy[:, k]) ** 2)
+    return complex(pxy / pxx), float(np.abs(pxy) ** 2 / (pxx * pyy))
+
+
+def bode_curve(freqs: list[float], dt: float) -> np.ndarray:
+    """The frequencies of the Bode plot's linear curve."""
+    lo, hi = min(freqs) / 2, min(max(freqs) * 2, 0.45 / dt)
+    return np.logspace(math.log10(lo), math.log10(hi), 300)
+
+
+@dataclass
+class Linear:
+    """The linear prediction at the measured frequencies and along the Bode curve (complex)."""
+
+    at: np.ndarray
+    curve_hz: np.ndarray
+    curve: np.ndarray
+
+
+def _linear(scenario_path: Path, settings: list, loop: str, inp: str, out: str, freqs: list[float]):
+    """Linear (or None where the per-axis model has no path from inp to out), from the config of
+    the first frequency's run (the same parameters as every run's)."""
+    from gimbal_ws.runconfig import from_scenario
+    from gimbal_ws.scenario.loader import load_scenario
+
+    config = from_scenario(load_scenario(scenario_path, settings=settings), loop)
+    sys = linear_response(config, inp, out)
+    if sys is None:
+        return None
+    curve_hz = bode_curve(freqs, config.dt)
+    at = np.array([_evaluate(sys, f, config.dt) for f in freqs])
+    return Linear(at, curve_hz, np.array([_evaluate(sys, f, config.dt) for f in curve_hz]))
+
+
+def _in_parallel(fn, *args):
+    """fn(*args) in a process forked from this one (where the platform forks), as a Future, beside
+    a context manager that waits for it: the caller runs its own work meanwhile."""
+    import multiprocessing
+    from concurrent.futures import Future, ProcessPoolExecutor
+
+    if "fork" in multiprocessing.get_all_start_methods():
+        pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"))
+        return pool, pool.submit(fn, *args)
+    done: Future = Future()  # no fork: in this process, now
+    try:
+        done.set_result(fn(*args))
+    except Exception as exc:  # noqa: BLE001 - handed to the caller by result()
+        done.set_exception(exc)
+    return None, done
+
+
+def title(config, inp: str, out: str) -> str:
+    """The Bode plot's title and the command's first line."""
+    return f"{config.scenario} ({config.loop}): {inp} -> LOS rate {out}, rad/s per {input_unit(inp)}"
 
 
 def run_freqresp(scenario_path: Path, inp: str, out: str, freqs: list[float], amplitude: float | None,
-                 loop: str | None, settings: list | None = None) -> tuple[list[Point], Any, Any]:  # fmt: skip
-    """Measure each frequency; return the points, the linear system (or None) and the loop config."""
+                 loop: str | None, settings: list | None = None,
+                 bode: Path | None = None) -> tuple[list[Point], Any, Any]:  # fmt: skip
+    """Measure each frequency; return the points, the linear prediction (Linear, or None) and the
+    loop config; ``bode``: also draw the Bode plot there (in the process that evaluated the linear
+    prediction, which has matplotlib loaded: python-control imports it)."""
     from gimbal_ws.engine import run_engine
     from gimbal_ws.runconfig import from_scenario
     from gimbal_ws.scenario.loader import load_scenario
@@ -168,22 +227,36 @@ def run_freqresp(scenario_path: Path, inp: str, out: str, freqs: list[float], am
     amp = amplitude if amplitude is not None else DEFAULT_AMPLITUDE[inp.partition(".")[0]]
     base = load_scenario(scenario_path, settings=settings)
     loop = loop or ("cascade" if len(base.loops) > 1 else base.loops[0])
-    points, lin, config = [], None, None
+    runs = []
     for freq in freqs:
-        dt = base.dt
-        settle, seg, n = plan(freq, dt)
-        sc = load_scenario(
-            scenario_path, settings=[*(settings or []), *excitation_settings(inp, freq, amp, n * dt)]
-        )
-        config = from_scenario(sc, loop)
-        if lin is None:
-            lin = linear_response(config, inp, out)
-        tr = run_engine(config)
-        h, coh = measure(tr, excitation(tr, config, inp), out, settle, seg, config.dt, freq)
-        hl = _evaluate(lin, freq, config.dt)
-        points.append(Point(freq, 20 * math.log10(abs(h)), math.degrees(np.angle(h)), coh,
-                            20 * math.log10(abs(hl)) if math.isfinite(abs(hl)) else math.nan,
-                            math.degrees(np.angle(hl)) if math.isfinite(abs(hl)) else math.nan))  # fmt: skip
+        settle, seg, n = plan(freq, base.dt)
+        excite = excitation_settings(inp, freq, amp, n * base.dt)
+        runs.append((freq, settle, seg, [*(settings or []), *excite]))
+    pool, linear = _in_parallel(_linear, scenario_path, runs[0][3], loop, inp, out, freqs)
+    try:
+        measured, config = [], None
+        for freq, settle, seg, run_settings in runs:
+            config = from_scenario(load_scenario(scenario_path, settings=run_settings), loop)
+            tr = run_engine(config)
+            measured.append(measure(tr, excitation(tr, config, inp), out, settle, seg, config.dt, freq))
+        lin = linear.result()
+        points = []
+        for i, (freq, (h, coh)) in enumerate(zip(freqs, measured, strict=True)):
+            hl = lin.at[i] if lin is not None else complex(math.nan, math.nan)
+            known = math.isfinite(abs(hl))
+            points.append(Point(freq, 20 * math.log10(abs(h)), math.degrees(np.angle(h)), coh,
+                                20 * math.log10(abs(hl)) if known else math.nan,
+                                math.degrees(np.angle(hl)) if known else math.nan))  # fmt: skip
+        if bode is not None:
+            bode.parent.mkdir(parents=True, exist_ok=True)
+            args = (points, lin, title(config, inp, out), bode)
+            if pool is not None:
+                pool.submit(bode_png, *args).result()
+            else:
+                bode_png(*args)
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
     return points, lin, config
 
 
@@ -191,19 +264,16 @@ def write_csv(points: list[Point], path: Path) -> None:
     path.write_text(HEADER + "\n" + "".join(p.csv() + "\n" for p in points), encoding="utf-8")
 
 
-def bode_png(points: list[Point], lin, dt: float, title: str, path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+def bode_png(points: list[Point], lin: Linear | None, title: str, path: Path) -> None:
+    from matplotlib.figure import Figure
 
     f = np.array([p.freq_hz for p in points])
-    fig, (ag, ap, ac) = plt.subplots(3, 1, figsize=(7, 7.5), sharex=True, height_ratios=(3, 3, 1.3))
+    fig = Figure(figsize=(7, 7.5))
+    ag, ap, ac = fig.subplots(3, 1, sharex=True, height_ratios=(3, 3, 1.3))
     if lin is not None:
-        fl = np.logspace(math.log10(f.min() / 2), math.log10(min(f.max() * 2, 0.45 / dt)), 300)
-        hl = np.array([_evaluate(lin, x, dt) for x in fl])
-        ag.semilogx(fl, 20 * np.log10(np.abs(hl)), "-", color="tab:gray", label="linear (gimbal_ws.analysis)")
-        ap.semilogx(fl, np.degrees(np.angle(hl)), "-", color="tab:gray")
+        ag.semilogx(lin.curve_hz, 20 * np.log10(np.abs(lin.curve)), "-", color="tab:gray",
+                    label="linear (gimbal_ws.analysis)")  # fmt: skip
+        ap.semilogx(lin.curve_hz, np.degrees(np.angle(lin.curve)), "-", color="tab:gray")
     ag.semilogx(f, [p.gain_db for p in points], "o", color="tab:blue", label="measured (nonlinear engine)")
     ap.semilogx(f, [p.phase_deg for p in points], "o", color="tab:blue")
     ac.semilogx(f, [p.coherence for p in points], "s", color="tab:green")
@@ -216,6 +286,5 @@ def bode_png(points: list[Point], lin, dt: float, title: str, path: Path) -> Non
         ax.grid(True, which="both", alpha=0.3)
     ag.legend(fontsize=8)
     ag.set_title(title, fontsize=10)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.12, right=0.97, bottom=0.07, top=0.95, hspace=0.12)  # a fixed layout
     fig.savefig(path, dpi=100)
-    plt.close(fig)

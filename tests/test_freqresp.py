@@ -83,3 +83,29 @@ def test_cli_refuses_bad_frequencies(capsys: pytest.CaptureFixture[str]) -> None
                    "--out", "/tmp/unused"])  # fmt: skip
         assert rc == 2
         assert "--freqs" in capsys.readouterr().err
+
+
+def test_measure_equals_scipy_welch_estimates() -> None:
+    # The single-bin estimate of gimbal_ws.freqresp.measure is scipy.signal's csd / welch /
+    # coherence with a rectangular window on whole segments (what it replaced: an import of seconds).
+    from types import SimpleNamespace
+
+    from scipy.signal import coherence, csd, welch
+
+    from gimbal_ws.freqresp import measure
+
+    dt, freq, settle, seg = 0.001, 2.0, 300, 1000
+    t = np.arange(settle + 4 * seg) * dt
+    rng = np.random.default_rng(3)
+    x = np.sin(2 * np.pi * freq * t) + 0.1
+    y = 0.3 * np.sin(2 * np.pi * freq * t - 0.7) + 0.05 * rng.normal(size=t.size) + 2.0
+    los = np.zeros((t.size, 3))
+    los[:, 1] = y
+    h, coh = measure(SimpleNamespace(los_rate=los), x, "elevation", settle, seg, dt, freq)
+    kw = {"fs": 1 / dt, "window": "boxcar", "nperseg": seg, "noverlap": 0, "detrend": "constant"}
+    f, pxy = csd(x[settle:], y[settle:], **kw)
+    _, pxx = welch(x[settle:], **kw)
+    _, c = coherence(x[settle:], y[settle:], **kw)
+    k = int(np.argmin(np.abs(f - freq)))
+    assert h == pytest.approx(complex(pxy[k] / pxx[k]), rel=1e-10)
+    assert coh == pytest.approx(float(c[k]), rel=1e-10) and 0.9 < coh < 1.0

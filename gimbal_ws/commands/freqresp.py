@@ -62,19 +62,16 @@ def _amplitude(text: str | None, inp: str) -> float | None:
 
 def run(args: argparse.Namespace) -> int:
     from gimbal_ws.commands.run import parse_settings
-    from gimbal_ws.freqresp import bode_png, input_unit, run_freqresp, write_csv
+    from gimbal_ws.freqresp import run_freqresp, title, write_csv
 
     freqs = _freqs(args.freqs)
     amp = _amplitude(args.amplitude, args.input)
     points, lin, config = run_freqresp(
-        args.scenario, args.input, args.output, freqs, amp, args.loop, parse_settings(args.settings)
-    )
-    args.out.mkdir(parents=True, exist_ok=True)
+        args.scenario, args.input, args.output, freqs, amp, args.loop, parse_settings(args.settings),
+        bode=args.out / "freqresp.png",
+    )  # fmt: skip
     write_csv(points, args.out / "freqresp.csv")
-    title = f"{config.scenario} ({config.loop}): {args.input} -> LOS rate {args.output}"
-    unit = f"rad/s per {input_unit(args.input)}"
-    bode_png(points, lin, config.dt, f"{title} (gain: {unit})", args.out / "freqresp.png")
-    print(f"{title}, {unit}")
+    print(title(config, args.input, args.output))
     print(f"{'f Hz':>7} {'gain dB':>9} {'phase':>8} {'coh':>6} {'lin dB':>8} {'lin ph':>8}")
     for p in points:
         print(f"{p.freq_hz:7.3g} {p.gain_db:9.2f} {p.phase_deg:8.1f} {p.coherence:6.3f} "
