@@ -68,7 +68,10 @@ def graph_snapshot(node: Any) -> tuple[list[tuple[str, str]], dict[str, list[str
     """(nodes, topics with their types, complete). Endpoints come with each participant's endpoint
     discovery, node names with its graph announcement (``ros_discovery_info``), which can arrive
     seconds later on a loaded machine: ``complete`` once every node has its publishers and every
-    publisher's node is named (until then rmw reports it as ``_NODE_NAME_UNKNOWN_``)."""
+    publisher's node is named (until then rmw reports it as ``_NODE_NAME_UNKNOWN_``), and every
+    topic that is read has a publisher: in a closed loop each input has its producer, so a reader
+    without one means that producer's participant is still unheard (a starved process announces
+    late); a graph that really lacks one is listed after DISCOVERY_MAX_S, with a note."""
     names = sorted((n, ns) for n, ns in node.get_node_names_and_namespaces() if n != node.get_name())
     complete = bool(names)
     for name, namespace in names:
@@ -80,7 +83,10 @@ def graph_snapshot(node: Any) -> tuple[list[tuple[str, str]], dict[str, list[str
     topics = {t: list(types) for t, types in node.get_topic_names_and_types()}
     if complete:
         for topic in topics:
-            if any(p.node_name == UNKNOWN_NODE for p in node.get_publishers_info_by_topic(topic)):
+            publishers = node.get_publishers_info_by_topic(topic)
+            if any(p.node_name == UNKNOWN_NODE for p in publishers) or (
+                not publishers and node.get_subscriptions_info_by_topic(topic)
+            ):
                 complete = False
                 break
     return names, topics, complete
@@ -107,8 +113,8 @@ class Graph:
             return f"no {what} found in ROS domain {domain} within {self.listened_s:.1f} s ({longer})"
         if not self.settled:
             return (
-                f"the graph was still changing after {self.listened_s:.1f} s: some {what} may be "
-                f"missing ({longer})"
+                f"the graph was still changing or incomplete (a topic read but not published) after"
+                f" {self.listened_s:.1f} s: some {what} may be missing ({longer})"
             )
         return None
 
