@@ -13,7 +13,8 @@ kernels are separate compiled functions, and an array handed to one is reference
 atomic increment and decrement per array per call, tens of ns each here). So the plant's and the
 gyro's parameters, of fixed size, travel as tuples (by value; a constant index folds), the plant
 hands its inertias and eq (15) terms to the substeps as tuples, and ``_entry`` gives run_steps
-views of its arrays without an owner (``_unowned``): nothing is counted inside the loop.
+views of its arrays without an owner (``_unowned``): nothing is counted inside the loop. And the
+step's kernels are compiled into their callers (INLINE), so their arguments are not marshalled.
 """
 
 from __future__ import annotations
@@ -63,14 +64,22 @@ def cache_dir() -> Path:
 # Kernels compiled into each of their callers (numba's forceinline: LLVM's alwaysinline) instead of
 # called as functions of their own. A call between compiled kernels passes every argument
 # flattened (the plant's 43 parameters as 43 floats on the stack), and LLVM does not inline
-# functions this large by itself: the ETDRK4 substep's four nonlinear remainders with their
-# rigid-body accelerations and joint torques, and the controller's channel chain, cost most of the
-# loop's time beyond the arithmetic (bench/loop_speed.py). A kernel called from one of these
-# inherits the flag. numba's own inline="always" (at its IR level, each copy typed again) gave the
-# same speed at twice the compile time.
+# functions this large by itself: the plant step with its ETDRK4 substep's four nonlinear
+# remainders, their rigid-body accelerations and joint torques, the outputs, the gyro step, the
+# pick-off and the controller's channel chain cost most of the loop's time beyond the arithmetic
+# (bench/loop_speed.py). A kernel called from one of these inherits the flag. numba's own
+# inline="always" (at its IR level, each copy typed again) gave the same speed for the remainder
+# chain at twice the compile time.
 INLINE = frozenset(
     {
         "gimbal_plant.kernels.remainder",
+        "gimbal_plant.kernels.etdrk4_substep",
+        "gimbal_plant.kernels.plant_step",
+        "gimbal_plant.kernels.plant_outputs",
+        "gimbal_sensors.kernels.gyro_step",
+        "gimbal_sensors.kernels.gyro_output",
+        "gimbal_sensors.kernels.pickoff_measure",
+        "gimbal_control.kernels.controller_step",
         "gimbal_plant.kernels.joint_torques",
         "gimbal_plant.kernels.accelerations_fast",
         "gimbal_control.kernels._serve",
