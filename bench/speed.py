@@ -288,7 +288,7 @@ def table(speed: dict[str, Any]) -> list[list[str]]:
     for key, what, unit, target, goal in TARGETS:
         if key not in speed:
             continue
-        what = what.format(duration=f"{speed['duration_s']:g}")
+        what = what.format(duration=f"{speed.get('duration_s', 20.0):g}")
         names = list(speed[key])
         old, new = (speed[key][n]["median"] for n in names)
         if target is None:  # context for a target row, no target of its own
