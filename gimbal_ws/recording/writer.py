@@ -21,7 +21,6 @@ from typing import Any
 
 import mcap.writer
 import numpy as np
-import zstandard
 from gimbal_common.ros.ports import DERIVED
 from gimbal_common.ros.topics import JOINT_STATES, TF
 from mcap.opcode import Opcode
@@ -82,6 +81,7 @@ class _ChunkZstd:
     ZSTD_LEVEL instead of zstandard's default 3. On a recording's chunks (a 20 s run: 34 MB in 131
     chunks) level 1 takes half the time of level 3 for the same size (4.31 MB at both)."""
 
+    zstandard = getattr(mcap.writer.zstandard, "zstandard", mcap.writer.zstandard)  # the module
     compress = staticmethod(functools.partial(zstandard.compress, level=ZSTD_LEVEL))
 
 
