@@ -43,3 +43,20 @@ class Memo:
 
     def clear(self) -> None:
         self._items.clear()
+
+
+# Parameter objects and flat defaults of recent parameter classes (frozen dataclasses, so shared): a
+# study's runs share the gyro and controller parameters, and a run's loops its plant parameters.
+_PARAMS = Memo(64)
+
+
+def params(cls: type, flat: dict[str, Any], source: str) -> Any:
+    """``cls.from_flat(flat, source)``: the same object for equal dicts (a refused dict raises every
+    time)."""
+    return _PARAMS.get((cls, freeze(flat)), lambda: cls.from_flat(dict(flat), source=source))
+
+
+def flat_defaults(cls: type) -> dict[str, Any]:
+    """A copy of ``cls().to_flat()`` (built once per process; its lists copied too)."""
+    flat = _PARAMS.get((cls, "defaults"), lambda: cls().to_flat())
+    return {k: list(v) if isinstance(v, list) else v for k, v in flat.items()}

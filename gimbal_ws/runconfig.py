@@ -23,11 +23,8 @@ from gimbal_plant.params import PlantParams
 from gimbal_sensors.params import GyroParams
 
 from gimbal_ws.errors import UserError
-from gimbal_ws.memo import Memo, freeze
-
-# The parameter objects of recent configs, by their flat dicts (frozen dataclasses, so shared): a
-# study's runs share the gyro and controller parameters, and a run's loops its plant parameters.
-_PARAMS = Memo(64)
+from gimbal_ws.memo import flat_defaults as _defaults
+from gimbal_ws.memo import params as _params
 
 # The scenario's ``pickoff`` section sets the controller's pick-off fields (the pick-off model runs
 # in the controller node: docs/architecture.md).
@@ -154,17 +151,6 @@ class RunConfig:
         }
         params = {name: json.dumps(p, sort_keys=True) for name, p in self.node_parameters().items()}
         return {"run": run, "scenario": {"text": self.scenario_text}, "parameters": params}
-
-
-def _params(cls: type, flat: dict[str, Any], source: str) -> Any:
-    """``cls.from_flat(flat)``, the same object for equal dicts (a refused dict raises every time)."""
-    return _PARAMS.get((cls, freeze(flat)), lambda: cls.from_flat(dict(flat), source=source))
-
-
-def _defaults(cls: type) -> dict[str, Any]:
-    """A copy of the flat defaults of a params class (built once per process)."""
-    flat = _PARAMS.get((cls, "defaults"), lambda: cls().to_flat())
-    return {k: list(v) if isinstance(v, list) else v for k, v in flat.items()}
 
 
 def from_scenario(scenario: Any, loop: str, split_controllers: bool = False) -> RunConfig:

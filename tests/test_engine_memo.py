@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gimbal_ws import engine, runconfig
+from gimbal_ws import engine, memo
 from gimbal_ws.memo import Memo, freeze
 from gimbal_ws.runconfig import from_scenario
 from gimbal_ws.scenario.loader import load_scenario
@@ -21,8 +21,8 @@ FIELDS = [f.name for f in dataclasses.fields(RunTraces) if f.name != "metadata"]
 
 
 def _clear() -> None:
-    for memo in (engine._SAMPLED, engine._TABLES, runconfig._PARAMS):
-        memo.clear()
+    for cache in (engine._SAMPLED, engine._TABLES, memo._PARAMS):
+        cache.clear()
 
 
 def _equal(a: RunTraces, b: RunTraces) -> None:

@@ -13,6 +13,8 @@ import importlib
 from collections.abc import Mapping
 from typing import Any
 
+from gimbal_ws.memo import flat_defaults, params
+
 SECTIONS: dict[str, tuple[str, str]] = {
     "plant": ("gimbal_plant.params", "PlantParams"),
     "gyro": ("gimbal_sensors.params", "GyroParams"),
@@ -82,7 +84,7 @@ def check_section(section: str, flat: dict[str, tuple[Any, Path]]) -> dict[str, 
     if cls is None or not flat:
         return values
     try:
-        defaults = cls().to_flat()
+        defaults = flat_defaults(cls)
     except Exception:  # a class without usable defaults: names cannot be checked
         return values
     for name, (_, path) in flat.items():
@@ -91,7 +93,7 @@ def check_section(section: str, flat: dict[str, tuple[Any, Path]]) -> dict[str, 
             hint = f"; did you mean '{close[0]}'?" if close else f" (known: {', '.join(sorted(defaults))})"
             raise OverrideError(path, f"unknown {section} parameter '{name}'{hint}")
     try:
-        cls.from_flat({**defaults, **values}, source=f"overrides.{section}")
+        params(cls, {**defaults, **values}, f"overrides.{section}")
     except ValueError as exc:
         field = getattr(exc, "field", None)
         rule = getattr(exc, "rule", str(exc))

@@ -22,6 +22,7 @@ from typing import Any
 import yaml
 
 from gimbal_ws.errors import UserError
+from gimbal_ws.memo import flat_defaults
 from gimbal_ws.scenario import overrides as ovr
 
 Path = tuple[str | int, ...]
@@ -178,7 +179,7 @@ def default_value(section: str, name: str) -> Any:
     if cls is None:
         return None
     try:
-        return cls().to_flat().get(name)
+        return flat_defaults(cls).get(name)
     except Exception:  # a class without usable defaults
         return None
 
