@@ -4,11 +4,15 @@
   (1000): the wall time of `gimbal-ws study` as a user runs it (process start, cluster start, runs,
   results, summary, report, figures) with 1 worker (in-process) and with 2 (a local Dask cluster,
   the default on this 2-core machine); runs per second = runs / wall time, and their ratio.
-- Against the baseline (``--baseline REV``, default BASELINE: main before this session's
-  coefficient and step-loop changes), checked out in a temporary git worktree and run by the same
-  venv with that tree first on PYTHONPATH (bench/speed.py's Tree): a ``--compare-runs`` Monte Carlo
-  with 1 worker and freqresp, old and new alternating, so both see the same load; the ratios.
+- Against the baseline (``--baseline REV``, default BASELINE: main before this session's study
+  changes), checked out in a temporary git worktree and run by the same venv with that tree first on
+  PYTHONPATH (bench/speed.py's Tree): a ``--compare-runs`` Monte Carlo with 1 and with 2 workers and
+  freqresp, old and new alternating, so both see the same load; the ratios, and whether the two
+  trees' results.csv are byte-identical.
 - `gimbal-ws freqresp` of 4 frequencies (0.5, 1, 2, 5 Hz), end to end.
+- The targets of issue 15 beside the figures: the 1000-run Monte Carlo end to end required <= 60 s,
+  goal <= 15 s; 2 workers >= 1.7x one (goal); freqresp of 4 frequencies <= 10 s. And whether the
+  1-worker and 2-worker results.csv are byte-identical.
 
 The machine's load is recorded beside each figure (load average, CPU steal over the measurement):
 other processes share the cores, so compare figures of one run only.
@@ -31,7 +35,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 STUDY = REPO / "studies/test2_a2_tolerances.yaml"
 GIMBAL_WS = Path(sys.executable).parent / "gimbal-ws"
-BASELINE = "5b48638"  # main before the block-structured ETDRK4 coefficients (issue 15, item 2)
+BASELINE = "4c4b6fb"  # main before this session's study, set-up and freqresp changes (issue 15)
+REQUIRED_S, GOAL_S, GOAL_SPEEDUP, FREQRESP_S = 60.0, 15.0, 1.7, 10.0
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import speed  # noqa: E402 - bench/speed.py: Tree, baseline_tree, remove_tree
@@ -84,7 +89,13 @@ def study(tmp: Path, runs: int, workers: int, tree: speed.Tree | None = None) ->
     )
     r.update(runs=runs, workers=workers, run_loops=2 * runs)
     r["runs_per_s"] = round(runs / r["wall_s"], 2)
+    r["results_csv"] = str(out / "results.csv")
     return r
+
+
+def _same_csv(*runs: dict) -> bool:
+    texts = [Path(r["results_csv"]).read_bytes() if Path(r["results_csv"]).is_file() else None for r in runs]
+    return texts[0] is not None and all(t == texts[0] for t in texts)
 
 
 def freqresp(tmp: Path, tree: speed.Tree | None = None) -> dict:
@@ -98,6 +109,10 @@ def _warm(tmp: Path, tree: speed.Tree) -> None:
     """Fill the tree's numba cache (a compilation is no part of any figure)."""
     _measure([str(GIMBAL_WS), "study", str(_study_file(tmp, 1)), "--workers", "1",
               "--out", str(tmp / f"warm_{tree.name.replace(' ', '_')}"), "--no-progress"], tree)  # fmt: skip
+
+
+def _load(r: dict) -> str:
+    return f"{r['load_avg_1min_before']} -> {r['load_avg_1min_after']}, steal {r['steal_pct']} %"
 
 
 def main() -> int:
@@ -124,37 +139,63 @@ def main() -> int:
                 _warm(tmp, tree)
             # against the baseline, alternating (the same load for both)
             fr_old, fr_new = freqresp(tmp, old), freqresp(tmp, new)
-            mc_old = study(tmp, args.compare_runs, 1, old)
-            mc_new = study(tmp, args.compare_runs, 1, new)
+            mc = {}
+            for workers in (1, 2):
+                mc[("old", workers)] = study(tmp, args.compare_runs, workers, old)
+                mc[("new", workers)] = study(tmp, args.compare_runs, workers, new)
         finally:
             speed.remove_tree(old)
         results["freqresp_4_frequencies"] = fr_new
-        results["baseline"] = {
+        b = results["baseline"] = {
             "rev": args.baseline,
             "freqresp_4_frequencies": fr_old,
             "freqresp_new_over_baseline_time": round(fr_new["wall_s"] / fr_old["wall_s"], 2),
-            "monte_carlo_1_worker": mc_old,
-            "monte_carlo_1_worker_new": mc_new,
-            "runs_per_s_new_over_baseline": round(mc_new["runs_per_s"] / mc_old["runs_per_s"], 2),
+            "results_csv_identical_to_baseline": _same_csv(*mc.values()),
         }
+        for workers in (1, 2):
+            o, n = mc[("old", workers)], mc[("new", workers)]
+            b[f"monte_carlo_{workers}_worker"], b[f"monte_carlo_{workers}_worker_new"] = o, n
+            b[f"runs_per_s_new_over_baseline_{workers}_worker"] = round(n["runs_per_s"] / o["runs_per_s"], 2)
         save()
-        b = results["baseline"]
-        ratio = b["runs_per_s_new_over_baseline"]
-        print(f"freqresp {fr_new['wall_s']} s (baseline {fr_old['wall_s']} s); {args.compare_runs} runs,"
-              f" 1 worker: {mc_new['runs_per_s']} runs/s (baseline {mc_old['runs_per_s']}, x{ratio})",
-              flush=True)  # fmt: skip
+        print(
+            f"freqresp {fr_new['wall_s']} s (baseline {fr_old['wall_s']} s, load {_load(fr_new)})", flush=True
+        )
+        for workers in (1, 2):
+            o, n = mc[("old", workers)], mc[("new", workers)]
+            ratio = b[f"runs_per_s_new_over_baseline_{workers}_worker"]
+            print(f"{args.compare_runs} runs, {workers} worker(s): {n['wall_s']} s, {n['runs_per_s']} runs/s"
+                  f" (baseline {o['wall_s']} s, {o['runs_per_s']} runs/s: x{ratio}; load {_load(n)})",
+                  flush=True)  # fmt: skip
+        print(
+            f"results.csv identical to the baseline's: {b['results_csv_identical_to_baseline']}", flush=True
+        )
         one = study(tmp, args.runs, 1)
         save()
         two = study(tmp, args.runs, 2)
         speedup = round(two["runs_per_s"] / one["runs_per_s"], 2)
-        results["monte_carlo"] = {"workers_1": one, "workers_2": two, "speedup_2_over_1": speedup}
+        results["monte_carlo"] = {"workers_1": one, "workers_2": two, "speedup_2_over_1": speedup,
+                                  "results_csv_identical_1_vs_2_workers": _same_csv(one, two)}  # fmt: skip
+        best = min(one["wall_s"], two["wall_s"])
+        results["targets"] = {
+            f"monte_carlo_{args.runs}_runs_s": best,
+            "required_le_60_s": best <= REQUIRED_S,
+            "goal_le_15_s": best <= GOAL_S,
+            "speedup_2_over_1": speedup,
+            "goal_speedup_ge_1_7": speedup >= GOAL_SPEEDUP,
+            "freqresp_s": fr_new["wall_s"],
+            "freqresp_le_10_s": fr_new["wall_s"] <= FREQRESP_S,
+        }
         save()
         for label, r in (("1 worker", one), ("2 workers", two)):
-            load = f"load {r['load_avg_1min_before']} -> {r['load_avg_1min_after']}"
             rate = f"{r['wall_s']} s, {r['runs_per_s']} runs/s"
-            print(f"monte carlo {args.runs} runs, {label}: {rate} ({load})",
-                  flush=True)  # fmt: skip
-        print(f"2 workers / 1: x{speedup}", flush=True)
+            print(f"monte carlo {args.runs} runs, {label}: {rate} (load {_load(r)})", flush=True)
+        print(f"2 workers / 1: x{speedup}; results.csv identical: "
+              f"{results['monte_carlo']['results_csv_identical_1_vs_2_workers']}", flush=True)  # fmt: skip
+        t = results["targets"]
+        print(f"targets: {args.runs} runs {best} s (required <= {REQUIRED_S:g} s: {t['required_le_60_s']},"
+              f" goal <= {GOAL_S:g} s: {t['goal_le_15_s']}); 2/1 workers x{speedup} (goal >= {GOAL_SPEEDUP}:"
+              f" {t['goal_speedup_ge_1_7']}); freqresp {fr_new['wall_s']} s (<= {FREQRESP_S:g} s:"
+              f" {t['freqresp_le_10_s']})", flush=True)  # fmt: skip
         if args.big:
             results["monte_carlo_big"] = study(tmp, args.big, 2)
             print("monte carlo", args.big, results["monte_carlo_big"]["wall_s"], "s", flush=True)

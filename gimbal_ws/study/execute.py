@@ -326,7 +326,7 @@ def _start_method() -> str:
 def _prepare_to_fork(study: Study) -> None:
     """Load what every worker needs (the compiled loop, the parsed base scenario, the modules of a
     run) in this process, before its workers are forked from it."""
-    from gimbal_ws import engine, jit, metrics  # noqa: F401 - loaded for the forked workers
+    from gimbal_ws import jit
     from gimbal_ws.runconfig import from_scenario
 
     try:
@@ -337,7 +337,8 @@ def _prepare_to_fork(study: Study) -> None:
         _, _, scenario = run_scenario(study, 0)
         from_scenario(scenario, study.loops[0])
     except UserError:
-        pass  # run 0 is invalid: its row says so; the base scenario is parsed all the same
+        return  # run 0 is invalid: its row says so; the base scenario is parsed all the same
+    evaluate(study, 0)  # a first run imports and builds what later ones reuse (its rows are dropped)
 
 
 def write_results(frame, out: Path) -> tuple[Path, Path]:
