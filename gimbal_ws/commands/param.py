@@ -93,7 +93,7 @@ def _wait(node, client, request):
     """The answer to ``request()`` (a function that sends it and returns its future). A request
     sent just after discovery can go unanswered (the service may not have matched this client's
     response reader yet, and the response is then sent to nobody), so an unanswered request is sent
-    again after ATTEMPT_S (soon at first: the lost first request was most of a call's time; then
+    again after ATTEMPT_S (soon at first: a lost first request used to cost a whole second; then
     less often, for a node that is merely slow to answer), until ``--timeout``; every request here
     may be repeated safely."""
     deadline = time.monotonic() + client.timeout
