@@ -60,6 +60,25 @@ def cache_dir() -> Path:
     return Path(root) / h.hexdigest()[:16]
 
 
+# Kernels compiled into each of their callers (numba's forceinline: LLVM's alwaysinline) instead of
+# called as functions of their own. A call between compiled kernels passes every argument
+# flattened (the plant's 43 parameters as 43 floats on the stack), and LLVM does not inline
+# functions this large by itself: the ETDRK4 substep's four nonlinear remainders with their
+# rigid-body accelerations and joint torques, and the controller's channel chain, cost most of the
+# loop's time beyond the arithmetic (bench/loop_speed.py). A kernel called from one of these
+# inherits the flag. numba's own inline="always" (at its IR level, each copy typed again) gave the
+# same speed at twice the compile time.
+INLINE = frozenset(
+    {
+        "gimbal_plant.kernels.remainder",
+        "gimbal_plant.kernels.joint_torques",
+        "gimbal_plant.kernels.accelerations_fast",
+        "gimbal_control.kernels._serve",
+        "gimbal_control.kernels.channel_step",
+        "gimbal_control.kernels.pi_update",
+    }
+)
+
 _LOOP: Callable | None = None
 _COEFFICIENTS: Callable | None = None
 _LIMIT_COUNTS: Callable | None = None
@@ -81,7 +100,10 @@ def loop() -> Callable:
     for m in kernel_modules():
         for _name, f in inspect.getmembers(m, inspect.isfunction):
             if f.__module__ == m.__name__:
-                register_jitable(f)
+                if f"{m.__name__}.{f.__name__}" in INLINE:
+                    register_jitable(forceinline=True)(f)
+                else:
+                    register_jitable(f)
     cache = True
     try:
         d = cache_dir()
