@@ -65,12 +65,13 @@ def _type_label(value) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from gimbal_ws.live.probe import probe_node
+    from gimbal_ws.live.probe import leave, probe_node
 
     node_name = args.node if args.node.startswith("/") else f"/{args.node}"
     with probe_node("gimbal_ws_param") as node:
         client = _client(node, node_name, args.timeout)
-        return {"list": _list, "get": _get, "set": _set, "dump": _dump}[args.action](node, client, args)
+        code = {"list": _list, "get": _get, "set": _set, "dump": _dump}[args.action](node, client, args)
+    return leave(code)
 
 
 def _client(node, node_name: str, timeout: float):
@@ -92,7 +93,7 @@ def _wait(node, client, request):
     """The answer to ``request()`` (a function that sends it and returns its future). A request
     sent just after discovery can go unanswered (the service may not have matched this client's
     response reader yet, and the response is then sent to nobody), so an unanswered request is sent
-    again after ATTEMPT_S (soon at first: the lost first request was most of a call's time; then
+    again after ATTEMPT_S (soon at first: a lost first request used to cost a whole second; then
     less often, for a node that is merely slow to answer), until ``--timeout``; every request here
     may be repeated safely."""
     deadline = time.monotonic() + client.timeout
