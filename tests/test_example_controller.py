@@ -46,7 +46,16 @@ def test_example_controller_runs_the_lockstep_graph(ros_procs, tmp_path):
     n = round(duration * rate)
     bag = tmp_path / "bag"
     topics = ["/gimbal/los_rate", "/gimbal/motor/voltage", "/gimbal/cmd/los_rate"]
-    recorder = ros_procs.start(["gimbal-ws", "record", "-o", str(bag), *topics])
+    log = tmp_path / "record.log"
+    with log.open("w") as out:
+        recorder = ros_procs.start(["gimbal-ws", "record", "-o", str(bag), *topics], stdout=out)
+    # The recorder is no announced reader (the plant does not wait for it): start the graph once it
+    # is listening, so it discovers the publishers as the nodes discover each other (at a load of 10
+    # its start-up alone outlasted the first 400 steps).
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and "recording to" not in log.read_text() and recorder.poll() is None:
+        time.sleep(0.05)
+    assert "recording to" in log.read_text(), log.read_text()
     common = ("mode:=lockstep", f"duration:={duration}")
     plant = _node(ros_procs, "plant_node", *common)
     others = [
@@ -65,7 +74,7 @@ def test_example_controller_runs_the_lockstep_graph(ros_procs, tmp_path):
     for proc in (recorder, controller):
         os.killpg(proc.pid, signal.SIGINT)
     assert controller.wait(timeout=20) == 0, controller.stdout.read()
-    assert recorder.wait(timeout=30) == 0, recorder.stdout.read()
+    assert recorder.wait(timeout=30) == 0, log.read_text()
 
     got = _read_bag(bag)
     volts = got["/gimbal/motor/voltage"]

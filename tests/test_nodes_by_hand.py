@@ -225,7 +225,14 @@ def test_realtime_controller_skips_samples_while_the_gyro_is_stale(ros_procs, pr
     # The gyro goes silent: after gyro_timeout_periods (5) the controller stops answering the plant's
     # samples and counts them as skipped; the few answers still in flight are all it may send.
     probe.diags.clear()
-    answered = len(volts)
+    # Voltages already sent (in DDS or in the probe's queue; a loaded probe lags) are no late answer:
+    # take the count once the voltages have stopped for 0.2 s (at most 5 s: a controller that keeps
+    # answering is still caught below, its answers outnumbering the 100 stale samples awaited).
+    answered, quiet_since, drain_end = len(volts), time.monotonic(), time.monotonic() + 5
+    while time.monotonic() < drain_end and time.monotonic() - quiet_since < 0.2:
+        probe.spin(0.02)
+        if len(volts) != answered:
+            answered, quiet_since = len(volts), time.monotonic()
     end = time.monotonic() + 30
     while time.monotonic() < end and (stale_count() or 0) <= 100:
         probe.spin(0.1)
