@@ -49,20 +49,24 @@ def test_example_controller_runs_the_lockstep_graph(ros_procs, tmp_path):
     log = tmp_path / "record.log"
     with log.open("w") as out:
         recorder = ros_procs.start(["gimbal-ws", "record", "-o", str(bag), *topics], stdout=out)
-    # The recorder is no announced reader (the plant does not wait for it): start the graph once it
-    # is listening, so it discovers the publishers as the nodes discover each other (at a load of 10
-    # its start-up alone outlasted the first 400 steps).
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and "recording to" not in log.read_text() and recorder.poll() is None:
-        time.sleep(0.05)
-    assert "recording to" in log.read_text(), log.read_text()
     common = ("mode:=lockstep", f"duration:={duration}")
-    plant = _node(ros_procs, "plant_node", *common)
     others = [
         _node(ros_procs, "gyro_node", *common),
         _node(ros_procs, "base_motion_node", *common, f"cmd_los_rate:=[{CMD}, {CMD}]", f"base_rate:={BASE}"),
     ]
     controller = ros_procs.start([sys.executable, str(EXAMPLE), "--ros-args", "-p", "mode:=lockstep"])
+    # The recorder is no announced reader (the plant does not wait for it) and subscribes to a topic
+    # once it has discovered a publisher of it: the plant, which sets the pace, starts once the
+    # recorder has subscribed to the command and voltage topics (on a quiet machine a plant started
+    # with the others ran its first 1209 steps before the recorder had subscribed).
+    wanted = [f"subscribed to {t}" for t in ("/gimbal/motor/voltage", "/gimbal/cmd/los_rate")]
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and recorder.poll() is None:
+        if all(w in log.read_text() for w in wanted):
+            break
+        time.sleep(0.05)
+    assert all(w in log.read_text() for w in wanted), log.read_text()
+    plant = _node(ros_procs, "plant_node", *common)
     # Each lockstep node exits 0 once its last step is done: the plant only if every voltage of
     # every step arrived from the example controller.
     for proc in [plant, *others]:
