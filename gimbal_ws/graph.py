@@ -40,6 +40,7 @@ from gimbal_ws.interrupt import RunStop
 from gimbal_ws.isolation import claim_domain, isolated_env
 from gimbal_ws.realtime_report import build_report
 from gimbal_ws.runconfig import RunConfig
+from gimbal_ws.spawner import ChildSpec, ForkedProcess, Spawner, fork_available
 
 STOP_GRACE_S = 10.0  # a node's clean stop at the end of a run (the recorder's drain included)
 INTERRUPT_GRACE_S = 5.0  # after SIGINT/SIGTERM: then SIGKILL (measured: every node is gone in < 2 s)
@@ -161,38 +162,52 @@ def _pin(pid: int, cpus: set[int]) -> None:
 
 
 class _Proc:
-    def __init__(
-        self,
+    """One process of the run: ``popen`` (a ``subprocess.Popen``, or a ``spawner.ForkedProcess``),
+    its reports' channel and its log (the reports beside the process's own output)."""
+
+    def __init__(self, name: str, popen, reports: protocol.Channel, log: Path, lines: queue.Queue) -> None:
+        self.name = name
+        self.log_path = log
+        # Appending: a forked child opens the same file itself (O_APPEND too), a started one
+        # inherits this descriptor; either way the runner's lines and the node's never overwrite.
+        self.log = open(log, "a", buffering=1)  # noqa: SIM115 (closed in close()); line-buffered: tail -f
+        self.popen = popen
+        self.reports = reports
+        self.sent: dict[str, int] = {}
+        self.recorded: dict[str, int] = {}
+        self.realtime: protocol.Realtime | None = None
+        self.thread = threading.Thread(target=self._pump, args=(lines,), daemon=True)
+        self.thread.start()
+
+    @classmethod
+    def start(
+        cls,
         name: str,
         argv: list[str],
         env: dict[str, str],
         log: Path,
         lines: queue.Queue,
         cpus: set[int] | None = None,
-    ) -> None:
-        self.name = name
-        self.log_path = log
-        self.log = open(log, "w", buffering=1)  # noqa: SIM115 (closed in close()); line-buffered: tail -f
-        self.reports = protocol.Channel()  # the node's reports, off its stdout
-        try:
-            self.popen = subprocess.Popen(
-                argv,
-                env=child_env({**env, **self.reports.env}),  # tied to this process: it ends when we die
-                stdout=self.log,
-                stderr=subprocess.STDOUT,
-                stdin=subprocess.DEVNULL,
-                pass_fds=self.reports.pass_fds,
-                start_new_session=True,
-            )
-        finally:
-            self.reports.started()
+    ) -> _Proc:
+        """Start ``argv`` as a process of its own (exec)."""
+        reports = protocol.Channel()  # the node's reports, off its stdout
+        log.write_text("")
+        with open(log, "a", buffering=1) as out:  # appending, as the runner's own lines (__init__)
+            try:
+                popen = subprocess.Popen(
+                    argv,
+                    env=child_env({**env, **reports.env}),  # tied to this process: it ends when we die
+                    stdout=out,
+                    stderr=subprocess.STDOUT,
+                    stdin=subprocess.DEVNULL,
+                    pass_fds=reports.pass_fds,
+                    start_new_session=True,
+                )
+            finally:
+                reports.started()
         if cpus:
-            _pin(self.popen.pid, cpus)
-        self.sent: dict[str, int] = {}
-        self.recorded: dict[str, int] = {}
-        self.realtime: protocol.Realtime | None = None
-        self.thread = threading.Thread(target=self._pump, args=(lines,), daemon=True)
-        self.thread.start()
+            _pin(popen.pid, cpus)
+        return cls(name, popen, reports, log, lines)
 
     def _pump(self, lines: queue.Queue) -> None:
         for line in self.reports.lines():
@@ -210,6 +225,9 @@ class _Proc:
 
     def signal(self, signum: int) -> None:
         if self.popen.poll() is None:
+            if isinstance(self.popen, ForkedProcess):
+                self.popen.send_signal(signum)  # its process group too
+                return
             with contextlib.suppress(ProcessLookupError):
                 os.killpg(self.popen.pid, signum)
 
@@ -254,6 +272,7 @@ def run_graph(
     kill_after_steps: tuple[str, int] | None = None,
     pin_cpus: bool = True,
     stop: RunStop | None = None,
+    spawn: str | None = None,
 ) -> GraphResult:
     """Run ``config`` through the node graph; the bag goes to ``out_dir / config.run_name``.
 
@@ -272,6 +291,11 @@ def run_graph(
     ``pin_cpus`` (one process per node): the plant and controllers share one CPU, the other nodes
     the rest (``cpu_plan``).
 
+    ``spawn`` (one process per node): ``"fork"`` (the default where ``os.fork`` is, Linux) forks
+    every node process from one server that imported what they need once (``gimbal_ws.spawner``);
+    ``"exec"`` starts each node's executable afresh, as ``ros2 run`` does. Each node is its own OS
+    process either way, with its own rclpy context.
+
     ``stop`` (SIGINT/SIGTERM, ``gimbal_ws.interrupt``): once requested, every node is stopped at
     once, the recording finalized, and ``RunInterrupted`` raised; a run not started yet is not.
     """
@@ -281,6 +305,9 @@ def run_graph(
         kill_after_steps = next(iter(kills(config.fault_list(), config.dt)), None)
     if mode not in ("lockstep", "realtime"):
         raise ValueError(f"mode must be lockstep or realtime, got {mode!r}")
+    spawn = spawn or ("fork" if fork_available() else "exec")
+    if spawn not in ("fork", "exec"):
+        raise ValueError(f"spawn must be fork or exec, got {spawn!r}")
     realtime = mode == "realtime"
     out_dir = Path(out_dir)
     bag = out_dir / config.run_name
@@ -299,6 +326,7 @@ def run_graph(
     env = isolated_env(claim.domain_id, localhost_only=localhost_only)
     lines: queue.Queue = queue.Queue()
     procs: dict[str, _Proc] = {}
+    spawner: Spawner | None = None
     t_start = time.monotonic()
     try:
         rec_argv = [sys.executable, "-m", "gimbal_ws.recording.recorder_node", "--out", str(bag)]
@@ -318,24 +346,21 @@ def run_graph(
                 str(bag),
             ]
             argv += ["--metadata-json", str(meta_file), "--executor", executor, "--expect", str(expect_file)]
-            procs["composed"] = _Proc("composed", argv, env, log_dir / "composed.log", lines)
+            procs["composed"] = _Proc.start("composed", argv, env, log_dir / "composed.log", lines)
         else:
             allowed = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
             plan = cpu_plan(["recorder", *params], claim.domain_id, allowed) if pin_cpus else {}
-            procs["recorder"] = _Proc(
-                "recorder", rec_argv, env, log_dir / "recorder.log", lines, plan.get("recorder")
-            )
+            commands = {"recorder": rec_argv}
             for name in params:
                 exe = executable(ports.spec_of(name).executable)
-                argv = [
-                    exe,
-                    "--ros-args",
-                    "-r",
-                    f"__node:={name}",
-                    "--params-file",
-                    str(param_dir / f"{name}.yaml"),
-                ]
-                procs[name] = _Proc(name, argv, env, log_dir / f"{name}.log", lines, plan.get(name))
+                commands[name] = [exe, "--ros-args", "-r", f"__node:={name}",
+                                  "--params-file", str(param_dir / f"{name}.yaml")]  # fmt: skip
+            if spawn == "fork":
+                spawner = Spawner(env, log_dir, plan.get("recorder"))
+                procs.update(_forked(spawner, commands, log_dir, lines, plan))
+            else:
+                for name, argv in commands.items():
+                    procs[name] = _Proc.start(name, argv, env, log_dir / f"{name}.log", lines, plan.get(name))
         plant = "composed" if composed else "plant"
         done, failure = _supervise(
             procs, plant, lines, config.n_steps, timeout, progress, kill_after_steps, stop
@@ -355,10 +380,30 @@ def run_graph(
             if proc.popen.poll() is None:
                 proc.kill()
             proc.close()
+        if spawner is not None:
+            spawner.close()
         claim.release()
 
 
 INTERRUPTED = "interrupted"
+
+
+def _forked(
+    spawner: Spawner,
+    commands: dict[str, list[str]],
+    log_dir: Path,
+    lines: queue.Queue,
+    plan: dict[str, set[int]],
+) -> dict[str, _Proc]:
+    """Every command as a child of ``spawner`` (one process each, forked from its server)."""
+    children = [
+        ChildSpec(name, argv, log_dir / f"{name}.log", protocol.Channel(), plan.get(name) or set())
+        for name, argv in commands.items()
+    ]
+    for child in children:
+        child.log.write_text("")
+    handles = spawner.start(children)
+    return {c.name: _Proc(c.name, handles[c.name], c.reports, c.log, lines) for c in children}
 
 
 def _supervise(procs, plant, lines, n_steps, timeout, progress, kill_after_steps, stop=None):
@@ -402,22 +447,38 @@ def _supervise(procs, plant, lines, n_steps, timeout, progress, kill_after_steps
 
 
 def _stop(proc: _Proc, stop: RunStop | None = None, signum: int = signal.SIGINT) -> int:
-    """Stop one process cleanly within STOP_GRACE_S (a second user signal: HURRY_GRACE_S), else
-    SIGKILL it; its exit code (-9 when killed)."""
-    proc.signal(signum)
+    """Stop one process cleanly (``_stop_together``); its exit code (-9 when killed)."""
+    return _stop_together([proc], stop, signum)[proc.name]
+
+
+def _stop_together(
+    group: Sequence[_Proc], stop: RunStop | None = None, signum: int = signal.SIGINT
+) -> dict[str, int]:
+    """Stop these processes cleanly, all at once, within STOP_GRACE_S (a second user signal:
+    HURRY_GRACE_S), else SIGKILL them; their exit codes (-9 when killed)."""
+    for proc in group:
+        proc.signal(signum)
     deadline = time.monotonic() + STOP_GRACE_S
     hurried = False
-    while True:
-        code = proc.wait(min(0.1, deadline - time.monotonic()))
-        if code is not None:
-            return code
+    codes: dict[str, int] = {}
+    while len(codes) < len(group):
+        for proc in group:
+            if proc.name not in codes:
+                code = proc.wait(min(0.05, max(0.0, deadline - time.monotonic())))
+                if code is not None:
+                    codes[proc.name] = code
         if not hurried and stop is not None and stop.hurry.is_set():
             hurried = True
-            proc.signal(signum)  # the second signal: a recorder closes the bag with what it has
+            for proc in group:
+                if proc.name not in codes:
+                    proc.signal(signum)  # the second signal: a recorder closes the bag with what it has
             deadline = min(deadline, time.monotonic() + HURRY_GRACE_S)
         if time.monotonic() >= deadline:
-            proc.kill()
-            return -9
+            for proc in group:
+                if proc.name not in codes:
+                    proc.kill()
+                    codes[proc.name] = -9
+    return codes
 
 
 def _stop_all(procs: dict[str, _Proc], stop: RunStop | None) -> dict[str, int]:
@@ -461,10 +522,12 @@ def _shutdown(
             exit_codes[plant] = _stop(procs[plant], stop)
         exit_codes.update({n: p.popen.poll() for n, p in procs.items() if not p.running})
         exit_codes.update(_stop_all({n: p for n, p in procs.items() if n not in exit_codes}, stop))
-    order = [rec_name] + [n for n in procs if n != rec_name]
-    for name in (n for n in order if n not in exit_codes):
-        proc = procs[name]
-        exit_codes[name] = proc.popen.poll() if proc.popen.poll() is not None else _stop(proc, stop)
+    # Then every other node at once: the graph is idle and recorded, the order among them is free.
+    for group in ([rec_name], [n for n in procs if n != rec_name]):
+        exited = {n: procs[n].popen.poll() for n in group if n not in exit_codes}
+        exit_codes.update({n: c for n, c in exited.items() if c is not None})
+        running = [procs[n] for n, c in exited.items() if c is None]
+        exit_codes.update(_stop_together(running, stop) if running else {})
     recorded = procs[rec_name].recorded
     sent: dict[str, int] = {}
     for proc in procs.values():
