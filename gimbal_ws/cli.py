@@ -16,7 +16,7 @@ from gimbal_ws.errors import RunFailed, UserError
 
 VERBS = (
     "run", "paper", "study", "freqresp", "inspect", "export", "plot", "validate", "analyze",
-    "up", "topic", "node", "param", "record",
+    "up", "topic", "node", "param", "record", "daemon",
 )  # fmt: skip
 
 

@@ -154,6 +154,79 @@ def test_node_list(graph) -> None:
     assert set(NODES) <= set(out.stdout.split()), out.stdout
 
 
+def _requests(status: subprocess.CompletedProcess) -> int:
+    """How many requests ``gimbal-ws daemon status`` says the daemon has answered."""
+    assert status.returncode == 0, status.stdout + status.stderr
+    return int(status.stdout.split(" requests answered")[0].rsplit(" ", 1)[1])
+
+
+def test_the_verbs_ask_up_s_graph_daemon_and_without_it_discover_themselves(graph) -> None:
+    env = graph["env"]
+    status = cli(env, "daemon", "status")
+    assert "until its gimbal-ws up stops" in status.stdout, status.stdout + status.stderr
+    before = _requests(status)
+    listed = cli(env, "node", "list")
+    assert listed.returncode == 0 and set(NODES) <= set(listed.stdout.split()), listed.stdout + listed.stderr
+    assert "_gimbal_ws" not in listed.stdout  # the daemon's own node is hidden, as ros2's is
+    asked = _requests(cli(env, "daemon", "status"))
+    assert asked == before + 2  # node list, then this status
+    # --no-daemon: the same answers from a participant of the verb's own
+    for spin_time in (2.0, 4.0, 8.0):  # a fresh participant may hear some nodes late (test_node_list)
+        direct = cli(env, "node", "list", "--no-daemon", "--spin-time", str(spin_time))
+        assert direct.returncode == 0, direct.stderr
+        if set(NODES) <= set(direct.stdout.split()):
+            break
+    assert set(NODES) <= set(direct.stdout.split()), direct.stdout
+    echo = cli(env, "topic", "echo", "/gimbal/los_rate", "--once", "--no-daemon", "--timeout", "20")
+    assert echo.returncode == 0, echo.stderr
+    assert yaml.safe_load(echo.stdout.split("---")[0])["header"]["frame_id"] == "gimbal_inner"
+    assert _requests(cli(env, "daemon", "status")) == asked + 1  # only this status reached it
+
+
+VISITOR = """
+import rclpy
+from rclpy.executors import ExternalShutdownException
+rclpy.init()
+node = rclpy.create_node("visitor")
+print("visiting", flush=True)
+try:
+    rclpy.spin(node)
+except (KeyboardInterrupt, ExternalShutdownException):
+    pass
+node.destroy_node()
+rclpy.try_shutdown()
+"""
+
+
+def test_a_node_that_leaves_disappears_from_node_list(graph) -> None:
+    env = graph["env"]
+
+    def listed() -> set[str]:
+        out = cli(env, "node", "list")
+        assert out.returncode == 0, out.stderr
+        return set(out.stdout.split())
+
+    visitor = subprocess.Popen(
+        [sys.executable, "-c", VISITOR], env=env, stdout=subprocess.PIPE, text=True, start_new_session=True
+    )
+    try:
+        deadline = time.monotonic() + 90  # its start-up under load
+        while "/visitor" not in listed():
+            assert time.monotonic() < deadline and visitor.poll() is None, "the visitor was never listed"
+        os.killpg(visitor.pid, signal.SIGINT)
+        assert visitor.wait(timeout=60) == 0
+        # It said goodbye (its participant's disposal): gone at once, not after a lease (20 s).
+        deadline = time.monotonic() + 15
+        while "/visitor" in (now := listed()):
+            assert time.monotonic() < deadline, "the visitor is still listed after it left"
+        assert set(NODES) <= now
+    finally:
+        if visitor.poll() is None:
+            os.killpg(visitor.pid, signal.SIGKILL)
+            visitor.wait()
+        visitor.stdout.close()
+
+
 def test_param_list_get_set_dump_and_the_dump_is_accepted_back(graph, tmp_path) -> None:
     env = graph["env"]
     listed = cli(env, "param", "list", "controller", "--timeout", "30")
@@ -309,6 +382,9 @@ def test_up_stops_cleanly_and_its_recording_is_complete(graph) -> None:
     assert up.stop() == 0, "".join(up.lines[-20:])
     text = "".join(up.lines)
     assert "every process stopped cleanly" in text
+    from gimbal_ws.live import daemon_link
+
+    assert not daemon_link.socket_path(graph["env"]).exists()  # its graph daemon ended with it
     assert "GIMBAL_" not in text  # the runner's protocol lines stay off the user's terminal
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore

@@ -6,6 +6,7 @@ from __future__ import annotations
 import re
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -85,3 +86,74 @@ def test_list_verbs_in_an_empty_domain_stop_soon_and_say_nothing_was_found(verb)
     # It listened about DISCOVERY_EMPTY_S, not the 5 s it used to wait (its own clock: the process's
     # start-up on a loaded machine is not part of the bound).
     assert probe.DISCOVERY_EMPTY_S <= float(match[3]) < probe.DISCOVERY_MAX_S + 1.0
+
+
+def _gimbal_ws(env: dict[str, str], *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [str(BIN / "gimbal-ws"), *args], env=env, capture_output=True, text=True, timeout=120
+    )
+
+
+@pytest.mark.ros
+def test_a_daemon_started_by_hand_answers_then_ends_after_its_idle_bound() -> None:
+    from gimbal_ws.live import daemon_link
+
+    claim = claim_domain()
+    try:
+        env = isolated_env(claim.domain_id)
+        path = daemon_link.socket_path(env)
+        assert _gimbal_ws(env, "daemon", "status").returncode == 1
+        started = _gimbal_ws(env, "daemon", "start", "--idle", "3")
+        assert started.returncode == 0, started.stderr
+        status = _gimbal_ws(env, "daemon", "status")
+        assert status.returncode == 0 and "idle bound 3 s" in status.stdout, status.stdout + status.stderr
+        answered = int(re.search(r"(\d+) requests answered", status.stdout)[1])
+        listed = _gimbal_ws(env, "topic", "list")  # an empty domain, answered by the daemon
+        assert listed.returncode == 0 and listed.stdout == "", listed.stderr
+        assert f"no topics found in ROS domain {claim.domain_id}" in listed.stderr
+        later = _gimbal_ws(env, "daemon", "status")
+        assert int(re.search(r"(\d+) requests answered", later.stdout)[1]) >= answered + 2  # list + status
+        # It ends by itself once idle for 3 s (bounded: a loaded machine may be slow to notice).
+        deadline = time.monotonic() + 60
+        while path.exists() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert not path.exists()
+        assert _gimbal_ws(env, "daemon", "status").returncode == 1
+    finally:
+        _gimbal_ws(isolated_env(claim.domain_id), "daemon", "stop")
+        claim.release()
+
+
+@pytest.mark.ros
+def test_a_stale_daemon_socket_means_no_daemon_and_the_verbs_discover_themselves() -> None:
+    import socket
+
+    from gimbal_ws.live import daemon_link
+
+    claim = claim_domain()
+    try:
+        env = isolated_env(claim.domain_id)
+        path = daemon_link.socket_path(env)
+        path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
+        with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as dead:  # a daemon that died
+            dead.bind(str(path))
+        try:
+            out = _gimbal_ws(env, "node", "list")
+        finally:
+            path.unlink()
+    finally:
+        claim.release()
+    assert out.returncode == 0, out.stderr
+    assert f"no nodes found in ROS domain {claim.domain_id}" in out.stderr
+
+
+def test_the_daemon_socket_is_per_domain_and_discovery_setting() -> None:
+    from gimbal_ws.live import daemon_link
+
+    base = {"ROS_DOMAIN_ID": "7", "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    path = daemon_link.socket_path(base)
+    assert path.name.startswith("graph-7-")
+    assert daemon_link.socket_path({**base, "ROS_DOMAIN_ID": "8"}) != path
+    assert daemon_link.socket_path({**base, "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}) != path
+    # up's quick-announcement profile does not change which graph is heard
+    assert daemon_link.socket_path({**base, discovery.PROFILE_ENV: "/x.xml"}) == path

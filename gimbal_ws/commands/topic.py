@@ -3,7 +3,9 @@
 ``list`` prints every topic (``-t``: with its type), ``echo TOPIC`` prints each message as YAML
 followed by ``---`` (``--once``: the first one only; ``--field F``: one field, e.g. ``vector.y``),
 ``hz TOPIC`` prints the receive rate every second as ``ros2 topic hz`` does. Messages are taken as
-CDR bytes and decoded from their ``ros2msg`` definitions, as the recorder does.
+CDR bytes and decoded from their ``ros2msg`` definitions, as the recorder does. Asked of the domain's
+graph daemon when one serves (``gimbal-ws up`` runs one: it lists, and subscribes and forwards the
+bytes), else done in this process (``--no-daemon`` always does).
 """
 
 from __future__ import annotations
@@ -20,13 +22,14 @@ HELP = "list, echo or measure the rate of topics of a running graph (the ros2 to
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from gimbal_ws.live.probe import add_spin_time
+    from gimbal_ws.live.probe import add_no_daemon, add_spin_time
 
     sub = p.add_subparsers(dest="action", metavar="ACTION", required=True)
     ls = sub.add_parser("list", help="the topics in the ROS domain", description="the topics in the domain")
     ls.add_argument("-t", "--show-types", action="store_true", help="print each topic's type too")
     ls.add_argument("--include-hidden", action="store_true", help="also /rosout and /parameter_events")
     add_spin_time(ls)
+    add_no_daemon(ls)
     echo = sub.add_parser(
         "echo", help="print a topic's messages as YAML", description="print messages as YAML"
     )
@@ -34,40 +37,86 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     echo.add_argument("--once", action="store_true", help="print the first message and exit")
     echo.add_argument("--field", help="print only this field (dotted path, e.g. vector.y or position.0)")
     echo.add_argument("--timeout", type=float, default=5.0, help="s to wait for a publisher (default 5)")
+    add_no_daemon(echo)
     hz = sub.add_parser("hz", help="print a topic's receive rate", description="print the receive rate")
     hz.add_argument("topic", help="topic name, e.g. /gimbal/joint_states")
     hz.add_argument(
         "--window", type=int, default=10000, help="intervals the statistics cover (default 10000)"
     )
     hz.add_argument("--timeout", type=float, default=5.0, help="s to wait for a publisher (default 5)")
+    add_no_daemon(hz)
 
 
 def run(args: argparse.Namespace) -> int:
     import signal
 
-    from gimbal_ws.live.probe import leave, probe_node
+    from gimbal_ws.live.probe import leave, probe_node, use_daemon
 
     # Ctrl-C and SIGTERM end a verb quietly (exit 0), even when started in a shell's background,
     # where SIGINT is ignored by default.
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, signal.default_int_handler)
-    with probe_node() as node:
-        try:
-            code = {"list": _list, "echo": _echo, "hz": _hz}[args.action](node, args)
-        except KeyboardInterrupt:
-            code = 0
+    try:
+        if args.action == "list":
+            return leave(_list(args))
+        if use_daemon(args):
+            from gimbal_ws.live import daemon_link
+
+            try:
+                link = daemon_link.connect()
+            except daemon_link.NoDaemon:
+                pass
+            else:
+                with link:
+                    return leave({"echo": _echo_daemon, "hz": _hz_daemon}[args.action](link, args))
+        with probe_node() as node:
+            code = {"echo": _echo, "hz": _hz}[args.action](node, args)
+    except KeyboardInterrupt:
+        code = 0
     return leave(code)
 
 
-def _list(node, args) -> int:
-    from gimbal_ws.live.probe import settled_graph
+def _list(args) -> int:
+    from gimbal_ws.live.probe import settled
 
-    graph = settled_graph(node, args.spin_time)
+    graph = settled(args)
     for topic, types in sorted(graph.visible_topics(args.include_hidden).items()):
         print(f"{topic} [{', '.join(types)}]" if args.show_types else topic)
     note = graph.note("topics")
     if note:
         print(f"gimbal-ws topic list: {note}", file=sys.stderr)
+    return 0
+
+
+def _daemon_stream(link, args, payload: bool):
+    """Ask the daemon to subscribe to ``args.topic``: its type and its frames (None each second
+    without a message)."""
+    answer = link.request("subscribe", args.timeout, topic=args.topic, timeout=args.timeout, payload=payload)
+    return str(answer["type"]), link.frames(wait_s=1.0)
+
+
+def _echo_daemon(link, args) -> int:
+    from gimbal_ws.live.probe import decoder
+
+    type_name, frames = _daemon_stream(link, args, payload=True)
+    show = _shower(decoder(type_name), args)
+    for frame in frames:
+        if frame is not None and (not show(frame[1]) or args.once):
+            break
+    return 0
+
+
+def _hz_daemon(link, args) -> int:
+    _type, frames = _daemon_stream(link, args, payload=False)
+    arrivals: list[float] = []
+    report = _reporter(arrivals)
+    for frame in frames:
+        if frame is not None:
+            arrivals.append(frame[0])  # the daemon's clock: when the message arrived there
+            if len(arrivals) > args.window + 1:
+                del arrivals[0]
+        if report():
+            break
     return 0
 
 
@@ -106,10 +155,24 @@ def _spin(node, until) -> None:
             signal.signal(signum, handler)
 
 
-def _echo(node, args) -> int:
-    from gimbal_ws.live.probe import decoder, field, to_plain, to_yaml, wait_topic_type
+def _shower(decode, args):
+    """A function that prints one message's CDR bytes as YAML (``--field``: one field); False
+    once the reader of stdout has gone."""
+    from gimbal_ws.live.probe import field, to_plain, to_yaml
 
-    decode = decoder(wait_topic_type(node, args.topic, args.timeout))
+    def show(raw: bytes) -> bool:
+        value = to_plain(decode(raw))
+        if args.field:
+            value = field(value, args.field)
+        return _write(to_yaml(value) + "---\n")
+
+    return show
+
+
+def _echo(node, args) -> int:
+    from gimbal_ws.live.probe import decoder, wait_topic_type
+
+    show = _shower(decoder(wait_topic_type(node, args.topic, args.timeout)), args)
     printed = 0
     closed = False
 
@@ -117,10 +180,7 @@ def _echo(node, args) -> int:
         nonlocal printed, closed
         if (args.once and printed) or closed:
             return
-        value = to_plain(decode(raw))
-        if args.field:
-            value = field(value, args.field)
-        closed = not _write(to_yaml(value) + "---\n")
+        closed = not show(raw)
         printed += 1
 
     _subscribe(node, args.topic, args.timeout, on_message)
@@ -143,6 +203,22 @@ def _write(text: str) -> bool:
         return False
 
 
+def _reporter(arrivals: list[float]):
+    """A function to call often: prints the rate of ``arrivals`` once a second; True (stop) once
+    the reader of stdout has gone."""
+    next_report = time.monotonic() + 1.0
+
+    def report() -> bool:
+        nonlocal next_report
+        now = time.monotonic()
+        if now < next_report:
+            return False
+        next_report = now + 1.0
+        return not _write(("no new messages" if len(arrivals) < 2 else rate_report(arrivals)) + "\n")
+
+    return report
+
+
 def _hz(node, args) -> int:
     arrivals: list[float] = []
 
@@ -152,18 +228,7 @@ def _hz(node, args) -> int:
             del arrivals[0]
 
     _subscribe(node, args.topic, args.timeout, on_message)
-    next_report = time.monotonic() + 1.0
-
-    def report() -> bool:
-        """Print the rate once a second; True (stop) once the reader has gone."""
-        nonlocal next_report
-        now = time.monotonic()
-        if now < next_report:
-            return False
-        next_report = now + 1.0
-        return not _write(("no new messages" if len(arrivals) < 2 else rate_report(arrivals)) + "\n")
-
-    _spin(node, report)
+    _spin(node, _reporter(arrivals))
     return 0
 
 

@@ -28,8 +28,9 @@ DISCOVERY_EMPTY_S = 1.0  # nothing at all heard for this long: the domain is emp
 
 
 @contextmanager
-def probe_node(name: str = "gimbal_ws_cli") -> Iterator[Any]:
-    """An rclpy node in its own context (no rosout, no parameter services), shut down on exit."""
+def probe_node(name: str = "_gimbal_ws_cli") -> Iterator[Any]:
+    """An rclpy node in its own context (no rosout, no parameter services), shut down on exit. Its
+    name starts with an underscore: hidden, as the ros2 CLI's own nodes (``_ros2cli_<pid>``) are."""
     rosimport.install()
     rosimport.lazy_numpy()
     import rclpy
@@ -57,7 +58,12 @@ def probe_node(name: str = "gimbal_ws_cli") -> Iterator[Any]:
 def leave(code: int) -> int:
     """End a verb's process with ``code`` once its probe node is shut down, as the nodes end
     (``gimbal_common.ros.runtime.exit_process``: stdio flushed, no interpreter teardown of every
-    module, ~0.2 s, 1 s on a loaded machine)."""
+    module, ~0.2 s, 1 s on a loaded machine). A verb that the graph daemon answered loaded no ROS:
+    it returns ``code`` and ends as any program does."""
+    import sys
+
+    if "rclpy" not in sys.modules:
+        return code
     from gimbal_common.ros.runtime import exit_process
 
     exit_process(code)
@@ -72,7 +78,9 @@ def graph_snapshot(node: Any) -> tuple[list[tuple[str, str]], dict[str, list[str
     topic that is read has a publisher: in a closed loop each input has its producer, so a reader
     without one means that producer's participant is still unheard (a starved process announces
     late); a graph that really lacks one is listed after DISCOVERY_MAX_S, with a note."""
-    names = sorted((n, ns) for n, ns in node.get_node_names_and_namespaces() if n != node.get_name())
+    names = sorted(
+        (n, ns) for n, ns in node.get_node_names_and_namespaces() if n != node.get_name() and not hidden(n)
+    )
     complete = bool(names)
     for name, namespace in names:
         try:
@@ -90,6 +98,12 @@ def graph_snapshot(node: Any) -> tuple[list[tuple[str, str]], dict[str, list[str
                 complete = False
                 break
     return names, topics, complete
+
+
+def hidden(node_name: str) -> bool:
+    """A hidden node (ROS convention: the name starts with ``_``): the verbs' own probes and the
+    graph daemon, which ``ros2 node list`` leaves out too."""
+    return node_name.startswith("_")
 
 
 @dataclass
@@ -147,6 +161,19 @@ def settled_graph(node: Any, spin_time: float = 0.0) -> Graph:
     return Graph(last[0], last[1], settled, time.monotonic() - start)
 
 
+def settled(args: Any) -> Graph:
+    """The settled graph for a list verb: the graph daemon's when one serves (and not
+    ``--no-daemon``), else discovered by a probe node of this process."""
+    if use_daemon(args):
+        from gimbal_ws.live import daemon_link
+
+        graph = daemon_link.graph(args.spin_time)
+        if graph is not None:
+            return graph
+    with probe_node() as node:
+        return settled_graph(node, args.spin_time)
+
+
 def add_spin_time(parser: Any) -> None:
     """The ros2 CLI's ``--spin-time`` for the verbs that list what discovery found."""
     parser.add_argument(
@@ -158,6 +185,20 @@ def add_spin_time(parser: Any) -> None:
         f"quiet, {DISCOVERY_LISTEN_S:g}-{DISCOVERY_MAX_S:g} s); raise it on a loaded machine, for a "
         "large graph, or for nodes that were not started by gimbal-ws up (they announce every 3 s)",
     )
+
+
+def add_no_daemon(parser: Any) -> None:
+    """The ros2 CLI's ``--no-daemon``: discover in this process even when a graph daemon serves."""
+    parser.add_argument(
+        "--no-daemon",
+        action="store_true",
+        help="discover the graph in this process instead of asking the graph daemon that gimbal-ws up "
+        "(or gimbal-ws daemon start) runs; slower (a participant of its own, discovery, the settle rule)",
+    )
+
+
+def use_daemon(args: Any) -> bool:
+    return not getattr(args, "no_daemon", False)
 
 
 def wait_topic_type(node: Any, topic: str, timeout: float) -> str:

@@ -3,7 +3,10 @@ launch-file equivalent; no private domain, so the user's tools see it).
 
 Each node runs as its own process with its parameter files: the packages' ``config/*.yaml`` (the
 nodes' defaults) without a scenario, the runner's resolved parameters with one. Optional: the
-recorder (``--record DIR``) and the Foxglove bridge (``--foxglove [PORT]``). Each process's output
+recorder (``--record DIR``) and the Foxglove bridge (``--foxglove [PORT]``). Always: the graph daemon
+(``gimbal_ws.live.graph_daemon``) for the graph's lifetime, which answers the by-hand verbs in this
+domain without a discovery of their own; if it fails, the verbs discover directly and the graph runs
+on. Each process's output
 is printed with its name in front, as ``ros2 launch`` does. Ctrl-C (or SIGTERM) stops the recorder
 and the bridge first (the recorder drains and finalizes the bag), then the nodes, each stage's
 processes together; a stage gets its grace (RECORDER_STOP_GRACE_S, STOP_GRACE_S) before what is
@@ -36,6 +39,7 @@ STOP_GRACE_S = 10.0  # per stop stage (stop_in_stages), then SIGKILL
 RECORDER_STOP_GRACE_S = 30.0
 SLOW_STOP_S = 3.0  # a process that took longer to exit is named in the final report
 RECORDER_DRAIN_S = 1.0  # s the recorder takes what is in flight at stop (the graph runs on)
+DAEMON = "graph_daemon"  # up's process that answers the verbs (gimbal_ws.live.graph_daemon)
 
 
 def default_param_files(node: str) -> list[Path]:
@@ -168,7 +172,8 @@ def bring_up(
     commands, duration = node_commands(
         scenario, loop, mode, run_dir / "params", recorded=record is not None, settings=settings
     )
-    extra: dict[str, list[str]] = {}
+    # The daemon first: it listens while the nodes start, so it has the graph when they are up.
+    extra: dict[str, list[str]] = {DAEMON: [sys.executable, "-m", "gimbal_ws.live.graph_daemon", "--replace"]}
     if record is not None:
         # The graph keeps publishing while the recorder stops: no quiet to wait for, a short drain.
         extra["recorder"] = [sys.executable, "-m", "gimbal_ws.recording.recorder_node", "--out", str(record)]
@@ -186,6 +191,8 @@ def bring_up(
     previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
     lock = threading.Lock()
     procs: dict[str, Launched] = {}
+    from gimbal_common.ros.lifeline import child_env
+
     from gimbal_ws.live import discovery
 
     env = discovery.environment(dict(os.environ, PYTHONUNBUFFERED="1"), run_dir)
@@ -193,7 +200,7 @@ def bring_up(
         for name, argv in {**extra, **commands}.items():  # recorder and bridge first: they miss nothing
             popen = subprocess.Popen(
                 argv,
-                env=env,
+                env=child_env(env) if name == DAEMON else env,  # the daemon ends with `up`, however
                 stdout=subprocess.PIPE,
                 stderr=subprocess.STDOUT,
                 stdin=subprocess.DEVNULL,
@@ -214,9 +221,19 @@ def bring_up(
                 )
             out.flush()
         failed = finished = None
+        daemon_noted = False
         while not stop.wait(0.2):
             for name, proc in procs.items():
                 if proc.popen.poll() is None:
+                    continue
+                if name == DAEMON:  # the verbs fall back to their own discovery: the graph runs on
+                    if not daemon_noted:
+                        daemon_noted = True
+                        with lock:
+                            out.write(
+                                f"gimbal-ws up: the graph daemon exited with code {proc.popen.returncode};"
+                                " the verbs discover the graph themselves (slower)\n"
+                            )
                     continue
                 if name == "plant" and duration and proc.popen.returncode == 0:
                     finished = f"the scenario's {duration:g} s are done"
@@ -229,7 +246,7 @@ def bring_up(
         # The recorder and the bridge first (the recorder drains while the graph still runs), then
         # the nodes.
         stages = [
-            (["recorder", "foxglove"], RECORDER_STOP_GRACE_S),
+            (["recorder", "foxglove", DAEMON], RECORDER_STOP_GRACE_S),
             ([n for n in procs if n in commands], STOP_GRACE_S),
         ]
         codes, took = stop_in_stages(procs, stages)

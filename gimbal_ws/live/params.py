@@ -1,0 +1,108 @@
+"""A running node's parameters through its standard parameter services (what ``gimbal-ws param``
+asks, in the verb's own process or in the graph daemon): the request/retry policy, and the answers
+as plain values (``[type, value]`` pairs, JSON-able) so that both paths print the same.
+
+A request sent just after discovery can go unanswered (the service may not have matched the
+client's response reader yet, and the response is then sent to nobody), so an unanswered request is
+sent again after ATTEMPT_S (soon at first: a lost first request used to cost a whole second; then
+less often, for a node that is merely slow to answer), until the timeout; every request here may be
+repeated safely.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from collections.abc import Callable
+from typing import Any
+
+from gimbal_ws.errors import RunFailed, UserError
+
+ATTEMPT_S = (0.25, 0.5, 1.0)  # waits before an unanswered request is sent again (the last repeats)
+SERVICE_POLL_S = 0.02  # how often readiness of the services is checked (rclpy's own wait: 0.25 s)
+NOT_SET = 0  # rcl_interfaces/msg/ParameterType.PARAMETER_NOT_SET
+
+
+def node_path(name: str) -> str:
+    return name if name.startswith("/") else f"/{name}"
+
+
+def ask(send: Callable[[], Any], wait: Callable[[Any, float], bool], timeout: float, who: str) -> Any:
+    """The result of the first answered ``send()`` (it sends a request and returns its future;
+    ``wait(future, s)`` waits at most ``s`` for it and says whether it is done)."""
+    deadline = time.monotonic() + timeout
+    for attempt in itertools.count():
+        future = send()
+        span = min(ATTEMPT_S[min(attempt, len(ATTEMPT_S) - 1)], max(deadline - time.monotonic(), 0.0))
+        if wait(future, span):
+            return future.result()
+        future.cancel()
+        if time.monotonic() >= deadline:
+            raise RunFailed(f"{who} did not answer within {timeout:g} s")
+    raise AssertionError("not reached")
+
+
+def wait_services(ready: Callable[[], bool], timeout: float, who: str) -> None:
+    deadline = time.monotonic() + timeout
+    while not ready():
+        if time.monotonic() >= deadline:
+            raise RunFailed(f"node {who} not found in ROS domain (is it running, same ROS_DOMAIN_ID?)")
+        time.sleep(SERVICE_POLL_S)
+
+
+def plain(value: Any) -> list:
+    """A ParameterValue as ``[type, python value]`` (JSON-able: byte arrays as lists of ints)."""
+    from rclpy.parameter import parameter_value_to_python
+
+    if value.type == NOT_SET:
+        return [NOT_SET, None]
+    python = parameter_value_to_python(value)
+    if isinstance(python, (bytes, bytearray)):
+        python = list(python)
+    elif isinstance(python, (list, tuple)):
+        python = [int.from_bytes(v, "little") if isinstance(v, bytes) else v for v in python]
+    return [value.type, python]
+
+
+def parameter(name: str, value: Any) -> Any:
+    """An rclpy Parameter (UserError for a value ROS parameters cannot hold)."""
+    from rclpy.parameter import Parameter
+
+    try:
+        return Parameter(name, value=value)
+    except (TypeError, ValueError) as exc:
+        raise UserError(f"{name}: value {value!r} is not a ROS parameter value: {exc}") from exc
+
+
+class ParameterAsker:
+    """A node's parameters through an ``AsyncParameterClient``: ``wait(future, s)`` is how the
+    owner of the executor waits (spinning it in the verb's process; on an event in the daemon's
+    request threads, which the executor thread sets). ``call(fn)`` runs ``fn`` where rclpy
+    entities may be touched (the executor's thread in the daemon; in place otherwise)."""
+
+    def __init__(
+        self,
+        client: Any,
+        who: str,
+        timeout: float,
+        wait: Callable[[Any, float], bool],
+        call: Callable[[Callable[[], Any]], Any] = lambda fn: fn(),
+    ) -> None:
+        self.client, self.who, self.timeout, self._wait, self._call = client, who, timeout, wait, call
+
+    def ready(self) -> None:
+        wait_services(lambda: self._call(self.client.services_are_ready), self.timeout, self.who)
+
+    def _ask(self, send: Callable[[], Any]) -> Any:
+        return ask(lambda: self._call(send), self._wait, self.timeout, self.who)
+
+    def names(self) -> list[str]:
+        return sorted(self._ask(lambda: self.client.list_parameters([], 0)).result.names)
+
+    def get(self, names: list[str]) -> list[list]:
+        return [plain(v) for v in self._ask(lambda: self.client.get_parameters(names)).values]
+
+    def set(self, name: str, value: Any) -> tuple[bool, str]:
+        param = parameter(name, value)
+        result = self._ask(lambda: self.client.set_parameters([param])).results[0]
+        return bool(result.successful), str(result.reason)
