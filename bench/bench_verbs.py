@@ -4,8 +4,11 @@
 Each round starts the baseline's ``up`` and this tree's ``up`` in turn (each in a private ROS domain,
 one at a time: two 1 kHz graphs would load the 2 cores twice), waits until ``topic echo`` receives
 a message, then times every verb of both trees against it, so the graph's own change (its
-announcement period, ``gimbal_ws.live.discovery``) and the verbs' changes show apart. Also
-``topic list`` in an empty domain. Wall time of the whole process, from a shell-like environment
+announcement period, ``gimbal_ws.live.discovery``; since 2026-12-16 its graph daemon,
+``gimbal_ws.live.graph_daemon``) and the verbs' changes show apart. This tree's verbs run twice: as
+a user runs them (asking the graph daemon when one serves: the cache path) and with
+``GIMBAL_WS_NO_DAEMON=1`` (``--no-daemon``: their own discovery, the fallback). Also ``topic list``
+in an empty domain (no daemon: the fallback). Wall time of the whole process, from a shell-like environment
 (without ``_ROS_WHEELS_BOOTSTRAP_COMPLETE``: the venv's ros_wheels_bootstrapper re-executes the
 interpreter once, as in a user's shell), and its CPU time (``os.wait4``). Each result also says
 whether the answer was complete (every topic / node of the graph listed), since a quick but short
@@ -31,11 +34,15 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from speed import GIMBAL_WS, Tree, baseline_tree, remove_tree  # noqa: E402  (bench/speed.py)
+from verb_phases import phases  # noqa: E402  (bench/verb_phases.py)
+
+from gimbal_ws.live.daemon_link import NO_DAEMON_ENV  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 BASELINE = "4c4b6fb"  # main before this session's verb work (5 s discovery settle, eager numpy)
 TARGET_S = 1.5
 NODES = {"/plant", "/base_motion", "/gyro", "/controller"}
+NO_DAEMON = " --no-daemon"  # the label of this tree's verbs run with GIMBAL_WS_NO_DAEMON=1
 VERBS = {
     "topic list": ["topic", "list"],
     "node list": ["node", "list"],
@@ -141,6 +148,11 @@ def bench_verbs(baseline: str = BASELINE, repeats: int = 3) -> dict[str, Any]:
         old = baseline_tree(baseline, tmp)
         new = Tree("new", ROOT)
         trees = [old, new]
+        variants = [
+            (old.name, old, {}),
+            (new.name, new, {}),
+            (new.name + NO_DAEMON, new, {NO_DAEMON_ENV: "1"}),
+        ]
         try:
             for t in trees:
                 t.compile()
@@ -153,12 +165,16 @@ def bench_verbs(baseline: str = BASELINE, repeats: int = 3) -> dict[str, Any]:
                         load = os.getloadavg()[0]
                         rows: dict[str, Any] = {"load_before": load}
                         for verb, args in VERBS.items():
-                            for verb_tree in trees:
-                                env = dict(graph.env, PYTHONPATH=verb_tree.env()["PYTHONPATH"])
+                            for label, verb_tree, extra in variants:
+                                env = dict(graph.env, PYTHONPATH=verb_tree.env()["PYTHONPATH"], **extra)
                                 r = timed([*GIMBAL_WS, *args], env, verb_tree.root)
                                 r["complete"] = r["code"] == 0 and complete(verb, r["stdout"])
                                 del r["stdout"]
-                                rows[f"{verb} | {verb_tree.name}"] = r
+                                rows[f"{verb} | {label}"] = r
+                        if graph_tree is new:  # where the time goes (bench/verb_phases.py)
+                            rows["phases"] = phases(
+                                dict(graph.env, PYTHONPATH=new.env()["PYTHONPATH"]), new.root
+                            )
                         rows["load_after"] = os.getloadavg()[0]
                         round_["graphs"][graph_tree.name] = rows
                     finally:
@@ -186,7 +202,7 @@ def summary(results: dict[str, Any], old: str, new: str) -> list[dict[str, Any]]
     rounds = results["rounds"]
     for graph_name in (old, new):
         for verb in VERBS:
-            for tree in (old, new):
+            for tree in (old, new, new + NO_DAEMON):
                 got = [r["graphs"][graph_name][f"{verb} | {tree}"] for r in rounds]
                 rows.append(
                     _row(
@@ -234,6 +250,12 @@ def table(results: dict[str, Any]) -> list[list[str]]:
     ]
 
 
+def phase_table(results: dict[str, Any]) -> list[list[str]]:
+    got = [r["graphs"]["new"].get("phases", {}) for r in results["rounds"]]
+    names = [n for n in got[0] if n != "stderr"] if got else []
+    return [[n, f"{statistics.median(g[n] for g in got if n in g):.3f}"] for n in names]
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--baseline", default=BASELINE)
@@ -246,6 +268,8 @@ def main(argv: list[str] | None = None) -> int:
     head = ["verb", "graph (up)", "verbs", "wall s", "cpu s", "speed-up", "complete", "load"]
     print(format_table(head, table(r)))
     print(f"target: every verb within {TARGET_S} s (wall, whole process)")
+    print("\nwhere a verb's time goes (this tree's verbs against its up; medians, s):")
+    print(format_table(["phase", "wall s"], phase_table(r)))
     if a.out:
         a.out.write_text(json.dumps(r, indent=2) + "\n")
     return 0

@@ -35,7 +35,7 @@ def test_version() -> None:
     assert out.returncode == 0 and out.stdout.startswith("gimbal-ws ")
 
 
-@pytest.mark.parametrize("verb", ["topic", "node", "param", "record", "up"])
+@pytest.mark.parametrize("verb", ["topic", "node", "param", "record", "up", "daemon"])
 def test_help_of_a_live_verb_imports_neither_rclpy_nor_matplotlib(verb: str) -> None:
     code = (
         "import sys; from gimbal_ws import cli\n"

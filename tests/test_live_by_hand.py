@@ -184,17 +184,17 @@ def test_the_verbs_ask_up_s_graph_daemon_and_without_it_discover_themselves(grap
 
 
 VISITOR = """
+import signal
 import rclpy
-from rclpy.executors import ExternalShutdownException
-rclpy.init()
+from rclpy.signals import SignalHandlerOptions
+stopped = []
+signal.signal(signal.SIGINT, lambda *_: stopped.append(1))
+rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
 node = rclpy.create_node("visitor")
-print("visiting", flush=True)
-try:
-    rclpy.spin(node)
-except (KeyboardInterrupt, ExternalShutdownException):
-    pass
+while not stopped:
+    rclpy.spin_once(node, timeout_sec=0.1)
 node.destroy_node()
-rclpy.try_shutdown()
+rclpy.shutdown()
 """
 
 

@@ -157,3 +157,22 @@ def test_the_daemon_socket_is_per_domain_and_discovery_setting() -> None:
     assert daemon_link.socket_path({**base, "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}) != path
     # up's quick-announcement profile does not change which graph is heard
     assert daemon_link.socket_path({**base, discovery.PROFILE_ENV: "/x.xml"}) == path
+
+
+def test_the_parameter_type_labels_are_rcl_interfaces_types() -> None:
+    from rcl_interfaces.msg import ParameterType
+
+    from gimbal_ws.live.params import TYPE_LABELS
+
+    names = {
+        "BOOL": "Boolean value is",
+        "INTEGER": "Integer value is",
+        "DOUBLE": "Double value is",
+        "STRING": "String value is",
+        "BYTE_ARRAY": "Byte values are",
+        "BOOL_ARRAY": "Boolean values are",
+        "INTEGER_ARRAY": "Integer values are",
+        "DOUBLE_ARRAY": "Double values are",
+        "STRING_ARRAY": "String values are",
+    }
+    assert {getattr(ParameterType, f"PARAMETER_{n}"): label for n, label in names.items()} == TYPE_LABELS

@@ -24,18 +24,6 @@ from gimbal_ws.commands.argtypes import positive_float
 from gimbal_ws.errors import UserError
 
 HELP = "list, get, set or dump parameters of a running node (the ros2 param of this venv)"
-# rcl_interfaces/msg/ParameterType -> how ros2 param get says it
-TYPE_LABELS = {
-    1: "Boolean value is",
-    2: "Integer value is",
-    3: "Double value is",
-    4: "String value is",
-    5: "Byte values are",
-    6: "Boolean values are",
-    7: "Integer values are",
-    8: "Double values are",
-    9: "String values are",
-}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -112,6 +100,8 @@ def asker_name(asker) -> str:
 
 
 def _get(asker, args) -> int:
+    from gimbal_ws.live.params import TYPE_LABELS
+
     values = asker.get([args.name])
     if not values or values[0][0] not in TYPE_LABELS:
         print(f"Parameter not set: {args.name}")
@@ -138,6 +128,8 @@ def _set(asker, args) -> int:
 
 def _dump(asker, args) -> int:
     import yaml
+
+    from gimbal_ws.live.params import TYPE_LABELS
 
     names = asker.names()
     values = asker.get(names)

@@ -20,7 +20,19 @@ from gimbal_ws.errors import RunFailed, UserError
 
 ATTEMPT_S = (0.25, 0.5, 1.0)  # waits before an unanswered request is sent again (the last repeats)
 SERVICE_POLL_S = 0.02  # how often readiness of the services is checked (rclpy's own wait: 0.25 s)
-NOT_SET = 0  # rcl_interfaces/msg/ParameterType.PARAMETER_NOT_SET
+# rcl_interfaces/msg/ParameterType's values -> how ``ros2 param get`` names them (the verb prints
+# them without importing rcl_interfaces; tests/test_verb_discovery.py checks them against it).
+TYPE_LABELS = {
+    1: "Boolean value is",
+    2: "Integer value is",
+    3: "Double value is",
+    4: "String value is",
+    5: "Byte values are",
+    6: "Boolean values are",
+    7: "Integer values are",
+    8: "Double values are",
+    9: "String values are",
+}
 
 
 def node_path(name: str) -> str:
@@ -52,10 +64,11 @@ def wait_services(ready: Callable[[], bool], timeout: float, who: str) -> None:
 
 def plain(value: Any) -> list:
     """A ParameterValue as ``[type, python value]`` (JSON-able: byte arrays as lists of ints)."""
+    from rcl_interfaces.msg import ParameterType
     from rclpy.parameter import parameter_value_to_python
 
-    if value.type == NOT_SET:
-        return [NOT_SET, None]
+    if value.type == ParameterType.PARAMETER_NOT_SET:
+        return [value.type, None]
     python = parameter_value_to_python(value)
     if isinstance(python, (bytes, bytearray)):
         python = list(python)
