@@ -53,13 +53,15 @@ class CoreParameters(Generic[T]):
         self.read_only = read_only
         self.names = {}
         rename = rename or {}
+        declarations = []
         for key, default in defaults.items():
             ros_key = rename.get(key, key)
             full = f"{prefix}.{ros_key}" if prefix else ros_key
             self.names[full] = key
-            node.declare_parameter(
-                full, default, ParameterDescriptor(dynamic_typing=True, read_only=read_only)
-            )
+            declarations.append((full, default, ParameterDescriptor(dynamic_typing=True, read_only=read_only)))
+        # One call for all: one atomic set and one /parameter_events message, not one per name
+        # (the plant's ~40 core parameters were a measurable share of its construction).
+        node.declare_parameters("", declarations)
         self.flat = {key: _plain(node.get_parameter(full).value) for full, key in self.names.items()}
         try:
             self.value: T = build(dict(self.flat))
