@@ -58,7 +58,10 @@ class CoreParameters(Generic[T]):
             ros_key = rename.get(key, key)
             full = f"{prefix}.{ros_key}" if prefix else ros_key
             self.names[full] = key
-            declarations.append((full, default, ParameterDescriptor(dynamic_typing=True, read_only=read_only)))
+            descriptor = ParameterDescriptor(
+                dynamic_typing=True, read_only=read_only
+            )  # one each: rclpy fills it
+            declarations.append((full, default, descriptor))
         # One call for all: one atomic set and one /parameter_events message, not one per name
         # (the plant's ~40 core parameters were a measurable share of its construction).
         node.declare_parameters("", declarations)
