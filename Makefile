@@ -8,15 +8,20 @@ RUN_STAMP := $(VENV)/.gimbal-run-stamp
 TEST_STAMP := $(VENV)/.gimbal-test-stamp
 STAMP := $(VENV)/.gimbal-setup-stamp
 PTH := $(VENV)/lib/python3.11/site-packages/gimbal_ament_prefix.pth
+# Read before ros_wheels_bootstrapper.pth (names sort): gimbal_ws/live/ros_libraries.py says why.
+ROS_LIBS_PTH := $(VENV)/lib/python3.11/site-packages/gimbal_ws_ros_libraries.pth
 OUT ?= out/paper
 PIP_VERSION := 26.3
 PIP := $(BIN)/python -m pip install --quiet --disable-pip-version-check
 
 .PHONY: setup setup-run setup-test paper test test-full lint bench colcon colcon-test clean lock
 
-setup: $(STAMP)
-setup-run: $(RUN_STAMP)
-setup-test: $(TEST_STAMP)
+setup: $(STAMP) $(ROS_LIBS_PTH)
+setup-run: $(RUN_STAMP) $(ROS_LIBS_PTH)
+setup-test: $(TEST_STAMP) $(ROS_LIBS_PTH)
+
+$(ROS_LIBS_PTH): $(RUN_STAMP) Makefile
+	@printf '%s\n' 'import os; os.environ.get("_ROS_WHEELS_BOOTSTRAP_COMPLETE") or exec("try:\n import gimbal_ws.live.ros_libraries as m\n m.defer_at_startup()\nexcept Exception:\n pass")' > $@
 
 $(RUN_STAMP): requirements/run.lock pyproject.toml src/*/setup.py src/*/package.xml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)

@@ -42,6 +42,9 @@ ROOT = Path(__file__).resolve().parent.parent
 BASELINE = "4c4b6fb"  # main before this session's verb work (5 s discovery settle, eager numpy)
 TARGET_S = 1.5
 NODES = {"/plant", "/base_motion", "/gyro", "/controller"}
+# The console script, as a user's shell runs it (the venv's .pth files then act as they do for the
+# user: gimbal_ws.live.ros_libraries); the baseline's verbs too, its tree first on PYTHONPATH.
+VERB_CLI = [str(Path(sys.executable).parent / "gimbal-ws")]
 NO_DAEMON = " --no-daemon"  # the label of this tree's verbs run with GIMBAL_WS_NO_DAEMON=1
 VERBS = {
     "topic list": ["topic", "list"],
@@ -167,7 +170,7 @@ def bench_verbs(baseline: str = BASELINE, repeats: int = 3) -> dict[str, Any]:
                         for verb, args in VERBS.items():
                             for label, verb_tree, extra in variants:
                                 env = dict(graph.env, PYTHONPATH=verb_tree.env()["PYTHONPATH"], **extra)
-                                r = timed([*GIMBAL_WS, *args], env, verb_tree.root)
+                                r = timed([*VERB_CLI, *args], env, verb_tree.root)
                                 r["complete"] = r["code"] == 0 and complete(verb, r["stdout"])
                                 del r["stdout"]
                                 rows[f"{verb} | {label}"] = r
@@ -183,7 +186,7 @@ def bench_verbs(baseline: str = BASELINE, repeats: int = 3) -> dict[str, Any]:
                 try:
                     round_["empty"] = {"load_before": os.getloadavg()[0]}
                     for t in trees:
-                        r = timed([*GIMBAL_WS, "topic", "list"], _domain_env(t, claim.domain_id), t.root)
+                        r = timed([*VERB_CLI, "topic", "list"], _domain_env(t, claim.domain_id), t.root)
                         del r["stdout"]
                         round_["empty"][t.name] = r
                 finally:

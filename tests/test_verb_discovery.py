@@ -88,6 +88,13 @@ def test_list_verbs_in_an_empty_domain_stop_soon_and_say_nothing_was_found(verb)
     assert probe.DISCOVERY_EMPTY_S <= float(match[3]) < probe.DISCOVERY_MAX_S + 1.0
 
 
+def _as_from_a_shell(env: dict[str, str]) -> dict[str, str]:
+    """``env`` as a user's shell has it: the venv's ros_wheels_bootstrapper has not run yet."""
+    from gimbal_ws.live import ros_libraries
+
+    return {k: v for k, v in env.items() if k not in (ros_libraries.GUARD, "LD_LIBRARY_PATH")}
+
+
 def _gimbal_ws(env: dict[str, str], *args: str) -> subprocess.CompletedProcess:
     return subprocess.run(
         [str(BIN / "gimbal-ws"), *args], env=env, capture_output=True, text=True, timeout=120
@@ -108,7 +115,8 @@ def test_a_daemon_started_by_hand_answers_then_ends_after_its_idle_bound() -> No
         status = _gimbal_ws(env, "daemon", "status")
         assert status.returncode == 0 and "idle bound 3 s" in status.stdout, status.stdout + status.stderr
         answered = int(re.search(r"(\d+) requests answered", status.stdout)[1])
-        listed = _gimbal_ws(env, "topic", "list")  # an empty domain, answered by the daemon
+        # an empty domain, answered by the daemon: from a shell, without the ROS libraries' re-exec
+        listed = _gimbal_ws(_as_from_a_shell(env), "topic", "list")
         assert listed.returncode == 0 and listed.stdout == "", listed.stderr
         assert f"no topics found in ROS domain {claim.domain_id}" in listed.stderr
         later = _gimbal_ws(env, "daemon", "status")
@@ -138,7 +146,9 @@ def test_a_stale_daemon_socket_means_no_daemon_and_the_verbs_discover_themselves
         with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as dead:  # a daemon that died
             dead.bind(str(path))
         try:
-            out = _gimbal_ws(env, "node", "list")
+            # From a shell: the socket is there, so the ROS libraries' re-exec is deferred
+            # (gimbal_ws.live.ros_libraries), then done when no daemon answers.
+            out = _gimbal_ws(_as_from_a_shell(env), "node", "list")
         finally:
             path.unlink()
     finally:
@@ -176,3 +186,20 @@ def test_the_parameter_type_labels_are_rcl_interfaces_types() -> None:
         "STRING_ARRAY": "String values are",
     }
     assert {getattr(ParameterType, f"PARAMETER_{n}"): label for n, label in names.items()} == TYPE_LABELS
+
+
+def test_only_a_verb_that_asks_a_daemon_defers_the_ros_libraries() -> None:
+    from gimbal_ws.live.ros_libraries import GUARD, should_defer
+
+    def defer(*words: str, env: dict[str, str] | None = None, socket: bool = True) -> bool:
+        return should_defer(["/venv/bin/python", "/venv/bin/gimbal-ws", *words], env or {}, lambda: socket)
+
+    assert defer("topic", "list") and defer("node", "list") and defer("param", "get", "controller", "x")
+    assert defer("topic", "echo", "/gimbal/los_rate", "--once")
+    assert not defer("topic", "list", socket=False)  # no daemon: the bootstrapper re-executes at once
+    assert not defer("topic", "list", "--no-daemon")
+    assert not defer("topic", "list", env={"GIMBAL_WS_NO_DAEMON": "1"})
+    assert not defer("topic", "list", env={GUARD: "1"})  # already re-executed
+    assert not defer("up") and not defer("record") and not defer("daemon", "start") and not defer("run", "x")
+    assert not defer("topic", "--help") and not defer()
+    assert not should_defer(["/venv/bin/python", "-c", "pass", "topic"], {}, lambda: True)

@@ -68,6 +68,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _direct(node_name: str, args: argparse.Namespace, action) -> int:
+    from gimbal_ws.live import ros_libraries
+
+    ros_libraries.ensure()
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter_client import AsyncParameterClient
 

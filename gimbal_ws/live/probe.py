@@ -31,6 +31,9 @@ DISCOVERY_EMPTY_S = 1.0  # nothing at all heard for this long: the domain is emp
 def probe_node(name: str = "_gimbal_ws_cli") -> Iterator[Any]:
     """An rclpy node in its own context (no rosout, no parameter services), shut down on exit. Its
     name starts with an underscore: hidden, as the ros2 CLI's own nodes (``_ros2cli_<pid>``) are."""
+    from gimbal_ws.live import ros_libraries
+
+    ros_libraries.ensure()  # the ROS libraries' loader path (a verb that asked no daemon)
     rosimport.install()
     rosimport.lazy_numpy()
     import rclpy

@@ -1,0 +1,68 @@
+"""The ROS libraries' loader path only for a verb that loads them.
+
+The venv's ros_wheels_bootstrapper (a ``.pth`` file) re-executes every Python started without
+``_ROS_WHEELS_BOOTSTRAP_COMPLETE``, once, with ``LD_LIBRARY_PATH`` naming the ROS wheels' libraries
+(the loader reads it only at a process's start): a second interpreter start, 0.3 s of a by-hand
+verb's 0.8 s at load 5 on the 2-core machine (bench/verb_phases.py). A verb that the graph daemon
+answers loads no ROS library, so it does not need that path. ``defer_at_startup`` (run by the venv's
+``gimbal_ws_ros_libraries.pth``, which Python reads before the bootstrapper's: the Makefile writes
+it) lets the bootstrapper pass over such a verb; ``ensure()`` (before the verb's first import of
+rclpy, when no daemon answered) has the bootstrapper re-execute it then, exactly as it would have
+at the start: nothing was printed yet, argv and environment are the same.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+GUARD = "_ROS_WHEELS_BOOTSTRAP_COMPLETE"  # ros_wheels_bootstrapper's: set, it does nothing
+DEFERRED = "GIMBAL_WS_ROS_LIBRARIES_DEFERRED"  # set here when the guard was set on its behalf
+ASKING_VERBS = ("topic", "node", "param")  # the verbs the graph daemon answers
+
+
+def should_defer(argv: list[str], env: dict[str, str], daemon_socket_exists) -> bool:
+    """Whether ``argv`` (``sys.orig_argv``) is a ``gimbal-ws`` verb that will ask a daemon."""
+    if env.get(GUARD) or len(argv) < 3 or os.path.basename(argv[1]) != "gimbal-ws":
+        return False
+    words = [w for w in argv[2:] if not w.startswith("-")]
+    if not words or words[0] not in ASKING_VERBS or "--no-daemon" in argv or "-h" in argv or "--help" in argv:
+        return False
+    from gimbal_ws.live.daemon_link import NO_DAEMON_ENV
+
+    return not env.get(NO_DAEMON_ENV) and daemon_socket_exists()
+
+
+def defer_at_startup() -> None:
+    """In the venv's ``.pth``, before ros_wheels_bootstrapper's: never raises."""
+    try:
+        argv = list(getattr(sys, "orig_argv", []))
+
+        def socket_exists() -> bool:
+            from gimbal_ws.live.daemon_link import socket_path
+
+            return socket_path().exists()
+
+        if should_defer(argv, dict(os.environ), socket_exists):
+            import importlib.util
+
+            if importlib.util.find_spec("ros_wheels_bootstrapper") is None:
+                return  # nothing to defer
+            os.environ[GUARD] = "1"
+            os.environ[DEFERRED] = "1"
+    except Exception:  # noqa: BLE001, S110 - whatever happens, Python starts as it would without it
+        pass
+
+
+def ensure() -> None:
+    """Before importing rclpy: if the bootstrapper's re-exec was deferred, do it now (this process
+    is replaced; it starts again from the top with the loader path set)."""
+    if not os.environ.pop(DEFERRED, None):
+        return
+    os.environ.pop(GUARD, None)
+    for stream in (sys.stdout, sys.stderr):
+        stream.flush()
+    sys.modules.pop("ros_wheels_bootstrapper", None)
+    import ros_wheels_bootstrapper  # noqa: F401 - its import re-executes the interpreter
+
+    raise RuntimeError("ros_wheels_bootstrapper did not re-execute the interpreter")
