@@ -61,10 +61,9 @@ def measure() -> dict[str, float]:
             daemon_link.DaemonParams(link, "/controller", 10.0).get(["elevation.outer.kp"])
         phase("daemon: param get answer")
         with daemon_link.connect() as link:
-            answer = link.request("subscribe", 10.0, topic="/gimbal/los_rate", timeout=10.0, payload=True)
+            link.request("subscribe", 10.0, topic="/gimbal/los_rate", timeout=10.0, form="echo")
             next(f for f in link.frames(wait_s=1.0) if f is not None)
-            probe.decoder(answer["type"])
-        phase("daemon: echo, first message + its decoder")
+        phase("daemon: echo, its first message as text")
 
     probe.rosimport.install()
     probe.rosimport.lazy_numpy()

@@ -88,26 +88,23 @@ def _list(args) -> int:
     return 0
 
 
-def _daemon_stream(link, args, payload: bool):
-    """Ask the daemon to subscribe to ``args.topic``: its type and its frames (None each second
-    without a message)."""
-    answer = link.request("subscribe", args.timeout, topic=args.topic, timeout=args.timeout, payload=payload)
-    return str(answer["type"]), link.frames(wait_s=1.0)
+def _daemon_stream(link, args, form: str, **fields):
+    """Ask the daemon to subscribe to ``args.topic``; its frames (None each second without a
+    message), each message as ``form`` (``daemon_link.FORMS``)."""
+    link.request("subscribe", args.timeout, topic=args.topic, timeout=args.timeout, form=form, **fields)
+    return link.frames(wait_s=1.0)
 
 
 def _echo_daemon(link, args) -> int:
-    from gimbal_ws.live.probe import decoder
-
-    type_name, frames = _daemon_stream(link, args, payload=True)
-    show = _shower(decoder(type_name), args)
-    for frame in frames:
-        if frame is not None and (not show(frame[1]) or args.once):
+    """The daemon decodes and formats (its decoders and YAML are loaded once, not per call)."""
+    for frame in _daemon_stream(link, args, "echo", field=args.field):
+        if frame is not None and (not _write(frame[1].decode()) or args.once):
             break
     return 0
 
 
 def _hz_daemon(link, args) -> int:
-    _type, frames = _daemon_stream(link, args, payload=False)
+    frames = _daemon_stream(link, args, "arrival")
     arrivals: list[float] = []
     report = _reporter(arrivals)
     for frame in frames:
@@ -155,24 +152,14 @@ def _spin(node, until) -> None:
             signal.signal(signum, handler)
 
 
-def _shower(decode, args):
-    """A function that prints one message's CDR bytes as YAML (``--field``: one field); False
-    once the reader of stdout has gone."""
-    from gimbal_ws.live.probe import field, to_plain, to_yaml
+def _echo(node, args) -> int:
+    from gimbal_ws.live.probe import decoder, echo_text, wait_topic_type
+
+    decode = decoder(wait_topic_type(node, args.topic, args.timeout))
 
     def show(raw: bytes) -> bool:
-        value = to_plain(decode(raw))
-        if args.field:
-            value = field(value, args.field)
-        return _write(to_yaml(value) + "---\n")
+        return _write(echo_text(decode, raw, args.field))
 
-    return show
-
-
-def _echo(node, args) -> int:
-    from gimbal_ws.live.probe import decoder, wait_topic_type
-
-    show = _shower(decoder(wait_topic_type(node, args.topic, args.timeout)), args)
     printed = 0
     closed = False
 

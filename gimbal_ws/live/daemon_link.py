@@ -11,18 +11,18 @@ of a domain other than its own.
 Wire format: each request is one JSON line; each answer one JSON line (``{"ok": true, ...}`` or
 ``{"ok": false, "error": ..., "kind": "user"|"run"}``). A subscription answers with a JSON header
 line, then frames (``FRAME``: arrival time in s on the daemon's monotonic clock, payload length)
-each followed by that many bytes of CDR, until the client closes the connection.
+each followed by that many bytes (``FORMS``), until the client closes the connection; a frame with
+a negative time carries an error (UTF-8) about the message, e.g. a ``--field`` it does not have.
 """
 
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import json
 import os
 import socket
 import struct
-import tempfile
+import zlib
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -39,6 +39,9 @@ DISCOVERY_ENV = (
     "ROS_LOCALHOST_ONLY",
 )
 FRAME = struct.Struct("<dI")  # arrival time (s), payload length (bytes)
+# What a subscription's frames carry: the CDR bytes, ``topic echo``'s text of the message (YAML and
+# ``---``, the daemon decodes), or nothing (arrival times alone: ``topic hz``).
+FORMS = ("cdr", "echo", "arrival")
 CONNECT_TIMEOUT_S = 0.5  # a daemon that does not accept within this is taken as absent
 ANSWER_MARGIN_S = 5.0  # beyond the request's own timeout, for a daemon on a loaded machine
 NO_DAEMON_ENV = "GIMBAL_WS_NO_DAEMON"  # set (non-empty): verbs discover directly, as --no-daemon
@@ -57,13 +60,13 @@ def socket_dir(env: dict[str, str] | None = None) -> Path:
     runtime = env.get("XDG_RUNTIME_DIR")
     if runtime and os.path.isdir(runtime):
         return Path(runtime) / "gimbal-ws"
-    return Path(tempfile.gettempdir()) / f"gimbal-ws-{os.getuid()}"
+    return Path(env.get("TMPDIR") or "/tmp") / f"gimbal-ws-{os.getuid()}"  # noqa: S108 - a 0700 dir of its own
 
 
 def socket_path(env: dict[str, str] | None = None) -> Path:
     env = os.environ if env is None else env
     key = "\n".join(f"{name}={env.get(name, '')}" for name in DISCOVERY_ENV)
-    digest = hashlib.sha1(key.encode()).hexdigest()[:10]
+    digest = f"{zlib.crc32(key.encode()):08x}"  # zlib, not hashlib: 6 ms less of each verb's start
     return socket_dir(env) / f"graph-{domain_id(env)}-{digest}.sock"
 
 
@@ -132,6 +135,8 @@ class Link:
                 continue
             except (OSError, EOFError) as exc:
                 raise RunFailed("the graph daemon stopped (its gimbal-ws up ended?)") from exc
+            if stamp < 0:
+                raise UserError(payload.decode(errors="replace"))
             yield stamp, payload
 
 

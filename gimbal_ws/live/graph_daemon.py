@@ -60,6 +60,7 @@ class Daemon:
         self._outline: Any = None
         self.changed_at = self.started
         self._param_clients: dict[str, Any] = {}
+        self._decoders: dict[str, Callable[[bytes], Any]] = {}
         self._lock = threading.Lock()
 
     # --- the executor's thread ---------------------------------------------------------------
@@ -207,6 +208,12 @@ class Daemon:
             return {"successful": successful, "reason": reason}
         raise RunFailed(f"graph daemon: unknown parameter action {action!r}")
 
+    def _decoder(self, type_name: str) -> Callable[[bytes], Any]:
+        """The CDR decoder of ``type_name``, built once (from its ``ros2msg`` definition)."""
+        if type_name not in self._decoders:
+            self._decoders[type_name] = probe.decoder(type_name)
+        return self._decoders[type_name]
+
     def _param_client(self, who: str) -> Any:
         from rclpy.parameter_client import AsyncParameterClient
 
@@ -218,7 +225,10 @@ class Daemon:
         """Stream a topic's messages to ``conn`` until it closes (or the daemon stops)."""
         topic = str(request.get("topic", ""))
         timeout = float(request.get("timeout", 5.0))
-        payload = bool(request.get("payload", True))
+        form = request.get("form", "cdr")
+        path = request.get("field") or None
+        if form not in daemon_link.FORMS:
+            raise RunFailed(f"graph daemon: unknown form {form!r}")
         try:
             type_name = probe.wait_topic_type(self.node, topic, timeout)
         except RunFailed as exc:
@@ -227,7 +237,7 @@ class Daemon:
         messages: queue.Queue = queue.Queue(QUEUE_MESSAGES)
 
         def on_message(raw: bytes) -> None:
-            item = (time.monotonic(), raw if payload else b"")
+            item = (time.monotonic(), b"" if form == "arrival" else raw)
             try:
                 messages.put_nowait(item)
             except queue.Full:
@@ -246,6 +256,7 @@ class Daemon:
             daemon_link.send(conn, {"ok": False, "error": str(exc), "kind": "user"})
             return
         try:
+            decode = self._decoder(type_name) if form == "echo" else None
             daemon_link.send(conn, {"ok": True, "type": type_name})
             while not self.stop.is_set():
                 try:
@@ -255,6 +266,13 @@ class Daemon:
                         return
                     continue
                 self.last_request = time.monotonic()
+                if decode is not None:
+                    try:
+                        raw = probe.echo_text(decode, raw, path).encode()
+                    except UserError as exc:
+                        text = str(exc).encode()
+                        conn.sendall(daemon_link.FRAME.pack(-1.0, len(text)) + text)
+                        return
                 conn.sendall(daemon_link.FRAME.pack(stamp, len(raw)) + raw)
         except OSError:
             return  # the verb ended (echo --once, Ctrl-C)

@@ -9,7 +9,6 @@ import os
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
 from typing import Any
 
 from gimbal_ws.errors import RunFailed, UserError
@@ -109,15 +108,15 @@ def hidden(node_name: str) -> bool:
     return node_name.startswith("_")
 
 
-@dataclass
 class Graph:
     """What discovery found: nodes (name, namespace), topics with their types, and whether the
-    graph had settled (complete and quiet) when listening stopped."""
+    graph had settled (complete and quiet) when listening stopped. (A plain class: dataclasses
+    imports inspect and ast, 14 ms of each verb's start.)"""
 
-    nodes: list[tuple[str, str]]
-    topics: dict[str, list[str]]
-    settled: bool
-    listened_s: float
+    def __init__(
+        self, nodes: list[tuple[str, str]], topics: dict[str, list[str]], settled: bool, listened_s: float
+    ) -> None:
+        self.nodes, self.topics, self.settled, self.listened_s = nodes, topics, settled, listened_s
 
     def visible_topics(self, include_hidden: bool = False) -> dict[str, list[str]]:
         return {t: v for t, v in self.topics.items() if include_hidden or t not in HIDDEN_TOPICS}
@@ -254,6 +253,14 @@ def decoder(type_name: str) -> Callable[[bytes], Any]:
 
     full = msgdefs.normalize_type(type_name)
     return generate_dynamic(full, msgdefs.full_definition(full))[full]
+
+
+def echo_text(decode: Callable[[bytes], Any], raw: bytes, path: str | None = None) -> str:
+    """One message's CDR bytes as ``topic echo`` prints them: YAML (``path``: one field), then ``---``."""
+    value = to_plain(decode(raw))
+    if path:
+        value = field(value, path)
+    return to_yaml(value) + "---\n"
 
 
 def to_plain(value: Any) -> Any:
