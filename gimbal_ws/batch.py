@@ -4,6 +4,7 @@ engine run's from its traces in memory (equal to its recording: a test checks)."
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 import threading
@@ -182,12 +183,21 @@ def execute(
             progress.update(outcome.config.run_name, outcome.config.n_steps)
         progress.close()
         return outcomes
+    server: contextlib.AbstractContextManager = contextlib.nullcontext()
     if engine == "graph":
         pool = ThreadPoolExecutor(max_workers=jobs)
+        if not composed or len(configs) > 1:
+            # One fork server for every run of the batch (gimbal_ws.spawner): it imports what the
+            # nodes need once, while this process goes on; each run's processes are its children
+            # and end with their run; the server ends with the batch.
+            from gimbal_ws.spawner import serving
+
+            (out_dir / "logs").mkdir(exist_ok=True)
+            server = serving(out_dir / "logs" / "spawner.log")
     else:
         pool = ProcessPoolExecutor(max_workers=jobs, initializer=_engine_worker_init)
     futures: list[tuple[RunOutcome, Future]] = []
-    with pool:
+    with server, pool:
         for outcome in outcomes:
             c = outcome.config
             if engine == "graph":

@@ -40,7 +40,7 @@ from gimbal_ws.interrupt import RunStop
 from gimbal_ws.isolation import claim_domain, isolated_env
 from gimbal_ws.realtime_report import build_report
 from gimbal_ws.runconfig import RunConfig
-from gimbal_ws.spawner import ChildSpec, ForkedProcess, Spawner, fork_available
+from gimbal_ws.spawner import ForkedProcess, Spawner, fork_available, shared
 
 STOP_GRACE_S = 10.0  # a node's clean stop at the end of a run (the recorder's drain included)
 INTERRUPT_GRACE_S = 5.0  # after SIGINT/SIGTERM: then SIGKILL (measured: every node is gone in < 2 s)
@@ -209,6 +209,22 @@ class _Proc:
             _pin(popen.pid, cpus)
         return cls(name, popen, reports, log, lines)
 
+    @classmethod
+    def forked(
+        cls,
+        server: Spawner,
+        name: str,
+        argv: list[str],
+        env: dict[str, str],
+        log: Path,
+        lines: queue.Queue,
+        cpus: set[int] | None = None,
+    ) -> _Proc:
+        """Run ``argv`` as a process of its own forked by ``server`` (``gimbal_ws.spawner``)."""
+        log.write_text("")
+        popen, reports = server.spawn(name, argv, env, log, cpus)
+        return cls(name, popen, reports, log, lines)
+
     def _pump(self, lines: queue.Queue) -> None:
         for line in self.reports.lines():
             self.log.write(line)  # the log keeps the reports beside the node's own output
@@ -314,19 +330,28 @@ def run_graph(
     log_dir = out_dir / "logs" / config.run_name
     param_dir = log_dir / "params"
     param_dir.mkdir(parents=True, exist_ok=True)
-    params = run_parameters(config, mode, timeout, executor, recorded=True)
-    for name, p in params.items():
-        write_params(param_dir / f"{name}.yaml", name, p)
-    meta_file = log_dir / "metadata.json"
-    metadata = config.metadata()
-    metadata["run"]["time_mode"] = mode
-    meta_file.write_text(json.dumps(metadata))
-
-    claim = claim_domain()
+    # The fork server first (its imports go on while this process prepares the run): the command's
+    # own if it holds one for all its runs (``spawner.serving``), else one for this run alone.
+    server = shared() if spawn == "fork" else None
+    own_server = None
+    if spawn == "fork" and server is None and not composed:
+        server = own_server = Spawner(log_dir / "spawner.log")
+    try:
+        params = run_parameters(config, mode, timeout, executor, recorded=True)
+        for name, p in params.items():
+            write_params(param_dir / f"{name}.yaml", name, p)
+        meta_file = log_dir / "metadata.json"
+        metadata = config.metadata()
+        metadata["run"]["time_mode"] = mode
+        meta_file.write_text(json.dumps(metadata))
+        claim = claim_domain()
+    except BaseException:
+        if own_server is not None:
+            own_server.close()
+        raise
     env = isolated_env(claim.domain_id, localhost_only=localhost_only)
     lines: queue.Queue = queue.Queue()
     procs: dict[str, _Proc] = {}
-    spawner: Spawner | None = None
     t_start = time.monotonic()
     try:
         rec_argv = [sys.executable, "-m", "gimbal_ws.recording.recorder_node", "--out", str(bag)]
@@ -346,7 +371,11 @@ def run_graph(
                 str(bag),
             ]
             argv += ["--metadata-json", str(meta_file), "--executor", executor, "--expect", str(expect_file)]
-            procs["composed"] = _Proc.start("composed", argv, env, log_dir / "composed.log", lines)
+            log = log_dir / "composed.log"
+            if server is not None:  # a command's server (one for all its runs): already imported
+                procs["composed"] = _Proc.forked(server, "composed", argv, env, log, lines)
+            else:
+                procs["composed"] = _Proc.start("composed", argv, env, log, lines)
         else:
             allowed = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
             plan = cpu_plan(["recorder", *params], claim.domain_id, allowed) if pin_cpus else {}
@@ -355,12 +384,12 @@ def run_graph(
                 exe = executable(ports.spec_of(name).executable)
                 commands[name] = [exe, "--ros-args", "-r", f"__node:={name}",
                                   "--params-file", str(param_dir / f"{name}.yaml")]  # fmt: skip
-            if spawn == "fork":
-                spawner = Spawner(env, log_dir, plan.get("recorder"))
-                procs.update(_forked(spawner, commands, log_dir, lines, plan))
-            else:
-                for name, argv in commands.items():
-                    procs[name] = _Proc.start(name, argv, env, log_dir / f"{name}.log", lines, plan.get(name))
+            for name, argv in commands.items():
+                log = log_dir / f"{name}.log"
+                if server is not None:
+                    procs[name] = _Proc.forked(server, name, argv, env, log, lines, plan.get(name))
+                else:
+                    procs[name] = _Proc.start(name, argv, env, log, lines, plan.get(name))
         plant = "composed" if composed else "plant"
         done, failure = _supervise(
             procs, plant, lines, config.n_steps, timeout, progress, kill_after_steps, stop
@@ -380,30 +409,12 @@ def run_graph(
             if proc.popen.poll() is None:
                 proc.kill()
             proc.close()
-        if spawner is not None:
-            spawner.close()
+        if own_server is not None:
+            own_server.close()
         claim.release()
 
 
 INTERRUPTED = "interrupted"
-
-
-def _forked(
-    spawner: Spawner,
-    commands: dict[str, list[str]],
-    log_dir: Path,
-    lines: queue.Queue,
-    plan: dict[str, set[int]],
-) -> dict[str, _Proc]:
-    """Every command as a child of ``spawner`` (one process each, forked from its server)."""
-    children = [
-        ChildSpec(name, argv, log_dir / f"{name}.log", protocol.Channel(), plan.get(name) or set())
-        for name, argv in commands.items()
-    ]
-    for child in children:
-        child.log.write_text("")
-    handles = spawner.start(children)
-    return {c.name: _Proc(c.name, handles[c.name], c.reports, c.log, lines) for c in children}
 
 
 def _supervise(procs, plant, lines, n_steps, timeout, progress, kill_after_steps, stop=None):

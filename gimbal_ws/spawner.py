@@ -13,33 +13,38 @@ each child is an ordinary, separate OS process that creates its own rclpy contex
 threads, in a session of its own, tied to the server.
 
 How the children end: the runner signals each child directly (its pid, which the server reports)
-and learns its exit code from the server, which reaps every child and exits 0 once they are all
-gone. SIGTERM to the server (the runner's kill, or the runner's death: ``PR_SET_PDEATHSIG``) is
-passed on to every child, and what is still alive ``KILL_AFTER_S`` later gets SIGKILL, after which
-the server exits: nothing outlives it. A child tied to the server stops itself if the server dies
-(``gimbal_common.ros.lifeline``). Nothing changes for the node executables: ``ros2 run`` and the
-console scripts start them as before, and this module is only the runner's way to start the same
-commands.
+and learns its exit code from the server, which reaps every child. The server's life is its
+socket's: when the runner closes its end (its run, or its command's batch of runs, is over:
+``Spawner.close``) or dies, the server sends SIGTERM to every child still alive, SIGKILL
+``KILL_AFTER_S`` later, and exits once they are all reaped; a SIGTERM to the server (its
+``PR_SET_PDEATHSIG`` when the runner dies) does the same. A child tied to the server stops itself if
+the server dies (``gimbal_common.ros.lifeline``). Nothing changes for the node executables:
+``ros2 run`` and the console scripts start them as before, and this module is only the runner's
+way to start the same commands.
 
-The server reports to the runner, one line each on a pipe of its own: ``SPAWNED name pid`` and
-``EXITED name code`` (``code`` as ``subprocess.Popen.returncode``: negative for a signal).
+Protocol, on a ``SOCK_SEQPACKET`` socket pair: the runner sends one request per child (JSON: id,
+argv, environment, log file, CPUs; the write end of the child's report pipe passed along with it,
+``SCM_RIGHTS``); the server answers ``SPAWNED id pid`` and ``EXITED id code`` (``code`` as
+``subprocess.Popen.returncode``: negative for a signal).
 """
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import gc
 import json
 import os
 import runpy
+import select
 import signal
+import socket
 import subprocess
 import sys
 import threading
 import time
 import traceback
-from collections.abc import Sequence
-from dataclasses import dataclass, field
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from gimbal_common.ros.lifeline import PARENT_ENV, child_env, tie_to_parent
@@ -62,7 +67,6 @@ NODE_TYPES = (
     "type_description_interfaces/srv/GetTypeDescription",
 )
 KILL_AFTER_S = 5.0  # after a SIGTERM to the server: SIGKILL for the children still alive
-PID_WAIT_S = 2.0  # a signal to a child not yet forked waits this long for it, then stops the server
 _SPAWNED, _EXITED = "SPAWNED", "EXITED"
 
 
@@ -92,33 +96,37 @@ def _run_argv(argv: Sequence[str]) -> int:
     return 127
 
 
-def _child(spec: dict, own_fds: Sequence[int], execute: bool) -> None:
+def _child(request: dict, report_fd: int, own_fds: Sequence[int], execute: bool) -> None:
     """In the forked child: become the node's process and run its command; never returns."""
     code = 1
     try:
         os.setsid()  # a session of its own, as the runner's direct starts (Ctrl-C reaches the runner)
+        signal.set_wakeup_fd(-1)
         for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGALRM, signal.SIGCHLD):
             signal.signal(signum, signal.SIG_DFL)
         signal.signal(signal.SIGINT, signal.default_int_handler)
         signal.pthread_sigmask(signal.SIG_SETMASK, set())
-        if spec.get("cpus"):
+        for fd in own_fds:  # the server's socket and wake-up pipe
             with contextlib.suppress(OSError):
-                os.sched_setaffinity(0, spec["cpus"])
-        log = os.open(spec["log"], os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+                os.close(fd)
+        if request.get("cpus"):
+            with contextlib.suppress(OSError):
+                os.sched_setaffinity(0, request["cpus"])
+        log = os.open(request["log"], os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
         null = os.open(os.devnull, os.O_RDONLY)
         os.dup2(null, 0)
         os.dup2(log, 1)
         os.dup2(log, 2)
         os.close(log)
         os.close(null)
-        for fd in own_fds:  # the server's pipe and the other children's report pipes
-            if fd != spec["report_fd"]:
-                with contextlib.suppress(OSError):
-                    os.close(fd)
+        if report_fd in (0, 1, 2):  # never: the server's own stdio is open; kept for safety
+            report_fd = os.dup(report_fd)
+        os.environ.clear()
+        os.environ.update(request["env"])  # the run's environment (its ROS domain, ...)
         parent = str(os.getppid())
-        os.environ[protocol.FD_ENV] = f"{spec['report_fd']}:{parent}"
+        os.environ[protocol.FD_ENV] = f"{report_fd}:{parent}"
         os.environ[PARENT_ENV] = parent  # tied to the server (gimbal_common.ros.lifeline)
-        argv = spec["argv"]
+        argv = request["argv"]
         if execute:
             os.execv(argv[0], argv)
         code = _run_argv(argv)
@@ -185,38 +193,45 @@ def _load_type_support() -> None:
         (check_is_valid_srv_type if kind == "srv" else check_is_valid_msg_type)(cls)
 
 
-def serve(plan: dict) -> int:
-    """The server: preload, fork every child of ``plan``, reap them, report; exit 0 when all are gone."""
-    control = os.fdopen(plan["control_fd"], "w", buffering=1, encoding="utf-8")
-    children: dict[int, str] = {}
+def serve(sock_fd: int, cpus: Sequence[int] = (), preload: Sequence[str] = PRELOAD) -> int:
+    """The server: preload, then fork a child for each request on the socket and report on it;
+    reap the children. When the socket closes (the runner is done, or gone), SIGTERM to every child
+    still alive, SIGKILL ``KILL_AFTER_S`` later; exit 0 once they are all reaped."""
+    sock = socket.socket(fileno=sock_fd)
+    wake_r, wake_w = os.pipe()
+    os.set_blocking(wake_r, False)
+    os.set_blocking(wake_w, False)
+    signal.set_wakeup_fd(wake_w)
+    children: dict[int, str] = {}  # pid -> request id
     stopping: list[float] = []
 
-    def report(kind: str, name: str, value: int) -> None:
-        with contextlib.suppress(OSError, ValueError):
-            control.write(f"{kind} {name} {value}\n")
+    def report(kind: str, rid: str, value: int) -> None:
+        with contextlib.suppress(OSError):
+            sock.send(f"{kind} {rid} {value}".encode())
 
-    def on_term(_signum: int, _frame: object) -> None:
+    def stop_children() -> None:
         if not stopping:
             stopping.append(time.monotonic())
             signal.alarm(int(KILL_AFTER_S))
         for pid in list(children):
             with contextlib.suppress(ProcessLookupError):
-                os.killpg(pid, signal.SIGTERM)
+                os.kill(pid, signal.SIGTERM)
 
     def on_alarm(_signum: int, _frame: object) -> None:
         for pid in list(children):
             with contextlib.suppress(ProcessLookupError):
-                os.killpg(pid, signal.SIGKILL)
+                os.kill(pid, signal.SIGKILL)
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the runner stops the children, not the server
-    signal.signal(signal.SIGTERM, on_term)
+    signal.signal(signal.SIGTERM, lambda _s, _f: stop_children())
     signal.signal(signal.SIGALRM, on_alarm)
+    signal.signal(signal.SIGCHLD, lambda _s, _f: None)  # wakes the select (set_wakeup_fd)
     tie_to_parent(signal.SIGTERM)  # the runner's death: SIGTERM, passed on to every child
-    if plan.get("cpus"):
+    if cpus:
         with contextlib.suppress(OSError):
-            os.sched_setaffinity(0, plan["cpus"])
+            os.sched_setaffinity(0, set(cpus))
     skip_generator()  # as every node does before its first type support (gimbal_common.ros.typesupport)
-    for module in plan.get("preload", PRELOAD):
+    for module in preload:
         __import__(module)
     _load_type_support()
     # A Python thread started by an import (none is, today) could hold any lock at the fork: the
@@ -226,43 +241,67 @@ def serve(plan: dict) -> int:
         print(f"spawner: threads {threading.enumerate()} after the imports; children exec", flush=True)
     hooks = _ForkHooks()
     gc.freeze()  # the imported objects stay shared with the children (copy-on-write)
-    for i, spec in enumerate(plan["children"]):
-        if stopping:
-            break
-        sys.stdout.flush()
-        sys.stderr.flush()
-        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM, signal.SIGALRM})
-        hooks.before()
-        pid = os.fork()
-        hooks.after(child=pid == 0)
-        if pid == 0:  # the server's pipe and the report pipes of the children still to come
-            _child(spec, [plan["control_fd"], *(s["report_fd"] for s in plan["children"][i:])], execute)
-        children[pid] = spec["name"]
-        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
-        os.close(spec["report_fd"])  # the child's own: its reader sees the end when the child ends
-        report(_SPAWNED, spec["name"], pid)
-    for spec in plan["children"][len(children) :]:  # stopped before forking them: never started
-        with contextlib.suppress(OSError):
-            os.close(spec["report_fd"])
-        report(_EXITED, spec["name"], -signal.SIGTERM)
-    while children:
-        try:
-            pid, status = os.waitpid(-1, 0)
-        except ChildProcessError:
-            break
-        name = children.pop(pid, None)
-        if name is not None:
-            report(_EXITED, name, os.waitstatus_to_exitcode(status))
+    listening = True
+    while listening or children:
+        readable = select.select([sock, wake_r] if listening else [wake_r], [], [], 1.0)[0]
+        if wake_r in readable:
+            with contextlib.suppress(BlockingIOError):
+                while os.read(wake_r, 512):
+                    pass
+        while children:
+            try:
+                pid, status = os.waitpid(-1, os.WNOHANG)
+            except ChildProcessError:
+                children.clear()
+                break
+            if pid == 0:
+                break
+            rid = children.pop(pid, None)
+            if rid is not None:
+                report(_EXITED, rid, os.waitstatus_to_exitcode(status))
+        if listening and sock in readable:
+            try:
+                data, fds, _flags, _addr = socket.recv_fds(sock, 1 << 20, 4)
+            except OSError:
+                data, fds = b"", []
+            if not data:  # the runner closed its end (done with us) or died: its children stop
+                listening = False
+                for fd in fds:
+                    os.close(fd)
+                if children:
+                    stop_children()
+                continue
+            request = json.loads(data)
+            if stopping or not fds:
+                for fd in fds:
+                    os.close(fd)
+                report(_EXITED, request["id"], -signal.SIGTERM)
+                continue
+            sys.stdout.flush()
+            sys.stderr.flush()
+            blocked = signal.pthread_sigmask(
+                signal.SIG_BLOCK, {signal.SIGTERM, signal.SIGALRM, signal.SIGCHLD}
+            )
+            hooks.before()
+            pid = os.fork()
+            hooks.after(child=pid == 0)
+            if pid == 0:
+                _child(request, fds[0], [sock.fileno(), wake_r, wake_w, *fds[1:]], execute)
+            children[pid] = request["id"]
+            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+            for fd in fds:  # the child's own: its reader sees the end when the child ends
+                os.close(fd)
+            report(_SPAWNED, request["id"], pid)
     signal.alarm(0)
     return 0
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = sys.argv[1:] if argv is None else argv
-    if len(args) != 1:
-        print("usage: python -m gimbal_ws.spawner PLAN.json", file=sys.stderr)
-        return 2
-    return serve(json.loads(Path(args[0]).read_text()))
+    p = argparse.ArgumentParser(description="the graph's fork server (started by gimbal_ws.spawner.Spawner)")
+    p.add_argument("--socket-fd", type=int, required=True)
+    p.add_argument("--cpus", default="", help="comma-separated CPUs for the server itself")
+    a = p.parse_args(argv)
+    return serve(a.socket_fd, [int(c) for c in a.cpus.split(",") if c])
 
 
 # ------------------------------------------------------------------------------ the runner's side
@@ -270,20 +309,17 @@ def main(argv: list[str] | None = None) -> int:
 
 class ForkedProcess:
     """A child of the server, as much of ``subprocess.Popen`` as the runner uses: ``pid``, ``args``,
-    ``returncode``, ``poll()``, ``wait(timeout)``, ``send_signal(signum)`` (to its process group)."""
+    ``returncode``, ``poll()``, ``wait(timeout)``, ``send_signal(signum)``. A signal sent before the
+    server has forked the child is delivered as soon as it has."""
 
-    def __init__(self, name: str, argv: list[str], spawner: Spawner) -> None:
-        self.name = name
+    def __init__(self, rid: str, argv: list[str]) -> None:
+        self.rid = rid
         self.args = argv
         self.returncode: int | None = None
-        self._pid: int | None = None
-        self._spawned = threading.Event()
+        self.pid: int | None = None
+        self._pending: int | None = None
+        self._lock = threading.Lock()
         self._exited = threading.Event()
-        self._spawner = spawner
-
-    @property
-    def pid(self) -> int | None:
-        return self._pid
 
     def poll(self) -> int | None:
         return self.returncode
@@ -294,118 +330,144 @@ class ForkedProcess:
         return self.returncode  # type: ignore[return-value]
 
     def send_signal(self, signum: int) -> None:
-        if self.returncode is not None:
-            return
-        if not self._spawned.wait(PID_WAIT_S) and self.returncode is None:
-            self._spawner.terminate()  # not forked yet: stop the server, which then forks nobody
-            return
-        if self.returncode is None and self._pid is not None:
+        with self._lock:
+            if self.returncode is not None:
+                return
+            if self.pid is None:
+                self._pending = signum
+                return
             with contextlib.suppress(ProcessLookupError):
-                os.killpg(self._pid, signum)
+                os.kill(self.pid, signum)
 
     def _set_pid(self, pid: int) -> None:
-        self._pid = pid
-        self._spawned.set()
+        with self._lock:
+            self.pid = pid
+            if self._pending is not None and self.returncode is None:
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(pid, self._pending)
 
     def _set_exit(self, code: int) -> None:
-        if self.returncode is None:
-            self.returncode = code
-        self._spawned.set()
+        with self._lock:
+            if self.returncode is None:
+                self.returncode = code
         self._exited.set()
 
 
-@dataclass
-class ChildSpec:
-    name: str
-    argv: list[str]
-    log: Path
-    reports: protocol.Channel
-    cpus: set[int] = field(default_factory=set)
-
-
 class Spawner:
-    """The runner's handle on one server: ``start(children)`` starts it (their report channels'
-    write ends go to it), returns a ``ForkedProcess`` per child; ``close()`` waits for the server
-    to exit (it does once its children are gone), killing it after ``timeout``. The server's
-    output goes to ``log_dir/spawner.log``, its plan to ``log_dir/spawner.json``."""
+    """The runner's handle on one fork server: started at once (it imports while the caller goes
+    on), ``spawn(...)`` asks it for one child (any number, from any thread), ``close()`` ends it:
+    the server then stops the children still alive and exits; it is killed if it has not after
+    ``timeout``. Its output goes to ``log``. Owned by whoever made it: one run (``run_graph``
+    without a server given) or a command's batch of runs (``serving()``)."""
 
-    def __init__(self, env: dict[str, str], log_dir: Path, cpus: set[int] | None = None) -> None:
-        self.env, self.cpus = env, cpus
-        self.log_path, self.plan_file = log_dir / "spawner.log", log_dir / "spawner.json"
-        self.popen: subprocess.Popen | None = None
-        self.children: dict[str, ForkedProcess] = {}
-        self._thread: threading.Thread | None = None
-
-    def start(self, children: Sequence[ChildSpec]) -> dict[str, ForkedProcess]:
-        control = protocol.Channel()
-        plan = {
-            "control_fd": control.write_fd,
-            "cpus": sorted(self.cpus or ()),
-            "preload": list(PRELOAD),
-            "children": [
-                {"name": c.name, "argv": c.argv, "log": str(c.log), "report_fd": c.reports.write_fd,
-                 "cpus": sorted(c.cpus)}
-                for c in children
-            ],
-        }  # fmt: skip
-        self.plan_file.write_text(json.dumps(plan, indent=1))
-        self.children = {c.name: ForkedProcess(c.name, c.argv, self) for c in children}
-        with open(self.log_path, "w") as log:
-            try:
+    def __init__(self, log: Path, cpus: set[int] | None = None, env: dict[str, str] | None = None) -> None:
+        self._sock, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+        self._lock = threading.Lock()
+        self._children: dict[str, ForkedProcess] = {}
+        self._next = 0
+        argv = [sys.executable, "-m", "gimbal_ws.spawner", "--socket-fd", str(theirs.fileno())]
+        if cpus:
+            argv += ["--cpus", ",".join(str(c) for c in sorted(cpus))]
+        try:
+            with open(log, "w") as out:
                 self.popen = subprocess.Popen(
-                    [sys.executable, "-m", "gimbal_ws.spawner", str(self.plan_file)],
-                    env=child_env(self.env),  # tied to the runner: it ends when the runner dies
-                    stdout=log,
+                    argv,
+                    env=child_env(dict(os.environ if env is None else env)),  # tied to this process
+                    stdout=out,
                     stderr=subprocess.STDOUT,
                     stdin=subprocess.DEVNULL,
-                    pass_fds=(control.write_fd, *(c.reports.write_fd for c in children)),
+                    pass_fds=(theirs.fileno(),),
                     start_new_session=True,
                 )
-            finally:
-                control.started()
-                for c in children:
-                    c.reports.started()
-        self._thread = threading.Thread(target=self._follow, args=(control,), daemon=True)
+        finally:
+            theirs.close()
+        self._thread = threading.Thread(target=self._follow, daemon=True)
         self._thread.start()
-        return self.children
 
-    def _follow(self, control: protocol.Channel) -> None:
-        for line in control.lines():
-            kind, _, rest = line.strip().partition(" ")
-            name, _, value = rest.partition(" ")
-            child = self.children.get(name)
+    def spawn(
+        self, name: str, argv: list[str], env: dict[str, str], log: Path, cpus: set[int] | None = None
+    ) -> tuple[ForkedProcess, protocol.Channel]:
+        """A child running ``argv`` with ``env``, its output appended to ``log``, its reports on
+        the returned channel (``gimbal_common.protocol``)."""
+        reports = protocol.Channel()
+        with self._lock:
+            self._next += 1
+            rid = f"{self._next}:{name}"
+            child = self._children[rid] = ForkedProcess(rid, argv)
+            request = {"id": rid, "argv": argv, "env": env, "log": str(log), "cpus": sorted(cpus or ())}
+            try:
+                socket.send_fds(self._sock, [json.dumps(request).encode()], [reports.write_fd])
+            except OSError:  # the server is gone: the child never starts
+                child._set_exit(self.popen.poll() or -signal.SIGKILL)
+            finally:
+                reports.started()
+        return child, reports
+
+    def _follow(self) -> None:
+        while True:
+            try:
+                data = self._sock.recv(4096)
+            except OSError:
+                data = b""
+            if not data:
+                break
+            kind, _, rest = data.decode(errors="replace").partition(" ")
+            rid, _, value = rest.rpartition(" ")
+            child = self._children.get(rid)
             if child is None or not value.lstrip("-").isdigit():
                 continue
             if kind == _SPAWNED:
                 child._set_pid(int(value))
             elif kind == _EXITED:
                 child._set_exit(int(value))
-        # The server is gone: a child it did not report never ran or is lost with it.
-        code = self.popen.wait() if self.popen is not None else -signal.SIGKILL
-        for child in self.children.values():
+        # The server is gone: a child it did not report never ran, or is lost with it.
+        code = self.popen.wait()
+        for child in list(self._children.values()):
             child._set_exit(code if code < 0 else -signal.SIGKILL)
 
     def terminate(self) -> None:
-        if self.popen is not None and self.popen.poll() is None:
+        if self.popen.poll() is None:
             with contextlib.suppress(ProcessLookupError):
                 self.popen.send_signal(signal.SIGTERM)
 
-    def close(self, timeout: float = KILL_AFTER_S + 2.0) -> int | None:
-        """Wait for the server to exit; SIGTERM then SIGKILL it if it does not within ``timeout``."""
-        if self.popen is None:
-            return None
+    def close(self, timeout: float = KILL_AFTER_S + 2.0) -> int:
+        """End the server (it stops any child still alive first) and wait for it, bounded."""
+        with contextlib.suppress(OSError):
+            self._sock.shutdown(socket.SHUT_WR)
         try:
             code = self.popen.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
-            self.terminate()
-            try:
-                code = self.popen.wait(timeout=KILL_AFTER_S + 1.0)
-            except subprocess.TimeoutExpired:
-                self.popen.kill()
-                code = self.popen.wait()
-        if self._thread is not None:
-            self._thread.join(timeout=2.0)
+            self.popen.kill()
+            code = self.popen.wait()
+        self._thread.join(timeout=2.0)
+        self._sock.close()
         return code
+
+
+_shared: list[Spawner] = []  # the server of the innermost ``serving()``
+
+
+def shared() -> Spawner | None:
+    """The server ``serving()`` holds for the runs of a command, if any."""
+    return _shared[-1] if _shared else None
+
+
+@contextlib.contextmanager
+def serving(log: Path, cpus: set[int] | None = None) -> Iterator[Spawner | None]:
+    """One server for every run started inside (``run_graph`` uses it instead of starting its own):
+    it imports once for all of them; each run's node processes are still its own children, and
+    end with their run. Closed on leaving (its children, if any are left, stopped). Where fork is
+    not available: no server (None)."""
+    if not fork_available():
+        yield None
+        return
+    server = Spawner(log, cpus)
+    _shared.append(server)
+    try:
+        yield server
+    finally:
+        _shared.remove(server)
+        server.close()
 
 
 if __name__ == "__main__":

@@ -19,7 +19,7 @@ from gimbal_common import protocol
 from gimbal_ws.graph import run_graph
 from gimbal_ws.runconfig import from_scenario
 from gimbal_ws.scenario.loader import load_scenario
-from gimbal_ws.spawner import ChildSpec, Spawner
+from gimbal_ws.spawner import Spawner, serving, shared
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -60,7 +60,7 @@ def test_each_node_is_a_process_of_its_own_and_none_outlives_the_run(ros_domain,
         (server,) = (pid for pid, (ppid, _) in seen.items() if ppid == os.getpid())
         nodes = {pid: st for pid, st in seen.items() if pid != server}
         assert all(ppid == server for ppid, _ in nodes.values()), seen
-        assert (tmp_path / "logs" / config.run_name / "spawner.json").is_file()
+        assert (tmp_path / "logs" / config.run_name / "spawner.log").is_file()
     else:
         nodes = seen
         assert all(ppid == os.getpid() for ppid, _ in nodes.values()), seen
@@ -74,48 +74,82 @@ def _script(tmp_path: Path, name: str, body: str) -> list[str]:
     return [str(path)]
 
 
-def _wait(handle, timeout: float = 60.0) -> int:
-    return handle.wait(timeout)
-
-
 @pytest.mark.slow
-def test_spawner_runs_each_command_reports_and_passes_sigterm_on(tmp_path):
+def test_spawner_runs_each_command_reports_and_stops_what_is_left_at_close(tmp_path):
     reporter = _script(tmp_path, "reporter.py", """
-        import sys
+        import os, sys
         from gimbal_common import protocol
         protocol.emit(protocol.Done(7, 0.5))
-        print("argv", sys.argv[1:])
+        print("argv", sys.argv[1:], "env", os.environ["SPAWN_TEST"])
         sys.exit(3)
     """)  # fmt: skip
     sleeper = _script(tmp_path, "sleeper.py", """
         import time
         time.sleep(120)
     """)  # fmt: skip
-    specs = [
-        ChildSpec("reporter", [*reporter, "a", "b"], tmp_path / "reporter.log", protocol.Channel()),
-        ChildSpec("shell", ["/bin/sh", "-c", "exit 4"], tmp_path / "shell.log", protocol.Channel()),
-        ChildSpec("sleeper", sleeper, tmp_path / "sleeper.log", protocol.Channel()),
-    ]
-    spawner = Spawner(dict(os.environ), tmp_path)
+    server = Spawner(tmp_path / "spawner.log")
+    env = {**os.environ, "SPAWN_TEST": "yes"}
     try:
-        handles = spawner.start(specs)
-        reports = list(specs[0].reports.reports())  # until the reporter exits
-        assert reports == [protocol.Done(7, 0.5)]
-        assert _wait(handles["reporter"]) == 3
-        assert "argv ['a', 'b']" in (tmp_path / "reporter.log").read_text()
-        assert _wait(handles["shell"]) == 4  # not Python: executed
-        sleeper_pid = handles["sleeper"].pid
-        assert sleeper_pid is not None
+        rep, rep_reports = server.spawn("reporter", [*reporter, "a", "b"], env, tmp_path / "reporter.log")
+        shell, shell_reports = server.spawn("shell", ["/bin/sh", "-c", "exit 4"], env, tmp_path / "shell.log")
+        sleep, sleep_reports = server.spawn("sleeper", sleeper, env, tmp_path / "sleeper.log")
+        assert list(rep_reports.reports()) == [protocol.Done(7, 0.5)]  # until the reporter exits
+        assert rep.wait(60.0) == 3
+        assert "argv ['a', 'b'] env yes" in (tmp_path / "reporter.log").read_text()
+        assert shell.wait(60.0) == 4  # not Python: executed
         deadline = time.monotonic() + 30.0  # the child's first act is a session of its own
-        while _stat(sleeper_pid)[1] != sleeper_pid and time.monotonic() < deadline:
+        while (sleep.pid is None or _stat(sleep.pid)[1] != sleep.pid) and time.monotonic() < deadline:
             time.sleep(0.02)
-        assert _stat(sleeper_pid)[1] == sleeper_pid
-        assert handles["sleeper"].poll() is None
-        spawner.terminate()  # the server passes SIGTERM on and exits once its children are gone
-        assert _wait(handles["sleeper"], 10.0) == -signal.SIGTERM
-        assert spawner.close(10.0) == 0
+        assert sleep.pid is not None and _stat(sleep.pid)[1] == sleep.pid
+        assert sleep.poll() is None
+        assert server.close(10.0) == 0  # the server stops what is left, then exits
+        assert sleep.wait(1.0) == -signal.SIGTERM
     finally:
-        spawner.terminate()
-        spawner.close(10.0)
-        for spec in specs:
-            spec.reports.started()
+        server.terminate()
+        server.close(10.0)
+        for reports in (rep_reports, shell_reports, sleep_reports):
+            reports.started()
+
+
+@pytest.mark.slow
+def test_a_signal_before_the_fork_reaches_the_child(tmp_path):
+    sleeper = _script(tmp_path, "sleeper.py", """
+        import time
+        time.sleep(120)
+    """)  # fmt: skip
+    server = Spawner(tmp_path / "spawner.log")
+    try:
+        child, reports = server.spawn("sleeper", sleeper, dict(os.environ), tmp_path / "sleeper.log")
+        child.send_signal(signal.SIGTERM)  # the server is still importing: delivered once forked
+        assert child.wait(60.0) == -signal.SIGTERM
+        reports.started()
+    finally:
+        server.close(10.0)
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_runs_of_one_command_share_one_server_and_leave_nothing(ros_domain, tmp_path):
+    config = _config(0.2)
+    parents: list[int] = []
+
+    def progress(_k: int, _n: int) -> None:
+        if len(parents) < runs_done[0] + 1:
+            for pid in children_of(os.getpid()):
+                with contextlib.suppress(OSError):
+                    parents.append(_stat(pid)[0])
+
+    runs_done = [0]
+    with serving(tmp_path / "spawner.log") as server:
+        assert server is not None and shared() is server
+        for i, composed in enumerate((True, False)):
+            result = run_graph(config, tmp_path / f"run{i}", composed=composed, progress=progress)
+            runs_done[0] += 1
+            assert set(result.exit_codes.values()) == {0}
+            assert not (tmp_path / f"run{i}" / "logs" / config.run_name / "spawner.log").exists()
+        server_pid = server.popen.pid
+    assert shared() is None
+    left = children_of(os.getpid())
+    kill_all(left)
+    assert not left, f"left running after the command: {left}"
+    assert parents and set(parents) <= {server_pid, os.getpid()}, parents
