@@ -10,7 +10,7 @@ import threading
 import time
 import traceback
 from collections.abc import Callable
-from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -184,7 +184,9 @@ def execute(
         return outcomes
     if engine == "graph":
         pool = ThreadPoolExecutor(max_workers=jobs)
-    else:
+    else:  # imported here: multiprocessing costs an engine command that runs in this process
+        from concurrent.futures import ProcessPoolExecutor
+
         pool = ProcessPoolExecutor(max_workers=jobs, initializer=_engine_worker_init)
     futures: list[tuple[RunOutcome, Future]] = []
     with pool:

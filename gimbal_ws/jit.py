@@ -99,8 +99,10 @@ def loop() -> Callable:
     global _LOOP
     if _LOOP is not None:
         return _LOOP
+    from gimbal_ws import numbastart  # numba without what loading the loop does not use
+
     try:
-        import numba
+        numba = numbastart.import_numba()
         from numba.extending import register_jitable
     except ImportError as e:  # pragma: no cover - numba is in requirements; a bare install may lack it
         raise Unsupported(f"numba is not importable ({e})") from e
@@ -121,9 +123,11 @@ def loop() -> Callable:
     except OSError:
         cache = False  # no writable cache: compile in every process
     global _COEFFICIENTS, _LIMIT_COUNTS
-    _COEFFICIENTS = numba.njit(cache=cache, nogil=True)(_coefficients_entry)
-    _LIMIT_COUNTS = numba.njit(cache=cache, nogil=True)(_limit_counts_entry)
-    _LOOP = numba.njit(cache=cache, nogil=True)(_entry)
+    compile_ = numba.njit(cache=cache, nogil=True)
+    load = numbastart.cache_only_load if cache else (lambda dispatcher: dispatcher)
+    _COEFFICIENTS = load(compile_(_coefficients_entry))
+    _LIMIT_COUNTS = load(compile_(_limit_counts_entry))
+    _LOOP = load(compile_(_entry))
     return _LOOP
 
 

@@ -172,3 +172,44 @@ def test_jit_compiles_every_function_the_loop_reaches():
             if inspect.isfunction(g):
                 todo.append(g)
     assert len(seen) > 20  # the walk did reach the kernels
+
+
+_FRESH_PROCESS = """
+import sys
+import numpy as np
+from pathlib import Path
+from gimbal_ws.engine import run_engine
+from gimbal_ws.metrics import compute_metrics
+from gimbal_ws.runconfig import from_scenario
+from gimbal_ws.scenario.loader import load_scenario
+cfg = from_scenario(load_scenario(Path(sys.argv[1])), "cascade")
+cfg.duration = 1.5
+compiled = run_engine(cfg, compiled=True)
+metrics = compute_metrics(compiled)  # the limit counts, compiled
+unused = sorted(m for m in ("scipy", "numba.np.arraymath", "numba.np.linalg", "rclpy") if m in sys.modules)
+interpreted = run_engine(cfg, compiled=False)
+same = all(
+    np.array_equal(a.view(np.int64), getattr(interpreted, k).view(np.int64))
+    for k, a in compiled.arrays().items()
+)
+print(unused, same, metrics == compute_metrics(interpreted))
+"""
+
+
+def test_a_fresh_process_loads_the_cached_loop_alone(tmp_path):
+    """A process that finds the loop in numba's cache (warmed here) loads it without setting up
+    numba's target (gimbal_ws.numbastart: no scipy, none of numba's lowerings), and the loaded code
+    computes the interpreted traces bit for bit, coefficient fills and the metrics' limit counts
+    included."""
+    import subprocess
+    import sys
+
+    from gimbal_ws.metrics import compute_metrics
+
+    scenario = ROOT / "scenarios" / "test2_a2.yaml"
+    compute_metrics(run_engine(_config("test2_a2", "cascade", {}, {}, {}), compiled=True))  # warm cache
+    out = subprocess.run(
+        [sys.executable, "-c", _FRESH_PROCESS, str(scenario)],
+        capture_output=True, text=True, timeout=900, check=True,
+    )  # fmt: skip
+    assert out.stdout.strip().splitlines()[-1] == "[] True True", out.stdout[-2000:] + out.stderr[-2000:]

@@ -59,3 +59,25 @@ def test_graph_and_engine_record_the_same_qos(ros_domain, tmp_path):
     for topic in engine:
         assert graph[topic] == engine[topic], topic
     assert graph["/diagnostics"][0]["depth"] == qos.DIAGNOSTICS.depth
+
+
+def test_offered_without_rclpy_is_what_the_rclpy_profiles_offer():
+    """offered() reads gimbal_common.ros.qos_spec (no rclpy); the nodes publish the rclpy profiles
+    of gimbal_common.ros.qos: the same policies, every one, for every topic the graph publishes."""
+    from gimbal_common.ros import topics
+    from gimbal_common.ros.ports import RECORDED
+
+    from gimbal_ws.recording.qos import INFINITE_NS, Qos
+
+    for topic in [*RECORDED, topics.DIAGNOSTICS]:
+        q = Qos.from_rclpy(qos.of_topic(topic))
+        expected = Qos(
+            reliability=q.reliability, durability=q.durability, history=q.history, depth=q.depth,
+            deadline_ns=q.deadline_ns or INFINITE_NS, lifespan_ns=q.lifespan_ns or INFINITE_NS,
+            liveliness="automatic" if q.liveliness == "system_default" else q.liveliness,
+            liveliness_lease_duration_ns=q.liveliness_lease_duration_ns or INFINITE_NS,
+            avoid_ros_namespace_conventions=q.avoid_ros_namespace_conventions,
+        )  # fmt: skip
+        assert offered(topic) == expected, topic
+    assert qos.READY.durability.name == "TRANSIENT_LOCAL" and qos.READY.depth == 10
+    assert qos.REALTIME_READER.depth == qos.REALTIME_READER_DEPTH == 10

@@ -66,23 +66,24 @@ INFINITE_NS = 9_223_372_036_854_775_807
 
 
 def offered(topic: str) -> Qos:
-    """What the graph's nodes offer on ``topic`` (``gimbal_common.ros.qos.of_topic``), in the form a
-    recorder sees it in discovery (unspecified durations read infinite, liveliness automatic), with
-    the history and depth that discovery does not carry. The engine records this; the recorder
-    node fills a discovered profile's unknown history and depth from it, so both record the same."""
-    from gimbal_common.ros.qos import of_topic
+    """What the graph's nodes offer on ``topic`` (``gimbal_common.ros.qos_spec.of_topic``: the
+    numbers of ``gimbal_common.ros.qos.of_topic`` without rclpy), in the form a recorder sees it in
+    discovery (unspecified durations read infinite, liveliness automatic), with the history and
+    depth that discovery does not carry. The engine records this; the recorder node fills a
+    discovered profile's unknown history and depth from it, so both record the same."""
+    from gimbal_common.ros.qos_spec import of_topic
 
-    q = Qos.from_rclpy(of_topic(topic))
+    q = of_topic(topic)  # every policy it does not set is rclpy's default: unspecified
     return Qos(
         reliability=q.reliability,
         durability=q.durability,
         history=q.history,
         depth=q.depth,
-        deadline_ns=q.deadline_ns or INFINITE_NS,
-        lifespan_ns=q.lifespan_ns or INFINITE_NS,
-        liveliness="automatic" if q.liveliness == "system_default" else q.liveliness,
-        liveliness_lease_duration_ns=q.liveliness_lease_duration_ns or INFINITE_NS,
-        avoid_ros_namespace_conventions=q.avoid_ros_namespace_conventions,
+        deadline_ns=INFINITE_NS,
+        lifespan_ns=INFINITE_NS,
+        liveliness="automatic",
+        liveliness_lease_duration_ns=INFINITE_NS,
+        avoid_ros_namespace_conventions=False,
     )
 
 

@@ -30,6 +30,7 @@ from mcap.writer import Writer as McapWriter
 
 from gimbal_ws.recording import cdr, msgdefs
 from gimbal_ws.recording.bag import ROS_DISTRO, BagInfo, TopicInfo
+from gimbal_ws.recording.chunks import write_chunks
 from gimbal_ws.recording.qos import LOOP_QOS, Qos, qos_yaml
 from gimbal_ws.recording.qos import derived as derived_qos
 
@@ -93,6 +94,11 @@ _HEAD = struct.Struct("<BQHIQQ")  # a Message record's fields before its data (a
 
 def software_versions() -> dict[str, str]:
     """Versions of the Python and the packages that produce a run (MCAP metadata ``versions``)."""
+    return dict(_software_versions())
+
+
+@functools.cache
+def _software_versions() -> dict[str, str]:  # a process's packages do not change (0.05 s a lookup)
     out = {"python": platform.python_version(), "ros_distro": ROS_DISTRO}
     for pkg in _VERSION_PACKAGES:
         try:
@@ -327,12 +333,20 @@ class RunWriter:
         starts = ends - lengths
         flat_logs = logs.reshape(-1)
         flat = records.reshape(-1)
+        builder = self._mcap._Writer__chunk_builder  # noqa: SLF001 - mcap is pinned (requirements.lock)
+        direct: list[tuple[int, int]] = []  # chunks written straight to the file (chunks.py)
         first = 0
         while first < n * m:
             # Close the chunk after the message that brings it to chunk_bytes, as write() does.
             base = int(starts[first])
             last = int(np.searchsorted(ends, base + self._chunk_bytes - self._pending, side="left"))
             last = min(last, n * m - 1)
+            closes = self._pending + int(ends[last]) - base >= self._chunk_bytes
+            if closes and builder.count == 0:  # a chunk of the block's messages alone
+                direct.append((first, last))
+                first = last + 1
+                continue
+            self._write_direct(direct, flat, starts, ends, channels, flat_logs)
             sel = slice(first, last + 1)
             self._append_records(
                 flat[base : int(ends[last])], channels[sel], flat_logs[sel], starts[sel] - base
@@ -341,6 +355,37 @@ class RunWriter:
             first = last + 1
             if self._pending >= self._chunk_bytes:
                 self.flush()
+        self._write_direct(direct, flat, starts, ends, channels, flat_logs)
+
+    def _write_direct(self, bounds: list[tuple[int, int]], flat, starts, ends, channels, logs) -> None:
+        """The chunks ``bounds`` (first, last message) of a block, written by chunks.write_chunks with
+        the bytes the mcap writer writes for them (and its statistics updated as it would); empties
+        ``bounds``. The open chunk must be empty."""
+        if not bounds:
+            return
+        sel = slice(bounds[0][0], bounds[-1][1] + 1)
+        self._count_messages(channels[sel], logs[sel])
+        chunk_indices = self._mcap._Writer__chunk_indices  # noqa: SLF001
+        stats = self._mcap._Writer__statistics  # noqa: SLF001
+        write_chunks(self._file, flat, starts, ends, channels, logs, bounds, _ChunkZstd.compress,
+                     "zstd", chunk_indices, stats)  # fmt: skip
+        self._last_flush = time.monotonic()
+        bounds.clear()
+
+    def _count_messages(self, channels: np.ndarray, logs: np.ndarray) -> None:
+        """The file's statistics for these messages, as ``mcap.writer.Writer.add_message`` counts them
+        one at a time (channels first counted in the order of their first message)."""
+        stats = self._mcap._Writer__statistics  # noqa: SLF001
+        lo, hi = int(logs.min()), int(logs.max())
+        stats.message_start_time = lo if stats.message_count == 0 else min(lo, stats.message_start_time)
+        stats.message_end_time = max(hi, stats.message_end_time)
+        stats.message_count += int(channels.size)
+        counts = np.bincount(channels)
+        present = np.flatnonzero(counts).tolist()
+        known = stats.channel_message_counts
+        new = sorted((c for c in present if c not in known), key=lambda c: int(np.argmax(channels == c)))
+        for c in new + [c for c in present if c in known]:
+            known[c] += int(counts[c])
 
     def _append_records(
         self, data: np.ndarray, channels: np.ndarray, logs: np.ndarray, offsets: np.ndarray
@@ -349,20 +394,16 @@ class RunWriter:
         ``data``) into the open chunk, with the chunk's message indexes and the file's statistics
         updated as ``mcap.writer.Writer.add_message`` updates them one message at a time."""
         builder = self._mcap._Writer__chunk_builder  # noqa: SLF001 - mcap is pinned (requirements.lock)
-        stats = self._mcap._Writer__statistics  # noqa: SLF001
         start = builder.count
         lo, hi = int(logs.min()), int(logs.max())
         builder.message_start_time = lo if builder.num_messages == 0 else min(lo, builder.message_start_time)
         builder.message_end_time = max(hi, builder.message_end_time)
         builder.num_messages += int(channels.size)
-        stats.message_start_time = lo if stats.message_count == 0 else min(lo, stats.message_start_time)
-        stats.message_end_time = max(hi, stats.message_end_time)
-        stats.message_count += int(channels.size)
+        self._count_messages(channels, logs)
         # channels in the order of their first message here (the chunk's index order)
         _, first_at = np.unique(channels, return_index=True)
         for cid in channels[np.sort(first_at)].tolist():
             mine = channels == cid
-            stats.channel_message_counts[cid] += int(np.count_nonzero(mine))
             pairs = np.empty((int(np.count_nonzero(mine)), 2), dtype="<u8")
             pairs[:, 0] = logs[mine]
             pairs[:, 1] = offsets[mine] + start

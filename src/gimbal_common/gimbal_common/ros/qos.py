@@ -19,34 +19,25 @@
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-LOOP_DEPTH = 10000
+from gimbal_common.ros import qos_spec
+from gimbal_common.ros.qos_spec import LOOP_DEPTH, REALTIME_READER_DEPTH, QosSpec  # noqa: F401 (re-exported)
 
-LOOP = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=LOOP_DEPTH,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
-CLOCK = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=LOOP_DEPTH,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
+
+def profile(spec: QosSpec) -> QoSProfile:
+    """The rclpy profile of a plain one (gimbal_common.ros.qos_spec: the numbers live there)."""
+    return QoSProfile(
+        history=HistoryPolicy[spec.history.upper()],
+        depth=spec.depth,
+        reliability=ReliabilityPolicy[spec.reliability.upper()],
+        durability=DurabilityPolicy[spec.durability.upper()],
+    )
+
+
+LOOP = profile(qos_spec.LOOP)
+CLOCK = profile(qos_spec.CLOCK)
 # Lockstep start handshake: late joiners (the plant) must see every earlier "ready".
-READY = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=10,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
-REALTIME_READER_DEPTH = 10
-REALTIME_READER = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=REALTIME_READER_DEPTH,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
+READY = profile(qos_spec.READY)
+REALTIME_READER = profile(qos_spec.REALTIME_READER)
 
 
 def loop_reader(mode: str) -> QoSProfile:
@@ -55,20 +46,11 @@ def loop_reader(mode: str) -> QoSProfile:
     return LOOP if mode == "lockstep" else REALTIME_READER
 
 
-DIAGNOSTICS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=10,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
-)
+DIAGNOSTICS = profile(qos_spec.DIAGNOSTICS)
+_PUBLISHED = {id(spec): p for spec, p in ((qos_spec.LOOP, LOOP), (qos_spec.CLOCK, CLOCK),
+                                           (qos_spec.DIAGNOSTICS, DIAGNOSTICS))}  # fmt: skip
 
 
 def of_topic(topic: str) -> QoSProfile:
     """The profile the graph's nodes publish ``topic`` with (the engine records the same)."""
-    from gimbal_common.ros import topics
-
-    if topic == topics.CLOCK:
-        return CLOCK
-    if topic == topics.DIAGNOSTICS:
-        return DIAGNOSTICS
-    return LOOP
+    return _PUBLISHED[id(qos_spec.of_topic(topic))]

@@ -1,0 +1,110 @@
+"""MCAP chunks written straight from a block of Message records: the bytes ``mcap.writer.Writer``
+writes for the same messages (its Chunk record, then the chunk's MessageIndex records, its
+ChunkIndex and statistics kept for the summary), without copying each chunk through the writer's
+record builders or packing its index one entry at a time.
+
+``RunWriter.write_block`` hands over the chunks that start on an empty chunk builder and that it
+closes within the block; a chunk shared with messages written one at a time goes through
+``mcap.writer`` as before (tests/test_engine_recording.py: the file bytes equal ``write`` per
+message, chunk boundaries anywhere in a step).
+"""
+
+from __future__ import annotations
+
+import struct
+import zlib
+from collections.abc import Callable
+from typing import Any, BinaryIO
+
+import numpy as np
+from mcap.opcode import Opcode
+from mcap.records import ChunkIndex
+
+_INDEX_HEAD = struct.Struct("<BQHI")  # MessageIndex: opcode, record length, channel, entries' bytes
+
+
+def _chunk_head(compression: bytes, start: int, end: int, size: int, crc: int, stored: int) -> bytes:
+    """A Chunk record's bytes before its (compressed) records (mcap.records.Chunk.write)."""
+    length = 8 + 8 + 8 + 4 + 4 + len(compression) + 8 + stored
+    head = struct.pack("<BQQQQI", Opcode.CHUNK, length, start, end, size, crc)
+    return head + struct.pack("<I", len(compression)) + compression + struct.pack("<Q", stored)
+
+
+def message_indexes(
+    channels: np.ndarray, logs: np.ndarray, offsets: np.ndarray
+) -> tuple[list[int], list[bytes]]:
+    """A chunk's MessageIndex records: per channel, in the order of its first message in the chunk,
+    the (log time, offset) of its messages in order (mcap.records.MessageIndex.write).
+    Returns (channel ids, record bytes)."""
+    ids, first_at = np.unique(channels, return_index=True)
+    order = ids[np.argsort(first_at, kind="stable")]
+    rank = np.empty(int(ids.max()) + 1, dtype=np.int64)
+    rank[order] = np.arange(order.size)
+    by_rank = rank[channels]
+    sort = np.argsort(by_rank, kind="stable")
+    pairs = np.empty((channels.size, 2), dtype="<u8")
+    pairs[:, 0] = logs[sort]
+    pairs[:, 1] = offsets[sort]
+    data = pairs.tobytes()
+    counts = np.bincount(by_rank, minlength=order.size).tolist()
+    out, at = [], 0
+    for cid, count in zip(order.tolist(), counts, strict=True):
+        n = 16 * count
+        out.append(_INDEX_HEAD.pack(Opcode.MESSAGE_INDEX, 6 + n, cid, n) + data[at : at + n])
+        at += n
+    return order.tolist(), out
+
+
+def write_chunks(
+    stream: BinaryIO,
+    flat: np.ndarray,
+    starts: np.ndarray,
+    ends: np.ndarray,
+    channels: np.ndarray,
+    logs: np.ndarray,
+    bounds: list[tuple[int, int]],
+    compress: Callable[[Any], bytes],
+    compression: str,
+    chunk_indices: list[ChunkIndex],
+    statistics: Any,
+) -> None:
+    """Write one chunk per (first, last) of ``bounds`` (message positions, inclusive) to ``stream``
+    at its position: ``flat`` the Message records, message i at ``flat[starts[i]:ends[i]]`` on
+    ``channels[i]`` logged at ``logs[i]``. The chunk indexes go to ``chunk_indices`` and the counts
+    to ``statistics`` (the mcap writer's own, for its summary), as its chunk finalizing does; the
+    stream is flushed after each chunk (a killed writer keeps every chunk written)."""
+    name = compression.encode()
+    for first, last in bounds:
+        base, stop = int(starts[first]), int(ends[last])
+        records = memoryview(flat[base:stop])
+        sel = slice(first, last + 1)
+        lg = logs[sel]
+        lo, hi = int(lg.min()), int(lg.max())
+        data = compress(records)
+        size = stop - base
+        head = _chunk_head(name, lo, hi, size, zlib.crc32(records), len(data))
+        chunk_start = stream.tell()
+        stream.write(head)
+        stream.write(data)
+        index_start = chunk_start + len(head) + len(data)
+        ids, indexes = message_indexes(channels[sel], lg, starts[sel] - base)
+        offsets, at = {}, index_start
+        for cid, rec in zip(ids, indexes, strict=True):
+            offsets[cid] = at
+            at += len(rec)
+        stream.write(b"".join(indexes))
+        stream.flush()
+        chunk_indices.append(
+            ChunkIndex(
+                message_start_time=lo,
+                message_end_time=hi,
+                chunk_start_offset=chunk_start,
+                chunk_length=len(head) + len(data),
+                message_index_offsets=offsets,
+                message_index_length=at - index_start,
+                compression=compression,
+                compressed_size=len(data),
+                uncompressed_size=size,
+            )
+        )
+        statistics.chunk_count += 1
