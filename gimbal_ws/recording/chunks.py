@@ -31,28 +31,43 @@ def _chunk_head(compression: bytes, start: int, end: int, size: int, crc: int, s
 
 
 def message_indexes(
-    channels: np.ndarray, logs: np.ndarray, offsets: np.ndarray
-) -> tuple[list[int], list[bytes]]:
-    """A chunk's MessageIndex records: per channel, in the order of its first message in the chunk,
-    the (log time, offset) of its messages in order (mcap.records.MessageIndex.write).
-    Returns (channel ids, record bytes)."""
-    ids, first_at = np.unique(channels, return_index=True)
-    order = ids[np.argsort(first_at, kind="stable")]
-    rank = np.empty(int(ids.max()) + 1, dtype=np.int64)
-    rank[order] = np.arange(order.size)
-    by_rank = rank[channels]
-    sort = np.argsort(by_rank, kind="stable")
-    pairs = np.empty((channels.size, 2), dtype="<u8")
-    pairs[:, 0] = logs[sort]
-    pairs[:, 1] = offsets[sort]
+    channels: np.ndarray, logs: np.ndarray, starts: np.ndarray, bounds: list[tuple[int, int]], period: int
+) -> list[tuple[list[int], list[bytes]]]:
+    """Per chunk of ``bounds`` (first, last message, contiguous), its MessageIndex records: per
+    channel, in the order of its first message in the chunk, the (log time, offset in the chunk) of
+    its messages in order (mcap.records.MessageIndex.write). Returns (channel ids, record bytes) per
+    chunk. ``channels`` repeats with ``period`` (write_block's streams, step after step): the
+    channels of a chunk are those of its first ``period`` messages."""
+    first, last = bounds[0][0], bounds[-1][1]
+    sel = slice(first, last + 1)
+    ch = channels[sel]
+    width = int(ch.max()) + 1
+    heads = np.array([a for a, _ in bounds], dtype=np.int64)
+    lengths = np.array([b - a + 1 for a, b in bounds], dtype=np.int64)
+    chunk_of = np.repeat(np.arange(len(bounds)), lengths)
+    rank = np.zeros((len(bounds), width), dtype=np.int64)
+    orders = []
+    for i, (a, b) in enumerate(bounds):
+        order = list(dict.fromkeys(channels[a : a + min(period, b - a + 1)].tolist()))
+        rank[i, order] = np.arange(len(order))
+        orders.append(order)
+    # one stable sort: chunk after chunk, a chunk's channels in index order, messages in order
+    key = chunk_of * width + rank[chunk_of, ch]
+    sort = np.argsort(key.astype(np.int16) if key.max() < 2**15 else key, kind="stable")  # radix
+    pairs = np.empty((ch.size, 2), dtype="<u8")
+    pairs[:, 0] = logs[sel][sort]
+    pairs[:, 1] = (starts[sel] - starts[heads][chunk_of])[sort]
     data = pairs.tobytes()
-    counts = np.bincount(by_rank, minlength=order.size).tolist()
+    counts = np.bincount(key, minlength=len(bounds) * width).reshape(len(bounds), width).tolist()
     out, at = [], 0
-    for cid, count in zip(order.tolist(), counts, strict=True):
-        n = 16 * count
-        out.append(_INDEX_HEAD.pack(Opcode.MESSAGE_INDEX, 6 + n, cid, n) + data[at : at + n])
-        at += n
-    return order.tolist(), out
+    for order, row in zip(orders, counts, strict=True):
+        records = []
+        for r, cid in enumerate(order):
+            n = 16 * row[r]
+            records.append(_INDEX_HEAD.pack(Opcode.MESSAGE_INDEX, 6 + n, cid, n) + data[at : at + n])
+            at += n
+        out.append((order, records))
+    return out
 
 
 def write_chunks(
@@ -63,18 +78,21 @@ def write_chunks(
     channels: np.ndarray,
     logs: np.ndarray,
     bounds: list[tuple[int, int]],
+    period: int,
     compress: Callable[[Any], bytes],
     compression: str,
     chunk_indices: list[ChunkIndex],
     statistics: Any,
 ) -> None:
-    """Write one chunk per (first, last) of ``bounds`` (message positions, inclusive) to ``stream``
-    at its position: ``flat`` the Message records, message i at ``flat[starts[i]:ends[i]]`` on
-    ``channels[i]`` logged at ``logs[i]``. The chunk indexes go to ``chunk_indices`` and the counts
-    to ``statistics`` (the mcap writer's own, for its summary), as its chunk finalizing does; the
-    stream is flushed after each chunk (a killed writer keeps every chunk written)."""
+    """Write one chunk per (first, last) of ``bounds`` (message positions, inclusive, one run) to
+    ``stream`` at its position: ``flat`` the Message records, message i at ``flat[starts[i]:ends[i]]``
+    on ``channels[i]`` (repeating with ``period``, see message_indexes) logged at ``logs[i]``. The
+    chunk indexes go to ``chunk_indices`` and the counts to ``statistics`` (the mcap writer's own,
+    for its summary), as its chunk finalizing does; the stream is flushed after each chunk (a
+    killed writer keeps every chunk written)."""
     name = compression.encode()
-    for first, last in bounds:
+    indexes = message_indexes(channels, logs, starts, bounds, period)
+    for (first, last), (ids, index_records) in zip(bounds, indexes, strict=True):
         base, stop = int(starts[first]), int(ends[last])
         records = memoryview(flat[base:stop])
         sel = slice(first, last + 1)
@@ -87,12 +105,11 @@ def write_chunks(
         stream.write(head)
         stream.write(data)
         index_start = chunk_start + len(head) + len(data)
-        ids, indexes = message_indexes(channels[sel], lg, starts[sel] - base)
         offsets, at = {}, index_start
-        for cid, rec in zip(ids, indexes, strict=True):
+        for cid, rec in zip(ids, index_records, strict=True):
             offsets[cid] = at
             at += len(rec)
-        stream.write(b"".join(indexes))
+        stream.write(b"".join(index_records))
         stream.flush()
         chunk_indices.append(
             ChunkIndex(

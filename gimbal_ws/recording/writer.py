@@ -346,7 +346,7 @@ class RunWriter:
                 direct.append((first, last))
                 first = last + 1
                 continue
-            self._write_direct(direct, flat, starts, ends, channels, flat_logs)
+            self._write_direct(direct, flat, starts, ends, channels, flat_logs, m)
             sel = slice(first, last + 1)
             self._append_records(
                 flat[base : int(ends[last])], channels[sel], flat_logs[sel], starts[sel] - base
@@ -355,9 +355,11 @@ class RunWriter:
             first = last + 1
             if self._pending >= self._chunk_bytes:
                 self.flush()
-        self._write_direct(direct, flat, starts, ends, channels, flat_logs)
+        self._write_direct(direct, flat, starts, ends, channels, flat_logs, m)
 
-    def _write_direct(self, bounds: list[tuple[int, int]], flat, starts, ends, channels, logs) -> None:
+    def _write_direct(
+        self, bounds: list[tuple[int, int]], flat, starts, ends, channels, logs, period
+    ) -> None:
         """The chunks ``bounds`` (first, last message) of a block, written by chunks.write_chunks with
         the bytes the mcap writer writes for them (and its statistics updated as it would); empties
         ``bounds``. The open chunk must be empty."""
@@ -367,8 +369,8 @@ class RunWriter:
         self._count_messages(channels[sel], logs[sel])
         chunk_indices = self._mcap._Writer__chunk_indices  # noqa: SLF001
         stats = self._mcap._Writer__statistics  # noqa: SLF001
-        write_chunks(self._file, flat, starts, ends, channels, logs, bounds, _ChunkZstd.compress,
-                     "zstd", chunk_indices, stats)  # fmt: skip
+        write_chunks(self._file, flat, starts, ends, channels, logs, bounds, period,
+                     _ChunkZstd.compress, "zstd", chunk_indices, stats)  # fmt: skip
         self._last_flush = time.monotonic()
         bounds.clear()
 
