@@ -186,12 +186,12 @@ def execute(
     server: contextlib.AbstractContextManager = contextlib.nullcontext()
     if engine == "graph":
         pool = ThreadPoolExecutor(max_workers=jobs)
-        if not composed or len(configs) > 1:
-            # One fork server for every run of the batch (gimbal_ws.spawner): it imports what the
-            # nodes need once, while this process goes on; each run's processes are its children
-            # and end with their run; the server ends with the batch.
-            from gimbal_ws.spawner import serving
+        from gimbal_ws.spawner import serving, shared
 
+        if shared() is None and (not composed or len(configs) > 1):
+            # One fork server for every run of the batch (gimbal_ws.spawner), unless the command
+            # already holds one: it imports what the nodes need once, while this process goes on;
+            # each run's processes are its children and end with their run; it ends with the batch.
             (out_dir / "logs").mkdir(exist_ok=True)
             server = serving(out_dir / "logs" / "spawner.log")
     else:  # imported here: multiprocessing costs an engine command that runs in this process

@@ -223,7 +223,13 @@ def serve(sock_fd: int, cpus: Sequence[int] = (), preload: Sequence[str] = PRELO
                 os.kill(pid, signal.SIGKILL)
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the runner stops the children, not the server
-    signal.signal(signal.SIGTERM, lambda _s, _f: stop_children())
+
+    def on_term(_signum: int, _frame: object) -> None:
+        if not children:  # nothing to stop (e.g. still importing): nothing to wait for either
+            os._exit(0)
+        stop_children()
+
+    signal.signal(signal.SIGTERM, on_term)
     signal.signal(signal.SIGALRM, on_alarm)
     signal.signal(signal.SIGCHLD, lambda _s, _f: None)  # wakes the select (set_wakeup_fd)
     tie_to_parent(signal.SIGTERM)  # the runner's death: SIGTERM, passed on to every child
@@ -357,10 +363,13 @@ class Spawner:
     """The runner's handle on one fork server: started at once (it imports while the caller goes
     on), ``spawn(...)`` asks it for one child (any number, from any thread), ``close()`` ends it:
     the server then stops the children still alive and exits; it is killed if it has not after
-    ``timeout``. Its output goes to ``log``. Owned by whoever made it: one run (``run_graph``
+    ``timeout``. Its output goes to ``log`` (None: this process's stdout and stderr). Owned by
+    whoever made it: one run (``run_graph``
     without a server given) or a command's batch of runs (``serving()``)."""
 
-    def __init__(self, log: Path, cpus: set[int] | None = None, env: dict[str, str] | None = None) -> None:
+    def __init__(
+        self, log: Path | None = None, cpus: set[int] | None = None, env: dict[str, str] | None = None
+    ) -> None:
         self._sock, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
         self._lock = threading.Lock()
         self._children: dict[str, ForkedProcess] = {}
@@ -369,12 +378,13 @@ class Spawner:
         if cpus:
             argv += ["--cpus", ",".join(str(c) for c in sorted(cpus))]
         try:
-            with open(log, "w") as out:
+            with contextlib.ExitStack() as files:
+                out = files.enter_context(open(log, "w")) if log is not None else None  # noqa: SIM115
                 self.popen = subprocess.Popen(
                     argv,
                     env=child_env(dict(os.environ if env is None else env)),  # tied to this process
-                    stdout=out,
-                    stderr=subprocess.STDOUT,
+                    stdout=out,  # no log: this process's own (the server prints only its failures)
+                    stderr=subprocess.STDOUT if out is not None else None,
                     stdin=subprocess.DEVNULL,
                     pass_fds=(theirs.fileno(),),
                     start_new_session=True,
@@ -431,7 +441,13 @@ class Spawner:
                 self.popen.send_signal(signal.SIGTERM)
 
     def close(self, timeout: float = KILL_AFTER_S + 2.0) -> int:
-        """End the server (it stops any child still alive first) and wait for it, bounded."""
+        """End the server (it stops any child still alive first) and wait for it, bounded. With
+        every child it was asked for gone (the usual end, or none asked for: a command that failed
+        before its first run), the server holds nothing: it is killed at once, mid-import maybe."""
+        with self._lock:
+            idle = all(c.returncode is not None for c in self._children.values())
+        if idle:
+            self.popen.kill()
         with contextlib.suppress(OSError):
             self._sock.shutdown(socket.SHUT_WR)
         try:
@@ -453,7 +469,7 @@ def shared() -> Spawner | None:
 
 
 @contextlib.contextmanager
-def serving(log: Path, cpus: set[int] | None = None) -> Iterator[Spawner | None]:
+def serving(log: Path | None = None, cpus: set[int] | None = None) -> Iterator[Spawner | None]:
     """One server for every run started inside (``run_graph`` uses it instead of starting its own):
     it imports once for all of them; each run's node processes are still its own children, and
     end with their run. Closed on leaving (its children, if any are left, stopped). Where fork is

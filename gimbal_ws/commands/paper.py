@@ -231,7 +231,35 @@ def run_paper(
     log=print,
     stop: RunStop | None = None,
 ) -> PaperResult:
-    """Run the paper's experiments and write the recordings, figures, metrics.json and report.md."""
+    """Run the paper's experiments and write the recordings, figures, metrics.json and report.md.
+    Through the graph, the command's fork server starts first (``gimbal_ws.spawner.serving``): its
+    imports for the nodes overlap this process's own, and every run's processes are forked by it."""
+    from gimbal_ws.commands.run import graph_server
+
+    with graph_server(engine):
+        return _run_paper(
+            out, engine=engine, jobs=jobs, duration=duration, only=only, scenario_dir=scenario_dir,
+            force=force, timeout=timeout, show_progress=show_progress, composed=composed,
+            settings=settings, log=log, stop=stop,
+        )  # fmt: skip
+
+
+def _run_paper(
+    out: Path,
+    *,
+    engine: str,
+    jobs: int | None,
+    duration: float | None,
+    only: str | None,
+    scenario_dir: Path,
+    force: bool,
+    timeout: float,
+    show_progress: bool,
+    composed: bool,
+    settings: list | None,
+    log,
+    stop: RunStop | None,
+) -> PaperResult:
     from gimbal_ws.analysis import paper_analysis
     from gimbal_ws.metrics import write_metrics_json
     from gimbal_ws.paper_figures import paper_figures

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -149,9 +151,27 @@ def run(args: argparse.Namespace) -> int:
         raise UserError("--jobs must be at least 1")
     if args.mode == "realtime" and args.engine == "core":
         raise UserError("--mode realtime needs --engine graph (the engine has no wall clock)")
+    t0 = time.perf_counter()
+    with graph_server(args.engine):  # importing for the nodes while this process loads the rest
+        return _run(args, t0)
+
+
+@contextlib.contextmanager
+def graph_server(engine: str) -> Iterator[None]:
+    """Graph runs: the command's fork server (``gimbal_ws.spawner.serving``), started first, so that
+    its imports for the nodes overlap this process's own (the runner, the scenario, the batch)."""
+    if engine != "graph":
+        yield
+        return
+    from gimbal_ws.spawner import serving
+
+    with serving():
+        yield
+
+
+def _run(args: argparse.Namespace, t0: float) -> int:
     from gimbal_ws.batch import execute
 
-    t0 = time.perf_counter()
     configs = load_configs(args.scenario, args.loop, args.split_controllers, parse_settings(args.settings))
     out = args.out or Path("runs") / f"{configs[0].scenario}-{time.strftime('%Y%m%d-%H%M%S')}"
     with RunStop().installed() as stop:
