@@ -118,3 +118,26 @@ def test_speed_table_reports_each_target_beside_its_baseline() -> None:
     assert rows[1][-1] == "no" and rows[1][5] == "≥ 1"
     text = format_table(["target", "unit", "baseline", "new", "ratio", "target", "met"], rows)
     assert len(text.splitlines()) == 4 and "gimbal-ws --help" in text
+
+
+def test_verbs_table_has_the_daemon_and_the_fallback_beside_the_baseline() -> None:
+    verbs = _bench_module("bench_verbs")
+
+    def run(wall: float) -> dict:
+        return {"wall_s": wall, "cpu_s": wall / 4, "code": 0, "complete": True}
+
+    names = ("baseline x", "new", "new" + verbs.NO_DAEMON)
+    graphs = {}
+    for graph in names[:2]:
+        rows = {f"{v} | {t}": run(2.0 if t == names[0] else 0.5) for v in verbs.VERBS for t in names}
+        graphs[graph] = {"load_before": 1.0, **rows, "phases": {"daemon: connect": 0.01}}
+    result = {
+        "rounds": [{"graphs": graphs, "empty": {"load_before": 1.0, names[0]: run(2.0), "new": run(1.0)}}]
+    }
+    result["summary"] = verbs.summary(result, names[0], "new")
+    table = verbs.table(result)
+    assert len(table) == 2 * 3 * len(verbs.VERBS) + 2
+    daemon = [r for r in table if r[1] == "new" and r[2] == "new"]
+    assert daemon and all(r[5] == "4.00x" and r[6] == "1/1" for r in daemon)
+    assert any(r[2] == "new --no-daemon" for r in table)
+    assert verbs.phase_table(result) == [["daemon: connect", "0.010"]]
