@@ -45,6 +45,7 @@ GRAPH_POLL_S = 0.1  # how often the graph's outline is compared (the quiet rule'
 CALL_TIMEOUT_S = 10.0  # longest a request thread waits for the executor thread
 QUEUE_MESSAGES = 10000  # messages held per subscriber before the oldest are dropped
 STOP_WAIT_S = 5.0  # --replace: how long the old daemon may take to leave
+CONNECTION_IDLE_S = 60.0  # a connection that sends no request (or reads no frame) this long is closed
 
 
 class Daemon:
@@ -108,7 +109,7 @@ class Daemon:
         with self._lock:
             self.active += 1
         try:
-            conn.settimeout(None)
+            conn.settimeout(CONNECTION_IDLE_S)
             reader = conn.makefile("rb")
             while not self.stop.is_set():
                 try:
