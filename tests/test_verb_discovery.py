@@ -3,6 +3,7 @@ when used, and the list verbs' bounded listening, honest about an empty domain."
 
 from __future__ import annotations
 
+import contextlib
 import re
 import subprocess
 import sys
@@ -203,3 +204,51 @@ def test_only_a_verb_that_asks_a_daemon_defers_the_ros_libraries() -> None:
     assert not defer("up") and not defer("record") and not defer("daemon", "start") and not defer("run", "x")
     assert not defer("topic", "--help") and not defer()
     assert not should_defer(["/venv/bin/python", "-c", "pass", "topic"], {}, lambda: True)
+
+
+PARENT = """
+import os, subprocess, sys
+from gimbal_common.ros.lifeline import child_env
+argv = [sys.executable, "-m", "gimbal_ws.live.graph_daemon"]
+daemon = subprocess.Popen(argv, env=child_env(dict(os.environ)))
+print(daemon.pid, flush=True)
+daemon.wait()
+"""
+
+
+@pytest.mark.ros
+def test_up_s_daemon_ends_when_its_owner_dies_however() -> None:
+    import os
+    import signal
+
+    from gimbal_ws.live import daemon_link
+
+    claim = claim_domain()
+    try:
+        env = isolated_env(claim.domain_id)
+        # an owner as `up` is: the daemon is its child, tied to it by GIMBAL_PARENT_PID
+        owner = subprocess.Popen([sys.executable, "-c", PARENT], env=env, stdout=subprocess.PIPE, text=True)
+        daemon_pid = int(owner.stdout.readline())
+        deadline = time.monotonic() + 90  # rclpy's import and a participant under load
+        while _gimbal_ws(env, "daemon", "status").returncode != 0:
+            assert time.monotonic() < deadline and owner.poll() is None, "the daemon never answered"
+        owner.kill()  # SIGKILL: the owner cannot stop it
+        owner.wait()
+        deadline = time.monotonic() + 30
+        while _alive(daemon_pid) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not _alive(daemon_pid), "the daemon outlived its owner"
+        assert not daemon_link.socket_path(env).exists()
+    finally:
+        with contextlib.suppress(ProcessLookupError, NameError):
+            os.kill(daemon_pid, signal.SIGKILL)
+        claim.release()
+
+
+def _alive(pid: int) -> bool:
+    """Whether ``pid`` runs (a zombie, reaped by nobody until init does, counts as ended)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
