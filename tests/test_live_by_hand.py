@@ -116,6 +116,7 @@ def graph(ros_domain: int, tmp_path_factory):
     try:
         line = up.wait_line("foxglove bridge: serving on ws://", 60)
         port = int(line.rsplit(":", 1)[1])
+        up.wait_lines(["graph daemon: serving ROS domain"], 60)  # the verbs below ask it
         # wait until the plant publishes
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:
