@@ -16,6 +16,7 @@ import argparse
 import json
 import os
 import re
+import resource
 import shutil
 import statistics
 import subprocess
@@ -37,6 +38,7 @@ TARGETS = (
     ("help_s", "gimbal-ws --help", "s", 0.3, None),
     ("run_help_s", "gimbal-ws run --help", "s", 0.3, None),
     ("engine_run_s", "run --engine core, {duration} s, recorded, whole process", "s", 1.5, 1.0),
+    ("engine_run_cpu_s", "  the same: CPU time (user + sys) of the process", "s", None, None),
     ("recording_us_per_msg", "recording written + read, per message", "µs", 2.0, None),
     ("graph_rtf", "run, graph one process per node, whole process", "x", 1.0, None),
     ("composed_rtf", "run, graph composed, whole process", "x", 2.0, None),
@@ -53,6 +55,7 @@ class Tree:
 
     def __init__(self, name: str, root: Path) -> None:
         self.name, self.root = name, root
+        self.last_cpu_s = float("nan")
 
     def env(self) -> dict[str, str]:
         env = dict(os.environ)
@@ -70,11 +73,17 @@ class Tree:
                        capture_output=True)  # fmt: skip
 
     def run(self, argv: list[str], timeout: float = 1800.0) -> tuple[float, subprocess.CompletedProcess]:
+        """(wall s, the finished process); its CPU time (user + sys, its children's included) in
+        ``self.last_cpu_s`` (a figure the machine's load disturbs less than wall time)."""
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         proc = subprocess.run(
             argv, env=self.env(), capture_output=True, text=True, timeout=timeout, cwd=self.root
         )
-        return time.perf_counter() - t0, proc
+        wall = time.perf_counter() - t0
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        self.last_cpu_s = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+        return wall, proc
 
 
 def baseline_tree(rev: str, tmp: Path) -> Tree:
@@ -179,14 +188,22 @@ def bench_speed(
             if "help" in want:
                 out[key] = alternate(trees, 5, lambda t, i, argv=argv: _timed(t, GIMBAL_WS + argv, "help"))
 
+        engine_cpu: dict[str, list[float]] = {t.name: [] for t in trees}
+
         def engine_run(t: Tree, i: int) -> float:
-            return _timed(t, [*GIMBAL_WS, "run", str(scen), "--engine", "core", "--no-progress",
+            wall = _timed(t, [*GIMBAL_WS, "run", str(scen), "--engine", "core", "--no-progress",
                               "--out", str(tmp / f"eng_{t.root.name}_{i}")], "engine run")  # fmt: skip
+            engine_cpu[t.name].append(t.last_cpu_s)
+            return wall
 
         for t in trees:  # warm-up: numba compiles each tree's kernels once (cached afterwards)
             engine_run(t, 99)
+            engine_cpu[t.name].clear()
         if "engine" in want:
             out["engine_run_s"] = alternate(trees, repeats, engine_run)
+            out["engine_run_cpu_s"] = {
+                name: {"median": statistics.median(v), "values": v} for name, v in engine_cpu.items()
+            }
 
         def recording(t: Tree, i: int) -> float:
             wall, proc = t.run(

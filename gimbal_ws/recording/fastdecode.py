@@ -9,6 +9,7 @@ import struct
 from collections.abc import Iterator
 from typing import Any
 
+import mcap.stream_reader
 import numpy as np
 from mcap.data_stream import ReadDataStream
 from mcap.records import Chunk
@@ -91,14 +92,27 @@ def iter_channel_blocks(
 def _batch_blocks(
     stream: Any, batch: list[tuple[int, Any]], channel_ids: set[int]
 ) -> Iterator[tuple[int, np.ndarray, np.ndarray, np.ndarray]]:
-    buffers: list[bytes] = []
+    # the batch's chunks decompressed into one buffer, each at its place (no copy of a copy)
+    buf = np.empty(sum(index.uncompressed_size for _, index in batch), dtype=np.uint8)
     entries: dict[int, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
     base = 0
+    zstd = None
     for rank, index in batch:
         stream.seek(index.chunk_start_offset + 1 + 8)
         chunk = Chunk.read(ReadDataStream(stream))
-        body, size = get_chunk_data_stream(chunk, validate_crc=False)
-        buffers.append(body.read(size))
+        size = chunk.uncompressed_size
+        if size != index.uncompressed_size:
+            raise struct.error("MCAP chunk: its uncompressed size is not its index's")
+        if chunk.compression == "zstd" and mcap.stream_reader.zstandard is not None:
+            if zstd is None:  # the zstandard mcap's reader decompresses with (none of our own)
+                zstd = mcap.stream_reader.zstandard.ZstdDecompressor()
+            data = zstd.decompress(chunk.data, max_output_size=size)
+        else:  # as mcap's reader decodes it (lz4, none; its error where unsupported)
+            body, got = get_chunk_data_stream(chunk, validate_crc=False)
+            data = body.read(got)
+        if len(data) != size:
+            raise struct.error("MCAP chunk: its records are not its uncompressed size")
+        buf[base : base + size] = np.frombuffer(data, dtype=np.uint8)
         end_of_chunk = index.chunk_start_offset + index.chunk_length
         stream.seek(end_of_chunk)
         indexes = stream.read(index.message_index_length)
@@ -117,7 +131,6 @@ def _batch_blocks(
             order = (np.int64(rank) << 40) + offsets
             entries.setdefault(cid, []).append((pairs[:, 0].astype(np.int64), offsets + base, order))
         base += size
-    buf = np.frombuffer(b"".join(buffers), dtype=np.uint8)
     windows8 = sliding_window_view(buf, 8)
     for cid, parts in entries.items():
         logs, offsets, order = (np.concatenate(x) for x in zip(*parts, strict=True))
