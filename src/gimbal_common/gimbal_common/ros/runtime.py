@@ -1,13 +1,14 @@
 """Process life cycle shared by every node: init, executor, SIGINT/SIGTERM, exit code.
 
 rclpy's own signal handlers are replaced by ours: SIGINT and SIGTERM set a flag, the spin loop sees
-it within one ``spin_once`` timeout, the node finalizes (``GimbalNode.finish``), and the process
+it within one poll period (``spin_while``), the node finalizes (``GimbalNode.finish``), and the process
 exits 0. A node the runner started is tied to it (``gimbal_common.ros.lifeline``): it gets SIGTERM
 when the runner dies and stops itself once re-parented. A node that fails (e.g. a lockstep input
 timed out) sets ``exit_code`` and stops.
 
-Executor: ``rclpy.experimental.EventsExecutor`` driven by ``spin_once`` (measured on this machine:
-218 µs per two-process round trip against 560 µs with SingleThreadedExecutor; bench/ reports it).
+Executor: ``rclpy.experimental.EventsExecutor`` (measured on this machine: 218 µs per two-process
+round trip against 560 µs with SingleThreadedExecutor; bench/ reports it), spinning in its own C++
+loop between two checks of the stop conditions (``spin_while``).
 """
 
 from __future__ import annotations
@@ -57,6 +58,7 @@ class GimbalNode(Node):
         self.faults: list = []  # set by parameters.declare_faults, with fault_role
         self.fault_role = ""
         self._faults_active: tuple = ()  # the faults this node applies, active at its latest step
+        self.on_stop_request: Callable[[], None] | None = None  # set while spin_while spins
 
     def follow_plant_clock(self, mode: str) -> None:
         """Realtime: run on the plant's /clock (``use_sim_time`` true) unless ``use_sim_time`` was
@@ -275,6 +277,8 @@ class GimbalNode(Node):
     def request_stop(self, exit_code: int = 0) -> None:
         self.stop_requested = True
         self.exit_code = max(self.exit_code, exit_code)
+        if self.on_stop_request is not None:  # spin_while: end the executor's own loop now
+            self.on_stop_request()
 
     def finish(self) -> None:
         """Called once before the node is destroyed (flush files, publish a last status)."""
@@ -332,6 +336,49 @@ class StopFlag:
         return False
 
 
+def spin_while(
+    executor: Executor,
+    node: Node | None,
+    keep_going: Callable[[], bool],
+    poll_s: float,
+    *,
+    wake_on: Sequence[GimbalNode] = (),
+) -> None:
+    """Spin ``executor`` while ``keep_going()``, checked at least every ``poll_s``; a node of
+    ``wake_on`` that calls ``request_stop`` ends the spin at once.
+
+    An EventsExecutor runs its own loop in C++ (``spin_until_future_complete``) until a future that a
+    steady timer of ``node`` completes once ``keep_going()`` turns false: no Python runs between two
+    callbacks. A loop of ``spin_once`` calls ran the Python condition, rclpy.ok()'s lock and the
+    call into C++ once per message, ~20 times a step of a composed graph (bench/graph_step.py:
+    about a tenth of its CPU). Any other executor (or no ``node`` for the timer): ``spin_once``."""
+    if node is None or isinstance(executor, Executor):
+        while keep_going():
+            executor.spin_once(timeout_sec=poll_s)
+        return
+    from rclpy.clock import Clock, ClockType
+    from rclpy.task import Future
+
+    stopped = Future()
+
+    def check() -> None:
+        if not stopped.done() and not keep_going():
+            stopped.set_result(True)
+
+    timer = node.create_timer(poll_s, check, clock=Clock(clock_type=ClockType.STEADY_TIME))
+    for n in wake_on:
+        n.on_stop_request = check
+    try:
+        while keep_going():
+            executor.spin_until_future_complete(stopped, timeout_sec=poll_s)
+            if stopped.done():
+                break
+    finally:
+        for n in wake_on:
+            n.on_stop_request = None
+        node.destroy_timer(timer)
+
+
 def spin_nodes(
     nodes: Sequence[GimbalNode],
     executor: Executor,
@@ -344,8 +391,13 @@ def spin_nodes(
     for node in nodes:
         executor.add_node(node)
     try:
-        while not stop.should_stop() and not any(n.stop_requested for n in nodes) and rclpy.ok():
-            executor.spin_once(timeout_sec=poll_s)
+        spin_while(
+            executor,
+            nodes[0] if nodes else None,
+            lambda: not stop.should_stop() and not any(n.stop_requested for n in nodes) and rclpy.ok(),
+            poll_s,
+            wake_on=nodes,
+        )
         if before_finish is not None:
             # The nodes stop working first (a composed recorder's drain spins the executor, which
             # would otherwise go on stepping the graph); DDS still delivers what they sent.
