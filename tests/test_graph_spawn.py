@@ -1,0 +1,155 @@
+"""How the runner starts a multi-process graph: forked from one pre-imported server
+(``gimbal_ws.spawner``, the default on Linux) or each executable afresh (``spawn="exec"``). Either
+way each node is a process of its own, in a session of its own, and nothing outlives the run."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+from run_procs import children_of, kill_all
+
+from gimbal_common import protocol
+from gimbal_ws.graph import run_graph
+from gimbal_ws.runconfig import from_scenario
+from gimbal_ws.scenario.loader import load_scenario
+from gimbal_ws.spawner import Spawner, serving, shared
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _stat(pid: int) -> tuple[int, int]:
+    """(parent pid, session id) of a live process."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return int(fields[1]), int(fields[3])
+
+
+def _config(duration: float = 0.3):
+    config = from_scenario(load_scenario(REPO / "scenarios" / "test1_S3.yaml"), "cascade")
+    config.duration = duration
+    return config
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+@pytest.mark.parametrize("spawn", ["fork", "exec"])
+def test_each_node_is_a_process_of_its_own_and_none_outlives_the_run(ros_domain, tmp_path, spawn):
+    config = _config()
+    seen: dict[int, tuple[int, int]] = {}
+
+    def progress(_k: int, _n: int) -> None:
+        if not seen:
+            for pid in children_of(os.getpid()):
+                with contextlib.suppress(OSError):
+                    seen[pid] = _stat(pid)
+
+    result = run_graph(config, tmp_path, spawn=spawn, progress=progress)
+    left = children_of(os.getpid())
+    kill_all(left)
+    assert not left, f"left running after the run: {left}"
+    assert result.exit_codes == dict.fromkeys(("recorder", *config.node_parameters()), 0)
+    assert all(result.recorded[t] == n for t, n in result.sent.items())  # the runner checks it too
+    assert all(sid == pid for pid, (_, sid) in seen.items()), seen  # each in a session of its own
+    if spawn == "fork":  # children of the one server, which is the runner's child
+        (server,) = (pid for pid, (ppid, _) in seen.items() if ppid == os.getpid())
+        nodes = {pid: st for pid, st in seen.items() if pid != server}
+        assert all(ppid == server for ppid, _ in nodes.values()), seen
+        assert (tmp_path / "logs" / config.run_name / "spawner.log").is_file()
+    else:
+        nodes = seen
+        assert all(ppid == os.getpid() for ppid, _ in nodes.values()), seen
+    assert len(nodes) == 1 + len(config.node_parameters()), seen  # the recorder and every node
+
+
+def _script(tmp_path: Path, name: str, body: str) -> list[str]:
+    path = tmp_path / name
+    path.write_text(f"#!{sys.executable}\n" + textwrap.dedent(body))
+    path.chmod(0o755)
+    return [str(path)]
+
+
+@pytest.mark.slow
+def test_spawner_runs_each_command_reports_and_stops_what_is_left_at_close(tmp_path):
+    reporter = _script(tmp_path, "reporter.py", """
+        import os, sys
+        from gimbal_common import protocol
+        protocol.emit(protocol.Done(7, 0.5))
+        print("argv", sys.argv[1:], "env", os.environ["SPAWN_TEST"])
+        sys.exit(3)
+    """)  # fmt: skip
+    sleeper = _script(tmp_path, "sleeper.py", """
+        import time
+        time.sleep(120)
+    """)  # fmt: skip
+    server = Spawner(tmp_path / "spawner.log")
+    env = {**os.environ, "SPAWN_TEST": "yes"}
+    try:
+        rep, rep_reports = server.spawn("reporter", [*reporter, "a", "b"], env, tmp_path / "reporter.log")
+        shell, shell_reports = server.spawn("shell", ["/bin/sh", "-c", "exit 4"], env, tmp_path / "shell.log")
+        sleep, sleep_reports = server.spawn("sleeper", sleeper, env, tmp_path / "sleeper.log")
+        assert list(rep_reports.reports()) == [protocol.Done(7, 0.5)]  # until the reporter exits
+        assert rep.wait(60.0) == 3
+        assert "argv ['a', 'b'] env yes" in (tmp_path / "reporter.log").read_text()
+        assert shell.wait(60.0) == 4  # not Python: executed
+        deadline = time.monotonic() + 30.0  # the child's first act is a session of its own
+        while (sleep.pid is None or _stat(sleep.pid)[1] != sleep.pid) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert sleep.pid is not None and _stat(sleep.pid)[1] == sleep.pid
+        assert sleep.poll() is None
+        assert server.close(10.0) == 0  # the server stops what is left, then exits
+        assert sleep.wait(1.0) == -signal.SIGTERM
+    finally:
+        server.terminate()
+        server.close(10.0)
+        for reports in (rep_reports, shell_reports, sleep_reports):
+            reports.started()
+
+
+@pytest.mark.slow
+def test_a_signal_before_the_fork_reaches_the_child(tmp_path):
+    sleeper = _script(tmp_path, "sleeper.py", """
+        import time
+        time.sleep(120)
+    """)  # fmt: skip
+    server = Spawner(tmp_path / "spawner.log")
+    try:
+        child, reports = server.spawn("sleeper", sleeper, dict(os.environ), tmp_path / "sleeper.log")
+        child.send_signal(signal.SIGTERM)  # the server is still importing: delivered once forked
+        assert child.wait(60.0) == -signal.SIGTERM
+        reports.started()
+    finally:
+        server.close(10.0)
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_runs_of_one_command_share_one_server_and_leave_nothing(ros_domain, tmp_path):
+    config = _config(0.2)
+    parents: list[int] = []
+
+    def progress(_k: int, _n: int) -> None:
+        if len(parents) < runs_done[0] + 1:
+            for pid in children_of(os.getpid()):
+                with contextlib.suppress(OSError):
+                    parents.append(_stat(pid)[0])
+
+    runs_done = [0]
+    with serving(tmp_path / "spawner.log") as server:
+        assert server is not None and shared() is server
+        for i, composed in enumerate((True, False)):
+            result = run_graph(config, tmp_path / f"run{i}", composed=composed, progress=progress)
+            runs_done[0] += 1
+            assert set(result.exit_codes.values()) == {0}
+            assert not (tmp_path / f"run{i}" / "logs" / config.run_name / "spawner.log").exists()
+        server_pid = server.popen.pid
+    assert shared() is None
+    left = children_of(os.getpid())
+    kill_all(left)
+    assert not left, f"left running after the command: {left}"
+    assert parents and set(parents) <= {server_pid, os.getpid()}, parents
