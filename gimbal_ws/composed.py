@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections import Counter
 from collections.abc import Callable
 from pathlib import Path
 
@@ -47,17 +48,28 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--expect", type=Path, help="JSON {topic: count}: at stop, drain until recorded")
     args = parser.parse_args(argv)
     metadata = json.loads(args.metadata_json.read_text()) if args.metadata_json else {}
+    nodes: list = []  # the graph's nodes, once run_nodes has built them
+
+    def built(node):
+        nodes.append(node)
+        return node
+
     factories = []
     for param_file in sorted(args.params_dir.glob("*.yaml")):
         name = param_file.stem
         cls = NODE_CLASSES[ports.role_of(name)]
         cli = ["--ros-args", "--params-file", str(param_file)]
-        factories.append(lambda cls=cls, name=name, cli=cli: cls(name, cli_args=cli))
+        factories.append(lambda cls=cls, name=name, cli=cli: built(cls(name, cli_args=cli)))
     recorded: list[dict[str, int]] = []  # the recorder's counts, once it has drained and closed
     stop = StopFlag()
 
     def attach(executor) -> Callable[[], None]:
-        recorder = RecorderNode(args.out, metadata)
+        # The nodes hand the recorder what they publish (RecorderNode.record_local): no DDS delivery
+        # and no callback per recorded message, and nothing for the plant's start to wait for.
+        local = Counter(topic for node in nodes for topic in node.publishers_by_topic)
+        recorder = RecorderNode(args.out, metadata, local_topics=local)
+        for node in nodes:
+            node.tap_publishers(recorder.record_local, recorder.local_topics)
         executor.add_node(recorder)
 
         def drain_and_close() -> None:

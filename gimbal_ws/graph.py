@@ -337,7 +337,9 @@ def run_graph(
     if spawn == "fork" and server is None and not composed:
         server = own_server = Spawner(log_dir / "spawner.log")
     try:
-        params = run_parameters(config, mode, timeout, executor, recorded=True)
+        # A composed recorder is handed the nodes' messages in-process (gimbal_ws.composed): no
+        # subscription of its for their publishers to match before step 0.
+        params = run_parameters(config, mode, timeout, executor, recorded=not composed)
         for name, p in params.items():
             write_params(param_dir / f"{name}.yaml", name, p)
         meta_file = log_dir / "metadata.json"

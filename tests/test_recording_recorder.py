@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 import rclpy
+import yaml
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.stream_reader import StreamReader
@@ -208,6 +209,46 @@ def test_graph_topics_are_subscribed_at_start_and_registered_when_published(publ
     channels = {c.topic: c for c in summary.channels.values()}
     assert set(channels) == {"/gimbal/joint_states", "/clock"}
     assert "depth: 1000" in channels["/clock"].metadata["offered_qos_profiles"]  # the publisher's
+
+
+def test_local_topics_are_handed_over_not_subscribed(publisher, tmp_path):
+    """``local_topics`` (a composed graph's own publications): registered at start with one offered
+    profile per publisher, never subscribed (the publisher sees no recorder reader), and written as
+    ``record_local`` hands them, bytes and stamp as DDS would have delivered them."""
+    from gimbal_common.ros import wire
+
+    from gimbal_ws.recording.qos import offered
+    from gimbal_ws.recording.recorder_node import RecorderNode
+
+    node, pubs = publisher
+    local = {"/gimbal/joint_states": 1, "/diagnostics": 3}
+    recorder = RecorderNode(
+        tmp_path / "rec", context=node.context, poll_period_s=0.05, derive_tf=False, local_topics=local
+    )
+    try:
+        assert recorder.local_topics == set(local)
+        assert not recorder.subscribed & set(local)
+        for k in range(N):
+            recorder.record_local(
+                "/gimbal/joint_states", wire.joint_states(k * 1_000_000, (0.1, 0.2), (0, 0), (0, 0))
+            )
+        deadline = time.monotonic() + 10.0  # discovery shows the test's publisher of the topic...
+        while "/gimbal/joint_states" not in dict(recorder.get_topic_names_and_types()):
+            assert time.monotonic() < deadline, "the publisher was not discovered"
+            time.sleep(0.05)
+        recorder.poll_topics()  # ...and the recorder does not subscribe to it
+        assert "/gimbal/joint_states" not in recorder.subscribed
+        assert recorder.close()["/gimbal/joint_states"] == N
+    finally:
+        recorder.close()
+        recorder.destroy_node()
+    with (tmp_path / "rec" / "rec_0.mcap").open("rb") as f:
+        reader = make_reader(f)
+        channels = {c.topic: c for c in reader.get_summary().channels.values()}
+        stamps = [m.log_time for _s, _c, m in reader.iter_messages(topics=["/gimbal/joint_states"])]
+    assert stamps == [k * 1_000_000 for k in range(N)]
+    profiles = yaml.safe_load(channels["/diagnostics"].metadata["offered_qos_profiles"])
+    assert profiles == [offered("/diagnostics").to_rosbag2()] * 3
 
 
 def test_type_support_without_the_message_generator():

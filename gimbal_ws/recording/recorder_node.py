@@ -69,6 +69,7 @@ class RecorderNode(Node):
         include: Iterable[str] | None = None,
         derive_tf: bool = True,
         graph_topics: Iterable[str] = (),
+        local_topics: Mapping[str, int] | None = None,
         **node_kwargs,
     ) -> None:
         skip_generator()  # type support without the message code generator (0.2 s of CPU)
@@ -90,6 +91,14 @@ class RecorderNode(Node):
                 self._subscribe(
                     topic, ports.RECORDED[topic], reliable=offered(topic).reliability == "reliable"
                 )
+        # The graph's own topics published by nodes of this process (composed: topic -> number of
+        # publishers), handed over by them (``record_local``) rather than delivered by DDS: no
+        # subscription, so discovery skips them (they are registered); bench/graph_step.py.
+        self.local_topics: set[str] = set()
+        for topic, n_publishers in (local_topics or {}).items():
+            wanted = self._include is None or topic in self._include
+            if wanted and topic in ports.RECORDED and topic not in self._exclude | set(self._subs):
+                self._register_local(topic, n_publishers)
         self._timer = self.create_timer(poll_period_s, self._on_timer)
         self.poll_topics()
 
@@ -154,6 +163,22 @@ class RecorderNode(Node):
             raw=True,
         )
         return True
+
+    def _register_local(self, topic: str, n_publishers: int) -> None:
+        type_name = ports.RECORDED[topic]
+        self._stamped[topic] = msgdefs.first_field_is_stamp(type_name)
+        self._types[topic] = type_name
+        # one profile per publisher, as discovery lists them
+        self.writer.add_topic(topic, type_name, [offered(topic)] * max(n_publishers, 1))
+        self.local_topics.add(topic)
+
+    def record_local(self, topic: str, raw: bytes) -> None:
+        """A message of ``topic`` (one of ``local_topics``) that a node of this process published:
+        written as if DDS had delivered it (the same CDR bytes, stamped the same)."""
+        if self.writer.closed:
+            return
+        t = stamp_ns(raw) if self._stamped[topic] else self.get_clock().now().nanoseconds
+        self.writer.write(topic, raw, t, t)
 
     def _on_message(self, topic: str, raw: bytes) -> None:
         if self.writer.closed:

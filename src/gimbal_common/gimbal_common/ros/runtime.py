@@ -19,7 +19,7 @@ import signal
 import sys
 import time
 from collections import Counter
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Sequence
 
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
@@ -105,6 +105,23 @@ class GimbalNode(Node):
         pub.publish = publish
         self.publishers_by_topic[topic] = pub
         return pub
+
+    def tap_publishers(self, tap: Callable[[str, bytes], None], topics: Collection[str]) -> None:
+        """Hand every message of this node's counted publishers of ``topics`` to ``tap(topic, cdr)``
+        too, the serialized bytes DDS carries (a recorder in this process: ``gimbal_ws.composed``).
+        The message is still published."""
+        from rclpy.serialization import serialize_message
+
+        for topic, pub in self.publishers_by_topic.items():
+            if topic not in topics:
+                continue
+            counted = pub.publish
+
+            def publish(msg, counted=counted, topic=topic) -> None:
+                counted(msg)
+                tap(topic, msg if isinstance(msg, bytes) else serialize_message(msg))
+
+            pub.publish = publish
 
     def setup_diagnostics(
         self,
