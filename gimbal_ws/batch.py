@@ -188,7 +188,7 @@ def execute(
         pool = ThreadPoolExecutor(max_workers=jobs)
         from gimbal_ws.spawner import serving, shared
 
-        if shared() is None and (not composed or len(configs) > 1):
+        if shared() is None and not composed:  # composed: forked only from a command's server
             # One fork server for every run of the batch (gimbal_ws.spawner), unless the command
             # already holds one: it imports what the nodes need once, while this process goes on;
             # each run's processes are its children and end with their run; it ends with the batch.
