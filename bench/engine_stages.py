@@ -3,6 +3,10 @@ stages the command goes through, in its order, in one fresh process (numba's cac
 a run of its own, as bench/speed.py does).
 
     python bench/engine_stages.py [--duration 20] [--repeats 3]
+    PYTHONPATH=<tree>:<tree>/src/gimbal_plant:... python bench/engine_stages.py   # another tree's
+
+The probe runs in a temporary directory, so the gimbal_ws it measures is the one Python finds first
+(PYTHONPATH, else the installed one).
 
 Each repeat is a new process; per stage the median. Stages: numpy; the command's modules (cli,
 run, batch); the scenario (YAML, validation: pydantic's models built on import); the engine's
@@ -26,7 +30,6 @@ import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 _PROBE = """
@@ -80,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
             pythons.append(time.perf_counter() - t0)
             proc = subprocess.run(
                 [sys.executable, "-c", _PROBE, str(scen), str(tmp / f"rec{i}")],
-                env=env, capture_output=True, text=True, check=True, cwd=ROOT,
+                env=env, capture_output=True, text=True, check=True, cwd=tmp,
             )  # fmt: skip
             if i:
                 runs.append(json.loads(proc.stdout.strip().splitlines()[-1]))

@@ -34,7 +34,8 @@ NOT_IMPORTED = ("scipy", "coverage")
 @contextlib.contextmanager
 def unimportable(names: tuple[str, ...]) -> Iterator[None]:
     """Make ``names`` fail to import (ImportError) inside the block, unless already imported; after
-    it they import as usual."""
+    it they import as usual. Process-wide while it lasts (numba's import, ~0.4 s): the callers
+    (gimbal_ws.jit.loop) run it before any thread of theirs imports scipy."""
     blocked = [n for n in names if n not in sys.modules]
     for n in blocked:
         sys.modules[n] = None  # type: ignore[assignment] - the import system's "not importable"
