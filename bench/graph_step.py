@@ -42,19 +42,22 @@ from gimbal_ws.scenario.loader import load_scenario
 out, duration, composed = Path(sys.argv[1]), float(sys.argv[2]), sys.argv[3] == "composed"
 cfg = from_scenario(load_scenario(Path("scenarios/test1_S3.yaml")), "cascade")
 cfg = dataclasses.replace(cfg, duration=duration)
-pids = []
+procs = []  # the run's processes (a forked one learns its pid from the fork server later)
 init = g._Proc.__init__
 
 def tracked(self, *a, **k):
     init(self, *a, **k)
-    pids.append(self.popen.pid)
+    procs.append(self)
 
 g._Proc.__init__ = tracked
 tick = os.sysconf("SC_CLK_TCK")
 
 def cpu_s() -> float:
     total = 0
-    for pid in pids:
+    for proc in procs:
+        pid = getattr(proc.popen, "pid", None)
+        if pid is None:
+            continue
         try:
             with open(f"/proc/{pid}/stat") as f:
                 fields = f.read().rsplit(")", 1)[1].split()

@@ -228,7 +228,8 @@ class RunWriter:
         if self._tf is not None and topic == JOINT_STATES:
             # after the joint states, as if published right after them (write_block does the same)
             for derived, data, t_ns in self._tf.on_joint_states(cdr):
-                self.add_topic(derived, DERIVED[derived].type, derived_qos(derived))
+                if derived not in self._channels:  # (derived_qos builds a profile: once per topic)
+                    self.add_topic(derived, DERIVED[derived].type, derived_qos(derived))
                 self.write(derived, data, t_ns, t_ns)
 
     def write_block(

@@ -19,8 +19,13 @@ class InputGuard:
     def accept(self, topic: str, values: Sequence[float], limit: float | Sequence[float], what: str) -> bool:
         """True if every value is finite and |value| <= its limit (one for all, or one per value);
         otherwise count, log (throttled), refuse."""
-        limits = [limit] * len(values) if isinstance(limit, (int, float)) else limit
-        for v, lim in zip(values, limits, strict=True):
+        if isinstance(limit, (int, float)):  # one limit for all: the common case, without a list
+            for v in values:
+                if not math.isfinite(v) or abs(v) > limit:
+                    self.refuse(topic, f"{what}: {v!r} is not finite or exceeds {limit:g}")
+                    return False
+            return True
+        for v, lim in zip(values, limit, strict=True):
             if not math.isfinite(v) or abs(v) > lim:
                 self.refuse(topic, f"{what}: {v!r} is not finite or exceeds {lim:g}")
                 return False
