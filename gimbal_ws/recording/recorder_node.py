@@ -175,10 +175,8 @@ class RecorderNode(Node):
     def record_local(self, topic: str, raw: bytes) -> None:
         """A message of ``topic`` (one of ``local_topics``) that a node of this process published:
         written as if DDS had delivered it (the same CDR bytes, stamped the same)."""
-        if self.writer.closed:
-            return
-        t = stamp_ns(raw) if self._stamped[topic] else self.get_clock().now().nanoseconds
-        self.writer.write(topic, raw, t, t)
+        if not self.writer.closed:
+            self._write(topic, raw)
 
     def _on_message(self, topic: str, raw: bytes) -> None:
         if self.writer.closed:
@@ -187,6 +185,10 @@ class RecorderNode(Node):
             self.writer.add_topic(
                 topic, self._types[topic], self._offered(topic, self.get_publishers_info_by_topic(topic))
             )
+        self._write(topic, raw)
+
+    def _write(self, topic: str, raw: bytes) -> None:
+        """One message into the bag, logged at its header stamp (its receive time if it has none)."""
         t = stamp_ns(raw) if self._stamped[topic] else self.get_clock().now().nanoseconds
         self.writer.write(topic, raw, t, t)
 
