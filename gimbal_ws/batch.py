@@ -71,9 +71,10 @@ def _load(bag: Path, mode: str):
     return traces, time.perf_counter() - t0
 
 
-def _engine_worker_init() -> None:
-    """An engine worker process: the runner handles SIGINT (it lets the running engine runs finish
-    and starts no more), and the worker ends with the runner (``lifeline``)."""
+def worker_init() -> None:
+    """A worker process of the runner's (an engine run's, the paper's side work): the runner
+    handles SIGINT (it lets the running engine runs finish and starts no more), and the worker ends
+    with the runner (``lifeline``)."""
     import signal
 
     from gimbal_common.ros.lifeline import PARENT_ENV, tie_to_parent
@@ -155,8 +156,13 @@ def execute(
     keep_traces: bool = False,
     pin_cpus: bool = True,
     stop: RunStop | None = None,
+    on_settled: Callable[[RunOutcome], None] | None = None,
 ) -> list[RunOutcome]:
     """Run every config; never raises for a failed run (its outcome carries the error).
+
+    Each outcome is settled (its metrics computed, or its error) as its run ends, while the others
+    go on; ``on_settled(outcome)`` is then called, in the order the runs end (the paper draws a
+    figure once all its runs are settled).
 
     ``keep_traces``: keep each recording's loaded ``RunTraces`` in its outcome (for figures), so
     nothing loads a recording twice. ``stop`` (SIGINT/SIGTERM): running graphs stop and finalize
@@ -181,6 +187,8 @@ def execute(
                 continue
             _settle(outcome, lambda c=outcome.config, b=outcome.bag: _engine_job(c, b), keep_traces)
             progress.update(outcome.config.run_name, outcome.config.n_steps)
+            if on_settled is not None:
+                on_settled(outcome)
         progress.close()
         return outcomes
     server: contextlib.AbstractContextManager = contextlib.nullcontext()
@@ -197,7 +205,7 @@ def execute(
     else:  # imported here: multiprocessing costs an engine command that runs in this process
         from concurrent.futures import ProcessPoolExecutor
 
-        pool = ProcessPoolExecutor(max_workers=jobs, initializer=_engine_worker_init)
+        pool = ProcessPoolExecutor(max_workers=jobs, initializer=worker_init)
     futures: list[tuple[RunOutcome, Future]] = []
     with server, pool:
         for outcome in outcomes:
@@ -211,13 +219,19 @@ def execute(
             else:
                 fut = pool.submit(_engine_job, c, outcome.bag)
             futures.append((outcome, fut))
-        _wait_all([f for _, f in futures], stop)
-        for outcome, fut in futures:
+        by_future = {fut: outcome for outcome, fut in futures}
+
+        def settle(fut: Future) -> None:
+            outcome = by_future[fut]
             if fut.cancelled():
                 outcome.error, outcome.interrupted = "not started (interrupted)", True
-                continue
-            _settle(outcome, fut.result, keep_traces)
-            progress.update(outcome.config.run_name, outcome.config.n_steps)
+            else:
+                _settle(outcome, fut.result, keep_traces)
+                progress.update(outcome.config.run_name, outcome.config.n_steps)
+            if on_settled is not None:
+                on_settled(outcome)
+
+        _wait_all(list(by_future), stop, settle)
     progress.close()
     return outcomes
 
@@ -240,15 +254,19 @@ def _settle(outcome: RunOutcome, result: Callable[[], tuple], keep_traces: bool)
         outcome.error = f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}"
 
 
-def _wait_all(futures: list[Future], stop: RunStop | None) -> None:
-    """Wait for every future; once a stop is requested, cancel those not started yet (running
-    graph runs see the request themselves and stop their nodes)."""
-    from concurrent.futures import wait
+def _wait_all(futures: list[Future], stop: RunStop | None, settle: Callable[[Future], None]) -> None:
+    """Wait for every future, ``settle`` each once it is done (in the order they end; a cancelled
+    one too); once a stop is requested, cancel those not started yet (running graph runs see the
+    request themselves and stop their nodes)."""
+    from concurrent.futures import FIRST_COMPLETED, wait
 
     pending = set(futures)
+    order = {fut: i for i, fut in enumerate(futures)}
     cancelled = False
     while pending:
-        _done, pending = wait(pending, timeout=0.1)
+        done, pending = wait(pending, timeout=0.1, return_when=FIRST_COMPLETED)
+        for fut in sorted(done, key=order.__getitem__):
+            settle(fut)
         if stop is not None and stop.requested.is_set() and not cancelled:
             cancelled = True
             for fut in pending:

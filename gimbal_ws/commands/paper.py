@@ -1,7 +1,8 @@
 """gimbal-ws paper: every experiment of the paper (Test 1, Test 2, tracking), both loops, through the
 node graph, into one directory: the recordings, Figs 8-11, 13, 14 (PNG), metrics.json and report.md.
 
-Each recording is loaded once (by the batch, for its metrics) and the same traces feed the figures.
+Each recording is loaded once (by the batch, for its metrics) and the same traces feed the figures,
+which a side process draws while the other runs go on (gimbal_ws.paper_side).
 """
 
 from __future__ import annotations
@@ -260,10 +261,7 @@ def _run_paper(
     log,
     stop: RunStop | None,
 ) -> PaperResult:
-    from gimbal_ws.analysis import paper_analysis
-    from gimbal_ws.metrics import write_metrics_json
-    from gimbal_ws.paper_figures import paper_figures
-    from gimbal_ws.report import judge_claims, markdown
+    from gimbal_ws.paper_side import SideWork
 
     t_start = time.perf_counter()
     jobs = default_jobs() if jobs is None else jobs
@@ -279,8 +277,12 @@ def _run_paper(
     prepare_out(out, force)
     (out / MARKER).write_text("written by gimbal-ws paper; --force removes only its own files\n")
     trk = [c for c in configs if c.kind == "angle"] or configs
-    analysis = paper_analysis(trk[0])
-    timings = {"load scenarios, linear analysis": time.perf_counter() - t_start}
+    shortened = []
+    if duration is not None:
+        shortened.append(f"{duration:g} s per run")
+    if only:
+        shortened.append(f"only {', '.join(names)}")
+    timings = {"load scenarios": time.perf_counter() - t_start}
 
     log(
         f"paper: {len(configs)} runs ({len(names)} scenarios × 2 loops), engine {engine}, {jobs} in parallel"
@@ -288,36 +290,45 @@ def _run_paper(
         + f" -> {out}",
         flush=True,
     )
-    t0 = time.perf_counter()
-    outcomes = execute(
-        configs,
-        out,
-        engine=engine,
-        jobs=jobs,
-        timeout=timeout,
-        show_progress=show_progress,
-        keep_traces=True,
-        composed=composed,
-        stop=stop,
-    )
-    t_exec = time.perf_counter() - t0
-    if stop is not None and stop.requested.is_set():  # no figures, metrics or report from part of a paper
-        return PaperResult(out, outcomes, [], [], [], {"total to the report": time.perf_counter() - t_start})
-    t_load = sum(o.load_s for o in outcomes if math.isfinite(o.load_s))
-    timings[f"runs through the {engine} (recorded)"] = t_exec - t_load
-    timings["loading the recordings (once each)"] = t_load
+    # The linear analysis and the figures in a process of their own, beside the runs (paper_side).
+    side = SideWork(
+        out, [(c.scenario, c.loop) for c in configs], trk[0], note="(SHORTENED RUN)" if shortened else "",
+        start_now=engine == "graph",
+    )  # fmt: skip
+    interrupted = True
+    try:
+        t0 = time.perf_counter()
+        outcomes = execute(
+            configs,
+            out,
+            engine=engine,
+            jobs=jobs,
+            timeout=timeout,
+            show_progress=show_progress,
+            keep_traces=True,
+            composed=composed,
+            stop=stop,
+            on_settled=side.settled,
+        )
+        t_exec = time.perf_counter() - t0
+        if stop is not None and stop.requested.is_set():  # no figures, metrics or report from part of a paper
+            timings = {"total to the report": time.perf_counter() - t_start}
+            return PaperResult(out, outcomes, [], [], [], timings)
+        t_load = sum(o.load_s for o in outcomes if math.isfinite(o.load_s))
+        timings[f"runs through the {engine} (recorded)"] = t_exec - t_load
+        timings["loading the recordings (once each)"] = t_load
 
-    t0 = time.perf_counter()
-    rows = metrics_rows(outcomes, engine)
-    runs = {(o.config.scenario, o.config.loop): o.traces for o in outcomes if o.ok and o.traces is not None}
-    failed = {(o.config.scenario, o.config.loop): o.error or "" for o in outcomes if not o.ok}
-    shortened = []
-    if duration is not None:
-        shortened.append(f"{duration:g} s per run")
-    if only:
-        shortened.append(f"only {', '.join(names)}")
-    figs = paper_figures(runs, out, failed, note="(SHORTENED RUN)" if shortened else "")
-    timings["figures"] = time.perf_counter() - t0
+        from gimbal_ws.metrics import write_metrics_json
+        from gimbal_ws.report import judge_claims, markdown
+
+        t0 = time.perf_counter()
+        rows = metrics_rows(outcomes, engine)
+        figs = side.figures(outcomes)
+        analysis = side.analysis()
+        timings["linear analysis, figures (left after the last run)"] = time.perf_counter() - t0
+        interrupted = False
+    finally:
+        side.close(abort=interrupted)
     for o in outcomes:
         o.traces = None  # the figures are drawn: free the arrays
 

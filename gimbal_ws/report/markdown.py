@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from gimbal_ws.paper_figures import FigureSpec, caption
+from gimbal_ws.figure_specs import FigureSpec, caption
 from gimbal_ws.report.cases import LOOPS, Index, fmt
 from gimbal_ws.report.claims import Claim
 
