@@ -9,6 +9,7 @@ process) across its chunks.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import math
@@ -283,18 +284,16 @@ def _dask_map(study: Study, todo: list[list[int]], workers: int, scheduler: str 
         raise UserError(f"Dask distributed is not importable ({exc}); use --workers 1") from None
     import dask
 
-    cluster = None
-    try:
+    with contextlib.ExitStack() as scope:
         if scheduler is None:
-            _prepare_to_fork(study)
-            # the worker processes forked from this one (Linux): they start with everything above
-            # loaded, where spawned ones import Python, Dask and the engine and load the compiled
-            # loop each (seconds on this machine, the most of a small study's wall time)
-            with dask.config.set({"distributed.worker.multiprocessing-method": _start_method()}):
-                cluster = LocalCluster(
-                    n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                    silence_logs=40,
-                )  # fmt: skip
+            # for the cluster's life (a worker the nanny restarts is started the same way)
+            method = {"distributed.worker.multiprocessing-method": _start_method()}
+            scope.enter_context(dask.config.set(method))
+            cluster = LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                silence_logs=40,
+            )  # fmt: skip
+            scope.callback(cluster.close, timeout=30)
             client = Client(cluster)
         else:
             try:
@@ -312,33 +311,27 @@ def _dask_map(study: Study, todo: list[list[int]], workers: int, scheduler: str 
                         f"a chunk of runs failed on a worker: {type(exc).__name__}: {exc}"
                     ) from exc
                 yield futures[fut], rows
-    finally:
-        if cluster is not None:
-            cluster.close(timeout=30)
+
+
+WORKER_PRELOAD = ("distributed", "gimbal_ws.study.worker_start")
 
 
 def _start_method() -> str:
+    """How the local cluster starts its workers: forked from multiprocessing's fork server, which
+    imports ``WORKER_PRELOAD`` once (each worker starts with the engine and the compiled loop
+    loaded); spawned (each imports them itself) where there is no fork server."""
     import multiprocessing
 
-    return "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+    import dask
+    from distributed.utils import get_mp_context
 
-
-def _prepare_to_fork(study: Study) -> None:
-    """Load what every worker needs (the compiled loop, the parsed base scenario, the modules of a
-    run) in this process, before its workers are forked from it."""
-    from gimbal_ws import jit
-    from gimbal_ws.runconfig import from_scenario
-
-    try:
-        jit.loop()
-    except jit.Unsupported:
-        return  # the engine runs interpreted; nothing to load
-    try:
-        _, _, scenario = run_scenario(study, 0)
-        from_scenario(scenario, study.loops[0])
-    except UserError:
-        return  # run 0 is invalid: its row says so; the base scenario is parsed all the same
-    evaluate(study, 0)  # a first run imports and builds what later ones reuse (its rows are dropped)
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return "spawn"
+    with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
+        get_mp_context()  # Dask sets its own preload list once, at its first forkserver context
+    # ours, set after Dask's; it applies when the server starts (the first worker of this process)
+    multiprocessing.get_context("forkserver").set_forkserver_preload(list(WORKER_PRELOAD))
+    return "forkserver"
 
 
 def write_results(frame, out: Path) -> tuple[Path, Path]:

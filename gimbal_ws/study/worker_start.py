@@ -1,0 +1,24 @@
+"""What a local study worker needs before its first chunk, imported once by the process the local
+cluster's workers are forked from (multiprocessing's fork server, ``set_forkserver_preload``).
+
+The fork server is a fresh, single-threaded Python that imports this module and then forks one
+worker per request: each worker starts with Dask, the engine and the compiled loop (numba, loaded
+from its cache) already in memory, and no thread of the command's process is copied into it (a
+worker forked from the command itself, whose Dask event loop and offload threads may hold locks at
+the fork, deadlocked there: a LocalCluster waited for it for 300 s).
+"""
+
+from __future__ import annotations
+
+import contextlib
+
+import distributed  # noqa: F401 - the worker process's own code
+import pandas  # noqa: F401 - each chunk's rows
+
+from gimbal_ws import engine, jit, metrics, runconfig  # noqa: F401 - a run's modules
+from gimbal_ws.scenario import loader  # noqa: F401
+
+# the compiled loop from numba's cache (or compiled once, here, not per worker); where numba is not
+# supported the engine runs interpreted in the workers too
+with contextlib.suppress(jit.Unsupported):
+    jit.loop()
