@@ -23,6 +23,7 @@ from run_procs import assert_finalized, children_of, kill_all
 
 from gimbal_ws.errors import RunFailed
 from gimbal_ws.graph import run_graph
+from gimbal_ws.recording.writer import FLUSH_INTERVAL_S
 from gimbal_ws.runconfig import from_scenario
 from gimbal_ws.scenario.loader import load_scenario
 
@@ -52,9 +53,15 @@ def _config(mode: str):
     return config
 
 
-def _kill_step(config, request) -> int:
+def _kill_step(config, request, mode: str) -> int:
+    """A random step in the first quarter of the run; in realtime between twice the recorder's
+    wall-time flush interval and half the run: a killed recorder keeps what it flushed, nothing of
+    its open chunk (in lockstep the first chunk fills by size in ~200 steps, before the earliest kill)."""
     seed = int(os.environ.get("GIMBAL_CHAOS_SEED", random.SystemRandom().randrange(1 << 30)))
-    k = random.Random(seed).randrange(config.n_steps // 20, config.n_steps // 4)
+    first, last = config.n_steps // 20, config.n_steps // 4
+    if mode == "realtime":
+        first, last = round(2 * FLUSH_INTERVAL_S * config.control_rate), config.n_steps // 2
+    k = random.Random(seed).randrange(first, last)
     print(f"{request.node.name}: GIMBAL_CHAOS_SEED={seed} kills at step {k}")
     return k
 
@@ -73,7 +80,7 @@ def _messages_readable(bag: Path) -> int:
 
 def _chaos(tmp_path, request, victim: str, mode: str, composed: bool) -> None:
     config = _config(mode)
-    k = _kill_step(config, request)
+    k = _kill_step(config, request, mode)
     failure: list[RunFailed] = []
     t_fail = [0.0]
     t_kill = [0.0]
