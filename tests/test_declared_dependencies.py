@@ -8,6 +8,7 @@ package.xml names ROS packages by their own name and Python ones by their rosdep
 from __future__ import annotations
 
 import ast
+import functools
 import sys
 import tomllib
 import xml.etree.ElementTree as ET
@@ -49,8 +50,14 @@ def imported_modules(root: Path, own: str) -> set[str]:
     return {m for m in found if m not in sys.stdlib_module_names and m != own and m != "__future__"}
 
 
+@functools.cache
+def _distributions() -> dict[str, list[str]]:
+    """Module -> distributions (reading every installed distribution's files: seconds in this venv)."""
+    return packages_distributions()
+
+
 def _dist_name(module: str) -> str:
-    dists = packages_distributions().get(module)
+    dists = _distributions().get(module)
     assert dists, f"no installed distribution provides module {module!r}"
     # A ROS module may be listed under its wheel (ros-<pkg>) and a bare alias: the wheel counts.
     names = sorted(d.lower().replace("_", "-") for d in dists)

@@ -322,19 +322,21 @@ def test_record_topics_until_ctrl_c(graph, tmp_path) -> None:
     assert f"/tf: {counts['/tf']} messages" in out
 
 
-def _foxglove_messages(port: int, topics: set[str], per_topic: int, timeout: float) -> dict[str, list]:
+def _foxglove_messages(port: int, wanted: dict[str, int], timeout: float) -> dict[str, list]:
     """Subscribe through the Foxglove server as a client does (subprotocol foxglove.sdk.v1) and
-    decode each message's CDR with the schema it advertised."""
+    decode each message's CDR with the schema it advertised, until ``wanted[topic]`` messages of
+    each topic came (a latched topic such as /robot_description has one) or ``timeout``."""
     from mcap_ros2._dynamic import generate_dynamic
     from websockets.sync.client import connect
 
+    topics = set(wanted)
     got: dict[str, list] = {t: [] for t in topics}
     channels: dict[int, dict] = {}
     subs: dict[int, str] = {}
     decoders = {}
     deadline = time.monotonic() + timeout
     with connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"], open_timeout=10) as ws:
-        while time.monotonic() < deadline and any(len(v) < per_topic for v in got.values()):
+        while time.monotonic() < deadline and any(len(got[t]) < n for t, n in wanted.items()):
             try:
                 frame = ws.recv(timeout=1.0)
             except TimeoutError:
@@ -363,7 +365,7 @@ def _foxglove_messages(port: int, topics: set[str], per_topic: int, timeout: flo
 
 
 def test_foxglove_client_decodes_los_rate_and_tf(graph) -> None:
-    got = _foxglove_messages(graph["port"], {"/gimbal/los_rate", "/tf", "/robot_description"}, 5, 60)
+    got = _foxglove_messages(graph["port"], {"/gimbal/los_rate": 5, "/tf": 5, "/robot_description": 1}, 60)
     assert len(got["/gimbal/los_rate"]) >= 5, {t: len(v) for t, v in got.items()}
     _t, rate = got["/gimbal/los_rate"][0]
     assert rate.header.frame_id == "gimbal_inner"
