@@ -14,7 +14,7 @@ from test_live_by_hand import BIN, REPO, Up
 from gimbal_ws.isolation import isolated_env
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
-DURATION_S = 30  # long enough for a verb started with it to come up on a loaded machine
+DURATION_S = 10  # echo starts first and waits for the plant; this leaves its start-up seconds
 
 
 def test_up_ends_with_the_scenario_and_echo_receives_its_data(ros_domain: int, tmp_path) -> None:
@@ -27,16 +27,16 @@ def test_up_ends_with_the_scenario_and_echo_receives_its_data(ros_domain: int, t
     )
     scenario.write_text(text)
     argv = [str(BIN / "gimbal-ws"), "up", str(scenario), "--loop", "cascade"]
+    # Started before `up` (so without its graph daemon): echo waits for a publisher, then a message.
+    echo = subprocess.Popen(
+        [str(BIN / "gimbal-ws"), "topic", "echo", "/gimbal/los_rate", "--once", "--timeout", "120"],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     up = Up([*argv, "--set", f"duration={DURATION_S} s", "--run-dir", str(tmp_path / "run")], env)
     try:
-        # Started with `up`, before its plant publishes: echo waits for a publisher, then a message.
-        echo = subprocess.Popen(
-            [str(BIN / "gimbal-ws"), "topic", "echo", "/gimbal/los_rate", "--once", "--timeout", "120"],
-            env=env,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            text=True,
-        )
         deadline = time.monotonic() + 240
         while echo.poll() is None and up.popen.poll() is None and time.monotonic() < deadline:
             time.sleep(0.2)
@@ -54,6 +54,9 @@ def test_up_ends_with_the_scenario_and_echo_receives_its_data(ros_domain: int, t
             time.sleep(0.2)
         assert up.popen.poll() == 0, "".join(up.lines[-20:])
     finally:
+        if echo.poll() is None:
+            echo.kill()
+            echo.wait(timeout=30)
         up.stop()
         up.pump.join(timeout=10)
     text = "".join(up.lines)
