@@ -14,17 +14,19 @@ from typing import Any
 from harness import ROOT, config, ratio, summarize, timed_engine
 
 
-def first_engine_run(tmp: Path) -> dict[str, float]:
+def first_engine_run(tmp: Path, cold: bool = True) -> dict[str, float]:
     """Wall time of a fresh process's first 10 ms engine run (imports included): with an empty
-    numba cache (it compiles), then with the cache it wrote (it loads)."""
+    numba cache (it compiles), then with the cache it wrote (it loads). ``cold=False`` (the quick
+    bench): only the second, from the cache that is there (compiling took 30 s of the quick bench's
+    40 s)."""
     code = (
         "import sys, time; t = time.perf_counter(); sys.path.insert(0, 'bench'); import harness;"
         " from gimbal_ws.engine import run_engine; run_engine(harness.config(0.01), compiled=True);"
         " print(time.perf_counter() - t)"
     )
-    env = {**os.environ, "GIMBAL_NUMBA_CACHE": str(tmp / "numba_cache")}
+    env = {**os.environ, "GIMBAL_NUMBA_CACHE": str(tmp / "numba_cache")} if cold else None
     out = {}
-    for key in ("cold_cache_s", "warm_cache_s"):
+    for key in ("cold_cache_s", "warm_cache_s") if cold else ("warm_cache_s",):
         r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True,
                            cwd=ROOT)  # fmt: skip
         out[key] = float(r.stdout.strip().splitlines()[-1])
@@ -44,7 +46,7 @@ def run(a) -> dict[str, Any]:
         "engine": summarize([timed_engine(cfg) for _ in range(a.repeats)]),
         "engine_interpreted": summarize([timed_engine(cfg, compiled=False) for _ in range(a.repeats)]),
         "engine_recorded": summarize([timed_engine(cfg, tmp / f"r{i}") for i in range(a.repeats)]),
-        "first_run": first_engine_run(tmp),
+        "first_run": first_engine_run(tmp, cold=not a.quick),
     }
     shutil.rmtree(tmp, ignore_errors=True)
     return res
@@ -62,8 +64,9 @@ def lines(r: dict[str, Any]) -> list[str]:
         f"{'engine (compiled loop)':34s} RTF {eng:9.2f}",
         f"{'engine, interpreted loop':34s} RTF {interp:9.2f}  ({ratio(interp, eng):.3f} x engine)",
         f"{'engine, recorded':34s} RTF {rec:9.2f}  ({ratio(rec, eng):.3f} x engine)",
-        f"{'engine first run in a process':34s} {first['cold_cache_s']:.1f} s compiling,"
-        f" {first['warm_cache_s']:.1f} s from the cache",
+        f"{'engine first run in a process':34s} "
+        + (f"{first['cold_cache_s']:.1f} s compiling, " if "cold_cache_s" in first else "")
+        + f"{first['warm_cache_s']:.1f} s from the cache",
     ]
 
 

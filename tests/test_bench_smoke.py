@@ -31,7 +31,7 @@ def _positive(x: float) -> bool:
     return isinstance(x, float) and math.isfinite(x) and x > 0
 
 
-OWN_S = 110  # the quick bench's own time (it compiles the numba loop once or twice)
+OWN_S = 110  # the quick bench's own time (the loop from numba's cache; the compile is the full bench's)
 HARD_S = 900  # wall time however loaded the machine: past this it hangs
 
 
