@@ -42,7 +42,7 @@ def _read_bag(bag: Path) -> dict[str, list[tuple[int, object]]]:
 
 
 def test_example_controller_runs_the_lockstep_graph(ros_procs, tmp_path):
-    rate, duration = 1000.0, 3.0
+    rate, duration = 1000.0, 2.0  # the loop settles within the first second
     n = round(duration * rate)
     bag = tmp_path / "bag"
     topics = ["/gimbal/los_rate", "/gimbal/motor/voltage", "/gimbal/cmd/los_rate"]
