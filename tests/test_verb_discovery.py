@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from gimbal_ws.isolation import claim_domain, isolated_env
-from gimbal_ws.live import discovery, probe
+from gimbal_ws.live import discovery
 
 BIN = Path(sys.executable).parent
 
@@ -86,7 +86,7 @@ def test_list_verbs_in_an_empty_domain_stop_soon_and_say_nothing_was_found(verb)
     assert int(match[2]) == claim.domain_id
     # It listened about DISCOVERY_EMPTY_S, not the 5 s it used to wait (its own clock: the process's
     # start-up on a loaded machine is not part of the bound).
-    assert probe.DISCOVERY_EMPTY_S <= float(match[3]) < probe.DISCOVERY_MAX_S + 1.0
+    assert discovery.DISCOVERY_EMPTY_S <= float(match[3]) < discovery.DISCOVERY_MAX_S + 1.0
 
 
 def _as_from_a_shell(env: dict[str, str]) -> dict[str, str]:

@@ -184,8 +184,8 @@ def parse_json(line: bytes) -> dict[str, Any]:
 
 
 def graph(spin_time: float = 0.0) -> Any:
-    """The settled graph as this domain's daemon has it (a ``probe.Graph``), None without one."""
-    from gimbal_ws.live.probe import DISCOVERY_MAX_S, Graph
+    """The settled graph as this domain's daemon has it (a ``discovery.Graph``), None without one."""
+    from gimbal_ws.live.discovery import DISCOVERY_MAX_S, Graph
 
     try:
         with connect() as link:

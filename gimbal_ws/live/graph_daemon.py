@@ -37,7 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from gimbal_ws.errors import RunFailed, UserError
-from gimbal_ws.live import daemon_link, probe
+from gimbal_ws.live import daemon_link, discovery, probe
 
 NODE_NAME = "_gimbal_ws_daemon"  # hidden (leading underscore), as ros2's _ros2cli_daemon_<domain>
 IDLE_S = 600.0  # a daemon started on first use ends after this long without a request
@@ -173,14 +173,14 @@ class Daemon:
         listening counted from its start: complete, unchanged for DISCOVERY_QUIET_S, listened at
         least DISCOVERY_LISTEN_S (or ``spin_time``); at most DISCOVERY_MAX_S from the request."""
         asked = time.monotonic()
-        listen_until = self.started + max(spin_time, probe.DISCOVERY_LISTEN_S)
-        deadline = max(asked + probe.DISCOVERY_MAX_S, listen_until + probe.DISCOVERY_QUIET_S)
-        empty_until = self.started + max(spin_time, probe.DISCOVERY_EMPTY_S)
+        listen_until = self.started + max(spin_time, discovery.DISCOVERY_LISTEN_S)
+        deadline = max(asked + discovery.DISCOVERY_MAX_S, listen_until + discovery.DISCOVERY_QUIET_S)
+        empty_until = self.started + max(spin_time, discovery.DISCOVERY_EMPTY_S)
         while True:
             nodes, topics, complete = self.call(lambda: probe.graph_snapshot(self.node))
             now = time.monotonic()
-            quiet = now - self.changed_at >= probe.DISCOVERY_QUIET_S
-            empty = not nodes and not set(topics) - set(probe.HIDDEN_TOPICS)
+            quiet = now - self.changed_at >= discovery.DISCOVERY_QUIET_S
+            empty = not nodes and not set(topics) - set(discovery.HIDDEN_TOPICS)
             settled = (complete and quiet and now >= listen_until) or (empty and now >= empty_until)
             if settled or now >= deadline or self.stop.is_set():
                 return {
