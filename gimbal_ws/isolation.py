@@ -17,6 +17,8 @@ from pathlib import Path
 # 0 is the default a user's hand-started nodes use, so automatic claims start at 1.
 FIRST_DOMAIN = 1
 LAST_DOMAIN = 101
+# Set by isolated_env: the domain the environment's processes run in is claimed by whoever made it.
+CLAIMED_ENV = "GIMBAL_WS_DOMAIN_CLAIMED"
 
 
 def _lock_dir() -> Path:
@@ -62,12 +64,25 @@ def claim_domain(preferred_start: int | None = None) -> DomainClaim:
     raise RuntimeError(f"all ROS domain IDs {FIRST_DOMAIN}..{LAST_DOMAIN} are claimed on this machine")
 
 
+def hold_domain(domain_id: int) -> DomainClaim | None:
+    """Claim this very domain (a user's ``gimbal-ws up``: runs and tests then pick others); None when
+    another process holds it."""
+    fd = os.open(_lock_dir() / f"domain-{domain_id}.lock", os.O_CREAT | os.O_RDWR, 0o666)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        return None
+    return DomainClaim(domain_id, fd)
+
+
 def isolated_env(
     domain_id: int, base: dict[str, str] | None = None, localhost_only: bool = True
 ) -> dict[str, str]:
     """Environment for a process in a private domain (LOCALHOST discovery unless opened for HIL)."""
     env = dict(os.environ if base is None else base)
     env["ROS_DOMAIN_ID"] = str(domain_id)
+    env[CLAIMED_ENV] = str(domain_id)
     if localhost_only:
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     else:

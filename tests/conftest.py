@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from gimbal_ws.isolation import claim_domain, isolated_env
+from gimbal_ws.isolation import CLAIMED_ENV, claim_domain, isolated_env
 
 REPO = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
@@ -30,7 +30,7 @@ VENV_BIN = Path(sys.executable).parent
 def ros_domain() -> Iterator[int]:
     worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
     claim = claim_domain(preferred_start=os.getpid() * 7 + int(worker.lstrip("gw") or 0))
-    saved = {k: os.environ.get(k) for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")}
+    saved = {k: os.environ.get(k) for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", CLAIMED_ENV)}
     os.environ.update(isolated_env(claim.domain_id, base={}))
     try:
         yield claim.domain_id

@@ -103,6 +103,21 @@ def _gimbal_ws(env: dict[str, str], *args: str) -> subprocess.CompletedProcess:
 
 
 @pytest.mark.ros
+@pytest.mark.parametrize(
+    "args", [("topic", "echo", "/nobody/publishes", "--once"), ("param", "get", "no_such_node", "x")]
+)
+def test_a_verb_that_finds_nothing_names_the_domain_it_looked_in(args) -> None:
+    claim = claim_domain()  # a domain of its own: nothing runs in it
+    try:
+        out = _gimbal_ws(isolated_env(claim.domain_id), *args, "--timeout", "0.5")
+    finally:
+        claim.release()
+    assert out.returncode == 1, out.stderr
+    assert f"in ROS domain {claim.domain_id} within 0.5 s" in out.stderr
+    assert "Traceback" not in out.stderr and len(out.stderr.splitlines()) == 1, out.stderr
+
+
+@pytest.mark.ros
 def test_a_daemon_started_by_hand_answers_then_ends_after_its_idle_bound() -> None:
     from gimbal_ws.live import daemon_link
 

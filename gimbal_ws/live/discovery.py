@@ -33,6 +33,11 @@ DISCOVERY_MAX_S = 2.0  # longest wait for a graph that keeps changing or stays i
 DISCOVERY_EMPTY_S = 1.0  # nothing at all heard for this long: the domain is empty
 
 
+def domain_label() -> str:
+    """The ROS domain a verb talks to, for its messages (ROS_DOMAIN_ID, 0 when unset)."""
+    return os.environ.get("ROS_DOMAIN_ID", "") or "0"
+
+
 def profile_xml(period_s: float = ANNOUNCEMENT_PERIOD_S) -> str:
     """A Fast DDS profile whose default participant announces itself every ``period_s``."""
     sec = int(period_s)
@@ -86,7 +91,7 @@ class Graph:
 
     def note(self, what: str) -> str | None:
         """A line for stderr when the answer may be short of the truth (None when it is not)."""
-        domain = os.environ.get("ROS_DOMAIN_ID", "0")
+        domain = domain_label()
         longer = "--spin-time S listens longer; nodes not started by gimbal-ws up announce every 3 s"
         if not self.nodes and not self.visible_topics():
             return f"no {what} found in ROS domain {domain} within {self.listened_s:.1f} s ({longer})"

@@ -17,6 +17,7 @@ from collections.abc import Callable
 from typing import Any
 
 from gimbal_ws.errors import RunFailed, UserError
+from gimbal_ws.live.discovery import domain_label
 
 ATTEMPT_S = (0.25, 0.5, 1.0)  # waits before an unanswered request is sent again (the last repeats)
 SERVICE_POLL_S = 0.02  # how often readiness of the services is checked (rclpy's own wait: 0.25 s)
@@ -58,7 +59,10 @@ def wait_services(ready: Callable[[], bool], timeout: float, who: str) -> None:
     deadline = time.monotonic() + timeout
     while not ready():
         if time.monotonic() >= deadline:
-            raise RunFailed(f"node {who} not found in ROS domain (is it running, same ROS_DOMAIN_ID?)")
+            raise RunFailed(
+                f"node {who} not found in ROS domain {domain_label()} within {timeout:g} s"
+                " (is it running, same ROS_DOMAIN_ID?)"
+            )
         time.sleep(SERVICE_POLL_S)
 
 

@@ -20,6 +20,7 @@ from gimbal_ws.live.discovery import (
     HIDDEN_TOPICS,
     UNKNOWN_NODE,
     Graph,
+    domain_label,
     hidden,
 )
 
@@ -177,7 +178,8 @@ def wait_topic_type(node: Any, topic: str, timeout: float) -> str:
             return types[0]
         if time.monotonic() > deadline:
             raise RunFailed(
-                f"no publisher of {topic} in ROS domain (is the graph running, same ROS_DOMAIN_ID?)"
+                f"no publisher of {topic} in ROS domain {domain_label()} within {timeout:g} s"
+                " (is the graph running, same ROS_DOMAIN_ID?)"
             )
         time.sleep(0.03)
 

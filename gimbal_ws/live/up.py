@@ -25,6 +25,9 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from gimbal_ws.errors import UserError
+from gimbal_ws.isolation import CLAIMED_ENV, DomainClaim, hold_domain
+
 NODES = ("plant", "base_motion", "gyro", "controller")
 # Each node's parameter files in its package's share directory (config/), model first.
 PARAM_FILES = {
@@ -172,6 +175,7 @@ def bring_up(
     commands, duration = node_commands(
         scenario, loop, mode, run_dir / "params", recorded=record is not None, settings=settings
     )
+    claim = reserve_domain()
     # The daemon first: it listens while the nodes start, so it has the graph when they are up.
     extra: dict[str, list[str]] = {DAEMON: [sys.executable, "-m", "gimbal_ws.live.graph_daemon", "--replace"]}
     if record is not None:
@@ -252,6 +256,8 @@ def bring_up(
         codes, took = stop_in_stages(procs, stages)
         for s, handler in previous.items():
             signal.signal(s, handler)
+        if claim is not None:
+            claim.release()
     bad = {n: c for n, c in codes.items() if c != 0}
     slow = {n: t for n, t in took.items() if t > SLOW_STOP_S}
     with lock:
@@ -271,6 +277,23 @@ def bring_up(
             out.write(f"gimbal-ws up: recording in {record}\n")
         out.flush()
     return 1 if (bad or failed) else 0
+
+
+def reserve_domain() -> DomainClaim | None:
+    """Hold the user's ROS domain while ``up`` runs, so that a ``gimbal-ws run``, ``paper`` or test
+    session on this machine (which claim private domains in FIRST_DOMAIN..LAST_DOMAIN) picks another
+    one instead of joining this graph. None when whoever started ``up`` holds it already (a test, a
+    benchmark: isolated_env says so); a UserError when another process does."""
+    domain = os.environ.get("ROS_DOMAIN_ID", "") or "0"
+    if not domain.isdigit() or os.environ.get(CLAIMED_ENV) == domain:
+        return None
+    claim = hold_domain(int(domain))
+    if claim is None:
+        raise UserError(
+            f"ROS domain {domain} is in use by another gimbal-ws up, run or test session on this"
+            " machine (its nodes would join this graph): choose another ROS_DOMAIN_ID"
+        )
+    return claim
 
 
 def wait_until(predicate, timeout: float) -> bool:
