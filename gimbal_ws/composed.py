@@ -5,6 +5,10 @@ reads its own parameter file from DIR, exactly as the separate processes do. On 
 recorder drains what is in flight (``recording.recorder_node.drain``: the runner's expected counts,
 or ``DRAIN_S`` of quiet; a second signal cuts it short), then the bag is finalized and the process
 exits 0. Tied to the runner like every node (``gimbal_common.ros.lifeline``).
+
+The nodes hand each other their messages in-process (``gimbal_common.ros.inprocess``: the same CDR
+bytes, delivered from the executor, DDS only for subscribers outside the process) and hand the
+recorder every message they publish (``RecorderNode.record_local``).
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from gimbal_common.ros import ports
+from gimbal_common.ros.inprocess import LocalDelivery
 from gimbal_common.ros.runtime import StopFlag, exit_process, run_nodes
 from gimbal_control.controller_node import ControllerNode
 from gimbal_plant.base_motion_node import BaseMotionNode
@@ -64,8 +69,11 @@ def main(argv: list[str] | None = None) -> int:
     stop = StopFlag()
 
     def attach(executor) -> Callable[[], None]:
-        # The nodes hand the recorder what they publish (RecorderNode.record_local): no DDS delivery
-        # and no callback per recorded message, and nothing for the plant's start to wait for.
+        # The nodes hand each other what they publish (gimbal_common.ros.inprocess: no DDS between
+        # them) and hand the recorder all of it (RecorderNode.record_local): no DDS delivery and no
+        # callback per recorded message, and nothing for the plant's start to wait for.
+        delivery = LocalDelivery(executor)
+        delivery.connect(nodes)
         local = Counter(topic for node in nodes for topic in node.publishers_by_topic)
         recorder = RecorderNode(args.out, metadata, local_topics=local)
         for node in nodes:
@@ -73,6 +81,7 @@ def main(argv: list[str] | None = None) -> int:
         executor.add_node(recorder)
 
         def drain_and_close() -> None:
+            delivery.close()  # the graph steps no further; the recorder has every message already
             expected = json.loads(args.expect.read_text()) if args.expect and args.expect.exists() else None
             orphaned = stop.lifeline.parent_gone()  # the runner died: its 2 s, not the full drain
             max_s = min(DRAIN_MAX_S, ORPHAN_DRAIN_MAX_S) if orphaned else DRAIN_MAX_S

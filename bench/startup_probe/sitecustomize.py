@@ -140,7 +140,7 @@ def _hooks_spawner(m) -> None:
 
     @functools.wraps(orig)
     def child(spec, *args, **kwargs):
-        mark(f"child {spec['name']}")
+        mark(f"child {spec.get('name') or spec['id'].split(':', 1)[-1]}")
         return orig(spec, *args, **kwargs)
 
     m._child = child

@@ -51,6 +51,9 @@ class GimbalNode(Node):
         self.sent: Counter[str] = Counter()
         self.publishers_by_topic: dict[str, object] = {}
         self.subscribed_topics: list[str] = []  # what this node announces it reads (lockstep start)
+        self.raw_readers: list[tuple[str, Callable[[bytes], None]]] = []  # (topic, CDR reader)
+        self.local_inputs: set[str] = set()  # topics fed in-process (gimbal_common.ros.inprocess)
+        self._dds_publish: dict[str, Callable[[object], None]] = {}
         self._ready_timer = None
         self.guard = InputGuard(self)
         self.exit_when_done = False  # set by declare_timing: by hand with a duration
@@ -88,8 +91,15 @@ class GimbalNode(Node):
                 return
             callback(values)
 
+        local = self.local_inputs
+
+        def on_dds(data: bytes) -> None:
+            if topic not in local:  # fed in-process, it has this message already (inprocess)
+                on_raw(data)
+
         self.subscribed_topics.append(topic)
-        return self.create_subscription(msg_type, topic, on_raw, qos_profile, raw=True)
+        self.raw_readers.append((topic, on_raw))
+        return self.create_subscription(msg_type, topic, on_dds, qos_profile, raw=True)
 
     def counted_publisher(self, msg_type, topic: str, qos_profile):
         """A publisher whose messages are counted per topic (the runner checks them against the
@@ -104,7 +114,32 @@ class GimbalNode(Node):
 
         pub.publish = publish
         self.publishers_by_topic[topic] = pub
+        self._dds_publish[topic] = raw_publish
         return pub
+
+    def publish_locally(
+        self, topic: str, readers: Sequence[Callable[[bytes], None]], send: Callable[[Sequence, bytes], None]
+    ) -> None:
+        """Hand what this node's counted publisher of ``topic`` publishes to ``readers`` of this
+        process through ``send`` (``gimbal_common.ros.inprocess.LocalDelivery``), still counted; DDS
+        carries it too while more subscriptions are matched than these readers (someone outside
+        the process listens)."""
+        from rclpy.serialization import serialize_message
+
+        pub = self.publishers_by_topic[topic]
+        dds_publish = self._dds_publish[topic]
+        matched = pub.get_subscription_count
+        n_local = len(readers)
+        sent = self.sent
+
+        def publish(msg) -> None:
+            data = msg if isinstance(msg, bytes) else serialize_message(msg)
+            if matched() > n_local:
+                dds_publish(data)
+            sent[topic] += 1
+            send(readers, data)
+
+        pub.publish = publish
 
     def tap_publishers(self, tap: Callable[[str, bytes], None], topics: Collection[str]) -> None:
         """Hand every message of this node's counted publishers of ``topics`` to ``tap(topic, cdr)``
@@ -368,7 +403,12 @@ def spin_while(
     steady timer of ``node`` completes once ``keep_going()`` turns false: no Python runs between two
     callbacks. A loop of ``spin_once`` calls ran the Python condition, rclpy.ok()'s lock and the
     call into C++ once per message, ~20 times a step of a composed graph (bench/graph_step.py:
-    about a tenth of its CPU). Any other executor (or no ``node`` for the timer): ``spin_once``."""
+    about a tenth of its CPU). The timer is what checks ``keep_going()`` while the graph steps:
+    this rclpy's EventsExecutor returns from ``spin_until_future_complete(timeout_sec=...)`` at
+    the timeout only once it is idle, and a stepping graph never is (checked: a two-node ping-pong
+    kept a 0.1 s spin in it for good), so without the timer a SIGINT, SIGTERM or the runner's
+    death would wait for the end of the run. Any other executor (or no ``node`` for the timer):
+    ``spin_once``."""
     if node is None or isinstance(executor, Executor):
         while keep_going():
             executor.spin_once(timeout_sec=poll_s)

@@ -1,0 +1,106 @@
+"""In-process delivery between the nodes of one process (``gimbal_ws.composed``), as rclcpp's
+intra-process communication does for components: a message one node publishes reaches the other
+nodes' subscriptions of its topic in this process without going through DDS.
+
+What it replaces: every message of a composed step went through Fast DDS twice, its publish (the
+writer's history, the matched readers' histories, the listener's event) and the EventsExecutor's
+take and dispatch; together about a third of the composed process's CPU (bench/graph_step.py,
+py-spy). With ``LocalDelivery`` a node's publisher of a topic that nodes of this process read
+(through ``GimbalNode.wire_subscription``) hands the CDR bytes to those readers instead:
+
+* the readers run from the executor, never inside the publisher's call: a message joins a queue,
+  and one executor task (``Executor.create_task``) runs what is queued, one message to completion
+  (every reader of it) before the next, at most ``BATCH`` of them before it posts itself again,
+  so timers (the plant's progress and stall watch, the stop check of ``spin_while``) and DDS events
+  keep their turn. The order a node sees is the order the messages were published.
+* DDS still carries the message when something outside this process subscribes to the topic
+  (``gimbal-ws topic echo``, a bag recorder, rviz): the publisher's matched subscriptions minus this
+  process's own readers, asked at each publish. The local readers' DDS subscriptions stay (the
+  plant's start handshake counts them as matched) but drop what DDS delivers: in-process they have
+  it already.
+* A reader that raises: the traceback is printed and every node stops with exit code 1 (the
+  runner reports the process's exit); an exception must not leave the task (rclpy's
+  EventsExecutor crashes on a task that raises).
+* ``close()`` (a composed process's stop, before the recorder drains) drops what is queued and
+  delivers nothing more: the graph stops stepping.
+
+The messages are the very bytes DDS would carry, read by the same decoding and input checks, and
+each node still steps only when its lockstep inputs are complete, so a composed run computes and
+records what a run of one process per node does (tests/test_graph_lockstep.py).
+"""
+
+from __future__ import annotations
+
+import sys
+import traceback
+from collections import deque
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from gimbal_common.ros.runtime import GimbalNode
+
+Reader = Callable[[bytes], None]
+
+BATCH = 200  # messages one executor task delivers (about 20 steps of a composed graph)
+
+
+class LocalDelivery:
+    """The queue and the executor task of one process's in-process delivery."""
+
+    def __init__(self, executor) -> None:
+        self._post = executor.create_task
+        self._queue: deque[tuple[Sequence[Reader], bytes]] = deque()
+        self._posted = False
+        self._closed = False
+        self._nodes: list[GimbalNode] = []
+        self.delivered = 0
+
+    def connect(self, nodes: Sequence[GimbalNode]) -> dict[str, int]:
+        """Deliver in-process every topic that a node of ``nodes`` publishes and another (or the
+        same) reads; returns the number of local readers per such topic."""
+        self._nodes = list(nodes)
+        readers: dict[str, list[Reader]] = {}
+        for node in nodes:
+            for topic, read in node.raw_readers:
+                readers.setdefault(topic, []).append(read)
+        for node in nodes:
+            for topic in list(node.publishers_by_topic):
+                if topic in readers:
+                    node.publish_locally(topic, tuple(readers[topic]), self.send)
+        for node in nodes:
+            node.local_inputs.update(t for t, _read in node.raw_readers if t in readers)
+        return {topic: len(r) for topic, r in readers.items()}
+
+    def send(self, readers: Sequence[Reader], data: bytes) -> None:
+        if self._closed:
+            return
+        self._queue.append((readers, data))
+        if not self._posted:
+            self._posted = True
+            self._post(self._run)
+
+    def _run(self) -> None:
+        queue = self._queue
+        try:
+            for _ in range(BATCH):
+                if not queue:
+                    break
+                readers, data = queue.popleft()
+                for read in readers:
+                    read(data)
+                self.delivered += 1
+        except Exception:  # noqa: BLE001  (never out of the task: see the module's docstring)
+            traceback.print_exc(file=sys.stderr)
+            self.close()
+            for node in self._nodes:
+                node.request_stop(1)
+            return
+        if queue and not self._closed:
+            self._post(self._run)
+        else:
+            self._posted = False
+
+    def close(self) -> None:
+        self._closed = True
+        self._queue.clear()
