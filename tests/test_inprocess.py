@@ -129,3 +129,54 @@ def test_close_drops_the_queue_and_later_messages():
     a.publish("/x", b"2")
     ex.run()
     assert log == []
+
+
+def test_nodes_in_one_process_get_each_message_once_and_outside_listeners_still_hear_it(ros_domain):
+    """Real nodes: the in-process reader gets every message once (its DDS copy is dropped), DDS
+    carries the topic only while a subscriber outside the delivery listens."""
+    import rclpy
+    from geometry_msgs.msg import Vector3Stamped
+    from gimbal_common.ros import qos, wire
+    from gimbal_common.ros.runtime import GimbalNode
+    from rclpy.experimental import EventsExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    context = rclpy.Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        talker, reader = GimbalNode("talker", context=context), GimbalNode("reader", context=context)
+        outsider = rclpy.create_node("outsider", context=context)
+        executor = EventsExecutor(context=context)
+        pub = talker.counted_publisher(Vector3Stamped, "/t/rate", qos.LOOP)
+        got: list[tuple] = []
+        reader.wire_subscription(Vector3Stamped, "/t/rate", got.append, qos.LOOP)
+        delivery = LocalDelivery(executor)
+        assert delivery.connect([talker, reader]) == {"/t/rate": 1}
+        for node in (talker, reader, outsider):
+            executor.add_node(node)
+
+        def spin_until(condition, limit_s: float = 10.0) -> None:
+            import time
+
+            deadline = time.monotonic() + limit_s
+            while not condition() and time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.05)
+            assert condition()
+
+        spin_until(lambda: pub.get_subscription_count() == 1)  # the reader's own DDS subscription
+        pub.publish(wire.los_rate(1, (0.0, 1.0, 0.0)))
+        spin_until(lambda: len(got) == 1)
+        heard: list = []
+        outsider.create_subscription(Vector3Stamped, "/t/rate", heard.append, qos.LOOP)
+        spin_until(lambda: pub.get_subscription_count() == 2)
+        pub.publish(wire.los_rate(2, (0.0, 2.0, 0.0)))
+        spin_until(lambda: len(heard) == 1 and len(got) == 2)
+        for _ in range(5):  # a DDS copy for the reader would come within these
+            executor.spin_once(timeout_sec=0.02)
+        assert len(got) == 2 and talker.sent["/t/rate"] == 2
+        assert heard[0].vector.y == 2.0
+        executor.shutdown()
+        for node in (talker, reader, outsider):
+            node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
