@@ -13,6 +13,10 @@ cost ~2.1 s on the quiet 2-core machine, a 20 s run's stepping 0.1 s):
   runtime, initialized here, and its type dispatch). ``cache_only_load`` loads a dispatcher's
   cached code without it; a miss compiles, and numba's compiler sets the target up itself
   (numba.core.compiler.compile_extra), so nothing is left out where it is needed.
+- numba's first dispatch looks for extensions (``numba.core.entrypoints.init_all``: every
+  installed distribution's entry points read, group ``numba_extensions``): 0.02-0.04 s of CPU in
+  this venv's ~210 distributions, for none (no locked package registers one:
+  tests/test_engine_compiled.py checks). ``import_numba`` marks them looked up.
 
 numba is pinned (requirements/run.lock); what this relies on of its internals (Dispatcher._cache,
 its _load_overload and _guard_against_spurious_io_errors, rtsys.initialize) is checked by
@@ -58,6 +62,9 @@ def import_numba() -> ModuleType:
 
         with global_compiler_lock:  # as numba's own target set-up initializes it
             nrt.rtsys.initialize(cpu_target.target_context)
+        from numba.core import entrypoints
+
+        entrypoints._already_initialized = True  # noqa: SLF001 - none installed (see above)
     return numba
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 HEAVY = ("numpy", "matplotlib", "rclpy", "mcap", "yaml", "pydantic", "pandas", "scipy", "numba")
 HEAVY += ("gimbal_plant", "gimbal_common", "gimbal_control", "gimbal_sensors")
@@ -25,3 +26,19 @@ def test_building_the_parser_imports_nothing_heavy() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip().splitlines()[-1] == "[]", out.stdout[-500:]
+
+
+def test_an_in_process_engine_run_imports_no_ros_library(tmp_path) -> None:
+    """``run --engine core`` loads no ROS library, so the venv's ros_wheels_bootstrapper need not
+    re-execute Python for it (gimbal_ws.live.ros_libraries)."""
+    code = (
+        "import sys\n"
+        "from gimbal_ws.cli import main\n"
+        "rc = main(['run', 'scenarios/test1_S1.yaml', '--engine', 'core', '--no-progress',"
+        f" '--loop', 'cascade', '--set', 'duration=\"0.05 s\"', '--out', {str(tmp_path / 'run')!r}])\n"
+        "ros = ('rclpy', 'rosidl_parser', 'rpyutils')\n"
+        "print(rc, sorted(m for m in sys.modules if m.split('.')[0] in ros))\n"
+    )
+    root = Path(__file__).resolve().parent.parent
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=root)
+    assert out.stdout.strip().splitlines()[-1] == "0 []", out.stdout[-800:] + out.stderr[-800:]

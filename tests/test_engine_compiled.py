@@ -213,3 +213,12 @@ def test_a_fresh_process_loads_the_cached_loop_alone(tmp_path):
         capture_output=True, text=True, timeout=900, check=True,
     )  # fmt: skip
     assert out.stdout.strip().splitlines()[-1] == "[] True True", out.stdout[-2000:] + out.stderr[-2000:]
+
+
+def test_no_installed_package_extends_numba():
+    """gimbal_ws.numbastart skips numba's look-up of extensions: none of the installed distributions
+    may register one."""
+    from importlib.metadata import entry_points
+
+    assert list(entry_points(group="numba_extensions")) == []
+

@@ -202,7 +202,12 @@ def test_only_a_verb_that_asks_a_daemon_defers_the_ros_libraries() -> None:
     assert not defer("topic", "list", env={"GIMBAL_WS_NO_DAEMON": "1"})
     assert not defer("topic", "list", env={GUARD: "1"})  # already re-executed
     assert not defer("up") and not defer("record") and not defer("daemon", "start") and not defer("run", "x")
-    assert not defer("topic", "--help") and not defer()
+    assert not defer("run", "x", "--engine", "graph") and not defer("run", "x", "--out", "core")
+    assert not defer()
+    # nor loads one a help or an in-process engine run (whether or not a daemon answers)
+    assert defer("topic", "--help", socket=False) and defer("--help", socket=False) and defer("run", "-h")
+    assert defer("run", "x.yaml", "--engine", "core", socket=False) and defer("run", "--engine=core", "x")
+    assert not defer("run", "x", "--engine", "core", env={GUARD: "1"})
     assert not should_defer(["/venv/bin/python", "-c", "pass", "topic"], {}, lambda: True)
 
 

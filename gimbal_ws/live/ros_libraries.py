@@ -4,7 +4,10 @@ The venv's ros_wheels_bootstrapper (a ``.pth`` file) re-executes every Python st
 ``_ROS_WHEELS_BOOTSTRAP_COMPLETE``, once, with ``LD_LIBRARY_PATH`` naming the ROS wheels' libraries
 (the loader reads it only at a process's start): a second interpreter start, 0.3 s of a by-hand
 verb's 0.8 s at load 5 on the 2-core machine (bench/verb_phases.py). A verb that the graph daemon
-answers loads no ROS library, so it does not need that path. ``defer_at_startup`` (run by the venv's
+answers loads no ROS library, so it does not need that path; nor does ``run --engine core`` (the
+in-process engine: numba, numpy, the MCAP writer, never rclpy; tests/test_cli_imports.py
+checks that such a run imports no rclpy) or any ``--help`` (the parser imports only the standard
+library: tests/test_cli_imports.py). ``defer_at_startup`` (run by the venv's
 ``gimbal_ws_ros_libraries.pth``, which Python reads before the bootstrapper's: the Makefile writes
 it) lets the bootstrapper pass over such a verb; ``ensure()`` (before the verb's first import of
 rclpy, when no daemon answered) has the bootstrapper re-execute it then, exactly as it would have
@@ -21,12 +24,25 @@ DEFERRED = "GIMBAL_WS_ROS_LIBRARIES_DEFERRED"  # set here when the guard was set
 ASKING_VERBS = ("topic", "node", "param")  # the verbs the graph daemon answers
 
 
+def in_process_engine(words: list[str]) -> bool:
+    """Whether ``words`` (a command line after ``gimbal-ws``) is ``run ... --engine core`` (spelled
+    ``--engine core`` or ``--engine=core``): a run that loads no ROS library."""
+    verb = next((w for w in words if not w.startswith("-")), None)
+    if verb != "run":
+        return False
+    pairs = zip(words, [*words[1:], ""], strict=True)
+    return any(w == "--engine=core" or (w == "--engine" and nxt == "core") for w, nxt in pairs)
+
+
 def should_defer(argv: list[str], env: dict[str, str], daemon_socket_exists) -> bool:
-    """Whether ``argv`` (``sys.orig_argv``) is a ``gimbal-ws`` verb that will ask a daemon."""
+    """Whether ``argv`` (``sys.orig_argv``) is a ``gimbal-ws`` command that may load no ROS library:
+    a help, ``run --engine core``, or a verb that will ask a daemon."""
     if env.get(GUARD) or len(argv) < 3 or os.path.basename(argv[1]) != "gimbal-ws":
         return False
+    if "-h" in argv[2:] or "--help" in argv[2:] or in_process_engine(argv[2:]):
+        return True
     words = [w for w in argv[2:] if not w.startswith("-")]
-    if not words or words[0] not in ASKING_VERBS or "--no-daemon" in argv or "-h" in argv or "--help" in argv:
+    if not words or words[0] not in ASKING_VERBS or "--no-daemon" in argv:
         return False
     from gimbal_ws.live.daemon_link import NO_DAEMON_ENV
 

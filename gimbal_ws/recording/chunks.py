@@ -7,13 +7,21 @@ record builders or packing its index one entry at a time.
 closes within the block; a chunk shared with messages written one at a time goes through
 ``mcap.writer`` as before (tests/test_engine_recording.py: the file bytes equal ``write`` per
 message, chunk boundaries anywhere in a step).
+
+A block's chunks are compressed (and their CRCs computed) on COMPRESS_THREADS threads, in order:
+zstandard and zlib let go of the GIL for it, each chunk is compressed alone as before (the same
+bytes), and the file is written chunk after chunk as they come (compression was half of writing
+a recording: 0.16 s of a 20 s run's 0.41 s).
 """
 
 from __future__ import annotations
 
+import contextlib
+import os
 import struct
 import zlib
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any, BinaryIO
 
 import numpy as np
@@ -21,6 +29,7 @@ from mcap.opcode import Opcode
 from mcap.records import ChunkIndex
 
 _INDEX_HEAD = struct.Struct("<BQHI")  # MessageIndex: opcode, record length, channel, entries' bytes
+COMPRESS_THREADS = min(4, os.cpu_count() or 1)
 
 
 def _chunk_head(compression: bytes, start: int, end: int, size: int, crc: int, stored: int) -> bytes:
@@ -91,37 +100,61 @@ def write_chunks(
     for its summary), as its chunk finalizing does; the stream is flushed after each chunk (a
     killed writer keeps every chunk written)."""
     name = compression.encode()
-    indexes = message_indexes(channels, logs, starts, bounds, period)
-    for (first, last), (ids, index_records) in zip(bounds, indexes, strict=True):
-        base, stop = int(starts[first]), int(ends[last])
-        records = memoryview(flat[base:stop])
-        sel = slice(first, last + 1)
-        lg = logs[sel]
-        lo, hi = int(lg.min()), int(lg.max())
-        data = compress(records)
-        size = stop - base
-        head = _chunk_head(name, lo, hi, size, zlib.crc32(records), len(data))
-        chunk_start = stream.tell()
-        stream.write(head)
-        stream.write(data)
-        index_start = chunk_start + len(head) + len(data)
-        offsets, at = {}, index_start
-        for cid, rec in zip(ids, index_records, strict=True):
-            offsets[cid] = at
-            at += len(rec)
-        stream.write(b"".join(index_records))
-        stream.flush()
-        chunk_indices.append(
-            ChunkIndex(
-                message_start_time=lo,
-                message_end_time=hi,
-                chunk_start_offset=chunk_start,
-                chunk_length=len(head) + len(data),
-                message_index_offsets=offsets,
-                message_index_length=at - index_start,
-                compression=compression,
-                compressed_size=len(data),
-                uncompressed_size=size,
-            )
+    spans = [(int(starts[first]), int(ends[last])) for first, last in bounds]
+
+    def packed(span: tuple[int, int]) -> tuple[bytes, int]:
+        records = memoryview(flat[span[0] : span[1]])
+        return compress(records), zlib.crc32(records)
+
+    threads = min(COMPRESS_THREADS, len(spans))
+    with ThreadPoolExecutor(threads, "mcap-chunk") if threads > 1 else contextlib.nullcontext() as pool:
+        results = pool.map(packed, spans) if pool is not None else map(packed, spans)
+        indexes = message_indexes(channels, logs, starts, bounds, period)  # while the chunks compress
+        for (first, last), (base, stop), (ids, index_records), (data, crc) in zip(
+            bounds, spans, indexes, results, strict=True
+        ):
+            _write_chunk(stream, name, logs[first : last + 1], stop - base, data, crc, ids, index_records,
+                         chunk_indices, compression)  # fmt: skip
+            statistics.chunk_count += 1
+
+
+def _write_chunk(
+    stream: BinaryIO,
+    name: bytes,
+    logs: np.ndarray,
+    size: int,
+    data: bytes,
+    crc: int,
+    ids: list[int],
+    index_records: list[bytes],
+    chunk_indices: list[ChunkIndex],
+    compression: str,
+) -> None:
+    """One chunk of write_chunks: its Chunk record (``data`` the compressed records, ``size`` bytes
+    uncompressed, CRC32 ``crc``, messages logged at ``logs``), then its MessageIndex records; its
+    ChunkIndex appended to ``chunk_indices``."""
+    lo, hi = int(logs.min()), int(logs.max())
+    head = _chunk_head(name, lo, hi, size, crc, len(data))
+    chunk_start = stream.tell()
+    stream.write(head)
+    stream.write(data)
+    index_start = chunk_start + len(head) + len(data)
+    offsets, at = {}, index_start
+    for cid, rec in zip(ids, index_records, strict=True):
+        offsets[cid] = at
+        at += len(rec)
+    stream.write(b"".join(index_records))
+    stream.flush()
+    chunk_indices.append(
+        ChunkIndex(
+            message_start_time=lo,
+            message_end_time=hi,
+            chunk_start_offset=chunk_start,
+            chunk_length=len(head) + len(data),
+            message_index_offsets=offsets,
+            message_index_length=at - index_start,
+            compression=compression,
+            compressed_size=len(data),
+            uncompressed_size=size,
         )
-        statistics.chunk_count += 1
+    )
