@@ -32,6 +32,12 @@ BASELINE = "ae8229c"  # main before issue 16 (lazy CLI, bulk recording, schema)
 SCENARIO = ROOT / "scenarios" / "test1_S3.yaml"
 PACKAGES = ("", "src/gimbal_plant", "src/gimbal_sensors", "src/gimbal_control", "src/gimbal_common")
 GIMBAL_WS = [sys.executable, "-c", "import sys; from gimbal_ws.cli import main; sys.exit(main())"]
+# The venv's console script from an environment without the ROS wheels' guard, as a user's shell
+# runs it: the venv's .pth files then act as they do for the user (ros_wheels_bootstrapper
+# re-executes Python unless gimbal_ws.live.ros_libraries defers it; each tree's own module decides).
+# The help and engine figures are measured so; the graph and paper ones through GIMBAL_WS.
+USER_CLI = [str(Path(sys.executable).parent / "gimbal-ws")]
+ROS_GUARD = "_ROS_WHEELS_BOOTSTRAP_COMPLETE"
 
 # (key, what, unit, target, goal): targets of issue 16, lower is better unless unit is "x"
 TARGETS = (
@@ -57,8 +63,10 @@ class Tree:
         self.name, self.root = name, root
         self.last_cpu_s = float("nan")
 
-    def env(self) -> dict[str, str]:
+    def env(self, as_user: bool = False) -> dict[str, str]:
         env = dict(os.environ)
+        if as_user:
+            env.pop(ROS_GUARD, None)
         # Bytecode as an installed package has it (pip compiles on install; ``compile`` below): a
         # shell with PYTHONDONTWRITEBYTECODE=1 made every command compile every module anew.
         env.pop("PYTHONDONTWRITEBYTECODE", None)
@@ -72,13 +80,16 @@ class Tree:
         subprocess.run([sys.executable, "-m", "compileall", "-q", *dirs], env=self.env(), check=True,
                        capture_output=True)  # fmt: skip
 
-    def run(self, argv: list[str], timeout: float = 1800.0) -> tuple[float, subprocess.CompletedProcess]:
+    def run(
+        self, argv: list[str], timeout: float = 1800.0, as_user: bool = False
+    ) -> tuple[float, subprocess.CompletedProcess]:
         """(wall s, the finished process); its CPU time (user + sys, its children's included) in
-        ``self.last_cpu_s`` (a figure the machine's load disturbs less than wall time)."""
+        ``self.last_cpu_s`` (a figure the machine's load disturbs less than wall time). ``as_user``:
+        without the ROS wheels' guard in the environment (see USER_CLI)."""
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         proc = subprocess.run(
-            argv, env=self.env(), capture_output=True, text=True, timeout=timeout, cwd=self.root
+            argv, env=self.env(as_user), capture_output=True, text=True, timeout=timeout, cwd=self.root
         )
         wall = time.perf_counter() - t0
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -186,12 +197,12 @@ def bench_speed(
         )
         for key, argv in (("help_s", ["--help"]), ("run_help_s", ["run", "--help"])):
             if "help" in want:
-                out[key] = alternate(trees, 5, lambda t, i, argv=argv: _timed(t, GIMBAL_WS + argv, "help"))
+                out[key] = alternate(trees, 5, lambda t, i, argv=argv: _timed(t, USER_CLI + argv, "help"))
 
         engine_cpu: dict[str, list[float]] = {t.name: [] for t in trees}
 
         def engine_run(t: Tree, i: int) -> float:
-            wall = _timed(t, [*GIMBAL_WS, "run", str(scen), "--engine", "core", "--no-progress",
+            wall = _timed(t, [*USER_CLI, "run", str(scen), "--engine", "core", "--no-progress",
                               "--out", str(tmp / f"eng_{t.root.name}_{i}")], "engine run")  # fmt: skip
             engine_cpu[t.name].append(t.last_cpu_s)
             return wall
@@ -284,7 +295,7 @@ def paper_stages(report: Path) -> dict[str, float]:
 
 
 def _timed(t: Tree, argv: list[str], what: str) -> float:
-    wall, proc = t.run(argv)
+    wall, proc = t.run(argv, as_user=argv[: len(USER_CLI)] == USER_CLI)
     _check(proc, what)
     return wall
 

@@ -21,7 +21,7 @@ import yaml
 from gimbal_common.ros import ports, wire
 from gimbal_common.ros.ports import RECORDED as TOPICS
 from mcap.exceptions import McapError
-from mcap.reader import make_reader
+from mcap.reader import SeekingReader, make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 from gimbal_ws import schema
@@ -182,8 +182,12 @@ def _channel_blocks(
         if layout is None:
             break
         mine = left & layout.matches(rows)
-        stamps, values = layout.decode(rows[mine])
-        yield channel.topic, _Block(stamps, logs[mine], order[mine], values)
+        if mine.all():  # (the usual case: no copy of the rows)
+            stamps, values = layout.decode(rows)
+            yield channel.topic, _Block(stamps, logs, order, values)
+        else:
+            stamps, values = layout.decode(rows[mine])
+            yield channel.topic, _Block(stamps, logs[mine], order[mine], values)
         left &= ~mine
     if left.any():
         items = [
@@ -194,12 +198,20 @@ def _channel_blocks(
             yield channel.topic, block
 
 
-def _blocks(path: Path, topics: list[str]) -> Iterator[tuple[str, _Block]]:
+def _joined(parts: tuple[np.ndarray, ...]) -> np.ndarray:
+    """``np.concatenate(parts)``, without a copy of a single part."""
+    return parts[0] if len(parts) == 1 else np.concatenate(parts)
+
+
+def _blocks(path: Path, topics: list[str], known: Any = None) -> Iterator[tuple[str, _Block]]:
     """Every message of ``topics`` as blocks: a channel's messages of one layout decoded together
-    (``gimbal_ws.recording.bulk``), anything else one by one (``iter_normalized``)."""
+    (``gimbal_ws.recording.bulk``), anything else one by one (``iter_normalized``). ``known``: the
+    file's MCAP summary, already read (``RunSummary.mcap_summary``)."""
     try:
         with path.open("rb") as f:
             reader = make_reader(f)
+            if known is not None and isinstance(reader, SeekingReader):
+                reader._summary = known  # noqa: SLF001 - what its get_summary caches (mcap is pinned)
             summary = reader.get_summary()
             fast_file = summary is not None and indexed_per_message(reader)
             if fast_file:
@@ -208,7 +220,7 @@ def _blocks(path: Path, topics: list[str]) -> Iterator[tuple[str, _Block]]:
                 for cid, logs, order, rows in iter_channel_blocks(reader, wanted):
                     grouped[(cid, rows.shape[1])].append((logs, order, rows))
                 for (cid, _length), parts in grouped.items():
-                    logs, order, rows = (np.concatenate(x) for x in zip(*parts, strict=True))
+                    logs, order, rows = (_joined(x) for x in zip(*parts, strict=True))
                     yield from _channel_blocks(summary, summary.channels[cid], logs, order, rows)
     except (McapError, EOFError, ValueError, struct.error) as exc:
         raise UserError(f"{path}: cannot decode messages ({type(exc).__name__}: {exc})") from None
@@ -251,7 +263,7 @@ def load_traces(path: Path | str) -> RunTraces:
     traced = set(schema.traced_topics())
     present = [t.name for t in summary.topics if t.name in traced]
     per_topic: dict[str, list[_Block]] = defaultdict(list)
-    for topic, block in _blocks(summary.path, present):
+    for topic, block in _blocks(summary.path, present, summary.mcap_summary):
         per_topic[topic].append(block)
     step = per_topic.get(STEP_TOPIC, [])
     stamps = np.unique(np.concatenate([b.stamps for b in step])) if step else np.zeros(0, np.int64)

@@ -66,19 +66,28 @@ class Layout:
         return out
 
     def matches(self, rows: np.ndarray) -> np.ndarray:
-        """(M,) bool: rows of this layout (the same bytes as the template outside stamp and values)."""
-        mask = self.constant_mask()
-        return np.all(rows[:, mask] == self.template[mask], axis=1)
+        """(M,) bool: rows of this layout (the same bytes as the template outside stamp and values).
+        Compared whole rows at a time (XOR, then the constant bytes' mask): no column gathered."""
+        mask = np.where(self.constant_mask(), np.uint8(0xFF), np.uint8(0))
+        differ = np.bitwise_xor(rows, self.template)
+        differ &= mask
+        return ~differ.any(axis=1)
 
     def decode(self, rows: np.ndarray) -> tuple[np.ndarray, dict[Any, np.ndarray]]:
-        """(stamps_ns (M,), {key: (M,) float64}) of rows of this layout."""
+        """(stamps_ns (M,), {key: (M,) float64}) of rows of this layout; each value column a view
+        of ``rows`` (strided, unaligned: what a caller copies once, where it puts the values)."""
         st = np.ascontiguousarray(rows[:, STAMP]).view(_STAMP_DTYPE).reshape(-1)
         stamps = st["sec"].astype(np.int64) * wire.NS_PER_S + st["nanosec"].astype(np.int64)
-        values = {
-            key: np.ascontiguousarray(rows[:, off : off + 8]).view("<f8").reshape(-1)
-            for key, off in self.slots.items()
-        }
-        return stamps, values
+        return stamps, {key: _column(rows, off) for key, off in self.slots.items()}
+
+
+def _column(rows: np.ndarray, off: int) -> np.ndarray:
+    """The little-endian float64 at byte ``off`` of each row of ``rows`` (M, L) uint8: a view where
+    a row's bytes are contiguous, else a copy."""
+    cell = rows[:, off : off + 8]
+    if cell.strides[1] != 1:
+        return np.ascontiguousarray(cell).view("<f8").reshape(-1)
+    return cell.view("<f8")[:, 0]
 
 
 def _stamped_start(data: bytes) -> int:

@@ -28,6 +28,17 @@ import numpy as np
 from mcap.opcode import Opcode
 from mcap.records import ChunkIndex
 
+MESSAGE_OVERHEAD = 31  # bytes of a Message record besides its data: opcode, length, channel .. publish time
+# A Message record's fields before its data (little endian, packed): what the writer lays out
+# (RunWriter.write_block) and the loader reads (gimbal_ws.recording.fastdecode)
+MESSAGE_HEAD = np.dtype(
+    {
+        "names": ["opcode", "length", "channel", "sequence", "log_time", "publish_time"],
+        "formats": ["u1", "<u8", "<u2", "<u4", "<u8", "<u8"],
+        "offsets": [0, 1, 9, 11, 15, 23],
+        "itemsize": MESSAGE_OVERHEAD,
+    }
+)
 _INDEX_HEAD = struct.Struct("<BQHI")  # MessageIndex: opcode, record length, channel, entries' bytes
 COMPRESS_THREADS = min(4, os.cpu_count() or 1)
 

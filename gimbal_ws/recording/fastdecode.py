@@ -16,6 +16,8 @@ from mcap.records import Chunk
 from mcap.stream_reader import get_chunk_data_stream
 from numpy.lib.stride_tricks import sliding_window_view
 
+from gimbal_ws.recording.chunks import MESSAGE_HEAD
+
 _RECORD = struct.Struct("<BQ")  # opcode, length
 _MESSAGE = struct.Struct("<HIQ")  # channel_id, sequence, log_time (publish_time follows)
 _INDEX_HEAD = struct.Struct("<HI")  # channel_id, byte length of the (log_time, offset) pairs
@@ -131,14 +133,15 @@ def _batch_blocks(
             order = (np.int64(rank) << 40) + offsets
             entries.setdefault(cid, []).append((pairs[:, 0].astype(np.int64), offsets + base, order))
         base += size
-    windows8 = sliding_window_view(buf, 8)
+    windows = sliding_window_view(buf, MESSAGE_HEAD.itemsize)
     for cid, parts in entries.items():
         logs, offsets, order = (np.concatenate(x) for x in zip(*parts, strict=True))
         if offsets.size == 0:
             continue
-        lengths = windows8[offsets + 1].view("<u8").reshape(-1).astype(np.int64)
-        channels = windows8[offsets + 9][:, :2].copy().view("<u2").reshape(-1)
-        if np.any(buf[offsets] != _OP_MESSAGE) or np.any(channels != cid):
+        # each message's record head, one gather (offsets + 31 <= its chunk's size: checked above)
+        heads = windows[offsets].view(MESSAGE_HEAD)[:, 0]
+        lengths = heads["length"].astype(np.int64)
+        if np.any(heads["opcode"] != _OP_MESSAGE) or np.any(heads["channel"] != cid):
             raise struct.error(f"MCAP message index of channel {cid}: an entry is not its message")
         data_len = lengths - 22
         if int(data_len.min()) < 0 or int((offsets + 9 + lengths).max()) > buf.size:

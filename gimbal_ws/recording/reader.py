@@ -43,6 +43,8 @@ class RunSummary:
     compression: list[str]
     topics: list[TopicRow] = field(default_factory=list)
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    # the file's summary section as mcap's reader parsed it (a loader reuses it: 0.05 s a parse)
+    mcap_summary: Any = field(default=None, repr=False, compare=False)
 
     @property
     def duration_s(self) -> float:
@@ -121,6 +123,7 @@ def read_summary(path: Path | str) -> RunSummary:
         compression=sorted({c.compression or "none" for c in summary.chunk_indexes}),
         topics=topics,
         metadata=metadata,
+        mcap_summary=summary,
     )
 
 

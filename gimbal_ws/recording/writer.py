@@ -30,11 +30,10 @@ from mcap.writer import Writer as McapWriter
 
 from gimbal_ws.recording import cdr, msgdefs
 from gimbal_ws.recording.bag import ROS_DISTRO, BagInfo, TopicInfo
-from gimbal_ws.recording.chunks import write_chunks
+from gimbal_ws.recording.chunks import MESSAGE_HEAD, MESSAGE_OVERHEAD, write_chunks
 from gimbal_ws.recording.qos import LOOP_QOS, Qos, qos_yaml
 from gimbal_ws.recording.qos import derived as derived_qos
 
-MESSAGE_OVERHEAD = 31  # bytes of a Message record besides its data: opcode, length, channel .. publish time
 CHUNK_BYTES = 256 * 1024  # ~200 control steps of the full gimbal graph per chunk
 FLUSH_INTERVAL_S = 1.0
 _VERSION_PACKAGES = (
@@ -46,17 +45,6 @@ _VERSION_PACKAGES = (
     "rclpy",
     "mcap",
     "numpy",
-)
-
-
-# A Message record's fields before its data (little endian, packed): what write_block lays out.
-_MESSAGE_HEAD = np.dtype(
-    {
-        "names": ["opcode", "length", "channel", "sequence", "log_time", "publish_time"],
-        "formats": ["u1", "<u8", "<u2", "<u4", "<u8", "<u8"],
-        "offsets": [0, 1, 9, 11, 15, 23],
-        "itemsize": MESSAGE_OVERHEAD,
-    }
 )
 
 
@@ -89,7 +77,7 @@ class _ChunkZstd:
 mcap.writer.zstandard = _ChunkZstd  # type: ignore[assignment] - mcap is pinned (requirements/*.lock)
 
 _PAIR = struct.Struct("<QQ")
-_HEAD = struct.Struct("<BQHIQQ")  # a Message record's fields before its data (as _MESSAGE_HEAD)
+_HEAD = struct.Struct("<BQHIQQ")  # a Message record's fields before its data (as MESSAGE_HEAD)
 
 
 def software_versions() -> dict[str, str]:
@@ -311,7 +299,7 @@ class RunWriter:
             if payload.shape[0] != n or payload.dtype != np.uint8:
                 got = f"{payload.shape} {payload.dtype}"
                 raise ValueError(f"payload {j} ({topic}): expected ({n}, L) uint8, got {got}")
-            head = np.empty(n, dtype=_MESSAGE_HEAD)
+            head = np.empty(n, dtype=MESSAGE_HEAD)
             head["opcode"] = Opcode.MESSAGE
             head["length"] = sizes[j] - 9
             head["channel"] = self._channels[topic]
