@@ -221,4 +221,3 @@ def test_no_installed_package_extends_numba():
     from importlib.metadata import entry_points
 
     assert list(entry_points(group="numba_extensions")) == []
-
