@@ -49,6 +49,31 @@ def test_bulk_reader_equals_one_by_one(tmp_path, monkeypatch):
         np.testing.assert_array_equal(getattr(slow, field), arr, err_msg=field)
 
 
+def test_a_damaged_chunk_is_a_clear_error_and_threads_decode_as_one(tmp_path, monkeypatch):
+    """The loader decompresses a batch's chunks on threads (fastdecode.DECOMPRESS_THREADS): the
+    same traces as on none; a chunk whose zstd frame is damaged is a UserError naming the file, not
+    a traceback."""
+    from gimbal_ws.errors import UserError
+    from gimbal_ws.recording import fastdecode
+
+    bag = tmp_path / "bag"
+    run_engine(_config("test1_S3", "cascade"), record=bag)
+    threaded = load_traces(bag)
+    monkeypatch.setattr(fastdecode, "DECOMPRESS_THREADS", 0)
+    alone = load_traces(bag)
+    for field, arr in threaded.arrays().items():
+        np.testing.assert_array_equal(getattr(alone, field), arr, err_msg=field)
+    mcap_file = bag / "bag_0.mcap"
+    with mcap_file.open("rb") as f:
+        first = min(make_reader(f).get_summary().chunk_indexes, key=lambda c: c.chunk_start_offset)
+    data = bytearray(mcap_file.read_bytes())
+    frame = first.chunk_start_offset + first.chunk_length - first.compressed_size
+    data[frame : frame + 4] = bytes(4)  # the frame's magic number
+    mcap_file.write_bytes(bytes(data))
+    with pytest.raises(UserError, match="bag_0.mcap"):
+        load_traces(bag)
+
+
 @pytest.mark.parametrize("chunk_bytes", [700, 4096, 256 * 1024])
 def test_write_block_equals_message_by_message(tmp_path, chunk_bytes):
     """Same file bytes as ``write`` per message (chunk boundaries mid-step included), with a topic

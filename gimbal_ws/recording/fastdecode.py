@@ -5,8 +5,11 @@ messages at once as one array (``iter_channel_blocks``; decoded by ``gimbal_ws.r
 
 from __future__ import annotations
 
+import contextlib
+import os
 import struct
 from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import mcap.stream_reader
@@ -22,8 +25,26 @@ _RECORD = struct.Struct("<BQ")  # opcode, length
 _MESSAGE = struct.Struct("<HIQ")  # channel_id, sequence, log_time (publish_time follows)
 _INDEX_HEAD = struct.Struct("<HI")  # channel_id, byte length of the (log_time, offset) pairs
 _OP_MESSAGE = 0x05
+DECOMPRESS_THREADS = min(4, os.cpu_count() or 1)
 BATCH_BYTES = 64 << 20  # uncompressed chunk bytes decoded together (bounds the loader's memory)
 _OP_MESSAGE_INDEX = 0x07
+
+
+def _zstd_into(zstd: Any, data: bytes, into: memoryview) -> None:
+    """Decompress one zstd chunk into ``into``, which it must fill exactly (struct.error if not)."""
+    got = 0
+    try:
+        with zstd.ZstdDecompressor().stream_reader(data) as reader:
+            while got < len(into):
+                n = reader.readinto(into[got:])
+                if n == 0:
+                    break
+                got += n
+            extra = reader.read(1)
+    except zstd.ZstdError as exc:
+        raise struct.error(f"MCAP chunk: cannot decompress its records ({exc})") from None
+    if got != len(into) or extra:
+        raise struct.error("MCAP chunk: its records are not its uncompressed size")
 
 
 def iter_chunk_messages(reader: Any, channel_ids: set[int]) -> Iterator[tuple[int, int, bytes]]:
@@ -94,45 +115,54 @@ def iter_channel_blocks(
 def _batch_blocks(
     stream: Any, batch: list[tuple[int, Any]], channel_ids: set[int]
 ) -> Iterator[tuple[int, np.ndarray, np.ndarray, np.ndarray]]:
-    # the batch's chunks decompressed into one buffer, each at its place (no copy of a copy)
+    # the batch's chunks decompressed into one buffer, each at its place (zstd: straight into it, on
+    # DECOMPRESS_THREADS threads while this one reads the next chunks and their message indexes)
     buf = np.empty(sum(index.uncompressed_size for _, index in batch), dtype=np.uint8)
     entries: dict[int, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = {}
     base = 0
-    zstd = None
-    for rank, index in batch:
-        stream.seek(index.chunk_start_offset + 1 + 8)
-        chunk = Chunk.read(ReadDataStream(stream))
-        size = chunk.uncompressed_size
-        if size != index.uncompressed_size:
-            raise struct.error("MCAP chunk: its uncompressed size is not its index's")
-        if chunk.compression == "zstd" and mcap.stream_reader.zstandard is not None:
-            if zstd is None:  # the zstandard mcap's reader decompresses with (none of our own)
-                zstd = mcap.stream_reader.zstandard.ZstdDecompressor()
-            data = zstd.decompress(chunk.data, max_output_size=size)
-        else:  # as mcap's reader decodes it (lz4, none; its error where unsupported)
-            body, got = get_chunk_data_stream(chunk, validate_crc=False)
-            data = body.read(got)
-        if len(data) != size:
-            raise struct.error("MCAP chunk: its records are not its uncompressed size")
-        buf[base : base + size] = np.frombuffer(data, dtype=np.uint8)
-        end_of_chunk = index.chunk_start_offset + index.chunk_length
-        stream.seek(end_of_chunk)
-        indexes = stream.read(index.message_index_length)
-        for cid, at in index.message_index_offsets.items():
-            if cid not in channel_ids:
-                continue
-            pos = at - end_of_chunk
-            opcode, _length = _RECORD.unpack_from(indexes, pos)
-            channel, n_bytes = _INDEX_HEAD.unpack_from(indexes, pos + 9)
-            if opcode != _OP_MESSAGE_INDEX or channel != cid:
-                raise struct.error(f"MCAP message index of channel {cid}: not at its offset")
-            pairs = np.frombuffer(indexes, dtype="<u8", count=n_bytes // 8, offset=pos + 15).reshape(-1, 2)
-            offsets = pairs[:, 1].astype(np.int64)
-            if offsets.size and int(offsets.max()) + 31 > size:
-                raise struct.error(f"MCAP message index of channel {cid}: offset past the chunk")
-            order = (np.int64(rank) << 40) + offsets
-            entries.setdefault(cid, []).append((pairs[:, 0].astype(np.int64), offsets + base, order))
-        base += size
+    zstd = mcap.stream_reader.zstandard  # the zstandard mcap's reader decompresses with (None: none)
+    threads = DECOMPRESS_THREADS if len(batch) > 1 and zstd is not None else 0
+    with ThreadPoolExecutor(threads, "mcap-chunk") if threads else contextlib.nullcontext() as pool:
+        pending = []
+        for rank, index in batch:
+            stream.seek(index.chunk_start_offset + 1 + 8)
+            chunk = Chunk.read(ReadDataStream(stream))
+            size = chunk.uncompressed_size
+            if size != index.uncompressed_size:
+                raise struct.error("MCAP chunk: its uncompressed size is not its index's")
+            into = memoryview(buf)[base : base + size]
+            if chunk.compression == "zstd" and zstd is not None:
+                if pool is not None:
+                    pending.append(pool.submit(_zstd_into, zstd, chunk.data, into))
+                else:
+                    _zstd_into(zstd, chunk.data, into)
+            else:  # as mcap's reader decodes it (lz4, none; its error where unsupported)
+                body, got = get_chunk_data_stream(chunk, validate_crc=False)
+                data = body.read(got)
+                if len(data) != size:
+                    raise struct.error("MCAP chunk: its records are not its uncompressed size")
+                into[:] = data
+            end_of_chunk = index.chunk_start_offset + index.chunk_length
+            stream.seek(end_of_chunk)
+            indexes = stream.read(index.message_index_length)
+            for cid, at in index.message_index_offsets.items():
+                if cid not in channel_ids:
+                    continue
+                pos = at - end_of_chunk
+                opcode, _length = _RECORD.unpack_from(indexes, pos)
+                channel, n_bytes = _INDEX_HEAD.unpack_from(indexes, pos + 9)
+                if opcode != _OP_MESSAGE_INDEX or channel != cid:
+                    raise struct.error(f"MCAP message index of channel {cid}: not at its offset")
+                pairs = np.frombuffer(indexes, dtype="<u8", count=n_bytes // 8, offset=pos + 15)
+                pairs = pairs.reshape(-1, 2)
+                offsets = pairs[:, 1].astype(np.int64)
+                if offsets.size and int(offsets.max()) + 31 > size:
+                    raise struct.error(f"MCAP message index of channel {cid}: offset past the chunk")
+                order = (np.int64(rank) << 40) + offsets
+                entries.setdefault(cid, []).append((pairs[:, 0].astype(np.int64), offsets + base, order))
+            base += size
+        for done in pending:
+            done.result()  # its error, if any
     windows = sliding_window_view(buf, MESSAGE_HEAD.itemsize)
     for cid, parts in entries.items():
         logs, offsets, order = (np.concatenate(x) for x in zip(*parts, strict=True))
