@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from gimbal_ws.isolation import claim_domain, isolated_env
-from gimbal_ws.live import discovery, probe
+from gimbal_ws.live import discovery
 
 BIN = Path(sys.executable).parent
 
@@ -86,7 +86,7 @@ def test_list_verbs_in_an_empty_domain_stop_soon_and_say_nothing_was_found(verb)
     assert int(match[2]) == claim.domain_id
     # It listened about DISCOVERY_EMPTY_S, not the 5 s it used to wait (its own clock: the process's
     # start-up on a loaded machine is not part of the bound).
-    assert probe.DISCOVERY_EMPTY_S <= float(match[3]) < probe.DISCOVERY_MAX_S + 1.0
+    assert discovery.DISCOVERY_EMPTY_S <= float(match[3]) < discovery.DISCOVERY_MAX_S + 1.0
 
 
 def _as_from_a_shell(env: dict[str, str]) -> dict[str, str]:
@@ -100,6 +100,21 @@ def _gimbal_ws(env: dict[str, str], *args: str) -> subprocess.CompletedProcess:
     return subprocess.run(
         [str(BIN / "gimbal-ws"), *args], env=env, capture_output=True, text=True, timeout=120
     )
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize(
+    "args", [("topic", "echo", "/nobody/publishes", "--once"), ("param", "get", "no_such_node", "x")]
+)
+def test_a_verb_that_finds_nothing_names_the_domain_it_looked_in(args) -> None:
+    claim = claim_domain()  # a domain of its own: nothing runs in it
+    try:
+        out = _gimbal_ws(isolated_env(claim.domain_id), *args, "--timeout", "0.5")
+    finally:
+        claim.release()
+    assert out.returncode == 1, out.stderr
+    assert f"in ROS domain {claim.domain_id} within 0.5 s" in out.stderr
+    assert "Traceback" not in out.stderr and len(out.stderr.splitlines()) == 1, out.stderr
 
 
 @pytest.mark.ros
@@ -202,7 +217,12 @@ def test_only_a_verb_that_asks_a_daemon_defers_the_ros_libraries() -> None:
     assert not defer("topic", "list", env={"GIMBAL_WS_NO_DAEMON": "1"})
     assert not defer("topic", "list", env={GUARD: "1"})  # already re-executed
     assert not defer("up") and not defer("record") and not defer("daemon", "start") and not defer("run", "x")
-    assert not defer("topic", "--help") and not defer()
+    assert not defer("run", "x", "--engine", "graph") and not defer("run", "x", "--out", "core")
+    assert not defer()
+    # nor loads one a help or an in-process engine run (whether or not a daemon answers)
+    assert defer("topic", "--help", socket=False) and defer("--help", socket=False) and defer("run", "-h")
+    assert defer("run", "x.yaml", "--engine", "core", socket=False) and defer("run", "--engine=core", "x")
+    assert not defer("run", "x", "--engine", "core", env={GUARD: "1"})
     assert not should_defer(["/venv/bin/python", "-c", "pass", "topic"], {}, lambda: True)
 
 
