@@ -295,7 +295,9 @@ def load_traces(path: Path | str) -> RunTraces:
         keep = (k >= 0) & (k < n)
         getattr(traces, field.name)[k[keep], cols[idx][keep]] = vals[idx][keep]
     traces.metadata = run_metadata(summary.metadata)
-    traces.metadata["source"] = {"path": str(summary.path), "dt_ns": dt_ns}
+    # Which traced topics the bag has (a `gimbal-ws record` of a few topics lacks the others: metrics
+    # of a topic not recorded are NaN, not "missing for the whole run").
+    traces.metadata["source"] = {"path": str(summary.path), "dt_ns": dt_ns, "topics": present}
     return traces
 
 

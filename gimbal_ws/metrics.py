@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from gimbal_plant import kernels as pk
-from gimbal_ws.schema import column
+from gimbal_ws.schema import FIELD, column
 from gimbal_ws.traces import RunTraces
 
 RAD2DEG = 180.0 / math.pi
@@ -253,12 +253,22 @@ MISSING_METRICS = ("no_command_s", "gyro_lost_s")
 
 
 def missing_seconds(traces: RunTraces, channel: str, dt: float) -> dict[str, float]:
-    """``no_command_s`` and ``gyro_lost_s`` of one channel (module docstring)."""
+    """``no_command_s`` and ``gyro_lost_s`` of one channel (module docstring); NaN for a topic the
+    recording does not have at all (a by-hand ``gimbal-ws record`` of a few topics)."""
     if not math.isfinite(dt):
         return dict.fromkeys(MISSING_METRICS, NAN)
-    no_command = int(np.isnan(traces.voltage[:, column("voltage", channel)]).sum())
-    lost = int(np.isnan(traces.gyro).all(axis=1).sum())
-    return {"no_command_s": no_command * dt, "gyro_lost_s": lost * dt}
+    source = (traces.metadata or {}).get("source")
+    recorded = source.get("topics") if isinstance(source, dict) else None
+
+    def seconds(name: str, missing: np.ndarray) -> float:
+        if recorded is not None and FIELD[name].source.topic not in recorded:
+            return NAN
+        return int(missing.sum()) * dt
+
+    return {
+        "no_command_s": seconds("voltage", np.isnan(traces.voltage[:, column("voltage", channel)])),
+        "gyro_lost_s": seconds("gyro", np.isnan(traces.gyro).all(axis=1)),
+    }
 
 
 def missing_by_channel(traces: RunTraces) -> dict[str, dict[str, float]]:

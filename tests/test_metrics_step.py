@@ -138,3 +138,19 @@ def test_zero_command_reports_rms_only() -> None:
     assert math.isnan(el["overshoot_pct"]) and math.isnan(el["settling_time_s"])
     assert el["rms_error"] == pytest.approx(1 / math.sqrt(2), rel=1e-3)
     assert to_jsonable([el])[0]["overshoot_pct"] is None
+
+
+def test_missing_seconds_count_gaps_of_recorded_topics_only() -> None:
+    """A gyro silent for the whole run is gyro_lost_s = the run; a bag without /gimbal/gyro at all
+    (a by-hand `gimbal-ws record` of two topics) knows nothing of it: NaN, as for the voltages."""
+    tr = _traces("rate")
+    tr.gyro[:] = np.nan
+    tr.voltage[:100, 1] = np.nan
+    every = ["/gimbal/joint_states", "/gimbal/motor/voltage", "/gimbal/gyro", "/gimbal/cmd/los_rate"]
+    tr.metadata["source"] = {"path": "bag", "dt_ns": 1_000_000, "topics": every}
+    el, az = compute_metrics(tr)
+    assert el["gyro_lost_s"] == pytest.approx(tr.n_steps * DT) and el["no_command_s"] == pytest.approx(0.1)
+    assert az["no_command_s"] == 0.0
+    tr.metadata["source"]["topics"] = ["/gimbal/joint_states", "/gimbal/los_rate"]
+    el, _ = compute_metrics(tr)
+    assert math.isnan(el["gyro_lost_s"]) and math.isnan(el["no_command_s"])
