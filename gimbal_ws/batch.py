@@ -94,12 +94,18 @@ def _engine_job(config: RunConfig, bag: Path):
     return timings["stepping_s"], traces, 0.0, time.perf_counter() - t0, None
 
 
-def _graph_job(config: RunConfig, out_dir: Path, mode: str, **kwargs):
-    """In a worker thread: run through the graph, then load the recording while other runs go on."""
+def _graph_job(config: RunConfig, out_dir: Path, mode: str, loader: ThreadPoolExecutor, **kwargs):
+    """In a worker thread: run through the graph; its recording is loaded by ``loader`` while the
+    next run takes this one's place. Returns the loading's future (``_loaded`` finishes it)."""
     from gimbal_ws.graph import run_graph
 
     t0 = time.perf_counter()
     result = run_graph(config, out_dir, mode=mode, **kwargs)
+    return loader.submit(_loaded, result, mode, t0)
+
+
+def _loaded(result, mode: str, t0: float):
+    """In the loader thread: the run's job result, its recording loaded."""
     traces, load_s = _load(result.bag, mode)
     return result.wall_s, traces, load_s, time.perf_counter() - t0, result.extra.get("realtime")
 
@@ -192,8 +198,11 @@ def execute(
         progress.close()
         return outcomes
     server: contextlib.AbstractContextManager = contextlib.nullcontext()
+    # Graph runs: a run's slot is free once its graph has stopped; one thread loads the recordings.
+    loader: contextlib.AbstractContextManager = contextlib.nullcontext()
     if engine == "graph":
         pool = ThreadPoolExecutor(max_workers=jobs)
+        loader = ThreadPoolExecutor(max_workers=1, thread_name_prefix="load")
         from gimbal_ws.spawner import serving, shared
 
         if shared() is None and not composed:  # composed: forked only from a command's server
@@ -207,12 +216,12 @@ def execute(
 
         pool = ProcessPoolExecutor(max_workers=jobs, initializer=worker_init)
     futures: list[tuple[RunOutcome, Future]] = []
-    with server, pool:
+    with server, loader, pool:
         for outcome in outcomes:
             c = outcome.config
             if engine == "graph":
                 fut = pool.submit(
-                    _graph_job, c, out_dir, mode, composed=composed, localhost_only=localhost_only,
+                    _graph_job, c, out_dir, mode, loader, composed=composed, localhost_only=localhost_only,
                     timeout=timeout, executor=executor, pin_cpus=pin_cpus, stop=stop,
                     progress=lambda k, _n, key=c.run_name: progress.update(key, k),
                 )  # fmt: skip
@@ -226,7 +235,8 @@ def execute(
             if fut.cancelled():
                 outcome.error, outcome.interrupted = "not started (interrupted)", True
             else:
-                _settle(outcome, fut.result, keep_traces)
+                result = (lambda: fut.result().result()) if engine == "graph" else fut.result
+                _settle(outcome, result, keep_traces)
                 progress.update(outcome.config.run_name, outcome.config.n_steps)
             if on_settled is not None:
                 on_settled(outcome)

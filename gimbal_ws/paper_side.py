@@ -3,9 +3,9 @@
 the last of its runs is settled, so that only the last figures are left when the last run ends.
 
 The process is a fresh interpreter (``spawn``, never a fork of the runner, which has threads),
-started with the paper (``start_now``: through the graph, whose runs fork nothing in the runner) or
-at its first settled run (an engine paper: its worker processes are forked from the runner at its
-first run, which must have no thread then, and the side work's pool has one). It ends with the paper
+started when the first run is settled: not before, so that its imports do not compete with the fork
+server's and the first runs' start-up, and an engine paper's worker processes are forked from the
+runner (at its first run) before the side work's pool has started its thread. It ends with the paper
 (``close``), and with the runner if the runner dies (``gimbal_ws.batch.worker_init``). A figure is
 drawn from the runs' traces as the batch loaded them (each recording is loaded once, in the runner)
 and is drawn again if the outcomes the paper ends with differ from those it was drawn from.
@@ -48,9 +48,7 @@ class SideWork:
     """The side process of one paper: ``settled(outcome)`` as each run is settled (the batch's
     ``on_settled``), then ``figures(outcomes)`` and ``analysis()``; ``close()`` in any case."""
 
-    def __init__(
-        self, out: Path, planned: Iterable[Key], analysis_config: Any, note: str = "", start_now: bool = True
-    ) -> None:
+    def __init__(self, out: Path, planned: Iterable[Key], analysis_config: Any, note: str = "") -> None:
         self.out, self.note = Path(out), note
         self.planned = set(planned)
         self.outcomes: dict[Key, RunOutcome] = {}
@@ -59,8 +57,6 @@ class SideWork:
         self._config = analysis_config
         self._pool: Any = None
         self._analysis: Future | None = None
-        if start_now:
-            self._start()
 
     def _start(self) -> None:
         """The process, and its first task: the linear analysis (its imports are most of it)."""

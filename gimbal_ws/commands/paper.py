@@ -291,10 +291,8 @@ def _run_paper(
         flush=True,
     )
     # The linear analysis and the figures in a process of their own, beside the runs (paper_side).
-    side = SideWork(
-        out, [(c.scenario, c.loop) for c in configs], trk[0], note="(SHORTENED RUN)" if shortened else "",
-        start_now=engine == "graph",
-    )  # fmt: skip
+    note = "(SHORTENED RUN)" if shortened else ""
+    side = SideWork(out, [(c.scenario, c.loop) for c in configs], trk[0], note)
     interrupted = True
     try:
         t0 = time.perf_counter()
