@@ -542,15 +542,23 @@ class Realtime:
             return
         starved = self.watchdog.starved
         # Logged at most once a second each way (a starved machine engages it several times a
-        # second); every change is on /diagnostics, with the count (watchdog_trips).
-        if starved:
+        # second); every change is on /diagnostics, with the count (watchdog_trips). The wait for
+        # a joint's first command (a realtime plant started before its controller) is no trip.
+        first_wait = all(self.watchdog.last_fed[j] == NEVER_FED for j in starved)
+        if starved and first_wait:
+            node.get_logger().info(
+                f"watchdog: no voltage command yet for {', '.join(starved)}; applying 0 V until one arrives",
+                throttle_duration_sec=1.0,
+            )
+        elif starved:
             node.get_logger().warn(
                 f"watchdog: no valid voltage for {', '.join(starved)} in {node.watchdog_periods}"
                 f" periods, applying 0 V ({self.watchdog.trips} trips so far)",
                 throttle_duration_sec=1.0,
             )
         else:
-            node.get_logger().info("watchdog: voltage commands are back", throttle_duration_sec=1.0)
+            back = "are back" if self.watchdog.trips else "arrived"
+            node.get_logger().info(f"watchdog: voltage commands {back}", throttle_duration_sec=1.0)
         node.publish_diagnostics(node.k * node.dt_ns)
 
     def jitter_summary(self) -> dict[str, str]:
