@@ -313,8 +313,10 @@ def _run_paper(
             timings = {"total to the report": time.perf_counter() - t_start}
             return PaperResult(out, outcomes, [], [], [], timings)
         t_load = sum(o.load_s for o in outcomes if math.isfinite(o.load_s))
-        timings[f"runs through the {engine} (recorded)"] = t_exec - t_load
-        timings["loading the recordings (once each)"] = t_load
+        # A graph run's recording is loaded while the next run goes (gimbal_ws.batch): a part of
+        # the runs' stage, not after it.
+        timings[f"runs through the {engine} (recorded, each recording loaded)"] = t_exec
+        timings["of which loading the recordings (once each, beside the next runs)"] = t_load
 
         from gimbal_ws.metrics import write_metrics_json
         from gimbal_ws.report import judge_claims, markdown
