@@ -41,8 +41,9 @@ class FakeNode:
         if self.on_read is not None:
             self.on_read(topic, data)
 
-    def publish_locally(self, topic, readers, send) -> None:
-        self.sends[topic] = (readers, send)
+    def publish_locally(self, topic, readers, send, _check_every) -> None:
+        if readers:
+            self.sends[topic] = (readers, send)
 
     def publish(self, topic: str, data: bytes) -> None:
         readers, send = self.sends[topic]
@@ -169,12 +170,14 @@ def test_nodes_in_one_process_get_each_message_once_and_outside_listeners_still_
         heard: list = []
         outsider.create_subscription(Vector3Stamped, "/t/rate", heard.append, qos.LOOP)
         spin_until(lambda: pub.get_subscription_count() == 2)
-        pub.publish(wire.los_rate(2, (0.0, 2.0, 0.0)))
-        spin_until(lambda: len(heard) == 1 and len(got) == 2)
+        n = 1 + inprocess.MATCH_CHECK_EVERY  # the outsider is heard from the next look on
+        for k in range(2, n + 1):
+            pub.publish(wire.los_rate(k, (0.0, float(k), 0.0)))
+        spin_until(lambda: len(heard) >= 1 and len(got) == n)
         for _ in range(5):  # a DDS copy for the reader would come within these
             executor.spin_once(timeout_sec=0.02)
-        assert len(got) == 2 and talker.sent["/t/rate"] == 2
-        assert heard[0].vector.y == 2.0
+        assert len(got) == n and talker.sent["/t/rate"] == n
+        assert [m.vector.y for m in heard] == [float(n)]
         executor.shutdown()
         for node in (talker, reader, outsider):
             node.destroy_node()

@@ -15,9 +15,12 @@ py-spy). With ``LocalDelivery`` a node's publisher of a topic that nodes of this
   keep their turn. The order a node sees is the order the messages were published.
 * DDS still carries the message when something outside this process subscribes to the topic
   (``gimbal-ws topic echo``, a bag recorder, rviz): the publisher's matched subscriptions minus this
-  process's own readers, asked at each publish. The local readers' DDS subscriptions stay (the
-  plant's start handshake counts them as matched) but drop what DDS delivers: in-process they have
-  it already.
+  process's own readers, asked every ``MATCH_CHECK_EVERY`` messages (the count is a call into Fast
+  DDS that cost ~5 % of the process at every publish), so such a subscriber hears the topic from at
+  most that many messages after it matched; nobody outside: no DDS publish at all, also for the
+  topics no node here reads (the recorder has them in-process). The local readers' DDS
+  subscriptions stay (the plant's start handshake counts them as matched) but drop what DDS
+  delivers: in-process they have it already.
 * A reader that raises: the traceback is printed and every node stops with exit code 1 (the
   runner reports the process's exit); an exception must not leave the task (rclpy's
   EventsExecutor crashes on a task that raises).
@@ -43,6 +46,7 @@ if TYPE_CHECKING:
 Reader = Callable[[bytes], None]
 
 BATCH = 200  # messages one executor task delivers (about 20 steps of a composed graph)
+MATCH_CHECK_EVERY = 100  # messages of a publisher between two looks at its matched subscriptions
 
 
 class LocalDelivery:
@@ -58,7 +62,8 @@ class LocalDelivery:
 
     def connect(self, nodes: Sequence[GimbalNode]) -> dict[str, int]:
         """Deliver in-process every topic that a node of ``nodes`` publishes and another (or the
-        same) reads; returns the number of local readers per such topic."""
+        same) reads, and publish each of their topics on DDS only while someone outside listens;
+        returns the number of local readers per topic read here."""
         self._nodes = list(nodes)
         readers: dict[str, list[Reader]] = {}
         for node in nodes:
@@ -66,8 +71,8 @@ class LocalDelivery:
                 readers.setdefault(topic, []).append(read)
         for node in nodes:
             for topic in list(node.publishers_by_topic):
-                if topic in readers:
-                    node.publish_locally(topic, tuple(readers[topic]), self.send)
+                local = tuple(readers.get(topic, ()))
+                node.publish_locally(topic, local, self.send, MATCH_CHECK_EVERY)
         for node in nodes:
             node.local_inputs.update(t for t, _read in node.raw_readers if t in readers)
         return {topic: len(r) for topic, r in readers.items()}

@@ -118,12 +118,17 @@ class GimbalNode(Node):
         return pub
 
     def publish_locally(
-        self, topic: str, readers: Sequence[Callable[[bytes], None]], send: Callable[[Sequence, bytes], None]
+        self,
+        topic: str,
+        readers: Sequence[Callable[[bytes], None]],
+        send: Callable[[Sequence, bytes], None],
+        check_every: int,
     ) -> None:
         """Hand what this node's counted publisher of ``topic`` publishes to ``readers`` of this
-        process through ``send`` (``gimbal_common.ros.inprocess.LocalDelivery``), still counted; DDS
-        carries it too while more subscriptions are matched than these readers (someone outside
-        the process listens)."""
+        process (none: nobody here reads it) through ``send``
+        (``gimbal_common.ros.inprocess.LocalDelivery``), still counted. DDS carries it only while
+        more subscriptions are matched than these readers (someone outside the process listens),
+        which is asked every ``check_every`` messages (the count is a call into Fast DDS)."""
         from rclpy.serialization import serialize_message
 
         pub = self.publishers_by_topic[topic]
@@ -131,13 +136,18 @@ class GimbalNode(Node):
         matched = pub.get_subscription_count
         n_local = len(readers)
         sent = self.sent
+        countdown, outside = 0, False
 
         def publish(msg) -> None:
-            data = msg if isinstance(msg, bytes) else serialize_message(msg)
-            if matched() > n_local:
-                dds_publish(data)
+            nonlocal countdown, outside
+            if countdown == 0:
+                countdown, outside = check_every, matched() > n_local
+            countdown -= 1
+            if outside:
+                dds_publish(msg)
             sent[topic] += 1
-            send(readers, data)
+            if readers:
+                send(readers, msg if isinstance(msg, bytes) else serialize_message(msg))
 
         pub.publish = publish
 
