@@ -306,3 +306,10 @@ def test_validate_cli_exit_codes_and_one_line_errors(tmp_path: Path) -> None:
     before = sorted(p.name for p in tmp_path.iterdir())
     _cli(str(bad))
     assert sorted(p.name for p in tmp_path.iterdir()) == before  # nothing written
+
+
+def test_no_installed_package_is_a_pydantic_plugin() -> None:
+    """gimbal_ws.scenario.schema skips pydantic's look-up of plugins: none may be installed."""
+    from importlib.metadata import entry_points
+
+    assert list(entry_points(group="pydantic")) == []

@@ -22,12 +22,19 @@ from gimbal_plant.profiles import (
     Tabulated,
 )
 from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, model_validator
+from pydantic.plugin import _loader as pydantic_plugins
 
 from gimbal_common import faults as fault_kinds
 from gimbal_ws.scenario import units
 from gimbal_ws.scenario.units import ANGLE, ANGULAR_RATE, FREQUENCY, LINEAR_ACCEL, TIME, TORQUE, Dim
 
 SCHEMA_VERSION = 1
+
+# pydantic looks for plugins before its first model (every installed distribution's entry points
+# read, group "pydantic"): 0.02-0.04 s of CPU in this venv's ~210 distributions, for none (no
+# locked package registers one: tests/test_scenario_files.py checks). Marked looked up.
+if pydantic_plugins._plugins is None:  # noqa: SLF001 - pydantic is pinned (requirements/*.lock)
+    pydantic_plugins._plugins = {}  # noqa: SLF001
 
 
 def _quantity(dim: Dim) -> Any:
