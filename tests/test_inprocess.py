@@ -1,0 +1,182 @@
+"""gimbal_common.ros.inprocess.LocalDelivery: order, batching, errors, close (no ROS: a fake
+executor runs the posted tasks; the composed graph's bit-identity is tests/test_graph_lockstep.py)."""
+
+from __future__ import annotations
+
+from collections import deque
+
+from gimbal_common.ros import inprocess
+from gimbal_common.ros.inprocess import LocalDelivery
+
+
+class FakeExecutor:
+    def __init__(self) -> None:
+        self.tasks: deque = deque()
+
+    def create_task(self, fn) -> None:
+        self.tasks.append(fn)
+
+    def run(self) -> int:
+        n = 0
+        while self.tasks:
+            self.tasks.popleft()()
+            n += 1
+        return n
+
+
+class FakeNode:
+    """What LocalDelivery uses of a GimbalNode."""
+
+    def __init__(self, reads: list[str], publishes: list[str], log: list) -> None:
+        self.raw_readers = [(t, lambda data, t=t: self._read(t, data)) for t in reads]
+        self.log = log
+        self.on_read = None  # (topic, data) -> None: what the node does with a message
+        self.publishers_by_topic = {t: object() for t in publishes}
+        self.local_inputs: set[str] = set()
+        self.sends: dict[str, tuple] = {}
+        self.stopped_with: int | None = None
+
+    def _read(self, topic: str, data: bytes) -> None:
+        self.log.append((self, topic, data))
+        if self.on_read is not None:
+            self.on_read(topic, data)
+
+    def publish_locally(self, topic, readers, send) -> None:
+        self.sends[topic] = (readers, send)
+
+    def publish(self, topic: str, data: bytes) -> None:
+        readers, send = self.sends[topic]
+        send(readers, data)
+
+    def request_stop(self, code: int) -> None:
+        self.stopped_with = code
+
+
+def test_connects_readers_and_delivers_in_order_from_the_executor():
+    log: list = []
+    a = FakeNode(reads=["/x"], publishes=["/y"], log=log)
+    b = FakeNode(reads=["/y"], publishes=["/x", "/only_out"], log=log)
+    ex = FakeExecutor()
+    delivery = LocalDelivery(ex)
+    assert delivery.connect([a, b]) == {"/x": 1, "/y": 1}
+    assert set(a.sends) == {"/y"} and set(b.sends) == {"/x"}  # nobody here reads /only_out
+    assert a.local_inputs == {"/x"} and b.local_inputs == {"/y"}
+    b.publish("/x", b"1")
+    b.publish("/x", b"2")
+    assert log == [] and len(ex.tasks) == 1  # never inside the publisher's call; one task
+    ex.run()
+    assert [(n, t, d) for n, t, d in log] == [(a, "/x", b"1"), (a, "/x", b"2")]
+
+
+def test_a_reader_publishing_is_delivered_after_the_current_message():
+    log: list = []
+    ex = FakeExecutor()
+    delivery = LocalDelivery(ex)
+    a = FakeNode(reads=["/x"], publishes=["/y"], log=log)
+    b = FakeNode(reads=["/y"], publishes=["/x"], log=log)
+    delivery.connect([a, b])
+    a.on_read = lambda _topic, data: a.publish("/y", data + b"'")
+    b.publish("/x", b"m")
+    b.publish("/x", b"n")
+    ex.run()
+    assert [(n, d) for n, _t, d in log] == [(a, b"m"), (a, b"n"), (b, b"m'"), (b, b"n'")]
+
+
+def test_batches_give_the_executor_its_turn(monkeypatch):
+    monkeypatch.setattr(inprocess, "BATCH", 3)
+    log: list = []
+    ex = FakeExecutor()
+    delivery = LocalDelivery(ex)
+    a = FakeNode(reads=["/x"], publishes=["/x"], log=log)
+    delivery.connect([a])
+    for i in range(7):
+        a.publish("/x", bytes([i]))
+    assert ex.run() == 3  # 3 + 3 + 1
+    assert [d for _n, _t, d in log] == [bytes([i]) for i in range(7)]
+    assert delivery.delivered == 7
+
+
+def test_a_reader_that_raises_stops_every_node_with_code_1(capsys):
+    ex = FakeExecutor()
+    delivery = LocalDelivery(ex)
+    log: list = []
+    a = FakeNode(reads=["/x"], publishes=["/x"], log=log)
+    b = FakeNode(reads=[], publishes=[], log=log)
+    delivery.connect([a, b])
+
+    def bad(_data: bytes) -> None:
+        raise ValueError("broken reader")
+
+    a.on_read = lambda _topic, _data: bad(_data)
+    a.publish("/x", b"1")
+    a.publish("/x", b"2")
+    ex.run()  # the task does not raise
+    assert a.stopped_with == 1 and b.stopped_with == 1
+    assert "broken reader" in capsys.readouterr().err
+    assert len(log) == 1  # the second message was dropped with the queue
+    a.publish("/x", b"3")  # closed: nothing more is delivered
+    assert ex.run() == 0 and len(log) == 1
+
+
+def test_close_drops_the_queue_and_later_messages():
+    log: list = []
+    ex = FakeExecutor()
+    delivery = LocalDelivery(ex)
+    a = FakeNode(reads=["/x"], publishes=["/x"], log=log)
+    delivery.connect([a])
+    a.publish("/x", b"1")
+    delivery.close()
+    a.publish("/x", b"2")
+    ex.run()
+    assert log == []
+
+
+def test_nodes_in_one_process_get_each_message_once_and_outside_listeners_still_hear_it(ros_domain):
+    """Real nodes: the in-process reader gets every message once (its DDS copy is dropped), DDS
+    carries the topic only while a subscriber outside the delivery listens."""
+    import rclpy
+    from geometry_msgs.msg import Vector3Stamped
+    from gimbal_common.ros import qos, wire
+    from gimbal_common.ros.runtime import GimbalNode
+    from rclpy.experimental import EventsExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    context = rclpy.Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        talker, reader = GimbalNode("talker", context=context), GimbalNode("reader", context=context)
+        outsider = rclpy.create_node("outsider", context=context)
+        executor = EventsExecutor(context=context)
+        pub = talker.counted_publisher(Vector3Stamped, "/t/rate", qos.LOOP)
+        got: list[tuple] = []
+        reader.wire_subscription(Vector3Stamped, "/t/rate", got.append, qos.LOOP)
+        delivery = LocalDelivery(executor)
+        assert delivery.connect([talker, reader]) == {"/t/rate": 1}
+        for node in (talker, reader, outsider):
+            executor.add_node(node)
+
+        def spin_until(condition, limit_s: float = 10.0) -> None:
+            import time
+
+            deadline = time.monotonic() + limit_s
+            while not condition() and time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.05)
+            assert condition()
+
+        spin_until(lambda: pub.get_subscription_count() == 1)  # the reader's own DDS subscription
+        pub.publish(wire.los_rate(1, (0.0, 1.0, 0.0)))
+        spin_until(lambda: len(got) == 1)
+        heard: list = []
+        outsider.create_subscription(Vector3Stamped, "/t/rate", heard.append, qos.LOOP)
+        spin_until(lambda: pub.get_subscription_count() == 2)
+        pub.publish(wire.los_rate(2, (0.0, 2.0, 0.0)))
+        spin_until(lambda: len(heard) == 1 and len(got) == 2)
+        for _ in range(5):  # a DDS copy for the reader would come within these
+            executor.spin_once(timeout_sec=0.02)
+        assert len(got) == 2 and talker.sent["/t/rate"] == 2
+        assert heard[0].vector.y == 2.0
+        executor.shutdown()
+        for node in (talker, reader, outsider):
+            node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
