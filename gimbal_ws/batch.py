@@ -71,9 +71,10 @@ def _load(bag: Path, mode: str):
     return traces, time.perf_counter() - t0
 
 
-def _engine_worker_init() -> None:
-    """An engine worker process: the runner handles SIGINT (it lets the running engine runs finish
-    and starts no more), and the worker ends with the runner (``lifeline``)."""
+def worker_init() -> None:
+    """A worker process of the runner's (an engine run's, the paper's side work): the runner
+    handles SIGINT (it lets the running engine runs finish and starts no more), and the worker ends
+    with the runner (``lifeline``)."""
     import signal
 
     from gimbal_common.ros.lifeline import PARENT_ENV, tie_to_parent
@@ -93,12 +94,18 @@ def _engine_job(config: RunConfig, bag: Path):
     return timings["stepping_s"], traces, 0.0, time.perf_counter() - t0, None
 
 
-def _graph_job(config: RunConfig, out_dir: Path, mode: str, **kwargs):
-    """In a worker thread: run through the graph, then load the recording while other runs go on."""
+def _graph_job(config: RunConfig, out_dir: Path, mode: str, loader: ThreadPoolExecutor, **kwargs):
+    """In a worker thread: run through the graph; its recording is loaded by ``loader`` while the
+    next run takes this one's place. Returns the loading's future (``_loaded`` finishes it)."""
     from gimbal_ws.graph import run_graph
 
     t0 = time.perf_counter()
     result = run_graph(config, out_dir, mode=mode, **kwargs)
+    return loader.submit(_loaded, result, mode, t0)
+
+
+def _loaded(result, mode: str, t0: float):
+    """In the loader thread: the run's job result, its recording loaded."""
     traces, load_s = _load(result.bag, mode)
     return result.wall_s, traces, load_s, time.perf_counter() - t0, result.extra.get("realtime")
 
@@ -155,8 +162,13 @@ def execute(
     keep_traces: bool = False,
     pin_cpus: bool = True,
     stop: RunStop | None = None,
+    on_settled: Callable[[RunOutcome], None] | None = None,
 ) -> list[RunOutcome]:
     """Run every config; never raises for a failed run (its outcome carries the error).
+
+    Each outcome is settled (its metrics computed, or its error) as its run ends, while the others
+    go on; ``on_settled(outcome)`` is then called, in the order the runs end (the paper draws a
+    figure once all its runs are settled).
 
     ``keep_traces``: keep each recording's loaded ``RunTraces`` in its outcome (for figures), so
     nothing loads a recording twice. ``stop`` (SIGINT/SIGTERM): running graphs stop and finalize
@@ -181,11 +193,16 @@ def execute(
                 continue
             _settle(outcome, lambda c=outcome.config, b=outcome.bag: _engine_job(c, b), keep_traces)
             progress.update(outcome.config.run_name, outcome.config.n_steps)
+            if on_settled is not None:
+                on_settled(outcome)
         progress.close()
         return outcomes
     server: contextlib.AbstractContextManager = contextlib.nullcontext()
+    # Graph runs: a run's slot is free once its graph has stopped; one thread loads the recordings.
+    loader: contextlib.AbstractContextManager = contextlib.nullcontext()
     if engine == "graph":
         pool = ThreadPoolExecutor(max_workers=jobs)
+        loader = ThreadPoolExecutor(max_workers=1, thread_name_prefix="load")
         from gimbal_ws.spawner import serving, shared
 
         if shared() is None and not composed:  # composed: forked only from a command's server
@@ -197,27 +214,34 @@ def execute(
     else:  # imported here: multiprocessing costs an engine command that runs in this process
         from concurrent.futures import ProcessPoolExecutor
 
-        pool = ProcessPoolExecutor(max_workers=jobs, initializer=_engine_worker_init)
+        pool = ProcessPoolExecutor(max_workers=jobs, initializer=worker_init)
     futures: list[tuple[RunOutcome, Future]] = []
-    with server, pool:
+    with server, loader, pool:
         for outcome in outcomes:
             c = outcome.config
             if engine == "graph":
                 fut = pool.submit(
-                    _graph_job, c, out_dir, mode, composed=composed, localhost_only=localhost_only,
+                    _graph_job, c, out_dir, mode, loader, composed=composed, localhost_only=localhost_only,
                     timeout=timeout, executor=executor, pin_cpus=pin_cpus, stop=stop,
                     progress=lambda k, _n, key=c.run_name: progress.update(key, k),
                 )  # fmt: skip
             else:
                 fut = pool.submit(_engine_job, c, outcome.bag)
             futures.append((outcome, fut))
-        _wait_all([f for _, f in futures], stop)
-        for outcome, fut in futures:
+        by_future = {fut: outcome for outcome, fut in futures}
+
+        def settle(fut: Future) -> None:
+            outcome = by_future[fut]
             if fut.cancelled():
                 outcome.error, outcome.interrupted = "not started (interrupted)", True
-                continue
-            _settle(outcome, fut.result, keep_traces)
-            progress.update(outcome.config.run_name, outcome.config.n_steps)
+            else:
+                result = (lambda: fut.result().result()) if engine == "graph" else fut.result
+                _settle(outcome, result, keep_traces)
+                progress.update(outcome.config.run_name, outcome.config.n_steps)
+            if on_settled is not None:
+                on_settled(outcome)
+
+        _wait_all(list(by_future), stop, settle)
     progress.close()
     return outcomes
 
@@ -240,15 +264,19 @@ def _settle(outcome: RunOutcome, result: Callable[[], tuple], keep_traces: bool)
         outcome.error = f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}"
 
 
-def _wait_all(futures: list[Future], stop: RunStop | None) -> None:
-    """Wait for every future; once a stop is requested, cancel those not started yet (running
-    graph runs see the request themselves and stop their nodes)."""
-    from concurrent.futures import wait
+def _wait_all(futures: list[Future], stop: RunStop | None, settle: Callable[[Future], None]) -> None:
+    """Wait for every future, ``settle`` each once it is done (in the order they end; a cancelled
+    one too); once a stop is requested, cancel those not started yet (running graph runs see the
+    request themselves and stop their nodes)."""
+    from concurrent.futures import FIRST_COMPLETED, wait
 
     pending = set(futures)
+    order = {fut: i for i, fut in enumerate(futures)}
     cancelled = False
     while pending:
-        _done, pending = wait(pending, timeout=0.1)
+        done, pending = wait(pending, timeout=0.1, return_when=FIRST_COMPLETED)
+        for fut in sorted(done, key=order.__getitem__):
+            settle(fut)
         if stop is not None and stop.requested.is_set() and not cancelled:
             cancelled = True
             for fut in pending:
