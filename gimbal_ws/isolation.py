@@ -51,16 +51,10 @@ def claim_domain(preferred_start: int | None = None) -> DomainClaim:
     """Claim a free domain ID, scanning from a pid-dependent start so concurrent claimers spread out."""
     span = LAST_DOMAIN - FIRST_DOMAIN + 1
     start = (os.getpid() if preferred_start is None else preferred_start) % span
-    lock_dir = _lock_dir()
     for offset in range(span):
-        domain_id = FIRST_DOMAIN + (start + offset) % span
-        fd = os.open(lock_dir / f"domain-{domain_id}.lock", os.O_CREAT | os.O_RDWR, 0o666)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            os.close(fd)
-            continue
-        return DomainClaim(domain_id, fd)
+        claim = hold_domain(FIRST_DOMAIN + (start + offset) % span)
+        if claim is not None:
+            return claim
     raise RuntimeError(f"all ROS domain IDs {FIRST_DOMAIN}..{LAST_DOMAIN} are claimed on this machine")
 
 
