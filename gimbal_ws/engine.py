@@ -5,7 +5,8 @@ node graph (docs/architecture.md), and encodes the same messages with the same C
 recording equals the graph's to the last bit. It is the reference the graph is tested against and
 the fast path for sweeps; ``run_engine`` returns the traces as arrays and optionally records an MCAP.
 One loop, gimbal_ws.steploop.run_steps, over the kernels the core classes call: interpreted, or by
-default (when numba is importable) compiled by gimbal_ws.jit; bit-identical traces.
+default (when numba is installed) compiled (gimbal_ws.jit: ahead of time, gimbal_ws.aot, or by
+numba's JIT); bit-identical traces.
 """
 
 from __future__ import annotations
@@ -195,7 +196,8 @@ def run_engine(
     messages are the traces, a test checks ``load_traces(record)`` equals them).
 
     ``compiled``: None runs the loop compiled by numba (gimbal_ws.jit: the same function and
-    kernels, bit-identical traces) when numba is importable and interpreted otherwise; True insists
+    kernels, bit-identical traces, ahead of time where built) when numba is installed and
+    interpreted otherwise; True insists
     on the compiled loop; False runs it interpreted. A non-finite controller input raises ValueError
     naming the channel and the input, as the controller does. ``timings`` (if given) receives the
     wall seconds of ``stepping_s`` (objects built, loop run) and ``recording_s``.

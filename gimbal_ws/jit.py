@@ -8,6 +8,11 @@ covering numba's version and the source of every kernel module and of this file:
 checks only the decorated function's own file, so an edited kernel would otherwise run stale code.
 The first run in a fresh environment compiles for several seconds (bench/ measures it).
 
+``loop()`` prefers the same loop compiled ahead of time (gimbal_ws.aot, built by ``make setup``),
+which loads without importing numba; numba's JIT (``numba_loop()``) is the fallback where that
+module is not built for these sources (said once per process), for arguments it was not built
+for, and with GIMBAL_AOT=0.
+
 What keeps the compiled step fast (bench/loop_speed.py measures it against the old loop): the
 kernels are separate compiled functions, and an array handed to one is reference-counted (an
 atomic increment and decrement per array per call, tens of ns each here). So the plant's and the
@@ -22,6 +27,7 @@ from __future__ import annotations
 import hashlib
 import inspect
 import os
+import sys
 from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
@@ -91,23 +97,62 @@ INLINE = frozenset(
 _LOOP: Callable | None = None
 _COEFFICIENTS: Callable | None = None
 _LIMIT_COUNTS: Callable | None = None
+_KIND: str | None = None  # "aot" or "jit": which of them loop() gave
+_NUMBA: tuple[Callable, Callable, Callable] | None = None  # numba's (loop, coefficients, limit counts)
 _unowned: Callable | None = None  # the intrinsic (_make_unowned), made with the loop
+_SAID_NOT_BUILT = False
+NO_AOT_ENV = "GIMBAL_AOT"  # "0": numba's JIT even where the ahead-of-time module is built
 
 
 def loop() -> Callable:
-    """The numba-compiled ``steploop.run_steps`` (compiled, or loaded from the cache, on first use)."""
-    global _LOOP
+    """The compiled ``steploop.run_steps``: the ahead-of-time module (gimbal_ws.aot) where it is
+    built for these sources, which loads without numba; numba's JIT otherwise (compiled, or loaded
+    from its cache, on first use), the note that the module is not built said once per process."""
+    global _LOOP, _COEFFICIENTS, _LIMIT_COUNTS, _KIND, _SAID_NOT_BUILT
     if _LOOP is not None:
         return _LOOP
-    from gimbal_ws import numbastart  # numba without what loading the loop does not use
+    from gimbal_ws import aot
 
-    try:
-        numba = numbastart.import_numba()
-        from numba.extending import register_jitable
-    except ImportError as e:  # pragma: no cover - numba is in requirements; a bare install may lack it
-        raise Unsupported(f"numba is not importable ({e})") from e
-    global _unowned
-    _unowned = _make_unowned()
+    module = aot.load() if os.environ.get(NO_AOT_ENV) != "0" else None
+    if module is not None:
+        _COEFFICIENTS, _LIMIT_COUNTS = module.coefficients, module.limit_counts
+        _LOOP, _KIND = _checked(module.run_steps), "aot"
+        return _LOOP
+    if os.environ.get(NO_AOT_ENV) != "0" and not _SAID_NOT_BUILT and aot.numba_version() is not None:
+        _SAID_NOT_BUILT = True
+        print("gimbal-ws: the engine's loop is not built ahead of time for these sources (make setup,"
+              " or python -m gimbal_ws.aot, builds it): numba compiles or loads it instead (~1 s"
+              " more per command)", file=sys.stderr)  # fmt: skip
+    _LOOP, _COEFFICIENTS, _LIMIT_COUNTS = numba_loop()
+    _KIND = "jit"
+    return _LOOP
+
+
+def kind() -> str | None:
+    """Which compiled loop this process uses: "aot", "jit", or None (none loaded yet)."""
+    return _KIND
+
+
+def _checked(aot_loop: Callable) -> Callable:
+    """``aot_loop`` for the arguments it was built for (gimbal_ws.aot.loop_args); numba's JIT for
+    any other layout (a read-only or strided array, another dtype), which specializes on it."""
+    from gimbal_ws import aot
+
+    spec = aot.loop_args()
+
+    def run(k0: int, k1: int, *args):
+        if aot.accepts(spec, args):
+            return aot_loop(k0, k1, *args)
+        return numba_loop()[0](k0, k1, *args)
+
+    return run
+
+
+def register_kernels() -> None:
+    """Every function of the kernel modules registered with numba (``register_jitable``; INLINE
+    ones forced inline into their callers)."""
+    from numba.extending import register_jitable
+
     for m in kernel_modules():
         for _name, f in inspect.getmembers(m, inspect.isfunction):
             if f.__module__ == m.__name__:
@@ -115,6 +160,23 @@ def loop() -> Callable:
                     register_jitable(forceinline=True)(f)
                 else:
                     register_jitable(f)
+
+
+def numba_loop() -> tuple[Callable, Callable, Callable]:
+    """numba's JIT of (``run_steps`` through ``_entry``, ``_coefficients_entry``,
+    ``_limit_counts_entry``), compiled or loaded from the cache on first use."""
+    global _NUMBA
+    if _NUMBA is not None:
+        return _NUMBA
+    from gimbal_ws import numbastart  # numba without what loading the loop does not use
+
+    try:
+        numba = numbastart.import_numba()
+    except ImportError as e:  # pragma: no cover - numba is in requirements; a bare install may lack it
+        raise Unsupported(f"numba is not importable ({e})") from e
+    global _unowned
+    _unowned = _make_unowned()
+    register_kernels()
     cache = True
     try:
         d = cache_dir()
@@ -122,13 +184,12 @@ def loop() -> Callable:
         numba.config.CACHE_DIR = str(d)
     except OSError:
         cache = False  # no writable cache: compile in every process
-    global _COEFFICIENTS, _LIMIT_COUNTS
     compile_ = numba.njit(cache=cache, nogil=True)
     load = numbastart.cache_only_load if cache else (lambda dispatcher: dispatcher)
-    _COEFFICIENTS = load(compile_(_coefficients_entry))
-    _LIMIT_COUNTS = load(compile_(_limit_counts_entry))
-    _LOOP = load(compile_(_entry))
-    return _LOOP
+    coefficients_ = load(compile_(_coefficients_entry))
+    limit_counts_ = load(compile_(_limit_counts_entry))
+    _NUMBA = load(compile_(_entry)), coefficients_, limit_counts_
+    return _NUMBA
 
 
 def coefficients() -> Callable:

@@ -1,5 +1,5 @@
-"""The engine's loop (gimbal_ws.steploop) compiled by numba (gimbal_ws.jit) equals it interpreted,
-bit for bit.
+"""The engine's loop (gimbal_ws.steploop) compiled by numba, ahead of time (gimbal_ws.aot) and by its
+JIT (gimbal_ws.jit), equals it interpreted, bit for bit.
 
 Both run the same kernel functions (gimbal_*.kernels); these cases switch on every branch the loop
 has: both loop structures, tracking, split controllers, every gyro and pick-off error source,
@@ -90,6 +90,28 @@ def _config(scenario: str, loop: str, plant: dict, gyro: dict, controller: dict,
     return cfg
 
 
+@pytest.fixture(params=["aot", "jit"])
+def backend(request, monkeypatch):
+    """Each compiled loop in turn: the ahead-of-time module (built here if it is not: make setup
+    builds it), with numba's JIT made unreachable (no argument may slip past it to the JIT), or
+    numba's JIT alone."""
+    from gimbal_ws import aot, jit
+
+    for name in ("_LOOP", "_COEFFICIENTS", "_LIMIT_COUNTS", "_KIND"):
+        monkeypatch.setattr(jit, name, None)
+    if request.param == "aot":
+        assert aot.ensure_built(quiet=True) is not None, "the ahead-of-time loop could not be built"
+
+        def no_jit():
+            raise AssertionError("the ahead-of-time loop handed its arguments to numba's JIT")
+
+        monkeypatch.setattr(jit, "numba_loop", no_jit)
+    else:
+        monkeypatch.setenv(jit.NO_AOT_ENV, "0")
+    yield request.param
+    assert jit.kind() == request.param
+
+
 def _assert_identical(a: RunTraces, b: RunTraces) -> None:
     for name in FIELDS:
         x, y = getattr(a, name), getattr(b, name)
@@ -99,7 +121,7 @@ def _assert_identical(a: RunTraces, b: RunTraces) -> None:
 
 
 @pytest.mark.parametrize("case", list(CASES))
-def test_compiled_loop_equals_interpreted_bit_for_bit(case):
+def test_compiled_loop_equals_interpreted_bit_for_bit(case, backend):
     cfg = _config(*CASES[case])
     compiled = run_engine(cfg, compiled=True)
     interpreted = run_engine(cfg, compiled=False)
@@ -107,13 +129,13 @@ def test_compiled_loop_equals_interpreted_bit_for_bit(case):
     _assert_identical(compiled, interpreted)
 
 
-def test_split_controllers_compiled_equals_interpreted():
+def test_split_controllers_compiled_equals_interpreted(backend):
     cfg = _config("test2_a2", "cascade", {}, {}, {})
     cfg.split_controllers = True
     _assert_identical(run_engine(cfg, compiled=True), run_engine(cfg, compiled=False))
 
 
-def test_the_case_list_exercises_what_it_claims():
+def test_the_case_list_exercises_what_it_claims(backend):
     """Guard against cases that silently stop testing their branch (e.g. a gyro that never saturates)."""
     cfg = _config(*CASES["vibration, noisy sensors, relative pick-off"])
     tr = run_engine(cfg, compiled=True)
@@ -129,7 +151,7 @@ def test_the_case_list_exercises_what_it_claims():
     assert (np.abs(tr.joint_position) > travel).any(axis=0).all()  # both joints in contact
 
 
-def test_recordings_of_both_loops_are_identical(tmp_path):
+def test_recordings_of_both_loops_are_identical(tmp_path, backend):
     from mcap.reader import make_reader
 
     cfg = _config("test2_a2", "cascade", {}, {}, {}, duration=0.3)
@@ -178,6 +200,7 @@ _FRESH_PROCESS = """
 import sys
 import numpy as np
 from pathlib import Path
+from gimbal_ws import jit
 from gimbal_ws.engine import run_engine
 from gimbal_ws.metrics import compute_metrics
 from gimbal_ws.runconfig import from_scenario
@@ -192,15 +215,16 @@ same = all(
     np.array_equal(a.view(np.int64), getattr(interpreted, k).view(np.int64))
     for k, a in compiled.arrays().items()
 )
-print(unused, same, metrics == compute_metrics(interpreted))
+print(unused, same, metrics == compute_metrics(interpreted), jit.kind(), "numba" in sys.modules)
 """
 
 
-def test_a_fresh_process_loads_the_cached_loop_alone(tmp_path):
-    """A process that finds the loop in numba's cache (warmed here) loads it without setting up
-    numba's target (gimbal_ws.numbastart: no scipy, none of numba's lowerings), and the loaded code
-    computes the interpreted traces bit for bit, coefficient fills and the metrics' limit counts
-    included."""
+def test_a_fresh_process_loads_the_compiled_loop_alone(tmp_path, backend):
+    """A fresh process loads the ahead-of-time module without importing numba at all, or (numba's
+    JIT) finds the loop in numba's cache (warmed here) and loads it without setting up numba's
+    target (gimbal_ws.numbastart: no scipy, none of numba's lowerings); the loaded code computes the
+    interpreted traces bit for bit, coefficient fills and the metrics' limit counts included."""
+    import os
     import subprocess
     import sys
 
@@ -210,9 +234,11 @@ def test_a_fresh_process_loads_the_cached_loop_alone(tmp_path):
     compute_metrics(run_engine(_config("test2_a2", "cascade", {}, {}, {}), compiled=True))  # warm cache
     out = subprocess.run(
         [sys.executable, "-c", _FRESH_PROCESS, str(scenario)],
-        capture_output=True, text=True, timeout=900, check=True,
+        capture_output=True, text=True, timeout=900, check=True, env=dict(os.environ),
     )  # fmt: skip
-    assert out.stdout.strip().splitlines()[-1] == "[] True True", out.stdout[-2000:] + out.stderr[-2000:]
+    expected = f"[] True True {backend} {backend == 'jit'}"
+    assert out.stdout.strip().splitlines()[-1] == expected, out.stdout[-2000:] + out.stderr[-2000:]
+    assert "not built ahead of time" not in out.stderr
 
 
 def test_no_installed_package_extends_numba():
