@@ -10,9 +10,10 @@ The probe runs in a temporary directory, so the gimbal_ws it measures is the one
 
 Each repeat is a new process; per stage the median. Stages: numpy; the command's modules (cli,
 run, batch); the scenario (YAML, validation: pydantic's models built on import); the engine's
-modules; numba and the compiled loop (gimbal_ws.jit.loop: numba imported, its runtime started,
-the kernels registered); the first run_loop (the loop and coefficient kernels loaded from numba's
-cache, the inputs sampled, the stepping); the recording (gimbal_ws.engine._record: encoding,
+modules; the compiled loop (gimbal_ws.jit.loop: the ahead-of-time module loaded, gimbal_ws.aot, or
+numba imported, its runtime started, the kernels registered); the first run_loop (with numba's JIT,
+the loop and coefficient kernels loaded from numba's cache; the inputs sampled, the stepping); the
+recording (gimbal_ws.engine._record: encoding,
 /tf, chunks, compression, summary); the metrics from the traces in memory. Python's own start-up
 (and the ROS wheels' re-exec of the interpreter) comes before the first stage: ``python_s``.
 """
@@ -49,7 +50,7 @@ from gimbal_ws import engine, jit
 from gimbal_ws.metrics import compute_metrics
 mark("engine modules")
 loop = jit.loop()
-mark("numba and the compiled loop (jit.loop)")
+mark("the compiled loop (jit.loop: ahead of time, or numba)")
 cfg = configs[0]
 objs = engine.RunObjects(cfg)
 traces = engine.run_loop(cfg, objs, loop)

@@ -23,7 +23,6 @@ import hashlib
 import importlib.machinery
 import importlib.util
 import os
-import platform
 import shutil
 import subprocess
 import sys
@@ -63,7 +62,7 @@ def key() -> str | None:
     if nv is None:
         return None
     h = hashlib.sha256()
-    for part in (nv, numpy.__version__, sys.version, platform.machine(), MODULE):
+    for part in (nv, numpy.__version__, sys.version, os.uname().machine, MODULE):
         h.update(part.encode() + b"\0")
     for m in jit.kernel_modules():
         h.update(Path(m.__file__).read_bytes())
@@ -141,9 +140,8 @@ def accepts(spec: tuple[tuple[str, int], ...], args: tuple) -> bool:
 
 def signatures():
     """{exported name: (numba signature, the Python function compiled)} of the module."""
-    from numba.core import types
-
     import gimbal_plant.kernels as pk
+    from numba.core import types
 
     from gimbal_ws import jit
 

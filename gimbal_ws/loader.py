@@ -32,6 +32,7 @@ from gimbal_ws.recording.fastdecode import (
     indexed_per_message,
     iter_channel_blocks,
     iter_chunk_messages,
+    sorted_distinct,
 )
 from gimbal_ws.recording.reader import iter_decoded, load_yaml, read_summary, require_gimbal_run
 from gimbal_ws.schema import STEP_TOPIC
@@ -266,7 +267,7 @@ def load_traces(path: Path | str) -> RunTraces:
     for topic, block in _blocks(summary.path, present, summary.mcap_summary):
         per_topic[topic].append(block)
     step = per_topic.get(STEP_TOPIC, [])
-    stamps = np.unique(np.concatenate([b.stamps for b in step])) if step else np.zeros(0, np.int64)
+    stamps = sorted_distinct(np.concatenate([b.stamps for b in step])) if step else np.zeros(0, np.int64)
     if stamps.size == 0:
         raise UserError(f"{summary.path}: no {STEP_TOPIC} message could be read")
     dt_ns = _dt_ns(summary.metadata, stamps, summary.path)

@@ -247,3 +247,19 @@ def test_no_installed_package_extends_numba():
     from importlib.metadata import entry_points
 
     assert list(entry_points(group="numba_extensions")) == []
+
+
+def test_without_the_built_module_numba_runs_the_loop_and_says_so_once(tmp_path, monkeypatch, capsys):
+    """Where the ahead-of-time module is not built for these sources (here: an empty cache), the
+    engine runs numba's JIT, the same traces, and says once per process how to build it."""
+    from gimbal_ws import jit
+
+    for name in ("_LOOP", "_COEFFICIENTS", "_LIMIT_COUNTS", "_KIND", "_SAID_NOT_BUILT"):
+        monkeypatch.setattr(jit, name, None if name != "_SAID_NOT_BUILT" else False)
+    monkeypatch.setenv("GIMBAL_AOT_CACHE", str(tmp_path))
+    cfg = _config("test2_a2", "cascade", {}, {}, {}, duration=0.2)
+    first = run_engine(cfg, compiled=True)
+    run_engine(cfg, compiled=True)
+    assert jit.kind() == "jit"
+    assert capsys.readouterr().err.count("not built ahead of time") == 1
+    _assert_identical(first, run_engine(cfg, compiled=False))

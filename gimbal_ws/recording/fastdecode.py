@@ -87,6 +87,15 @@ def indexed_per_message(reader: Any) -> bool:
     return has_chunk_index(reader) and all(c.message_index_offsets for c in summary.chunk_indexes)
 
 
+def sorted_distinct(a: np.ndarray) -> np.ndarray:
+    """``np.unique(a)`` of a 1-d integer array, without numpy.ma: np.unique imports it (0.04-0.1 s
+    of a fresh process that reads a recording)."""
+    s = np.sort(a)
+    if s.size == 0:
+        return s
+    return s[np.concatenate(([True], s[1:] != s[:-1]))]
+
+
 def iter_channel_blocks(
     reader: Any, channel_ids: set[int], batch_bytes: int = BATCH_BYTES
 ) -> Iterator[tuple[int, np.ndarray, np.ndarray, np.ndarray]]:
@@ -176,7 +185,7 @@ def _batch_blocks(
         data_len = lengths - 22
         if int(data_len.min()) < 0 or int((offsets + 9 + lengths).max()) > buf.size:
             raise struct.error("MCAP chunk: a record runs past the end of the chunk")
-        for length in np.unique(data_len).tolist():
+        for length in sorted_distinct(data_len).tolist():
             sel = data_len == length
             if length == 0:
                 rows = np.zeros((int(sel.sum()), 0), np.uint8)
