@@ -130,3 +130,38 @@ def test_readers_refuse_truncated_and_foreign_buffers(index):
         read(data[:cut])
     with pytest.raises(wire.WireError):
         read(b"\x00\x03\x00\x00" + data[4:])  # an XCDR2 / parameter-list encapsulation
+
+
+@pytest.mark.parametrize("index", range(11))
+def test_encoders_give_rclpy_serialize_message_bytes_but_its_uninitialized_padding(index):
+    """Byte for byte what rclpy's C serializer writes for the same message, except where it leaves
+    alignment padding as it found it (ours is zeroed): any other difference (a value, a count, a
+    string) would also fail ``deserialize_message(data) == reference`` above."""
+    data, reference, _msg_type = _cases()[index]
+    theirs = serialize_message(reference)
+    assert len(theirs) >= len(data)
+    differ = [i for i in range(len(data)) if data[i] != theirs[i]]
+    assert all(data[i] == 0 for i in differ)
+    assert all(i >= 4 and (i - 4) % 8 for i in differ)  # never the first byte of an aligned double
+
+
+@pytest.mark.parametrize("index", range(11))
+def test_readers_of_a_learnt_shape_read_what_the_field_by_field_reader_reads(index):
+    """A shape is learnt from the first buffer; the next of that shape goes through its compiled
+    reader; one with a padding byte set (rclpy may send that) still reads, field by field."""
+    data, reference, msg_type = _cases()[index]
+    read = wire.READERS[_type_name(msg_type)]
+    assert read(data) == read(data) == read(bytes(data)) == _expected(reference)
+    theirs = serialize_message(reference)[: len(data)]
+    padded = bytes(b if b == d else 0xA5 for b, d in zip(theirs, data, strict=True))
+    assert read(padded) == _expected(reference)
+
+
+def test_a_joint_state_of_another_shape_with_the_same_length_reads_its_own_names():
+    pos, vel, eff = (0.5, -0.25), (1.5, 2.5), (-3.0, 4.0)
+    mine = wire.joint_states(T_NS, pos, vel, eff)
+    assert wire.read_joint_state(mine) == (T_NS, list(topics.JOINTS), pos, vel, eff)  # learnt
+    other = wire.joint_state(T_NS, ["a" * len(n) for n in topics.JOINTS], pos, vel, eff)
+    assert len(other) == len(mine)
+    assert wire.read_joint_state(other)[1] == ["a" * len(n) for n in topics.JOINTS]
+    assert wire.read_joint_state(mine)[1] == list(topics.JOINTS)

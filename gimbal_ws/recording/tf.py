@@ -81,6 +81,16 @@ def _joint_transforms(q_outer: Sequence[float], q_inner: Sequence[float]) -> lis
 
 def joint_tf(t_ns: int, eta: float, eps: float) -> bytes:
     """/tf: base → gimbal_outer (azimuth η) → gimbal_inner (elevation ε)."""
+    q_outer, q_inner = joint_rotations(eta, eps)
+    pack = _joint_tf_packer()
+    if pack is None:
+        return tf_message(t_ns, _joint_transforms(q_outer, q_inner))
+    sec, nsec = divmod(t_ns, 1_000_000_000)
+    return pack(sec, nsec, q_outer, q_inner)
+
+
+def _joint_tf_any(t_ns: int, eta: float, eps: float) -> bytes:
+    """``joint_tf`` field by field (``tf_message``): what the compiled layouts are checked against."""
     return tf_message(t_ns, _joint_transforms(*joint_rotations(eta, eps)))
 
 
@@ -106,7 +116,35 @@ def _joint_tf_layout() -> tuple[np.ndarray, tuple[int, ...], tuple[int, ...]] | 
     layout = (np.frombuffer(probe, dtype=np.uint8), tuple(stamps), tuple(quats))
     t_ns, eta, eps = 1_234_567_891, 0.3, -1.1  # the layout must encode what joint_tf encodes
     rows = _joint_tf_rows(layout, np.array([t_ns]), np.array([eta]), np.array([eps]))
-    return layout if rows[0].tobytes() == joint_tf(t_ns, eta, eps) else None
+    return layout if rows[0].tobytes() == _joint_tf_any(t_ns, eta, eps) else None
+
+
+@functools.cache
+def _joint_tf_packer():
+    """``pack(sec, nsec, q_outer, q_inner)`` → the /tf message ``joint_tf`` writes, in one
+    ``struct`` call whose ``s`` fields are the bytes every such message shares (frames, counts,
+    translations, padding); None (then ``tf_message`` writes each) unless the layout's two stamps
+    and two quaternions (x y z w, consecutive) are where ``_joint_tf_layout`` found them and one
+    message comes out as ``tf_message`` writes it."""
+    layout = _joint_tf_layout()
+    if layout is None:
+        return None
+    template, (s0, s1), quats = (bytes(layout[0]), layout[1], layout[2])
+    q0, q1 = quats[0], quats[4]
+    if list(quats) != [q0 + 8 * i for i in range(4)] + [q1 + 8 * i for i in range(4)] or not (
+        s0 + 8 <= q0 and q0 + 32 <= s1 and s1 + 8 <= q1
+    ):
+        return None
+    c = (template[:s0], template[s0 + 8 : q0], template[q0 + 32 : s1], template[s1 + 8 : q1], template[q1 + 32 :])
+    packer = struct.Struct("<{}siI{}s4d{}siI{}s4d{}s".format(*map(len, c))).pack
+
+    def pack(sec: int, nsec: int, q_outer: Sequence[float], q_inner: Sequence[float]) -> bytes:
+        return packer(c[0], sec, nsec, c[1], *q_outer, c[2], sec, nsec, c[3], *q_inner, c[4])
+
+    t_ns, eta, eps = 1_234_567_891, 0.3, -1.1
+    q_outer, q_inner = joint_rotations(eta, eps)
+    sec, nsec = divmod(t_ns, 1_000_000_000)
+    return pack if pack(sec, nsec, q_outer, q_inner) == _joint_tf_any(t_ns, eta, eps) else None
 
 
 def _joint_tf_rows(

@@ -30,6 +30,7 @@ from gimbal_common.ros import topics
 
 NS_PER_S = 1_000_000_000
 _ENCAPSULATION_LE = b"\x00\x01\x00\x00"
+_CLOCK = struct.Struct("<4siI")
 
 Decoded = tuple[Any, ...]
 
@@ -39,6 +40,11 @@ class WireError(ValueError):
 
 
 # ----------------------------------------------------------------------------------------- encode
+# Each message shape (a stamped type's frame and float64 count; a JointState's names and sequence
+# lengths) is compiled once into one ``struct.Struct`` whose ``s`` fields hold the bytes that every
+# message of that shape shares (frame_id, names, counts, zeroed padding): a message is then one
+# ``pack`` call of its stamp and values (bench/graph_step.py: the field-by-field encoders were a
+# tenth of a composed graph's CPU).
 @cache
 def _header_bytes(frame: str) -> tuple[bytes, int]:
     """The frame_id part of a std_msgs/Header (uint32 length, chars, NUL) and the padding that
@@ -48,49 +54,73 @@ def _header_bytes(frame: str) -> tuple[bytes, int]:
     return part, -(8 + len(part)) % 8
 
 
-def _stamp(t_ns: int) -> bytes:
-    return struct.pack("<iI", t_ns // NS_PER_S, t_ns % NS_PER_S)
-
-
-def _stamped(t_ns: int, frame: str, fmt: str, *values: float) -> bytes:
-    """Header, padding to 8, then float64 ``values``: Vector3Stamped, TwistStamped, AccelStamped,
-    Imu (every field after their Header is float64)."""
+@cache
+def _stamped_layout(frame: str, n: int) -> tuple[struct.Struct, bytes]:
+    """Header (encapsulation, stamp, ``frame``), padding to 8, then ``n`` float64: the Struct and
+    its constant part (frame_id and padding)."""
     part, pad = _header_bytes(frame)
-    return b"".join(
-        (_ENCAPSULATION_LE, _stamp(t_ns), part, bytes(pad), struct.pack(fmt, *map(float, values)))
-    )
+    constant = part + bytes(pad)
+    return struct.Struct(f"<4siI{len(constant)}s{n}d"), constant
+
+
+def _stamped(t_ns: int, frame: str, n: int, values: Sequence[float]) -> bytes:
+    """Header, padding to 8, then the ``n`` float64 ``values``: Vector3Stamped, TwistStamped,
+    AccelStamped, Imu (every field after their Header is float64)."""
+    layout, constant = _stamped_layout(frame, n)
+    sec, nsec = divmod(t_ns, NS_PER_S)
+    return layout.pack(_ENCAPSULATION_LE, sec, nsec, constant, *values)
+
+
+def _stamped_encoder(
+    frame: str, n: int, head: Sequence[float] = (), tail: Sequence[float] = ()
+) -> Callable[..., bytes]:
+    """``_stamped`` of one frame and ``n`` float64 of which the first are always ``head`` and the
+    last always ``tail``: ``encode(t_ns, *the others)``."""
+    constant = _stamped_layout(frame, n)[1] + struct.pack(f"<{len(head)}d", *head)
+    tail_bytes = struct.pack(f"<{len(tail)}d", *tail)
+    pack = struct.Struct(f"<4siI{len(constant)}s{n - len(head) - len(tail)}d{len(tail_bytes)}s").pack
+
+    def encode(t_ns: int, *values: float) -> bytes:
+        sec, nsec = divmod(t_ns, NS_PER_S)
+        return pack(_ENCAPSULATION_LE, sec, nsec, constant, *values, tail_bytes)
+
+    return encode
 
 
 def clock(t_ns: int) -> bytes:
     """rosgraph_msgs/Clock."""
-    return _ENCAPSULATION_LE + _stamp(t_ns)
+    return _CLOCK.pack(_ENCAPSULATION_LE, *divmod(t_ns, NS_PER_S))
 
 
 def vector3_stamped(t_ns: int, frame: str, x: float, y: float, z: float) -> bytes:
-    return _stamped(t_ns, frame, "<3d", x, y, z)
+    return _stamped(t_ns, frame, 3, (x, y, z))
+
+
+_base6 = _stamped_encoder(topics.FRAME_BASE, 6)
+_inner3 = _stamped_encoder(topics.FRAME_INNER, 3)
 
 
 def base_twist(t_ns: int, omega: Sequence[float]) -> bytes:
     """geometry_msgs/TwistStamped: base angular rate (rad/s) in frame base; linear zero."""
-    return _stamped(t_ns, topics.FRAME_BASE, "<6d", 0.0, 0.0, 0.0, *omega)
+    return _base6(t_ns, 0.0, 0.0, 0.0, *omega)
 
 
 def base_accel(t_ns: int, omega_dot: Sequence[float], linear: Sequence[float]) -> bytes:
     """geometry_msgs/AccelStamped: linear (m/s²) then angular (rad/s²) acceleration, frame base."""
-    return _stamped(t_ns, topics.FRAME_BASE, "<6d", *linear, *omega_dot)
+    return _base6(t_ns, *linear, *omega_dot)
 
 
 def los_command(t_ns: int, elevation: float, azimuth: float) -> bytes:
     """A LOS rate (rad/s) or angle (rad) command: y elevation, z azimuth (frame gimbal_inner)."""
-    return vector3_stamped(t_ns, topics.FRAME_INNER, 0.0, elevation, azimuth)
+    return _inner3(t_ns, 0.0, elevation, azimuth)
 
 
 def los_rate(t_ns: int, omega_a: Sequence[float]) -> bytes:
-    return vector3_stamped(t_ns, topics.FRAME_INNER, *omega_a)
+    return _inner3(t_ns, *omega_a)
 
 
 def los_angle(t_ns: int, elevation: float, azimuth: float) -> bytes:
-    return vector3_stamped(t_ns, topics.FRAME_INNER, 0.0, elevation, azimuth)
+    return _inner3(t_ns, 0.0, elevation, azimuth)
 
 
 # Quaternion (x, y, z, w) at its message default, then orientation covariance[0] = -1 (REP-145).
@@ -101,29 +131,50 @@ def gyro(t_ns: int, rate_rde: Sequence[float], noise_density: float = 0.0) -> by
     """sensor_msgs/Imu: measured inertial rates of the inner gimbal with their variance on the
     covariance diagonal; no orientation, no linear acceleration (covariance[0] = -1, REP-145)."""
     var = float(noise_density) ** 2
-    cov = (var, 0.0, 0.0, 0.0, var, 0.0, 0.0, 0.0, var)
-    no_linear = (0.0, 0.0, 0.0, -1.0) + (0.0,) * 8
-    return _stamped(t_ns, topics.FRAME_INNER, "<37d", *_NO_ORIENTATION, *rate_rde, *cov, *no_linear)
+    return _imu(t_ns, *rate_rde, var, 0.0, 0.0, 0.0, var, 0.0, 0.0, 0.0, var)
+
+
+_imu = _stamped_encoder(
+    topics.FRAME_INNER, 37, head=_NO_ORIENTATION, tail=(0.0, 0.0, 0.0, -1.0) + (0.0,) * 8  # no linear
+)
 
 
 @cache
-def _names_bytes(names: tuple[str, ...]) -> bytes:
-    """An empty frame_id and the name sequence of a JointState: body bytes 8 onwards."""
-    out = bytearray(struct.pack("<I", 1) + b"\x00")  # frame_id "" (length counts the NUL)
-    out += bytes(-(8 + len(out)) % 4) + struct.pack("<I", len(names))
+def _joint_state_layout(
+    names: tuple[str, ...], lengths: tuple[int, int, int]
+) -> tuple[struct.Struct, bytes, bytes, bytes]:
+    """A JointState with an empty frame_id, ``names`` and position, velocity, effort of ``lengths``:
+    the Struct (encapsulation, stamp, then per sequence the constant bytes before its float64) and
+    those three constant parts (frame_id, names, counts, padding)."""
+    constant = bytearray()
+    body = 8  # offset in the body (after the encapsulation header): the stamp took bytes 0..7
+
+    def put(data: bytes) -> None:
+        nonlocal body
+        constant.extend(data)
+        body += len(data)
+
+    def align(n: int) -> None:
+        put(bytes(-body % n))
+
+    put(struct.pack("<I", 1) + b"\x00")  # frame_id "" (a string's length counts its NUL)
+    align(4)
+    put(struct.pack("<I", len(names)))
     for name in names:
-        out += bytes(-(8 + len(out)) % 4)
+        align(4)
         data = name.encode() + b"\x00"
-        out += struct.pack("<I", len(data)) + data
-    return bytes(out)
-
-
-def _doubles(out: bytearray, values: Sequence[float]) -> None:
-    out += bytes(-(len(out) - 4) % 4)
-    out += struct.pack("<I", len(values))
-    if values:
-        out += bytes(-(len(out) - 4) % 8)
-        out += struct.pack(f"<{len(values)}d", *map(float, values))
+        put(struct.pack("<I", len(data)) + data)
+    fmt, constants = "<4siI", []
+    for n in lengths:
+        align(4)
+        put(struct.pack("<I", n))
+        if n:  # an empty float64 sequence adds no alignment
+            align(8)
+        fmt += f"{len(constant)}s{n}d"
+        constants.append(bytes(constant))
+        constant.clear()
+        body += 8 * n
+    return struct.Struct(fmt), *constants
 
 
 def joint_state(
@@ -134,10 +185,9 @@ def joint_state(
     effort: Sequence[float] = (),
 ) -> bytes:
     """sensor_msgs/JointState with an empty frame_id."""
-    out = bytearray(_ENCAPSULATION_LE + _stamp(t_ns) + _names_bytes(tuple(names)))
-    for seq in (position, velocity, effort):
-        _doubles(out, seq)
-    return bytes(out)
+    layout, c_pos, c_vel, c_eff = _joint_state_layout(tuple(names), (len(position), len(velocity), len(effort)))
+    sec, nsec = divmod(t_ns, NS_PER_S)
+    return layout.pack(_ENCAPSULATION_LE, sec, nsec, c_pos, *position, c_vel, *velocity, c_eff, *effort)
 
 
 def joint_states(
@@ -182,9 +232,7 @@ def _at(pos: int, n: int) -> int:
     return 4 + ((pos - 4 + n - 1) & ~(n - 1))
 
 
-def _stamped_floats(data: bytes, n: int, skip: int = 0, total: int | None = None) -> Decoded:
-    """(t_ns, the ``n`` float64 after a Header, its padding and ``skip`` float64) of a message
-    whose fields after the Header are ``total`` float64 (default n): a shorter buffer is refused."""
+def _stamped_floats_any(data: bytes, n: int, skip: int, total: int) -> Decoded:
     order = _order(data, 16)
     try:
         sec, nsec, length = _fmt(order, "iII").unpack_from(data, 4)
@@ -192,9 +240,71 @@ def _stamped_floats(data: bytes, n: int, skip: int = 0, total: int | None = None
         values = _fmt(order, f"{n}d").unpack_from(data, start + 8 * skip)
     except struct.error as exc:
         raise WireError(str(exc)) from None
-    if len(data) < start + 8 * (total or n):
-        raise WireError(f"{len(data)} bytes: too short for {total or n} float64 after the header")
+    if len(data) < start + 8 * total:
+        raise WireError(f"{len(data)} bytes: too short for {total} float64 after the header")
     return (sec * NS_PER_S + nsec, *values)
+
+
+class _Shapes:
+    """Per buffer length, readers of the message shapes this process has met (a compiled
+    ``struct`` each): a buffer of a known shape is read by one ``unpack`` and a compare of its
+    constant bytes; any other by the field-by-field reader. A shape is learnt from a buffer that
+    this module's encoder of the same values gives back byte for byte (little endian, zeroed
+    padding: what every node here sends), so a known shape reads exactly what the field-by-field
+    reader reads. At most ``LIMIT`` shapes are kept (an odd sender cannot grow the table)."""
+
+    LIMIT = 32
+
+    def __init__(self) -> None:
+        self.by_length: dict[int, list[Callable[[bytes], Decoded | None]]] = {}
+        self.count = 0
+
+    def learn(self, length: int, read: Callable[[bytes], Decoded | None]) -> None:
+        if self.count < self.LIMIT:
+            self.by_length.setdefault(length, []).append(read)
+            self.count += 1
+
+
+def _stamped_shape_reader(
+    constant: bytes, total: int, n: int, skip: int
+) -> tuple[int, Callable[[bytes], Decoded | None]]:
+    """(buffer length, reader) of a stamped message whose Header's frame part is ``constant``."""
+    unpack = struct.Struct(f"<4siI{len(constant)}s{8 * skip}x{n}d").unpack_from
+
+    def read(data: bytes) -> Decoded | None:
+        enc, sec, nsec, frame, *values = unpack(data)
+        if enc != _ENCAPSULATION_LE or frame != constant:
+            return None
+        return (sec * NS_PER_S + nsec, *values)
+
+    return struct.calcsize(f"<4siI{len(constant)}s{total}d"), read
+
+
+def _stamped_reader(n: int, skip: int = 0, total: int | None = None) -> Callable[[bytes], Decoded]:
+    """A reader of (t_ns, the ``n`` float64 after a Header, its padding and ``skip`` float64) of a
+    message whose fields after the Header are ``total`` float64 (default n): a shorter buffer is
+    refused."""
+    total = total or n
+    shapes = _Shapes()
+
+    def read_stamped(data: bytes) -> Decoded:
+        for read in shapes.by_length.get(len(data), ()):
+            got = read(data)
+            if got is not None:
+                return got
+        decoded = _stamped_floats_any(data, n, skip, total)
+        if data[:4] == _ENCAPSULATION_LE:
+            (length,) = struct.unpack_from("<I", data, 12)
+            try:
+                frame = bytes(data[16 : 15 + length]).decode()
+            except UnicodeDecodeError:
+                return decoded
+            size, read = _stamped_shape_reader(_stamped_layout(frame, total)[1], total, n, skip)
+            if size == len(data) and read(data) == decoded:
+                shapes.learn(size, read)
+        return decoded
+
+    return read_stamped
 
 
 def read_clock(data: bytes) -> Decoded:
@@ -203,24 +313,54 @@ def read_clock(data: bytes) -> Decoded:
     return (sec * NS_PER_S + nsec,)
 
 
-def read_vector3_stamped(data: bytes) -> Decoded:
-    """geometry_msgs/Vector3Stamped → (t_ns, x, y, z)."""
-    return _stamped_floats(data, 3)
+read_vector3_stamped = _stamped_reader(3)
+"""geometry_msgs/Vector3Stamped → (t_ns, x, y, z)."""
 
+read_twist_or_accel_stamped = _stamped_reader(6)
+"""geometry_msgs/TwistStamped or AccelStamped → (t_ns, linear x y z, angular x y z)."""
 
-def read_twist_or_accel_stamped(data: bytes) -> Decoded:
-    """geometry_msgs/TwistStamped or AccelStamped → (t_ns, linear x y z, angular x y z)."""
-    return _stamped_floats(data, 6)
-
-
-def read_imu(data: bytes) -> Decoded:
-    """sensor_msgs/Imu → (t_ns, angular_velocity x, y, z): after the quaternion (4 float64) and its
-    3x3 covariance (9 float64)."""
-    return _stamped_floats(data, 3, skip=13, total=37)
+read_imu = _stamped_reader(3, skip=13, total=37)
+"""sensor_msgs/Imu → (t_ns, angular_velocity x, y, z): after the quaternion (4 float64) and its
+3x3 covariance (9 float64)."""
 
 
 def read_joint_state(data: bytes) -> Decoded:
     """sensor_msgs/JointState → (t_ns, names, position, velocity, effort)."""
+    for read in _JOINT_STATE_SHAPES.by_length.get(len(data), ()):
+        got = read(data)
+        if got is not None:
+            return got
+    decoded = _read_joint_state_any(data)
+    t_ns, names, *arrays = decoded
+    if joint_state(t_ns, names, *arrays) == data:
+        size, read = _joint_state_shape_reader(tuple(names), tuple(len(a) for a in arrays))
+        _JOINT_STATE_SHAPES.learn(size, read)
+    return decoded
+
+
+def _joint_state_shape_reader(
+    names: tuple[str, ...], lengths: tuple[int, int, int]
+) -> tuple[int, Callable[[bytes], Decoded | None]]:
+    """(buffer length, reader) of the JointStates ``joint_state`` writes for ``names`` and sequences
+    of ``lengths``."""
+    layout, c_pos, c_vel, c_eff = _joint_state_layout(names, lengths)
+    unpack, as_list = layout.unpack, list
+    i_vel = 4 + lengths[0]  # the index of each constant part in what ``unpack`` gives
+    i_eff = i_vel + 1 + lengths[1]
+
+    def read(data: bytes) -> Decoded | None:
+        v = unpack(data)
+        if v[0] != _ENCAPSULATION_LE or v[3] != c_pos or v[i_vel] != c_vel or v[i_eff] != c_eff:
+            return None
+        return (v[1] * NS_PER_S + v[2], as_list(names), v[4:i_vel], v[i_vel + 1 : i_eff], v[i_eff + 1 :])
+
+    return layout.size, read
+
+
+_JOINT_STATE_SHAPES = _Shapes()
+
+
+def _read_joint_state_any(data: bytes) -> Decoded:
     order = _order(data, 16)
     u32 = _fmt(order, "I")
     try:
