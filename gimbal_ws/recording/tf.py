@@ -135,7 +135,8 @@ def _joint_tf_packer():
         s0 + 8 <= q0 and q0 + 32 <= s1 and s1 + 8 <= q1
     ):
         return None
-    c = (template[:s0], template[s0 + 8 : q0], template[q0 + 32 : s1], template[s1 + 8 : q1], template[q1 + 32 :])
+    bounds = ((0, s0), (s0 + 8, q0), (q0 + 32, s1), (s1 + 8, q1), (q1 + 32, len(template)))
+    c = tuple(template[a:b] for a, b in bounds)  # the constant parts around the stamps and quaternions
     packer = struct.Struct("<{}siI{}s4d{}siI{}s4d{}s".format(*map(len, c))).pack
 
     def pack(sec: int, nsec: int, q_outer: Sequence[float], q_inner: Sequence[float]) -> bytes:

@@ -77,7 +77,6 @@ class _ChunkZstd:
 mcap.writer.zstandard = _ChunkZstd  # type: ignore[assignment] - mcap is pinned (requirements/*.lock)
 
 _PAIR = struct.Struct("<QQ")
-_HEAD = struct.Struct("<BQHIQQ")  # a Message record's fields before its data (as MESSAGE_HEAD)
 
 
 def software_versions() -> dict[str, str]:
@@ -132,13 +131,14 @@ class RunWriter:
         self._mcap.start(profile="ros2", library=f"gimbal_ws {software_versions().get('gimbal_ws', '')}")
         self._info = BagInfo(file_name=self.mcap_path.name)
         self._channels: dict[str, int] = {}
+        self._channel_info: dict[int, TopicInfo] = {}  # channel id -> its topic's info (counts)
         self._schemas: dict[str, int] = {}
         self._chunk_bytes = chunk_bytes
         self._flush_interval = flush_interval_s
         self._pending = 0
         self._last_flush = time.monotonic()
-        self._queue: list[bytes] = []  # Message records written since the last _drain
-        self._queue_meta: list[tuple[int, int, int]] = []  # their (channel, log time, record size)
+        self._queue: list[bytes] = []  # the data of the messages written since the last _drain
+        self._queue_meta: list[tuple[int, int, int]] = []  # their (channel, log time, publish time)
         self._closed = False
         records = {k: dict(v) for k, v in (metadata or {}).items()}
         # /tf, /tf_static and /robot_description written with the joint states (gimbal_ws.recording.tf)
@@ -178,7 +178,9 @@ class RunWriter:
             schema_id=schema_id,
             metadata={"offered_qos_profiles": qos_yaml(profiles), "topic_type_hash": digest},
         )
-        self._info.topics[topic] = TopicInfo(topic, full, digest, profiles)
+        self._info.topics[topic] = self._channel_info[self._channels[topic]] = TopicInfo(
+            topic, full, digest, profiles
+        )
 
     @property
     def topics(self) -> dict[str, str]:
@@ -196,21 +198,14 @@ class RunWriter:
         channel = self._channels.get(topic)
         if channel is None:
             raise KeyError(f"topic {topic!r} not registered: call add_topic first")
-        info = self._info.topics[topic]
-        data = bytes(cdr)
-        publish = log_time_ns if publish_time_ns is None else publish_time_ns
-        # Queued as its Message record; moved into the open chunk a batch at a time (_drain).
-        self._queue.append(
-            _HEAD.pack(Opcode.MESSAGE, 22 + len(data), channel, info.count, log_time_ns, publish)
-        )
+        # Queued as it came; its Message record (sequence number, header) is made with the others
+        # of the batch when they move into the open chunk (_drain).
+        data = cdr if type(cdr) is bytes else bytes(cdr)
         self._queue.append(data)
-        self._queue_meta.append((channel, log_time_ns, MESSAGE_OVERHEAD + len(data)))
-        info.count += 1
-        if self._info.start_ns is None or log_time_ns < self._info.start_ns:
-            self._info.start_ns = log_time_ns
-        if self._info.end_ns is None or log_time_ns > self._info.end_ns:
-            self._info.end_ns = log_time_ns
-        self._pending += len(cdr) + MESSAGE_OVERHEAD
+        self._queue_meta.append(
+            (channel, log_time_ns, log_time_ns if publish_time_ns is None else publish_time_ns)
+        )
+        self._pending += len(data) + MESSAGE_OVERHEAD
         if self._pending >= self._chunk_bytes or time.monotonic() - self._last_flush >= self._flush_interval:
             self.flush()
         if self._tf is not None and topic == JOINT_STATES:
@@ -412,16 +407,46 @@ class RunWriter:
         self.write(topic, cdr.serialize(msg, self._info.topics[topic].type), t_ns, t_ns)
 
     def _drain(self) -> None:
-        """Move the queued Message records into the open chunk (what ``mcap``'s add_message does one
-        message at a time, ~10 µs each in Python; here a batch is one join and a few numpy calls)."""
+        """Move the queued messages into the open chunk as Message records, with their sequence
+        numbers (per topic, in the order written) and the bag's counts and time range: what
+        ``mcap``'s add_message does one message at a time (~10 µs each in Python), here a batch at
+        a time in a few numpy calls."""
         if not self._queue_meta:
             return
         meta = np.array(self._queue_meta, dtype=np.int64).reshape(-1, 3)
+        sizes = np.fromiter(map(len, self._queue), dtype=np.int64, count=len(self._queue))
         data = np.frombuffer(b"".join(self._queue), dtype=np.uint8)
         self._queue.clear()
         self._queue_meta.clear()
-        offsets = np.cumsum(meta[:, 2]) - meta[:, 2]
-        self._append_records(data, meta[:, 0], meta[:, 1], offsets)
+        if int(meta[:, 1:].min()) < 0:
+            raise ValueError(f"{self.mcap_path}: a message logged or published before time 0")
+        n = int(sizes.shape[0])
+        channels, logs = meta[:, 0], meta[:, 1]
+        head = np.zeros(n, dtype=MESSAGE_HEAD)
+        head["opcode"] = Opcode.MESSAGE
+        head["length"] = sizes + (MESSAGE_OVERHEAD - 9)
+        head["channel"] = channels
+        head["log_time"] = logs
+        head["publish_time"] = meta[:, 2]
+        sequence = head["sequence"]
+        for channel in np.unique(channels).tolist():
+            mine = channels == channel
+            info = self._channel_info[channel]
+            count = int(np.count_nonzero(mine))
+            sequence[mine] = np.arange(info.count, info.count + count, dtype=np.uint64)
+            info.count += count
+        lo, hi = int(logs.min()), int(logs.max())
+        self._info.start_ns = lo if self._info.start_ns is None else min(lo, self._info.start_ns)
+        self._info.end_ns = hi if self._info.end_ns is None else max(hi, self._info.end_ns)
+        # records: each message's head, then its data
+        record_sizes = sizes + MESSAGE_OVERHEAD
+        offsets = np.cumsum(record_sizes) - record_sizes
+        records = np.empty(int(record_sizes.sum()), dtype=np.uint8)
+        records[(offsets[:, None] + np.arange(MESSAGE_OVERHEAD)).reshape(-1)] = head.view(np.uint8)
+        shift = offsets + MESSAGE_OVERHEAD - (np.cumsum(sizes) - sizes)  # record start - data start
+        data_at = np.arange(data.shape[0]) + np.repeat(shift, sizes)
+        records[data_at] = data
+        self._append_records(records, channels, logs, offsets)
 
     def flush(self) -> None:
         """Close the open chunk and hand everything to the OS (survives a SIGKILL from here on)."""
@@ -439,6 +464,7 @@ class RunWriter:
 
     # -- finish --------------------------------------------------------------------------------
     def counts(self) -> dict[str, int]:
+        self._drain()
         return {name: t.count for name, t in self._info.topics.items()}
 
     def close(self) -> dict[str, int]:

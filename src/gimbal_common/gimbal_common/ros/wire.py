@@ -134,9 +134,8 @@ def gyro(t_ns: int, rate_rde: Sequence[float], noise_density: float = 0.0) -> by
     return _imu(t_ns, *rate_rde, var, 0.0, 0.0, 0.0, var, 0.0, 0.0, 0.0, var)
 
 
-_imu = _stamped_encoder(
-    topics.FRAME_INNER, 37, head=_NO_ORIENTATION, tail=(0.0, 0.0, 0.0, -1.0) + (0.0,) * 8  # no linear
-)
+_NO_LINEAR = (0.0, 0.0, 0.0, -1.0) + (0.0,) * 8  # linear acceleration and its covariance (REP-145)
+_imu = _stamped_encoder(topics.FRAME_INNER, 37, head=_NO_ORIENTATION, tail=_NO_LINEAR)
 
 
 @cache
@@ -185,7 +184,8 @@ def joint_state(
     effort: Sequence[float] = (),
 ) -> bytes:
     """sensor_msgs/JointState with an empty frame_id."""
-    layout, c_pos, c_vel, c_eff = _joint_state_layout(tuple(names), (len(position), len(velocity), len(effort)))
+    lengths = (len(position), len(velocity), len(effort))
+    layout, c_pos, c_vel, c_eff = _joint_state_layout(tuple(names), lengths)
     sec, nsec = divmod(t_ns, NS_PER_S)
     return layout.pack(_ENCAPSULATION_LE, sec, nsec, c_pos, *position, c_vel, *velocity, c_eff, *effort)
 
