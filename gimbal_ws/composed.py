@@ -72,12 +72,10 @@ def main(argv: list[str] | None = None) -> int:
         # The nodes hand each other what they publish (gimbal_common.ros.inprocess: no DDS between
         # them) and hand the recorder all of it (RecorderNode.record_local): no DDS delivery and no
         # callback per recorded message, and nothing for the plant's start to wait for.
-        delivery = LocalDelivery(executor)
-        delivery.connect(nodes)
         local = Counter(topic for node in nodes for topic in node.publishers_by_topic)
         recorder = RecorderNode(args.out, metadata, local_topics=local)
-        for node in nodes:
-            node.tap_publishers(recorder.record_local, recorder.local_topics)
+        delivery = LocalDelivery(executor)
+        delivery.connect(nodes, record=recorder.record_local, recorded=recorder.local_topics)
         executor.add_node(recorder)
 
         def drain_and_close() -> None:

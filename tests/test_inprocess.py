@@ -41,13 +41,16 @@ class FakeNode:
         if self.on_read is not None:
             self.on_read(topic, data)
 
-    def publish_locally(self, topic, readers, send, _check_every) -> None:
-        if readers:
-            self.sends[topic] = (readers, send)
+    def publish_locally(self, topic, readers, send, _check_every, record=None) -> None:
+        if readers or record is not None:
+            self.sends[topic] = (readers, send, record)
 
     def publish(self, topic: str, data: bytes) -> None:
-        readers, send = self.sends[topic]
-        send(readers, data)
+        readers, send, record = self.sends[topic]
+        if readers:
+            send(readers, data)
+        if record is not None:
+            record(topic, data)
 
     def request_stop(self, code: int) -> None:
         self.stopped_with = code
@@ -117,6 +120,48 @@ def test_a_reader_that_raises_stops_every_node_with_code_1(capsys):
     assert len(log) == 1  # the second message was dropped with the queue
     a.publish("/x", b"3")  # closed: nothing more is delivered
     assert ex.run() == 0 and len(log) == 1
+
+
+def test_connect_hands_the_recorded_topics_to_record_as_they_are_published():
+    log: list = []
+    recorded: list = []
+    ex = FakeExecutor()
+    delivery = LocalDelivery(ex)
+    a = FakeNode(reads=[], publishes=["/x", "/y"], log=log)
+    b = FakeNode(reads=["/x"], publishes=[], log=log)
+    delivery.connect([a, b], record=lambda t, d: recorded.append((t, d)), recorded={"/x"})
+    a.publish("/x", b"1")
+    assert set(a.sends) == {"/x"}  # /y: read and recorded by nobody here
+    assert recorded == [("/x", b"1")] and log == []  # recorded at once, delivered from the executor
+    ex.run()
+    assert log == [(b, "/x", b"1")]
+
+
+def test_a_message_object_is_serialized_once_for_the_readers_and_the_recorder(monkeypatch):
+    """GimbalNode.publish_locally: the CDR of a message object (e.g. /diagnostics) is made once and
+    handed to both; DDS gets the object only while someone outside listens."""
+    from types import SimpleNamespace
+
+    import rclpy.serialization
+    from geometry_msgs.msg import Vector3Stamped
+    from gimbal_common.ros.runtime import GimbalNode
+
+    calls: list = []
+    real = rclpy.serialization.serialize_message
+    monkeypatch.setattr(rclpy.serialization, "serialize_message", lambda m: calls.append(m) or real(m))
+    pub = SimpleNamespace(get_subscription_count=lambda: 1)
+    dds: list = []
+    node = SimpleNamespace(publishers_by_topic={"/v": pub}, _dds_publish={"/v": dds.append}, sent={"/v": 0})
+    sent: list = []
+    recorded: list = []
+    GimbalNode.publish_locally(
+        node, "/v", [print], lambda r, d: sent.append(d), 10, lambda t, d: recorded.append(d)
+    )
+    msg = Vector3Stamped()
+    msg.vector.y = 2.5
+    pub.publish(msg)
+    assert len(calls) == 1 and sent == recorded == [real(msg)]
+    assert dds == [] and node.sent["/v"] == 1  # one subscription matched: the local reader's own
 
 
 def test_close_drops_the_queue_and_later_messages():

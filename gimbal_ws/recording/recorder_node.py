@@ -48,10 +48,12 @@ DRAIN_MAX_S = 15.0
 ORPHAN_DRAIN_MAX_S = 1.0  # the runner is dead: finalize within its 2 s
 
 
+_STAMP = (struct.Struct(">iI").unpack_from, struct.Struct("<iI").unpack_from)  # by byte order
+
+
 def stamp_ns(cdr: bytes) -> int:
     """The stamp of a CDR message whose first field is a Header or Time (sec, nanosec)."""
-    fmt = "<iI" if cdr[1] & 1 else ">iI"  # encapsulation kind: odd = little endian
-    sec, nanosec = struct.unpack_from(fmt, cdr, 4)
+    sec, nanosec = _STAMP[cdr[1] & 1](cdr, 4)  # encapsulation kind: odd = little endian
     return sec * 1_000_000_000 + nanosec
 
 
@@ -175,8 +177,9 @@ class RecorderNode(Node):
     def record_local(self, topic: str, raw: bytes) -> None:
         """A message of ``topic`` (one of ``local_topics``) that a node of this process published:
         written as if DDS had delivered it (the same CDR bytes, stamped the same)."""
-        if not self.writer.closed:
-            self._write(topic, raw)
+        if not self.writer.closed:  # (_write inlined: once per message of a composed graph)
+            t = stamp_ns(raw) if self._stamped[topic] else self.get_clock().now().nanoseconds
+            self.writer.write(topic, raw, t, t)
 
     def _on_message(self, topic: str, raw: bytes) -> None:
         if self.writer.closed:

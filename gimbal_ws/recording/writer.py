@@ -77,6 +77,7 @@ class _ChunkZstd:
 mcap.writer.zstandard = _ChunkZstd  # type: ignore[assignment] - mcap is pinned (requirements/*.lock)
 
 _PAIR = struct.Struct("<QQ")
+_HEAD = struct.Struct("<BQHIQQ")  # a Message record's fields before its data (as MESSAGE_HEAD)
 
 
 def software_versions() -> dict[str, str]:
@@ -409,44 +410,36 @@ class RunWriter:
     def _drain(self) -> None:
         """Move the queued messages into the open chunk as Message records, with their sequence
         numbers (per topic, in the order written) and the bag's counts and time range: what
-        ``mcap``'s add_message does one message at a time (~10 µs each in Python), here a batch at
-        a time in a few numpy calls."""
+        ``mcap``'s add_message does one message at a time (~10 µs each in Python), here one short
+        loop per message and a few numpy calls per batch."""
         if not self._queue_meta:
             return
-        meta = np.array(self._queue_meta, dtype=np.int64).reshape(-1, 3)
-        sizes = np.fromiter(map(len, self._queue), dtype=np.int64, count=len(self._queue))
-        data = np.frombuffer(b"".join(self._queue), dtype=np.uint8)
-        self._queue.clear()
-        self._queue_meta.clear()
-        if int(meta[:, 1:].min()) < 0:
-            raise ValueError(f"{self.mcap_path}: a message logged or published before time 0")
-        n = int(sizes.shape[0])
-        channels, logs = meta[:, 0], meta[:, 1]
-        head = np.zeros(n, dtype=MESSAGE_HEAD)
-        head["opcode"] = Opcode.MESSAGE
-        head["length"] = sizes + (MESSAGE_OVERHEAD - 9)
-        head["channel"] = channels
-        head["log_time"] = logs
-        head["publish_time"] = meta[:, 2]
-        sequence = head["sequence"]
-        for channel in np.unique(channels).tolist():
-            mine = channels == channel
-            info = self._channel_info[channel]
-            count = int(np.count_nonzero(mine))
-            sequence[mine] = np.arange(info.count, info.count + count, dtype=np.uint64)
-            info.count += count
+        meta, queue = self._queue_meta, self._queue
+        parts: list[bytes] = []
+        offsets: list[int] = []
+        put, at, pack, info = parts.append, offsets.append, _HEAD.pack, self._channel_info
+        op = Opcode.MESSAGE.value
+        offset = 0
+        try:
+            for (channel, log_time, publish_time), data in zip(meta, queue, strict=True):
+                topic = info[channel]
+                put(pack(op, 22 + len(data), channel, topic.count, log_time, publish_time))
+                put(data)
+                topic.count += 1
+                at(offset)
+                offset += MESSAGE_OVERHEAD + len(data)
+            meta_array = np.array(meta, dtype=np.int64).reshape(-1, 3)
+        except (struct.error, OverflowError) as exc:  # a time not in 0 .. 2**63-1 ns: batch not written
+            raise ValueError(f"{self.mcap_path}: a message's log or publish time: {exc}") from None
+        finally:
+            queue.clear()
+            meta.clear()
+        channels, logs = meta_array[:, 0], meta_array[:, 1]
         lo, hi = int(logs.min()), int(logs.max())
         self._info.start_ns = lo if self._info.start_ns is None else min(lo, self._info.start_ns)
         self._info.end_ns = hi if self._info.end_ns is None else max(hi, self._info.end_ns)
-        # records: each message's head, then its data
-        record_sizes = sizes + MESSAGE_OVERHEAD
-        offsets = np.cumsum(record_sizes) - record_sizes
-        records = np.empty(int(record_sizes.sum()), dtype=np.uint8)
-        records[(offsets[:, None] + np.arange(MESSAGE_OVERHEAD)).reshape(-1)] = head.view(np.uint8)
-        shift = offsets + MESSAGE_OVERHEAD - (np.cumsum(sizes) - sizes)  # record start - data start
-        data_at = np.arange(data.shape[0]) + np.repeat(shift, sizes)
-        records[data_at] = data
-        self._append_records(records, channels, logs, offsets)
+        records = np.frombuffer(b"".join(parts), dtype=np.uint8)
+        self._append_records(records, channels, logs, np.array(offsets, dtype=np.int64))
 
     def flush(self) -> None:
         """Close the open chunk and hand everything to the OS (survives a SIGKILL from here on)."""

@@ -37,7 +37,7 @@ from __future__ import annotations
 import sys
 import traceback
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Sequence
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
@@ -60,10 +60,16 @@ class LocalDelivery:
         self._nodes: list[GimbalNode] = []
         self.delivered = 0
 
-    def connect(self, nodes: Sequence[GimbalNode]) -> dict[str, int]:
+    def connect(
+        self,
+        nodes: Sequence[GimbalNode],
+        record: Callable[[str, bytes], None] | None = None,
+        recorded: Collection[str] = (),
+    ) -> dict[str, int]:
         """Deliver in-process every topic that a node of ``nodes`` publishes and another (or the
-        same) reads, and publish each of their topics on DDS only while someone outside listens;
-        returns the number of local readers per topic read here."""
+        same) reads, hand every message of their topics of ``recorded`` to ``record(topic, cdr)``
+        (a recorder in this process), and publish each of their topics on DDS only while someone
+        outside listens; returns the number of local readers per topic read here."""
         self._nodes = list(nodes)
         readers: dict[str, list[Reader]] = {}
         for node in nodes:
@@ -72,7 +78,8 @@ class LocalDelivery:
         for node in nodes:
             for topic in list(node.publishers_by_topic):
                 local = tuple(readers.get(topic, ()))
-                node.publish_locally(topic, local, self.send, MATCH_CHECK_EVERY)
+                to_record = record if topic in recorded else None
+                node.publish_locally(topic, local, self.send, MATCH_CHECK_EVERY, to_record)
         for node in nodes:
             node.local_inputs.update(t for t, _read in node.raw_readers if t in readers)
         return {topic: len(r) for topic, r in readers.items()}

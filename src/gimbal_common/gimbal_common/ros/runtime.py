@@ -19,7 +19,7 @@ import signal
 import sys
 import time
 from collections import Counter
-from collections.abc import Callable, Collection, Sequence
+from collections.abc import Callable, Sequence
 
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
@@ -123,12 +123,15 @@ class GimbalNode(Node):
         readers: Sequence[Callable[[bytes], None]],
         send: Callable[[Sequence, bytes], None],
         check_every: int,
+        record: Callable[[str, bytes], None] | None = None,
     ) -> None:
         """Hand what this node's counted publisher of ``topic`` publishes to ``readers`` of this
         process (none: nobody here reads it) through ``send``
-        (``gimbal_common.ros.inprocess.LocalDelivery``), still counted. DDS carries it only while
-        more subscriptions are matched than these readers (someone outside the process listens),
-        which is asked every ``check_every`` messages (the count is a call into Fast DDS)."""
+        (``gimbal_common.ros.inprocess.LocalDelivery``), and to ``record(topic, cdr)`` (a recorder
+        in this process: ``gimbal_ws.composed``), still counted: a message object is serialized
+        once for both. DDS carries it only while more subscriptions are matched than these readers
+        (someone outside the process listens), which is asked every ``check_every`` messages (the
+        count is a call into Fast DDS)."""
         from rclpy.serialization import serialize_message
 
         pub = self.publishers_by_topic[topic]
@@ -146,27 +149,14 @@ class GimbalNode(Node):
             if outside:
                 dds_publish(msg)
             sent[topic] += 1
-            if readers:
-                send(readers, msg if isinstance(msg, bytes) else serialize_message(msg))
+            if readers or record is not None:
+                data = msg if isinstance(msg, bytes) else serialize_message(msg)
+                if readers:
+                    send(readers, data)
+                if record is not None:
+                    record(topic, data)
 
         pub.publish = publish
-
-    def tap_publishers(self, tap: Callable[[str, bytes], None], topics: Collection[str]) -> None:
-        """Hand every message of this node's counted publishers of ``topics`` to ``tap(topic, cdr)``
-        too, the serialized bytes DDS carries (a recorder in this process: ``gimbal_ws.composed``).
-        The message is still published."""
-        from rclpy.serialization import serialize_message
-
-        for topic, pub in self.publishers_by_topic.items():
-            if topic not in topics:
-                continue
-            counted = pub.publish
-
-            def publish(msg, counted=counted, topic=topic) -> None:
-                counted(msg)
-                tap(topic, msg if isinstance(msg, bytes) else serialize_message(msg))
-
-            pub.publish = publish
 
     def setup_diagnostics(
         self,

@@ -245,24 +245,19 @@ def _stamped_floats_any(data: bytes, n: int, skip: int, total: int) -> Decoded:
     return (sec * NS_PER_S + nsec, *values)
 
 
-class _Shapes:
-    """Per buffer length, readers of the message shapes this process has met (a compiled
-    ``struct`` each): a buffer of a known shape is read by one ``unpack`` and a compare of its
-    constant bytes; any other by the field-by-field reader. A shape is learnt from a buffer that
-    this module's encoder of the same values gives back byte for byte (little endian, zeroed
-    padding: what every node here sends), so a known shape reads exactly what the field-by-field
-    reader reads. At most ``LIMIT`` shapes are kept (an odd sender cannot grow the table)."""
+class _Shapes(dict):
+    """Buffer length -> the reader of the message shape of that length this process met first (a
+    compiled ``struct``): a buffer of that shape is read by one ``unpack`` and a compare of its
+    constant bytes (the reader returns None for any other: then the field-by-field reader reads
+    it). A shape is learnt from a buffer that this module's encoder of the same values gives back
+    byte for byte (little endian, zeroed padding: what every node here sends), so a known shape
+    reads exactly what the field-by-field reader reads. At most ``LIMIT`` shapes are kept."""
 
     LIMIT = 32
 
-    def __init__(self) -> None:
-        self.by_length: dict[int, list[Callable[[bytes], Decoded | None]]] = {}
-        self.count = 0
-
     def learn(self, length: int, read: Callable[[bytes], Decoded | None]) -> None:
-        if self.count < self.LIMIT:
-            self.by_length.setdefault(length, []).append(read)
-            self.count += 1
+        if len(self) < self.LIMIT:
+            self.setdefault(length, read)
 
 
 def _stamped_shape_reader(
@@ -288,8 +283,9 @@ def _stamped_reader(n: int, skip: int = 0, total: int | None = None) -> Callable
     shapes = _Shapes()
 
     def read_stamped(data: bytes) -> Decoded:
-        for read in shapes.by_length.get(len(data), ()):
-            got = read(data)
+        known = shapes.get(len(data))
+        if known is not None:
+            got = known(data)
             if got is not None:
                 return got
         decoded = _stamped_floats_any(data, n, skip, total)
@@ -326,8 +322,9 @@ read_imu = _stamped_reader(3, skip=13, total=37)
 
 def read_joint_state(data: bytes) -> Decoded:
     """sensor_msgs/JointState → (t_ns, names, position, velocity, effort)."""
-    for read in _JOINT_STATE_SHAPES.by_length.get(len(data), ()):
-        got = read(data)
+    known = _JOINT_STATE_SHAPES.get(len(data))
+    if known is not None:
+        got = known(data)
         if got is not None:
             return got
     decoded = _read_joint_state_any(data)
