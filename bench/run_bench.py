@@ -131,7 +131,7 @@ def main(argv: list[str] | None = None) -> int:
     a.out.write_text(json.dumps(results, indent=1) + "\n")
     print(table(results))
     if "speed" in results and "error" not in results["speed"]:
-        header = ["issue 16 target", "unit", "baseline", "new", "ratio", "target", "met"]
+        header = ["issue 16 target", *speed.TABLE_HEADER[1:]]
         print(format_table(header, speed.table(results["speed"])))
         print("\n".join(speed.stage_lines(results["speed"])))
     print(f"written {a.out}")

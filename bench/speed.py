@@ -56,6 +56,27 @@ TARGETS = (
 )
 
 
+# The figures issue 16 measured at filing (2026-12-15, on the baseline's code, this machine "quiet"),
+# which its targets were set against: "`--engine core` 5.7 s ..., the graph with one process per
+# node 24 s (0.83x), composed 14.8 s (1.35x)", "about 1 s for any verb", "today ~25 µs written +
+# read", "Graph start-up is 4.2 s with one process per node and 0.7 s composed", "`make paper` takes
+# 48-64 s" (the fastest, 48 s, taken). This VM's speed varies by hour (a 10M-addition Python loop:
+# 2.2-4.0 s), so the same baseline code measured in a later run is slower or faster than at filing.
+# A target read as a ratio, target / ISSUE_FIGURES[key], is then met when new / baseline (both from
+# the same run) is within it: the speed-up the issue asked for, on whatever the machine is today.
+ISSUE_FIGURES = {
+    "help_s": 1.0,
+    "run_help_s": 1.0,
+    "engine_run_s": 5.7,
+    "recording_us_per_msg": 25.0,
+    "graph_rtf": 0.83,
+    "composed_rtf": 1.35,
+    "graph_first_step_s": 4.2,
+    "composed_first_step_s": 0.7,
+    "paper_s": 48.0,
+}
+
+
 class Tree:
     """A source tree to run commands from: this checkout, or the baseline's worktree."""
 
@@ -310,8 +331,15 @@ def _stepping_s(tmp: Path, key: str, tree_dir: str, i: int) -> float:
     raise RuntimeError(f"no GIMBAL_DONE in {logs}")
 
 
+TABLE_HEADER = [
+    "target", "unit", "baseline", "new", "ratio", "target", "met",
+    "issue's figure", "target as ratio", "ratio met",
+]  # fmt: skip
+
+
 def table(speed: dict[str, Any]) -> list[list[str]]:
-    """Rows: target, unit, baseline, new, new/baseline, target (goal), met."""
+    """Rows: target, unit, baseline, new, new/baseline, target (goal), met; then the issue's own
+    figure, the target as a ratio to it (goal), and whether new/baseline meets that ratio."""
     rows = []
     for key, what, unit, target, goal in TARGETS:
         if key not in speed:
@@ -319,15 +347,28 @@ def table(speed: dict[str, Any]) -> list[list[str]]:
         what = what.format(duration=f"{speed.get('duration_s', 20.0):g}")
         names = list(speed[key])
         old, new = (speed[key][n]["median"] for n in names)
+        ratio = new / old
         if target is None:  # context for a target row, no target of its own
-            rows.append([what, unit, f"{old:.3g}", f"{new:.3g}", f"{new / old:.2f}", "–", "–"])
+            rows.append([what, unit, f"{old:.3g}", f"{new:.3g}", f"{ratio:.2f}", *["–"] * 5])
             continue
-        better = new >= target if unit == "x" else new <= target
-        rows.append([
-            what, unit, f"{old:.3g}", f"{new:.3g}", f"{new / old:.2f}",
-            f"{'≥' if unit == 'x' else '≤'} {target:g}" + (f" (goal {goal:g})" if goal else ""),
-            "yes" if better else "no",
-        ])  # fmt: skip
+        rate = unit == "x"  # higher is better
+        sign = "≥" if rate else "≤"
+
+        def within(value: float, bound: float, rate: bool = rate) -> str:
+            return "yes" if (value >= bound if rate else value <= bound) else "no"
+
+        row = [
+            what, unit, f"{old:.3g}", f"{new:.3g}", f"{ratio:.2f}",
+            f"{sign} {target:g}" + (f" (goal {goal:g})" if goal else ""), within(new, target),
+        ]  # fmt: skip
+        figure = ISSUE_FIGURES.get(key)
+        if figure is None:
+            rows.append([*row, *["–"] * 3])
+            continue
+        as_ratio = target / figure
+        goal_text = f" (goal {goal / figure:.3g})" if goal else ""
+        met = within(ratio, as_ratio) + (f" (goal {within(ratio, goal / figure)})" if goal else "")
+        rows.append([*row, f"{figure:g}", f"{sign} {as_ratio:.3g}{goal_text}", met])
     return rows
 
 
@@ -358,7 +399,7 @@ def main(argv: list[str] | None = None) -> int:
     from tables import format_table  # bench/tables.py
 
     r = bench_speed(a.quick, a.baseline, a.paper, only)
-    print(format_table(["target", "unit", "baseline", "new", "ratio", "target", "met"], table(r)))
+    print(format_table(TABLE_HEADER, table(r)))
     print("\n".join(stage_lines(r)))
     if a.out:
         a.out.write_text(json.dumps(r, indent=2) + "\n")

@@ -104,7 +104,8 @@ def test_pyspy_raw_parsing(tmp_path: Path) -> None:
 
 
 def test_speed_table_reports_each_target_beside_its_baseline() -> None:
-    """bench/speed.py's report: baseline and new medians, their ratio, the target and whether met."""
+    """bench/speed.py's report: baseline and new medians, their ratio, the target and whether met;
+    then the issue's own figure, the target as a ratio to it, and whether new/baseline meets it."""
     sys.path.insert(0, str(SCRIPT.parent))
     import speed  # bench/speed.py
     from tables import format_table
@@ -112,12 +113,21 @@ def test_speed_table_reports_each_target_beside_its_baseline() -> None:
     r = {
         "help_s": {"baseline x": {"median": 1.0}, "new": {"median": 0.2}},
         "graph_rtf": {"baseline x": {"median": 0.8}, "new": {"median": 0.9}},
+        "composed_rtf": {"baseline x": {"median": 0.4}, "new": {"median": 1.4}},
+        "engine_run_s": {"baseline x": {"median": 16.0}, "new": {"median": 2.4}},
     }
-    rows = speed.table(r)
-    assert rows[0][:5] == ["gimbal-ws --help", "s", "1", "0.2", "0.20"] and rows[0][-1] == "yes"
-    assert rows[1][-1] == "no" and rows[1][5] == "≥ 1"
-    text = format_table(["target", "unit", "baseline", "new", "ratio", "target", "met"], rows)
-    assert len(text.splitlines()) == 4 and "gimbal-ws --help" in text
+    rows = {row[0]: row for row in speed.table(r)}
+    help_row = rows["gimbal-ws --help"]
+    assert help_row[:7] == ["gimbal-ws --help", "s", "1", "0.2", "0.20", "≤ 0.3", "yes"]
+    assert help_row[7:] == ["1", "≤ 0.3", "yes"]
+    graph = rows["run, graph one process per node, whole process"]
+    assert graph[5:] == ["≥ 1", "no", "0.83", "≥ 1.2", "no"]  # 1.125x of the baseline: short of 1.2x
+    composed = rows["run, graph composed, whole process"]
+    assert composed[6] == "no" and composed[-1] == "yes"  # 1.4 < 2, but 3.5x ≥ 2 / 1.35
+    engine = rows["run --engine core, 20 s, recorded, whole process"]
+    assert engine[-2:] == ["≤ 0.263 (goal 0.175)", "yes (goal yes)"]  # 0.15 of the baseline
+    text = format_table(speed.TABLE_HEADER, list(rows.values()))
+    assert len(text.splitlines()) == 2 + len(rows) and "gimbal-ws --help" in text
 
 
 def test_verbs_table_has_the_daemon_and_the_fallback_beside_the_baseline() -> None:
