@@ -132,13 +132,14 @@ class RunWriter:
         self._mcap.start(profile="ros2", library=f"gimbal_ws {software_versions().get('gimbal_ws', '')}")
         self._info = BagInfo(file_name=self.mcap_path.name)
         self._channels: dict[str, int] = {}
+        self._channel_info: dict[int, TopicInfo] = {}  # channel id -> its topic's info (counts)
         self._schemas: dict[str, int] = {}
         self._chunk_bytes = chunk_bytes
         self._flush_interval = flush_interval_s
         self._pending = 0
         self._last_flush = time.monotonic()
-        self._queue: list[bytes] = []  # Message records written since the last _drain
-        self._queue_meta: list[tuple[int, int, int]] = []  # their (channel, log time, record size)
+        self._queue: list[bytes] = []  # the data of the messages written since the last _drain
+        self._queue_meta: list[tuple[int, int, int]] = []  # their (channel, log time, publish time)
         self._closed = False
         records = {k: dict(v) for k, v in (metadata or {}).items()}
         # /tf, /tf_static and /robot_description written with the joint states (gimbal_ws.recording.tf)
@@ -178,7 +179,9 @@ class RunWriter:
             schema_id=schema_id,
             metadata={"offered_qos_profiles": qos_yaml(profiles), "topic_type_hash": digest},
         )
-        self._info.topics[topic] = TopicInfo(topic, full, digest, profiles)
+        self._info.topics[topic] = self._channel_info[self._channels[topic]] = TopicInfo(
+            topic, full, digest, profiles
+        )
 
     @property
     def topics(self) -> dict[str, str]:
@@ -196,21 +199,14 @@ class RunWriter:
         channel = self._channels.get(topic)
         if channel is None:
             raise KeyError(f"topic {topic!r} not registered: call add_topic first")
-        info = self._info.topics[topic]
-        data = bytes(cdr)
-        publish = log_time_ns if publish_time_ns is None else publish_time_ns
-        # Queued as its Message record; moved into the open chunk a batch at a time (_drain).
-        self._queue.append(
-            _HEAD.pack(Opcode.MESSAGE, 22 + len(data), channel, info.count, log_time_ns, publish)
-        )
+        # Queued as it came; its Message record (sequence number, header) is made with the others
+        # of the batch when they move into the open chunk (_drain).
+        data = cdr if type(cdr) is bytes else bytes(cdr)
         self._queue.append(data)
-        self._queue_meta.append((channel, log_time_ns, MESSAGE_OVERHEAD + len(data)))
-        info.count += 1
-        if self._info.start_ns is None or log_time_ns < self._info.start_ns:
-            self._info.start_ns = log_time_ns
-        if self._info.end_ns is None or log_time_ns > self._info.end_ns:
-            self._info.end_ns = log_time_ns
-        self._pending += len(cdr) + MESSAGE_OVERHEAD
+        self._queue_meta.append(
+            (channel, log_time_ns, log_time_ns if publish_time_ns is None else publish_time_ns)
+        )
+        self._pending += len(data) + MESSAGE_OVERHEAD
         if self._pending >= self._chunk_bytes or time.monotonic() - self._last_flush >= self._flush_interval:
             self.flush()
         if self._tf is not None and topic == JOINT_STATES:
@@ -412,16 +408,38 @@ class RunWriter:
         self.write(topic, cdr.serialize(msg, self._info.topics[topic].type), t_ns, t_ns)
 
     def _drain(self) -> None:
-        """Move the queued Message records into the open chunk (what ``mcap``'s add_message does one
-        message at a time, ~10 µs each in Python; here a batch is one join and a few numpy calls)."""
+        """Move the queued messages into the open chunk as Message records, with their sequence
+        numbers (per topic, in the order written) and the bag's counts and time range: what
+        ``mcap``'s add_message does one message at a time (~10 µs each in Python), here one short
+        loop per message and a few numpy calls per batch."""
         if not self._queue_meta:
             return
-        meta = np.array(self._queue_meta, dtype=np.int64).reshape(-1, 3)
-        data = np.frombuffer(b"".join(self._queue), dtype=np.uint8)
-        self._queue.clear()
-        self._queue_meta.clear()
-        offsets = np.cumsum(meta[:, 2]) - meta[:, 2]
-        self._append_records(data, meta[:, 0], meta[:, 1], offsets)
+        meta, queue = self._queue_meta, self._queue
+        parts: list[bytes] = []
+        offsets: list[int] = []
+        put, at, pack, info = parts.append, offsets.append, _HEAD.pack, self._channel_info
+        op = Opcode.MESSAGE.value
+        offset = 0
+        try:
+            for (channel, log_time, publish_time), data in zip(meta, queue, strict=True):
+                topic = info[channel]
+                put(pack(op, 22 + len(data), channel, topic.count, log_time, publish_time))
+                put(data)
+                topic.count += 1
+                at(offset)
+                offset += MESSAGE_OVERHEAD + len(data)
+            meta_array = np.array(meta, dtype=np.int64).reshape(-1, 3)
+        except (struct.error, OverflowError) as exc:  # a time not in 0 .. 2**63-1 ns: batch not written
+            raise ValueError(f"{self.mcap_path}: a message's log or publish time: {exc}") from None
+        finally:
+            queue.clear()
+            meta.clear()
+        channels, logs = meta_array[:, 0], meta_array[:, 1]
+        lo, hi = int(logs.min()), int(logs.max())
+        self._info.start_ns = lo if self._info.start_ns is None else min(lo, self._info.start_ns)
+        self._info.end_ns = hi if self._info.end_ns is None else max(hi, self._info.end_ns)
+        records = np.frombuffer(b"".join(parts), dtype=np.uint8)
+        self._append_records(records, channels, logs, np.array(offsets, dtype=np.int64))
 
     def flush(self) -> None:
         """Close the open chunk and hand everything to the OS (survives a SIGKILL from here on)."""
@@ -439,6 +457,7 @@ class RunWriter:
 
     # -- finish --------------------------------------------------------------------------------
     def counts(self) -> dict[str, int]:
+        self._drain()
         return {name: t.count for name, t in self._info.topics.items()}
 
     def close(self) -> dict[str, int]:
