@@ -9,8 +9,9 @@ the source of every kernel module, of gimbal_ws.jit and of this file: an edited 
 so a stale module is never loaded (the engine then uses numba's JIT, gimbal_ws.jit, and says so once
 per process, until the next build). The build compiles the same functions as the JIT, with the same
 kernels compiled into their callers (gimbal_ws.jit.INLINE) and the same unowned array views, for
-the generic CPU of the machine's family; gcc and the Python headers compile numba's runtime into
-it. tests/test_engine_compiled.py holds it to the interpreted loop bit for bit.
+this machine's CPU model and features as the JIT compiles (the key covers /proc/cpuinfo's model and
+flags; the generic CPU of the machine's family where there is none); gcc and the Python headers
+compile numba's runtime into it. tests/test_engine_compiled.py holds it to the interpreted loop bit for bit.
 
 What the module's functions take is fixed at build time (``loop_args``: C-contiguous, writable
 arrays, the plant's and the gyro's parameters as tuples of floats): gimbal_ws.jit checks each call's
@@ -62,13 +63,27 @@ def key() -> str | None:
     if nv is None:
         return None
     h = hashlib.sha256()
-    for part in (nv, numpy.__version__, sys.version, os.uname().machine, MODULE):
+    for part in (nv, numpy.__version__, sys.version, os.uname().machine, host_cpu(), MODULE):
         h.update(part.encode() + b"\0")
     for m in jit.kernel_modules():
         h.update(Path(m.__file__).read_bytes())
     h.update(Path(jit.__file__).read_bytes())
     h.update(Path(__file__).read_bytes())
     return h.hexdigest()[:16]
+
+
+_CPU_LINES = ("vendor_id", "cpu family", "model\t", "model name", "flags")
+_CPU_LINES += ("Features", "CPU implementer", "CPU part")  # ARM's
+
+
+def host_cpu() -> str:
+    """What identifies this machine's CPU and its instruction sets (/proc/cpuinfo's model and flags;
+    "" where there is none: the module is then built for the generic CPU of the machine's family)."""
+    try:
+        text = Path("/proc/cpuinfo").read_text(errors="replace")
+    except OSError:
+        return ""
+    return "\n".join(sorted({line for line in text.splitlines() if line.startswith(_CPU_LINES)}))
 
 
 def cache_root() -> Path:
@@ -199,6 +214,11 @@ def build(dest: Path) -> None:
         warnings.simplefilter("ignore", numba.core.errors.NumbaPendingDeprecationWarning)
         from numba.pycc import CC
     cc = CC(MODULE, source_module=sys.modules[__name__])
+    if host_cpu():  # this CPU's model and features, as numba's JIT compiles for (keyed: host_cpu)
+        from numba.core import codegen
+
+        cc.target_cpu = "host"
+        codegen.AOTCPUCodegen._customize_tm_features = codegen.CPUCodegen._get_host_cpu_features  # noqa: SLF001
     cc.output_dir = str(dest.parent)
     cc.output_file = dest.name
     for name, (sig, func) in signatures().items():
