@@ -20,10 +20,6 @@ class InputGuard:
         """True if every value is finite and |value| <= its limit (one for all, or one per value);
         otherwise count, log (throttled), refuse."""
         if isinstance(limit, (int, float)):  # one limit for all: the common case, without a list
-            # A finite sum: no NaN or infinity among them (either makes the sum non-finite); then
-            # the largest magnitude decides. Else (or a sum that overflowed) value by value.
-            if math.isfinite(sum(values)) and max(map(abs, values), default=0.0) <= limit:
-                return True
             for v in values:
                 if not math.isfinite(v) or abs(v) > limit:
                     self.refuse(topic, f"{what}: {v!r} is not finite or exceeds {limit:g}")
