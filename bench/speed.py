@@ -49,7 +49,11 @@ TARGETS = (
     ("graph_rtf", "run, graph one process per node, whole process", "x", 1.0, None),
     ("composed_rtf", "run, graph composed, whole process", "x", 2.0, None),
     ("graph_first_step_s", "graph one process per node: start to first step", "s", 2.0, None),
+    ("graph_first_step_from_main_s", "  the same from the command's main()", "s", None, None),
+    ("graph_first_step_bare_s", "  a bare run_graph call (no command, no fork server)", "s", None, None),
     ("composed_first_step_s", "graph composed: start to first step", "s", 0.5, None),
+    ("composed_first_step_from_main_s", "  the same from the command's main()", "s", None, None),
+    ("composed_first_step_bare_s", "  a bare run_graph call (no command, no fork server)", "s", None, None),
     ("graph_outside_stepping_s", "graph start-up + shutdown (whole run − stepping)", "s", None, None),
     ("composed_outside_stepping_s", "composed start-up + shutdown", "s", None, None),
     ("paper_s", "gimbal-ws paper --composed", "s", 30.0, None),
@@ -152,9 +156,10 @@ print(json.dumps({"messages": n, "write_s": t1 - t0, "read_s": t2 - t1}))
 """
 
 
-# Start to first step: from the run_graph call (the runner's own imports done, as in a command after
-# its argument parsing) to step 0, estimated at the plant's first progress report as its time minus
-# the steps already done at the run's pace (bench/harness.py's startup figure).
+# Start to first step, bare: a library call of run_graph in a fresh process (no command around it,
+# so no fork server: the composed process and, with exec, every node starts Python afresh). From
+# the call (the runner's own imports done) to step 0, estimated at the plant's first progress report
+# as its time minus the steps already done at the run's pace (bench/harness.py's startup figure).
 _FIRST_STEP = """
 import dataclasses, json, sys, tempfile, time
 from pathlib import Path
@@ -169,6 +174,48 @@ r = run_graph(cfg, Path(sys.argv[2]), composed=sys.argv[4] == "composed",
               progress=lambda k, n: first or first.append((time.monotonic(), k)))
 t_cb, k = first[0]
 print(json.dumps({"first_step_s": t_cb - t0 - k * r.wall_s / r.n_steps, "stepping_s": r.wall_s}))
+"""
+
+# Start to first step as a user has it: the command ``gimbal-ws run SCENARIO [--composed]`` itself
+# (its fork server, started first by the command, included where the tree has one), in-process
+# through the CLI's main(); an import hook wraps gimbal_ws.graph.run_graph as the command imports it,
+# to take the time of its call and of its first progress report (step 0 estimated as above).
+# Printed: from the run_graph call and from the command's main() (its imports, the scenario, the
+# batch: the start-up a user waits for after Python itself has started).
+_FIRST_STEP_COMMAND = """
+import importlib.abc, importlib.util, json, sys, time
+marks = {}
+class _Hook(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path, target=None):
+        if name != "gimbal_ws.graph":
+            return None
+        sys.meta_path.remove(self)
+        spec = importlib.util.find_spec(name)
+        inner = spec.loader.exec_module
+        def exec_module(module):
+            inner(module)
+            run = module.run_graph
+            def run_graph(*a, progress=None, **k):
+                marks.setdefault("call", time.monotonic())
+                def seen(step, n):
+                    marks.setdefault("first", (time.monotonic(), step))
+                    if progress is not None:
+                        progress(step, n)
+                r = run(*a, progress=seen, **k)
+                marks["per_step_s"] = r.wall_s / r.n_steps
+                marks["stepping_s"] = r.wall_s
+                return r
+            module.run_graph = run_graph
+        spec.loader.exec_module = exec_module
+        return spec
+sys.meta_path.insert(0, _Hook())
+t_main = time.monotonic()
+from gimbal_ws.cli import main
+code = main(["run", sys.argv[1], "--no-progress", "--out", sys.argv[2], *sys.argv[3:]])
+t_cb, k = marks["first"]
+step0 = t_cb - k * marks["per_step_s"]
+print(json.dumps({"first_step_s": step0 - marks["call"], "from_main_s": step0 - t_main,
+                  "stepping_s": marks["stepping_s"], "code": code}))
 """
 
 
@@ -245,15 +292,31 @@ def bench_speed(
                 out.setdefault(f"{key}_outside_stepping_s", {})[name] = {
                     "median": statistics.median(outside), "values": outside, "whole_s": walls[name]
                 }  # fmt: skip
+        short = scenario_copy(tmp, 0.5)
         for key in ("graph", "composed") if "first_step" in want else ():
+            from_main: dict[str, list[float]] = {t.name: [] for t in trees}
 
-            def first_step(t: Tree, i: int, key=key) -> float:
-                wall, proc = t.run([sys.executable, "-c", _FIRST_STEP, str(scen),
-                                    str(tmp / f"first_{key}_{t.root.name}_{i}"), "0.5", key])  # fmt: skip
+            def first_step(t: Tree, i: int, key=key, from_main=from_main) -> float:
+                """As a user has it: the command, its fork server included (_FIRST_STEP_COMMAND)."""
+                extra = ["--composed"] if key == "composed" else []
+                wall, proc = t.run([sys.executable, "-c", _FIRST_STEP_COMMAND, str(short),
+                                    str(tmp / f"first_{key}_{t.root.name}_{i}"), *extra])  # fmt: skip
                 _check(proc, f"{key} start-up")
+                r = json.loads(proc.stdout.strip().splitlines()[-1])
+                from_main[t.name].append(r["from_main_s"])
+                return r["first_step_s"]
+
+            def first_step_bare(t: Tree, i: int, key=key) -> float:
+                wall, proc = t.run([sys.executable, "-c", _FIRST_STEP, str(scen),
+                                    str(tmp / f"bare_{key}_{t.root.name}_{i}"), "0.5", key])  # fmt: skip
+                _check(proc, f"{key} start-up, bare run_graph")
                 return json.loads(proc.stdout.strip().splitlines()[-1])["first_step_s"]
 
             out[f"{key}_first_step_s"] = alternate(trees, repeats, first_step)
+            out[f"{key}_first_step_from_main_s"] = {
+                name: {"median": statistics.median(v), "values": v} for name, v in from_main.items()
+            }
+            out[f"{key}_first_step_bare_s"] = alternate(trees, repeats, first_step_bare)
         if "imports" in want:
             out["imports_s"] = {
                 m: alternate(trees, 3, lambda t, i, m=m: _timed(t, [sys.executable, "-c", f"import {m}"], m))

@@ -26,7 +26,7 @@ import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from speed import ROOT, SCENARIO, Tree, baseline_tree, remove_tree  # noqa: E402  (bench/)
+from speed import ROOT, SCENARIO, Tree, baseline_tree, remove_tree, scenario_copy  # noqa: E402  (bench/)
 from tables import format_table  # noqa: E402
 
 PROBE = Path(__file__).resolve().parent / "startup_probe"
@@ -44,17 +44,34 @@ r = run_graph(cfg, Path(sys.argv[2]), composed=sys.argv[4] == "composed",
               progress=lambda k, n: first or probe.mark(f"first progress k={k}") or first.append(1))
 probe.mark("runner end")
 """
+# The same run as a user starts it: ``gimbal-ws run SCENARIO [--composed]`` through the CLI's main()
+# (the command's fork server, the scenario's loading, the batch), in this process.
+_RUN_COMMAND = """
+import sys
+import sitecustomize as probe
+probe.mark("command main")
+from gimbal_ws.cli import main
+extra = ["--composed"] if sys.argv[4] == "composed" else []
+main(["run", sys.argv[1], "--no-progress", "--out", sys.argv[2], *extra])
+probe.mark("runner end")
+"""
 
 
-def traced_run(tree: Tree, tmp: Path, mode: str, duration: float = 0.5) -> list[tuple[float, str, str]]:
-    """One traced run: (t, process, event), t in s from the ``run_graph`` call."""
+def traced_run(
+    tree: Tree, tmp: Path, mode: str, duration: float = 0.5, command: bool = False
+) -> list[tuple[float, str, str]]:
+    """One traced run: (t, process, event), t in s from the ``run_graph`` call. ``command``: through
+    ``gimbal-ws run`` (``_RUN_COMMAND``, a copy of the scenario ``duration`` long) instead of a bare
+    ``run_graph`` call."""
     run_dir = Path(tempfile.mkdtemp(dir=tmp, prefix=f"{mode}_"))
     trace = run_dir / "trace"
     trace.mkdir()
     env = tree.env()
     env["GIMBAL_STARTUP_TRACE"] = str(trace)
     env["PYTHONPATH"] = os.pathsep.join([str(PROBE), env.get("PYTHONPATH", "")])
-    argv = [sys.executable, "-c", _RUN, str(SCENARIO), str(run_dir / "out"), str(duration), mode]
+    scenario = scenario_copy(run_dir, duration) if command else SCENARIO
+    code = _RUN_COMMAND if command else _RUN
+    argv = [sys.executable, "-c", code, str(scenario), str(run_dir / "out"), str(duration), mode]
     proc = subprocess.run(argv, env=env, capture_output=True, text=True, timeout=600, cwd=tree.root)
     if proc.returncode != 0:
         raise RuntimeError(f"traced {mode} run: exit {proc.returncode}: {proc.stderr[-800:]}")
@@ -69,10 +86,10 @@ def traced_run(tree: Tree, tmp: Path, mode: str, duration: float = 0.5) -> list[
                 names[int(m.group(2))] = m.group(1)
             elif m := re.match(r"child (\S+)", event):
                 names[pid] = m.group(1)
-            elif event == "run_graph:start":
+            elif event in ("run_graph:start", "command main"):
                 names[pid] = "runner"
     for _t, pid, event in events:  # the server: the process whose children are the nodes
-        if pid not in names and event.startswith("import gimbal_ws.composed") and mode != "composed":
+        if pid not in names and event.startswith("import gimbal_ws.composed"):
             names[pid] = "spawner"
     t0 = next(t for t, _p, e in events if e == "run_graph:start")
     shutil.rmtree(run_dir, ignore_errors=True)
@@ -118,8 +135,10 @@ def stages(events: list[tuple[float, str, str]]) -> dict[str, float]:
         "last ready announcement": max(announced, default=None),
         "start gate open (step 0)": first(None, "gate_open:start"),
     }
+    milestones["command main()"] = first("runner", "command main")
     spawner_imports = [t for t, p, e in events if p == "spawner" and e == "import gimbal_ws.composed:end"]
     if spawner_imports:
+        milestones["spawner started"] = first("spawner", "exec")
         milestones["spawner: imports done"] = spawner_imports[0]
     out.update({f"at {k}": v for k, v in milestones.items() if v is not None})
     last = first(None, "last_step:start")
@@ -128,6 +147,7 @@ def stages(events: list[tuple[float, str, str]]) -> dict[str, float]:
             ("recorder stopped", "stop recorder:end"),
             ("every node stopped", "shutdown:end"),
             ("run_graph returned", "run_graph:end"),
+            ("the command returned", "runner end"),
         ):
             t = first("runner", event)
             if t is not None:
@@ -144,6 +164,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--modes", default="multi,composed")
     p.add_argument("--baseline", help="also trace this commit's tree, alternately")
+    p.add_argument("--command", action="store_true", help="through `gimbal-ws run` (its fork server)")
+    p.add_argument("--duration", type=float, default=0.5, help="simulated s of each run (default 0.5)")
     p.add_argument("--out", type=Path)
     a = p.parse_args(argv)
     tmp = Path(tempfile.mkdtemp(prefix="bench_startup_"))
@@ -159,7 +181,7 @@ def main(argv: list[str] | None = None) -> int:
             for _ in range(a.repeats):
                 for t in trees:
                     load = os.getloadavg()[0]
-                    st = stages(traced_run(t, tmp, mode))
+                    st = stages(traced_run(t, tmp, mode, a.duration, command=a.command))
                     st["load"] = load
                     results.setdefault(mode, {}).setdefault(t.name, []).append(st)
     finally:
