@@ -176,6 +176,7 @@ class _Proc:
         self.sent: dict[str, int] = {}
         self.recorded: dict[str, int] = {}
         self.realtime: protocol.Realtime | None = None
+        self.drained = threading.Event()  # a recorder's counts came: it takes nothing more
         self.thread = threading.Thread(target=self._pump, args=(lines,), daemon=True)
         self.thread.start()
 
@@ -234,6 +235,7 @@ class _Proc:
                     self.sent[topic] = self.sent.get(topic, 0) + n
             elif isinstance(report, protocol.Recorded):
                 self.recorded = report.counts
+                self.drained.set()
             elif isinstance(report, protocol.Realtime):  # the plant's ticks, overruns and jitter
                 self.realtime = report
             elif report is not None:
@@ -472,12 +474,21 @@ def _stop_together(
     for proc in group:
         proc.signal(signum)
     deadline = time.monotonic() + STOP_GRACE_S
+    return _await_stop({proc: deadline for proc in group}, stop, signum)
+
+
+def _await_stop(
+    deadlines: dict[_Proc, float], stop: RunStop | None = None, signum: int = signal.SIGINT
+) -> dict[str, int]:
+    """Wait for these signalled processes to exit, each until its deadline (a second user signal:
+    passed on, and HURRY_GRACE_S from then), then SIGKILL it; their exit codes (-9 when killed)."""
+    group = list(deadlines)
     hurried = False
     codes: dict[str, int] = {}
     while len(codes) < len(group):
         for proc in group:
             if proc.name not in codes:
-                code = proc.wait(min(0.05, max(0.0, deadline - time.monotonic())))
+                code = proc.wait(min(0.05, max(0.0, deadlines[proc] - time.monotonic())))
                 if code is not None:
                     codes[proc.name] = code
         if not hurried and stop is not None and stop.hurry.is_set():
@@ -485,12 +496,11 @@ def _stop_together(
             for proc in group:
                 if proc.name not in codes:
                     proc.signal(signum)  # the second signal: a recorder closes the bag with what it has
-            deadline = min(deadline, time.monotonic() + HURRY_GRACE_S)
-        if time.monotonic() >= deadline:
-            for proc in group:
-                if proc.name not in codes:
-                    proc.kill()
-                    codes[proc.name] = -9
+                    deadlines[proc] = min(deadlines[proc], time.monotonic() + HURRY_GRACE_S)
+        for proc in group:
+            if proc.name not in codes and time.monotonic() >= deadlines[proc]:
+                proc.kill()
+                codes[proc.name] = -9
     return codes
 
 
@@ -536,11 +546,25 @@ def _shutdown(
         exit_codes.update({n: p.popen.poll() for n, p in procs.items() if not p.running})
         exit_codes.update(_stop_all({n: p for n, p in procs.items() if n not in exit_codes}, stop))
     # Then every other node at once: the graph is idle and recorded, the order among them is free.
-    for group in ([rec_name], [n for n in procs if n != rec_name]):
-        exited = {n: procs[n].popen.poll() for n in group if n not in exit_codes}
-        exit_codes.update({n: c for n, c in exited.items() if c is not None})
-        running = [procs[n] for n, c in exited.items() if c is None]
-        exit_codes.update(_stop_together(running, stop) if running else {})
+    # They need not wait for the recorder's exit: once it has drained it reports its counts and
+    # takes nothing more (recording.recorder_node), so they stop while it closes the bag.
+    deadlines: dict[_Proc, float] = {}
+    rec = procs[rec_name]
+    if rec_name not in exit_codes and rec.popen.poll() is None:
+        rec.signal(signal.SIGINT)
+        deadlines[rec] = time.monotonic() + STOP_GRACE_S
+        while rec.running and not rec.drained.wait(0.02) and time.monotonic() < deadlines[rec]:
+            if stop is not None and stop.hurry.is_set():
+                break
+    for name, proc in procs.items():
+        if name not in exit_codes and proc not in deadlines:
+            code = proc.popen.poll()
+            if code is not None:
+                exit_codes[name] = code
+            else:
+                proc.signal(signal.SIGINT)
+                deadlines[proc] = time.monotonic() + STOP_GRACE_S
+    exit_codes.update(_await_stop(deadlines, stop) if deadlines else {})
     recorded = procs[rec_name].recorded
     sent: dict[str, int] = {}
     for proc in procs.values():

@@ -52,7 +52,16 @@ from gimbal_common.ros.typesupport import skip_generator
 
 from gimbal_common import protocol
 
-PRELOAD = ("gimbal_ws.composed",)  # imports every node class of the graph and the recorder node
+PRELOAD = (
+    "gimbal_ws.composed",  # imports every node class of the graph and the recorder node
+    # What the nodes import only as they are built, before step 0 (each forked child did it anew,
+    # a seventh of a composed child's CPU to its first step with the warm-up below): the noise
+    # generators' numpy.random, the recorder's URDF and /tf, the publishers' serializer.
+    "numpy.random",
+    "gimbal_plant.urdf",
+    "gimbal_ws.recording.tf",
+    "rclpy.serialization",
+)
 # The C type support every node loads as it is built (its first publisher or service of a type),
 # loaded once here: the graph's topics (gimbal_common.ros.ports) and what rclpy's Node itself
 # creates (parameter events, parameter and type-description services, the ready handshake).
@@ -193,6 +202,25 @@ def _load_type_support() -> None:
         (check_is_valid_srv_type if kind == "srv" else check_is_valid_msg_type)(cls)
 
 
+def warm(preload: Sequence[str] = PRELOAD) -> None:
+    """Everything a node process does before its first step that is the same in every run: the
+    imports (``preload``), the C type support of every type the graph uses, the software versions
+    a recording's metadata holds, the params classes' resolved field types. Done once in the server,
+    inherited by every child it forks."""
+    import importlib
+
+    from gimbal_common.params import resolve_type_hints
+
+    from gimbal_ws.recording.writer import software_versions
+
+    skip_generator()  # as every node does before its first type support (gimbal_common.ros.typesupport)
+    for module in preload:
+        importlib.import_module(module)
+    _load_type_support()
+    software_versions()
+    resolve_type_hints()
+
+
 def serve(sock_fd: int, cpus: Sequence[int] = (), preload: Sequence[str] = PRELOAD) -> int:
     """The server: preload, then fork a child for each request on the socket and report on it;
     reap the children. When the socket closes (the runner is done, or gone), SIGTERM to every child
@@ -236,10 +264,7 @@ def serve(sock_fd: int, cpus: Sequence[int] = (), preload: Sequence[str] = PRELO
     if cpus:
         with contextlib.suppress(OSError):
             os.sched_setaffinity(0, set(cpus))
-    skip_generator()  # as every node does before its first type support (gimbal_common.ros.typesupport)
-    for module in preload:
-        __import__(module)
-    _load_type_support()
+    warm(preload)
     # A Python thread started by an import (none is, today) could hold any lock at the fork: the
     # children then execute their commands afresh instead.
     execute = threading.active_count() > 1

@@ -153,3 +153,45 @@ def test_runs_of_one_command_share_one_server_and_leave_nothing(ros_domain, tmp_
     kill_all(left)
     assert not left, f"left running after the command: {left}"
     assert parents and set(parents) <= {server_pid, os.getpid()}, parents
+
+
+_BUILD_AFTER_WARM = """
+import json, sys
+from gimbal_ws import spawner
+spawner.warm()
+import gimbal_ws.composed as composed
+from gimbal_common import params
+from gimbal_common.ros import runtime
+before, misses = set(sys.modules), params._type_hints.cache_info().misses
+
+def spin_nodes(nodes, executor, stop, before_finish=None):  # built: report instead of stepping
+    print(json.dumps({"nodes": sorted(n.get_name() for n in nodes),
+                      "imported": sorted(set(sys.modules) - before),
+                      "resolved": params._type_hints.cache_info().misses - misses}), flush=True)
+    return 0
+
+runtime.spin_nodes = spin_nodes
+sys.exit(composed.main(["--params-dir", sys.argv[1], "--out", sys.argv[2]]))
+"""
+
+
+@pytest.mark.ros
+def test_after_the_servers_warm_up_a_forked_graph_imports_nothing_to_build(ros_domain, tmp_path):
+    """What a node does alike in every run is done once in the fork server (spawner.warm): building
+    the whole composed graph after it imports no module and resolves no params class's types."""
+    import json
+    import subprocess
+
+    from gimbal_ws.graph import run_parameters, write_params
+
+    config = _config()
+    (tmp_path / "params").mkdir()
+    for name, p in run_parameters(config, "lockstep", 5.0, "events", recorded=False).items():
+        write_params(tmp_path / "params" / f"{name}.yaml", name, p)
+    argv = [sys.executable, "-c", _BUILD_AFTER_WARM, str(tmp_path / "params"), str(tmp_path / "bag")]
+    proc = subprocess.run(argv, capture_output=True, text=True, timeout=120, cwd=REPO)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    built = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert built["nodes"] == sorted(config.node_parameters())
+    assert built["imported"] == []
+    assert built["resolved"] == 0

@@ -14,7 +14,8 @@ after a bounded drain of what is in flight (a second signal cuts it short); star
 it stops the same way when the runner dies (``gimbal_common.ros.lifeline``).
 
 Run: ``python -m gimbal_ws.recording.recorder_node --out DIR [--meta run.loop=cascade] ...``;
-at exit it reports its per-topic counts (``gimbal_common.protocol.Recorded``). Or compose
+once drained it reports its per-topic counts (``gimbal_common.protocol.Recorded``: it takes
+nothing more, the runner may stop the publishers), then closes the bag. Or compose
 ``RecorderNode`` in a process of your own and call ``close()``.
 """
 
@@ -29,7 +30,7 @@ from pathlib import Path
 
 import rclpy
 from gimbal_common.ros import ports
-from gimbal_common.ros.runtime import StopFlag, exit_process
+from gimbal_common.ros.runtime import STOP_POLL_S, StopFlag, exit_process
 from gimbal_common.ros.typesupport import skip_generator
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
@@ -323,16 +324,18 @@ def main(argv: list[str] | None = None) -> int:
     executor.add_node(node)
     try:
         while not stop.should_stop():
-            executor.spin_once(timeout_sec=0.05)
+            executor.spin_once(timeout_sec=STOP_POLL_S)
         expected = json.loads(args.expect.read_text()) if args.expect and args.expect.exists() else None
         # Orphaned (the runner died): its publishers die with it, so what is in flight comes soon.
         max_s = min(args.drain_max, ORPHAN_DRAIN_MAX_S) if stop.lifeline.parent_gone() else args.drain_max
         drain(node, executor, expected, quiet_s=args.drain, max_s=max_s, give_up=lambda: stop.hurry)
+        # Drained: nothing is taken after this, so the counts are the bag's. Reported now, the
+        # runner stops the publishers while the bag is closed (graph._shutdown).
+        protocol.emit(protocol.Recorded(node.counts()))
     finally:
-        counts = node.close()
+        node.close()
         node.destroy_node()
         rclpy.try_shutdown()
-    protocol.emit(protocol.Recorded(counts))
     return 0
 
 

@@ -127,6 +127,17 @@ def _type_hints(cls: type) -> dict[str, Any]:
     return typing.get_type_hints(cls)
 
 
+def resolve_type_hints() -> None:
+    """Resolve every params class's field types now (``_type_hints``): a fork server does it once
+    for the node processes it forks (``gimbal_ws.spawner.warm``)."""
+    pending: list[type] = [FlatParams]
+    while pending:
+        cls = pending.pop()
+        pending.extend(cls.__subclasses__())
+        if dataclasses.is_dataclass(cls):
+            _type_hints(cls)
+
+
 def _flat_name(f: dataclasses.Field) -> str:
     return f.metadata.get("flat") or f.name
 

@@ -11,7 +11,7 @@ Each report is one line ``GIMBAL_<KIND> <payload>``:
 ``GIMBAL_JITTER p50 p99`` a realtime plant's own period jitter at exit, µs
 ``GIMBAL_REALTIME {json}`` a realtime plant's ticks, overruns, wall time and jitter at exit
 ``GIMBAL_SENT {json}``    a node's per-topic publish counts at exit: {"node": name, "sent": {...}}
-``GIMBAL_RECORDED {json}`` the recorder's per-topic counts once its bag is closed: {topic: n}
+``GIMBAL_RECORDED {json}`` the recorder's per-topic counts once it has drained: {topic: n}
 ========================  =================================================================
 
 Transport: a channel of its own, never the node's stdout, so a node started by hand prints only its

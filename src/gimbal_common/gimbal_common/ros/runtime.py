@@ -446,11 +446,17 @@ def spin_while(
         node.destroy_timer(timer)
 
 
+# How often a spinning node process looks at its stop flag (a signal's Python handler runs only
+# then: the EventsExecutor's C++ loop runs no Python between callbacks). A stop at the end of a
+# run waited half of it on average; the check is a timer callback (~20 µs), 50 a second.
+STOP_POLL_S = 0.02
+
+
 def spin_nodes(
     nodes: Sequence[GimbalNode],
     executor: Executor,
     stop: StopFlag,
-    poll_s: float = 0.1,
+    poll_s: float = STOP_POLL_S,
     before_finish: Callable[[], None] | None = None,
 ) -> int:
     """Spin until a signal or until any node asks to stop; run ``before_finish`` (e.g. a composed
