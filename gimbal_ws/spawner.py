@@ -205,12 +205,15 @@ def _load_type_support() -> None:
 def warm(preload: Sequence[str] = PRELOAD) -> None:
     """Everything a node process does before its first step that is the same in every run: the
     imports (``preload``), the C type support of every type the graph uses, the software versions
-    a recording's metadata holds, the params classes' resolved field types. Done once in the server,
+    a recording's metadata holds, the schemas of every recorded topic (from the message packages'
+    share directories), the params classes' resolved field types. Done once in the server,
     inherited by every child it forks."""
     import importlib
 
     from gimbal_common.params import resolve_type_hints
+    from gimbal_common.ros import ports
 
+    from gimbal_ws.recording import msgdefs
     from gimbal_ws.recording.writer import software_versions
 
     skip_generator()  # as every node does before its first type support (gimbal_common.ros.typesupport)
@@ -218,6 +221,9 @@ def warm(preload: Sequence[str] = PRELOAD) -> None:
         importlib.import_module(module)
     _load_type_support()
     software_versions()
+    for type_name in {*ports.RECORDED.values(), *(t.type for t in ports.DERIVED.values())}:
+        full = msgdefs.normalize_type(type_name)
+        msgdefs.full_definition(full), msgdefs.type_hash(full), msgdefs.first_field_is_stamp(full)
     resolve_type_hints()
 
 

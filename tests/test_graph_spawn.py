@@ -162,12 +162,17 @@ spawner.warm()
 import gimbal_ws.composed as composed
 from gimbal_common import params
 from gimbal_common.ros import runtime
-before, misses = set(sys.modules), params._type_hints.cache_info().misses
+from gimbal_ws.recording import msgdefs
+cached = (params._type_hints, msgdefs.msg_text, msgdefs.full_definition, msgdefs.type_hash,
+          msgdefs.first_field_is_stamp)
+misses = lambda: {f.__qualname__: f.cache_info().misses for f in cached}
+before, missed = set(sys.modules), misses()
 
 def spin_nodes(nodes, executor, stop, before_finish=None):  # built: report instead of stepping
     print(json.dumps({"nodes": sorted(n.get_name() for n in nodes),
                       "imported": sorted(set(sys.modules) - before),
-                      "resolved": params._type_hints.cache_info().misses - misses}), flush=True)
+                      "computed": {k: n - missed[k] for k, n in misses().items() if n != missed[k]}}),
+          flush=True)
     return 0
 
 runtime.spin_nodes = spin_nodes
@@ -178,7 +183,8 @@ sys.exit(composed.main(["--params-dir", sys.argv[1], "--out", sys.argv[2]]))
 @pytest.mark.ros
 def test_after_the_servers_warm_up_a_forked_graph_imports_nothing_to_build(ros_domain, tmp_path):
     """What a node does alike in every run is done once in the fork server (spawner.warm): building
-    the whole composed graph after it imports no module and resolves no params class's types."""
+    the whole composed graph after it imports no module, resolves no params class's types and
+    reads no message definition."""
     import json
     import subprocess
 
@@ -194,4 +200,4 @@ def test_after_the_servers_warm_up_a_forked_graph_imports_nothing_to_build(ros_d
     built = json.loads(proc.stdout.strip().splitlines()[-1])
     assert built["nodes"] == sorted(config.node_parameters())
     assert built["imported"] == []
-    assert built["resolved"] == 0
+    assert built["computed"] == {}
