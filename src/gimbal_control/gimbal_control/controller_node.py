@@ -32,6 +32,7 @@ from gimbal_common.ros.hygiene import StalenessWatch
 from gimbal_common.ros.lockstep import AUTO, StepJoin, step_index
 from gimbal_common.ros.parameters import CoreParameters, declare, declare_faults, declare_timing
 from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, Status, exit_process, run_nodes
+from gimbal_common.ros.stall import report_incomplete
 
 from gimbal_common import faults
 from gimbal_control.controller import GimbalController
@@ -242,6 +243,10 @@ class ControllerNode(GimbalNode):
             return  # not every input has arrived yet
         if self._gyro_fresh():
             self._compute(self.get_clock().now().nanoseconds, x)
+
+    def finish(self) -> None:
+        if self.mode == "lockstep" and self.run_started and self.n_steps and self.k < self.n_steps:
+            report_incomplete(self, self.k, self.n_steps, self.join.missing(self.k), self.dt_ns)
 
     def _status(self) -> Status:
         values: dict[str, object] = {"structure": self.cfg.value.structure, "mode": self.cfg.value.mode}

@@ -24,6 +24,7 @@ from gimbal_common.ros.hygiene import StalenessWatch
 from gimbal_common.ros.lockstep import AUTO, step_index
 from gimbal_common.ros.parameters import CoreParameters, declare, declare_faults, declare_timing
 from gimbal_common.ros.runtime import GimbalNode, NodeConfigError, Status, exit_process, run_nodes
+from gimbal_common.ros.stall import report_incomplete
 
 from gimbal_common import faults
 from gimbal_sensors.gyro import RateGyro
@@ -78,6 +79,7 @@ class GyroNode(GimbalNode):
         self.gyro = RateGyro(self.cfg.value, self.dt, seed=self.seed)
         self.true_rate = (0.0, 0.0, 0.0)
         self.started = False
+        self.k = 0  # lockstep: the step whose true rate comes next
         self.pub = self.counted_publisher(messages.Imu, topics.GYRO, qos.LOOP)
         reader = qos.loop_reader(self.mode)  # realtime: the latest samples, not a backlog
         self.wire_subscription(messages.Vector3Stamped, topics.LOS_RATE, self._on_rate, reader)
@@ -108,6 +110,7 @@ class GyroNode(GimbalNode):
         if self.mode != "lockstep":
             return
         k = step_index(msg[0], self.dt_ns)
+        self.k = k + 1
         if not self.started:
             self.started = True
             self._publish(k * self.dt_ns, self.gyro.initial_output(self.true_rate), first=True)
@@ -117,6 +120,10 @@ class GyroNode(GimbalNode):
             self._publish((k + 1) * self.dt_ns, y)
         if self.n_steps and k + 1 == self.n_steps:
             self.run_done()
+
+    def finish(self) -> None:
+        if self.mode == "lockstep" and self.run_started and self.n_steps and self.k < self.n_steps:
+            report_incomplete(self, self.k, self.n_steps, [topics.LOS_RATE], self.dt_ns)
 
     def _status(self) -> Status:
         values: dict[str, object] = {"seed": self.seed}

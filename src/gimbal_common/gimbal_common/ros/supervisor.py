@@ -30,6 +30,7 @@ from gimbal_common import protocol
 from gimbal_common.ros import ports, qos, topics
 from gimbal_common.ros.lockstep import AUTO, parse_announcement
 from gimbal_common.ros.runtime import GimbalNode
+from gimbal_common.ros.stall import describe, undelivered
 
 PROGRESS_PERIOD_S = 0.5  # protocol.Progress about twice a second
 POLL_PERIOD_S = 0.05  # the gate's and the supervisor's steady-clock timers
@@ -235,8 +236,14 @@ class LockstepSupervisor:
 
     def _describe_stall(self) -> str:
         k = self.step()
-        parts = [f"{what} from {self.gate.publishers_of(topic)}" for topic, what in self.waiting_for()]
+        waiting = self.waiting_for()
+        parts = [f"{what} from {self.gate.publishers_of(topic)}" for topic, what in waiting]
+        # Whether what it waits for reached this node's readers and was never handed over (the run
+        # fails: taking it now changes nothing; in-process inputs come another way).
+        readers = [t for t, _what in waiting if t not in self.node.local_inputs]
+        held = describe(undelivered(self.node, readers), self.dt_ns)
         return (
             f"step {k} (t = {k * self.dt_ns / 1e9:.3f} s) stalled for {self.input_timeout:g} s waiting for "
             + "; ".join(parts)
+            + f" (undelivered in its readers: {held})"
         )
