@@ -100,10 +100,14 @@ class Tree:
         return env
 
     def compile(self) -> None:
-        """Byte-compile the tree's sources (``__pycache__``, ignored by git), as pip does on install."""
+        """Byte-compile the tree's sources (``__pycache__``, ignored by git), as pip does on install, and
+        build its engine loop ahead of time where it has one (gimbal_ws.aot), as ``make setup`` does."""
         dirs = [str(self.root / p) for p in PACKAGES[1:]] + [str(self.root / "gimbal_ws")]
         subprocess.run([sys.executable, "-m", "compileall", "-q", *dirs], env=self.env(), check=True,
                        capture_output=True)  # fmt: skip
+        if (self.root / "gimbal_ws" / "aot.py").is_file():  # its loop built ahead of time
+            subprocess.run([sys.executable, "-m", "gimbal_ws.aot"], env=self.env(), check=True,
+                           capture_output=True, timeout=1800)  # fmt: skip
 
     def run(
         self, argv: list[str], timeout: float = 1800.0, as_user: bool = False
