@@ -227,6 +227,12 @@ def drain(
     ``give_up()`` true (a second signal): stop draining now; the bag is finalized with what it has."""
     from rclpy.executors import SingleThreadedExecutor
 
+    def complete() -> bool:
+        counts = node.counts()
+        return expected is not None and all(counts.get(t, 0) >= n for t, n in expected.items())
+
+    if complete():  # a composed recorder is handed every message as it is published: nothing to wait for
+        return
     deadline = time.monotonic() + max_s
     before, last_change = -1, time.monotonic()
     switched = False
