@@ -527,6 +527,25 @@ def _stop_all(procs: dict[str, _Proc], stop: RunStop | None) -> dict[str, int]:
     return codes
 
 
+STALL_REPORT = "stopped at step"  # gimbal_common.ros.stall.report_incomplete's line
+
+
+def _stall_reports(procs: dict[str, _Proc]) -> str:
+    """What the nodes stopped before the end of a failed lockstep run said about the step they were
+    at (gimbal_common.ros.stall): appended to the failure, so a CI log holds it after its logs are gone."""
+    said = []
+    for name, proc in procs.items():
+        proc.log.flush()
+        try:
+            lines = proc.log_path.read_text(errors="replace").splitlines()
+        except OSError:
+            continue
+        for line in lines:
+            if STALL_REPORT in line:
+                said.append(f"; {name}: {STALL_REPORT}{line.split(STALL_REPORT, 1)[1]}")
+    return "".join(said)
+
+
 def _shutdown(
     procs, plant, bag, config, done, failure, wall, domain_id, log_dir, realtime=False, stop=None
 ) -> GraphResult:
@@ -571,7 +590,8 @@ def _shutdown(
         for topic, n in proc.sent.items():
             sent[topic] = sent.get(topic, 0) + n
     if failure is not None:
-        raise RunFailed(f"{config.run_name}: {failure} (logs: {log_dir}; recording so far: {bag})")
+        said = _stall_reports(procs)
+        raise RunFailed(f"{config.run_name}: {failure}{said} (logs: {log_dir}; recording so far: {bag})")
     bad = {n: c for n, c in exit_codes.items() if c != 0}
     if bad:
         raise RunFailed(f"{config.run_name}: nodes did not exit cleanly: {bad} (logs: {log_dir})")
