@@ -95,10 +95,15 @@ def backend(request, monkeypatch):
     """Each compiled loop in turn: the ahead-of-time module (built here if it is not: make setup
     builds it), with numba's JIT made unreachable (no argument may slip past it to the JIT), or
     numba's JIT alone."""
-    from gimbal_ws import aot, jit
+    from gimbal_ws import aot, engine, jit
+    from gimbal_ws.memo import Memo
 
     for name in ("_LOOP", "_COEFFICIENTS", "_LIMIT_COUNTS", "_KIND"):
         monkeypatch.setattr(jit, name, None)
+    # Coefficient tables of this backend's own filling: tables another backend filled (engine's
+    # memo of recent plants) would leave this one's coefficient kernel uncalled, so neither tested
+    # nor, for numba's JIT, compiled into the cache that a fresh process then misses.
+    monkeypatch.setattr(engine, "_TABLES", Memo(4))
     if request.param == "aot":
         assert aot.ensure_built(quiet=True) is not None, "the ahead-of-time loop could not be built"
 
