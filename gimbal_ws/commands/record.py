@@ -3,9 +3,11 @@
 Every topic by default (``TOPICS...`` to choose), in the runner's format (rosbag2 directory with one
 MCAP: ``ros2msg`` schemas, CDR as received, /tf, /tf_static and /robot_description derived from the
 joint states). It says ``subscribed to TOPIC`` once it listens and ``receiving TOPIC`` once the
-first message of TOPIC is in. Ctrl-C (or SIGTERM) stops it: it drains what is in flight, finalizes the bag and
-prints the per-topic counts. Log and publish times are each message's header stamp (the plant's
-simulation time), else the receive time.
+first message of TOPIC is in. Ctrl-C (or SIGTERM) stops it: it takes every message that had arrived
+before the stop (a recorder behind a fast graph holds thousands in its readers; at most
+STOP_DRAIN_MAX_S, a second Ctrl-C cuts it short), finalizes the bag and prints the per-topic counts.
+Log and publish times are each message's header stamp (the plant's simulation time), else the
+receive time.
 """
 
 from __future__ import annotations
@@ -15,6 +17,9 @@ import time
 from pathlib import Path
 
 from gimbal_ws.errors import UserError
+
+STOP_DRAIN_MAX_S = 20.0  # the backlog taken at Ctrl-C (bounded: a live graph keeps publishing)
+STOP_QUIET_S = 0.5  # a topic with nothing new for this long has nothing left to take
 
 HELP = "record topics of a running graph to a bag directory (the ros2 bag record of this venv)"
 
@@ -45,13 +50,15 @@ def run(args: argparse.Namespace) -> int:
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
-    from gimbal_ws.recording.recorder_node import RecorderNode, drain
+    from gimbal_ws.recording.recorder_node import RecorderNode, drain_arrived
 
-    stop = False
+    signals = 0
+    stopped_ns = 0
 
     def on_signal(_signum: int, _frame: object) -> None:
-        nonlocal stop
-        stop = True
+        nonlocal signals, stopped_ns
+        signals += 1
+        stopped_ns = stopped_ns or time.time_ns()  # the receive clock (rmw's received_timestamp)
 
     context = Context()
     rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
@@ -63,6 +70,7 @@ def run(args: argparse.Namespace) -> int:
         include=args.topics or None,
         derive_tf=not args.no_tf,
         context=context,
+        arrivals=True,
     )
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
@@ -70,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
     announced: set[str] = set()
     receiving: set[str] = set()
     try:
-        while not stop:
+        while not signals:
             executor.spin_once(timeout_sec=0.1)
             for topic in sorted(node.subscribed - announced):
                 print(f"subscribed to {topic}", flush=True)
@@ -79,7 +87,12 @@ def run(args: argparse.Namespace) -> int:
             for topic in sorted(arrived - receiving):  # the user sees that something comes
                 print(f"receiving {topic}", flush=True)
             receiving |= arrived
-        drain(node, executor, None, quiet_s=0.3, max_s=1.0)  # a live graph is never quiet
+        print("stopping: taking what had arrived (Ctrl-C again to stop at once)", flush=True)
+        done = drain_arrived(
+            node, executor, stopped_ns, STOP_QUIET_S, STOP_DRAIN_MAX_S, give_up=lambda: signals > 1
+        )
+        if not done:
+            print("stopped before every message that had arrived was taken", flush=True)
     finally:
         counts = node.close()
         node.destroy_node()

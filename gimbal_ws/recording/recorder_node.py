@@ -73,6 +73,7 @@ class RecorderNode(Node):
         derive_tf: bool = True,
         graph_topics: Iterable[str] = (),
         local_topics: Mapping[str, int] | None = None,
+        arrivals: bool = False,
         **node_kwargs,
     ) -> None:
         skip_generator()  # type support without the message code generator (0.2 s of CPU)
@@ -85,6 +86,11 @@ class RecorderNode(Node):
         self._stamped: dict[str, bool] = {}
         self._types: dict[str, str] = {}
         self._subs: dict[str, object] = {}
+        # ``arrivals``: each DDS-delivered topic's latest receive time (rmw's received_timestamp,
+        # system clock, ns), for a stop that takes what had arrived before it (``drain_arrived``);
+        # off for the runner's recorder (the callback's message info costs per message).
+        self._arrivals = arrivals
+        self.last_received_ns: dict[str, int] = {}
         # The graph's own topics of this run, subscribed before anyone publishes them: a publisher
         # then matches this reader as soon as DDS discovery pairs the two processes, not after this
         # node has seen the topic in its graph cache and subscribed (bench/: that second round made
@@ -158,13 +164,17 @@ class RecorderNode(Node):
             durability=DurabilityPolicy.VOLATILE,
         )
         self._types[topic] = type_name
-        self._subs[topic] = self.create_subscription(
-            _import_type(type_name),
-            topic,
-            lambda raw, topic=topic: self._on_message(topic, raw),
-            qos,
-            raw=True,
-        )
+        if self._arrivals:
+
+            def callback(raw: bytes, info: dict, topic: str = topic) -> None:
+                self.last_received_ns[topic] = info["received_timestamp"]
+                self._on_message(topic, raw)
+        else:
+
+            def callback(raw: bytes, topic: str = topic) -> None:  # type: ignore[misc]
+                self._on_message(topic, raw)
+
+        self._subs[topic] = self.create_subscription(_import_type(type_name), topic, callback, qos, raw=True)
         return True
 
     def _register_local(self, topic: str, n_publishers: int) -> None:
@@ -266,6 +276,40 @@ def drain(
             short = {t: (counts.get(t, 0), n) for t, n in expected.items() if counts.get(t, 0) < n}
             node.get_logger().warning(f"drain stalled at {short}; switching to a wait-set executor")
             switch()
+
+
+def drain_arrived(
+    node: RecorderNode,
+    executor,
+    stopped_ns: int,
+    quiet_s: float,
+    max_s: float,
+    give_up: Callable[[], bool],
+) -> bool:
+    """At a stop by hand (``gimbal-ws record``, a node made with ``arrivals``): take every message
+    that had arrived before ``stopped_ns`` (system clock): a recorder behind a fast graph holds
+    thousands in its readers, which a flat drain window cut off under load. A topic is done once a
+    message received after the stop comes (its backlog is taken) or after ``quiet_s`` without one
+    (its publisher is silent or gone). At most ``max_s``; ``give_up()`` (a second signal) ends it
+    at once. True if every topic was done."""
+    deadline = time.monotonic() + max_s
+    heard = {t: time.monotonic() for t in node.subscribed}
+    seen = dict(node.last_received_ns)
+    while time.monotonic() < deadline and not give_up():
+        executor.spin_once(timeout_sec=0.02)
+        now = time.monotonic()
+        pending = False
+        for topic in node.subscribed:
+            received = node.last_received_ns.get(topic)
+            if received is not None and received >= stopped_ns:
+                continue  # caught up with the stop
+            if received != seen.get(topic):
+                seen[topic], heard[topic] = received, now
+            if now - heard.setdefault(topic, now) < quiet_s:
+                pending = True
+        if not pending:
+            return True
+    return False
 
 
 def _import_type(type_name: str) -> type:
