@@ -59,7 +59,7 @@ $(STAMP): $(TEST_STAMP) requirements/dev.lock
 	$(PIP) -r requirements/dev.lock
 	@touch $(STAMP)
 
-# Every run through the ROS 2 node graph, its nodes composed in one process per run (70 s here;
+# Every run through the ROS 2 node graph, its nodes composed in one process per run (31 s here;
 # each node its own process: drop --composed, 218 s; the recordings are the same, a test checks).
 paper: setup-run
 	$(BIN)/gimbal-ws paper --out $(OUT) --force --composed
