@@ -259,6 +259,11 @@ class _Shapes(dict):
         if len(self) < self.LIMIT:
             self.setdefault(length, read)
 
+    def read(self, data: bytes) -> Decoded | None:
+        """``data`` read by its length's known shape; None if none is known or it is another."""
+        known = self.get(len(data))
+        return None if known is None else known(data)
+
 
 def _stamped_shape_reader(
     constant: bytes, total: int, n: int, skip: int
@@ -283,11 +288,9 @@ def _stamped_reader(n: int, skip: int = 0, total: int | None = None) -> Callable
     shapes = _Shapes()
 
     def read_stamped(data: bytes) -> Decoded:
-        known = shapes.get(len(data))
-        if known is not None:
-            got = known(data)
-            if got is not None:
-                return got
+        got = shapes.read(data)
+        if got is not None:
+            return got
         decoded = _stamped_floats_any(data, n, skip, total)
         if data[:4] == _ENCAPSULATION_LE:
             (length,) = struct.unpack_from("<I", data, 12)
@@ -322,11 +325,9 @@ read_imu = _stamped_reader(3, skip=13, total=37)
 
 def read_joint_state(data: bytes) -> Decoded:
     """sensor_msgs/JointState → (t_ns, names, position, velocity, effort)."""
-    known = _JOINT_STATE_SHAPES.get(len(data))
-    if known is not None:
-        got = known(data)
-        if got is not None:
-            return got
+    got = _JOINT_STATE_SHAPES.read(data)
+    if got is not None:
+        return got
     decoded = _read_joint_state_any(data)
     t_ns, names, *arrays = decoded
     if joint_state(t_ns, names, *arrays) == data:
