@@ -5,10 +5,10 @@ loads without numba: the engine's compiled loop in ~1 ms where numba's import an
 The module is built by ``python -m gimbal_ws.aot`` (``make setup``, ``make setup-run`` and
 ``make setup-test`` run it; a no-op when built) into ``~/.cache/gimbal_ws/aot/<key>`` (or
 $GIMBAL_AOT_CACHE), the key covering numba's and numpy's versions, the Python, the machine, and
-the source of every kernel module, of gimbal_ws.jit and of this file: an edited kernel is a new key,
+the source of every kernel module, of gimbal_ws.loop_kernels and of this file: an edited kernel is a new key,
 so a stale module is never loaded (the engine then uses numba's JIT, gimbal_ws.jit, and says so once
 per process, until the next build). The build compiles the same functions as the JIT, with the same
-kernels compiled into their callers (gimbal_ws.jit.INLINE) and the same unowned array views, for
+kernels compiled into their callers (gimbal_ws.loop_kernels.INLINE) and the same unowned array views, for
 this machine's CPU model and features as the JIT compiles (the key covers /proc/cpuinfo's model and
 flags; the generic CPU of the machine's family where there is none); gcc and the Python headers
 compile numba's runtime into it. tests/test_engine_compiled.py holds it to the interpreted loop bit for bit.
@@ -57,7 +57,7 @@ def key() -> str | None:
     """The build's key (see the module's docstring); None without numba."""
     import numpy
 
-    from gimbal_ws import jit
+    from gimbal_ws import loop_kernels
 
     nv = numba_version()
     if nv is None:
@@ -65,9 +65,9 @@ def key() -> str | None:
     h = hashlib.sha256()
     for part in (nv, numpy.__version__, sys.version, os.uname().machine, host_cpu(), MODULE):
         h.update(part.encode() + b"\0")
-    for m in jit.kernel_modules():
+    for m in loop_kernels.kernel_modules():
         h.update(Path(m.__file__).read_bytes())
-    h.update(Path(jit.__file__).read_bytes())
+    h.update(Path(loop_kernels.__file__).read_bytes())
     h.update(Path(__file__).read_bytes())
     return h.hexdigest()[:16]
 
@@ -158,7 +158,7 @@ def signatures():
     import gimbal_plant.kernels as pk
     from numba.core import types
 
-    from gimbal_ws import jit
+    from gimbal_ws import loop_kernels
 
     f8, i8 = types.float64, types.int64
     a1 = types.Array(f8, 1, "C")
@@ -174,15 +174,15 @@ def signatures():
     loop_types = [numba_type(*a) for a in loop_args()]
     return {
         "run_steps": (types.Tuple((i8, i8, i8, f8))(i8, i8, *loop_types), _run_steps_entry),
-        "coefficients": (types.none(plant_par, f8, i8, a1), jit._coefficients_entry),  # noqa: SLF001
+        "coefficients": (types.none(plant_par, f8, i8, a1), loop_kernels.coefficients_entry),
         "limit_counts": (
             types.UniTuple(i8, 3)(a1, a1, a1, f8, f8, f8, f8, f8),
-            jit._limit_counts_entry,  # noqa: SLF001
+            loop_kernels.limit_counts_entry,
         ),
     }
 
 
-_unowned: Callable | None = None  # gimbal_ws.jit's intrinsic, made for the build
+_unowned: Callable | None = None  # loop_kernels.make_unowned's intrinsic, made for the build
 
 
 def _run_steps_entry(
@@ -204,12 +204,12 @@ def build(dest: Path) -> None:
     registers the kernels as gimbal_ws.jit does)."""
     import warnings
 
-    from gimbal_ws import jit, numbastart
+    from gimbal_ws import loop_kernels, numbastart
 
     global _unowned
     numba = numbastart.import_numba()
-    jit.register_kernels()
-    _unowned = jit._make_unowned()  # noqa: SLF001
+    loop_kernels.register_kernels()
+    _unowned = loop_kernels.make_unowned()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", numba.core.errors.NumbaPendingDeprecationWarning)
         from numba.pycc import CC

@@ -1,11 +1,12 @@
 """gimbal_ws.steploop.run_steps compiled with numba, together with every kernel it calls.
 
-Every function of the kernel modules (KERNEL_MODULES) is registered with numba's
+Every function of the kernel modules (gimbal_ws.loop_kernels) is registered with numba's
 ``register_jitable`` (numba then compiles the very Python functions the core classes run), and
 ``run_steps`` is compiled with ``njit``. The compiled loop is built once per process (``loop()``)
 and cached on disk under ``~/.cache/gimbal_ws/numba/<hash>`` (or $GIMBAL_NUMBA_CACHE), the hash
-covering numba's version and the source of every kernel module and of this file: numba itself
-checks only the decorated function's own file, so an edited kernel would otherwise run stale code.
+covering numba's version and the source of every kernel module, of gimbal_ws.loop_kernels and of
+this file: numba itself checks only the decorated function's own file, so an edited kernel would
+otherwise run stale code.
 The first run in a fresh environment compiles for several seconds (bench/ measures it).
 
 ``loop()`` prefers the same loop compiled ahead of time (gimbal_ws.aot, built by ``make setup``),
@@ -19,41 +20,24 @@ atomic increment and decrement per array per call, tens of ns each here). So the
 gyro's parameters, of fixed size, travel as tuples (by value; a constant index folds), the plant
 hands its inertias and eq (15) terms to the substeps as tuples, and ``_entry`` gives run_steps
 views of its arrays without an owner (``_unowned``): nothing is counted inside the loop. And the
-step's kernels are compiled into their callers (INLINE), so their arguments are not marshalled.
+step's kernels are compiled into their callers (loop_kernels.INLINE), so their arguments are not
+marshalled.
 """
 
 from __future__ import annotations
 
 import hashlib
-import inspect
 import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from types import ModuleType
 
-import gimbal_plant.kernels
-
-from gimbal_ws import steploop
+from gimbal_ws import loop_kernels, steploop
+from gimbal_ws.loop_kernels import kernel_modules, make_unowned, register_kernels
 
 
 class Unsupported(Exception):
     """The compiled loop is not available (numba is not importable)."""
-
-
-def kernel_modules() -> tuple[ModuleType, ...]:
-    """The modules whose every function is compiled: the components' kernels and the loop."""
-    import gimbal_common.faults
-    import gimbal_control.kernels
-    import gimbal_plant.kernels
-    import gimbal_sensors.kernels
-
-    from gimbal_ws import steploop
-
-    # gimbal_common.faults: the F_* layout the kernels read (its Python-only helpers are registered
-    # but never called from the loop, so never compiled)
-    kernels = gimbal_plant.kernels, gimbal_sensors.kernels, gimbal_control.kernels
-    return (*kernels, gimbal_common.faults, steploop)
 
 
 def cache_dir() -> Path:
@@ -63,43 +47,17 @@ def cache_dir() -> Path:
     for m in kernel_modules():
         h.update(Path(m.__file__).read_bytes())
     h.update(Path(__file__).read_bytes())
+    h.update(Path(loop_kernels.__file__).read_bytes())
     root = os.environ.get("GIMBAL_NUMBA_CACHE") or Path.home() / ".cache" / "gimbal_ws" / "numba"
     return Path(root) / h.hexdigest()[:16]
 
-
-# Kernels compiled into each of their callers (numba's forceinline: LLVM's alwaysinline) instead of
-# called as functions of their own. A call between compiled kernels passes every argument
-# flattened (the plant's 43 parameters as 43 floats on the stack), and LLVM does not inline
-# functions this large by itself: the plant step with its ETDRK4 substep's four nonlinear
-# remainders, their rigid-body accelerations and joint torques, the outputs, the gyro step, the
-# pick-off and the controller's channel chain cost most of the loop's time beyond the arithmetic
-# (bench/loop_speed.py). A kernel called from one of these inherits the flag. numba's own
-# inline="always" (at its IR level, each copy typed again) gave the same speed for the remainder
-# chain at twice the compile time.
-INLINE = frozenset(
-    {
-        "gimbal_plant.kernels.remainder",
-        "gimbal_plant.kernels.etdrk4_substep",
-        "gimbal_plant.kernels.plant_step",
-        "gimbal_plant.kernels.plant_outputs",
-        "gimbal_sensors.kernels.gyro_step",
-        "gimbal_sensors.kernels.gyro_output",
-        "gimbal_sensors.kernels.pickoff_measure",
-        "gimbal_control.kernels.controller_step",
-        "gimbal_plant.kernels.joint_torques",
-        "gimbal_plant.kernels.accelerations_fast",
-        "gimbal_control.kernels._serve",
-        "gimbal_control.kernels.channel_step",
-        "gimbal_control.kernels.pi_update",
-    }
-)
 
 _LOOP: Callable | None = None
 _COEFFICIENTS: Callable | None = None
 _LIMIT_COUNTS: Callable | None = None
 _KIND: str | None = None  # "aot" or "jit": which of them loop() gave
 _NUMBA: tuple[Callable, Callable, Callable] | None = None  # numba's (loop, coefficients, limit counts)
-_unowned: Callable | None = None  # the intrinsic (_make_unowned), made with the loop
+_unowned: Callable | None = None  # the intrinsic (loop_kernels.make_unowned), made with the loop
 _SAID_NOT_BUILT = False
 NO_AOT_ENV = "GIMBAL_AOT"  # "0": numba's JIT even where the ahead-of-time module is built
 
@@ -148,23 +106,9 @@ def _checked(aot_loop: Callable) -> Callable:
     return run
 
 
-def register_kernels() -> None:
-    """Every function of the kernel modules registered with numba (``register_jitable``; INLINE
-    ones forced inline into their callers)."""
-    from numba.extending import register_jitable
-
-    for m in kernel_modules():
-        for _name, f in inspect.getmembers(m, inspect.isfunction):
-            if f.__module__ == m.__name__:
-                if f"{m.__name__}.{f.__name__}" in INLINE:
-                    register_jitable(forceinline=True)(f)
-                else:
-                    register_jitable(f)
-
-
 def numba_loop() -> tuple[Callable, Callable, Callable]:
-    """numba's JIT of (``run_steps`` through ``_entry``, ``_coefficients_entry``,
-    ``_limit_counts_entry``), compiled or loaded from the cache on first use."""
+    """numba's JIT of (``run_steps`` through ``_entry``, ``loop_kernels.coefficients_entry``,
+    ``loop_kernels.limit_counts_entry``), compiled or loaded from the cache on first use."""
     global _NUMBA
     if _NUMBA is not None:
         return _NUMBA
@@ -175,7 +119,7 @@ def numba_loop() -> tuple[Callable, Callable, Callable]:
     except ImportError as e:  # pragma: no cover - numba is in requirements; a bare install may lack it
         raise Unsupported(f"numba is not importable ({e})") from e
     global _unowned
-    _unowned = _make_unowned()
+    _unowned = make_unowned()
     register_kernels()
     cache = True
     try:
@@ -186,8 +130,8 @@ def numba_loop() -> tuple[Callable, Callable, Callable]:
         cache = False  # no writable cache: compile in every process
     compile_ = numba.njit(cache=cache, nogil=True)
     load = numbastart.cache_only_load if cache else (lambda dispatcher: dispatcher)
-    coefficients_ = load(compile_(_coefficients_entry))
-    limit_counts_ = load(compile_(_limit_counts_entry))
+    coefficients_ = load(compile_(loop_kernels.coefficients_entry))
+    limit_counts_ = load(compile_(loop_kernels.limit_counts_entry))
     _NUMBA = load(compile_(_entry)), coefficients_, limit_counts_
     return _NUMBA
 
@@ -207,48 +151,6 @@ def limit_counts() -> Callable | None:
     return _LIMIT_COUNTS if _LOOP is not None else None
 
 
-def _limit_counts_entry(v, q, q_d, voltage_limit, current_limit, resistance, back_emf, travel):
-    return gimbal_plant.kernels.limit_counts(
-        v, q, q_d, voltage_limit, current_limit, resistance, back_emf, travel
-    )
-
-
-def _coefficients_entry(par, h, g, out):
-    gimbal_plant.kernels.etd_coefficients(par, h, g, out)
-
-
 def _entry(k0, k1, *args):
     """steploop.run_steps over unowned views of its arrays (see _unowned)."""
     return steploop.run_steps(k0, k1, *_unowned(args))
-
-
-def _make_unowned():
-    from numba.core import cgutils, types
-    from numba.extending import intrinsic
-
-    @intrinsic
-    def unowned(typingctx, args):
-        """The tuple ``args`` with each array replaced by a view of the same memory without an owner
-        (meminfo NULL). numba keeps an array's owner alive by reference counting: every view taken
-        and every array handed to a kernel costs an atomic increment and decrement, tens of ns each
-        on this machine and ~100 per step. The loop's arrays are owned by its caller for the whole
-        call and nothing of them escapes it, so the counting is not needed there."""
-
-        def codegen(context, builder, sig, llargs):
-            (tup,) = llargs
-            items = []
-            for i, ty in enumerate(args.types):
-                v = builder.extract_value(tup, i)
-                if isinstance(ty, types.Array):
-                    a = context.make_array(ty)(context, builder, value=v)
-                    a.meminfo = cgutils.get_null_value(a.meminfo.type)
-                    a.parent = cgutils.get_null_value(a.parent.type)
-                    v = a._getvalue()
-                else:
-                    context.nrt.incref(builder, ty, v)
-                items.append(v)
-            return context.make_tuple(builder, sig.return_type, items)
-
-        return args(args), codegen
-
-    return unowned

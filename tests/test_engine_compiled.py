@@ -180,20 +180,20 @@ def test_non_finite_input_raises_the_controllers_error(compiled):
 
 def test_jit_compiles_every_function_the_loop_reaches():
     """Every function run_steps calls, directly or through other kernels, lives in a module that
-    gimbal_ws.jit registers and hashes into the cache key (a kernel elsewhere would fail to compile,
-    or run stale after an edit)."""
+    gimbal_ws.loop_kernels registers and both builds hash into their keys (a kernel elsewhere would
+    fail to compile, or run stale after an edit)."""
     import inspect
 
-    from gimbal_ws import jit, steploop
+    from gimbal_ws import loop_kernels, steploop
 
-    modules = {m.__name__ for m in jit.kernel_modules()}
+    modules = {m.__name__ for m in loop_kernels.kernel_modules()}
     seen, todo = set(), [steploop.run_steps]
     while todo:
         f = todo.pop()
         if f in seen:
             continue
         seen.add(f)
-        assert f.__module__ in modules, f"{f.__module__}.{f.__name__} is not in jit.kernel_modules()"
+        assert f.__module__ in modules, f"{f.__module__}.{f.__name__} is not in loop_kernels.kernel_modules()"
         for name in f.__code__.co_names:
             g = f.__globals__.get(name)
             if inspect.isfunction(g):
