@@ -84,7 +84,7 @@ class Bridge:
                 self.channels[topic].log(data, log_time=t_ns)
 
     def on_message(self, topic: str, raw: bytes) -> None:
-        from gimbal_ws.recording.recorder_node import stamp_ns
+        from gimbal_common.ros.wire import stamp_ns
 
         t_ns = stamp_ns(raw) if self._stamped.get(topic) else time.time_ns()
         self.channels[topic].log(bytes(raw), log_time=t_ns)

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import struct
 import time
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
@@ -32,6 +31,7 @@ import rclpy
 from gimbal_common.ros import ports
 from gimbal_common.ros.runtime import STOP_POLL_S, StopFlag, exit_process
 from gimbal_common.ros.typesupport import skip_generator
+from gimbal_common.ros.wire import stamp_ns
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -47,15 +47,6 @@ DRAIN_S = 0.2  # quiet at stop without expected counts (a stopped graph's last m
 SETTLE_S = 0.1  # then this long on a wait-set executor
 DRAIN_MAX_S = 15.0
 ORPHAN_DRAIN_MAX_S = 1.0  # the runner is dead: finalize within its 2 s
-
-
-_STAMP = (struct.Struct(">iI").unpack_from, struct.Struct("<iI").unpack_from)  # by byte order
-
-
-def stamp_ns(cdr: bytes) -> int:
-    """The stamp of a CDR message whose first field is a Header or Time (sec, nanosec)."""
-    sec, nanosec = _STAMP[cdr[1] & 1](cdr, 4)  # encapsulation kind: odd = little endian
-    return sec * 1_000_000_000 + nanosec
 
 
 class RecorderNode(Node):

@@ -11,17 +11,13 @@ by the steps of those messages.
 
 from __future__ import annotations
 
-import struct
-
-_STAMP = struct.Struct("<iI")  # builtin_interfaces/Time at the start of the message, after the CDR header
+from gimbal_common.ros import wire
 
 
 def stamp_ns(cdr: bytes) -> int | None:
-    """The header stamp of a stamped message, or a Clock's time (both lead their CDR), in ns."""
-    if len(cdr) < 12:
-        return None
-    sec, nanosec = _STAMP.unpack_from(cdr, 4)
-    return sec * 1_000_000_000 + nanosec
+    """The header stamp of a stamped message, or a Clock's time (both lead their CDR), in ns; None
+    for a buffer too short to hold one."""
+    return wire.stamp_ns(cdr) if len(cdr) >= 12 else None
 
 
 def undelivered(node, topics=None) -> dict[str, list[int | None]]:

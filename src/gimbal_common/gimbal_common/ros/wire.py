@@ -30,6 +30,7 @@ from gimbal_common.ros import topics
 
 NS_PER_S = 1_000_000_000
 _ENCAPSULATION_LE = b"\x00\x01\x00\x00"
+_STAMP = (struct.Struct(">iI").unpack_from, struct.Struct("<iI").unpack_from)  # by byte order
 _CLOCK = struct.Struct("<4siI")
 
 Decoded = tuple[Any, ...]
@@ -304,6 +305,13 @@ def _stamped_reader(n: int, skip: int = 0, total: int | None = None) -> Callable
         return decoded
 
     return read_stamped
+
+
+def stamp_ns(cdr: bytes) -> int:
+    """The stamp (ns) of a CDR message whose first field is a Header or a Time (sec, nanosec), in
+    the byte order its encapsulation names (an odd kind: little endian). struct.error if shorter."""
+    sec, nanosec = _STAMP[cdr[1] & 1](cdr, 4)
+    return sec * NS_PER_S + nanosec
 
 
 def read_clock(data: bytes) -> Decoded:
