@@ -228,11 +228,11 @@ def drain(
     ``give_up()`` true (a second signal): stop draining now; the bag is finalized with what it has."""
     from rclpy.executors import SingleThreadedExecutor
 
-    def complete() -> bool:
-        counts = node.counts()
+    def complete(counts: dict[str, int]) -> bool:
         return expected is not None and all(counts.get(t, 0) >= n for t, n in expected.items())
 
-    if complete():  # a composed recorder is handed every message as it is published: nothing to wait for
+    # a composed recorder is handed every message as it is published: nothing to wait for
+    if complete(node.counts()):
         return
     deadline = time.monotonic() + max_s
     before, last_change = -1, time.monotonic()
@@ -261,7 +261,7 @@ def drain(
                     return
                 switch()
             continue
-        if all(counts.get(t, 0) >= n for t, n in expected.items()):
+        if complete(counts):
             return
         if not switched and quiet > 1.0:
             short = {t: (counts.get(t, 0), n) for t, n in expected.items() if counts.get(t, 0) < n}
