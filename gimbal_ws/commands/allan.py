@@ -32,13 +32,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def _duration(text: str) -> float:
     from gimbal_ws.scenario import units
 
-    try:
-        value = units.to_si(text, units.TIME)
-    except units.UnitError as exc:
-        raise UserError(f"--duration {text}: {exc}") from None
-    if not value > 0:
-        raise UserError(f"--duration {text}: must be > 0 s")
-    return value
+    return units.positive(text, units.TIME, f"--duration {text}", 'e.g. "400 s"')
 
 
 def _preset_rates(name: str, duration: float, rate: float, seed: int):

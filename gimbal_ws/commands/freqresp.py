@@ -51,13 +51,7 @@ def _amplitude(text: str | None, inp: str) -> float | None:
     from gimbal_ws.scenario import units
 
     dim = units.TORQUE if inp.startswith("torque.") else units.ANGULAR_RATE
-    try:
-        value = units.to_si(text, dim)
-    except units.UnitError as exc:
-        raise UserError(f"--amplitude {text}: {exc}") from None
-    if not value > 0:
-        raise UserError(f"--amplitude {text}: must be > 0")
-    return value
+    return units.positive(text, dim, f"--amplitude {text}")
 
 
 OUTPUTS = ("freqresp.csv", "freqresp.png")

@@ -154,6 +154,21 @@ def to_si(raw: Any, dim: Dim) -> float:
     raise UnitError(f"expected {expected(dim)}; got {type(raw).__name__} {raw!r}")
 
 
+def positive(raw: Any, dim: Dim, where: str, example: str = "") -> float:
+    """A quantity the user gave at ``where`` (an option with its value, a file's field), in SI and
+    > 0; otherwise a UserError naming ``where`` (with ``example`` of a valid value, if given)."""
+    from gimbal_ws.common.errors import UserError
+
+    try:
+        value = to_si(raw, dim)
+    except UnitError as exc:
+        raise UserError(f"{where}: {exc}") from None
+    if not value > 0:
+        hint = f" ({example})" if example else ""
+        raise UserError(f"{where}: must be > 0{hint}; got {raw!r}")
+    return value
+
+
 def _convert(value: float, unit: str, dim: Dim) -> float:
     got, factor = parse_unit(unit)
     if got != dim:

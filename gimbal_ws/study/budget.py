@@ -163,13 +163,7 @@ def select(sources: list[Source], names: list[str] | None) -> list[Source]:
 
 def parse_requirement(text: Any, where: str) -> float:
     """A jitter requirement (an angle with its unit, > 0) in µrad; UserError otherwise."""
-    try:
-        value = units.to_si(text, units.ANGLE)
-    except units.UnitError as exc:
-        raise UserError(f"{where}: {exc}") from None
-    if not value > 0:
-        raise UserError(f'{where}: must be > 0 (an RMS jitter, e.g. "50 urad"); got {text!r}')
-    return value * 1e6
+    return units.positive(text, units.ANGLE, where, 'an RMS jitter, e.g. "50 urad"') * 1e6
 
 
 @dataclass(frozen=True)
