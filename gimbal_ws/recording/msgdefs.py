@@ -74,13 +74,18 @@ def _share_dir(package: str) -> Path:
         ) from exc
 
 
+def _interface_file(full: str, suffix: str) -> Path:
+    """Where the installed interface file of type ``full`` (``pkg/msg/Name``) with ``suffix`` is."""
+    pkg, ns, name = full.split("/")
+    return _share_dir(pkg) / ns / f"{name}{suffix}"
+
+
 @cache
 def msg_text(type_name: str) -> str:
     """The raw ``.msg`` text of one type."""
     full = normalize_type(type_name)
-    pkg, ns, name = full.split("/")
     try:
-        path = _share_dir(pkg) / ns / f"{name}.msg"
+        path = _interface_file(full, ".msg")
     except DefinitionNotFound:
         if full in LOCAL_DEFINITIONS:
             return LOCAL_DEFINITIONS[full]
@@ -123,10 +128,8 @@ def full_definition(type_name: str) -> str:
 def type_hash(type_name: str) -> str:
     """The RIHS01 type description hash from the installed ``.json`` (empty string if none)."""
     full = normalize_type(type_name)
-    pkg, ns, name = full.split("/")
     try:
-        path = _share_dir(pkg) / ns / f"{name}.json"
-        data = json.loads(path.read_text())
+        data = json.loads(_interface_file(full, ".json").read_text())
     except (OSError, ValueError, DefinitionNotFound):
         return ""
     for entry in data.get("type_hashes", []):
