@@ -51,7 +51,6 @@ def evaluate(tune: Tune, params: dict[str, Any]) -> TrialResult:
     from gimbal_ws.analysis.metrics import compute_metrics
     from gimbal_ws.engine.run import run_engine
     from gimbal_ws.rundata.runconfig import from_scenario
-    from gimbal_ws.scenario.loader import load_scenario_data
     from gimbal_ws.study.execute import metric_row
 
     metrics: dict[str, dict[str, float]] = {}
@@ -60,8 +59,7 @@ def evaluate(tune: Tune, params: dict[str, Any]) -> TrialResult:
     objective, errors = 0.0, []
     for sc in tune.scenarios:
         try:
-            scenario = load_scenario_data(sc.data, sc.lines, sc.text, str(sc.path), sc.path.parent, sc.path,
-                                          settings=tune.settings(params))  # fmt: skip
+            scenario = sc.load(tune.settings(params))
             config = from_scenario(scenario, tune.loop)
             row = metric_row(compute_metrics(run_engine(config)))
         except UserError as exc:
@@ -97,11 +95,9 @@ def evaluate(tune: Tune, params: dict[str, Any]) -> TrialResult:
 def starting_values(tune: Tune) -> dict[str, Any]:
     """The searched parameters' values in the first scenario as written (with ``set:``)."""
     from gimbal_ws.rundata.runconfig import PICKOFF_TO_CONTROLLER, from_scenario
-    from gimbal_ws.scenario.loader import load_scenario_data
 
     sc = tune.scenarios[0]
-    config = from_scenario(load_scenario_data(sc.data, sc.lines, sc.text, str(sc.path), sc.path.parent,
-                                              sc.path, settings=tune.fixed), tune.loop)  # fmt: skip
+    config = from_scenario(sc.load(tune.fixed), tune.loop)
     out = {}
     for key in tune.parameters:
         section, name = key.split(".", 1)

@@ -159,6 +159,13 @@ class TuneScenario:
     weight: float
     name: str = ""
 
+    def load(self, settings: list[st.Setting]) -> Any:
+        """The scenario with ``settings`` applied, validated (a refused value is a UserError)."""
+        from gimbal_ws.scenario.loader import load_scenario_data
+
+        return load_scenario_data(self.data, self.lines, self.text, str(self.path), self.path.parent,
+                                  self.path, settings=settings)  # fmt: skip
+
 
 @dataclass
 class Tune:
@@ -200,7 +207,7 @@ class Tune:
 
 def load_tune(path: str | Path) -> Tune:
     """Load and validate a tune file and its scenarios; every mistake is one TuneError line."""
-    from gimbal_ws.scenario.loader import load_scenario_data, parse_scenario_text
+    from gimbal_ws.scenario.loader import parse_scenario_text
 
     path = Path(path)
     src = str(path)
@@ -250,11 +257,9 @@ def load_tune(path: str | Path) -> Tune:
     # Every scenario with the fixed settings, then each end of each range and each choice: a value the
     # scenario refuses is reported at the tune file's line before any trial runs.
     for sc in scenarios:
-        base = load_scenario_data(sc.data, sc.lines, sc.text, str(sc.path), sc.path.parent, sc.path,
-                                  settings=fixed)  # fmt: skip
+        base = sc.load(fixed)
         sc.name = base.name  # the tuned loop runs whatever the scenario's own loop: says
         for key, rng in tune.parameters.items():
             for value in rng.values_to_check():
-                load_scenario_data(sc.data, sc.lines, sc.text, str(sc.path), sc.path.parent, sc.path,
-                                   settings=tune.settings({key: value}))  # fmt: skip
+                sc.load(tune.settings({key: value}))
     return tune
