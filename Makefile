@@ -14,7 +14,7 @@ OUT ?= out/paper
 PIP_VERSION := 26.3
 PIP := $(BIN)/python -m pip install --quiet --disable-pip-version-check
 
-.PHONY: setup setup-run setup-test aot paper test test-full lint bench colcon colcon-test clean lock
+.PHONY: setup setup-run setup-test aot paper test test-full lint bench soak colcon colcon-test clean lock
 
 setup: $(STAMP) $(ROS_LIBS_PTH) aot
 setup-run: $(RUN_STAMP) $(ROS_LIBS_PTH) aot
@@ -82,6 +82,12 @@ BASELINE ?= main
 BENCH_ARGS ?=
 bench: setup
 	$(BIN)/python -m bench --baseline $(BASELINE) --out bench/results.json $(BENCH_ARGS)
+
+# The lockstep soak (bench/soak.py): short graph runs of both kinds with a core kept busy, counting
+# stalls; SOAK_ARGS="--runs 20" for a short one.
+SOAK_ARGS ?=
+soak: setup-run
+	$(BIN)/python -m bench.soak --out bench/soak.json $(SOAK_ARGS)
 
 # colcon's own log goes under build/ (not src/log); colcon-bash writes install/setup.bash.
 colcon: setup

@@ -31,9 +31,12 @@ KINDS = {"composed": ("--composed",), "per-node": ("--process-per-node",)}
 RUN_BOUND_S = 180.0  # a run of 1 s simulated that takes this long is a hang
 
 
-def _spin() -> None:  # a busy core: the load, owned and ended by the soak
-    while True:
-        pass
+def _spin(owner: int) -> None:
+    """A busy core: the load. Ended by the soak, and ends itself once its owner is gone (a soak
+    killed by a signal leaves no spinner behind)."""
+    while os.getppid() == owner:
+        for _ in range(1_000_000):
+            pass
 
 
 def classify(code: int, output: str, timed_out: bool) -> str:
@@ -45,12 +48,17 @@ def classify(code: int, output: str, timed_out: bool) -> str:
     return "stall" if STALL_REPORT in output else "failed"
 
 
-def soak(runs: int, kinds: list[str], busy: int, duration: str, log: Any = print) -> dict[str, Any]:
+def soak(
+    runs: int, kinds: list[str], busy: int, duration: str, log: Any = print, save: Any = lambda r: None
+) -> dict[str, Any]:
+    """The soak's results; ``save(results)`` is called after every tenth run and at the end, so an
+    interrupted soak keeps what it measured."""
     tree = this_tree()
-    spinners = [multiprocessing.Process(target=_spin, daemon=True) for _ in range(busy)]
+    spinners = [multiprocessing.Process(target=_spin, args=(os.getpid(),), daemon=True) for _ in range(busy)]
     for p in spinners:
         p.start()
     results: dict[str, Any] = {"runs_per_kind": runs, "busy_cores": busy, "duration": duration}
+    results |= {"machine": machine(), "commit": tree.commit}
     try:
         with tempfile.TemporaryDirectory(prefix="gimbal-soak-") as scratch:
             for kind in kinds:
@@ -74,26 +82,25 @@ def soak(runs: int, kinds: list[str], busy: int, duration: str, log: Any = print
                         problems.append(
                             {"run": i, "verdict": verdict, "code": sample.code, "tail": output[-3000:]}
                         )
-                    if (i + 1) % 10 == 0 or verdict != "ok":
-                        log(
-                            f"soak {kind}: {i + 1}/{runs} runs, {dict(counts)}, load {os.getloadavg()[0]:.1f}"
-                        )
-                walls.sort()
-                results[kind] = {
-                    "runs": runs,
-                    "graphs": 2 * runs,
-                    **{v: counts.get(v, 0) for v in ("ok", "stall", "hang", "failed")},
-                    "wall_s_total": time.perf_counter() - t0,
-                    "wall_s_per_run_median": walls[len(walls) // 2] if walls else None,
-                    "problems": problems,
-                }
+                    if (i + 1) % 10 == 0 or verdict != "ok" or i + 1 == runs:
+                        load = os.getloadavg()[0]
+                        log(f"soak {kind}: {i + 1}/{runs} runs, {dict(counts)}, load {load:.1f}")
+                        ordered = sorted(walls)
+                        results[kind] = {
+                            "runs": i + 1,
+                            "graphs": 2 * (i + 1),
+                            **{v: counts.get(v, 0) for v in ("ok", "stall", "hang", "failed")},
+                            "wall_s_total": time.perf_counter() - t0,
+                            "wall_s_per_run_median": ordered[len(ordered) // 2],
+                            "load_average_1min": load,
+                            "problems": problems,
+                        }
+                        save(results)
     finally:
         for p in spinners:
             p.terminate()
         for p in spinners:
             p.join(timeout=5)
-    results["machine"] = machine()
-    results["commit"] = tree.commit
     return results
 
 
@@ -111,14 +118,18 @@ def main(argv: list[str] | None = None) -> int:
         print(f"python -m bench.soak: error: --kinds from {', '.join(KINDS)}; --runs >= 1; --busy >= 0",
               file=sys.stderr)  # fmt: skip
         return 2
+
+    def save(results: dict[str, Any]) -> None:
+        if args.out:
+            args.out.write_text(json.dumps(results, indent=2) + "\n")
+
     try:
-        results = soak(args.runs, kinds, args.busy, args.duration, log=lambda s: print(s, file=sys.stderr))
+        results = soak(
+            args.runs, kinds, args.busy, args.duration, log=lambda s: print(s, file=sys.stderr), save=save
+        )
     except BenchError as exc:
         print(f"python -m bench.soak: error: {exc}", file=sys.stderr)
         return 2
-    text = json.dumps(results, indent=2)
-    if args.out:
-        args.out.write_text(text + "\n")
     for kind in kinds:
         r = results[kind]
         print(
