@@ -127,9 +127,9 @@ def loop_args() -> tuple[tuple[str, int], ...]:
     f1, f2 = ("float64", 1), ("float64", 2)
     return (
         ("float", 0), f2, f2, f2, f2, f2,  # dt, base_w, base_wd, unb, rate_cmd, angle_cmd
-        ("tuple", pk.N_PARAMS), f1, f2, ("bool", 1),  # plant_par, x, table, have
-        ("tuple", sk.N_GYRO_PARAMS), f1, f1, f1, ("int64", 1),  # gyro_par, gyro_st, y, gyro_noise, gyro_ptr
-        f2, f2, f2, f2, f2, f2, f1, f1,  # pick_par, pick_noise, ctl_par, ctl_st, rec, fault, clamp, hold
+        ("tuple", pk.N_PARAMS), f1, f1, f2, ("bool", 1),  # plant_par, x, volt_line, table, have
+        ("tuple", sk.N_GYRO_PARAMS), f1, f1, f1, f1, ("int64", 1),  # gyro_par, _st, _line, y, _noise, _ptr
+        f2, f2, f2, f2, f2, f2, f2, f1, f1,  # pick_par, _line, _noise, ctl_par, _st, rec, fault, clamp, hold
         ("tuple", 2),  # timeouts
     )  # fmt: skip
 
@@ -189,15 +189,15 @@ _unowned: Callable | None = None  # loop_kernels.make_unowned's intrinsic, made 
 
 
 def _run_steps_entry(
-    k0, k1, dt, base_w, base_wd, unb, rate_cmd, angle_cmd, plant_par, x, table, have,
-    gyro_par, gyro_st, y, gyro_noise, gyro_ptr, pick_par, pick_noise, ctl_par, ctl_st, rec, fault,
-    clamp, hold, timeouts,
+    k0, k1, dt, base_w, base_wd, unb, rate_cmd, angle_cmd, plant_par, x, volt_line, table, have,
+    gyro_par, gyro_st, gyro_line, y, gyro_noise, gyro_ptr, pick_par, pick_line, pick_noise, ctl_par,
+    ctl_st, rec, fault, clamp, hold, timeouts,
 ):  # fmt: skip
     """gimbal_ws.engine.jit._entry with its arguments named (an exported function has a fixed signature)."""
     args = (
-        dt, base_w, base_wd, unb, rate_cmd, angle_cmd, plant_par, x, table, have,
-        gyro_par, gyro_st, y, gyro_noise, gyro_ptr, pick_par, pick_noise, ctl_par, ctl_st, rec, fault,
-        clamp, hold, timeouts,
+        dt, base_w, base_wd, unb, rate_cmd, angle_cmd, plant_par, x, volt_line, table, have,
+        gyro_par, gyro_st, gyro_line, y, gyro_noise, gyro_ptr, pick_par, pick_line, pick_noise, ctl_par,
+        ctl_st, rec, fault, clamp, hold, timeouts,
     )  # fmt: skip
     return steploop.run_steps(k0, k1, *_unowned(args))
 

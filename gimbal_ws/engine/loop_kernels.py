@@ -15,6 +15,7 @@ import gimbal_plant.kernels
 
 def kernel_modules() -> tuple[ModuleType, ...]:
     """The modules whose every function is compiled: the components' kernels and the loop."""
+    import gimbal_common.delay_line
     import gimbal_common.faults
     import gimbal_common.timeouts
     import gimbal_control.kernels
@@ -35,10 +36,11 @@ def kernel_modules() -> tuple[ModuleType, ...]:
     # gimbal_plant.kernels by job (its package namespace holds no function of its own);
     # gimbal_common.faults: the F_* layout the kernels read; gimbal_common.timeouts: the gyro
     # timeout's and the watchdog's rules (Python-only helpers of both are registered but never
-    # called from the loop, so never compiled)
+    # called from the loop, so never compiled); gimbal_common.delay_line: the transport delays
     plant = layout, limits, torques, faults, rigid_body, etdrk4, step, coefficients
     kernels = *plant, gimbal_sensors.kernels, gimbal_control.kernels
-    return (*kernels, gimbal_common.faults, gimbal_common.timeouts, steploop)
+    common = gimbal_common.delay_line, gimbal_common.faults, gimbal_common.timeouts
+    return (*kernels, *common, steploop)
 
 
 # Kernels compiled into each of their callers (numba's forceinline: LLVM's alwaysinline) instead of

@@ -307,9 +307,15 @@ def run_loop(
     pick_par = [pick.kernel_params for pick in pickoffs]
     gyro_par = tuple(gyro_par)
     x, gyro_st, y = list(plant.state), list(gyro.state), [0.0, 0.0, 0.0]
+    # the delay lines the holders start with (gimbal_common.delay_line), a row per pick-off
+    volt_line, gyro_line = list(plant.voltage_line), list(gyro.line)
+    width = max(len(pick.line) for pick in pickoffs)
+    pick_line = [list(pick.line) + [0.0] * (width - len(pick.line)) for pick in pickoffs]
     if arrays:
         vec = np.asarray
         x, gyro_st, y = vec(x), vec(gyro_st), vec(y)
+        volt_line, gyro_line = vec(volt_line, dtype=float), vec(gyro_line, dtype=float)
+        pick_line = vec(pick_line, dtype=float).reshape(-1, width)
         gyro_noise, pick_noise = vec(gyro_noise, dtype=float), vec(pick_noise, dtype=float).reshape(-1, 2 * n)
         pick_par = vec(pick_par, dtype=float).reshape(-1, sk.N_PICKOFF_PARAMS)
         ctl_par = vec(ctl_par, dtype=float).reshape(-1, ck.N_CONTROLLER_PARAMS)
@@ -330,8 +336,8 @@ def run_loop(
     timeouts = (float(GYRO_TIMEOUT_PERIODS), float(WATCHDOG_PERIODS))
     args = (
         dt, rows(base_w), rows(base_wd), rows(unb), rows(rate_cmd), rows(angle_cmd),
-        plant_par, x, table, have, gyro_par, gyro_st, y, gyro_noise, gyro_ptr,
-        pick_par, pick_noise, ctl_par, ctl_st, rec, rows(fault.reshape(n + 1, faults_mod.N_FAULT)),
+        plant_par, x, volt_line, table, have, gyro_par, gyro_st, gyro_line, y, gyro_noise, gyro_ptr,
+        pick_par, pick_line, pick_noise, ctl_par, ctl_st, rec, rows(fault.reshape(n + 1, faults_mod.N_FAULT)),
         clamp, hold, timeouts,
     )  # fmt: skip
     # the loop for these arguments (jit.loop()'s check of their layout made once, not every call)

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 
+from gimbal_common.delay_line import delay2, delay3, fill2, fill3
 from gimbal_common.faults import (
     F_GYRO_DROP,
     F_LOSS_AZ,
@@ -75,14 +76,15 @@ DONE, NEED_COEFFICIENTS, NOT_FINITE = 0, 1, 2  # run_steps' status
 H_GYRO_K = 0  # the step of the last gyro sample the controllers had
 H_CMD_K = 1  # the last step a command was sent
 H_V_AZ, H_V_EL = 2, 3  # the voltages the drive acts on at this step (held while no command comes)
-N_HOLD = 4
+H_VD_AZ, H_VD_EL = 4, 5  # those voltages through the drive's transport delay (gimbal_common.delay_line)
+N_HOLD = 6
 # ``timeouts``: (the controller's gyro timeout, the plant's watchdog), in periods (gimbal_common.timeouts)
 T_GYRO, T_WATCHDOG = 0, 1
 
 
 def initial_hold() -> list[float]:
     """``hold`` before step 0: no gyro sample and no command yet, 0 V."""
-    return [-1.0e9, -1.0e9, 0.0, 0.0]
+    return [-1.0e9, -1.0e9, 0.0, 0.0, 0.0, 0.0]
 
 
 def _store(dst, d0, src, n) -> None:
@@ -94,18 +96,20 @@ def _store(dst, d0, src, n) -> None:
 
 def run_steps(
     k0, k1, dt, base_w, base_wd, unb, rate_cmd, angle_cmd,
-    plant_par, x, table, have,
-    gyro_par, gyro_st, y, gyro_noise, gyro_ptr,
-    pick_par, pick_noise, ctl_par, ctl_st, rec, fault, clamp, hold, timeouts,
+    plant_par, x, volt_line, table, have,
+    gyro_par, gyro_st, gyro_line, y, gyro_noise, gyro_ptr,
+    pick_par, pick_line, pick_noise, ctl_par, ctl_st, rec, fault, clamp, hold, timeouts,
 ):  # fmt: skip
     """Steps k0..k1-1 in place; returns (k, status, info, value) with k the step it stopped at.
 
     Inputs per step k: base_w[k] (base rate, rows 0..n), base_wd[k] (its derivative), unb[k] (eq (15)
     terms, gimbal_plant.kernels.U_*), rate_cmd[k] and angle_cmd[k] (elevation, azimuth; NaN where the
-    run has none). Parameters and state per component: plant_par, x (plant state), table and have
-    (ETDRK4 coefficients per grid point); gyro_par, gyro_st, y (the gyro output of step k), the run's
-    gyro draws and the index of the next one (gyro_ptr[0]); per controller c: pick_par[c],
-    pick_noise[c] (its pick-off's draws), ctl_par[c], ctl_st[c]; fault[k] the fault row of step k
+    run has none). Parameters and state per component: plant_par, x (plant state), volt_line (the
+    drive's delay lines, gimbal_common.delay_line), table and have (ETDRK4 coefficients per grid
+    point); gyro_par, gyro_st, gyro_line (the output's delay lines), y (the gyro output of step k), the
+    run's gyro draws and the index of the next one (gyro_ptr[0]); per controller c: pick_par[c],
+    pick_line[c] (its pick-off's delay lines), pick_noise[c] (its pick-off's draws), ctl_par[c],
+    ctl_st[c]; fault[k] the fault row of step k
     (gimbal_common.faults F_*, n + 1 rows: the gyro's sample k+1 reads row k+1); clamp: the stuck
     rotors' clamp (gimbal_plant.kernels.stuck_clamp, NO_CLAMP before step 0); hold (H_*, initial_hold)
     and timeouts (T_*): a gyro_dropout as the graph lives it. A dropped sample does not reach the
@@ -123,8 +127,8 @@ def run_steps(
             w0, w1, fj = base_w[j], base_w[k], fault[j]
             wdi, wdj, wdk = base_rate_slope(w0[0], w0[1], w0[2], w1[0], w1[1], w1[2], dt)
             ke_az, ke_el = plant_par[P_KE_AZ], plant_par[P_KE_EL]
-            v_az = faulty_voltage(hold[H_V_AZ], fj[F_LOSS_AZ], fj[F_OPEN_AZ], ke_az, x[X_ETA_D])
-            v_el = faulty_voltage(hold[H_V_EL], fj[F_LOSS_EL], fj[F_OPEN_EL], ke_el, x[X_EPS_D])
+            v_az = faulty_voltage(hold[H_VD_AZ], fj[F_LOSS_AZ], fj[F_OPEN_AZ], ke_az, x[X_ETA_D])
+            v_el = faulty_voltage(hold[H_VD_EL], fj[F_LOSS_EL], fj[F_OPEN_EL], ke_el, x[X_EPS_D])
             uj = torque_row(unb[j], clamp)  # step j's clamp: set at its outputs, below
             g, _, _, xn = plant_step(
                 plant_par, x, v_az, v_el, w0[0], w0[1], w0[2], wdi, wdj, wdk, uj, dt, table, have,
@@ -139,6 +143,7 @@ def run_steps(
         if k == 0:
             gs, y0, p = gyro_init(gyro_par, w_ar, w_ae, w_ad, gyro_noise, gyro_ptr[0])
             _store(gyro_st, 0, gs, N_GYRO_STATE)
+            fill3(gyro_line, y0[0], y0[1], y0[2])  # before sample 0 the output was y_0
             if fk[F_GYRO_DROP] == 0.0:
                 _store(y, 0, faulty_gyro_output(fk, y0[0], y0[1], y0[2], y0[0], y0[1], y0[2]), 3)
                 hold[H_GYRO_K] = 0.0
@@ -154,6 +159,10 @@ def run_steps(
             p_az, p_el, _ = pickoff_measure(
                 pp, o[O_ETA_D], o[O_EPS_D], w_bk, w_ae, pick_noise[c], k * pickoff_draws(pp)
             )
+            line = pick_line[c]
+            if k == 0:  # before the first reading the rate was the first reading's
+                fill2(line, p_az, p_el)
+            p_az, p_el = delay2(line, p_az, p_el)
             if fk[F_PICKOFF_FAIL] != 0.0:
                 p_az = p_el = 0.0
             if skip:  # the pick-off's draws are indexed by step: nothing to keep in line
@@ -182,9 +191,13 @@ def run_steps(
         else:
             row[REC_V_AZ], row[REC_V_EL] = v_az, v_el
             hold[H_CMD_K], hold[H_V_AZ], hold[H_V_EL] = k, v_az, v_el
+        # what the drive applies over step k, through its delay (pushed once: the integration of
+        # step k, at the top of iteration k + 1, may stop for coefficients and resume)
+        hold[H_VD_AZ], hold[H_VD_EL] = delay2(volt_line, hold[H_V_AZ], hold[H_V_EL])
         # the gyro's sample k+1, from step k's true rate
         gs, yn, p = gyro_step(gyro_par, gyro_st, w_ar, w_ae, w_ad, gyro_noise, gyro_ptr[0])
         _store(gyro_st, 0, gs, N_GYRO_STATE)
+        yn = delay3(gyro_line, yn[0], yn[1], yn[2])
         fn = fault[k + 1]
         if fn[F_GYRO_DROP] == 0.0:
             _store(y, 0, faulty_gyro_output(fn, yn[0], yn[1], yn[2], y[0], y[1], y[2]), 3)

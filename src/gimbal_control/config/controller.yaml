@@ -8,6 +8,7 @@
     inner_feedback: inertial       # cascade pick-off: inertial (w_Bk, w_Ae) | relative (eta_dot, eps_dot)
     pickoff_noise_dps: 0.0         # deg/s white noise per sample; 0 = ideal pick-off
     pickoff_quantization_dps: 0.0  # deg/s LSB; 0 = off
+    pickoff_delay_samples: {azimuth: 0, elevation: 0}  # pick-off transport delay, control periods (docs/model.md#transport-delays)
     discretization: tustin         # tustin | backward_euler (of Ki/s at the control period)
     anti_windup: back_calculation  # back_calculation | conditional | none
     back_calculation_gain: 100.0   # 1/s, Kb = 1/Tt (Tt = 10 control periods)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from gimbal_common.names import BOTH, LOOPS
 from gimbal_common.params import FlatParams, ParameterError, nested, param, read_ros_params
-from gimbal_sensors.params import PickoffParams
+from gimbal_sensors.params import JointDelays, PickoffParams
 
 from gimbal_common import names
 from gimbal_control.pi import ANTI_WINDUP, DISCRETIZATIONS
@@ -105,6 +105,8 @@ class ControllerParams(FlatParams):
     inner_feedback: str = param("inertial", choices=FEEDBACKS, doc="pick-off source of the inner loop")
     pickoff_noise_dps: float = param(0.0, rule="nonnegative", doc="deg/s per sample; 0 = ideal")
     pickoff_quantization_dps: float = param(0.0, rule="nonnegative", doc="deg/s LSB; 0 = off")
+    # the pick-off front end's transport delay per joint, samples (docs/model.md#transport-delays)
+    pickoff_delay_samples: JointDelays = nested(JointDelays)
     discretization: str = param("tustin", choices=DISCRETIZATIONS)
     anti_windup: str = param("back_calculation", choices=ANTI_WINDUP)
     back_calculation_gain: float = param(100.0, rule="positive", doc="1/s, tracking gain Kb = 1/Tt")
@@ -129,6 +131,7 @@ class ControllerParams(FlatParams):
             source=self.inner_feedback,
             noise_dps=self.pickoff_noise_dps,
             quantization_dps=self.pickoff_quantization_dps,
+            delay_samples=self.pickoff_delay_samples,
         )
 
 

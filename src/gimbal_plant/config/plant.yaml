@@ -27,6 +27,7 @@
         coulomb_smoothing_rate: 0.001  # rad/s, tanh smoothing of Coulomb friction
         voltage_limit: 27.0        # V, nominal u_a; applied voltage clipped to +-this
         current_limit: 0.0         # A, drive current limit (voltage foldback); 0 = none
+        voltage_delay_samples: 0   # control periods: the drive's transport delay (amplifier, PWM)
       elevation:
         resistance: 4.5
         inductance: 0.003
@@ -38,6 +39,7 @@
         coulomb_smoothing_rate: 0.001
         voltage_limit: 27.0
         current_limit: 0.0
+        voltage_delay_samples: 0
     limits:  # travel and hard stops (docs/model.md#travel-limits-and-hard-stops)
       azimuth:
         travel: 0.0            # rad, stops at +-this; 0 = none (continuous azimuth)

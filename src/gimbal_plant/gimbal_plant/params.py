@@ -120,6 +120,9 @@ class MotorParams(FlatParams):
     current_limit: float = param(
         0.0, rule="nonnegative", doc="A: drive current limit (voltage foldback); 0 = none"
     )
+    voltage_delay_samples: int = param(
+        0, rule="nonnegative", doc="control periods: the drive's transport delay (amplifier, PWM)"
+    )
 
 
 @dataclass(frozen=True)

@@ -23,6 +23,7 @@ from typing import NamedTuple
 import numpy as np
 from gimbal_common.faults import F_LOSS_AZ, F_LOSS_EL, F_OPEN_AZ, F_OPEN_EL, F_STUCK_AZ, F_STUCK_EL
 
+from gimbal_common import delay_line
 from gimbal_plant import kernels
 from gimbal_plant.base import BaseSample
 from gimbal_plant.dynamics import flat_inertia, mass_matrix
@@ -232,6 +233,11 @@ class GimbalPlant:
         self.last_applied_voltage = (0.0, 0.0)
         self.limit_steps = LimitSteps()
         self.clamp: tuple[float, float, float, float] = kernels.NO_CLAMP  # stuck rotors (hold_stuck)
+        # the drive's transport delay (azimuth, elevation; gimbal_common.delay_line): 0 V before the run
+        p = self.params
+        self.voltage_line = delay_line.new_lines(
+            (p.motor_azimuth.voltage_delay_samples, p.motor_elevation.voltage_delay_samples)
+        )
 
     def hold_stuck(self, fault: tuple[float, ...] | None) -> None:
         """Apply the stuck_rotor faults of the step about to be output and integrated (fault: its
@@ -339,6 +345,8 @@ class GimbalPlant:
         armature circuit changes the voltage the drive acts on (kernels.faulty_voltage); stuck
         rotors are held by the clamp that ``hold_stuck`` set for the step (before its outputs).
         ``torque``: the external disturbance torques (azimuth, elevation; N m), held over the step.
+        The drive's transport delay (``motor.<joint>.voltage_delay_samples``) applies the command of
+        n steps before (0 V before the first), before the faults and the drive's limits.
         """
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f"dt must be positive and finite, got {dt!r}")
@@ -347,6 +355,7 @@ class GimbalPlant:
             if not math.isfinite(v):
                 raise ValueError(f"armature voltage command must be finite, got {v!r}")
         self.limit_steps.count(self.kernel_params, self.state, v_az, v_el)  # on the command, as metrics
+        v_az, v_el = delay_line.delay2(self.voltage_line, v_az, v_el)  # the drive acts on v of step k - n
         if fault is not None:
             ke_az, ke_el, x = (
                 self.kernel_params[kernels.P_KE_AZ],

@@ -15,3 +15,7 @@
       model: none                # none | gauss_markov | random_walk
       sigma_dps: 0.0             # deg/s (stationary std, or std after correlation_time for random_walk)
       correlation_time: 100.0    # s
+    delay_samples:               # the output's transport delay per axis, samples of sample_rate (docs/model.md#transport-delays)
+      r: 0
+      e: 0
+      d: 0

@@ -4,7 +4,9 @@ Per axis x = [y, y'], x' = A x + B u with A = [[0, 1], [-wn^2, -2 zeta wn]], B =
 y = C x, C = [1, 0]. With the true rate u held over a sample (ZOH), x_{k+1} = Phi x_k + Gam u_k,
 Phi = expm(A dt), Gam = int_0^dt expm(A s) ds B (one augmented matrix exponential). y_{k+1} = C x_{k+1}
 depends on inputs up to k only (strictly proper), so the measurement of step k+1 is ready when
-step k's true rate is. Measurement = quantize(sat((1 + sf) y + bias + bias_instability + arw)).
+step k's true rate is. Measurement = quantize(sat((1 + sf) y + bias + bias_instability + arw)),
+then the sensor electronics' transport delay per axis (``delay_samples``, gimbal_common.delay_line:
+sample j publishes the measurement of sample j - n, the measurement of sample 0 before it).
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from gimbal_common import delay_line
 from gimbal_sensors import kernels
 from gimbal_sensors.params import GyroParams
 
@@ -52,7 +55,8 @@ class RateGyro:
     """Three-axis rate gyro (r, e, d), rad/s in and out. Deterministic for a given seed.
 
     A holder: ``kernel_params`` (gimbal_sensors.kernels.G_*) and ``state`` (S_*) for the kernels
-    gyro_init and gyro_step, which it calls with the draws of its seeded generator."""
+    gyro_init and gyro_step, which it calls with the draws of its seeded generator, and ``line``:
+    the output's delay lines (r, e, d; gimbal_common.delay_line)."""
 
     def __init__(self, params: GyroParams | None = None, dt: float = 1e-3, seed: int = 0) -> None:
         if not (math.isfinite(dt) and dt > 0):
@@ -67,6 +71,8 @@ class RateGyro:
         """Back to the state before initial_output(); the noise sequence restarts from the seed."""
         self._rng = np.random.default_rng(self.seed)
         self.state: tuple[float, ...] = (0.0,) * kernels.N_GYRO_STATE
+        d = self.params.delay_samples
+        self.line = delay_line.new_lines((d.r, d.e, d.d))
 
     @property
     def filter_state(self) -> np.ndarray:
@@ -83,6 +89,7 @@ class RateGyro:
         par = self.kernel_params
         noise = self.draw_noise(kernels.gyro_init_draws(par))
         self.state, y, _ = kernels.gyro_init(par, ur, ue, ud, noise, 0)
+        delay_line.fill3(self.line, y[0], y[1], y[2])  # before sample 0 the output was y_0
         return y
 
     def step(self, true_rate3: Sequence[float]) -> tuple[float, float, float]:
@@ -91,7 +98,7 @@ class RateGyro:
         par = self.kernel_params
         noise = self.draw_noise(kernels.gyro_step_draws(par))
         self.state, y, _ = kernels.gyro_step(par, self.state, ur, ue, ud, noise, 0)
-        return y
+        return delay_line.delay3(self.line, y[0], y[1], y[2])
 
 
 def pack_params(p: GyroParams, dt: float) -> tuple[float, ...]:

@@ -13,8 +13,10 @@ from pathlib import Path
 from gimbal_common.params import FlatParams, ParameterError, nested, param
 
 __all__ = [
+    "AxisDelays",
     "BiasInstabilityParams",
     "GyroParams",
+    "JointDelays",
     "ParameterError",
     "PickoffParams",
     "load_gyro_params",
@@ -33,6 +35,24 @@ class BiasInstabilityParams(FlatParams):
 
 
 @dataclass(frozen=True)
+class AxisDelays(FlatParams):
+    """The gyro output's transport delay per axis (r, e, d), in samples of its rate
+    (gimbal_common.delay_line; docs/model.md#transport-delays)."""
+
+    r: int = param(0, rule="nonnegative", doc="samples")
+    e: int = param(0, rule="nonnegative", doc="samples")
+    d: int = param(0, rule="nonnegative", doc="samples")
+
+
+@dataclass(frozen=True)
+class JointDelays(FlatParams):
+    """A transport delay per joint (azimuth, elevation), in samples of the control period."""
+
+    azimuth: int = param(0, rule="nonnegative", doc="samples")
+    elevation: int = param(0, rule="nonnegative", doc="samples")
+
+
+@dataclass(frozen=True)
 class GyroParams(FlatParams):
     """475T rate gyro (Table 2) modelled per axis by eq (18)."""
 
@@ -46,6 +66,7 @@ class GyroParams(FlatParams):
     arw_deg_per_sqrt_h: float = param(0.0, rule="nonnegative", doc="angle random walk, deg/sqrt(h)")
     quantization_dps: float = param(0.0, rule="nonnegative", doc="LSB, deg/s; 0 = off")
     bias_instability: BiasInstabilityParams = nested(BiasInstabilityParams)
+    delay_samples: AxisDelays = nested(AxisDelays)  # the sensor electronics' output delay
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -55,13 +76,14 @@ class GyroParams(FlatParams):
 
 @dataclass(frozen=True)
 class PickoffParams(FlatParams):
-    """Rate sensor of the cascade inner loop (motor/load rate), sampled with no delay."""
+    """Rate sensor of the cascade inner loop (motor/load rate); no delay unless ``delay_samples``."""
 
     # inertial: the gimbal's inertial rate about the motor axis (w_Bk azimuth, w_Ae elevation);
     # relative: the joint rate (eta_dot, eps_dot) from a tachometer or encoder.
     source: str = param("inertial", choices=("inertial", "relative"))
     noise_dps: float = param(0.0, rule="nonnegative", doc="white noise std per sample, deg/s")
     quantization_dps: float = param(0.0, rule="nonnegative", doc="LSB, deg/s; 0 = off")
+    delay_samples: JointDelays = nested(JointDelays)  # the drive front end's delay of the reading
 
 
 def load_gyro_params(path: str | Path) -> GyroParams:

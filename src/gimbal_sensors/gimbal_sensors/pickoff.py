@@ -1,6 +1,7 @@
 """Rate pick-off of the cascade inner loop (Fig 6): the rate of the motor and its load per axis.
 
-Sampled at step k and used at step k (no delay; docs/architecture.md explains why). Source
+Sampled at step k and used at step k (no delay by default; docs/architecture.md explains why; a
+front end's transport delay per joint is ``delay_samples``, gimbal_common.delay_line). Source
 ``inertial``: the gimbal's inertial rate about the motor axis, w_Bk (azimuth, eq 4c) and w_Ae
 (elevation, eq 5b) — our reading of the paper, whose motor block outputs the inertial rate.
 Source ``relative``: the joint rates eta_dot, eps_dot (tachometer or encoder).
@@ -12,6 +13,7 @@ import math
 
 import numpy as np
 
+from gimbal_common import delay_line
 from gimbal_sensors import kernels
 from gimbal_sensors.params import PickoffParams
 
@@ -22,7 +24,8 @@ class RatePickoff:
     """Measured (azimuth, elevation) motor-axis rates, rad/s. Deterministic for a given seed.
 
     A holder: ``kernel_params`` (gimbal_sensors.kernels.K_*) for the kernel pickoff_measure, which it
-    calls with the draws of its seeded generator."""
+    calls with the draws of its seeded generator, and ``line``: the readings' delay lines (azimuth,
+    elevation; gimbal_common.delay_line), filled with the first reading."""
 
     def __init__(self, params: PickoffParams | None = None, seed: int = 0) -> None:
         self.params = params or PickoffParams()
@@ -39,6 +42,9 @@ class RatePickoff:
 
     def reset(self) -> None:
         self._rng = np.random.default_rng(self.seed)
+        d = self.params.delay_samples
+        self.line = delay_line.new_lines((d.azimuth, d.elevation))
+        self.started = False
 
     def draw_noise(self, count: int) -> list[float]:
         """The next ``count`` standard-normal draws of this pick-off's generator (the kernel's noise)."""
@@ -51,4 +57,7 @@ class RatePickoff:
         az, el, _ = kernels.pickoff_measure(
             par, float(eta_d), float(eps_d), float(omega_B_k), float(omega_A_e), noise, 0
         )
-        return az, el
+        if not self.started:  # before the first reading the rate was the first reading's
+            self.started = True
+            delay_line.fill2(self.line, az, el)
+        return delay_line.delay2(self.line, az, el)
