@@ -34,6 +34,7 @@ PICKOFF_TO_CONTROLLER = {
     "source": "inner_feedback",
     "noise_dps": "pickoff_noise_dps",
     "quantization_dps": "pickoff_quantization_dps",
+    **{f"delay_samples.{j}": f"pickoff_delay_samples.{j}" for j in CHANNELS},
 }
 
 

@@ -9,6 +9,7 @@ overrides, base motion).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,7 +25,7 @@ from gimbal_ws.common.errors import UserError
 from gimbal_ws.scenario import overrides as ovr
 from gimbal_ws.scenario import replay, units
 from gimbal_ws.scenario import settings as st
-from gimbal_ws.scenario.schema import SCHEMA_VERSION, ScenarioSpec
+from gimbal_ws.scenario.schema import GYRO_AXES, SCHEMA_VERSION, ScenarioSpec
 from gimbal_ws.scenario.strict import FieldError, parse_yaml, raise_all, read_text, validate
 from gimbal_ws.scenario.yamlsrc import format_path, line_of
 
@@ -43,6 +44,8 @@ class Scenario:
     path: Path | None
     overrides: dict[str, dict[str, Any]]  # section -> {flat name: value}, as written
     _base: BaseMotion = field(repr=False)
+    # the parameters ``delays:`` sets, in samples: section -> {flat name: count} (DELAY_PARAMETERS)
+    delays: dict[str, dict[str, int]] = field(default_factory=dict)
 
     @property
     def name(self) -> str:
@@ -96,6 +99,8 @@ class Scenario:
         if loop not in LOOPS:
             raise ValueError(f"loop must be one of {', '.join(LOOPS)}, got {loop!r}")
         out = {k: dict(v) for k, v in self.overrides.items()}
+        for section, values in self.delays.items():
+            out[section].update(values)
         out["controller"].update(structure=loop, mode=self.spec.mode)
         if self.spec.inner_feedback is not None:
             out["controller"]["inner_feedback"] = self.spec.inner_feedback
@@ -180,13 +185,15 @@ def load_scenario_data(
             found.append(fail(exc.path, exc.message))
     if "controller" in resolved:
         found += _controller_rate_checks(spec, resolved["controller"], fail)
+    delays, refused = _delay_samples(spec, resolved, fail)
+    found += refused
     try:
         base = _base_motion(spec, base_dir or Path.cwd(), fail)
     except ScenarioError as exc:
         found.append(exc)
     if found:  # in file order (a setting's own file or --set first)
         raise_all(sorted(found, key=lambda e: (e.file == source, e.line or 0)))
-    return Scenario(spec=spec, text=text, path=path, overrides=resolved, _base=base)
+    return Scenario(spec=spec, text=text, path=path, overrides=resolved, _base=base, delays=delays)
 
 
 def load_scenario_set(paths: Iterable[str | Path]) -> list[Scenario]:
@@ -256,6 +263,58 @@ def _controller_rate_checks(
             return [fail(paths[field][1], rule)]
         return [fail(("control_rate",), f"overrides.controller.{field}: {rule}")]
     return []
+
+
+# What each field of ``delays:`` sets, per axis: (overrides section, flat parameter name), in samples
+DELAY_PARAMETERS: dict[str, dict[str, tuple[str, str]]] = {
+    "gyro": {a: ("gyro", f"delay_samples.{a}") for a in GYRO_AXES},
+    "pickoff": {j: ("pickoff", f"delay_samples.{j}") for j in CHANNELS},
+    "voltage": {j: ("plant", f"motor.{j}.voltage_delay_samples") for j in CHANNELS},
+}
+
+
+def _delay_samples(
+    spec: ScenarioSpec, resolved: dict[str, dict[str, Any]], fail: Callable[[tuple, str], ScenarioError]
+) -> tuple[dict[str, dict[str, int]], list[ScenarioError]]:
+    """The parameters ``delays:`` sets ({section: {name: samples}}) and its mistakes, one line per
+    field: a delay must be a whole number of samples of the control rate (a delay between samples
+    would interpolate: a filter, not a delay) and set no parameter the overrides set too."""
+    out: dict[str, dict[str, int]] = {}
+    found: list[ScenarioError] = []
+    rate = spec.control_rate
+    for name, params in DELAY_PARAMETERS.items():
+        given = getattr(spec.delays, name) or {}
+        wrong = {}
+        for axis, (value, unit) in given.items():
+            count = value if unit == units.SAMPLES else value * rate
+            n = round(count)
+            if abs(count - n) > 1e-9 * max(1.0, count):
+                wrong.setdefault((value, unit), []).append(axis)
+                continue
+            section, key = params[axis]
+            if key in resolved.get(section, {}):
+                twice = f"overrides.{section}.{key} sets this delay too: give it once, here"
+                found.append(fail(("delays", name), twice))
+                continue
+            out.setdefault(section, {})[key] = n
+        for (value, unit), axes in wrong.items():
+            where = "" if len(axes) == len(params) else f"{', '.join(axes)}: "
+            found.append(fail(("delays", name), where + _not_whole(value, unit, rate)))
+    return out, found
+
+
+def _not_whole(value: float, unit: str, rate: float) -> str:
+    """Why a delay that is not a whole number of samples at ``rate`` is refused, with the nearest."""
+    if unit == units.SAMPLES:
+        lo = math.floor(value)
+        return f"{value:g} samples is not a whole number of samples: {lo} or {lo + 1}"
+    lo, dt_ms = math.floor(value * rate), 1e3 / rate
+    return (
+        f"{value * 1e3:g} ms is not a whole number of samples at {rate:g} Hz ({dt_ms:g} ms a sample):"
+        f" the nearest are {lo} sample{'' if lo == 1 else 's'} ({lo * dt_ms:g} ms) and {lo + 1}"
+        f" ({(lo + 1) * dt_ms:g} ms); a"
+        " delay between samples would interpolate, a filter, not a delay"
+    )
 
 
 def _semantic_checks(spec: ScenarioSpec, fail: Callable[[tuple, str], ScenarioError]) -> list[ScenarioError]:

@@ -306,6 +306,41 @@ class Overrides(Strict):
     controller: dict[str, OverrideValue] = {}
 
 
+def _delays(axes: tuple[str, ...]) -> Any:
+    """A transport delay given once for every axis of ``axes`` or as a mapping per axis (axes left
+    out: none), each a time or a number of samples (units.to_delay): {axis: (value, unit)}."""
+
+    def parse(v: Any) -> dict[str, tuple[float, str]]:
+        if isinstance(v, dict) and set(v) != {"value", "unit"}:
+            unknown = [str(k) for k in v if k not in axes]
+            if unknown:
+                raise ValueError(f"unknown axis {', '.join(map(repr, unknown))}: expected {', '.join(axes)}")
+            out = {}
+            for axis in axes:
+                if axis in v:
+                    try:
+                        out[axis] = units.to_delay(v[axis])
+                    except units.UnitError as exc:
+                        raise ValueError(f"{axis}: {exc}") from None
+            return out
+        d = units.to_delay(v)
+        return dict.fromkeys(axes, d)
+
+    return Annotated[dict[str, tuple[float, str]], BeforeValidator(parse)]
+
+
+GYRO_AXES = ("r", "e", "d")
+
+
+class Delays(Strict):
+    """Transport delays (docs/model.md#transport-delays), each a whole number of control periods: the
+    gyro's output per axis, the pick-off's reading and the drive's voltage per joint."""
+
+    gyro: _delays(GYRO_AXES) | None = None  # type: ignore[valid-type]
+    pickoff: _delays(CHANNELS) | None = None  # type: ignore[valid-type]
+    voltage: _delays(CHANNELS) | None = None  # type: ignore[valid-type]
+
+
 class Seeds(Strict):
     gyro: Seed = 0
     pickoff: Seed = 0
@@ -390,6 +425,7 @@ class ScenarioSpec(Strict):
     base: Base = Base()
     disturbance_torque: JointTorques = JointTorques()
     overrides: Overrides = Overrides()
+    delays: Delays = Delays()
     seeds: Seeds = Seeds()
     metrics: MetricSettings = MetricSettings()
     faults: list[FaultSpec] = []

@@ -38,6 +38,7 @@ _NUMERATORS: dict[str, tuple[str, float, int]] = {
     "g": ("length", G0, -2),
     "s": ("none", 1.0, 1),
     "ms": ("none", 1e-3, 1),
+    "us": ("none", 1e-6, 1),
     "Hz": ("none", 1.0, -1),
     "N m": ("torque", 1.0, 0),
     "N*m": ("torque", 1.0, 0),
@@ -68,7 +69,7 @@ EXAMPLES = {
     LENGTH: ("m", "mm"),
     LINEAR_ACCEL: ("m/s^2", "g"),
     ("length", -3): ("m/s^3", "g/s"),
-    TIME: ("s", "ms"),
+    TIME: ("s", "ms", "us"),
     FREQUENCY: ("Hz",),
     TORQUE: ("N m", "mN m"),
     ("torque", -1): ("N m/s",),
@@ -185,3 +186,37 @@ def _finite(value: float, dim: Dim) -> float:
 def derivative_dim(dim: Dim) -> Dim:
     """The dimension of d/dt of a quantity (a ramp's slope)."""
     return (dim[0], dim[1] - 1)
+
+
+SAMPLES = "samples"  # a transport delay's unit when counted in samples (to_delay)
+DELAY_EXPECTED = 'a delay: a time (s, ms, us) or a number of samples, e.g. "2 ms" or "2 samples"'
+
+
+def to_delay(raw: Any) -> tuple[float, str]:
+    """A transport delay (docs/model.md#transport-delays): (seconds, "s") from a time with its unit, or
+    (count, SAMPLES) from ``"<n> samples"`` (or ``sample``); never a bare number (a bare 2 could be
+    seconds or samples). Refused below 0 or not finite (UnitError)."""
+    value, unit = raw, None
+    if isinstance(raw, dict) and set(raw) == {"value", "unit"}:
+        value, unit = raw["value"], raw["unit"]
+    elif isinstance(raw, str):
+        m = _QUANTITY.match(raw)
+        if not m:
+            raise UnitError(f"expected {DELAY_EXPECTED}; got {raw!r}")
+        value, unit = float(m.group(1)), m.group(2)
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise UnitError(f"expected {DELAY_EXPECTED}; got {type(raw).__name__} {raw!r}")
+    if unit is None:
+        raise UnitError(f"missing unit: expected {DELAY_EXPECTED}; got the bare number {raw!r}")
+    if not isinstance(unit, str):
+        raise UnitError(f"'unit' must be a string such as 'ms' or 'samples'; got {unit!r}")
+    if unit.strip() in ("samples", "sample"):
+        out = (float(value), SAMPLES)
+    else:
+        try:
+            out = (_convert(float(value), unit, TIME), "s")
+        except UnitError:
+            raise UnitError(f"wrong unit {unit!r}: expected {DELAY_EXPECTED}") from None
+    if not (math.isfinite(out[0]) and out[0] >= 0):
+        raise UnitError(f"must be >= 0 (a delay); got {raw!r}")
+    return out
