@@ -101,13 +101,15 @@ def excitation_settings(inp: str, freq: float, amplitude: float, duration_s: flo
     ]
 
 
-def linear_response(config, inp: str, out: str):
+def linear_response(config, inp: str, out: str, delays: bool = True):
     """The discrete linear closed loop from ``inp`` to ``out`` (None where the linear per-axis model
-    has no such path: cross-axis inputs)."""
+    has no such path: cross-axis inputs); ``delays`` False: with the transport delays off."""
     from gimbal_ws.analysis import linear as analysis
 
     plant_p, gyro_p, ctl = config.core_objects()
     model = analysis.default_model(ctl[0], gyro_p, plant_p, config.dt)
+    if not delays:
+        model = analysis.without_delays(model)
     feedback = ctl[0].inner_feedback if config.loop == "cascade" else "inertial"
     kind, _, axis = inp.partition(".")
     if kind == "base" and (out, axis) in (("elevation", "j"), ("azimuth", "k")):
@@ -168,11 +170,14 @@ def bode_curve(freqs: list[float], dt: float) -> np.ndarray:
 
 @dataclass
 class Linear:
-    """The linear prediction at the measured frequencies and along the Bode curve (complex)."""
+    """The linear prediction at the measured frequencies and along the Bode curve (complex); where
+    the run has transport delays, ``undelayed``: the curve with them off (the plot shows the phase
+    they cost)."""
 
     at: np.ndarray
     curve_hz: np.ndarray
     curve: np.ndarray
+    undelayed: np.ndarray | None = None
 
 
 def _linear(scenario_path: Path, settings: list, loop: str, inp: str, out: str, freqs: list[float]):
@@ -185,9 +190,16 @@ def _linear(scenario_path: Path, settings: list, loop: str, inp: str, out: str, 
     sys = linear_response(config, inp, out)
     if sys is None:
         return None
+    from gimbal_ws.analysis.linear import default_model, has_delays
+
     curve_hz = bode_curve(freqs, config.dt)
     at = np.array([_evaluate(sys, f, config.dt) for f in freqs])
-    return Linear(at, curve_hz, np.array([_evaluate(sys, f, config.dt) for f in curve_hz]))
+    lin = Linear(at, curve_hz, np.array([_evaluate(sys, f, config.dt) for f in curve_hz]))
+    plant_p, gyro_p, ctl = config.core_objects()
+    if has_delays(default_model(ctl[0], gyro_p, plant_p, config.dt)):
+        plain = linear_response(config, inp, out, delays=False)
+        lin.undelayed = np.array([_evaluate(plain, f, config.dt) for f in curve_hz])
+    return lin
 
 
 def _in_parallel(fn, *args):
@@ -274,6 +286,10 @@ def bode_png(points: list[Point], lin: Linear | None, title: str, path: Path) ->
         ag.semilogx(lin.curve_hz, 20 * np.log10(np.abs(lin.curve)), "-", color="tab:gray",
                     label="linear (gimbal_ws.analysis.linear)")  # fmt: skip
         ap.semilogx(lin.curve_hz, np.degrees(np.angle(lin.curve)), "-", color="tab:gray")
+        if lin.undelayed is not None:  # the phase the transport delays cost: the gap to this curve
+            ag.semilogx(lin.curve_hz, 20 * np.log10(np.abs(lin.undelayed)), "--", color="tab:orange",
+                        label="linear, transport delays off")  # fmt: skip
+            ap.semilogx(lin.curve_hz, np.degrees(np.angle(lin.undelayed)), "--", color="tab:orange")
     ag.semilogx(f, [p.gain_db for p in points], "o", color="tab:blue", label="measured (nonlinear engine)")
     ap.semilogx(f, [p.phase_deg for p in points], "o", color="tab:blue")
     ac.semilogx(f, [p.coherence for p in points], "s", color="tab:green")

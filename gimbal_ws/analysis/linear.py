@@ -9,11 +9,14 @@ rigid-body dynamics give at rest (gimbal_plant: J* = 0.0115 kg m^2 by default).
 Gyro: eq (18). Traditional (Fig 2): V = K(s)(r - G w). Cascade (Fig 6): w_ref = K(s)(r - G w),
 V = G_PI(s)(w_ref - p), pick-off p = w (inertial) or q (relative). Saturations are not modelled.
 Discrete versions: plant and gyro ZOH at the control period, PIs as the controller discretizes them,
-signals sampled in the step order of docs/architecture.md.
+signals sampled in the step order of docs/architecture.md. Transport delays of n samples (the gyro's
+output, the pick-off's reading, the drive's voltage: docs/model.md#transport-delays) are z^-n in the
+discrete loops and a Pade approximant of e^(-s n T) in the continuous ones.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import warnings
@@ -41,6 +44,7 @@ class AxisPlant:
     back_emf_constant: float  # K_e, V s / rad
     viscous_friction: float = 0.0  # a_m*, N m s / rad
     source: str = "Table 1"
+    voltage_delay_samples: int = 0  # the drive's transport delay, control periods
 
 
 def axis_plants(plant_params: Any = None) -> dict[str, AxisPlant]:
@@ -74,6 +78,7 @@ def axis_plants(plant_params: Any = None) -> dict[str, AxisPlant]:
             back_emf_constant=m.back_emf_constant,
             viscous_friction=m.viscous_friction,
             source="gimbal_plant parameters",
+            voltage_delay_samples=m.voltage_delay_samples,
         )
     return out
 
@@ -135,6 +140,33 @@ def filter_tf(gains: Any, dt: float | None = None) -> Any:
     return out
 
 
+# Pade order of e^(-s n T) in a continuous loop: its phase within 0.01 deg of the delay's to w n T = 5
+PADE_ORDER = 6
+
+
+def delay_tf(samples: int, period: float, discrete: bool) -> Any:
+    """A transport delay of ``samples`` periods: z^-n at ``period``, or a Pade approximant of
+    e^(-s n period) (continuous); 1 when n = 0."""
+    dt = period if discrete else None
+    if samples == 0:
+        return control.tf([1.0], [1.0], dt) if discrete else control.tf([1.0], [1.0])
+    if discrete:
+        return control.tf([1.0], [1.0] + [0.0] * samples, dt)
+    return control.tf(*control.pade(samples * period, PADE_ORDER))
+
+
+GYRO_AXIS = {"elevation": "e", "azimuth": "d"}  # the gyro axis each channel closes on
+
+
+def delays(model: Any, channel: str) -> dict[str, int]:
+    """The channel's transport delays in samples: ``gyro`` (its gyro axis), ``pickoff``, ``voltage``."""
+    return {
+        "gyro": getattr(model.gyro.delay_samples, GYRO_AXIS[channel]),
+        "pickoff": getattr(model.controller.pickoff_delay_samples, channel),
+        "voltage": model.plants[channel].voltage_delay_samples,
+    }
+
+
 @dataclass(frozen=True)
 class Model:
     """Everything the loops need, from the three parameter sets."""
@@ -154,6 +186,23 @@ def default_model(
     return Model(controller or ControllerParams(), gyro or GyroParams(), axis_plants(plant_params), dt)
 
 
+def without_delays(model: Model) -> Model:
+    """``model`` with every transport delay off (what the delays cost is the difference)."""
+    from gimbal_sensors.params import AxisDelays, JointDelays
+
+    return dataclasses.replace(
+        model,
+        controller=dataclasses.replace(model.controller, pickoff_delay_samples=JointDelays()),
+        gyro=dataclasses.replace(model.gyro, delay_samples=AxisDelays()),
+        plants={ch: dataclasses.replace(ax, voltage_delay_samples=0) for ch, ax in model.plants.items()},
+    )
+
+
+def has_delays(model: Model) -> bool:
+    """Whether any channel of ``model`` has a transport delay on."""
+    return any(any(delays(model, ch).values()) for ch in model.plants)
+
+
 def _loop(model: Model, channel: str, structure: str, feedback: str, discrete: bool) -> control.StateSpace:
     """Closed loop with inputs [r, Td, wb] and outputs [w, V, e]."""
     if channel not in CHANNELS:
@@ -170,7 +219,12 @@ def _loop(model: Model, channel: str, structure: str, feedback: str, discrete: b
     if discrete:
         plant = control.c2d(plant, dt, "zoh")
         gyro = control.c2d(gyro, dt, "zoh")
-    plant = control.ss(plant, inputs=["V", "Td", "wb"], outputs=["w", "q"], name="plant")
+    # the delays (where on: off, the loop is exactly the one without them)
+    lag = {k: control.tf2ss(delay_tf(n, model.dt, discrete)) for k, n in delays(model, channel).items() if n}
+    if "gyro" in lag:
+        gyro = control.series(gyro, lag["gyro"])
+    applied = "Vd" if "voltage" in lag else "V"
+    plant = control.ss(plant, inputs=[applied, "Td", "wb"], outputs=["w", "q"], name="plant")
     gyro = control.ss(gyro, inputs="w", outputs="wg", name="gyro")
     filtered = gains.notch.enabled or gains.lowpass.enabled
     last = "u" if filtered else "V"  # the last PI's output; through the loop filters it is V
@@ -179,6 +233,8 @@ def _loop(model: Model, channel: str, structure: str, feedback: str, discrete: b
     outer = control.ss(outer, inputs="e", outputs=outer_out, name="outer")
     err = control.summing_junction(inputs=["r", "-wg"], output="e", name="err", dt=dt if discrete else 0)
     systems = [plant, gyro, outer, err]
+    if "voltage" in lag:
+        systems.append(control.ss(lag["voltage"], inputs="V", outputs="Vd", name="drive"))
     if filtered:
         systems.append(
             control.ss(control.tf2ss(filter_tf(gains, dt)), inputs="u", outputs="V", name="filters")
@@ -187,6 +243,9 @@ def _loop(model: Model, channel: str, structure: str, feedback: str, discrete: b
         inner = control.tf2ss(pi_tf(gains.inner.kp, gains.inner.ki, dt, disc))
         systems.append(control.ss(inner, inputs="ei", outputs=last, name="inner"))
         p = "w" if feedback == "inertial" else "q"
+        if "pickoff" in lag:
+            systems.append(control.ss(lag["pickoff"], inputs=p, outputs="pd", name="pickoff"))
+            p = "pd"
         systems.append(
             control.summing_junction(
                 inputs=["wref", f"-{p}"], output="ei", name="ierr", dt=dt if discrete else 0
@@ -238,7 +297,12 @@ def open_loops(
     if discrete:
         p = control.c2d(p, dt, "zoh")
         gyro = control.c2d(gyro, dt, "zoh")
+    lag = {k: delay_tf(n, m.dt, discrete) for k, n in delays(m, channel).items() if n}
+    if "gyro" in lag:
+        gyro = gyro * lag["gyro"]
     p_wv = control.ss2tf(p[0, 0])
+    if "voltage" in lag:
+        p_wv = p_wv * lag["voltage"]
     if gains.notch.enabled or gains.lowpass.enabled:  # the filters act on the voltage command
         p_wv = p_wv * filter_tf(gains, dt)
     k_outer = pi_tf(gains.outer.kp, gains.outer.ki, dt, disc)
@@ -246,7 +310,11 @@ def open_loops(
         return {"outer": control.minreal(k_outer * gyro * p_wv, verbose=False)}
     k_inner = pi_tf(gains.inner.kp, gains.inner.ki, dt, disc)
     l_inner = control.minreal(k_inner * p_wv, verbose=False)
-    t_inner = control.feedback(l_inner, 1)
+    if "pickoff" in lag:
+        t_inner = control.feedback(l_inner, lag["pickoff"])
+        l_inner = control.minreal(l_inner * lag["pickoff"], verbose=False)
+    else:
+        t_inner = control.feedback(l_inner, 1)
     return {
         "outer": control.minreal(k_outer * gyro * t_inner, verbose=False),
         "inner": l_inner,
