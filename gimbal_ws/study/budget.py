@@ -129,6 +129,30 @@ def error_sources(scenario: Any) -> list[Source]:
         ):
             if _nonzero(pickoff[key]):
                 out.append(Source(name, what, ((f"pickoff.{key}", 0.0),)))
+    out += delay_sources(scenario, motion)
+    return out
+
+
+def delay_sources(scenario: Any, motion: str | None) -> list[Source]:
+    """The transport delays the scenario sets (``delays:`` or the overrides; the pick-off's in cascade
+    runs only), each off with ``delays.<field>`` removed and its parameters 0. A delay is a path, as
+    friction is: it makes no jitter alone but lets the base motion reach the LOS (``via``)."""
+    from gimbal_ws.scenario.loader import DELAY_PARAMETERS
+
+    resolved = scenario.resolved_overrides(scenario.loops[0])
+    out = []
+    for name, what in (
+        ("gyro", "the gyro output's transport delay"),
+        ("pickoff", "the rate pick-off's transport delay (cascade inner loop)"),
+        ("voltage", "the drive's transport delay of the voltage command"),
+    ):
+        if name == "pickoff" and "cascade" not in scenario.loops:
+            continue
+        keys = [(section, key) for section, key in DELAY_PARAMETERS[name].values()]
+        on = [(section, key) for section, key in keys if _nonzero(resolved[section].get(key, 0))]
+        if on:
+            off = ((f"delays.{name}", None), *((f"{section}.{key}", 0) for section, key in on))
+            out.append(Source(f"{name}_delay", what, off, motion))
     return out
 
 
