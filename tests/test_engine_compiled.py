@@ -4,7 +4,7 @@ JIT (gimbal_ws.engine.jit), equals it interpreted, bit for bit.
 
 Both run the same kernel functions (gimbal_*.kernels); these cases switch on every branch the loop
 has: both loop structures, tracking, split controllers, every gyro and pick-off error source,
-friction, current limit, substeps, hard stops, base vibration and IMU replay. The graph-vs-engine tests
+friction, current limit, substeps, hard stops, transport delays, base vibration and IMU replay. The graph-vs-engine tests
 (test_graph_lockstep.py) then hold the nodes, which call the core classes, to the loop.
 """
 
@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from delays_on import DELAYS_ON
 from loop_filters import FILTERS_ON
 
 from gimbal_ws.engine.run import run_engine
@@ -82,6 +83,12 @@ CASES = {
     "loop filters, cascade": ("test2_a2", "cascade", {}, {}, FILTERS_ON),
     "loop filters, traditional": ("test2_a2", "traditional", {}, {}, FILTERS_ON),
     "hard stops on both joints": ("tracking_a1", "traditional", STOPS, {}, {}),
+    **{
+        f"transport delays, {loop}": (
+            "test2_a2", loop, DELAYS_ON["plant"], DELAYS_ON["gyro"], DELAYS_ON["controller"]
+        )
+        for loop in ("cascade", "traditional")
+    },
 }
 
 
@@ -156,10 +163,11 @@ def test_the_case_list_exercises_what_it_claims(backend):
     assert run_engine(cfg, compiled=True).voltage.std() > 0
     cfg = _config("tracking_a1", "cascade", {}, {}, {})
     assert np.isfinite(run_engine(cfg, compiled=True).cmd_los_angle).all()
-    for loop in ("cascade", "traditional"):  # the filters change the voltages
-        filtered = run_engine(_config(*CASES[f"loop filters, {loop}"]), compiled=True).voltage
+    for loop in ("cascade", "traditional"):  # the filters and the delays change the voltages
         plain = run_engine(_config("test2_a2", loop, {}, {}, {}), compiled=True).voltage
-        assert np.abs(filtered - plain).max() > 0.01, loop
+        for case in (f"loop filters, {loop}", f"transport delays, {loop}"):
+            changed = run_engine(_config(*CASES[case]), compiled=True).voltage
+            assert np.abs(changed - plain).max() > 0.01, case
     tr = run_engine(_config(*CASES["hard stops on both joints"]), compiled=True)
     travel = np.array([STOPS["limits.azimuth.travel"], STOPS["limits.elevation.travel"]])
     assert (np.abs(tr.joint_position) > travel).any(axis=0).all()  # both joints in contact

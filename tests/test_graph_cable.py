@@ -18,4 +18,4 @@ CABLE_ON = {
     ("loop", "composed"), [("cascade", True), ("traditional", True), ("cascade", False)]
 )  # fmt: skip
 def test_graph_equals_engine_with_cable_restraint(ros_domain, tmp_path, loop, composed):
-    assert_graph_equals_engine(tmp_path, loop, composed, "plant", CABLE_ON)
+    assert_graph_equals_engine(tmp_path, loop, composed, {"plant": CABLE_ON})

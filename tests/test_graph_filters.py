@@ -15,4 +15,4 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
     ("loop", "composed"), [("cascade", True), ("traditional", True), ("cascade", False)]
 )  # fmt: skip
 def test_graph_equals_engine_with_loop_filters(ros_domain, tmp_path, loop, composed):
-    assert_graph_equals_engine(tmp_path, loop, composed, "controller", FILTERS_ON)
+    assert_graph_equals_engine(tmp_path, loop, composed, {"controller": FILTERS_ON})

@@ -118,3 +118,21 @@ def test_a_loop_filter_the_control_rate_cannot_run_stops_the_controller(ros_doma
     )  # fmt: skip
     assert code == 2 and len(err) == 1, err
     assert "notch" in err[0] and "Nyquist" in err[0], err
+
+
+@pytest.mark.parametrize(
+    ("node", "given", "expect"),
+    [
+        ("gyro_node", "delay_samples.e:=-1", "delay_samples.e: must be >= 0, got -1"),
+        (
+            "plant_node",
+            "motor.elevation.voltage_delay_samples:=1.5",
+            "motor.elevation.voltage_delay_samples: must be an int, got 1.5",
+        ),
+        ("controller_node", "pickoff_delay_samples.azimuth:=-2", "pickoff_delay_samples.azimuth: must be >= 0"),
+    ],
+)
+def test_a_bad_transport_delay_stops_its_node_with_one_line(ros_domain, node, given, expect):
+    # a delay is a whole number of samples >= 0, held by the node whose model has it
+    code, err = _run(node, "-p", given, ros_domain=ros_domain)
+    assert code == 2 and len(err) == 1 and expect in err[0], err
