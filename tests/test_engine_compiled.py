@@ -4,8 +4,9 @@ JIT (gimbal_ws.engine.jit), equals it interpreted, bit for bit.
 
 Both run the same kernel functions (gimbal_*.kernels); these cases switch on every branch the loop
 has: both loop structures, tracking, split controllers, every gyro and pick-off error source,
-friction, current limit, substeps, hard stops, transport delays, base vibration and IMU replay. The graph-vs-engine tests
-(test_graph_lockstep.py) then hold the nodes, which call the core classes, to the loop.
+friction, current limit, substeps, hard stops, transport delays, base vibration and IMU replay. The
+graph-vs-engine tests (test_graph_lockstep.py) then hold the nodes, which call the core classes, to
+the loop.
 """
 
 from __future__ import annotations

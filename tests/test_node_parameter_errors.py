@@ -129,7 +129,11 @@ def test_a_loop_filter_the_control_rate_cannot_run_stops_the_controller(ros_doma
             "motor.elevation.voltage_delay_samples:=1.5",
             "motor.elevation.voltage_delay_samples: must be an int, got 1.5",
         ),
-        ("controller_node", "pickoff_delay_samples.azimuth:=-2", "pickoff_delay_samples.azimuth: must be >= 0"),
+        (
+            "controller_node",
+            "pickoff_delay_samples.azimuth:=-2",
+            "pickoff_delay_samples.azimuth: must be >= 0",
+        ),
     ],
 )
 def test_a_bad_transport_delay_stops_its_node_with_one_line(ros_domain, node, given, expect):
