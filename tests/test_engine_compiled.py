@@ -86,7 +86,11 @@ CASES = {
     "hard stops on both joints": ("tracking_a1", "traditional", STOPS, {}, {}),
     **{
         f"transport delays, {loop}": (
-            "test2_a2", loop, DELAYS_ON["plant"], DELAYS_ON["gyro"], DELAYS_ON["controller"]
+            "test2_a2",
+            loop,
+            DELAYS_ON["plant"],
+            DELAYS_ON["gyro"],
+            DELAYS_ON["controller"],
         )
         for loop in ("cascade", "traditional")
     },
