@@ -49,7 +49,8 @@ def kernel_modules() -> tuple[ModuleType, ...]:
 # functions this large by itself: the plant step with its ETDRK4 substep's four nonlinear
 # remainders, their rigid-body accelerations and joint torques, the outputs, the gyro step, the
 # pick-off and the controller's channel chain cost most of the loop's time beyond the arithmetic
-# (bench/loop_speed.py). A kernel called from one of these inherits the flag. numba's own
+# (bench/loop_speed.py); the transport delays' pushes, every step, are inlined alike. A kernel
+# called from one of these inherits the flag. numba's own
 # inline="always" (at its IR level, each copy typed again) gave the same speed for the remainder
 # chain at twice the compile time.
 INLINE = frozenset(
@@ -69,6 +70,9 @@ INLINE = frozenset(
         "gimbal_control.kernels.pi_update",
         "gimbal_control.kernels.filter_update",
         "gimbal_control.kernels.biquad_step",
+        "gimbal_common.delay_line.delay_push",
+        "gimbal_common.delay_line.delay2",
+        "gimbal_common.delay_line.delay3",
     }
 )
 _REGISTERED = False
