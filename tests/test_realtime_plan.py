@@ -19,23 +19,25 @@ REPO = Path(__file__).resolve().parents[1]
 NAMES = ["recorder", "plant", "base_motion", "gyro", "controller"]
 
 
-def test_one_process_per_node_needs_the_cpus_its_cpu_plan_pins():
+def test_one_process_per_node_needs_more_cpus_than_its_smallest_cpu_plan():
     need = cores_needed(composed=False)
-    assert cpu_plan(NAMES, 0, list(range(need))) != {}  # the plan holds on that many
-    assert cpu_plan(NAMES, 0, list(range(need - 1))) == {}  # and not on one fewer
+    assert cpu_plan(NAMES, 0, list(range(need))) != {}  # pinned on that many
+    assert cpu_plan(NAMES, 0, [0]) == {}  # the plan's smallest split is 2 CPUs ...
+    assert need > 2  # ... on which it did not hold real time (docs/realtime.md)
     assert cores_needed(composed=True) == 1
 
 
 @pytest.mark.parametrize(
     ("composed", "jobs", "cpus", "runs_composed", "runs_jobs", "said"),
     [
-        (None, None, 2, False, 1, "2 graphs one after the other (each needs 2 CPUs, 2 here)"),
-        (None, None, 4, False, 2, "one process per node (4 CPUs here; --composed"),
-        (None, None, 1, True, 1, "the composed graph (1 CPU here, one process per node needs 2"),
+        (None, None, 2, True, 2, "the composed graph (2 CPUs here, one process per node needs 3"),
+        (None, None, 4, False, 1, "2 graphs one after the other (each needs 3 CPUs, 4 here)"),
+        (None, None, 6, False, 2, "one process per node (6 CPUs here; --composed"),
+        (None, None, 1, True, 1, "the composed graph (1 CPU here, one process per node needs 3"),
         (True, None, 2, True, 2, "the composed graph (as asked)"),
         (True, None, 1, True, 1, "2 graphs one after the other (each needs 1 CPU, 1 here)"),
         (False, None, 1, False, 1, "one process per node (as asked); 2 graphs one after the other"),
-        (None, 2, 2, False, 2, "--jobs 2 runs 2 graphs at once, more than 2 CPUs hold (2 each)"),
+        (False, 2, 2, False, 2, "--jobs 2 runs 2 graphs at once, more than 2 CPUs hold (3 each)"),
     ],
 )
 def test_the_default_never_runs_more_real_time_graphs_than_the_cpus_hold(
@@ -49,7 +51,7 @@ def test_the_default_never_runs_more_real_time_graphs_than_the_cpus_hold(
 
 
 def test_a_fitting_run_says_only_which_graph():
-    plan = plan_realtime(None, None, n_runs=2, cpus=4)
+    plan = plan_realtime(None, None, n_runs=2, cpus=6)
     assert "graphs" not in plan.line and ";" not in plan.line.split(")")[-1], plan.line
 
 
@@ -83,6 +85,6 @@ def test_up_in_real_time_on_too_few_cpus_runs_the_composed_graph_and_says_so(tmp
     assert "real time: the composed graph (1 CPU here" in graph.said[0]
     lockstep = plan_graph(scenario, None, "lockstep", tmp_path / "l", recorded=False, composed=None)
     assert COMPOSED not in lockstep.commands and not any("real time" in s for s in lockstep.said)
-    monkeypatch.setattr("gimbal_ws.graph.pinning.cpu_count", lambda: 2)
-    graph = plan_graph(scenario, None, "realtime", tmp_path / "2", recorded=False, composed=None)
-    assert "plant" in graph.commands and "one process per node (2 CPUs here" in graph.said[0]
+    monkeypatch.setattr("gimbal_ws.graph.pinning.cpu_count", lambda: 3)
+    graph = plan_graph(scenario, None, "realtime", tmp_path / "3", recorded=False, composed=None)
+    assert "plant" in graph.commands and "one process per node (3 CPUs here" in graph.said[0]

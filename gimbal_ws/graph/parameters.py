@@ -3,6 +3,7 @@ messages a completed lockstep run publishes per topic, both from the node/port t
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -11,7 +12,28 @@ from gimbal_common.faults import diagnostics_events, dropped_samples, withheld_c
 from gimbal_common.ros import ports, topics
 from gimbal_common.timeouts import GYRO_TIMEOUT_PERIODS
 
+from gimbal_ws.common.errors import UserError
 from gimbal_ws.rundata.runconfig import RunConfig
+
+# Real-time runs: every node's process on SCHED_FIFO at this priority (gimbal_common.ros.scheduling:
+# where not permitted, normal priority and the run's report says so); PRIORITY_ENV overrides it.
+REALTIME_PRIORITY = 50
+PRIORITY_ENV = "GIMBAL_REALTIME_PRIORITY"
+
+
+def realtime_priority() -> int:
+    """The SCHED_FIFO priority of a real-time run's nodes: ``PRIORITY_ENV`` if set (0: the normal
+    policy), else REALTIME_PRIORITY."""
+    text = os.environ.get(PRIORITY_ENV, "").strip()
+    if not text:
+        return REALTIME_PRIORITY
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= 99:
+        raise UserError(f"{PRIORITY_ENV}={text!r}: expected an integer 0..99 (0: normal priority)")
+    return value
 
 
 @dataclass(frozen=True)
@@ -28,11 +50,13 @@ class RunPlan:
     metadata: dict[str, dict[str, str]]
 
 
-def plan_run(config: RunConfig, mode: str, timeout: float, executor: str, recorded: bool) -> RunPlan:
+def plan_run(
+    config: RunConfig, mode: str, timeout: float, executor: str, recorded: bool, composed: bool = False
+) -> RunPlan:
     """The parameters, expected counts and recording metadata of one run of ``config`` in ``mode``
-    (the runner's and ``gimbal-ws up``'s)."""
+    (the runner's and ``gimbal-ws up``'s), ``composed`` or one process per node."""
     node_params = config.node_parameters(mode)
-    params = run_parameters(config, mode, timeout, executor, recorded, node_params)
+    params = run_parameters(config, mode, timeout, executor, recorded, node_params, composed)
     metadata = config.metadata(node_params)
     metadata["run"]["time_mode"] = mode
     expected = expected_counts(config, list(node_params))
@@ -90,12 +114,17 @@ def run_parameters(
     executor: str,
     recorded: bool,
     node_params: Mapping[str, Mapping[str, Any]] | None = None,
+    composed: bool = False,
 ) -> dict[str, dict]:
     """Every node's parameters for one run of ``config`` in ``mode`` (the runner's and ``gimbal-ws
     up``'s): ``node_params`` (``config.node_parameters(mode)``; computed when not given) plus the
     runner's own: the start awaits, the stop left to the runner, the plant's input timeout and the
     executor. Realtime runs put every node but the plant on the plant's /clock (idle once it is
-    done) and gate the plant's start on the graph being up."""
+    done) and gate the plant's start on the graph being up; a ``composed`` one runs its process at
+    SCHED_FIFO ``realtime_priority()``. One process per node stays at normal priority: several
+    SCHED_FIFO processes that wait for each other on one CPU were seen to stop being scheduled
+    (docs/realtime.md)."""
+    priority = realtime_priority() if mode == "realtime" and composed else 0
     base = config.node_parameters(mode) if node_params is None else node_params
     params = {name: dict(p) for name, p in base.items()}
     for node, items in await_matched(config, list(params), recorded).items():
@@ -110,4 +139,6 @@ def run_parameters(
             p["use_sim_time"] = True
         if mode == "realtime" and name == "plant":
             p["start_gate"] = True
+        if priority:
+            p["realtime_priority"] = priority
     return params

@@ -45,10 +45,12 @@ def pin(pid: int, cpus: set[int]) -> None:
 
 
 def cores_needed(composed: bool) -> int:
-    """CPUs a real-time graph needs for ``cpu_plan`` to hold: one process per node, its loop's CPU
-    (plant and controllers) and at least one more for the rest (base motion, gyro, recorder);
-    the composed graph, the one CPU of its one process."""
-    return 1 if composed else 2
+    """CPUs a real-time graph needs to hold real time. One process per node: its loop's CPU (plant
+    and controllers), one for the gyro and base motion, one for the recorder; on two CPUs (the
+    loop's and one for the rest, ``cpu_plan``'s smallest split) it did not hold (docs/realtime.md:
+    13-16 % of its ticks late on a quiet 2-core machine, about 1.6 cores busy). The composed graph:
+    the one CPU of its one process."""
+    return 1 if composed else 3
 
 
 def cpu_count() -> int:

@@ -47,6 +47,7 @@ class RealtimeReport:
     plant_wall_s: float | None = None  # wall time the plant took for sim_s simulated seconds
     lateness_us: dict[str, float] = field(default_factory=dict)  # p50, p99, max
     latency_us: dict[str, float] = field(default_factory=dict)  # p50, p99, max
+    scheduling: str | None = None  # the plant's process's policy ("SCHED_FIFO 50", "normal: ...")
 
     @property
     def unsent(self) -> int:
@@ -57,8 +58,9 @@ class RealtimeReport:
         return sum(c.lost for c in self.topics.values())
 
     def summary(self) -> str:
-        """One phrase: the plant's time, overruns, lateness and latency, messages not sent and lost."""
-        parts = []
+        """One phrase: the plant's scheduling policy, its time, overruns, lateness and latency,
+        messages not sent and lost."""
+        parts = [self.scheduling] if self.scheduling else []
         if self.plant_wall_s is not None:
             parts.append(f"plant {self.plant_wall_s:.2f} s for {self.sim_s:g} s")
         if self.ticks:
@@ -74,6 +76,8 @@ class RealtimeReport:
     def timing(self) -> dict[str, str]:
         """The plant's part, as a recording's metadata record (string values)."""
         out = {"ticks": str(self.ticks), "overruns": str(self.overruns)}
+        if self.scheduling:
+            out["scheduling"] = self.scheduling
         if self.plant_wall_s is not None:
             out["plant_wall_s"] = f"{self.plant_wall_s:.6f}"
         for what, figures in (("lateness", self.lateness_us), ("latency", self.latency_us)):
@@ -134,6 +138,7 @@ def build_report(
     report.ticks = int(plant.get("ticks", 0))
     report.overruns = int(plant.get("overruns", 0))
     report.plant_wall_s = plant.get("wall_s")
+    report.scheduling = plant.get("scheduling")
     for what, figures in (("lateness", report.lateness_us), ("latency", report.latency_us)):
         for q in QUANTILES:
             value = plant.get(f"{what}_{q}_us")

@@ -133,7 +133,7 @@ def run_graph(
         # Once per run: the nodes are given these parameters, and the recording says so. A composed
         # recorder is handed the nodes' messages in-process (gimbal_ws.graph.composed): no
         # subscription of its for their publishers to match before step 0.
-        plan = plan_run(config, mode, timeout, executor, recorded=not composed)
+        plan = plan_run(config, mode, timeout, executor, recorded=not composed, composed=composed)
         for name, p in plan.params.items():
             launch.write_params(param_dir / f"{name}.yaml", name, p)
         meta_file = log_dir / "metadata.json"

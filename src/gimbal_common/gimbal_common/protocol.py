@@ -77,7 +77,8 @@ class Realtime:
     """A realtime plant's run, once its bounded run is done (just before ``Done``) or at exit:
     ticks, overruns (ticks that woke more than one period after their deadline), wall time of its
     n_steps ticks (None if it did not finish), tick lateness (wake-up minus the tick's absolute
-    deadline) and latency (step k's outputs out to its voltage command back), p50/p99/max in µs."""
+    deadline) and latency (step k's outputs out to its voltage command back), p50/p99/max in µs, and
+    the scheduling policy it ran on."""
 
     ticks: int
     overruns: int
@@ -88,6 +89,7 @@ class Realtime:
     latency_p50_us: float | None = None
     latency_p99_us: float | None = None
     latency_max_us: float | None = None
+    scheduling: str | None = None  # the policy the plant's process ran on ("SCHED_FIFO 50", "normal ...")
 
 
 @dataclass(frozen=True)

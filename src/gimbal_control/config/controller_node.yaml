@@ -8,6 +8,7 @@
     duration: 0.0               # s of simulation (lockstep: exits after it, by hand); 0 = until stopped
     exit_when_done: true        # with a duration: exit 0 once done (realtime: the plant) (runner: false)
     executor: events            # events | single_threaded
+    realtime_priority: 0        # realtime: SCHED_FIFO priority 1..99 for the process (needs CAP_SYS_NICE); 0 = normal
     trigger: sample             # realtime: sample (answer each plant sample) | timer (own clock: adds delay)
     gyro_timeout_periods: 5     # realtime: skip samples while no gyro sample came for this many periods; 0 = off
     seed: 0                     # pick-off noise seed

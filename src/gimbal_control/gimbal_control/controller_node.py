@@ -58,6 +58,7 @@ class ControllerNode(GimbalNode):
         self.max_angle = declare_runtime(self, "max_input_angle")
         self.gyro_timeout_periods = declare_runtime(self, "gyro_timeout_periods")
         declare_runtime(self, "executor")
+        realtime_priority = declare_runtime(self, "realtime_priority")
         self.faults = declare_faults(self, "controller")
         self.await_matched = declare_runtime(self, "await_matched")
         self.cfg = CoreParameters.of(self, ControllerParams, on_change=self._on_params, rename=CORE_RENAME)
@@ -102,6 +103,8 @@ class ControllerNode(GimbalNode):
             self.create_timer(self.dt, self._on_timer)
         self.setup_diagnostics(self.mode, self.dt_ns, self._status)
         announce_ready_when_matched(self, self.await_matched)  # the plant's start gate
+        if self.mode == "realtime":
+            self.enter_realtime(realtime_priority)
 
     # ------------------------------------------------------------ parameters
     def _on_params(self, value: ControllerParams, changed: set[str]) -> str | None:

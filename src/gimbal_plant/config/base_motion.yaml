@@ -14,4 +14,5 @@
     cmd_los_angle: [0.0]                # rad [elevation, azimuth] (tracking); one element = not given
     lookahead_steps: 10         # lockstep: steps published ahead of /clock (>= 1; off the critical path)
     executor: events            # events | single_threaded
+    realtime_priority: 0        # realtime: SCHED_FIFO priority 1..99 for the process (needs CAP_SYS_NICE); 0 = normal
     await_matched: [auto]       # lockstep: topic=count matched before ready; auto: every announced reader

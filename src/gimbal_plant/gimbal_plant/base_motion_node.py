@@ -77,6 +77,7 @@ class BaseMotionNode(GimbalNode):
         if cmd_angle == [0.0]:  # declared as a double array; one element means "not given"
             cmd_angle = []
         declare_runtime(self, "executor")
+        realtime_priority = declare_runtime(self, "realtime_priority")
         self.lookahead = declare_runtime(self, "lookahead_steps")
         self.await_matched = declare_runtime(self, "await_matched")
         self.base, self.commands = profiles_from_parameters(
@@ -106,6 +107,7 @@ class BaseMotionNode(GimbalNode):
         else:
             self.t_start_ns: int | None = None
             self.create_timer(self.dt, self._on_timer)
+            self.enter_realtime(realtime_priority)
 
     def _status(self) -> Status:
         return self.refusal_status({"next_step": self.steps.k})

@@ -52,6 +52,7 @@ class GyroNode(GimbalNode):
         )
         self.dropped_samples = 0  # samples not sent for a gyro_dropout fault
         declare_runtime(self, "executor")
+        realtime_priority = declare_runtime(self, "realtime_priority")
         self.faults = declare_faults(self, "gyro")
         self.last_published = (0.0, 0.0, 0.0)
         self.await_matched = declare_runtime(self, "await_matched")
@@ -67,6 +68,7 @@ class GyroNode(GimbalNode):
         announce_ready_when_matched(self, self.await_matched)  # the plant's start gate
         if self.mode == "realtime":
             self.create_timer(self.dt, self._on_timer)
+            self.enter_realtime(realtime_priority)
 
     def _publish(self, t_ns: int, y, first: bool = False) -> None:
         """Publish sample t_ns = k dt of model output y, under the step's faults (stuck: the last

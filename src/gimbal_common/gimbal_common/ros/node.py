@@ -11,7 +11,7 @@ from collections.abc import Callable
 from rclpy.node import Node
 
 from gimbal_common import protocol
-from gimbal_common.ros import wire
+from gimbal_common.ros import scheduling, wire
 from gimbal_common.ros.diagnostics import NodeDiagnostics, Status
 from gimbal_common.ros.hygiene import InputGuard
 from gimbal_common.ros.inprocess import LocalPublishing
@@ -114,6 +114,16 @@ class GimbalNode(NodeDiagnostics, NodeFaults, LocalPublishing, Node):
                 pub.wait_for_all_acked(Duration(seconds=1.0))
         self.get_logger().info("duration done: exiting")
         self.request_stop(0)
+
+    def enter_realtime(self, priority: int) -> str:
+        """SCHED_FIFO ``priority`` for this node's process (``scheduling.enter_realtime``; 0: normal),
+        logged; returns the policy that runs, as a phrase."""
+        policy = scheduling.enter_realtime(priority)
+        if policy.startswith(scheduling.NORMAL) and priority:
+            self.get_logger().warn(f"realtime_priority {priority}: {policy}")
+        elif priority:
+            self.get_logger().info(f"running at {policy}")
+        return policy
 
     def request_stop(self, exit_code: int = 0) -> None:
         self.stop_requested = True

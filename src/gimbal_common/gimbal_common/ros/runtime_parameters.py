@@ -231,7 +231,8 @@ RUNTIME = {
         Runtime(
             "realtime_priority",
             0,
-            "realtime: SCHED_FIFO priority 1..99 for this process; 0 = normal",
+            "realtime: SCHED_FIFO priority 1..99 for this node's process (bounded:"
+            " gimbal_common.ros.scheduling); 0 = normal",
             "an integer 0..99",
             _integer(0, 99),
         ),

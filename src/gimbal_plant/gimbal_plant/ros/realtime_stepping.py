@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 from gimbal_common.deadlines import Deadlines, Durations
 from gimbal_common.ros.clocks import steady_clock
 from gimbal_common.ros.hygiene import LapseLog
-from gimbal_common.ros.scheduling import set_fifo_priority
+from gimbal_common.ros.scheduling import policy_now
 
 from gimbal_common import protocol
 from gimbal_plant.base import BaseSample
@@ -59,17 +59,8 @@ class RealtimeStepping:
 
     def _start(self) -> None:
         node = self.node
-        if node.realtime_priority:
-            # Every thread of the process now; threads started later (the executor's) inherit it.
-            refused = set_fifo_priority(node.realtime_priority)
-            if refused:
-                self.priority_status = f"normal: SCHED_FIFO {node.realtime_priority} refused, {refused}"
-                node.get_logger().warn(
-                    f"realtime_priority {node.realtime_priority}: {refused}; running at normal priority"
-                )
-            else:
-                self.priority_status = f"SCHED_FIFO {node.realtime_priority}"
-                node.get_logger().info(f"running at SCHED_FIFO priority {node.realtime_priority}")
+        # Every thread of the process now; threads started later (the executor's) inherit it.
+        self.priority_status = node.enter_realtime(node.realtime_priority)
         self.deadlines = Deadlines(time.monotonic_ns(), node.dt_ns)
         node.create_timer(node.dt, self._tick, clock=steady_clock())
         self._publish(node.base)
@@ -174,7 +165,7 @@ class RealtimeStepping:
             **self.watchdog.diagnostic_values(),
             "ticks": self.ticks,
             "overruns": self.overruns,
-            "scheduling": self.priority_status,
+            "scheduling": policy_now(self.priority_status),
             **self.timing_summary(),
             **self.commands.summary(),
         }
@@ -209,6 +200,10 @@ class RealtimeStepping:
         late, lat = self.lateness.summary_us(), self.latency.summary_us()
         fields = {f"lateness_{q}_us": v for q, v in late.items()}
         fields.update({f"latency_{q}_us": v for q, v in lat.items()})
-        protocol.emit(protocol.Realtime(self.ticks, self.overruns, self.wall_s, **fields))
+        protocol.emit(
+            protocol.Realtime(
+                self.ticks, self.overruns, self.wall_s, **fields, scheduling=policy_now(self.priority_status)
+            )
+        )
         if late:
             protocol.emit(protocol.Jitter(late["p50"], late["p99"]))
