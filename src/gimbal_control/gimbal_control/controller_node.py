@@ -12,7 +12,8 @@ at the plant's next tick with no added delay; ``trigger: timer`` runs on its own
 which adds up to two samples of delay and destabilizes the cascade's fast inner loop at 1 kHz
 (docs/architecture.md). In realtime, when no gyro sample has arrived for ``gyro_timeout_periods``
 periods of the plant's samples (simulation time: a late plant ages nothing, a silent gyro a period
-per plant sample; ``hygiene.StalenessWatch``), the controller skips the sample rather than integrate
+per plant sample) and of the steady clock (a burst of plant samples catching up after late ticks
+ages nothing; ``hygiene.StalenessWatch``), the controller skips the sample rather than integrate
 an old error (its PIs would wind up while the gyro is silent), publishes nothing (the plant holds
 the last voltage, then its watchdog applies 0 V) and reports it on /diagnostics. In lockstep the
 same rule holds by steps under a ``gyro_dropout`` fault: the steps without a gyro sample run on the
@@ -26,6 +27,7 @@ channels, feedback) are fixed while the node runs.
 from __future__ import annotations
 
 import math
+import time
 
 from gimbal_common.ros import messages, ports, qos, topics, wire
 from gimbal_common.ros.errors import NodeConfigError
@@ -137,7 +139,7 @@ class ControllerNode(GimbalNode):
             if key in self.plant_keys:
                 self.sample_ns = t_ns
             elif key == "gyro" and accepted and self.sample_ns is not None:
-                self.gyro_watch.arrived(self.sample_ns)
+                self.gyro_watch.arrived(self.sample_ns, time.monotonic_ns())
             if self.trigger == "sample" and key in self.plant_keys and self.inputs.get(key) is not None:
                 self.sample_join.add(t_ns, key, self.inputs.get(key))
                 joined = self.sample_join.take(t_ns)
@@ -219,8 +221,9 @@ class ControllerNode(GimbalNode):
 
     def _gyro_fresh(self) -> bool:
         """Realtime: whether the latest gyro sample is within ``gyro_timeout_periods`` of the newest
-        plant sample (simulation time: a late plant ages nothing)."""
-        return self.sample_ns is None or self.gyro_watch.fresh(self.sample_ns)
+        plant sample (simulation time: a late plant ages nothing) or of the steady clock (a burst
+        of plant samples catching up ages nothing: ``StalenessWatch``)."""
+        return self.sample_ns is None or self.gyro_watch.fresh(self.sample_ns, time.monotonic_ns())
 
     def _on_timer(self) -> None:
         x = self.inputs.snapshot()

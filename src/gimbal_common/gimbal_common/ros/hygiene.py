@@ -126,9 +126,18 @@ class StalenessWatch:
     Timed on the steady clock instead, a plant late by a few milliseconds (the graph's processes
     share the CPUs) would make every input look stale at its next tick; in simulation time a late
     plant ages nothing, while a dead or descheduled sender still ages its input by one period per
-    plant tick. The lockstep controller passes the age in steps
-    (``judge``). Each stale sample is counted (``stale_samples``, on /diagnostics); a stretch of
-    stale samples is a lapse of ``LapseLog`` (call ``close`` at the node's end)."""
+    plant tick. A plant catching up on late ticks sends its samples in a burst, far faster than
+    a period each, before the gyro (on the plant's /clock) has had its turn: in plant samples alone
+    the gyro then aged by the whole burst and the controller skipped samples of a gyro that was
+    on time (docs/realtime.md). So a caller may also pass the steady clock (``steady_ns``): the
+    age is then the smaller of the two, and an input is
+    stale only when it is older than the limit both in simulation time and on the steady clock
+    (a burst ages it in simulation time only, a late plant on the steady clock only, a silent
+    sender in both). A pause of the caller's own (its process descheduled: no sample asked about
+    for over a period) stopped the sender too, so the steady clock counts from its end. The
+    lockstep controller passes the age in steps (``judge``). Each stale sample is counted
+    (``stale_samples``, on /diagnostics); a stretch of stale samples is a lapse of ``LapseLog``
+    (call ``close`` at the node's end)."""
 
     def __init__(self, node: Node, what: str, limit_periods: int, dt_ns: int, instead: str) -> None:
         self.node = node
@@ -137,22 +146,34 @@ class StalenessWatch:
         self.dt_ns = dt_ns
         self.instead = instead  # what the node does while stale
         self.received_ns: int | None = None  # time (the caller's base) of the last accepted arrival
+        self.received_steady_ns: int | None = None  # and the steady clock's, if the caller gave it
+        self.asked_steady_ns: int | None = None  # the steady clock at the last ``fresh``
+        self.resumed_steady_ns = 0  # ... and when asking resumed after a pause of over a period
         self.stale_samples = 0
         self.stale_now = False
         self.lapses = LapseLog(node, f"{what} stale", instead)
 
-    def arrived(self, now_ns: int) -> None:
-        """An accepted sample came at ``now_ns`` (a refused one is no sample)."""
+    def arrived(self, now_ns: int, steady_ns: int | None = None) -> None:
+        """An accepted sample came at ``now_ns`` (and ``steady_ns`` of the steady clock); a refused
+        one is no sample."""
         self.received_ns = now_ns
+        self.received_steady_ns = steady_ns
 
-    def fresh(self, now_ns: int) -> bool:
-        """Realtime: whether the last accepted sample arrived recently enough at ``now_ns`` to use
-        it (counts and logs a stale one). Before the first sample nothing is stale."""
+    def fresh(self, now_ns: int, steady_ns: int | None = None) -> bool:
+        """Realtime: whether the last accepted sample arrived recently enough at ``now_ns`` (and,
+        given both, at ``steady_ns`` of the steady clock: a burst of samples ages nothing there)
+        to use it (counts and logs a stale one). Before the first sample nothing is stale."""
         if self.limit_periods == 0 or self.received_ns is None:
             return True
         if now_ns < self.received_ns:  # time went back (a restarted plant): age from now on
             self.received_ns = now_ns
-        return self.judge(now_ns - self.received_ns)
+        age = now_ns - self.received_ns
+        if steady_ns is not None and self.received_steady_ns is not None:
+            if self.asked_steady_ns is not None and steady_ns - self.asked_steady_ns > self.dt_ns:
+                self.resumed_steady_ns = steady_ns  # the caller was stalled: so was the sender
+            self.asked_steady_ns = steady_ns
+            age = min(age, steady_ns - max(self.received_steady_ns, self.resumed_steady_ns))
+        return self.judge(age)
 
     def judge(self, age_ns: int) -> bool:
         """Whether a sample age_ns old is fresh (counts and logs a stale one)."""
