@@ -24,18 +24,18 @@ def test_one_process_per_node_needs_more_cpus_than_its_smallest_cpu_plan():
     assert cpu_plan(NAMES, 0, list(range(need))) != {}  # pinned on that many
     assert cpu_plan(NAMES, 0, [0]) == {}  # the plan's smallest split is 2 CPUs ...
     assert need > 2  # ... on which it did not hold real time (docs/realtime.md)
-    assert cores_needed(composed=True) == 1
+    assert cores_needed(composed=True) == 2
 
 
 @pytest.mark.parametrize(
     ("composed", "jobs", "cpus", "runs_composed", "runs_jobs", "said"),
     [
-        (None, None, 2, True, 2, "the composed graph (2 CPUs here, one process per node needs 3"),
+        (None, None, 2, True, 1, "2 graphs one after the other (each needs 2 CPUs, 2 here)"),
         (None, None, 4, False, 1, "2 graphs one after the other (each needs 3 CPUs, 4 here)"),
         (None, None, 6, False, 2, "one process per node (6 CPUs here; --composed"),
         (None, None, 1, True, 1, "the composed graph (1 CPU here, one process per node needs 3"),
-        (True, None, 2, True, 2, "the composed graph (as asked)"),
-        (True, None, 1, True, 1, "2 graphs one after the other (each needs 1 CPU, 1 here)"),
+        (True, None, 4, True, 2, "the composed graph (as asked)"),
+        (True, None, 1, True, 1, "2 graphs one after the other (each needs 2 CPUs, 1 here)"),
         (False, None, 1, False, 1, "one process per node (as asked); 2 graphs one after the other"),
         (False, 2, 2, False, 2, "--jobs 2 runs 2 graphs at once, more than 2 CPUs hold (3 each)"),
     ],

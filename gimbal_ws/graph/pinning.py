@@ -49,8 +49,10 @@ def cores_needed(composed: bool) -> int:
     and controllers), one for the gyro and base motion, one for the recorder; on two CPUs (the
     loop's and one for the rest, ``cpu_plan``'s smallest split) it did not hold (docs/realtime.md:
     13-16 % of its ticks late on a quiet 2-core machine, about 1.6 cores busy). The composed graph:
-    the one CPU of its one process."""
-    return 1 if composed else 3
+    the CPU of its one thread, and one more: two of them at once on two CPUs had more of their
+    ticks late than one after the other (2.5-2.7 % against 2.1 %; at normal priority 3.1-4.1 %),
+    each graph's ticks waiting behind the other's and the machine's other work."""
+    return 2 if composed else 3
 
 
 def cpu_count() -> int:
