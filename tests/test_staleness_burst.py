@@ -64,3 +64,10 @@ def test_a_stall_of_the_whole_process_gives_the_gyro_its_turn_after_it():
     end = 10 * MS + 11 * 20_000
     on_time = [watch.fresh((11 + n) * MS, end + n * MS) for n in range(1, LIMIT + 2)]
     assert all(on_time[: LIMIT - 1]) and not any(on_time[LIMIT:])  # stale LIMIT periods after it
+
+
+def test_samples_a_little_late_do_not_keep_a_silent_gyro_fresh():
+    # the plant's samples 1.3 periods apart (a loaded machine), the gyro silent (a dropout)
+    samples = [(k * MS, k * 1_300_000) for k in range(1, 11)]
+    fresh = _answered(_watch(), samples)
+    assert fresh[0] and not any(fresh[LIMIT:])

@@ -133,8 +133,8 @@ class StalenessWatch:
     age is then the smaller of the two, and an input is
     stale only when it is older than the limit both in simulation time and on the steady clock
     (a burst ages it in simulation time only, a late plant on the steady clock only, a silent
-    sender in both). A pause of the caller's own (its process descheduled: no sample asked about
-    for over a period) stopped the sender too, so the steady clock counts from its end. The
+    sender in both). A pause of the caller's own longer than the limit (its process descheduled:
+    no sample asked about) stopped the sender too, so the steady clock counts from its end. The
     lockstep controller passes the age in steps (``judge``). Each stale sample is counted
     (``stale_samples``, on /diagnostics); a stretch of stale samples is a lapse of ``LapseLog``
     (call ``close`` at the node's end)."""
@@ -148,7 +148,7 @@ class StalenessWatch:
         self.received_ns: int | None = None  # time (the caller's base) of the last accepted arrival
         self.received_steady_ns: int | None = None  # and the steady clock's, if the caller gave it
         self.asked_steady_ns: int | None = None  # the steady clock at the last ``fresh``
-        self.resumed_steady_ns = 0  # ... and when asking resumed after a pause of over a period
+        self.resumed_steady_ns = 0  # ... and when asking resumed after a pause beyond the limit
         self.stale_samples = 0
         self.stale_now = False
         self.lapses = LapseLog(node, f"{what} stale", instead)
@@ -169,7 +169,8 @@ class StalenessWatch:
             self.received_ns = now_ns
         age = now_ns - self.received_ns
         if steady_ns is not None and self.received_steady_ns is not None:
-            if self.asked_steady_ns is not None and steady_ns - self.asked_steady_ns > self.dt_ns:
+            pause = steady_ns - self.asked_steady_ns if self.asked_steady_ns is not None else 0
+            if pause > self.limit_periods * self.dt_ns:
                 self.resumed_steady_ns = steady_ns  # the caller was stalled: so was the sender
             self.asked_steady_ns = steady_ns
             age = min(age, steady_ns - max(self.received_steady_ns, self.resumed_steady_ns))
