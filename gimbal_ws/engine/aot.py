@@ -22,10 +22,7 @@ arguments (``accepts``) and hands any other layout to numba's JIT.
 
 from __future__ import annotations
 
-import hashlib
-import importlib.machinery
-import importlib.util
-import os
+import importlib
 import shutil
 import subprocess
 import sys
@@ -35,6 +32,9 @@ from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
 
+from gimbal_common.compiled import KernelBuild
+
+from gimbal_common import compiled
 from gimbal_ws.engine import steploop
 
 MODULE = "gimbal_steploop_aot"
@@ -44,16 +44,7 @@ BUILD_TIMEOUT_S = 1800.0  # numba compiles the loop (tens of s of CPU), gcc numb
 def numba_version() -> str | None:
     """The installed numba's version, from its distribution's metadata without importing it (None:
     numba is not installed)."""
-    spec = importlib.util.find_spec("numba")
-    if spec is None or spec.origin is None:
-        return None
-    site = Path(spec.origin).parent.parent
-    found = sorted(site.glob("numba-*.dist-info"))
-    if len(found) == 1:
-        return found[0].name[len("numba-") : -len(".dist-info")]
-    from importlib.metadata import version
-
-    return version("numba")
+    return compiled.distribution_version("numba")
 
 
 def key() -> str | None:
@@ -65,57 +56,35 @@ def key() -> str | None:
     nv = numba_version()
     if nv is None:
         return None
-    h = hashlib.sha256()
-    for part in (nv, numpy.__version__, sys.version, os.uname().machine, host_cpu(), MODULE):
-        h.update(part.encode() + b"\0")
-    for m in loop_kernels.kernel_modules():
-        h.update(Path(m.__file__).read_bytes())
-    h.update(Path(loop_kernels.__file__).read_bytes())
-    h.update(Path(__file__).read_bytes())
-    return h.hexdigest()[:16]
+    files = [Path(m.__file__) for m in loop_kernels.kernel_modules()]
+    files += [Path(loop_kernels.__file__), Path(__file__)]
+    return compiled.source_key(MODULE, nv, numpy.__version__, files)
 
 
-_CPU_LINES = ("vendor_id", "cpu family", "model\t", "model name", "flags")
-_CPU_LINES += ("Features", "CPU implementer", "CPU part")  # ARM's
-
-
-def host_cpu() -> str:
-    """What identifies this machine's CPU and its instruction sets (/proc/cpuinfo's model and flags;
-    "" where there is none: the module is then built for the generic CPU of the machine's family)."""
-    try:
-        text = Path("/proc/cpuinfo").read_text(errors="replace")
-    except OSError:
-        return ""
-    return "\n".join(sorted({line for line in text.splitlines() if line.startswith(_CPU_LINES)}))
-
-
-def cache_root() -> Path:
-    return Path(os.environ.get("GIMBAL_AOT_CACHE") or Path.home() / ".cache" / "gimbal_ws" / "aot")
+host_cpu = compiled.host_cpu
+cache_root = compiled.cache_root
 
 
 def module_path() -> Path | None:
     """Where this build's extension module is (or would be); None without numba."""
     k = key()
-    if k is None:
-        return None
-    return cache_root() / k / (MODULE + importlib.machinery.EXTENSION_SUFFIXES[0])
+    return None if k is None else compiled.module_file(MODULE, k)
 
 
 def load() -> ModuleType | None:
     """The built extension module, imported (numba is not); None where it is not built."""
     path = module_path()
-    if path is None or not path.is_file():
-        return None
-    loader = importlib.machinery.ExtensionFileLoader(MODULE, str(path))
-    spec = importlib.util.spec_from_file_location(MODULE, path, loader=loader)
-    if spec is None:
-        return None
-    try:
-        module = importlib.util.module_from_spec(spec)
-        loader.exec_module(module)
-    except ImportError:
-        return None
-    return module
+    return None if path is None else compiled.load_extension(MODULE, path)
+
+
+def node_builds() -> tuple[KernelBuild, ...]:
+    """The component packages' kernels as their core classes (and so the nodes) call them
+    (gimbal_common.compiled), built with the loop."""
+    import gimbal_control.compiled
+    import gimbal_plant.compiled
+    import gimbal_sensors.compiled
+
+    return gimbal_plant.compiled.BUILD, gimbal_sensors.compiled.BUILD, gimbal_control.compiled.BUILD
 
 
 def loop_args() -> tuple[tuple[str, int], ...]:
@@ -202,21 +171,20 @@ def _run_steps_entry(
     return steploop.run_steps(k0, k1, *_unowned(args))
 
 
-def build(dest: Path) -> None:
-    """Compile the module into ``dest`` (a file path), in this process (it imports numba and
-    registers the kernels as gimbal_ws.engine.jit does)."""
+def _compile(name: str, dest: Path, exports: dict) -> None:
+    """Compile the extension module ``name`` exporting ``exports`` ({name: (numba signature,
+    function)}) into ``dest`` (a file path), in this process: numba imported and the kernels
+    registered as gimbal_ws.engine.jit does (the same inlining), for this machine's CPU."""
     import warnings
 
     from gimbal_ws.engine import loop_kernels, numbastart
 
-    global _unowned
     numba = numbastart.import_numba()
     loop_kernels.register_kernels()
-    _unowned = loop_kernels.make_unowned()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", numba.core.errors.NumbaPendingDeprecationWarning)
         from numba.pycc import CC
-    cc = CC(MODULE, source_module=sys.modules[__name__])
+    cc = CC(name, source_module=sys.modules[__name__])
     if host_cpu():  # this CPU's model and features, as numba's JIT compiles for (keyed: host_cpu)
         from numba.core import codegen
 
@@ -224,14 +192,31 @@ def build(dest: Path) -> None:
         codegen.AOTCPUCodegen._customize_tm_features = codegen.CPUCodegen._get_host_cpu_features  # noqa: SLF001
     cc.output_dir = str(dest.parent)
     cc.output_file = dest.name
-    for name, (sig, func) in signatures().items():
-        cc.export(name, sig)(func)
+    for export, (sig, func) in exports.items():
+        cc.export(export, sig)(func)
     cc.compile()
 
 
+def build(dest: Path) -> None:
+    """Compile the loop's module into ``dest`` (a file path), in this process."""
+    from gimbal_ws.engine import loop_kernels
+
+    global _unowned
+    _unowned = loop_kernels.make_unowned()
+    _compile(MODULE, dest, signatures())
+
+
+def build_kernels(build_: KernelBuild, dest: Path) -> None:
+    """Compile ``build_``'s module into ``dest`` (a file path), in this process: each export the
+    kernel function itself, at its declared signature."""
+    exports = {}
+    for export, (module, function, sig) in build_.exports.items():
+        exports[export] = (sig, getattr(importlib.import_module(module), function))
+    _compile(build_.name, dest, exports)
+
+
 def ensure_built(quiet: bool = False) -> Path | None:
-    """Build the module unless this key's is there (in a child process, into a temporary directory
-    moved into place: concurrent builds do not see each other's halves). Returns its path, or None
+    """Build the loop's module unless this key's is there (``_ensure``). Returns its path, or None
     where it cannot be built (no numba, no compiler: the reason printed to stderr). Unless ``quiet``,
     says on stderr whether it built the module or reused the one built before, and where."""
     path = module_path()
@@ -241,25 +226,49 @@ def ensure_built(quiet: bool = False) -> Path | None:
             file=sys.stderr,
         )
         return None
+    return _ensure(
+        path, [], "the compiled loop", "the ahead-of-time loop (numba's JIT is used instead)", quiet
+    )
+
+
+def ensure_kernels_built(quiet: bool = False) -> dict[str, Path | None]:
+    """Build each component package's kernels (``node_builds``) unless built for these sources:
+    {module name: its path, or None where it cannot be built (the nodes then run their kernels
+    interpreted)}. Says what it did as ensure_built does."""
+    out: dict[str, Path | None] = {}
+    for b in node_builds():
+        path = compiled.module_path(b)
+        if path is None:  # no numba: ensure_built has said so
+            out[b.name] = None
+            continue
+        what = f"the compiled kernels {b.name}"
+        out[b.name] = _ensure(
+            path, ["--kernels", b.name], what, f"{b.name} (its kernels run interpreted)", quiet
+        )
+    return out
+
+
+def _ensure(path: Path, args: list[str], what: str, fallback: str, quiet: bool) -> Path | None:
+    """The module at ``path``, built unless there (in a child process ``-m gimbal_ws.engine.aot
+    --build-into ... args``, into a temporary directory moved into place: concurrent builds do
+    not see each other's halves); None where the build failed (``fallback`` says what is used)."""
     if path.is_file():
         if not quiet:
-            print(
-                f"gimbal_ws.engine.aot: reused the compiled loop {path} (built for these kernels)",
-                file=sys.stderr,
-            )
+            print(f"gimbal_ws.engine.aot: reused {what} {path} (built for these kernels)", file=sys.stderr)
         return path
     started = time.monotonic()
     path.parent.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{path.parent.name}-", dir=path.parent.parent))
     try:
         proc = subprocess.run(
-            [sys.executable, "-m", "gimbal_ws.engine.aot", "--build-into", str(tmp / path.name)],
+            [sys.executable, "-m", "gimbal_ws.engine.aot", "--build-into", str(tmp / path.name), *args],
             capture_output=True, text=True, timeout=BUILD_TIMEOUT_S,
         )  # fmt: skip
         if proc.returncode != 0 or not (tmp / path.name).is_file():
             tail = (proc.stderr or proc.stdout).strip().splitlines()[-12:]
-            print("gimbal_ws.engine.aot: the ahead-of-time loop could not be built (numba's JIT is used"
-                  " instead):\n  " + "\n  ".join(tail), file=sys.stderr)  # fmt: skip
+            print(
+                f"gimbal_ws.engine.aot: could not build {fallback}:\n  " + "\n  ".join(tail), file=sys.stderr
+            )
             return None
         try:
             tmp.rename(path.parent)
@@ -273,7 +282,7 @@ def ensure_built(quiet: bool = False) -> Path | None:
         shutil.rmtree(tmp, ignore_errors=True)
     if not quiet:
         took = time.monotonic() - started
-        print(f"gimbal_ws.engine.aot: built the compiled loop {path} ({took:.0f} s)", file=sys.stderr)
+        print(f"gimbal_ws.engine.aot: built {what} {path} ({took:.0f} s)", file=sys.stderr)
     return path
 
 
@@ -282,15 +291,20 @@ def main(argv: list[str] | None = None) -> int:
 
     p = argparse.ArgumentParser(
         prog="python -m gimbal_ws.engine.aot",
-        description="build the engine's loop ahead of time (if not built)",
+        description="build the engine's loop and the nodes' kernels ahead of time (if not built)",
     )
     p.add_argument("--build-into", type=Path, help=argparse.SUPPRESS)
+    p.add_argument("--kernels", help=argparse.SUPPRESS)  # with --build-into: that KernelBuild
     a = p.parse_args(argv)
     if a.build_into is not None:
-        build(a.build_into)
+        if a.kernels is None:
+            build(a.build_into)
+        else:
+            build_kernels(next(b for b in node_builds() if b.name == a.kernels), a.build_into)
         return 0
-    ensure_built()
-    return 0  # a failed build is not an error: the engine falls back to numba's JIT
+    if ensure_built() is not None:
+        ensure_kernels_built()
+    return 0  # a failed build is not an error: the engine falls back to numba's JIT, the nodes interpret
 
 
 if __name__ == "__main__":

@@ -8,11 +8,12 @@ them from the LOS angle commands and the measured LOS angles (lambda_e, lambda_d
 from __future__ import annotations
 
 from collections.abc import Sequence
+from types import ModuleType
 
 from gimbal_common.names import CHANNELS
 from gimbal_sensors.pickoff import RatePickoff
 
-from gimbal_control import filters, kernels
+from gimbal_control import compiled, filters, kernels
 from gimbal_control.loops import StabilizationLoop, TrackingLoop
 from gimbal_control.params import ControllerParams, LowpassParams, NotchParams
 
@@ -47,12 +48,13 @@ class GimbalController:
         los_angle_az: float,
     ) -> tuple[float | None, float | None]:
         """(v_az, v_el) armature voltages for this step, V; None for a channel not served
-        (kernels.controller_step over this controller's kernel_params and kernel_state).
+        (kernels.controller_step over this controller's kernel_params and kernel_state; compiled
+        ahead of time where it is built: gimbal_control.compiled, the same numbers).
 
         Inputs not used by the configuration (angles in stabilization mode, pick-offs in the
         traditional loop, signals of an unserved channel) may be NaN.
         """
-        code, bad, v_az, v_el, st = kernels.controller_step(
+        code, bad, v_az, v_el, st = control_kernels().controller_step(
             self.kernel_params,
             self.kernel_state,
             rate_cmd_el,
@@ -128,6 +130,18 @@ class GimbalController:
         for loop in self.loops.values():
             loop.reset()
         self.last_rate_cmd.clear()
+
+
+_KERNELS: ModuleType | None = None
+
+
+def control_kernels() -> ModuleType:
+    """The module whose controller_step GimbalController calls: the compiled one where it is built
+    (gimbal_control.compiled), gimbal_control.kernels otherwise (looked up once a process)."""
+    global _KERNELS
+    if _KERNELS is None:
+        _KERNELS = compiled.kernels() or kernels
+    return _KERNELS
 
 
 def input_error(code: int, value: float) -> str:

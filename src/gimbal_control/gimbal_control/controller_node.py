@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 import time
 
+from gimbal_common.compiled import note
 from gimbal_common.ros import messages, ports, qos, topics, wire
 from gimbal_common.ros.errors import NodeConfigError
 from gimbal_common.ros.hygiene import StalenessWatch
@@ -42,9 +43,11 @@ from gimbal_common.ros.runtime_parameters import declare_faults, declare_runtime
 from gimbal_common.timebase import step_index
 
 from gimbal_common import faults
+from gimbal_control import compiled
 from gimbal_control.controller import GimbalController
 from gimbal_control.inputs import ControllerInputs, outer_axis_rate
 from gimbal_control.params import ROS_NAMES, ControllerParams
+from gimbal_sensors import compiled as sensor_kernels
 
 RUNTIME_TUNABLE = ("elevation.", "azimuth.", "tracking.")
 CORE_RENAME = ROS_NAMES  # the node's own ``mode`` is realtime/lockstep (DESIGN.md)
@@ -70,6 +73,8 @@ class ControllerNode(GimbalNode):
         except ValueError as exc:  # a loop filter the control rate cannot run
             raise NodeConfigError(f"{name}: parameter {exc}") from None
         self.pickoff = self.controller.make_pickoff(self.seed)
+        note(compiled.BUILD, self.get_logger().info, "the controller's kernels")
+        note(sensor_kernels.BUILD, self.get_logger().info, "the gyro's and the pick-off's kernels")
         self.joints = [j for j in topics.JOINTS if j in p.served()]
         self.inputs = ControllerInputs()
         self.tracking = p.mode == "tracking"

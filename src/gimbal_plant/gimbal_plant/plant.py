@@ -18,13 +18,14 @@ pole (-1486 rad/s) is integrated exactly. The LOS angles use classical RK4 (the 
 from __future__ import annotations
 
 import math
+from types import ModuleType
 from typing import NamedTuple
 
 import numpy as np
 from gimbal_common.faults import F_LOSS_AZ, F_LOSS_EL, F_OPEN_AZ, F_OPEN_EL, F_STUCK_AZ, F_STUCK_EL
 
 from gimbal_common import delay_line
-from gimbal_plant import kernels
+from gimbal_plant import compiled, kernels
 from gimbal_plant.base import BaseSample
 from gimbal_plant.dynamics import flat_inertia, mass_matrix
 from gimbal_plant.kernels import GRID
@@ -180,7 +181,9 @@ def check_stop_stability(params: PlantParams, h: float) -> None:
 
 class GimbalPlant:
     """Two-axis gimbal plant core (no ROS): holds the parameters (``kernel_params``), the state and the
-    ETDRK4 coefficients, and calls the kernels (gimbal_plant.kernels) for the outputs and the step."""
+    ETDRK4 coefficients, and calls the kernels (gimbal_plant.kernels) for the outputs and the step:
+    compiled ahead of time where they are built (gimbal_plant.compiled, the same numbers),
+    interpreted otherwise (``compiled_kernels`` says which)."""
 
     def __init__(self, params: PlantParams | None = None) -> None:
         self.params = params if params is not None else PlantParams()
@@ -204,6 +207,8 @@ class GimbalPlant:
         self._tables: dict[float, tuple[list, list[bool]]] = {}
         self._unb_in: object = None  # last base linear acceleration seen, and its eq (15) terms
         self._unb: tuple[float, float, float, float] = (0.0,) * 4
+        self._kernels: ModuleType | None = None  # resolved at the first outputs or step (_step_kernels)
+        self._compiled_tables: dict[float, tuple[np.ndarray, np.ndarray]] = {}
         self.reset()
 
     # --- state ----------------------------------------------------------------------------
@@ -298,7 +303,7 @@ class GimbalPlant:
         external disturbance torques ``torque`` (azimuth, elevation; N m) of the step."""
         wpi, wpj, wpk = base.omega
         dpi, dpj, dpk = base.omega_dot
-        o = kernels.plant_outputs(
+        o = self._step_kernels().plant_outputs(
             self.kernel_params, self.state, float(wpi), float(wpj), float(wpk),
             float(dpi), float(dpj), float(dpk), self.torque_inputs(base.linear_accel, torque),
         )  # fmt: skip
@@ -371,19 +376,44 @@ class GimbalPlant:
             w1i, w1j, w1k = base_next.omega
             wdi, wdj, wdk = kernels.base_rate_slope(w0i, w0j, w0k, float(w1i), float(w1j), float(w1k), dt)
         h = self.substep_length(dt)
-        table, have = self.coefficient_table(h)
+        k = self._step_kernels()
+        table, have = self.coefficient_table(h) if k is kernels else self._compiled_table(h)
         unb = self.torque_inputs(base.linear_accel, torque)
         while True:
-            g, u_az, u_el, x = kernels.plant_step(
+            g, u_az, u_el, x = k.plant_step(
                 self.kernel_params, self.state, v_az, v_el, w0i, w0j, w0k, wdi, wdj, wdk, unb, dt,
                 table, have,
             )  # fmt: skip
             if g < 0:
                 break
-            table[g], have[g] = self.coefficients(h, g), True
+            if k is kernels:
+                table[g] = self.coefficients(h, g)
+            else:  # the same kernel compiled, into the table's row
+                k.etd_coefficients(self.kernel_params, h, g, table[g])
+            have[g] = True
         self.last_applied_voltage = (u_az, u_el)
         self.state = PlantState(*x)
         return self.state
+
+    @property
+    def compiled_kernels(self) -> bool:
+        """Whether this plant's steps run the kernels compiled ahead of time (gimbal_plant.compiled)."""
+        return self._step_kernels() is not kernels
+
+    def _step_kernels(self) -> ModuleType:
+        """The module whose plant_step, plant_outputs and etd_coefficients this plant calls: the
+        compiled one where it is built, gimbal_plant.kernels otherwise (looked up once)."""
+        if self._kernels is None:
+            self._kernels = compiled.kernels() or kernels
+        return self._kernels
+
+    def _compiled_table(self, h: float) -> tuple[np.ndarray, np.ndarray]:
+        """(table, have) for substep h as the compiled plant_step takes them (gimbal_plant.compiled)."""
+        t = self._compiled_tables.get(h)
+        if t is None:
+            grid = (np.zeros((GRID, kernels.N_COEFFICIENTS)), np.zeros(GRID, dtype=bool))
+            t = self._compiled_tables[h] = grid
+        return t
 
     def coefficient_table(self, h: float) -> tuple[list, list[bool]]:
         """This plant's (table, have) for substep h as kernels.plant_step reads them: table[g] the

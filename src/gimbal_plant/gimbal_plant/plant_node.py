@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 
+from gimbal_common.compiled import note
 from gimbal_common.ros import messages, ports, qos, topics, wire
 from gimbal_common.ros.clocks import steady_clock
 from gimbal_common.ros.errors import NodeConfigError
@@ -24,6 +25,7 @@ from gimbal_common.ros.runtime_parameters import declare_faults, declare_runtime
 from gimbal_common.timebase import step_index, step_time
 
 from gimbal_common import faults, protocol, timeouts
+from gimbal_plant import compiled
 from gimbal_plant.base import BaseSample, DisturbanceTorque
 from gimbal_plant.params import PlantParams
 from gimbal_plant.plant import GimbalPlant
@@ -55,6 +57,7 @@ class PlantNode(GimbalNode):
         self.disturbance_torque = _declare_disturbance_torque(self)
         self.cfg = CoreParameters.of(self, PlantParams, fixed="plant")
         self.plant = GimbalPlant(self.cfg.value)
+        note(compiled.BUILD, self.get_logger().info, "the plant's kernels")
         try:  # hard stops too stiff for the control period: refused before the first step
             self.plant.substep_length(self.dt)
         except ValueError as exc:

@@ -13,11 +13,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from types import ModuleType
 
 import numpy as np
 
 from gimbal_common import delay_line
-from gimbal_sensors import kernels
+from gimbal_sensors import compiled, kernels
 from gimbal_sensors.params import GyroParams
 
 DEG = math.pi / 180.0
@@ -55,8 +56,9 @@ class RateGyro:
     """Three-axis rate gyro (r, e, d), rad/s in and out. Deterministic for a given seed.
 
     A holder: ``kernel_params`` (gimbal_sensors.kernels.G_*) and ``state`` (S_*) for the kernels
-    gyro_init and gyro_step, which it calls with the draws of its seeded generator, and ``line``:
-    the output's delay lines (r, e, d; gimbal_common.delay_line)."""
+    gyro_init and gyro_step, which it calls with the draws of its seeded generator (compiled ahead
+    of time where they are built: gimbal_sensors.compiled, the same numbers; else interpreted), and
+    ``line``: the output's delay lines (r, e, d; gimbal_common.delay_line)."""
 
     def __init__(self, params: GyroParams | None = None, dt: float = 1e-3, seed: int = 0) -> None:
         if not (math.isfinite(dt) and dt > 0):
@@ -65,6 +67,7 @@ class RateGyro:
         self.dt = dt
         self.seed = seed
         self.kernel_params = pack_params(self.params, dt)
+        self._step_draws = kernels.gyro_step_draws(self.kernel_params)
         self.reset()
 
     def reset(self) -> None:
@@ -86,19 +89,44 @@ class RateGyro:
     def initial_output(self, true_rate3: Sequence[float]) -> tuple[float, float, float]:
         """y_0 for the true rate at step 0: filter at rest, or at the steady state of that rate."""
         ur, ue, ud = _vec3(true_rate3)
-        par = self.kernel_params
-        noise = self.draw_noise(kernels.gyro_init_draws(par))
-        self.state, y, _ = kernels.gyro_init(par, ur, ue, ud, noise, 0)
+        par, k = self.kernel_params, sensor_kernels()
+        noise = self._draws(k, kernels.gyro_init_draws(par))
+        self.state, y, _ = k.gyro_init(par, ur, ue, ud, noise, 0)
         delay_line.fill3(self.line, y[0], y[1], y[2])  # before sample 0 the output was y_0
         return y
 
     def step(self, true_rate3: Sequence[float]) -> tuple[float, float, float]:
         """Advance one sample with true_rate3 (step k) held; return the measurement y_{k+1}."""
         ur, ue, ud = _vec3(true_rate3)
-        par = self.kernel_params
-        noise = self.draw_noise(kernels.gyro_step_draws(par))
-        self.state, y, _ = kernels.gyro_step(par, self.state, ur, ue, ud, noise, 0)
+        par, k = self.kernel_params, sensor_kernels()
+        noise = self._draws(k, self._step_draws)
+        self.state, y, _ = k.gyro_step(par, self.state, ur, ue, ud, noise, 0)
         return delay_line.delay3(self.line, y[0], y[1], y[2])
+
+    def _draws(self, k: ModuleType, count: int) -> np.ndarray | list[float]:
+        """The next ``count`` draws as the kernels of ``k`` take them (compiled: an array)."""
+        return self.draw_noise(count) if k is kernels else draws_array(self._rng, count)
+
+
+NO_DRAWS = np.empty(0)  # what a compiled kernel that draws nothing is given
+
+
+def draws_array(rng: np.random.Generator, count: int) -> np.ndarray:
+    """The next ``count`` standard-normal draws of ``rng`` as a compiled kernel takes them (the same
+    numbers as ``.tolist()`` of them: gimbal_sensors.compiled)."""
+    return rng.standard_normal(count) if count else NO_DRAWS
+
+
+_KERNELS: ModuleType | None = None
+
+
+def sensor_kernels() -> ModuleType:
+    """The module whose gyro and pick-off kernels the sensors call: the compiled one where it is
+    built (gimbal_sensors.compiled), gimbal_sensors.kernels otherwise (looked up once a process)."""
+    global _KERNELS
+    if _KERNELS is None:
+        _KERNELS = compiled.kernels() or kernels
+    return _KERNELS
 
 
 def pack_params(p: GyroParams, dt: float) -> tuple[float, ...]:

@@ -20,6 +20,7 @@ value through the kernel the engine's loop calls; a ``gyro_dropout`` publishes n
 
 from __future__ import annotations
 
+from gimbal_common.compiled import note
 from gimbal_common.deadlines import Deadlines
 from gimbal_common.ros import messages, qos, topics, wire
 from gimbal_common.ros.hygiene import StalenessWatch
@@ -32,6 +33,7 @@ from gimbal_common.ros.runtime_parameters import declare_faults, declare_runtime
 from gimbal_common.timebase import step_index
 
 from gimbal_common import faults
+from gimbal_sensors import compiled
 from gimbal_sensors.gyro import RateGyro
 from gimbal_sensors.kernels import faulty_gyro_output
 from gimbal_sensors.params import GyroParams
@@ -58,6 +60,7 @@ class GyroNode(GimbalNode):
         self.await_matched = declare_runtime(self, "await_matched")
         self.cfg = CoreParameters.of(self, GyroParams, fixed="gyro")
         self.gyro = RateGyro(self.cfg.value, self.dt, seed=self.seed)
+        note(compiled.BUILD, self.get_logger().info, "the gyro's and the pick-off's kernels")
         self.true_rate = (0.0, 0.0, 0.0)
         self.started = False
         self.steps = StepFollower(self, self.n_steps, lambda _k: [topics.LOS_RATE])  # lockstep

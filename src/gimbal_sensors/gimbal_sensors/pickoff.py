@@ -15,6 +15,7 @@ import numpy as np
 
 from gimbal_common import delay_line
 from gimbal_sensors import kernels
+from gimbal_sensors.gyro import draws_array, sensor_kernels
 from gimbal_sensors.params import PickoffParams
 
 DEG = math.pi / 180.0
@@ -24,8 +25,9 @@ class RatePickoff:
     """Measured (azimuth, elevation) motor-axis rates, rad/s. Deterministic for a given seed.
 
     A holder: ``kernel_params`` (gimbal_sensors.kernels.K_*) for the kernel pickoff_measure, which it
-    calls with the draws of its seeded generator, and ``line``: the readings' delay lines (azimuth,
-    elevation; gimbal_common.delay_line), filled with the first reading."""
+    calls with the draws of its seeded generator (compiled where it is built: gyro.sensor_kernels),
+    and ``line``: the readings' delay lines (azimuth, elevation; gimbal_common.delay_line), filled
+    with the first reading."""
 
     def __init__(self, params: PickoffParams | None = None, seed: int = 0) -> None:
         self.params = params or PickoffParams()
@@ -38,6 +40,7 @@ class RatePickoff:
         par[kernels.K_STD] = p.noise_dps * DEG
         par[kernels.K_LSB] = p.quantization_dps * DEG
         self.kernel_params = tuple(par)
+        self._draw_count = kernels.pickoff_draws(self.kernel_params)
         self.reset()
 
     def reset(self) -> None:
@@ -52,10 +55,11 @@ class RatePickoff:
 
     def measure(self, eta_d: float, eps_d: float, omega_B_k: float, omega_A_e: float) -> tuple[float, float]:
         """(az, el) rate for the current step from the plant's joint and inertial rates."""
-        par = self.kernel_params
-        noise = self.draw_noise(kernels.pickoff_draws(par))
-        az, el, _ = kernels.pickoff_measure(
-            par, float(eta_d), float(eps_d), float(omega_B_k), float(omega_A_e), noise, 0
+        k = sensor_kernels()
+        n = self._draw_count
+        noise = self.draw_noise(n) if k is kernels else draws_array(self._rng, n)
+        az, el, _ = k.pickoff_measure(
+            self.kernel_params, float(eta_d), float(eps_d), float(omega_B_k), float(omega_A_e), noise, 0
         )
         if not self.started:  # before the first reading the rate was the first reading's
             self.started = True
