@@ -437,16 +437,21 @@ class LimitSteps:
 
     def count(self, par: tuple[float, ...], x: PlantState, v_az: float, v_el: float) -> None:
         k = kernels
-        for j, (v, q, q_d, lim) in enumerate(
-            (
-                (v_az, x.eta, x.eta_d, (k.P_VLIM_AZ, k.P_ILIM_AZ, k.P_R_AZ, k.P_KE_AZ, k.P_TRAVEL_AZ)),
-                (v_el, x.eps, x.eps_d, (k.P_VLIM_EL, k.P_ILIM_EL, k.P_R_EL, k.P_KE_EL, k.P_TRAVEL_EL)),
-            )
-        ):
-            sat, cur = k.drive_limits(v, par[lim[0]], par[lim[1]], par[lim[2]], par[lim[3]], q_d)
-            self.saturated[j] += int(sat)
-            self.current_limited[j] += int(cur)
-            self.at_stop[j] += int(k.at_stop(par[lim[4]], q))
+        sat_az, cur_az = k.drive_limits(
+            v_az, par[k.P_VLIM_AZ], par[k.P_ILIM_AZ], par[k.P_R_AZ], par[k.P_KE_AZ], x[k.X_ETA_D]
+        )
+        sat_el, cur_el = k.drive_limits(
+            v_el, par[k.P_VLIM_EL], par[k.P_ILIM_EL], par[k.P_R_EL], par[k.P_KE_EL], x[k.X_EPS_D]
+        )
+        if sat_az or sat_el:
+            self.saturated[0] += int(sat_az)
+            self.saturated[1] += int(sat_el)
+        if cur_az or cur_el:
+            self.current_limited[0] += int(cur_az)
+            self.current_limited[1] += int(cur_el)
+        if par[k.P_TRAVEL_AZ] > 0.0 or par[k.P_TRAVEL_EL] > 0.0:  # at_stop is 0.0 without a stop
+            self.at_stop[0] += int(k.at_stop(par[k.P_TRAVEL_AZ], x[k.X_ETA]))
+            self.at_stop[1] += int(k.at_stop(par[k.P_TRAVEL_EL], x[k.X_EPS]))
 
     def seconds(self, dt: float) -> dict[str, float]:
         """``<what>_s.<joint>``: seconds at each limit (steps times dt)."""
