@@ -254,16 +254,22 @@ class Case:
     tree_rss: bool = False  # also the whole process tree's resident memory (Sample.tree_rss_mib)
 
 
+Derived = Callable[[dict[str, Sample]], dict[str, dict[str, float]]]
+
+
 @dataclass
 class Group:
     """Cases that share a per-tree session: ``session(tree, scratch)`` is entered around each
     tree's turn of every round (a running graph for the verbs) and yields extra environment;
     ``prepare(tree, scratch)`` runs once per tree, untimed, before the first round (a recording to
-    read)."""
+    read); ``derived({case name: sample})`` gives figures of one tree's round from several of its
+    cases ({case name: {figure: value}}: a composed step's CPU time from a long and a short run),
+    paired like the times."""
 
     cases: list[Case]
     session: Callable[[Tree, Path], contextlib.AbstractContextManager[dict[str, str]]] | None = None
     prepare: Callable[[Tree, Path], None] | None = None
+    derived: Derived | None = None
 
 
 def spread(values: list[float]) -> dict[str, float]:
@@ -295,6 +301,7 @@ def measure_group(group: Group, trees: list[Tree], s: Settings) -> dict[str, Any
     both alike. Returns {case name: result}."""
     env_of: dict[str, dict[str, str]] = {}
     samples: dict[str, dict[str, list[Sample]]] = {c.name: {t.label: [] for t in trees} for c in group.cases}
+    derived: dict[str, dict[str, list[dict[str, float]]]] = {}  # case: tree: each round's figures
     for tree in trees:
         if group.prepare is not None:
             group.prepare(tree, _scratch(s, f"prepare-{tree.label}"))
@@ -321,7 +328,20 @@ def measure_group(group: Group, trees: list[Tree], s: Settings) -> dict[str, Any
                         f"  {case.name:28s} {tree.label} {kind} {i + 1}: {sample.wall_s:7.2f} s wall,"
                         f" {sample.cpu_s:7.2f} s CPU, load {load()[0]:.1f}"
                     )
-    return {case.name: _case_result(case, samples[case.name], trees, s.scratch) for case in group.cases}
+            if kind == "pair" and group.derived is not None:
+                this_round = {name: got[tree.label][-1] for name, got in samples.items()}
+                for name, figs in group.derived(this_round).items():
+                    derived.setdefault(name, {t.label: [] for t in trees})[tree.label].append(figs)
+    out = {case.name: _case_result(case, samples[case.name], trees, s.scratch) for case in group.cases}
+    for name, figs in derived.items():
+        out[name] |= _paired_figures(figs)
+    return out
+
+
+def _paired_figures(figs: dict[str, list[dict[str, float]]]) -> dict[str, Any]:
+    """{figure: pair_stats} of each round's figures per tree ({tree: [round's {figure: value}]})."""
+    a, b = figs["A"], figs.get("B", [])
+    return {key: pair_stats([f[key] for f in a], [f[key] for f in b]) for key in (a[0] if a else ())}
 
 
 def shown(argv: list[str], tree: Tree, scratch: Path) -> str:
@@ -349,9 +369,7 @@ def _case_result(
             [x.tree_rss_mib or 0.0 for x in a], [x.tree_rss_mib or 0.0 for x in b]
         )
     if case.figures is not None:
-        figs = {label: [case.figures(x.stdout) for x in xs] for label, xs in got.items()}
-        for key in figs["A"][0] if figs["A"] else ():
-            res[key] = pair_stats([f[key] for f in figs["A"]], [f[key] for f in figs.get("B", [])])
+        res |= _paired_figures({label: [case.figures(x.stdout) for x in xs] for label, xs in got.items()})
     return res
 
 

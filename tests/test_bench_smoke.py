@@ -131,6 +131,31 @@ def test_the_markdown_table_gives_each_case_its_ratio() -> None:
     assert "| paper | not measured: boom |" in text
 
 
+def test_figures_derived_from_a_rounds_cases_are_paired(tmp_path: Path, monkeypatch) -> None:
+    """A group's derived figures (the composed step's CPU: the long run's CPU less the short run's,
+    per step) come from the same tree's same round, and are paired A with B like the times."""
+    from bench import graph
+
+    cpu = {"A": {20.0: 3.0, 0.1: 1.0}, "B": {20.0: 5.0, 0.1: 1.0}}
+
+    def run_timed(argv, env, cwd, timeout, tree_rss=False):
+        label = "A" if cwd == tmp_path / "a" else "B"
+        duration = float(argv[argv.index("--set") + 1].split("=")[1].split()[0])
+        table = "test1_S3__cascade  elevation  0.0 0.1 0.2 0.0 0.3 deg/s 1.0  9.5  5.0  ok\n"
+        return harness.Sample(duration / 4, cpu[label].get(duration, 9.0), 100.0, 0, stdout=table)
+
+    monkeypatch.setattr(harness, "run_timed", run_timed)
+    trees = [harness.Tree("A", tmp_path / "a", "a" * 40), harness.Tree("B", tmp_path / "b", "b" * 40)]
+    (group,) = graph.groups(quick=False)
+    got = harness.measure_group(group, trees, harness.Settings(2, 0, tmp_path / "s", log=lambda _: None))
+    step = got[graph.COMPOSED]["cpu_per_step_us"]
+    assert step["A"]["median"] == pytest.approx(2.0 / 19900 * 1e6)
+    assert step["B"]["median"] == pytest.approx(4.0 / 19900 * 1e6)
+    assert step["A/B"]["median"] == pytest.approx(0.5)
+    assert got[graph.PER_NODE]["run_rtf"]["A"]["median"] == pytest.approx(4.0)
+    assert "cpu_per_step_us" not in got[graph.SHORT]
+
+
 def test_unknown_subject_is_refused(tmp_path: Path) -> None:
     proc = subprocess.run(
         [sys.executable, "-m", "bench", "--only", "engine,warp", "--out", str(tmp_path / "r.json")],
