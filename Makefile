@@ -20,9 +20,10 @@ setup: $(STAMP) $(ROS_LIBS_PTH) aot
 setup-run: $(RUN_STAMP) $(ROS_LIBS_PTH) aot
 setup-test: $(TEST_STAMP) $(ROS_LIBS_PTH) aot
 
-# The engine's loop compiled ahead of time (gimbal_ws/engine/aot.py: loads without numba), unless this
-# build of the kernels is already there (~/.cache/gimbal_ws/aot/<key>); where it cannot be built
-# the engine uses numba's JIT and says so.
+# The engine's loop and the nodes' kernels compiled ahead of time (gimbal_ws/engine/aot.py,
+# gimbal_common/compiled.py: they load without numba), unless this build of the kernels is already
+# there (~/.cache/gimbal_ws/aot/<key>); where it cannot be built the engine uses numba's JIT and the
+# nodes run their kernels interpreted, each saying so.
 aot: $(RUN_STAMP) $(ROS_LIBS_PTH)
 	@$(BIN)/python -m gimbal_ws.engine.aot
 
