@@ -23,6 +23,7 @@ from gimbal_plant.plant import GimbalPlant
 from gimbal_sensors.gyro import RateGyro
 from gimbal_sensors.params import GyroParams
 from loop_filters import FILTERS_ON
+from noisy_gyro import NOISY_GYRO
 
 from gimbal_common import compiled
 from gimbal_control import compiled as control_build
@@ -32,24 +33,12 @@ from gimbal_sensors import compiled as sensors_build
 pytest.importorskip("numba")
 
 DT = 1e-3
-NOISY_GYRO = {
-    "arw_deg_per_sqrt_h": 0.5,
-    "bias_dps": [0.01, -0.02, 0.03],
-    "bias_instability.model": "gauss_markov",
-    "bias_instability.sigma_dps": 0.02,
-    "bias_instability.correlation_time": 10.0,
-    "scale_factor_error": [0.001, -0.002, 0.0005],
-    "quantization_dps": 0.001,
-    "input_range_dps": 2.0,
-    "saturate": True,
-    "initial_state": "steady",
-}
 CASES = {  # (plant, gyro, controller) flat settings over the defaults
     "defaults, cascade": ({}, {}, {}),
     "traditional, filters on": ({}, {}, {"structure": "traditional", **FILTERS_ON}),
     "noisy sensors, relative pick-off, conditional anti-windup": (
         {},
-        NOISY_GYRO,
+        {**NOISY_GYRO, "initial_state": "steady"},
         {
             "inner_feedback": "relative",
             "pickoff_noise_dps": 0.05,

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 from delays_on import DELAYS_ON
 from loop_filters import FILTERS_ON
+from noisy_gyro import NOISY_GYRO
 
 from gimbal_ws.engine.run import run_engine
 from gimbal_ws.rundata.runconfig import from_scenario
@@ -29,17 +30,6 @@ pytest.importorskip("numba")
 ROOT = Path(__file__).resolve().parents[1]
 FIELDS = [f.name for f in dataclasses.fields(RunTraces) if f.name != "metadata"]
 
-NOISY_GYRO = {
-    "arw_deg_per_sqrt_h": 0.5,
-    "bias_dps": [0.01, -0.02, 0.03],
-    "bias_instability.model": "gauss_markov",
-    "bias_instability.sigma_dps": 0.02,
-    "bias_instability.correlation_time": 10.0,
-    "scale_factor_error": [0.001, -0.002, 0.0005],
-    "quantization_dps": 0.001,
-    "input_range_dps": 2.0,  # below vibration_2hz's LOS rate: the gyro saturates
-    "saturate": True,
-}
 STOPS = {  # travel a tracking run passes: both joints meet their stops
     "limits.azimuth.travel": 0.3,
     "limits.elevation.travel": 0.2,
