@@ -15,6 +15,7 @@ import gimbal_sensors.gyro as gyro_mod
 import gimbal_sensors.kernels as sk
 import numpy as np
 import pytest
+from delays_on import DELAYS_ON
 from gimbal_control.controller import GimbalController
 from gimbal_control.params import ControllerParams
 from gimbal_plant.base import BaseSample
@@ -51,6 +52,7 @@ CASES = {  # (plant, gyro, controller) flat settings over the defaults
         {"bias_instability.model": "random_walk", "bias_instability.sigma_dps": 0.05},
         {"mode": "tracking"},
     ),
+    "transport delays on every signal": (DELAYS_ON["plant"], DELAYS_ON["gyro"], DELAYS_ON["controller"]),
     "friction, current limit, two substeps, stops": (
         {
             "motor.azimuth.coulomb_friction": 0.02,
