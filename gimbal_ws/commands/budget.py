@@ -45,10 +45,9 @@ def run(args: argparse.Namespace) -> int:
     from gimbal_ws.common.errors import RunFailed, UserError
     from gimbal_ws.scenario.loader import load_scenario
     from gimbal_ws.study import budget as bd
-    from gimbal_ws.study.execute import run_study
+    from gimbal_ws.study.execute import run_study, start_workers
 
-    if args.workers is not None and args.workers < 1:
-        raise UserError("--workers must be at least 1")
+    start_workers(args.workers, args.scheduler)  # beside the scenario's loading
     scenario = load_scenario(args.scenario)
     requirement = None
     if args.requirement is not None:

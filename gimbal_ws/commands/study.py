@@ -77,8 +77,11 @@ def _check_recorded(rows: list[dict], record: Path) -> list[dict]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from gimbal_ws.study.execute import start_workers
     from gimbal_ws.study.spec import load_study
 
+    if args.only is None and args.engine != "graph":
+        start_workers(args.workers, args.scheduler)  # beside the study's loading
     study = load_study(args.study)
     out = args.out or Path("studies_out") / study.name
     if args.record and args.only is None:

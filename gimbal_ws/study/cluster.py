@@ -1,5 +1,6 @@
 """The Dask client of a study or a tuning: a local cluster of worker processes (started from a fork
-server that has the engine loaded) or an existing cluster at a scheduler's address."""
+server that has the engine loaded), optionally with one worker in this process, or an existing
+cluster at a scheduler's address."""
 
 from __future__ import annotations
 
@@ -13,9 +14,14 @@ WORKER_PRELOAD = ("distributed", "gimbal_ws.study.worker_start")
 
 
 @contextlib.contextmanager
-def dask_client(workers: int, scheduler: str | None) -> Iterator[Any]:
-    """A ``distributed.Client`` on a local cluster of ``workers`` single-threaded processes, or
-    connected to ``scheduler``; the cluster (if local) lives as long as the context."""
+def dask_client(workers: int, scheduler: str | None, here: bool = False) -> Iterator[Any]:
+    """A ``distributed.Client`` on a local cluster of ``workers`` single-threaded workers, or
+    connected to ``scheduler``; the cluster (if local) lives as long as the context.
+
+    ``here``: one of the local workers is a thread of this process, which takes tasks as soon as
+    the scheduler is up, and the others are processes that join as they start (the context does not
+    wait for them): on a machine of ``workers`` cores, this process is then one of the cores' worker
+    rather than a client competing with them, and runs start a fork server's imports earlier."""
     if scheduler is None:
         start_fork_server()  # its imports overlap this process's import of Dask
     try:
@@ -32,10 +38,13 @@ def dask_client(workers: int, scheduler: str | None) -> Iterator[Any]:
             # no dashboard; the scheduler's HTTP routes (health) on a free local port: on 8787,
             # when taken (another study, any Dask), Dask warns on the command's stderr
             cluster = LocalCluster(
-                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                scheduler_kwargs={"dashboard_address": "127.0.0.1:0"}, silence_logs=40,
+                n_workers=0 if here else workers, threads_per_worker=1, processes=True,
+                dashboard_address=None, scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                silence_logs=40, memory_limit=_memory_limit(workers),
             )  # fmt: skip
             scope.callback(cluster.close, timeout=30)
+            if here:
+                _add_workers(cluster, workers)
             client = Client(cluster)
         else:
             try:
@@ -44,6 +53,26 @@ def dask_client(workers: int, scheduler: str | None) -> Iterator[Any]:
                 raise UserError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
         with client:
             yield client
+
+
+def _memory_limit(workers: int) -> int:
+    """Each worker process's share of the machine's memory (LocalCluster's own default)."""
+    import logging
+
+    from distributed.worker_memory import parse_memory_limit
+
+    return parse_memory_limit("auto", 1, workers, logger=logging.getLogger("distributed.worker"))
+
+
+def _add_workers(cluster: Any, workers: int) -> None:
+    """A worker thread in this process and ``workers - 1`` worker processes, started without
+    waiting (``SpecCluster.scale`` starts them on the cluster's event loop)."""
+    from distributed import Worker
+
+    options = {k: v for k, v in cluster.new_spec["options"].items() if k != "memory_limit"}
+    # no memory limit of its own: this process's memory is the command's, not a worker's to pause
+    cluster.worker_spec["here"] = {"cls": Worker, "options": {**options, "memory_limit": 0}}
+    cluster.scale(workers)
 
 
 def start_method() -> str:

@@ -239,6 +239,24 @@ class Partial:
 # --- drivers ------------------------------------------------------------------------------------
 
 
+def local_workers(workers: int | None, scheduler: str | None) -> int:
+    """Workers of a study run here: ``workers``, by default one per core (0 at a scheduler)."""
+    if workers is not None and workers < 1:
+        raise UserError("--workers must be at least 1")
+    if scheduler is not None:
+        return 0
+    return workers if workers is not None else (os.cpu_count() or 1)
+
+
+def start_workers(workers: int | None, scheduler: str | None) -> None:
+    """Start what the local cluster's worker processes are forked from now, if a study with these
+    options has any (its imports then run beside the command's own, the study's loading included)."""
+    if local_workers(workers, scheduler) > 1:
+        from gimbal_ws.study.cluster import start_fork_server
+
+        start_fork_server()
+
+
 def run_study(
     study: Study,
     out: Path,
@@ -249,10 +267,8 @@ def run_study(
 ):
     """Run every run not yet done under ``out``; return the full results frame (None when
     ``stop_after`` chunks were done and some remain: used by the resume test)."""
-    workers = workers if workers is not None else (os.cpu_count() or 1)
-    if workers < 1:
-        raise UserError("--workers must be at least 1")
-    part = Partial(out, study, chunk_size(study.n_runs, workers if scheduler is None else 8))
+    workers = local_workers(workers, scheduler)
+    part = Partial(out, study, chunk_size(study.n_runs, workers or 8))
     done = part.done()
     todo = [c for c in chunks(study.n_runs, part.size) if c[0] not in done]
     total, finished = study.n_runs, study.n_runs - sum(len(c) for c in todo)
@@ -282,7 +298,7 @@ def _dask_map(study: Study, todo: list[list[int]], workers: int, scheduler: str 
     ``scheduler``. The cluster lives as long as this generator."""
     from gimbal_ws.study.cluster import dask_client
 
-    with dask_client(workers, scheduler) as client:
+    with dask_client(workers, scheduler, here=scheduler is None) as client:
         from distributed import as_completed
 
         remote = client.scatter(study, broadcast=True)

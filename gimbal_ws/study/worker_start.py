@@ -14,10 +14,12 @@ import contextlib
 
 import distributed  # noqa: F401 - the worker process's own code
 import pandas  # noqa: F401 - each chunk's rows
+import scipy.special  # noqa: F401 - a run's sampled values (spec.Distribution.ppf): 0.4 s of its first
 
 from gimbal_ws.engine import jit
 from gimbal_ws.engine import run as engine  # noqa: F401 - a run's modules
 from gimbal_ws.scenario import loader  # noqa: F401
+from gimbal_ws.study import execute  # noqa: F401 - the chunks' code (metrics, run set-up)
 
 # the compiled loop from numba's cache (or compiled once, here, not per worker); where numba is not
 # supported the engine runs interpreted in the workers too
