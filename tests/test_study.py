@@ -72,6 +72,25 @@ def test_per_process_scenario_reuse_equals_validating_every_run_whole(study_file
         assert fast.motion_spec() == full.motion_spec()
 
 
+def test_a_run_breaking_a_parameter_rule_is_invalid_with_the_whole_files_error(tmp_path: Path) -> None:
+    """A sampled inertia breaking the triangle inequality: both loops 'invalid', the error the
+    whole scenario's validation gives (scenario file and line, the study's line of the value)."""
+    from gimbal_ws.study.execute import evaluate, run_scenario
+
+    inertia = "plant.inner.inertia[1]: {uniform: {low: 0.008, high: 0.0112}}"
+    study = load_study(write_study(tmp_path, small_study("rule", seed=3, samples=8, vary=(inertia,))))
+    rows = [r for i in range(study.n_runs) for r in evaluate(study, i)]
+    bad = [r for r in rows if r["status"] != "ok"]
+    assert bad and len(bad) < len(rows) and len(bad) % 2 == 0
+    for r in bad:
+        assert r["status"] == "invalid" and r["plant.inner.inertia[1]"] > 0.0105
+        with pytest.raises(UserError) as whole:
+            run_scenario(study, r["run"], full=True)
+        assert r["error"] == str(whole.value)
+        assert "triangle inequality" in r["error"] and "rule.yaml:10" in r["error"]
+    assert {r["loop"] for r in bad} == set(study.loops)
+
+
 def test_study_runs_resumes_and_does_not_depend_on_chunking(study_file: Path, tmp_path: Path) -> None:
     study = load_study(study_file)
     whole = run_study(study, tmp_path / "whole", workers=1)

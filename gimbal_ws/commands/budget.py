@@ -39,15 +39,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from gimbal_ws.study.cluster import start_workers
+
+    start_workers(args.workers, args.scheduler)  # beside the imports and the scenario's loading
     import pandas as pd
 
     from gimbal_ws.commands.study import progress as study_progress
     from gimbal_ws.common.errors import RunFailed, UserError
     from gimbal_ws.scenario.loader import load_scenario
     from gimbal_ws.study import budget as bd
-    from gimbal_ws.study.execute import run_study, start_workers
+    from gimbal_ws.study.execute import run_study
 
-    start_workers(args.workers, args.scheduler)  # beside the scenario's loading
     scenario = load_scenario(args.scenario)
     requirement = None
     if args.requirement is not None:

@@ -50,13 +50,15 @@ def sobol_study(study, samples: int | None):
 def run(args: argparse.Namespace) -> int:
     import time
 
+    from gimbal_ws.study.cluster import start_workers
+
+    start_workers(args.workers, args.scheduler)  # beside the imports and the study's loading
     from gimbal_ws.commands.study import closing, progress
     from gimbal_ws.common.errors import UserError
     from gimbal_ws.study import sobol
-    from gimbal_ws.study.execute import metric_columns, run_study, start_workers, write_results
+    from gimbal_ws.study.execute import metric_columns, run_study, write_results
     from gimbal_ws.study.spec import load_study
 
-    start_workers(args.workers, args.scheduler)  # beside the study's loading
     study = sobol_study(load_study(args.study), args.samples)
     asked = [m.strip() for m in args.metrics.split(",") if m.strip()] if args.metrics else None
     for m in asked or []:

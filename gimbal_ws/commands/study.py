@@ -77,7 +77,7 @@ def _check_recorded(rows: list[dict], record: Path) -> list[dict]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from gimbal_ws.study.execute import start_workers
+    from gimbal_ws.study.cluster import start_workers
     from gimbal_ws.study.spec import load_study
 
     if args.only is None and args.engine != "graph":

@@ -5,12 +5,30 @@ cluster at a scheduler's address."""
 from __future__ import annotations
 
 import contextlib
+import os
 from collections.abc import Iterator
 from typing import Any
 
 from gimbal_ws.common.errors import UserError
 
 WORKER_PRELOAD = ("distributed", "gimbal_ws.study.worker_start")
+
+
+def local_workers(workers: int | None, scheduler: str | None) -> int:
+    """Workers of a study run here: ``workers``, by default one per core (0 at a scheduler)."""
+    if workers is not None and workers < 1:
+        raise UserError("--workers must be at least 1")
+    if scheduler is not None:
+        return 0
+    return workers if workers is not None else (os.cpu_count() or 1)
+
+
+def start_workers(workers: int | None, scheduler: str | None) -> None:
+    """Start what the local cluster's worker processes are forked from now, if a study with these
+    options has any: its imports then run beside the command's own, the study's loading included
+    (this module imports nothing heavy, so a command can call it first)."""
+    if local_workers(workers, scheduler) > 1:
+        start_fork_server()
 
 
 @contextlib.contextmanager

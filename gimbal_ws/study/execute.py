@@ -50,13 +50,14 @@ _SEED_KEYS = ("seeds.gyro", "seeds.pickoff")
 
 
 def run_scenario(study: Study, index: int, full: bool = False):
-    """(run seed, varied values in SI, the run's Scenario) of run ``index``; a sampled value the
-    scenario refuses raises UserError (the run's status is then 'invalid').
+    """(run seed, varied values in SI, the run's Scenario) of run ``index``; a value the scenario's
+    fields refuse raises UserError (the run's status is then 'invalid'); the parameters' own rules
+    are checked where the run's parameter objects are built (``run_configs``).
 
     The scenario is validated whole once per process for each distinct set of field settings (in a
-    parameter Monte Carlo: once); a run then only checks its parameter sections and sets its seeds
-    (the same values as validating the whole file with every setting: ``full=True`` does that, and
-    any refusal is reported through it, with the file and line)."""
+    parameter Monte Carlo: once); a run then only sets its parameters (their names and types were
+    checked when the study loaded, with every grid value or each distribution's centre) and seeds:
+    the same values as validating the whole file with every setting (``full=True`` does that)."""
     from gimbal_ws.scenario import overrides as ovr
     from gimbal_ws.scenario import settings as st
 
@@ -72,6 +73,7 @@ def run_scenario(study: Study, index: int, full: bool = False):
     seeds = {s.key.split(".")[1]: s.value for s in settings if s.key in _SEED_KEYS}
     spec = base.spec.model_copy(update={"seeds": base.spec.seeds.model_copy(update=seeds)})
     overrides = {k: dict(v) for k, v in base.overrides.items()}
+    presets = set()  # sections given a preset by the run (expanded as the loader does)
     try:
         for s in params:
             path = st.data_path(s.key)
@@ -83,13 +85,35 @@ def run_scenario(study: Study, index: int, full: bool = False):
                 current[int(path[3])] = value
                 value = current
             overrides[section][name] = value
-        for section in {str(st.data_path(s.key)[1]) for s in params}:
+            if name == PRESET:
+                presets.add(section)
+        for section in presets:
             flat = {n: (v, ("overrides", section, n)) for n, v in overrides[section].items()}
             overrides[section] = ovr.check_section(section, flat)
     except (ovr.OverrideError, TypeError, IndexError, ValueError):
         return run_seed, values, _load_full(study, settings)  # raises the error with file and line
     spec = spec.model_copy(update={"overrides": spec.overrides.model_copy(update=overrides)})
     return run_seed, values, dataclasses.replace(base, spec=spec, overrides=overrides)
+
+
+PRESET = "preset"  # a section's preset name (gimbal_sensors.grades.PRESET_KEY)
+
+
+def run_configs(study: Study, index: int, scenario) -> list:
+    """Each loop's RunConfig of run ``index``, its parameter objects built, which checks the
+    parameters' rules (they are memoized: the run then uses these very objects). A refusal raises
+    UserError, with the study file's line when the whole scenario refuses the run's values (e.g. an
+    inertia breaking the triangle inequality)."""
+    from gimbal_ws.rundata.runconfig import from_scenario
+
+    configs = [from_scenario(scenario, loop) for loop in study.loops]
+    try:
+        for config in configs:
+            config.core_objects()
+    except UserError:
+        _load_full(study, study.run_settings(index)[1])  # the refusal with its file and line
+        raise
+    return configs
 
 
 def _load_full(study: Study, settings: list):
@@ -117,18 +141,17 @@ def evaluate(study: Study, index: int, record: Path | None = None) -> list[dict[
     by gimbal_ws.analysis.metrics (``record``: also write each loop's recording under this directory)."""
     from gimbal_ws.analysis.metrics import compute_metrics
     from gimbal_ws.engine.run import run_engine
-    from gimbal_ws.rundata.runconfig import from_scenario
 
     try:
         run_seed, values, scenario = run_scenario(study, index, full=record is not None)
+        configs = run_configs(study, index, scenario)
     except UserError as exc:
-        run_seed, _, _, _ = study.run_seed(index)
-        _, _, values = study.run_settings(index)
-        return [_row(index, loop, run_seed, values, {}, "invalid", str(exc)) for loop in study.loops]
+        return _rows_of(study, index, "invalid", str(exc))
+    except (ArithmeticError, ValueError, RuntimeError) as exc:  # a run that could not be set up
+        return _rows_of(study, index, "failed", f"{type(exc).__name__}: {exc}")
     rows = []
-    for loop in study.loops:
+    for loop, config in zip(study.loops, configs, strict=True):
         try:
-            config = from_scenario(scenario, loop)
             bag = None if record is None else record / config.run_name
             traces = run_engine(config, record=bag)
             rows.append(_row(index, loop, run_seed, values, metric_row(compute_metrics(traces)), "ok", ""))
@@ -137,6 +160,13 @@ def evaluate(study: Study, index: int, record: Path | None = None) -> list[dict[
         except (ArithmeticError, ValueError, RuntimeError) as exc:  # a run that blew up
             rows.append(_row(index, loop, run_seed, values, {}, "failed", f"{type(exc).__name__}: {exc}"))
     return rows
+
+
+def _rows_of(study: Study, index: int, status: str, error: str) -> list[dict[str, Any]]:
+    """The rows of a run that did not run (``status`` 'invalid' or 'failed', ``error`` why)."""
+    run_seed, _, _, _ = study.run_seed(index)
+    _, _, values = study.run_settings(index)
+    return [_row(index, loop, run_seed, values, {}, status, error) for loop in study.loops]
 
 
 def _row(index, loop, seed, values, metrics, status, error) -> dict[str, Any]:
@@ -158,18 +188,15 @@ def evaluate_graph(study: Study, indices: list[int], out: Path, timeout: float =
     """Runs through the ROS 2 node graph, its nodes composed in one process (recorded under
     out/graph/run_<i>; metrics from the recordings, as ``gimbal-ws run`` computes them)."""
     from gimbal_ws.batch.runs import execute
-    from gimbal_ws.rundata.runconfig import from_scenario
 
     rows = []
     for i in indices:
         try:
             run_seed, values, scenario = run_scenario(study, i)
+            configs = run_configs(study, i, scenario)
         except UserError as exc:
-            run_seed, _, _, _ = study.run_seed(i)
-            _, _, values = study.run_settings(i)
-            rows += [_row(i, lp, run_seed, values, {}, "invalid", str(exc)) for lp in study.loops]
+            rows += _rows_of(study, i, "invalid", str(exc))
             continue
-        configs = [from_scenario(scenario, lp) for lp in study.loops]
         outcomes = execute(configs, out / "graph" / f"run_{i}", engine="graph", jobs=1, timeout=timeout,
                            composed=True, show_progress=False)  # fmt: skip
         for lp, o in zip(study.loops, outcomes, strict=True):
@@ -239,24 +266,6 @@ class Partial:
 # --- drivers ------------------------------------------------------------------------------------
 
 
-def local_workers(workers: int | None, scheduler: str | None) -> int:
-    """Workers of a study run here: ``workers``, by default one per core (0 at a scheduler)."""
-    if workers is not None and workers < 1:
-        raise UserError("--workers must be at least 1")
-    if scheduler is not None:
-        return 0
-    return workers if workers is not None else (os.cpu_count() or 1)
-
-
-def start_workers(workers: int | None, scheduler: str | None) -> None:
-    """Start what the local cluster's worker processes are forked from now, if a study with these
-    options has any (its imports then run beside the command's own, the study's loading included)."""
-    if local_workers(workers, scheduler) > 1:
-        from gimbal_ws.study.cluster import start_fork_server
-
-        start_fork_server()
-
-
 def run_study(
     study: Study,
     out: Path,
@@ -267,6 +276,8 @@ def run_study(
 ):
     """Run every run not yet done under ``out``; return the full results frame (None when
     ``stop_after`` chunks were done and some remain: used by the resume test)."""
+    from gimbal_ws.study.cluster import local_workers
+
     workers = local_workers(workers, scheduler)
     part = Partial(out, study, chunk_size(study.n_runs, workers or 8))
     done = part.done()
