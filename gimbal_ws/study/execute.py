@@ -177,11 +177,24 @@ def _row(index, loop, seed, values, metrics, status, error) -> dict[str, Any]:
 
 
 def run_chunk(study: Study, indices: list[int]) -> list[dict[str, Any]]:
-    """A chunk of runs (the unit of work sent to a worker)."""
+    """The rows of a chunk of runs."""
     rows: list[dict[str, Any]] = []
     for i in indices:
         rows.extend(evaluate(study, i))
     return rows
+
+
+def chunk_file(study: Study, indices: list[int]) -> bytes:
+    """A chunk of runs as the bytes of its Parquet file (the unit of work sent to a worker, which
+    builds the file too: the client only writes it)."""
+    import io
+
+    import pandas as pd
+
+    frame = pd.DataFrame(run_chunk(study, indices), columns=columns(study))
+    buffer = io.BytesIO()
+    frame.to_parquet(buffer, index=False)
+    return buffer.getvalue()
 
 
 def evaluate_graph(study: Study, indices: list[int], out: Path, timeout: float = 5.0) -> list[dict[str, Any]]:
@@ -226,6 +239,7 @@ class Partial:
     def __init__(self, out: Path, study: Study, size: int) -> None:
         self.dir = out / PARTIAL
         self.study = study
+        self.written: dict[int, bytes] = {}  # the chunk files this run wrote, by first run
         meta = self.dir / "study.json"
         want = {"fingerprint": study.fingerprint, "runs": study.n_runs, "loops": study.loops}
         if meta.is_file():
@@ -245,19 +259,24 @@ class Partial:
         """First run index of each finished chunk."""
         return {int(p.stem.split("-")[1]) for p in self.dir.glob("chunk-*.parquet")}
 
-    def write(self, first: int, rows: list[dict[str, Any]]) -> None:
-        import pandas as pd
-
-        frame = pd.DataFrame(rows, columns=columns(self.study))
+    def write(self, first: int, data: bytes) -> None:
+        """The chunk from run ``first`` on: its Parquet file's bytes (``chunk_file``)."""
         tmp = self.dir / f".chunk-{first:08d}.parquet.tmp"
-        frame.to_parquet(tmp, index=False)
+        tmp.write_bytes(data)
         os.replace(tmp, self.dir / f"chunk-{first:08d}.parquet")
+        self.written[first] = data
 
     def frame(self):
-        import pandas as pd
+        """Every chunk's rows, by run and loop: those written by this run from memory, those of an
+        earlier (interrupted) run read back, in one Arrow table (one conversion to pandas)."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
 
-        files = sorted(self.dir.glob("chunk-*.parquet"))
-        frame = pd.concat([pd.read_parquet(p) for p in files], ignore_index=True)
+        tables = []
+        for path in sorted(self.dir.glob("chunk-*.parquet")):
+            data = self.written.get(int(path.stem.split("-")[1]))
+            tables.append(pq.read_table(path if data is None else pa.BufferReader(data)))
+        frame = pa.concat_tables(tables, promote_options="default").to_pandas()
         order = {lp: i for i, lp in enumerate(self.study.loops)}
         frame = frame.sort_values(["run", "loop"], key=lambda s: s.map(order) if s.name == "loop" else s)
         return frame.reset_index(drop=True)[columns(self.study)]
@@ -289,13 +308,13 @@ def run_study(
         todo = todo[:stop_after]
     if scheduler is None and workers == 1:
         for c in todo:
-            part.write(c[0], run_chunk(study, c))
+            part.write(c[0], chunk_file(study, c))
             finished += len(c)
             if progress:
                 progress(finished, total)
     elif todo:
-        for c, rows in _dask_map(study, todo, workers, scheduler):
-            part.write(c[0], rows)
+        for c, data in _dask_map(study, todo, workers, scheduler):
+            part.write(c[0], data)
             finished += len(c)
             if progress:
                 progress(finished, total)
@@ -305,7 +324,7 @@ def run_study(
 
 
 def _dask_map(study: Study, todo: list[list[int]], workers: int, scheduler: str | None) -> Iterable:
-    """(chunk, rows) as chunks finish, on a local cluster of ``workers`` processes or at
+    """(chunk, its Parquet file's bytes) as chunks finish, on a local cluster of ``workers`` or at
     ``scheduler``. The cluster lives as long as this generator."""
     from gimbal_ws.study.cluster import dask_client
 
@@ -313,13 +332,13 @@ def _dask_map(study: Study, todo: list[list[int]], workers: int, scheduler: str 
         from distributed import as_completed
 
         remote = client.scatter(study, broadcast=True)
-        futures = {client.submit(run_chunk, remote, c, pure=False): c for c in todo}
+        futures = {client.submit(chunk_file, remote, c, pure=False): c for c in todo}
         for fut in as_completed(futures):
             try:
-                rows = fut.result()
+                data = fut.result()
             except Exception as exc:
                 raise RunFailed(f"a chunk of runs failed on a worker: {type(exc).__name__}: {exc}") from exc
-            yield futures[fut], rows
+            yield futures[fut], data
 
 
 def write_results(frame, out: Path) -> tuple[Path, Path]:
