@@ -101,23 +101,33 @@ def run(args: argparse.Namespace) -> int:
     if args.engine == "graph":
         import pandas as pd
 
-        from gimbal_ws.study.execute import columns, evaluate_graph
+        from gimbal_ws.study.execute import columns, evaluate_graph, here
 
         frame = pd.DataFrame(evaluate_graph(study, list(range(study.n_runs)), out), columns=columns(study))
-    else:
-        from gimbal_ws.study.execute import run_study
+        return _report(study, out, frame, here, time.perf_counter() - t0)
+    from gimbal_ws.study.execute import run_study
+    from gimbal_ws.study.report import import_figures
 
-        frame = run_study(study, out, workers=args.workers, scheduler=args.scheduler,
-                          progress=progress(not args.no_progress))  # fmt: skip
-    wall = time.perf_counter() - t0
+    # the report is written while the cluster is up (a worker draws a figure)
+    return run_study(
+        study, out, workers=args.workers, scheduler=args.scheduler, progress=progress(not args.no_progress),
+        meanwhile=import_figures,
+        finish=lambda frame, offload: _report(study, out, frame, offload, time.perf_counter() - t0),
+    )  # fmt: skip
+
+
+def _report(study, out: Path, frame, offload, wall: float) -> int:
+    """results, summary.json and report.md (its figures by ``offload`` and here), the printed
+    verdicts; ``wall``: the runs' time."""
     from gimbal_ws.study.execute import write_results
     from gimbal_ws.study.report import figures, markdown, summarize, write_summary
 
+    drawn = figures(frame, study, out, offload)  # a figure drawn beside what follows
     pq, csv = write_results(frame, out)
     summary = summarize(frame, study)
     summary["wall_s"] = wall
     write_summary(summary, out / "summary.json")
-    figs = figures(frame, study, out)
+    figs = drawn()
     (out / "report.md").write_text(markdown(summary, study, figs, wall), encoding="utf-8")
     if study.sampling == "sobol":  # the file asks for Saltelli's design: its indices too
         from gimbal_ws.study import sobol

@@ -6,12 +6,13 @@ from __future__ import annotations
 
 import contextlib
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 from gimbal_ws.common.errors import UserError
 
 WORKER_PRELOAD = ("distributed", "gimbal_ws.study.worker_start")
+HERE = "here"  # the name of the local cluster's worker in this process (dask_client(here=True))
 
 
 def local_workers(workers: int | None, scheduler: str | None) -> int:
@@ -89,8 +90,17 @@ def _add_workers(cluster: Any, workers: int) -> None:
 
     options = {k: v for k, v in cluster.new_spec["options"].items() if k != "memory_limit"}
     # no memory limit of its own: this process's memory is the command's, not a worker's to pause
-    cluster.worker_spec["here"] = {"cls": Worker, "options": {**options, "memory_limit": 0}}
+    cluster.worker_spec[HERE] = {"cls": Worker, "options": {**options, "memory_limit": 0}}
     cluster.scale(workers)
+
+
+def elsewhere(client: Any, fn: Callable[..., Any], *args: Any) -> Callable[[], Any]:
+    """``fn(*args)`` on a worker of ``client``'s cluster other than this process's own (which is
+    left to this process's work), or here if there is none yet; call the result for fn's result."""
+    others = [a for a, w in client.scheduler_info()["workers"].items() if w.get("name") != HERE]
+    if not others:
+        return lambda: fn(*args)
+    return client.submit(fn, *args, workers=others, allow_other_workers=False, pure=False).result
 
 
 def start_method() -> str:

@@ -9,12 +9,13 @@ process) across its chunks.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import math
 import os
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -285,6 +286,14 @@ class Partial:
 # --- drivers ------------------------------------------------------------------------------------
 
 
+Offload = Callable[..., Callable[[], Any]]  # offload(fn, *args): fn(*args) somewhere; call for its result
+
+
+def here(fn: Callable[..., Any], *args: Any) -> Callable[[], Any]:
+    """``fn(*args)`` in this process, when its result is asked for."""
+    return lambda: fn(*args)
+
+
 def run_study(
     study: Study,
     out: Path,
@@ -292,9 +301,16 @@ def run_study(
     scheduler: str | None = None,
     progress: Callable[[int, int], None] | None = None,
     stop_after: int | None = None,
+    meanwhile: Callable[[], None] | None = None,
+    finish: Callable[[Any, Offload], Any] | None = None,
 ):
     """Run every run not yet done under ``out``; return the full results frame (None when
-    ``stop_after`` chunks were done and some remain: used by the resume test)."""
+    ``stop_after`` chunks were done and some remain: used by the resume test).
+
+    ``meanwhile()``: once the runs are under way on a cluster, what this process would otherwise
+    do after them (imports). ``finish(frame, offload)``: what follows the runs, while the cluster is
+    still up; ``offload(fn, *args)`` runs ``fn`` in a worker process (this process's own worker is
+    left to this work), or here if there is none; run_study returns finish's result."""
     from gimbal_ws.study.cluster import local_workers
 
     workers = local_workers(workers, scheduler)
@@ -306,39 +322,45 @@ def run_study(
         progress(finished, total)
     if stop_after is not None:
         todo = todo[:stop_after]
-    if scheduler is None and workers == 1:
-        for c in todo:
-            part.write(c[0], chunk_file(study, c))
-            finished += len(c)
-            if progress:
-                progress(finished, total)
-    elif todo:
-        for c, data in _dask_map(study, todo, workers, scheduler):
+    with contextlib.ExitStack() as scope:
+        if (scheduler is None and workers == 1) or not todo:
+            offload, results = here, ((c, chunk_file(study, c)) for c in todo)
+        else:
+            offload, results = scope.enter_context(_on_dask(study, todo, workers, scheduler, meanwhile))
+        for c, data in results:
             part.write(c[0], data)
             finished += len(c)
             if progress:
                 progress(finished, total)
-    if finished < total:
-        return None
-    return part.frame()
+        if finished < total:
+            return None
+        frame = part.frame()
+        return frame if finish is None else finish(frame, offload)
 
 
-def _dask_map(study: Study, todo: list[list[int]], workers: int, scheduler: str | None) -> Iterable:
-    """(chunk, its Parquet file's bytes) as chunks finish, on a local cluster of ``workers`` or at
-    ``scheduler``. The cluster lives as long as this generator."""
-    from gimbal_ws.study.cluster import dask_client
+@contextlib.contextmanager
+def _on_dask(study: Study, todo: list[list[int]], workers: int, scheduler: str | None, meanwhile) -> Iterator:
+    """(offload to the cluster's worker processes, (chunk, its Parquet file's bytes) as chunks
+    finish) on a local cluster of ``workers`` or at ``scheduler``, for the context's life."""
+    from gimbal_ws.study.cluster import dask_client, elsewhere
 
     with dask_client(workers, scheduler, here=scheduler is None) as client:
-        from distributed import as_completed
-
         remote = client.scatter(study, broadcast=True)
         futures = {client.submit(chunk_file, remote, c, pure=False): c for c in todo}
-        for fut in as_completed(futures):
-            try:
-                data = fut.result()
-            except Exception as exc:
-                raise RunFailed(f"a chunk of runs failed on a worker: {type(exc).__name__}: {exc}") from exc
-            yield futures[fut], data
+        if meanwhile is not None:
+            meanwhile()
+        yield (lambda fn, *args: elsewhere(client, fn, *args)), _as_finished(futures)
+
+
+def _as_finished(futures: dict) -> Iterator[tuple[list[int], bytes]]:
+    from distributed import as_completed
+
+    for fut in as_completed(futures):
+        try:
+            data = fut.result()
+        except Exception as exc:
+            raise RunFailed(f"a chunk of runs failed on a worker: {type(exc).__name__}: {exc}") from exc
+        yield futures[fut], data
 
 
 def write_results(frame, out: Path) -> tuple[Path, Path]:

@@ -6,13 +6,14 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from gimbal_ws.analysis.metrics import METRIC_UNITS
-from gimbal_ws.study.execute import metric_columns
+from gimbal_ws.study.execute import Offload, here, metric_columns
 from gimbal_ws.study.spec import Study
 
 STATS = ("mean", "std", "min", "p5", "p50", "p95", "max")
@@ -152,19 +153,35 @@ def _figure_metrics(frame, study: Study) -> list[str]:
 COLORS = {"traditional": "tab:orange", "cascade": "tab:blue"}
 
 
-def figures(frame, study: Study, out: Path) -> list[Path]:
+def import_figures() -> None:
+    """Import what the figures are drawn with (matplotlib's Figure and Agg: 0.5 s of CPU), e.g.
+    while a study's runs go on."""
+    import matplotlib.backends.backend_agg  # noqa: F401
+    import matplotlib.figure  # noqa: F401
+
+
+def figures(frame, study: Study, out: Path, offload: Offload = here) -> Callable[[], list[Path]]:
     """histograms.png (one panel per metric) and metric_vs_parameter.png (a scatter matrix),
     drawn with matplotlib's Figure and Agg directly (no pyplot) and cheaply: the figures of a
-    study cost more than its runs when each of 40 panels was an Axes with its own ticks."""
-    paths = []
+    study cost more than its runs when each of 40 panels was an Axes with its own ticks.
+
+    The scatter matrix is started at once by ``offload`` (in a worker process); the returned
+    function draws the histograms here, writes both and returns their paths: what the caller does
+    in between runs beside the worker's drawing."""
     cols = _figure_metrics(frame, study)
     ok = frame[frame["status"] == "ok"]
-    if cols:
-        paths.append(_histograms(ok, study, cols, out / "histograms.png"))
     keys = numeric_keys(frame, study)
-    if cols and keys:
-        paths.append(_scatter_matrix(ok, study, cols, keys, out / "metric_vs_parameter.png"))
-    return paths
+    scatter = offload(scatter_matrix_png, ok, study, cols, keys) if cols and keys else None
+
+    def finish() -> list[Path]:
+        paths = [_histograms(ok, study, cols, out / "histograms.png")] if cols else []
+        if scatter is not None:
+            path = out / "metric_vs_parameter.png"
+            path.write_bytes(scatter())
+            paths.append(path)
+        return paths
+
+    return finish
 
 
 def _histograms(ok, study: Study, cols: list[str], path: Path) -> Path:
@@ -209,10 +226,12 @@ def _span(v: np.ndarray) -> tuple[float, float]:
     return (lo - 0.5, hi + 0.5) if hi == lo else (lo, hi)
 
 
-def _scatter_matrix(ok, study: Study, cols: list[str], keys: list[str], path: Path) -> Path:
+def scatter_matrix_png(ok, study: Study, cols: list[str], keys: list[str]) -> bytes:
     """Each metric (a row) against each varied parameter (a column), every cell scaled to the range
     of its parameter and metric over all ok rows (printed at the cell edges), drawn in one Axes:
-    a line of points per loop and one outline of the cells."""
+    a line of points per loop and one outline of the cells; the PNG file's bytes."""
+    import io
+
     from matplotlib.figure import Figure
 
     nr, nc, pad = len(cols), len(keys), 0.05
@@ -265,8 +284,9 @@ def _scatter_matrix(ok, study: Study, cols: list[str], keys: list[str], path: Pa
     ax.legend(fontsize=7, loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=len(study.loops), markerscale=4)
     fig.suptitle(f"{study.name}: metrics (rows) against the varied parameters (columns, SI), each cell"
                  " spanning the ranges printed at its edges", fontsize=9)  # fmt: skip
-    fig.savefig(path, dpi=80)
-    return path
+    png = io.BytesIO()
+    fig.savefig(png, dpi=80, format="png")
+    return png.getvalue()
 
 
 def _f(v: Any, spec: str = ".4g") -> str:
