@@ -104,7 +104,19 @@ def test_study_runs_resumes_and_does_not_depend_on_chunking(study_file: Path, tm
     assert len(list((out / "partial").glob("chunk-*.parquet"))) == 1
     resumed = run_study(study, out, workers=1)
     pd.testing.assert_frame_equal(resumed, whole)
-    assert chunks(5, 2) == [[0, 1], [2, 3], [4]]
+    assert chunks(5, 2, tail_chunks=0) == [[0, 1], [2, 3], [4]]
+    # the last 4 chunks' runs in quarter chunks: the workers' last chunks end close together
+    plan = chunks(1000, 25)
+    assert [len(c) for c in plan] == [25] * 36 + [6] * 16 + [4]
+    assert [i for c in plan for i in c] == list(range(1000))
+    assert chunks(5, 2) == [[0], [1], [2], [3], [4]]
+    # a partial directory keeps its chunking; one that names no tail had regular chunks to the end
+    meta_file = out / "partial" / "study.json"
+    meta = json.loads(meta_file.read_text())
+    assert (meta["chunk_size"], meta["tail_chunks"]) == (2, 4)
+    assert Partial(out, study, 3).chunks() == chunks(4, 2)
+    meta_file.write_text(json.dumps({k: v for k, v in meta.items() if k != "tail_chunks"}))
+    assert Partial(out, study, 3).chunks() == [[0, 1], [2, 3]]
 
 
 def test_cli_writes_results_summary_report_and_reruns_one_recorded(

@@ -229,12 +229,21 @@ def chunk_size(n_runs: int, workers: int) -> int:
     return max(1, min(25, math.ceil(n_runs / max(1, 16 * workers))))
 
 
-def chunks(n_runs: int, size: int) -> list[list[int]]:
-    return [list(range(a, min(n_runs, a + size))) for a in range(0, n_runs, size)]
+TAIL_CHUNKS = 4  # the last this many chunks' runs go in chunks of a quarter of the size
+
+
+def chunks(n_runs: int, size: int, tail_chunks: int = TAIL_CHUNKS) -> list[list[int]]:
+    """Runs 0..n_runs-1 in chunks of ``size``, the last ``tail_chunks * size`` runs in chunks of a
+    quarter of it (at least one run), so that the workers' last chunks end close together: none
+    waits long for another's. Depends on these numbers only (a resumed study keeps them)."""
+    tail = max(0, n_runs - tail_chunks * size)
+    small = max(1, size // 4)
+    head = [list(range(a, min(tail, a + size))) for a in range(0, tail, size)]
+    return head + [list(range(a, min(n_runs, a + small))) for a in range(tail, n_runs, small)]
 
 
 class Partial:
-    """DIR/partial/: ``study.json`` (fingerprint, run count, chunk size) and ``chunk-<first>.parquet``
+    """DIR/partial/: ``study.json`` (fingerprint, run count, chunking) and ``chunk-<first>.parquet``
     per finished chunk (written to a temporary name, then renamed: a chunk file is whole or absent)."""
 
     def __init__(self, out: Path, study: Study, size: int) -> None:
@@ -250,11 +259,16 @@ class Partial:
                     f"{out}: holds partial results of another study (or of this file before an edit): "
                     "remove it or choose another --out"
                 )
-            size = int(got["chunk_size"])
+            size, tail = int(got["chunk_size"]), int(got.get("tail_chunks", 0))
         else:
+            tail = TAIL_CHUNKS
             self.dir.mkdir(parents=True, exist_ok=True)
-            meta.write_text(json.dumps({**want, "chunk_size": size}, indent=2) + "\n")
-        self.size = size
+            meta.write_text(json.dumps({**want, "chunk_size": size, "tail_chunks": tail}, indent=2) + "\n")
+        self.size, self.tail_chunks = size, tail
+
+    def chunks(self) -> list[list[int]]:
+        """The study's chunks (``chunks`` of the size and tail fixed at the first start)."""
+        return chunks(self.study.n_runs, self.size, self.tail_chunks)
 
     def done(self) -> set[int]:
         """First run index of each finished chunk."""
@@ -316,7 +330,7 @@ def run_study(
     workers = local_workers(workers, scheduler)
     part = Partial(out, study, chunk_size(study.n_runs, workers or 8))
     done = part.done()
-    todo = [c for c in chunks(study.n_runs, part.size) if c[0] not in done]
+    todo = [c for c in part.chunks() if c[0] not in done]
     total, finished = study.n_runs, study.n_runs - sum(len(c) for c in todo)
     if progress:
         progress(finished, total)
