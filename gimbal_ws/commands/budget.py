@@ -17,13 +17,7 @@ HELP = "the LOS jitter budget of a scenario: every error source alone and all to
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", type=Path, help="scenario YAML file (docs/scenarios.md)")
     opt.add_loop(p, "run this loop only (default: the scenario's loop)")
-    p.add_argument(
-        "--workers", type=int,
-        help="worker processes of the local Dask cluster (default: cores; 1: in-process)",
-    )  # fmt: skip
-    p.add_argument(
-        "--scheduler", metavar="ADDRESS", help="submit to an existing Dask cluster (tcp://HOST:PORT)"
-    )
+    opt.add_dask(p)
     opt.add_out(p, "output directory (default budget_out/<scenario name>)")
     p.add_argument(
         "--requirement", metavar="ANGLE",
