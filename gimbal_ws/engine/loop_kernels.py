@@ -28,6 +28,7 @@ def kernel_modules() -> tuple[ModuleType, ...]:
         limits,
         rigid_body,
         step,
+        structure,
         torques,
     )
 
@@ -37,7 +38,7 @@ def kernel_modules() -> tuple[ModuleType, ...]:
     # gimbal_common.faults: the F_* layout the kernels read; gimbal_common.timeouts: the gyro
     # timeout's and the watchdog's rules (Python-only helpers of both are registered but never
     # called from the loop, so never compiled); gimbal_common.delay_line: the transport delays
-    plant = layout, limits, torques, faults, rigid_body, etdrk4, step, coefficients
+    plant = layout, limits, torques, faults, rigid_body, etdrk4, structure, step, coefficients
     kernels = *plant, gimbal_sensors.kernels, gimbal_control.kernels
     common = gimbal_common.delay_line, gimbal_common.faults, gimbal_common.timeouts
     return (*kernels, *common, steploop)
@@ -64,6 +65,7 @@ INLINE = frozenset(
         "gimbal_sensors.kernels.pickoff_measure",
         "gimbal_control.kernels.controller_step",
         "gimbal_plant.kernels.torques.joint_torques",
+        "gimbal_plant.kernels.torques.joint_loads",
         "gimbal_plant.kernels.rigid_body.accelerations_fast",
         "gimbal_control.kernels._serve",
         "gimbal_control.kernels.channel_step",

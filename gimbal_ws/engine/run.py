@@ -68,13 +68,14 @@ def message_plan(config: RunConfig, objs: RunObjects) -> list[tuple[str, bytes]]
     from gimbal_common.ros import wire as m
 
     z3 = (0.0, 0.0, 0.0)
+    joints = (0.0,) * (4 if objs.plant_params.flexible else 2)  # the motor side of a structural mode
     zero = {
         ports.t.CLOCK: lambda: m.clock(0),
         ports.t.BASE_TWIST: lambda: m.base_twist(0, z3),
         ports.t.BASE_ACCEL: lambda: m.base_accel(0, z3, z3),
         ports.t.CMD_LOS_RATE: lambda: m.los_command(0, 0.0, 0.0),
         ports.t.CMD_LOS_ANGLE: lambda: m.los_command(0, 0.0, 0.0),
-        ports.t.JOINT_STATES: lambda: m.joint_states(0, (0.0, 0.0), (0.0, 0.0), (0.0, 0.0)),
+        ports.t.JOINT_STATES: lambda: m.joint_states(0, joints, joints, joints),
         ports.t.LOS_RATE: lambda: m.los_rate(0, z3),
         ports.t.LOS_ANGLE: lambda: m.los_angle(0, 0.0, 0.0),
         ports.t.DISTURBANCE: lambda: m.disturbance(0, 0.0, 0.0, 0.0, 0.0),
@@ -357,14 +358,14 @@ def run_loop(
             have[info] = True
         elif status == steploop.NOT_FINITE:
             raise ValueError(input_error(int(info), float(value)))
-    _fill(tr, np.asarray(rec, dtype=float).reshape(n, steploop.N_REC))
+    _fill(tr, np.asarray(rec, dtype=float).reshape(n, steploop.N_REC), objs.plant_params.flexible)
     tr.metadata = config.trace_metadata(objs.plant_params)
     # what gimbal_ws.analysis.metrics would otherwise parse back from metadata['params']['plant']
     tr.metadata["plant_kernel_params"] = tuple(plant.kernel_params)
     return tr
 
 
-def _fill(tr: RunTraces, rec: np.ndarray) -> None:
+def _fill(tr: RunTraces, rec: np.ndarray, flexible: bool) -> None:
     """The traces' step columns from the loop's record (steploop.REC_*, gimbal_plant.kernels.O_*)."""
     tr.los_rate[:] = rec[:, [pk.O_W_AR, pk.O_W_AE, pk.O_W_AD]]
     tr.los_angle[:] = rec[:, [pk.O_LOS_E, pk.O_LOS_D]]
@@ -376,6 +377,10 @@ def _fill(tr: RunTraces, rec: np.ndarray) -> None:
     tr.voltage[:] = rec[:, [steploop.REC_V_AZ, steploop.REC_V_EL]]
     tr.disturbance_dynamic[:] = rec[:, [pk.O_TD_AZ, pk.O_TD_EL]]
     tr.disturbance_static[:] = rec[:, [pk.O_TS_AZ, pk.O_TS_EL]]
+    if flexible:  # the motor side is published only with a structural mode (NaN otherwise)
+        tr.motor_position[:] = rec[:, [pk.O_R_AZ, pk.O_R_EL]]
+        tr.motor_velocity[:] = rec[:, [pk.O_R_AZ_D, pk.O_R_EL_D]]
+        tr.shaft_torque[:] = rec[:, [pk.O_TSH_AZ, pk.O_TSH_EL]]
 
 
 # The coefficient tables of recent plants (kernels.etd_coefficients' rows, filled as the loop needs

@@ -43,15 +43,18 @@ from gimbal_plant.kernels import (
     O_ETA_D,
     O_LOS_D,
     O_LOS_E,
+    O_R_AZ_D,
+    O_R_EL_D,
     O_W_AD,
     O_W_AE,
     O_W_AR,
     P_KE_AZ,
     P_KE_EL,
-    X_EPS_D,
-    X_ETA_D,
     base_rate_slope,
     faulty_voltage,
+    flexible,
+    motor_angles,
+    motor_rates,
     plant_outputs,
     plant_step,
     stuck_clamp,
@@ -62,6 +65,7 @@ from gimbal_sensors.kernels import (
     faulty_gyro_output,
     gyro_init,
     gyro_step,
+    motor_side_rates,
     pickoff_draws,
     pickoff_measure,
 )
@@ -121,14 +125,16 @@ def run_steps(
     status DONE; NEED_COEFFICIENTS (info: the grid point whose table row must be filled before
     calling again from k); NOT_FINITE (info: controller_step's status, value: the input's value).
     """
+    flex = flexible(plant_par)  # a structural mode: the drive and the pick-off see the motor side
     for k in range(k0, k1):
         if k > 0:  # the plant integrates step k-1 with its voltages
             j = k - 1
             w0, w1, fj = base_w[j], base_w[k], fault[j]
             wdi, wdj, wdk = base_rate_slope(w0[0], w0[1], w0[2], w1[0], w1[1], w1[2], dt)
             ke_az, ke_el = plant_par[P_KE_AZ], plant_par[P_KE_EL]
-            v_az = faulty_voltage(hold[H_VD_AZ], fj[F_LOSS_AZ], fj[F_OPEN_AZ], ke_az, x[X_ETA_D])
-            v_el = faulty_voltage(hold[H_VD_EL], fj[F_LOSS_EL], fj[F_OPEN_EL], ke_el, x[X_EPS_D])
+            m_az, m_el = motor_rates(plant_par, x)
+            v_az = faulty_voltage(hold[H_VD_AZ], fj[F_LOSS_AZ], fj[F_OPEN_AZ], ke_az, m_az)
+            v_el = faulty_voltage(hold[H_VD_EL], fj[F_LOSS_EL], fj[F_OPEN_EL], ke_el, m_el)
             uj = torque_row(unb[j], clamp)  # step j's clamp: set at its outputs, below
             g, _, _, xn = plant_step(
                 plant_par, x, v_az, v_el, w0[0], w0[1], w0[2], wdi, wdj, wdk, uj, dt, table, have,
@@ -137,7 +143,8 @@ def run_steps(
                 return k, NEED_COEFFICIENTS, g, 0.0
             _store(x, 0, xn, N_STATE)
         w, wd, fk = base_w[k], base_wd[k], fault[k]
-        _store(clamp, 0, stuck_clamp(fk[F_STUCK_AZ], fk[F_STUCK_EL], clamp, x[0], x[1]), 4)
+        r_az, r_el = motor_angles(plant_par, x)
+        _store(clamp, 0, stuck_clamp(fk[F_STUCK_AZ], fk[F_STUCK_EL], clamp, r_az, r_el), 4)
         o = plant_outputs(plant_par, x, w[0], w[1], w[2], wd[0], wd[1], wd[2], torque_row(unb[k], clamp))
         w_ar, w_ae, w_ad = o[O_W_AR], o[O_W_AE], o[O_W_AD]
         if k == 0:
@@ -152,13 +159,14 @@ def run_steps(
         skip = input_stale(k - hold[H_GYRO_K], timeouts[T_GYRO])
         # the controllers, each with its pick-off, on what the plant published for step k
         w_bk = outer_axis_rate(o[O_EPS], w_ar, w_ad)
+        ed, pd, wbk, wae = o[O_ETA_D], o[O_EPS_D], w_bk, w_ae  # the pick-off's rates
+        if flex:
+            ed, pd, wbk, wae = motor_side_rates(ed, pd, wbk, wae, o[O_R_AZ_D], o[O_R_EL_D])
         rc, ac = rate_cmd[k], angle_cmd[k]
         v_az = v_el = 0.0
         for c in range(len(ctl_par)):
             pp = pick_par[c]
-            p_az, p_el, _ = pickoff_measure(
-                pp, o[O_ETA_D], o[O_EPS_D], w_bk, w_ae, pick_noise[c], k * pickoff_draws(pp)
-            )
+            p_az, p_el, _ = pickoff_measure(pp, ed, pd, wbk, wae, pick_noise[c], k * pickoff_draws(pp))
             line = pick_line[c]
             if k == 0:  # before the first reading the rate was the first reading's
                 fill2(line, p_az, p_el)

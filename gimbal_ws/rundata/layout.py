@@ -43,6 +43,7 @@ from gimbal_common.ros.topics import (  # noqa: F401 (re-exported: the topic nam
     LOS_ANGLE,
     LOS_RATE,
     MOTOR_CURRENT,
+    MOTOR_JOINTS,
     MOTOR_VOLTAGE,
 )
 from gimbal_common.timebase import period_s
@@ -134,6 +135,27 @@ FIELDS: tuple[TraceField, ...] = (
         _joint(JOINT_STATES, "velocity", JOINTS),
     ),
     TraceField("motor_torque", JOINT_COLUMNS, "N m", "motor torque", _joint(JOINT_STATES, "effort", JOINTS)),
+    TraceField(
+        "motor_position",
+        JOINT_COLUMNS,
+        "rad",
+        "rotor angles, motor side of a structural mode (NaN without one)",
+        _joint(JOINT_STATES, "position", MOTOR_JOINTS),
+    ),
+    TraceField(
+        "motor_velocity",
+        JOINT_COLUMNS,
+        "rad/s",
+        "rotor rates relative to their carriers (structural mode)",
+        _joint(JOINT_STATES, "velocity", MOTOR_JOINTS),
+    ),
+    TraceField(
+        "shaft_torque",
+        JOINT_COLUMNS,
+        "N m",
+        "the shafts' torques on the payloads (structural mode)",
+        _joint(JOINT_STATES, "effort", MOTOR_JOINTS),
+    ),
     TraceField(
         "motor_current", JOINT_COLUMNS, "A", "armature current", _joint(MOTOR_CURRENT, "effort", JOINTS)
     ),

@@ -30,6 +30,9 @@ class RunTraces:
     joint_position: np.ndarray  # (N, 2) [azimuth η, elevation ε], rad
     joint_velocity: np.ndarray  # (N, 2) relative joint rates [η̇, ε̇], rad/s
     motor_torque: np.ndarray  # (N, 2) motor torque [azimuth, elevation], N m
+    motor_position: np.ndarray  # (N, 2) rotor angles of a structural mode [azimuth, elevation], rad
+    motor_velocity: np.ndarray  # (N, 2) their rates, rad/s
+    shaft_torque: np.ndarray  # (N, 2) the shafts' torques on the payloads, N m
     motor_current: np.ndarray  # (N, 2) armature current [azimuth, elevation], A
     voltage: np.ndarray  # (N, 2) armature voltage command [azimuth, elevation], V
     disturbance_dynamic: np.ndarray  # (N, 2) cross-coupling / dynamic-unbalance torque [az, el], N m

@@ -14,6 +14,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from gimbal_ws.common.memo import flat_defaults, params
+from gimbal_ws.scenario import units
 
 SECTIONS: dict[str, tuple[str, str]] = {
     "plant": ("gimbal_plant.params", "PlantParams"),
@@ -92,16 +93,34 @@ def expand_presets(section: str, flat: dict[str, tuple[Any, Path]]) -> dict[str,
     return {**{k: (v, path) for k, v in fields.items()}, **rest}
 
 
-def check_section(section: str, flat: dict[str, tuple[Any, Path]]) -> dict[str, Any]:
-    """Validate one section (its presets expanded: ``expand_presets``); return {flat name: value}."""
-    flat = expand_presets(section, flat)
+def quantities(cls: type | None, flat: dict[str, tuple[Any, Path]], resolved: frozenset[str]) -> dict:
+    """``flat`` with each parameter declared with a unit (``FlatParams.flat_units``: written with
+    its unit, ``80 Hz``) as the number in that unit; names in ``resolved`` already are."""
+    units_of = cls.flat_units() if cls is not None and hasattr(cls, "flat_units") else {}
+    out = dict(flat)
+    for name, (value, path) in flat.items():
+        unit = units_of.get(name)
+        if unit is not None and name not in resolved:
+            try:
+                out[name] = (units.in_unit(value, unit), path)
+            except units.UnitError as exc:
+                raise OverrideError(path, str(exc)) from None
+    return out
+
+
+def check_section(
+    section: str, flat: dict[str, tuple[Any, Path]], resolved: frozenset[str] = frozenset()
+) -> dict[str, Any]:
+    """Validate one section (its presets expanded: ``expand_presets``; its quantities converted:
+    ``quantities``, but for the names in ``resolved``); return {flat name: value}."""
+    cls = params_class(section)
+    flat = quantities(cls, expand_presets(section, flat), resolved)
     values = {name: value for name, (value, _) in flat.items()}
     for name, (value, path) in flat.items():
         _type_check(name, value, path)
         reserved = RESERVED.get(section, {}).get(name)
         if reserved:
             raise OverrideError(path, f"'{name}' is set by the scenario's '{reserved}:' field")
-    cls = params_class(section)
     if cls is None or not flat:
         return values
     try:

@@ -170,6 +170,19 @@ def positive(raw: Any, dim: Dim, where: str, example: str = "") -> float:
     return value
 
 
+def in_unit(raw: Any, unit: str) -> float:
+    """A quantity that must carry its unit (a time or a frequency too: a parameter declared with one,
+    gimbal_common.params.param(unit=...)), as a number in ``unit``. Raises UnitError otherwise."""
+    dim, factor = parse_unit(unit)
+    bare = isinstance(raw, int | float) and not isinstance(raw, bool)
+    if isinstance(raw, str):
+        m = _QUANTITY.match(raw)
+        bare = m is not None and m.group(2) is None
+    if bare:
+        raise UnitError(f"missing unit: expected {expected(dim)}; got the bare number {raw!r}")
+    return to_si(raw, dim) / factor
+
+
 def _convert(value: float, unit: str, dim: Dim) -> float:
     got, factor = parse_unit(unit)
     if got != dim:

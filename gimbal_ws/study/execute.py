@@ -90,7 +90,9 @@ def run_scenario(study: Study, index: int, full: bool = False):
                 presets.add(section)
         for section in presets:
             flat = {n: (v, ("overrides", section, n)) for n, v in overrides[section].items()}
-            overrides[section] = ovr.check_section(section, flat)
+            varied = {str(st.data_path(s.key)[2]) for s in params if str(st.data_path(s.key)[1]) == section}
+            resolved = frozenset(base.overrides[section]) - varied  # the base's quantities are converted
+            overrides[section] = ovr.check_section(section, flat, resolved)
     except (ovr.OverrideError, TypeError, IndexError, ValueError):
         return run_seed, values, _load_full(study, settings)  # raises the error with file and line
     spec = spec.model_copy(update={"overrides": spec.overrides.model_copy(update=overrides)})

@@ -71,11 +71,14 @@ def param(
     parse: Callable[[str, Any], Any] | None = None,
     export: Callable[[Any], Any] | None = None,
     doc: str = "",
+    unit: str | None = None,
 ) -> Any:
     """A validated field. ``rule``: 'positive' (> 0), 'nonnegative' (>= 0), 'fraction'
     (0 <= x < 1), 'angle' (|x| <= 2 pi rad), 'count' (an integer >= 1) or None; ``choices``:
     allowed strings; ``length``: required list length; ``parse(name, value)`` / ``export(value)``:
-    a value type and its ROS form; ``doc``: unit and source."""
+    a value type and its ROS form; ``doc``: unit and source; ``unit``: a quantity that a scenario
+    writes with its unit (``"80 Hz"``, converted by gimbal_ws.scenario.overrides), the ROS parameter
+    being the number in this unit (``flat_units``)."""
     if rule not in (None, *RULES):
         raise ValueError(f"unknown rule {rule!r}")  # programming error
     meta = {
@@ -85,6 +88,7 @@ def param(
         "parse": parse,
         "export": export,
         "doc": doc,
+        "unit": unit,
     }
     return dataclasses.field(default=default, metadata=meta)
 
@@ -204,6 +208,19 @@ class FlatParams:
     @classmethod
     def flat_names(cls) -> list[str]:
         return list(cls().to_flat())  # type: ignore[call-arg]
+
+    @classmethod
+    def flat_units(cls, prefix: str = "") -> dict[str, str]:
+        """{flat name: unit} of the fields declared with a ``unit`` (param(unit=...))."""
+        out: dict[str, str] = {}
+        hints = _type_hints(cls)
+        for f in dataclasses.fields(cls):  # type: ignore[arg-type]
+            name = f"{prefix}{_flat_name(f)}"
+            if f.metadata.get("nested"):
+                out.update(hints[f.name].flat_units(f"{name}."))
+            elif f.metadata.get("unit"):
+                out[name] = f.metadata["unit"]
+        return out
 
     def to_dict(self) -> dict[str, Any]:
         """The nested form of the flat names (``{"motor": {"azimuth": {...}}}``), as in YAML files."""

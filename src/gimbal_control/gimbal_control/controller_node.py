@@ -41,6 +41,7 @@ from gimbal_common.ros.parameters import CoreParameters
 from gimbal_common.ros.process import exit_process, run_nodes
 from gimbal_common.ros.runtime_parameters import declare_faults, declare_runtime, declare_timing
 from gimbal_common.timebase import step_index
+from gimbal_sensors.kernels import motor_side_rates
 
 from gimbal_common import faults
 from gimbal_control import compiled
@@ -175,6 +176,8 @@ class ControllerNode(GimbalNode):
         values = (position[0], position[1], velocity[0], velocity[1])
         # Positions only need to be finite: the azimuth turns continuously.
         limits = (math.inf, math.inf, self.max_rate, self.max_rate)
+        if len(velocity) >= 4:  # a structural mode: the motor side's rates (topics.MOTOR_JOINTS)
+            values, limits = values + (velocity[2], velocity[3]), limits + (self.max_rate, self.max_rate)
         self._input(t_ns, "joints", topics.JOINT_STATES, values, limits, "joint state")
 
     def _on_los_rate(self, msg: tuple) -> None:  # Vector3Stamped: (t_ns, x, y, z)
@@ -194,9 +197,12 @@ class ControllerNode(GimbalNode):
         """Step the controller on step t_ns's inputs x and publish its voltages; ``skip`` (lockstep,
         a stale gyro): only the pick-off's draws go (as the engine's) and an empty voltage message
         says that no command comes for this step."""
-        eta, eps, eta_d, eps_d = x["joints"]
+        eta, eps, eta_d, eps_d, *motor = x["joints"]
         w_ar, w_ae, w_ad = x["los_rate"]
-        pick_az, pick_el = self.pickoff.measure(eta_d, eps_d, outer_axis_rate(eps, w_ar, w_ad), w_ae)
+        rates = (eta_d, eps_d, outer_axis_rate(eps, w_ar, w_ad), w_ae)
+        if motor:  # the pick-off sits on the motor side of a structural mode
+            rates = motor_side_rates(*rates, *motor)
+        pick_az, pick_el = self.pickoff.measure(*rates)
         if self.faults:  # a failed pick-off reads 0 (its noise is still drawn, as in the engine)
             row = self.fault_row_at(step_index(t_ns, self.dt_ns))
             if row[faults.F_PICKOFF_FAIL] != 0.0:

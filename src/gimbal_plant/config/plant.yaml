@@ -58,6 +58,17 @@
         stiffness: 0.0
         damping: 0.0
         neutral: 0.0
+    structure:   # structural mode per axis, a two-inertia model (docs/model.md#structural-mode); 0 = none
+      azimuth:
+        frequency: 0.0         # Hz, free-free resonance of rotor (motor.*.rotor_inertia) and payload
+        damping_ratio: 0.0     # zeta of the mode, in [0, 1) (with frequency)
+        stiffness: 0.0         # N m / rad, k of the shaft (instead of frequency)
+        damping: 0.0           # N m s / rad, c of the shaft (with stiffness)
+      elevation:
+        frequency: 0.0
+        damping_ratio: 0.0
+        stiffness: 0.0
+        damping: 0.0
     initial:
       azimuth: 0.0          # rad, eta
       elevation: 0.0        # rad, eps

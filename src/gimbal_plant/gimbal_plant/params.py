@@ -8,6 +8,7 @@ silent the choice is justified in docs/model.md. Flat names are dotted ROS 2 par
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 from pathlib import Path
 
@@ -16,7 +17,8 @@ from gimbal_common.params import FlatParams, ParameterError, check_number, neste
 
 __all__ = [
     "CableParams", "GimbalBodyParams", "InertiaTensor", "InitialState", "IntegratorParams",
-    "JointLimitParams", "MotorParams", "ParameterError", "PlantParams", "load_plant_params",
+    "JointLimitParams", "MotorParams", "ParameterError", "PlantParams", "StructureParams",
+    "load_plant_params",
 ]  # fmt: skip
 
 
@@ -146,6 +148,49 @@ class CableParams(FlatParams):
     neutral: float = param(0.0, rule="angle", doc="rad, the joint angle at which the spring is relaxed")
 
 
+@dataclass(frozen=True)
+class StructureParams(FlatParams):
+    """The structural mode of one axis: its payload coupled to the motor's rotor (inertia
+    motor.<axis>.rotor_inertia) through a torsional spring and damper, a two-inertia model
+    (gimbal_plant.kernels.structure, docs/model.md#structural-mode). Given either as the free-free
+    resonance ``frequency`` (Hz) with its ``damping_ratio``, or as ``stiffness`` and ``damping``;
+    off (all 0) by default: the paper's motor turns its payload rigidly."""
+
+    frequency: float = param(
+        0.0, rule="nonnegative", unit="Hz",
+        doc="Hz, the free-free resonance f_r = sqrt(k / mu) / 2 pi, mu = J_m J_L / (J_m + J_L); 0 = none",
+    )  # fmt: skip
+    damping_ratio: float = param(
+        0.0, rule="fraction", doc="zeta of the mode in [0, 1), c = 2 zeta mu omega_r (with frequency)"
+    )
+    stiffness: float = param(0.0, rule="nonnegative", doc="N m / rad, k of the shaft (instead of frequency)")
+    damping: float = param(0.0, rule="nonnegative", doc="N m s / rad, c of the shaft (with stiffness)")
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.frequency > 0.0 and (self.stiffness > 0.0 or self.damping > 0.0):
+            raise ParameterError(
+                "frequency", "give frequency (with damping_ratio) or stiffness (with damping), not both"
+            )
+        if self.damping_ratio > 0.0 and self.frequency == 0.0:
+            raise ParameterError("damping_ratio", "needs a frequency (the mode it damps)")
+        if self.damping > 0.0 and self.stiffness == 0.0:
+            raise ParameterError("damping", "needs a stiffness (a shaft without a spring is no mode)")
+
+    @property
+    def on(self) -> bool:
+        return self.frequency > 0.0 or self.stiffness > 0.0
+
+    def shaft(self, rotor: float, payload: float) -> tuple[float, float]:
+        """(k, c) of the shaft between a rotor of inertia ``rotor`` and a payload of ``payload``
+        (kg m^2): as given, or from the free-free resonance: k = mu omega_r^2, c = 2 zeta mu omega_r."""
+        if self.frequency == 0.0:
+            return self.stiffness, self.damping
+        mu = rotor * payload / (rotor + payload)
+        w = 2.0 * math.pi * self.frequency
+        return mu * w * w, 2.0 * self.damping_ratio * mu * w
+
+
 def _default_elevation_limits() -> JointLimitParams:
     # +-2.0 rad: past the largest elevation of the paper's scenarios (1.842 rad, docs/model.md)
     return JointLimitParams(travel=2.0)
@@ -188,14 +233,25 @@ class PlantParams(FlatParams):
     limits_elevation: JointLimitParams = nested(_default_elevation_limits, flat="limits.elevation")
     cable_azimuth: CableParams = nested(CableParams, flat="cable.azimuth")
     cable_elevation: CableParams = nested(CableParams, flat="cable.elevation")
+    structure_azimuth: StructureParams = nested(StructureParams, flat="structure.azimuth")
+    structure_elevation: StructureParams = nested(StructureParams, flat="structure.elevation")
     initial: InitialState = nested(InitialState)
     integrator: IntegratorParams = nested(IntegratorParams)
 
     def __post_init__(self) -> None:
         super().__post_init__()
         a, b = self.body_inertias()
-        check_inertia("inner.inertia (with motor.elevation.rotor_inertia about e)", a)
-        check_inertia("outer.inertia (with motor.azimuth.rotor_inertia about k)", b)
+        el, az = ("" if s.on else " (with motor.{}.rotor_inertia about {})" for s in self.structures())
+        check_inertia("inner.inertia" + el.format("elevation", "e"), a)
+        check_inertia("outer.inertia" + az.format("azimuth", "k"), b)
+        for name, s, m in (
+            ("azimuth", self.structure_azimuth, self.motor_azimuth),
+            ("elevation", self.structure_elevation, self.motor_elevation),
+        ):
+            if s.on and not m.rotor_inertia > 0.0:
+                raise ParameterError(
+                    f"motor.{name}.rotor_inertia", f"must be > 0 with structure.{name} on (the mode's rotor)"
+                )
         for name, lim, start in (
             ("azimuth", self.limits_azimuth, self.initial.azimuth),
             ("elevation", self.limits_elevation, self.initial.elevation),
@@ -205,13 +261,45 @@ class PlantParams(FlatParams):
                     f"initial.{name}", f"must be within the travel +-{lim.travel} rad (limits.{name}.travel)"
                 )
 
+    def structures(self) -> tuple[StructureParams, StructureParams]:
+        """The structural modes (elevation, azimuth)."""
+        return self.structure_elevation, self.structure_azimuth
+
+    @property
+    def flexible(self) -> bool:
+        """Whether an axis has its structural mode on (the two-inertia plant)."""
+        return self.structure_azimuth.on or self.structure_elevation.on
+
     def body_inertias(self) -> tuple[np.ndarray, np.ndarray]:
-        """Full body tensors for the dynamics: rotor inertia J_m added about e (A) and about k (B)."""
+        """The tensors of the bodies the rigid-body dynamics turn: rotor inertia J_m added about e (A)
+        and about k (B), except on an axis whose structural mode is on, where the rotor is a body of
+        its own (the payload then is inner/outer.inertia alone, docs/model.md#structural-mode)."""
         a = self.inner.inertia.matrix()
-        a[1, 1] += self.motor_elevation.rotor_inertia
+        if not self.structure_elevation.on:
+            a[1, 1] += self.motor_elevation.rotor_inertia
         b = self.outer.inertia.matrix()
-        b[2, 2] += self.motor_azimuth.rotor_inertia
+        if not self.structure_azimuth.on:
+            b[2, 2] += self.motor_azimuth.rotor_inertia
         return a, b
+
+    def payload_inertia(self, j: int) -> float:
+        """J_L of axis j (0 azimuth, 1 elevation), kg m^2, the payload a structural mode's shaft turns:
+        A_e (elevation); J_eq of (A.6) at the initial elevation (azimuth: the outer and inner gimbals
+        about k; the elevation's rotor spins about e, nothing about k). Of body_inertias."""
+        a, b = self.body_inertias()
+        if j == 1:
+            return float(a[1, 1])
+        e0 = self.initial.elevation
+        ak = np.array([-math.sin(e0), 0.0, math.cos(e0)])
+        return float(b[2, 2] + ak @ a @ ak)
+
+    def shafts(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        """(k, c) of the azimuth's and the elevation's shaft ((0, 0) where the mode is off), between the
+        rotor (motor.<axis>.rotor_inertia) and the payload (payload_inertia)."""
+        return (
+            self.structure_azimuth.shaft(self.motor_azimuth.rotor_inertia, self.payload_inertia(0)),
+            self.structure_elevation.shaft(self.motor_elevation.rotor_inertia, self.payload_inertia(1)),
+        )
 
 
 def load_plant_params(path: str | Path) -> PlantParams:

@@ -13,6 +13,10 @@ and phi-functions are computed once per grid point, kernels.etd_coefficients, an
 n = q_dd(exact rigid body) - M(eps_g)^-1 (K_t i - b q_dot) carries base motion, gyroscopic coupling,
 unbalance, Coulomb friction and the tiny mass-matrix change within the step, so the stiff electrical
 pole (-1486 rad/s) is integrated exactly. The LOS angles use classical RK4 (the same scheme with L = 0).
+
+With an axis's structural mode on (params.structure.<axis>), the state also holds the rotors
+(x[8:12]: angles relative to their carriers and rates) and the plant is the two-inertia model of
+gimbal_plant.kernels.structure, integrated by classical RK4 (docs/model.md#structural-mode).
 """
 
 from __future__ import annotations
@@ -42,6 +46,10 @@ class PlantState(NamedTuple):
     i_el: float
     los_e: float
     los_d: float
+    rotor_az: float = 0.0  # the rotors (structural mode on: gimbal_plant.kernels.structure), rad
+    rotor_el: float = 0.0
+    rotor_az_d: float = 0.0  # rad/s
+    rotor_el_d: float = 0.0
 
 
 class PlantOutputs(NamedTuple):
@@ -66,6 +74,9 @@ class PlantOutputs(NamedTuple):
     disturbance_static_el: float
     los_angle_e: float
     los_angle_d: float
+    motor_position: tuple[float, float]  # the motor side (azimuth, elevation): rotor angles, rad
+    motor_velocity: tuple[float, float]  # rotor rates, rad/s
+    shaft_torque: tuple[float, float]  # the shafts' torques on the payloads, N m
 
 
 # ETDRK4 coefficients per (linear-part parameters, h, grid point), shared by all plants in a process
@@ -127,6 +138,18 @@ def pack_params(p: PlantParams) -> tuple[float, ...]:
         (p.cable_elevation, (kernels.P_CABLE_K_EL, kernels.P_CABLE_C_EL, kernels.P_CABLE_Q0_EL)),
     ):
         par[k], par[c], par[q0] = cab.stiffness, cab.damping, cab.neutral
+    for st, m, (k_sh, c_sh), (on, k, c, jm) in zip(
+        (p.structure_azimuth, p.structure_elevation),
+        (ma, me),
+        p.shafts(),
+        (
+            (kernels.P_FLEX_AZ, kernels.P_K_SH_AZ, kernels.P_C_SH_AZ, kernels.P_JM_AZ),
+            (kernels.P_FLEX_EL, kernels.P_K_SH_EL, kernels.P_C_SH_EL, kernels.P_JM_EL),
+        ),
+        strict=True,
+    ):
+        if st.on:
+            par[on], par[k], par[c], par[jm] = 1.0, k_sh, c_sh, m.rotor_inertia
     return tuple(float(v) for v in par)
 
 
@@ -162,16 +185,48 @@ def stop_rates(params: PlantParams) -> dict[str, float]:
     return out
 
 
+def structure_rates(params: PlantParams) -> dict[str, float]:
+    """Per axis with its structural mode on (``structure.<axis>``): the largest |lambda| (rad/s) of
+    the axis's linearized two-inertia plant (payload, shaft, rotor, armature: the eigenvalues of
+    structure_matrix), every pole of which the RK4 substep integrates explicitly."""
+    out: dict[str, float] = {}
+    for j, name in enumerate(("azimuth", "elevation")):
+        if getattr(params, f"structure_{name}").on:
+            out[f"structure.{name}"] = float(np.max(np.abs(np.linalg.eigvals(structure_matrix(params, j)))))
+    return out
+
+
+def structure_matrix(params: PlantParams, j: int) -> np.ndarray:
+    """The linearized two-inertia plant of axis j (0 azimuth, 1 elevation) about rest, state (q, q_d,
+    r, r_d, i): J_L q_dd = k (r - q) + c (r_d - q_d); J_m r_dd = K_t i - b r_d - k (r - q) - c (r_d -
+    q_d); L_a di/dt = -R_a i - K_e r_d (the voltage its input). J_L: the payload's inertia about the
+    axis (PlantParams.payload_inertia)."""
+    (k, c) = params.shafts()[j]
+    m = (params.motor_azimuth, params.motor_elevation)[j]
+    j_l = params.payload_inertia(j)
+    j_m = m.rotor_inertia
+    lin = np.zeros((5, 5))
+    lin[0, 1] = lin[2, 3] = 1.0
+    lin[1, :4] = np.array([-k, -c, k, c]) / j_l
+    lin[3, :4] = np.array([k, c, -k, -c - m.viscous_friction]) / j_m
+    lin[3, 4] = m.torque_constant / j_m
+    lin[4, 3] = -m.back_emf_constant / m.inductance
+    lin[4, 4] = -m.resistance / m.inductance
+    return lin
+
+
 def check_stop_stability(params: PlantParams, h: float) -> None:
-    """Refuse hard stops and cable restraints too stiff for the substep h: their spring-dampers are
-    integrated explicitly (ETDRK4's remainder), stable and accurate while |lambda| h <= STOP_STABILITY."""
-    for name, rate in stop_rates(params).items():
+    """Refuse hard stops and cable restraints too stiff for the substep h, and structural modes whose
+    two-inertia plant is too fast for it: their spring-dampers are integrated explicitly (ETDRK4's
+    remainder; the two-inertia plant's RK4), stable and accurate while |lambda| h <= STOP_STABILITY."""
+    for name, rate in {**stop_rates(params), **structure_rates(params)}.items():
         if rate * h > STOP_STABILITY:
             need = math.ceil(rate * h * params.integrator.substeps / STOP_STABILITY)
-            what, knobs = (
-                ("stop", "stop_stiffness/stop_damping") if name.startswith("limits.") else
-                ("cable restraint", "stiffness/damping")
-            )  # fmt: skip
+            what, knobs = {
+                "limits": ("stop", "stop_stiffness/stop_damping"),
+                "cable": ("cable restraint", "stiffness/damping"),
+                "structure": ("structural mode (with the armature's pole)", "frequency/stiffness"),
+            }[name.split(".")[0]]
             raise ParameterError(
                 name,
                 f"{what} too stiff for the substep {h:g} s (|lambda| h = {rate * h:.2f} > {STOP_STABILITY}):"
@@ -223,18 +278,19 @@ class GimbalPlant:
         los_e: float = 0.0,
         los_d: float = 0.0,
     ) -> None:
-        """Set the state; joint values default to params.initial, currents and LOS angles to 0."""
+        """Set the state; joint values default to params.initial, currents and LOS angles to 0; the
+        rotor of an axis with its structural mode on starts at its joint's angle and rate (the shaft
+        relaxed)."""
         ini = self.params.initial
-        self.state = PlantState(
+        q = (
             float(ini.azimuth if eta is None else eta),
             float(ini.elevation if eps is None else eps),
             float(ini.azimuth_rate if eta_d is None else eta_d),
             float(ini.elevation_rate if eps_d is None else eps_d),
-            float(i_az),
-            float(i_el),
-            float(los_e),
-            float(los_d),
         )
+        flex_az, flex_el = self.params.structure_azimuth.on, self.params.structure_elevation.on
+        rotors = (q[0] * flex_az, q[1] * flex_el, q[2] * flex_az, q[3] * flex_el)
+        self.state = PlantState(*q, float(i_az), float(i_el), float(los_e), float(los_d), *rotors)
         self.last_applied_voltage = (0.0, 0.0)
         self.limit_steps = LimitSteps()
         self.clamp: tuple[float, float, float, float] = kernels.NO_CLAMP  # stuck rotors (hold_stuck)
@@ -251,7 +307,8 @@ class GimbalPlant:
         if fault is None and self.clamp == kernels.NO_CLAMP:
             return
         stuck_az, stuck_el = (0.0, 0.0) if fault is None else (fault[F_STUCK_AZ], fault[F_STUCK_EL])
-        self.clamp = kernels.stuck_clamp(stuck_az, stuck_el, self.clamp, self.state.eta, self.state.eps)
+        r_az, r_el = kernels.motor_angles(self.kernel_params, self.state)
+        self.clamp = kernels.stuck_clamp(stuck_az, stuck_el, self.clamp, r_az, r_el)
 
     # --- right-hand side ------------------------------------------------------------------
     def derivative(
@@ -362,13 +419,10 @@ class GimbalPlant:
         self.limit_steps.count(self.kernel_params, self.state, v_az, v_el)  # on the command, as metrics
         v_az, v_el = delay_line.delay2(self.voltage_line, v_az, v_el)  # the drive acts on v of step k - n
         if fault is not None:
-            ke_az, ke_el, x = (
-                self.kernel_params[kernels.P_KE_AZ],
-                self.kernel_params[kernels.P_KE_EL],
-                self.state,
-            )
-            v_az = kernels.faulty_voltage(v_az, fault[F_LOSS_AZ], fault[F_OPEN_AZ], ke_az, x.eta_d)
-            v_el = kernels.faulty_voltage(v_el, fault[F_LOSS_EL], fault[F_OPEN_EL], ke_el, x.eps_d)
+            ke_az, ke_el = self.kernel_params[kernels.P_KE_AZ], self.kernel_params[kernels.P_KE_EL]
+            m_az, m_el = kernels.motor_rates(self.kernel_params, self.state)
+            v_az = kernels.faulty_voltage(v_az, fault[F_LOSS_AZ], fault[F_OPEN_AZ], ke_az, m_az)
+            v_el = kernels.faulty_voltage(v_el, fault[F_LOSS_EL], fault[F_OPEN_EL], ke_el, m_el)
         w0i, w0j, w0k = (float(v) for v in base.omega)
         if base_next is None:
             wdi, wdj, wdk = (float(v) for v in base.omega_dot)
@@ -437,11 +491,12 @@ class LimitSteps:
 
     def count(self, par: tuple[float, ...], x: PlantState, v_az: float, v_el: float) -> None:
         k = kernels
+        m_az, m_el = k.motor_rates(par, x)  # the drive sees the motor's rate
         sat_az, cur_az = k.drive_limits(
-            v_az, par[k.P_VLIM_AZ], par[k.P_ILIM_AZ], par[k.P_R_AZ], par[k.P_KE_AZ], x[k.X_ETA_D]
+            v_az, par[k.P_VLIM_AZ], par[k.P_ILIM_AZ], par[k.P_R_AZ], par[k.P_KE_AZ], m_az
         )
         sat_el, cur_el = k.drive_limits(
-            v_el, par[k.P_VLIM_EL], par[k.P_ILIM_EL], par[k.P_R_EL], par[k.P_KE_EL], x[k.X_EPS_D]
+            v_el, par[k.P_VLIM_EL], par[k.P_ILIM_EL], par[k.P_R_EL], par[k.P_KE_EL], m_el
         )
         if sat_az or sat_el:
             self.saturated[0] += int(sat_az)
@@ -470,4 +525,5 @@ def outputs_of(o: tuple[float, ...]) -> PlantOutputs:
         (o[k.O_W_AR], o[k.O_W_AE], o[k.O_W_AD]), (o[k.O_W_BN], o[k.O_W_BE], o[k.O_W_BK]),
         o[k.O_I_AZ], o[k.O_I_EL], o[k.O_TM_AZ], o[k.O_TM_EL], o[k.O_TD_AZ], o[k.O_TD_EL],
         o[k.O_TS_AZ], o[k.O_TS_EL], o[k.O_LOS_E], o[k.O_LOS_D],
+        (o[k.O_R_AZ], o[k.O_R_EL]), (o[k.O_R_AZ_D], o[k.O_R_EL_D]), (o[k.O_TSH_AZ], o[k.O_TSH_EL]),
     )  # fmt: skip

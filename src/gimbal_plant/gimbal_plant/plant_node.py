@@ -132,14 +132,12 @@ class PlantNode(GimbalNode):
         if self.faults:  # stuck rotors are held from the step they stick at (GimbalPlant.hold_stuck)
             self.plant.hold_stuck(self.fault_row())
         out = self.plant.outputs(base, self.torque())
-        self.pub_joints.publish(
-            wire.joint_states(
-                t_ns,
-                (out.eta, out.eps),
-                (out.eta_d, out.eps_d),
-                (out.torque_motor_az, out.torque_motor_el),
-            )
-        )
+        position, velocity = (out.eta, out.eps), (out.eta_d, out.eps_d)
+        effort = (out.torque_motor_az, out.torque_motor_el)
+        if self.plant.params.flexible:  # a structural mode: the motor side too (topics.MOTOR_JOINTS)
+            position, velocity = position + out.motor_position, velocity + out.motor_velocity
+            effort = effort + out.shaft_torque
+        self.pub_joints.publish(wire.joint_states(t_ns, position, velocity, effort))
         self.pub_rate.publish(wire.los_rate(t_ns, out.omega_A))
         self.publish_clock_once()
         self.pub_angle.publish(wire.los_angle(t_ns, out.los_angle_e, out.los_angle_d))

@@ -172,6 +172,16 @@ def pickoff_draws(par) -> int:
     return 2 if par[K_STD] > 0.0 else 0
 
 
+def motor_side_rates(
+    eta_d: float, eps_d: float, omega_bk: float, omega_ae: float, r_az_d: float, r_el_d: float
+) -> tuple[float, float, float, float]:
+    """pickoff_measure's rate inputs (eta_d, eps_d, omega_bk, omega_ae) on the motor side of a plant
+    with a structural mode (gimbal_plant.kernels.structure): the rotors' relative rates r_d and their
+    inertial rates about the motor axes, the azimuth rotor's w_pk + r_az_d = w_Bk + (r_az_d - eta_d)
+    and the elevation rotor's w_Be + r_el_d = w_Ae + (r_el_d - eps_d) (eqs 4c, 5b)."""
+    return r_az_d, r_el_d, omega_bk + (r_az_d - eta_d), omega_ae + (r_el_d - eps_d)
+
+
 def pickoff_measure(
     par, eta_d: float, eps_d: float, omega_bk: float, omega_ae: float, noise, i: int
 ) -> tuple[float, float, int]:

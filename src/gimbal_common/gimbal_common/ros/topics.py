@@ -28,4 +28,7 @@ FRAME_INNER = "gimbal_inner"  # A (r, e, d); r is the sensor's line of sight
 # The gimbal's joints, in this order wherever a message or a trace lists them (JointState names,
 # voltages, the loader's columns).
 JOINTS = ("azimuth", "elevation")
+# the motor side of each joint, in /gimbal/joint_states after JOINTS when a structural mode is on
+# (gimbal_plant.kernels.structure): the rotors' angles and rates, effort = the shaft's torque
+MOTOR_JOINTS = ("azimuth_motor", "elevation_motor")
 DISTURBANCE_NAMES = ("azimuth/dynamic", "elevation/dynamic", "azimuth/static", "elevation/static")

@@ -246,8 +246,10 @@ def joint_state(
 def joint_states(
     t_ns: int, position: Sequence[float], velocity: Sequence[float], effort: Sequence[float]
 ) -> bytes:
-    """The gimbal's joint angles (rad), relative rates (rad/s) and motor torques (N·m)."""
-    return joint_state(t_ns, topics.JOINTS, position, velocity, effort)
+    """The gimbal's joint angles (rad), relative rates (rad/s) and motor torques (N·m); with four
+    values each, then the motor side (topics.MOTOR_JOINTS: rotor angles, rates, shaft torques)."""
+    names = topics.JOINTS if len(position) == len(topics.JOINTS) else topics.JOINTS + topics.MOTOR_JOINTS
+    return joint_state(t_ns, names, position, velocity, effort)
 
 
 def motor_voltage(t_ns: int, joints: Sequence[str], volts: Sequence[float]) -> bytes:

@@ -9,6 +9,7 @@ its step's control flow, by job:
   rigid_body    the rigid-body joint accelerations
   etdrk4        one ETDRK4 substep and its nonlinear remainder
   step          the control step (the substeps of one period) and the outputs of an instant
+  structure     the two-inertia plant of an axis with its structural mode on, and its RK4 substep
   coefficients  ETDRK4's coefficients per (substep, elevation grid point)
 
 GimbalPlant (and so the plant node) calls these in the interpreter; the in-process engine's loop
@@ -30,4 +31,5 @@ from gimbal_plant.kernels.layout import *  # noqa: F403
 from gimbal_plant.kernels.limits import *  # noqa: F403
 from gimbal_plant.kernels.rigid_body import *  # noqa: F403
 from gimbal_plant.kernels.step import *  # noqa: F403
+from gimbal_plant.kernels.structure import *  # noqa: F403
 from gimbal_plant.kernels.torques import *  # noqa: F403

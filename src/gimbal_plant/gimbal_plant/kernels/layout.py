@@ -19,7 +19,10 @@ N_COEFFICIENTS = 124
 
 # state
 X_ETA, X_EPS, X_ETA_D, X_EPS_D, X_I_AZ, X_I_EL, X_LOS_E, X_LOS_D = range(8)
-N_STATE = 8
+# the rotors of the axes whose structural mode is on: angle relative to their carrier (azimuth: the
+# base P about k; elevation: the outer gimbal B about e) and its rate (structure.py); unused (0) else
+X_R_AZ, X_R_EL, X_R_AZ_D, X_R_EL_D = 8, 9, 10, 11
+N_STATE = 12
 
 # parameters
 P_KT_AZ, P_KT_EL = 0, 1  # motor torque constants, N m/A
@@ -37,7 +40,10 @@ P_TRAVEL_AZ, P_STOP_K_AZ, P_STOP_C_AZ = 37, 38, 39  # azimuth travel +-rad (0: n
 P_TRAVEL_EL, P_STOP_K_EL, P_STOP_C_EL = 40, 41, 42  # elevation travel and its stops
 P_CABLE_K_AZ, P_CABLE_C_AZ, P_CABLE_Q0_AZ = 43, 44, 45  # azimuth cable: N m/rad, N m s/rad, rad
 P_CABLE_K_EL, P_CABLE_C_EL, P_CABLE_Q0_EL = 46, 47, 48  # elevation cable restraint
-N_PARAMS = 49
+# structural mode per axis (structure.py): on (1.0) or off, shaft k N m/rad and c N m s/rad, rotor J_m
+P_FLEX_AZ, P_K_SH_AZ, P_C_SH_AZ, P_JM_AZ = 49, 50, 51, 52
+P_FLEX_EL, P_K_SH_EL, P_C_SH_EL, P_JM_EL = 53, 54, 55, 56
+N_PARAMS = 57
 
 # The step's torque row (the ``unb`` row of the step and output kernels), held over the step: eq (15),
 # T_S-EL = k_el cos(ph_el + eps), T_S-AZ = k_az cos(ph_az + eta); then the external disturbance
@@ -59,7 +65,10 @@ O_TM_AZ, O_TM_EL = 12, 13  # motor torques
 O_TD_AZ, O_TD_EL = 14, 15  # dynamic disturbance (A.5), (B.4)/(B.5)
 O_TS_AZ, O_TS_EL = 16, 17  # static unbalance (eq 15)
 O_LOS_E, O_LOS_D = 18, 19  # integrated inertial LOS angles
-N_OUTPUTS = 20
+# the motor side (structure.py): rotor angles and rates relative to their carriers, and the shaft
+# torques on the payloads; on an axis without its structural mode, the joint's and the motor torque
+O_R_AZ, O_R_EL, O_R_AZ_D, O_R_EL_D, O_TSH_AZ, O_TSH_EL = 20, 21, 22, 23, 24, 25
+N_OUTPUTS = 26
 
 
 def grid_index(eps: float) -> int:
@@ -73,6 +82,26 @@ def inertias(par) -> tuple[tuple[float, ...], tuple[float, ...]]:
         (par[P_A], par[P_A + 1], par[P_A + 2], par[P_A + 3], par[P_A + 4], par[P_A + 5]),
         (par[P_B], par[P_B + 1], par[P_B + 2], par[P_B + 3], par[P_B + 4], par[P_B + 5]),
     )
+
+
+def flexible(par) -> bool:
+    """Whether an axis has its structural mode on (the two-inertia plant, structure.py)."""
+    return par[P_FLEX_AZ] != 0.0 or par[P_FLEX_EL] != 0.0
+
+
+def motor_rates(par, x) -> tuple[float, float]:
+    """The motor-side rates (azimuth, elevation) of the state x: the rotor's where the axis's
+    structural mode is on, the joint's (the rotor turns with it) otherwise, rad/s."""
+    r_az = x[X_R_AZ_D] if par[P_FLEX_AZ] != 0.0 else x[X_ETA_D]
+    r_el = x[X_R_EL_D] if par[P_FLEX_EL] != 0.0 else x[X_EPS_D]
+    return r_az, r_el
+
+
+def motor_angles(par, x) -> tuple[float, float]:
+    """The motor-side angles (azimuth, elevation) of the state x (as motor_rates), rad."""
+    r_az = x[X_R_AZ] if par[P_FLEX_AZ] != 0.0 else x[X_ETA]
+    r_el = x[X_R_EL] if par[P_FLEX_EL] != 0.0 else x[X_EPS]
+    return r_az, r_el
 
 
 def substep_length(par, dt: float) -> float:

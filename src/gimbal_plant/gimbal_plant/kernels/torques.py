@@ -101,6 +101,21 @@ def joint_torques(
     ts_el = static_unbalance(unb[U_K_EL], unb[U_PH_EL], eps)
     t_az = tm_az + ts_az + friction(par[P_B_AZ], par[P_C_AZ], par[P_S_AZ], eta_d)
     t_el = tm_el + ts_el + friction(par[P_B_EL], par[P_C_EL], par[P_S_EL], eps_d)
+    t_az, t_el = joint_loads(par, unb, t_az, t_el, eta, eps, eta_d, eps_d)
+    if unb[U_CLAMP_AZ] != 0.0:  # a stuck rotor (added only while stuck, as the stops)
+        t_az += clamp_torque(par[P_STOP_K_AZ], par[P_STOP_C_AZ], unb[U_HOLD_AZ], eta, eta_d)
+    if unb[U_CLAMP_EL] != 0.0:
+        t_el += clamp_torque(par[P_STOP_K_EL], par[P_STOP_C_EL], unb[U_HOLD_EL], eps, eps_d)
+    return t_az, t_el, tm_az, tm_el, ts_az, ts_el
+
+
+def joint_loads(
+    par, unb, t_az: float, t_el: float, eta: float, eps: float, eta_d: float, eps_d: float
+) -> tuple[float, float]:
+    """The torques t_az, t_el on the joints with the loads of the joints themselves added: the
+    external disturbance torques (unb[U_TX_*]), past a travel limit the hard stop's torque
+    (stop_torque) and the cable restraint (cable_torque, where its stiffness or damping is not zero),
+    each only when non-zero. joint_torques' and the two-inertia plant's (structure.py) one copy."""
     tx_az, tx_el = unb[U_TX_AZ], unb[U_TX_EL]
     if tx_az != 0.0:
         t_az += tx_az
@@ -116,8 +131,4 @@ def joint_torques(
         t_az += cable_torque(par[P_CABLE_K_AZ], par[P_CABLE_C_AZ], par[P_CABLE_Q0_AZ], eta, eta_d)
     if par[P_CABLE_K_EL] != 0.0 or par[P_CABLE_C_EL] != 0.0:
         t_el += cable_torque(par[P_CABLE_K_EL], par[P_CABLE_C_EL], par[P_CABLE_Q0_EL], eps, eps_d)
-    if unb[U_CLAMP_AZ] != 0.0:  # a stuck rotor (added only while stuck, as the stops)
-        t_az += clamp_torque(par[P_STOP_K_AZ], par[P_STOP_C_AZ], unb[U_HOLD_AZ], eta, eta_d)
-    if unb[U_CLAMP_EL] != 0.0:
-        t_el += clamp_torque(par[P_STOP_K_EL], par[P_STOP_C_EL], unb[U_HOLD_EL], eps, eps_d)
-    return t_az, t_el, tm_az, tm_el, ts_az, ts_el
+    return t_az, t_el
