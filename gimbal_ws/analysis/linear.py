@@ -8,6 +8,10 @@ relative rate q = w - w_b), T_d: disturbance torque. J is the effective inertia 
 rigid-body dynamics give at rest (gimbal_plant: J* = 0.0115 kg m^2 by default).
 Gyro: eq (18). Traditional (Fig 2): V = K(s)(r - G w). Cascade (Fig 6): w_ref = K(s)(r - G w),
 V = G_PI(s)(w_ref - p), pick-off p = w (inertial) or q (relative). Saturations are not modelled.
+With the axis's structural mode on (docs/model.md#structural-mode), the two-inertia plant: J the
+payload's, the rotor J_m w_m' = K_t i - b (w_m - w_b) - T_sh on the armature (back-EMF of w_m - w_b),
+J w' = T_sh + T_d, T_sh = k theta + c (w_m - w), theta' = w_m - w; the pick-off on the motor side
+(p = w_m or w_m - w_b), the gyro on the payload (w).
 Discrete versions: plant and gyro ZOH at the control period, PIs as the controller discretizes them,
 signals sampled in the step order of docs/architecture.md. Transport delays of n samples (the gyro's
 output, the pick-off's reading, the drive's voltage: docs/model.md#transport-delays) are z^-n in the
@@ -45,6 +49,9 @@ class AxisPlant:
     viscous_friction: float = 0.0  # a_m*, N m s / rad
     source: str = "Table 1"
     voltage_delay_samples: int = 0  # the drive's transport delay, control periods
+    rotor_inertia: float = 0.0  # J_m of a structural mode (then ``inertia`` is the payload's), kg m^2
+    stiffness: float = 0.0  # k of its shaft, N m / rad (0: no structural mode)
+    damping: float = 0.0  # c of its shaft, N m s / rad
 
 
 def axis_plants(plant_params: Any = None) -> dict[str, AxisPlant]:
@@ -66,10 +73,12 @@ def axis_plants(plant_params: Any = None) -> dict[str, AxisPlant]:
             "the plant's axes are inertially coupled at rest: the per-axis analysis does not apply"
         )
     out = {}
-    for ch, acc, m in (
-        ("azimuth", acc_az[0], p.motor_azimuth),
-        ("elevation", acc_el[1], p.motor_elevation),
+    (k_az, c_az), (k_el, c_el) = p.shafts()
+    for ch, acc, m, flex in (
+        ("azimuth", acc_az[0], p.motor_azimuth, (p.structure_azimuth.on, k_az, c_az)),
+        ("elevation", acc_el[1], p.motor_elevation, (p.structure_elevation.on, k_el, c_el)),
     ):
+        mode = {"rotor_inertia": m.rotor_inertia, "stiffness": flex[1], "damping": flex[2]} if flex[0] else {}
         out[ch] = AxisPlant(
             inertia=1.0 / acc,
             resistance=m.resistance,
@@ -79,12 +88,20 @@ def axis_plants(plant_params: Any = None) -> dict[str, AxisPlant]:
             viscous_friction=m.viscous_friction,
             source="gimbal_plant parameters",
             voltage_delay_samples=m.voltage_delay_samples,
+            **mode,
         )
     return out
 
 
+PLANT_OUTPUTS = ["w", "q", "wm", "qm"]
+
+
 def plant_ss(ax: AxisPlant) -> control.StateSpace:
-    """States [w, i]; inputs [V, Td, wb]; outputs [w, q = w - wb]."""
+    """States [w, i] (with a structural mode [w, w_m, theta, i]); inputs [V, Td, wb]; outputs [w,
+    q = w - wb, wm, qm = wm - wb]: the payload's inertial and relative rates and the motor side's
+    (the payload's where the axis has no structural mode)."""
+    if ax.stiffness > 0.0:
+        return _two_inertia_ss(ax)
     j, r, l_, kt, ke, bv = (
         ax.inertia,
         ax.resistance,
@@ -95,9 +112,31 @@ def plant_ss(ax: AxisPlant) -> control.StateSpace:
     )
     a = [[-bv / j, kt / j], [-ke / l_, -r / l_]]
     b = [[0.0, 1.0 / j, bv / j], [1.0 / l_, 0.0, ke / l_]]
-    c = [[1.0, 0.0], [1.0, 0.0]]
-    d = [[0.0, 0.0, 0.0], [0.0, 0.0, -1.0]]
-    return control.ss(a, b, c, d, inputs=["V", "Td", "wb"], outputs=["w", "q"], name="plant")
+    c = [[1.0, 0.0], [1.0, 0.0], [1.0, 0.0], [1.0, 0.0]]
+    d = [[0.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 0.0, 0.0], [0.0, 0.0, -1.0]]
+    return control.ss(a, b, c, d, inputs=["V", "Td", "wb"], outputs=PLANT_OUTPUTS, name="plant")
+
+
+def _two_inertia_ss(ax: AxisPlant) -> control.StateSpace:
+    """plant_ss of an axis with its structural mode (states [w, w_m, theta, i])."""
+    jl, jm, k, c = ax.inertia, ax.rotor_inertia, ax.stiffness, ax.damping
+    r, l_, kt, ke, bv = (
+        ax.resistance,
+        ax.inductance,
+        ax.torque_constant,
+        ax.back_emf_constant,
+        ax.viscous_friction,
+    )
+    a = [
+        [-c / jl, c / jl, k / jl, 0.0],
+        [c / jm, -(c + bv) / jm, -k / jm, kt / jm],
+        [-1.0, 1.0, 0.0, 0.0],
+        [0.0, -ke / l_, 0.0, -r / l_],
+    ]
+    b = [[0.0, 1.0 / jl, 0.0], [0.0, 0.0, bv / jm], [0.0, 0.0, 0.0], [1.0 / l_, 0.0, ke / l_]]
+    c_ = [[1.0, 0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]]
+    d = [[0.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 0.0, 0.0], [0.0, 0.0, -1.0]]
+    return control.ss(a, b, c_, d, inputs=["V", "Td", "wb"], outputs=PLANT_OUTPUTS, name="plant")
 
 
 def gyro_tf(g: GyroParams) -> control.TransferFunction:
@@ -224,7 +263,7 @@ def _loop(model: Model, channel: str, structure: str, feedback: str, discrete: b
     if "gyro" in lag:
         gyro = control.series(gyro, lag["gyro"])
     applied = "Vd" if "voltage" in lag else "V"
-    plant = control.ss(plant, inputs=[applied, "Td", "wb"], outputs=["w", "q"], name="plant")
+    plant = control.ss(plant, inputs=[applied, "Td", "wb"], outputs=PLANT_OUTPUTS, name="plant")
     gyro = control.ss(gyro, inputs="w", outputs="wg", name="gyro")
     filtered = gains.notch.enabled or gains.lowpass.enabled
     last = "u" if filtered else "V"  # the last PI's output; through the loop filters it is V
@@ -242,7 +281,7 @@ def _loop(model: Model, channel: str, structure: str, feedback: str, discrete: b
     if structure == "cascade":
         inner = control.tf2ss(pi_tf(gains.inner.kp, gains.inner.ki, dt, disc))
         systems.append(control.ss(inner, inputs="ei", outputs=last, name="inner"))
-        p = "w" if feedback == "inertial" else "q"
+        p = "wm" if feedback == "inertial" else "qm"  # the motor side (the payload's when rigid)
         if "pickoff" in lag:
             systems.append(control.ss(lag["pickoff"], inputs=p, outputs="pd", name="pickoff"))
             p = "pd"
@@ -301,16 +340,24 @@ def open_loops(
     if "gyro" in lag:
         gyro = gyro * lag["gyro"]
     p_wv = control.ss2tf(p[0, 0])
+    flex = m.plants[channel].stiffness > 0.0  # the inner loop closes on the motor side
+    p_mv = control.ss2tf(p[2, 0]) if flex else p_wv
     if "voltage" in lag:
         p_wv = p_wv * lag["voltage"]
+        p_mv = p_mv * lag["voltage"] if flex else p_wv
     if gains.notch.enabled or gains.lowpass.enabled:  # the filters act on the voltage command
         p_wv = p_wv * filter_tf(gains, dt)
+        p_mv = p_mv * filter_tf(gains, dt) if flex else p_wv
     k_outer = pi_tf(gains.outer.kp, gains.outer.ki, dt, disc)
     if structure == "traditional":
         return {"outer": control.minreal(k_outer * gyro * p_wv, verbose=False)}
     k_inner = pi_tf(gains.inner.kp, gains.inner.ki, dt, disc)
-    l_inner = control.minreal(k_inner * p_wv, verbose=False)
-    if "pickoff" in lag:
+    l_inner = control.minreal(k_inner * p_mv, verbose=False)
+    if flex:  # w_ref -> w through the inner loop closed on w_m (through the pick-off's delay)
+        loop = l_inner * lag["pickoff"] if "pickoff" in lag else l_inner
+        t_inner = control.minreal(k_inner * p_wv * control.feedback(1, loop), verbose=False)
+        l_inner = control.minreal(loop, verbose=False) if "pickoff" in lag else l_inner
+    elif "pickoff" in lag:
         t_inner = control.feedback(l_inner, lag["pickoff"])
         l_inner = control.minreal(l_inner * lag["pickoff"], verbose=False)
     else:

@@ -3,8 +3,8 @@ on, one with each source alone and one with none, on the study machinery (gimbal
 in-process or on Dask), and the table of what each contributes.
 
 ``error_sources(scenario)`` is the one list of a scenario's sources: derived from what the scenario
-turns on (base motion, unbalance, friction, cable restraint, external torques, the gyro's and the
-pick-off's errors), each with the settings that switch it off. A source's alone-run switches every
+turns on (base motion, unbalance, friction, cable restraint, structural mode, external torques, the
+gyro's and the pick-off's errors), each with the settings that switch it off. A source's alone-run switches every
 other source off. The loop elements (the loop filters) are not sources (alone they make no jitter):
 their effect is the all-on run's jitter with the element off (``loop_elements``).
 
@@ -107,6 +107,14 @@ def error_sources(scenario: Any) -> list[Source]:
     ]  # fmt: skip
     if cable:
         out.append(Source("cable_restraint", "the cable restraint's spring and damper", tuple(cable), motion))
+    structure = [
+        (f"plant.structure.{j}.{kind}", "0 Hz" if kind == "frequency" else 0.0)
+        for j in CHANNELS for kind in ("frequency", "damping_ratio", "stiffness", "damping")
+        if _nonzero(plant[f"structure.{j}.{kind}"])
+    ]  # fmt: skip
+    if structure:
+        out.append(Source("structural_mode", "the structural mode (payload on a torsional shaft)",
+                          tuple(structure), motion))  # fmt: skip
     if spec.disturbance_torque.azimuth is not None or spec.disturbance_torque.elevation is not None:
         out.append(Source("external_torque", "the external disturbance torques (disturbance_torque)",
                           (("disturbance_torque", {}),)))  # fmt: skip

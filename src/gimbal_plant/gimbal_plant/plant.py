@@ -222,15 +222,15 @@ def check_stop_stability(params: PlantParams, h: float) -> None:
     for name, rate in {**stop_rates(params), **structure_rates(params)}.items():
         if rate * h > STOP_STABILITY:
             need = math.ceil(rate * h * params.integrator.substeps / STOP_STABILITY)
-            what, knobs = {
-                "limits": ("stop", "stop_stiffness/stop_damping"),
-                "cable": ("cable restraint", "stiffness/damping"),
-                "structure": ("structural mode (with the armature's pole)", "frequency/stiffness"),
+            what, fix = {
+                "limits": ("stop too stiff", "lower stop_stiffness/stop_damping or set "),
+                "cable": ("cable restraint too stiff", "lower stiffness/damping or set "),
+                "structure": ("two-inertia plant (its mode and the armature's pole) too fast", "set "),
             }[name.split(".")[0]]
             raise ParameterError(
                 name,
-                f"{what} too stiff for the substep {h:g} s (|lambda| h = {rate * h:.2f} > {STOP_STABILITY}):"
-                f" lower {knobs} or set integrator.substeps >= {need}",
+                f"{what} for the substep {h:g} s (|lambda| h = {rate * h:.2f} > {STOP_STABILITY}):"
+                f" {fix}integrator.substeps >= {need}",
             )
 
 
