@@ -19,6 +19,7 @@ import pytest
 from delays_on import DELAYS_ON
 from loop_filters import FILTERS_ON
 from noisy_gyro import NOISY_GYRO
+from structure_modes import STRUCTURE_ON
 
 from gimbal_ws.engine.run import run_engine
 from gimbal_ws.rundata.runconfig import from_scenario
@@ -84,6 +85,14 @@ CASES = {
         )
         for loop in ("cascade", "traditional")
     },
+    "structural modes, friction, current limit, cascade": (
+        "vibration_2hz",
+        "cascade",
+        {**STRUCTURE_ON, "motor.elevation.coulomb_friction": 0.01, "motor.azimuth.current_limit": 2.0},
+        {},
+        {"inner_feedback": "relative"},
+    ),
+    "structural modes, traditional": ("test2_a2", "traditional", STRUCTURE_ON, {}, {}),
 }
 
 
@@ -166,6 +175,8 @@ def test_the_case_list_exercises_what_it_claims(backend):
     tr = run_engine(_config(*CASES["hard stops on both joints"]), compiled=True)
     travel = np.array([STOPS["limits.azimuth.travel"], STOPS["limits.elevation.travel"]])
     assert (np.abs(tr.joint_position) > travel).any(axis=0).all()  # both joints in contact
+    tr = run_engine(_config(*CASES["structural modes, traditional"]), compiled=True)
+    assert np.abs(tr.motor_position - tr.joint_position).max() > 1e-5  # the shafts twist
 
 
 def test_recordings_of_both_loops_are_identical(tmp_path, backend):
