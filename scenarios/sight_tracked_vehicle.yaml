@@ -3,7 +3,7 @@
 # and yaw less) and its fore-aft and lateral vibration (~1.2 g and ~0.9 g rms at 20-150 Hz: track-pad and
 # engine content) on the static unbalance, a tactical-grade FOG (fog_tactical: 0.1 deg/sqrt(h) ARW, 0.75 deg/h bias
 # instability, 0.1 % scale factor), bearing and seal friction, the cable harness across each joint,
-# and the elevation payload's structural mode (100 Hz, near the cascade rate loop's ~105 Hz crossover)
+# and the elevation payload's structural mode (100 Hz, at the cascade rate loop's 98 Hz crossover)
 # with the notch on the elevation's voltage command that keeps that loop stable (docs/budget.md).
 # Zero LOS-rate command: what remains is the jitter. Requirement 50 urad RMS per axis.
 version: 1
@@ -61,7 +61,7 @@ overrides:
     cable.elevation: {stiffness: 0.15, damping: 0.0005}
     structure.elevation: {frequency: 100 Hz, damping_ratio: 0.05}   # the payload on its shaft
     integrator.substeps: 2     # the two-inertia plant's RK4: |lambda| h <= 1 at 1 kHz
-  controller:   # a wide notch at the inner loop's crossover on the rotor alone (~330 Hz without it)
+  controller:   # a wide notch where the inner loop crosses over on the rotor alone
     elevation.notch: {enabled: true, frequency_hz: 150.0, width_hz: 600.0, depth_db: 15.0}
   gyro:
     preset: fog_tactical

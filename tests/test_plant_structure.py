@@ -89,8 +89,8 @@ def test_resonance_and_anti_resonance_where_the_two_inertia_model_puts_them(tmp_
     _, h_motor = _h1(u[skip:], traces.motor_velocity[skip:, 1], fs)
     resonance = _extremum(f, np.abs(h_motor), 60.0, 100.0, 1.0)
     anti = _extremum(f, np.abs(h_load), 60.0, analytic_res - 2.0, -1.0)
-    assert resonance == pytest.approx(analytic_res, rel=0.01), (resonance, analytic_res)  # measured 0.03 %
-    assert anti == pytest.approx(analytic_anti, rel=0.01), (anti, analytic_anti)  # measured 0.1 %
+    assert resonance == pytest.approx(analytic_res, rel=0.01), (resonance, analytic_res)  # measured -0.01 %
+    assert anti == pytest.approx(analytic_anti, rel=0.01), (anti, analytic_anti)  # measured -0.17 %
 
 
 def _jacobi(p: PlantParams, w_p: np.ndarray):
