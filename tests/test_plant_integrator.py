@@ -74,7 +74,7 @@ def _accuracy_vs_reference(duration: float, method: str = "Radau", independent: 
     volts = rng.uniform(-12.0, 12.0, (n, 2))
     p = PlantParams()
     ours = _run_plant(p, volts)
-    x = ours[0].copy()
+    x = ours[0][:8].copy()  # the rigid plant's state (the rotors' entries unused)
     worst = 0.0
     plant = GimbalPlant(p)
     for k in range(n):
@@ -86,7 +86,7 @@ def _accuracy_vs_reference(duration: float, method: str = "Radau", independent: 
 
             def f(t, y, u=u, w0=w0, wd=wd, b=b):
                 w = (w0[0] + wd[0] * t, w0[1] + wd[1] * t, w0[2] + wd[2] * t)
-                return plant.derivative(y, u[0], u[1], w, wd, b.linear_accel)
+                return plant.derivative(y, u[0], u[1], w, wd, b.linear_accel)[:8]
 
         tol = dict(rtol=1e-10, atol=1e-12) if method == "Radau" else dict(rtol=1e-12, atol=1e-14)
         sol = solve_ivp(f, (0.0, DT), x, method=method, **tol)

@@ -315,12 +315,17 @@ class GimbalPlant:
         self, x: tuple[float, ...], u_az: float, u_el: float, w_p: tuple, w_p_dot: tuple, lin_acc: tuple,
         torque: tuple[float, float] = (0.0, 0.0),
     ) -> list[float]:  # fmt: skip
-        """Full state derivative (for reference integrators and tests); voltages as applied,
-        ``torque``: the external disturbance torques (azimuth, elevation), N m."""
+        """Full state derivative (for reference integrators and tests; the rotors' rows 0 where no
+        structural mode is on); voltages as applied, ``torque``: the external disturbance torques
+        (azimuth, elevation), N m."""
         eta, eps, eta_d, eps_d, i_az, i_el = (float(v) for v in x[:6])
         par = self.kernel_params
         unb = (*kernels.unbalance_terms(*self._unbalance_masses(), *plane_components(lin_acc)), *torque)
         unb = kernels.torque_row(unb, self.clamp)
+        if self.params.flexible:
+            a, b = kernels.inertias(par)
+            z = tuple(float(v) for v in x)
+            return list(kernels.flex_derivative(par, a, b, unb, z, *w_p, *w_p_dot, u_az, u_el))
         t_az, t_el, *_ = kernels.joint_torques(par, unb, eta, eps, eta_d, eps_d, i_az, i_el)
         hdd, edd, _, wae, wad, _, _ = kernels.accelerations_fast(
             par[kernels.P_A : kernels.P_A + 6], par[kernels.P_B : kernels.P_B + 6],
@@ -329,7 +334,7 @@ class GimbalPlant:
         ma, me = self.params.motor_azimuth, self.params.motor_elevation
         di_az = (u_az - ma.resistance * i_az - ma.back_emf_constant * eta_d) / ma.inductance
         di_el = (u_el - me.resistance * i_el - me.back_emf_constant * eps_d) / me.inductance
-        return [eta_d, eps_d, hdd, edd, di_az, di_el, wae, wad]
+        return [eta_d, eps_d, hdd, edd, di_az, di_el, wae, wad, 0.0, 0.0, 0.0, 0.0]
 
     def _unbalance_masses(self) -> tuple[float, float, float, float, float, float]:
         par = self.kernel_params
