@@ -35,10 +35,14 @@ def test_the_sources_follow_the_scenario(tmp_path: Path) -> None:
     names = [s.name for s in bd.error_sources(sight)]
     assert names == [
         "base_angular_vibration", "static_unbalance", "dynamic_unbalance", "friction", "cable_restraint",
-        "gyro_arw", "gyro_bias_instability", "gyro_scale_factor",
+        "structural_mode", "gyro_arw", "gyro_bias_instability", "gyro_scale_factor",
     ]  # fmt: skip
     by = {s.name: s for s in bd.error_sources(sight)}
     assert by["friction"].via == by["cable_restraint"].via == "base_angular_vibration"
+    assert by["structural_mode"].via == "base_angular_vibration"
+    assert dict(by["structural_mode"].off) == {  # the frequency with its unit, as a scenario writes it
+        "plant.structure.elevation.frequency": "0 Hz", "plant.structure.elevation.damping_ratio": 0.0,
+    }  # fmt: skip
     assert dict(by["cable_restraint"].off) == {
         "plant.cable.azimuth.stiffness": 0.0, "plant.cable.azimuth.damping": 0.0,
         "plant.cable.elevation.stiffness": 0.0, "plant.cable.elevation.damping": 0.0,
