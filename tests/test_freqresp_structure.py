@@ -22,9 +22,8 @@ FREQS = [40.0, 80.0, 125.0]
 
 
 def _points(settings: list[str]):
-    points, _, _ = run_freqresp(
-        SCENARIO, "cmd.elevation", "elevation", FREQS, None, "traditional", [parse_assignment(s) for s in settings]
-    )
+    settings_ = [parse_assignment(s) for s in settings]
+    points, _, _ = run_freqresp(SCENARIO, "cmd.elevation", "elevation", FREQS, None, "traditional", settings_)
     return points
 
 

@@ -202,6 +202,23 @@ def test_bad_structure_parameter_exits_2_with_one_line(tmp_path: Path) -> None:
     assert len(lines) == 1 and "bad.yaml:6" in lines[0] and "missing unit" in lines[0], done.stderr
 
 
+def test_a_study_varies_the_frequency_with_its_unit(tmp_path: Path, capsys) -> None:
+    from gimbal_ws.cli import main
+
+    study = tmp_path / "modes.yaml"
+    body = (
+        f"version: 1\nname: modes\nscenario: {REPO / 'scenarios/sight_tracked_vehicle.yaml'}\nseed: 7\n"
+        "set:\n  duration: 0.2 s\ngrid:\n  plant.structure.elevation.frequency: [{a}, {b}]\n"
+    )
+    study.write_text(body.format(a="60 Hz", b="100 Hz"))
+    assert main(["study", str(study), "--workers", "1", "--out", str(tmp_path / "out"), "--no-progress"]) == 0
+    rows = (tmp_path / "out" / "results.csv").read_text().splitlines()
+    assert len(rows) == 3 and all(",ok" in r for r in rows[1:])
+    study.write_text(body.format(a="60", b="100"))  # bare numbers: refused at the grid's line
+    assert main(["study", str(study), "--workers", "1", "--out", str(tmp_path / "bad"), "--no-progress"]) == 2
+    assert "modes.yaml:8: plant.structure.elevation.frequency: missing unit" in capsys.readouterr().err
+
+
 def test_a_mode_too_fast_for_the_substep_is_refused() -> None:
     p = PlantParams.from_flat({"structure.elevation.frequency": 80.0})  # 1 substep at 1 kHz
     with pytest.raises(

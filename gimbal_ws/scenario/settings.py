@@ -92,6 +92,16 @@ def is_parameter(key: str) -> bool:
     return data_path(key)[0] == "overrides"
 
 
+def parameter_unit(key: str) -> str | None:
+    """The unit a parameter ``key`` (``plant.structure.elevation.frequency``) is written with in a
+    scenario (its params class's ``flat_units``), None for a plain number or a scenario field."""
+    path = data_path(key)
+    if path[0] != "overrides" or len(path) != 3:
+        return None
+    cls = ovr.params_class(str(path[1]))
+    return cls.flat_units().get(str(path[2])) if cls is not None and hasattr(cls, "flat_units") else None
+
+
 def apply(data: Any, settings: list[Setting]) -> tuple[dict[str, Any], dict[Path, Setting]]:
     """A copy of the scenario ``data`` with ``settings`` applied (later ones win), and where each
     changed field came from (data path -> Setting) for error messages."""

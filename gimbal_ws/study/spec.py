@@ -313,9 +313,10 @@ class Study:
 
 
 def written(key: str, si: float, dim: Any) -> Any:
-    """How a value in SI is written into the scenario: parameters take bare SI numbers, scenario
-    quantities a string with the SI unit of the distribution's dimension."""
-    if st.is_parameter(key) or dim is None:
+    """How a value in SI is written into the scenario: parameters take bare SI numbers (but those
+    declared with a unit, ``st.parameter_unit``), scenario quantities a string with the SI unit of
+    the distribution's dimension."""
+    if dim is None or (st.is_parameter(key) and st.parameter_unit(key) is None):
         return si
     return f"{si!r} {SI_UNITS.get(dim, '')}".strip()
 
@@ -329,7 +330,7 @@ def grid_value(key: str, raw: Any) -> Any:
 
 
 def grid_written(key: str, raw: Any) -> Any:
-    if st.is_parameter(key):
+    if st.is_parameter(key) and st.parameter_unit(key) is None:
         try:
             return quantity(raw)[0]
         except units.UnitError:
