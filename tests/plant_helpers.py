@@ -1,8 +1,12 @@
-"""Shared helpers for the plant tests: random inertia tensors and reference kinematics."""
+"""Shared helpers for the plant tests: random inertia tensors and reference kinematics, and the check
+that a bad plant override is refused in one line at its own line of the scenario."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
+import pytest
 from gimbal_plant.dynamics import c_ab, c_bp, rigid_body_accelerations
 from gimbal_plant.params import PlantParams
 
@@ -72,3 +76,16 @@ def balanced_rate_run(scenario: str, loop: str, duration: float, base, commands,
         controller={**ControllerParams().to_flat(), "structure": loop, **controller},
         motion={"base": base.to_spec(), "commands": commands.to_spec()},
     )
+
+
+def assert_plant_override_refused(tmp_path: Path, body: str, words: str) -> None:
+    """A scenario whose only plant override is ``body`` (one line) fails to load with one error, at
+    that line (6), saying ``words``."""
+    from gimbal_ws.scenario.loader import ScenarioError, load_scenario
+
+    path = tmp_path / "bad.yaml"
+    path.write_text(f"version: 1\nname: bad\nduration: 1 s\noverrides:\n  plant:\n    {body}\n")
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    assert len(info.value.errors) == 1 and info.value.line == 6, str(info.value)
+    assert words in str(info.value)

@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 from gimbal_plant.dynamics import body_rates, kinetic_energy
 from gimbal_plant.params import ParameterError, PlantParams
+from plant_helpers import assert_plant_override_refused
 
 from gimbal_ws.engine.run import run_engine
 from gimbal_ws.rundata.runconfig import from_scenario
-from gimbal_ws.scenario.loader import ScenarioError, load_scenario
+from gimbal_ws.scenario.loader import load_scenario
 from gimbal_ws.scenario.settings import parse_assignment
 
 REPO = Path(__file__).resolve().parents[1]
@@ -100,12 +101,7 @@ def test_damping_decays_at_c_over_2j(tmp_path: Path) -> None:
     ],
 )
 def test_bad_cable_parameters_are_one_line_each(tmp_path: Path, body: str, words: str) -> None:
-    path = tmp_path / "bad.yaml"
-    path.write_text(f"version: 1\nname: bad\nduration: 1 s\noverrides:\n  plant:\n    {body}\n")
-    with pytest.raises(ScenarioError) as info:
-        load_scenario(path)
-    assert len(info.value.errors) == 1 and info.value.line == 6, str(info.value)
-    assert words in str(info.value)
+    assert_plant_override_refused(tmp_path, body, words)
 
 
 def test_cable_too_stiff_for_the_substep_is_refused() -> None:

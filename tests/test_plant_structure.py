@@ -18,12 +18,13 @@ from gimbal_plant.base import BaseSample
 from gimbal_plant.dynamics import body_rates, kinetic_energy
 from gimbal_plant.params import ParameterError, PlantParams
 from gimbal_plant.plant import GimbalPlant, check_stop_stability
+from plant_helpers import assert_plant_override_refused
 from scipy import signal
 
 from gimbal_ws.analysis.frequency_response import excitation
 from gimbal_ws.engine.run import run_engine
 from gimbal_ws.rundata.runconfig import from_scenario
-from gimbal_ws.scenario.loader import ScenarioError, load_scenario
+from gimbal_ws.scenario.loader import load_scenario
 from gimbal_ws.scenario.settings import parse_assignment
 
 REPO = Path(__file__).resolve().parents[1]
@@ -182,12 +183,7 @@ def test_stiff_shafts_approach_the_rigid_plant() -> None:
     ],
 )  # fmt: skip
 def test_bad_structure_parameters_are_one_line_each(tmp_path: Path, body: str, words: str) -> None:
-    path = tmp_path / "bad.yaml"
-    path.write_text(f"version: 1\nname: bad\nduration: 1 s\noverrides:\n  plant:\n    {body}\n")
-    with pytest.raises(ScenarioError) as info:
-        load_scenario(path)
-    assert len(info.value.errors) == 1 and info.value.line == 6, str(info.value)
-    assert words in str(info.value)
+    assert_plant_override_refused(tmp_path, body, words)
 
 
 def test_bad_structure_parameter_exits_2_with_one_line(tmp_path: Path) -> None:
