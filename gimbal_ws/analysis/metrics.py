@@ -262,6 +262,9 @@ def limit_seconds(
     vlim, ilim, r, ke, travel = (plant_par[i] for i in _LIMIT_PARAMS[channel])
     drive = (vlim, ilim, r, ke)
     v, q, q_d = traces.voltage[:, j], traces.joint_position[:, j], traces.joint_velocity[:, j]
+    m_d = traces.motor_velocity[:, j]
+    if np.isfinite(m_d).any():  # a structural mode: the drive sees the motor's rate (kernels.motor_rates)
+        q_d = m_d
     from gimbal_ws.engine import jit
 
     compiled = jit.limit_counts()  # the same kernel compiled (the same counts, ~100x faster), or None
