@@ -6,8 +6,8 @@ in-process or on Dask), and the table of what each contributes.
 turns on (base motion, unbalance, friction, cable restraint, structural mode, external torques,
 the gyro's and the pick-off's errors), each with the settings that switch it off. A source's
 alone-run switches every other source off. The loop elements (the loop filters) are not sources
-(alone they make no jitter):
-their effect is the all-on run's jitter with the element off (``loop_elements``).
+(alone they make no jitter): their effect is the all-on run's jitter with the element off
+(``loop_elements``).
 
 The jitter is the metrics' ``los_jitter_urad`` per channel (gimbal_ws.analysis.metrics): the RMS
 about its mean of the LOS angle error over the last ``metrics.jitter_window`` of the run.
