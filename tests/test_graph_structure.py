@@ -16,4 +16,4 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
     ("loop", "composed"), [("cascade", True), ("traditional", True), ("cascade", False)]
 )  # fmt: skip
 def test_graph_equals_engine_with_structural_mode(ros_domain, tmp_path, loop, composed):
-    assert_graph_equals_engine(tmp_path, loop, composed, "plant", STRUCTURE_ON)
+    assert_graph_equals_engine(tmp_path, loop, composed, {"plant": STRUCTURE_ON})
