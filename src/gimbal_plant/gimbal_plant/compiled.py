@@ -26,7 +26,17 @@ BUILD = KernelBuild(
     name="gimbal_plant_kernels_aot",
     modules=tuple(
         f"gimbal_plant.kernels.{m}"
-        for m in ("layout", "limits", "torques", "faults", "rigid_body", "etdrk4", "step", "coefficients")
+        for m in (
+            "layout",
+            "limits",
+            "torques",
+            "faults",
+            "rigid_body",
+            "etdrk4",
+            "structure",
+            "step",
+            "coefficients",
+        )
     ),
     declared_in=__name__,
     exports={
