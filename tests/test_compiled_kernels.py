@@ -25,6 +25,7 @@ from gimbal_sensors.gyro import RateGyro
 from gimbal_sensors.params import GyroParams
 from loop_filters import FILTERS_ON
 from noisy_gyro import NOISY_GYRO
+from structure_modes import STRUCTURE_ON
 
 from gimbal_common import compiled
 from gimbal_control import compiled as control_build
@@ -53,6 +54,7 @@ CASES = {  # (plant, gyro, controller) flat settings over the defaults
         {"mode": "tracking"},
     ),
     "transport delays on every signal": (DELAYS_ON["plant"], DELAYS_ON["gyro"], DELAYS_ON["controller"]),
+    "structural modes, friction": ({**STRUCTURE_ON, "motor.elevation.coulomb_friction": 0.01}, {}, {}),
     "friction, current limit, two substeps, stops": (
         {
             "motor.azimuth.coulomb_friction": 0.02,
@@ -108,7 +110,8 @@ def _loop(case: str, interpreted: bool, monkeypatch, steps: int = 1500) -> list[
         w_bk = ck.outer_axis_rate(o.eps, o.omega_A[0], o.omega_A[2])
         p_az, p_el = pick.measure(o.eta_d, o.eps_d, w_bk, o.omega_A[1])
         v_az, v_el = ctl.step(0.05, -0.03, 0.02, 0.01, y, p_az, p_el, o.los_angle_e, o.los_angle_d)
-        out.append((*o[:4], *o.omega_A, *o.omega_B, *o[6:], *y, p_az, p_el, v_az, v_el, *ctl.kernel_state))
+        flat = [v for field in o for v in (field if isinstance(field, tuple) else (field,))]
+        out.append((*flat, *y, p_az, p_el, v_az, v_el, *ctl.kernel_state))
         y = gyro.step(o.omega_A)
         plant.step(v_az, v_el, base, DT, fault=None)
         out.append(tuple(plant.state) + tuple(gyro.state))
