@@ -74,7 +74,7 @@ def run_scenario(study: Study, index: int, full: bool = False):
     seeds = {s.key.split(".")[1]: s.value for s in settings if s.key in _SEED_KEYS}
     spec = base.spec.model_copy(update={"seeds": base.spec.seeds.model_copy(update=seeds)})
     overrides = {k: dict(v) for k, v in base.overrides.items()}
-    presets = set()  # sections given a preset by the run (expanded as the loader does)
+    rechecked = set()  # sections given a preset (expanded as the loader does) or a quantity with its unit
     try:
         for s in params:
             path = st.data_path(s.key)
@@ -86,9 +86,9 @@ def run_scenario(study: Study, index: int, full: bool = False):
                 current[int(path[3])] = value
                 value = current
             overrides[section][name] = value
-            if name == PRESET:
-                presets.add(section)
-        for section in presets:
+            if name == PRESET or st.parameter_unit(s.key) is not None:
+                rechecked.add(section)
+        for section in rechecked:
             flat = {n: (v, ("overrides", section, n)) for n, v in overrides[section].items()}
             varied = {str(st.data_path(s.key)[2]) for s in params if str(st.data_path(s.key)[1]) == section}
             resolved = frozenset(base.overrides[section]) - varied  # the base's quantities are converted
