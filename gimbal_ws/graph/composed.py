@@ -77,7 +77,9 @@ def main(argv: list[str] | None = None) -> int:
             delivery.connect(nodes)
             return delivery.close
         local = Counter(topic for node in nodes for topic in node.publishers_by_topic)
-        recorder = RecorderNode(args.out, metadata, local_topics=local)
+        # real time: the bag is written by a process of its own (no chunk work between the ticks)
+        realtime = metadata.get("run", {}).get("time_mode") == "realtime"
+        recorder = RecorderNode(args.out, metadata, local_topics=local, own_process=realtime)
         delivery.connect(nodes, record=recorder.record_local, recorded=recorder.local_topics)
         executor.add_node(recorder)
 

@@ -40,6 +40,7 @@ from gimbal_common import protocol
 from gimbal_ws.recording import msgdefs
 from gimbal_ws.recording.qos import Qos, completed, offered
 from gimbal_ws.recording.writer import RunWriter
+from gimbal_ws.recording.writer_process import ProcessWriter
 
 # ROS's own topics, and the graph's unrecorded ones (the lockstep start handshake: not data).
 DEFAULT_EXCLUDE = ("/rosout", "/parameter_events", *ports.unrecorded())
@@ -65,11 +66,15 @@ class RecorderNode(Node):
         graph_topics: Iterable[str] = (),
         local_topics: Mapping[str, int] | None = None,
         arrivals: bool = False,
+        own_process: bool = False,
         **node_kwargs,
     ) -> None:
         skip_generator()  # type support without the message code generator (0.2 s of CPU)
         super().__init__(node_name, **node_kwargs)
-        self.writer = RunWriter(Path(out), metadata, derive_tf=derive_tf)
+        # ``own_process``: the bag written by a child process (a real-time composed graph: no
+        # chunk work in the graph's thread; gimbal_ws.recording.writer_process)
+        make_writer = ProcessWriter if own_process else RunWriter
+        self.writer = make_writer(Path(out), metadata, derive_tf=derive_tf)
         # Derived topics (/tf, /tf_static, /robot_description) are written by the writer from the
         # joint states; a DDS copy of them (e.g. a robot_state_publisher's) is not recorded twice.
         self._exclude = set(exclude) | (set(ports.DERIVED) if derive_tf else set())
