@@ -11,7 +11,9 @@ exits 0. Tied to the runner like every node (``gimbal_common.ros.lifeline``).
 
 The nodes hand each other their messages in-process (``gimbal_common.ros.inprocess``: the same CDR
 bytes, delivered from the executor, DDS only for subscribers outside the process) and hand the
-recorder every message they publish (``RecorderNode.record_local``).
+recorder every message they publish (``RecorderNode.record_local``). In real time the recorder's
+bag is written by a process of its own (``gimbal_ws.recording.writer_process``): its chunks' records
+and compression took 2-5 ms of the graph's one thread every ~200 steps (docs/realtime.md).
 """
 
 from __future__ import annotations

@@ -131,6 +131,8 @@ class ProcessWriter:
             self._drain_out(block=True)
             self._proc.stdin.close()
             self._final = self._reply("close")
+        except OSError as exc:  # the pipe is gone
+            raise WriterProcessError(f"{self.path}: the writer process is gone ({exc})") from None
         finally:
             self._end()
         return self.counts()
