@@ -17,17 +17,20 @@ REPO = Path(__file__).resolve().parents[1]
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 
-def test_realtime_run_records_the_whole_run_and_follows_the_command(ros_domain, tmp_path):
+@pytest.mark.parametrize("composed", [False, True], ids=["per-node", "composed"])
+def test_realtime_run_records_the_whole_run_and_follows_the_command(ros_domain, tmp_path, composed):
     """What a realtime run guarantees, however loaded the machine: clean exits, a recording that
     starts at the plant's first sample, and a realtime report whose counts are the runner's and the
     recording's. Tracking is judged only when the run reports itself not degraded (a starved run's
-    loop may be late by design: the report then says why, and that is what is checked)."""
+    loop may be late by design: the report then says why, and that is what is checked). Composed,
+    the bag is written by the recorder's own process (gimbal_ws.recording.writer_process)."""
     config = from_scenario(load_scenario(REPO / "scenarios" / "test1_S2.yaml"), "traditional")
     config.duration = 2.0
     config.control_rate = 200.0  # the loop is rate-agnostic; 200 Hz keeps a loaded 2-core CI honest
-    result = run_graph(config, tmp_path, mode="realtime")
+    result = run_graph(config, tmp_path, mode="realtime", composed=composed)
     assert all(code == 0 for code in result.exit_codes.values())
     n = config.n_steps
+    assert result.recorded["/tf"] == result.recorded["/gimbal/joint_states"]  # derived, one each
     traces = load_traces(result.bag).held()
     assert traces.t[0] == 0.0  # the start gate: the recording begins with the plant's first sample
     report = result.extra["realtime"]
