@@ -96,6 +96,13 @@ def _software_versions() -> dict[str, str]:  # a process's packages do not chang
     return out
 
 
+def check_metadata(name: str, data: Mapping[str, str]) -> None:
+    """TypeError unless every key and value of metadata record ``name`` is a str."""
+    bad = [k for k, v in data.items() if not isinstance(k, str) or not isinstance(v, str)]
+    if bad:
+        raise TypeError(f"metadata {name!r}: keys and values must be str (offending keys: {bad})")
+
+
 def ros_type_name(msg: Any) -> str:
     """``pkg/msg/Type`` of an rclpy message instance."""
     cls = type(msg)
@@ -155,9 +162,7 @@ class RunWriter:
     # -- setup ---------------------------------------------------------------------------------
     def add_metadata(self, name: str, data: Mapping[str, str]) -> None:
         """An MCAP metadata record (string keys and values)."""
-        bad = [k for k, v in data.items() if not isinstance(k, str) or not isinstance(v, str)]
-        if bad:
-            raise TypeError(f"metadata {name!r}: keys and values must be str (offending keys: {bad})")
+        check_metadata(name, data)
         self._drain()
         self._mcap.add_metadata(name, dict(data))
 

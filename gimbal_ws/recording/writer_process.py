@@ -28,6 +28,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, BinaryIO
 
+from gimbal_ws.recording.writer import RunWriter, check_metadata
+
 SEND_BYTES = 8192  # messages buffered before a send (about 6 steps of the full graph)
 WRITE_MAX = 65536  # bytes one write hands the pipe while the graph runs (a bounded copy)
 PIPE_BYTES = 1 << 20  # the pipe's capacity asked for (the system's default limit)
@@ -89,9 +91,7 @@ class ProcessWriter:
         self._call("add_topic", topic, type_name, qos)
 
     def add_metadata(self, name: str, data: Mapping[str, str]) -> None:
-        bad = [k for k, v in data.items() if not isinstance(k, str) or not isinstance(v, str)]
-        if bad:
-            raise TypeError(f"metadata {name!r}: keys and values must be str (offending keys: {bad})")
+        check_metadata(name, data)  # here, where the caller is
         self._call("add_metadata", name, dict(data))
 
     def write(self, topic: str, cdr: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> None:
@@ -223,8 +223,6 @@ def serve(fd: int, out: BinaryIO) -> int:
     """The child: apply the frames read from ``fd`` to a RunWriter until ``close`` (or the end of
     its input: the parent died), then answer the counts on ``out``. An error of ``open`` (the
     bag cannot be created) is answered to the parent, which raises it."""
-    from gimbal_ws.recording.writer import RunWriter
-
     writer: RunWriter | None = None
     channels: list[str] = []
     while True:
