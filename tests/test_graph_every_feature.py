@@ -6,11 +6,11 @@ the delay lines and the filters' states within one step)."""
 from __future__ import annotations
 
 import pytest
-from test_graph_cable import CABLE_ON
 from delays_on import DELAYS_ON
 from graph_vs_engine import assert_graph_equals_engine
 from loop_filters import FILTERS_ON
 from structure_modes import STRUCTURE_ON
+from test_graph_cable import CABLE_ON
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
