@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pytest
 
 from gimbal_ws.engine.run import run_engine
 from gimbal_ws.graph.runner import run_graph
@@ -18,6 +19,11 @@ from gimbal_ws.rundata.traces import RunTraces
 from gimbal_ws.scenario.loader import load_scenario
 
 SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "test2_a2.yaml"
+
+# The graphs each check runs: both loops composed, and the cascade one process per node.
+GRAPH_KINDS = pytest.mark.parametrize(
+    ("loop", "composed"), [("cascade", True), ("traditional", True), ("cascade", False)]
+)  # fmt: skip
 
 
 def _config(loop: str) -> RunConfig:

@@ -5,7 +5,7 @@ cable_torque) through GimbalPlant as the engine's compiled loop."""
 from __future__ import annotations
 
 import pytest
-from graph_vs_engine import assert_graph_equals_engine
+from graph_vs_engine import GRAPH_KINDS, assert_graph_equals_engine
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 CABLE_ON = {
@@ -14,8 +14,6 @@ CABLE_ON = {
 }  # fmt: skip
 
 
-@pytest.mark.parametrize(
-    ("loop", "composed"), [("cascade", True), ("traditional", True), ("cascade", False)]
-)  # fmt: skip
+@GRAPH_KINDS
 def test_graph_equals_engine_with_cable_restraint(ros_domain, tmp_path, loop, composed):
     assert_graph_equals_engine(tmp_path, loop, composed, {"plant": CABLE_ON})

@@ -8,15 +8,13 @@ from __future__ import annotations
 
 import pytest
 from delays_on import DELAYS_ON
-from graph_vs_engine import assert_graph_equals_engine
+from graph_vs_engine import GRAPH_KINDS, assert_graph_equals_engine
 from test_delays import assert_gyro_shifted
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 
-@pytest.mark.parametrize(
-    ("loop", "composed"), [("cascade", True), ("traditional", True), ("cascade", False)]
-)  # fmt: skip
+@GRAPH_KINDS
 def test_graph_equals_engine_with_transport_delays(ros_domain, tmp_path, loop, composed):
     engine, graph = assert_graph_equals_engine(tmp_path, loop, composed, DELAYS_ON)
     for traces in (engine, graph):

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import pytest
 from delays_on import DELAYS_ON
-from graph_vs_engine import assert_graph_equals_engine
+from graph_vs_engine import GRAPH_KINDS, assert_graph_equals_engine
 from loop_filters import FILTERS_ON
 from structure_modes import STRUCTURE_ON
 from test_graph_cable import CABLE_ON
@@ -21,6 +21,6 @@ EVERY_FEATURE = {
 }
 
 
-@pytest.mark.parametrize(("loop", "composed"), [("cascade", True), ("traditional", True), ("cascade", False)])
+@GRAPH_KINDS
 def test_graph_equals_engine_with_every_feature_on(ros_domain, tmp_path, loop, composed):
     assert_graph_equals_engine(tmp_path, loop, composed, EVERY_FEATURE)

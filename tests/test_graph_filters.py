@@ -5,14 +5,12 @@ kernels (gimbal_control.kernels.biquad_step) through the core classes as the eng
 from __future__ import annotations
 
 import pytest
-from graph_vs_engine import assert_graph_equals_engine
+from graph_vs_engine import GRAPH_KINDS, assert_graph_equals_engine
 from loop_filters import FILTERS_ON
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 
-@pytest.mark.parametrize(
-    ("loop", "composed"), [("cascade", True), ("traditional", True), ("cascade", False)]
-)  # fmt: skip
+@GRAPH_KINDS
 def test_graph_equals_engine_with_loop_filters(ros_domain, tmp_path, loop, composed):
     assert_graph_equals_engine(tmp_path, loop, composed, {"controller": FILTERS_ON})

@@ -6,14 +6,12 @@ it (gimbal_sensors.kernels.motor_side_rates), as the engine's compiled loop does
 from __future__ import annotations
 
 import pytest
-from graph_vs_engine import assert_graph_equals_engine
+from graph_vs_engine import GRAPH_KINDS, assert_graph_equals_engine
 from structure_modes import STRUCTURE_ON
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 
-@pytest.mark.parametrize(
-    ("loop", "composed"), [("cascade", True), ("traditional", True), ("cascade", False)]
-)  # fmt: skip
+@GRAPH_KINDS
 def test_graph_equals_engine_with_structural_mode(ros_domain, tmp_path, loop, composed):
     assert_graph_equals_engine(tmp_path, loop, composed, {"plant": STRUCTURE_ON})
