@@ -18,7 +18,7 @@ from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
-from . import engine, graph, paper, recording, startup, studies, verbs
+from . import budget, engine, graph, paper, recording, startup, studies, verbs
 from .harness import (
     ROOT,
     BenchError,
@@ -41,6 +41,7 @@ SUBJECTS = {
     "verbs": verbs,
     "studies": studies,
     "study-scale": SimpleNamespace(groups=studies.scale_groups),
+    "budget": budget,
     "paper": paper,
 }
 
