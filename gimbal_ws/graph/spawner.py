@@ -208,13 +208,16 @@ def warm(preload: Sequence[str] = PRELOAD) -> None:
     """Everything a node process does before its first step that is the same in every run: the
     imports (``preload``), the C type support of every type the graph uses, the software versions
     a recording's metadata holds, the schemas of every recorded topic (from the message packages'
-    share directories), the params classes' resolved field types. Done once in the server,
-    inherited by every child it forks."""
+    share directories), the params classes' resolved field types, the nodes' compiled kernels
+    (loaded where built). Done once in the server, inherited by every child it forks."""
     import importlib
 
     from gimbal_common.params import resolve_type_hints
     from gimbal_common.ros import ports
 
+    from gimbal_control import compiled as control_kernels
+    from gimbal_plant import compiled as plant_kernels
+    from gimbal_sensors import compiled as sensor_kernels
     from gimbal_ws.recording import msgdefs
     from gimbal_ws.recording.writer import software_versions
 
@@ -227,6 +230,8 @@ def warm(preload: Sequence[str] = PRELOAD) -> None:
         full = msgdefs.normalize_type(type_name)
         msgdefs.full_definition(full), msgdefs.type_hash(full), msgdefs.first_field_is_stamp(full)
     resolve_type_hints()
+    for build in (plant_kernels, sensor_kernels, control_kernels):
+        build.kernels()
 
 
 def serve(sock_fd: int, cpus: Sequence[int] = (), preload: Sequence[str] = PRELOAD) -> int:
