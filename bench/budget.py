@@ -25,6 +25,7 @@ def groups(quick: bool) -> list[Group]:
                         "--out",
                         str(d / "b"),
                     ],
+                    ok_codes=(0, 1),  # 1: an axis fails the scenario's requirement (the example's do)
                 ),
                 Case(
                     "engine run of the budget's scenario",

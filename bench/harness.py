@@ -252,6 +252,7 @@ class Case:
     timeout_s: float = 600.0
     figures: Callable[[str], dict[str, float]] | None = None
     tree_rss: bool = False  # also the whole process tree's resident memory (Sample.tree_rss_mib)
+    ok_codes: tuple[int, ...] = (0,)  # the exit statuses of a completed command (budget: 1, a failed axis)
 
 
 Derived = Callable[[dict[str, Sample]], dict[str, dict[str, float]]]
@@ -319,7 +320,7 @@ def measure_group(group: Group, trees: list[Tree], s: Settings) -> dict[str, Any
                         case.tree_rss,
                     )  # fmt: skip
                     shutil.rmtree(scratch, ignore_errors=True)
-                    if sample.code != 0:
+                    if sample.code not in case.ok_codes:
                         tail = (sample.stderr or sample.stdout)[-1500:]
                         raise BenchError(f"{case.name} ({tree.label}) exited {sample.code}: {tail}")
                     if kind == "pair":
