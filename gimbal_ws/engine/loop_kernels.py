@@ -15,30 +15,22 @@ import gimbal_plant.kernels
 
 def kernel_modules() -> tuple[ModuleType, ...]:
     """The modules whose every function is compiled: the components' kernels and the loop."""
+    import importlib
+
     import gimbal_common.delay_line
     import gimbal_common.faults
     import gimbal_common.timeouts
     import gimbal_control.kernels
     import gimbal_sensors.kernels
-    from gimbal_plant.kernels import (
-        coefficients,
-        etdrk4,
-        faults,
-        layout,
-        limits,
-        rigid_body,
-        step,
-        structure,
-        torques,
-    )
+    from gimbal_plant.kernels import MODULES
 
     from gimbal_ws.engine import steploop
 
-    # gimbal_plant.kernels by job (its package namespace holds no function of its own);
+    # gimbal_plant.kernels by job (MODULES; its package namespace holds no function of its own);
     # gimbal_common.faults: the F_* layout the kernels read; gimbal_common.timeouts: the gyro
     # timeout's and the watchdog's rules (Python-only helpers of both are registered but never
     # called from the loop, so never compiled); gimbal_common.delay_line: the transport delays
-    plant = layout, limits, torques, faults, rigid_body, etdrk4, structure, step, coefficients
+    plant = tuple(importlib.import_module(f"gimbal_plant.kernels.{m}") for m in MODULES)
     kernels = *plant, gimbal_sensors.kernels, gimbal_control.kernels
     common = gimbal_common.delay_line, gimbal_common.faults, gimbal_common.timeouts
     return (*kernels, *common, steploop)

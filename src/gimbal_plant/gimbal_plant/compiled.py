@@ -13,7 +13,7 @@ from types import ModuleType
 
 from gimbal_common.compiled import KernelBuild, load
 
-from gimbal_plant.kernels import N_OUTPUTS, N_PARAMS, N_STATE, N_TORQUE_ROW
+from gimbal_plant.kernels import MODULES, N_OUTPUTS, N_PARAMS, N_STATE, N_TORQUE_ROW
 
 _PAR, _X, _ROW = (
     f"UniTuple(float64, {N_PARAMS})",
@@ -24,20 +24,7 @@ _F6 = ", ".join(["float64"] * 6)
 
 BUILD = KernelBuild(
     name="gimbal_plant_kernels_aot",
-    modules=tuple(
-        f"gimbal_plant.kernels.{m}"
-        for m in (
-            "layout",
-            "limits",
-            "torques",
-            "faults",
-            "rigid_body",
-            "etdrk4",
-            "structure",
-            "step",
-            "coefficients",
-        )
-    ),
+    modules=tuple(f"gimbal_plant.kernels.{m}" for m in MODULES),
     declared_in=__name__,
     exports={
         "plant_step": (

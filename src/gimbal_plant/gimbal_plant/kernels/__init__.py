@@ -17,8 +17,8 @@ GimbalPlant (and so the plant node) calls these in the interpreter; the in-proce
 (gimbal_ws.engine.jit), so both execute the same operations in the same order. Rules for these
 modules: scalars and indexable float containers (tuples or lists in the interpreter; tuples or 1-D
 float arrays compiled) in, tuples of floats out; math only; no raising, no objects. Every function
-of them is compiled (gimbal_ws.engine.loop_kernels lists the modules). The package's namespace
-holds every public name of its modules (star imports: each module's names are listed once, in the
+of them is compiled (``MODULES``: by the engine's loop and the plant node's build). The package's
+namespace holds every public name of its modules (star imports: each module's names are listed once, in the
 module), for callers that want the plant's kernels as one.
 """
 
@@ -33,3 +33,17 @@ from gimbal_plant.kernels.rigid_body import *  # noqa: F403
 from gimbal_plant.kernels.step import *  # noqa: F403
 from gimbal_plant.kernels.structure import *  # noqa: F403
 from gimbal_plant.kernels.torques import *  # noqa: F403
+
+# The modules above, in the order numba registers them (a module after those it calls): the one list
+# of what is compiled, for gimbal_ws.engine.loop_kernels and gimbal_plant.compiled.
+MODULES = (
+    "layout",
+    "limits",
+    "torques",
+    "faults",
+    "rigid_body",
+    "etdrk4",
+    "structure",
+    "step",
+    "coefficients",
+)
