@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from bisect import bisect_right
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any, ClassVar, Protocol
 
 import numpy as np
@@ -40,8 +40,19 @@ class _FromBoth:
         return self.both(t)[1]
 
 
+class _FieldSpec:
+    """``to_spec`` of a dataclass signal: its type and its fields in their order, what
+    ``signal_from_spec`` passes back to the class as keywords."""
+
+    __slots__ = ()
+    KIND: ClassVar[str]
+
+    def to_spec(self) -> dict[str, Any]:
+        return {"type": self.KIND, **{f.name: getattr(self, f.name) for f in fields(self)}}
+
+
 @dataclass(frozen=True)
-class Constant:
+class Constant(_FieldSpec):
     KIND: ClassVar[str] = "constant"
 
     level: float = 0.0
@@ -55,12 +66,9 @@ class Constant:
     def both(self, t: float) -> tuple[float, float]:
         return self.level, 0.0
 
-    def to_spec(self) -> dict[str, Any]:
-        return {"type": self.KIND, "level": self.level}
-
 
 @dataclass(frozen=True)
-class Step:
+class Step(_FieldSpec):
     """``before`` for t < t0, ``after`` from t0 on; derivative 0 everywhere (impulse dropped)."""
 
     KIND: ClassVar[str] = "step"
@@ -78,12 +86,9 @@ class Step:
     def both(self, t: float) -> tuple[float, float]:
         return self.value(t), 0.0
 
-    def to_spec(self) -> dict[str, Any]:
-        return {"type": self.KIND, "t0": self.t0, "before": self.before, "after": self.after}
-
 
 @dataclass(frozen=True)
-class Ramp(_FromBoth):
+class Ramp(_FromBoth, _FieldSpec):
     """``initial`` until t0, then rising with ``slope`` until ``t_end`` (None: forever), then held."""
 
     KIND: ClassVar[str] = "ramp"
@@ -104,18 +109,9 @@ class Ramp(_FromBoth):
             return self.initial + self.slope * (self.t_end - self.t0), 0.0
         return self.initial + self.slope * (t - self.t0), self.slope
 
-    def to_spec(self) -> dict[str, Any]:
-        return {
-            "type": self.KIND,
-            "t0": self.t0,
-            "slope": self.slope,
-            "t_end": self.t_end,
-            "initial": self.initial,
-        }
-
 
 @dataclass(frozen=True)
-class Sinusoid(_FromBoth):
+class Sinusoid(_FromBoth, _FieldSpec):
     """``offset + amplitude * sin(2π f t + phase)`` (f in Hz, phase in rad)."""
 
     KIND: ClassVar[str] = "sinusoid"
@@ -129,15 +125,6 @@ class Sinusoid(_FromBoth):
         w = 2.0 * math.pi * self.frequency_hz
         arg = w * t + self.phase
         return self.offset + self.amplitude * math.sin(arg), self.amplitude * w * math.cos(arg)
-
-    def to_spec(self) -> dict[str, Any]:
-        return {
-            "type": self.KIND,
-            "amplitude": self.amplitude,
-            "frequency_hz": self.frequency_hz,
-            "phase": self.phase,
-            "offset": self.offset,
-        }
 
 
 @dataclass(frozen=True)
