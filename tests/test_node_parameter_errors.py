@@ -68,15 +68,6 @@ def test_shipped_params_files_are_accepted(ros_domain):
     assert code == 2 and len(err) == 1 and "parameter mode must be" in err[0], err
 
 
-def test_a_stop_too_stiff_for_the_control_period_stops_the_plant(ros_domain):
-    code, err = _run(
-        "plant_node", "-p", "limits.elevation.stop_stiffness:=100000.0", "-p", "control_rate:=200.0",
-        ros_domain=ros_domain,
-    )  # fmt: skip
-    assert code == 2 and len(err) == 1, err
-    assert "limits.elevation: stop too stiff" in err[0] and "integrator.substeps >=" in err[0], err
-
-
 @pytest.mark.parametrize(
     ("node", "given", "expect"),
     [
@@ -102,22 +93,32 @@ def test_a_runtime_parameter_out_of_range_is_one_line(ros_domain, node, given, e
     assert code == 2 and len(err) == 1 and expect in err[0], err
 
 
-def test_a_whole_number_where_a_rate_is_meant_is_that_rate(ros_domain):
-    # control_rate:=200 (an integer) runs at 200 Hz: the refusal of a stop too stiff names its period.
-    code, err = _run(
-        "plant_node", "-p", "limits.elevation.stop_stiffness:=100000.0", "-p", "control_rate:=200",
-        ros_domain=ros_domain,
-    )  # fmt: skip
-    assert code == 2 and len(err) == 1 and "stop too stiff for the substep 0.005 s" in err[0], err
+STIFF_STOP = "limits.elevation.stop_stiffness:=100000.0"
 
 
-def test_a_loop_filter_the_control_rate_cannot_run_stops_the_controller(ros_domain):
-    code, err = _run(
-        "controller_node", "-p", "elevation.notch.enabled:=true", "-p", "elevation.notch.frequency_hz:=600.0",
-        ros_domain=ros_domain,
-    )  # fmt: skip
+@pytest.mark.parametrize(
+    ("node", "given", "expect"),
+    [
+        # a stop too stiff for the control period stops the plant
+        (
+            "plant_node",
+            (STIFF_STOP, "control_rate:=200.0"),
+            ("limits.elevation: stop too stiff", "integrator.substeps >="),
+        ),
+        # control_rate:=200 (an integer) runs at 200 Hz: the refusal names its period
+        ("plant_node", (STIFF_STOP, "control_rate:=200"), ("stop too stiff for the substep 0.005 s",)),
+        # a loop filter the control rate cannot run stops the controller
+        (
+            "controller_node",
+            ("elevation.notch.enabled:=true", "elevation.notch.frequency_hz:=600.0"),
+            ("notch", "Nyquist"),
+        ),
+    ],
+)
+def test_settings_the_control_period_cannot_run_stop_the_node_with_one_line(ros_domain, node, given, expect):
+    code, err = _run(node, *(a for g in given for a in ("-p", g)), ros_domain=ros_domain)
     assert code == 2 and len(err) == 1, err
-    assert "notch" in err[0] and "Nyquist" in err[0], err
+    assert all(e in err[0] for e in expect), err
 
 
 @pytest.mark.parametrize(
