@@ -5,7 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from gimbal_control.params import load_controller_params
 from gimbal_plant.params import ParameterError, PlantParams, load_plant_params
+from gimbal_sensors.params import load_gyro_params
 
 CONFIG = Path(__file__).resolve().parents[1] / "src" / "gimbal_plant" / "config" / "plant.yaml"
 
@@ -74,17 +76,27 @@ def test_yaml_file_errors(tmp_path: Path) -> None:
     bad.write_text("plant_node:\n  ros__parameters:\n    motor:\n      azimuth:\n        resistance: -1.0\n")
     with pytest.raises(ParameterError, match=r"bad\.yaml: motor\.azimuth\.resistance: must be > 0"):
         load_plant_params(bad)
-    bad.write_text("plant_node:\n  parameters: {}\n")
-    with pytest.raises(ParameterError, match="ros__parameters"):
-        load_plant_params(bad)
-    bad.write_text("a: [1, 2\n")
-    with pytest.raises(ParameterError, match="not valid YAML"):
-        load_plant_params(bad)
-    with pytest.raises(ParameterError, match="cannot read"):
-        load_plant_params(tmp_path / "missing.yaml")
     ok = tmp_path / "ok.yaml"
     ok.write_text("plant_node:\n  ros__parameters:\n    integrator: {substeps: 2}\n")
     assert load_plant_params(ok).integrator.substeps == 2
+
+
+@pytest.mark.parametrize(
+    ("text", "expect"),
+    [
+        ("plant_node:\n  parameters: {}\n", "ros__parameters"),
+        ("natural_frequency: 50\n", "ros__parameters"),
+        ("a: [1, 2\n", "not valid YAML"),
+        (None, "cannot read"),
+    ],
+)
+@pytest.mark.parametrize("load", [load_plant_params, load_gyro_params, load_controller_params])
+def test_every_core_package_refuses_an_unusable_file(tmp_path: Path, load, text, expect) -> None:
+    path = tmp_path / "bad.yaml"
+    if text is not None:  # None: the file is missing
+        path.write_text(text)
+    with pytest.raises(ParameterError, match=expect):
+        load(path)
 
 
 def test_one_parameter_error_and_one_file_reader_for_every_core_package(tmp_path: Path) -> None:

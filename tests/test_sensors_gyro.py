@@ -146,6 +146,3 @@ def test_bad_yaml_file(tmp_path: Path) -> None:
     f.write_text("gyro_node:\n  ros__parameters:\n    bias_instability: {model: pink}\n")
     with pytest.raises(ParameterError, match="bias_instability.model: must be one of none"):
         load_gyro_params(f)
-    f.write_text("natural_frequency: 50\n")
-    with pytest.raises(ParameterError, match="ros__parameters"):
-        load_gyro_params(f)
