@@ -8,14 +8,28 @@ import re
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
 from gimbal_ws.graph.isolation import claim_domain, isolated_env
-from gimbal_ws.live import discovery
+from gimbal_ws.live import daemon_link, discovery
 
 BIN = Path(sys.executable).parent
+
+
+@pytest.fixture
+def own_domain() -> Iterator[tuple[int, dict[str, str]]]:
+    """A ROS domain of this test's own (nothing runs in it unless the test starts it) and the
+    environment of a process in it; any graph daemon left there is stopped at the end."""
+    with claim_domain() as claim:
+        env = isolated_env(claim.domain_id)
+        try:
+            yield claim.domain_id, env
+        finally:
+            if daemon_link.socket_path(env).exists():
+                _gimbal_ws(env, "daemon", "stop")
 
 
 def test_the_profile_announces_at_the_chosen_period_and_a_users_own_profile_wins(tmp_path) -> None:
@@ -30,19 +44,13 @@ def test_the_profile_announces_at_the_chosen_period_and_a_users_own_profile_wins
 
 
 @pytest.mark.ros
-def test_fast_dds_takes_the_profile_without_complaint(tmp_path) -> None:
-    claim = claim_domain()
-    try:
-        env = discovery.environment(isolated_env(claim.domain_id), tmp_path)
-        code = (
-            "import rclpy; rclpy.init(); n = rclpy.create_node('profile_check'); "
-            "n.destroy_node(); rclpy.shutdown(); print('ok')"
-        )
-        out = subprocess.run(
-            [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120
-        )
-    finally:
-        claim.release()
+def test_fast_dds_takes_the_profile_without_complaint(tmp_path, own_domain) -> None:
+    env = discovery.environment(own_domain[1], tmp_path)
+    code = (
+        "import rclpy; rclpy.init(); n = rclpy.create_node('profile_check'); "
+        "n.destroy_node(); rclpy.shutdown(); print('ok')"
+    )
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "ok"
     assert "error" not in out.stderr.lower(), out.stderr  # Fast DDS reports a bad profile on stderr
@@ -70,20 +78,14 @@ print(loaded_before, type(cov).__name__, numpy.linalg.norm([3.0, 4.0]), type(sys
 
 @pytest.mark.ros
 @pytest.mark.parametrize("verb", [("topic", "list"), ("node", "list")])
-def test_list_verbs_in_an_empty_domain_stop_soon_and_say_nothing_was_found(verb) -> None:
-    claim = claim_domain()  # a domain of its own: nothing runs in it
-    try:
-        env = isolated_env(claim.domain_id)
-        out = subprocess.run(
-            [str(BIN / "gimbal-ws"), *verb], env=env, capture_output=True, text=True, timeout=120
-        )
-    finally:
-        claim.release()
+def test_list_verbs_in_an_empty_domain_stop_soon_and_say_nothing_was_found(verb, own_domain) -> None:
+    domain_id, env = own_domain
+    out = _gimbal_ws(env, *verb)
     assert out.returncode == 0, out.stderr
     assert out.stdout == ""
     match = re.search(r"no (topics|nodes) found in ROS domain (\d+) within ([\d.]+) s", out.stderr)
     assert match, out.stderr
-    assert int(match[2]) == claim.domain_id
+    assert int(match[2]) == domain_id
     # It listened about DISCOVERY_EMPTY_S, not the 5 s it used to wait (its own clock: the process's
     # start-up on a loaded machine is not part of the bound).
     assert discovery.DISCOVERY_EMPTY_S <= float(match[3]) < discovery.DISCOVERY_MAX_S + 1.0
@@ -106,76 +108,58 @@ def _gimbal_ws(env: dict[str, str], *args: str) -> subprocess.CompletedProcess:
 @pytest.mark.parametrize(
     "args", [("topic", "echo", "/nobody/publishes", "--once"), ("param", "get", "no_such_node", "x")]
 )
-def test_a_verb_that_finds_nothing_names_the_domain_it_looked_in(args) -> None:
-    claim = claim_domain()  # a domain of its own: nothing runs in it
-    try:
-        out = _gimbal_ws(isolated_env(claim.domain_id), *args, "--timeout", "0.5")
-    finally:
-        claim.release()
+def test_a_verb_that_finds_nothing_names_the_domain_it_looked_in(args, own_domain) -> None:
+    domain_id, env = own_domain
+    out = _gimbal_ws(env, *args, "--timeout", "0.5")
     assert out.returncode == 1, out.stderr
-    assert f"in ROS domain {claim.domain_id} within 0.5 s" in out.stderr
+    assert f"in ROS domain {domain_id} within 0.5 s" in out.stderr
     assert "Traceback" not in out.stderr and len(out.stderr.splitlines()) == 1, out.stderr
 
 
 @pytest.mark.ros
-def test_a_daemon_started_by_hand_answers_then_ends_after_its_idle_bound() -> None:
-    from gimbal_ws.live import daemon_link
-
-    claim = claim_domain()
-    try:
-        env = isolated_env(claim.domain_id)
-        path = daemon_link.socket_path(env)
-        assert _gimbal_ws(env, "daemon", "status").returncode == 1
-        started = _gimbal_ws(env, "daemon", "start", "--idle", "3")
-        assert started.returncode == 0, started.stderr
-        status = _gimbal_ws(env, "daemon", "status")
-        assert status.returncode == 0 and "idle bound 3 s" in status.stdout, status.stdout + status.stderr
-        answered = int(re.search(r"(\d+) requests answered", status.stdout)[1])
-        # an empty domain, answered by the daemon: from a shell, without the ROS libraries' re-exec
-        listed = _gimbal_ws(_as_from_a_shell(env), "topic", "list")
-        assert listed.returncode == 0 and listed.stdout == "", listed.stderr
-        assert f"no topics found in ROS domain {claim.domain_id}" in listed.stderr
-        later = _gimbal_ws(env, "daemon", "status")
-        assert int(re.search(r"(\d+) requests answered", later.stdout)[1]) >= answered + 2  # list + status
-        # It ends by itself once idle for 3 s (bounded: a loaded machine may be slow to notice).
-        deadline = time.monotonic() + 60
-        while path.exists() and time.monotonic() < deadline:
-            time.sleep(0.2)
-        assert not path.exists()
-        assert _gimbal_ws(env, "daemon", "status").returncode == 1
-    finally:
-        _gimbal_ws(isolated_env(claim.domain_id), "daemon", "stop")
-        claim.release()
+def test_a_daemon_started_by_hand_answers_then_ends_after_its_idle_bound(own_domain) -> None:
+    domain_id, env = own_domain
+    path = daemon_link.socket_path(env)
+    assert _gimbal_ws(env, "daemon", "status").returncode == 1
+    started = _gimbal_ws(env, "daemon", "start", "--idle", "3")
+    assert started.returncode == 0, started.stderr
+    status = _gimbal_ws(env, "daemon", "status")
+    assert status.returncode == 0 and "idle bound 3 s" in status.stdout, status.stdout + status.stderr
+    answered = int(re.search(r"(\d+) requests answered", status.stdout)[1])
+    # an empty domain, answered by the daemon: from a shell, without the ROS libraries' re-exec
+    listed = _gimbal_ws(_as_from_a_shell(env), "topic", "list")
+    assert listed.returncode == 0 and listed.stdout == "", listed.stderr
+    assert f"no topics found in ROS domain {domain_id}" in listed.stderr
+    later = _gimbal_ws(env, "daemon", "status")
+    assert int(re.search(r"(\d+) requests answered", later.stdout)[1]) >= answered + 2  # list + status
+    # It ends by itself once idle for 3 s (bounded: a loaded machine may be slow to notice).
+    deadline = time.monotonic() + 60
+    while path.exists() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not path.exists()
+    assert _gimbal_ws(env, "daemon", "status").returncode == 1
 
 
 @pytest.mark.ros
-def test_a_stale_daemon_socket_means_no_daemon_and_the_verbs_discover_themselves() -> None:
+def test_a_stale_daemon_socket_means_no_daemon_and_the_verbs_discover_themselves(own_domain) -> None:
     import socket
 
-    from gimbal_ws.live import daemon_link
-
-    claim = claim_domain()
+    domain_id, env = own_domain
+    path = daemon_link.socket_path(env)
+    path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
+    with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as dead:  # a daemon that died
+        dead.bind(str(path))
     try:
-        env = isolated_env(claim.domain_id)
-        path = daemon_link.socket_path(env)
-        path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
-        with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as dead:  # a daemon that died
-            dead.bind(str(path))
-        try:
-            # From a shell: the socket is there, so the ROS libraries' re-exec is deferred
-            # (gimbal_ws.live.ros_libraries), then done when no daemon answers.
-            out = _gimbal_ws(_as_from_a_shell(env), "node", "list")
-        finally:
-            path.unlink()
+        # From a shell: the socket is there, so the ROS libraries' re-exec is deferred
+        # (gimbal_ws.live.ros_libraries), then done when no daemon answers.
+        out = _gimbal_ws(_as_from_a_shell(env), "node", "list")
     finally:
-        claim.release()
+        path.unlink()
     assert out.returncode == 0, out.stderr
-    assert f"no nodes found in ROS domain {claim.domain_id}" in out.stderr
+    assert f"no nodes found in ROS domain {domain_id}" in out.stderr
 
 
 def test_the_daemon_socket_is_per_domain_and_discovery_setting() -> None:
-    from gimbal_ws.live import daemon_link
-
     base = {"ROS_DOMAIN_ID": "7", "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
     path = daemon_link.socket_path(base)
     assert path.name.startswith("graph-7-")
@@ -237,15 +221,12 @@ daemon.wait()
 
 
 @pytest.mark.ros
-def test_up_s_daemon_ends_when_its_owner_dies_however() -> None:
+def test_up_s_daemon_ends_when_its_owner_dies_however(own_domain) -> None:
     import os
     import signal
 
-    from gimbal_ws.live import daemon_link
-
-    claim = claim_domain()
+    env = own_domain[1]
     try:
-        env = isolated_env(claim.domain_id)
         # an owner as `up` is: the daemon is its child, tied to it by GIMBAL_PARENT_PID
         owner = subprocess.Popen([sys.executable, "-c", PARENT], env=env, stdout=subprocess.PIPE, text=True)
         daemon_pid = int(owner.stdout.readline())
@@ -262,7 +243,6 @@ def test_up_s_daemon_ends_when_its_owner_dies_however() -> None:
     finally:
         with contextlib.suppress(ProcessLookupError, NameError):
             os.kill(daemon_pid, signal.SIGKILL)
-        claim.release()
 
 
 def _alive(pid: int) -> bool:
