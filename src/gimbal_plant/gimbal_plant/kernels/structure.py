@@ -68,43 +68,51 @@ def shaft_torque(stiffness: float, damping: float, r: float, q: float, r_d: floa
     return stiffness * (r - q) + damping * (r_d - q_d)
 
 
+def rotor_torques(
+    flex: float, k_sh: float, c_sh: float, viscous: float, coulomb: float, smoothing_rate: float,
+    stop_k: float, stop_c: float, clamp: float, hold: float, tm: float, ts: float,
+    r: float, q: float, r_d: float, q_d: float,
+) -> tuple[float, float, float]:  # fmt: skip
+    """One axis's torques before the joint's own loads: (on the payload's joint, on the rotor, the
+    shaft's), N m. With its mode on (flex) the shaft carries the rotor's motor torque tm and friction
+    to the payload, and a stuck rotor's clamp (clamp on, at hold) holds the rotor; without it, the
+    motor torque and friction act on the joint (the rotor torque 0, the shaft's the motor torque).
+    ts: the joint's static unbalance (eq 15)."""
+    if flex != 0.0:
+        sh = shaft_torque(k_sh, c_sh, r, q, r_d, q_d)
+        rot = tm + friction(viscous, coulomb, smoothing_rate, r_d) - sh
+        if clamp != 0.0:
+            rot += clamp_torque(stop_k, stop_c, hold, r, r_d)
+        return sh + ts, rot, sh
+    return tm + ts + friction(viscous, coulomb, smoothing_rate, q_d), 0.0, tm
+
+
 def flex_torques(par, unb, z, wbn: float, wbe: float):
     """The torques of the state z (X_*) with B's rates (w_Bn, w_Be): (t_az, t_el) on the payload's
     joints (net, with the elevation rotor's reaction about k), (rot_az, rot_el) on the rotors (0 on an
     axis without its mode), the motor torques, the static unbalance and the shaft torques (the motor
     torque on an axis without its mode): (t_az, t_el, rot_az, rot_el, tm_az, tm_el, ts_az, ts_el,
-    sh_az, sh_el), N m. A stuck rotor's clamp holds the rotor where the axis has its mode."""
+    sh_az, sh_el), N m. A stuck rotor's clamp holds the rotor where the axis has its mode, the joint
+    where it has not (joint_loads)."""
     eta, eps, eta_d, eps_d, i_az, i_el = z[0], z[1], z[2], z[3], z[4], z[5]
     r_az, r_el, r_az_d, r_el_d = z[8], z[9], z[10], z[11]
     tm_az = par[P_KT_AZ] * i_az
     tm_el = par[P_KT_EL] * i_el
     ts_az = static_unbalance(unb[U_K_AZ], unb[U_PH_AZ], eta)
     ts_el = static_unbalance(unb[U_K_EL], unb[U_PH_EL], eps)
-    rot_az = rot_el = 0.0
-    if par[P_FLEX_AZ] != 0.0:
-        sh_az = shaft_torque(par[P_K_SH_AZ], par[P_C_SH_AZ], r_az, eta, r_az_d, eta_d)
-        t_az = sh_az + ts_az
-        rot_az = tm_az + friction(par[P_B_AZ], par[P_C_AZ], par[P_S_AZ], r_az_d) - sh_az
-        if unb[U_CLAMP_AZ] != 0.0:
-            rot_az += clamp_torque(par[P_STOP_K_AZ], par[P_STOP_C_AZ], unb[U_HOLD_AZ], r_az, r_az_d)
-    else:
-        sh_az = tm_az
-        t_az = tm_az + ts_az + friction(par[P_B_AZ], par[P_C_AZ], par[P_S_AZ], eta_d)
+    t_az, rot_az, sh_az = rotor_torques(
+        par[P_FLEX_AZ], par[P_K_SH_AZ], par[P_C_SH_AZ], par[P_B_AZ], par[P_C_AZ], par[P_S_AZ],
+        par[P_STOP_K_AZ], par[P_STOP_C_AZ], unb[U_CLAMP_AZ], unb[U_HOLD_AZ], tm_az, ts_az,
+        r_az, eta, r_az_d, eta_d,
+    )  # fmt: skip
+    t_el, rot_el, sh_el = rotor_torques(
+        par[P_FLEX_EL], par[P_K_SH_EL], par[P_C_SH_EL], par[P_B_EL], par[P_C_EL], par[P_S_EL],
+        par[P_STOP_K_EL], par[P_STOP_C_EL], unb[U_CLAMP_EL], unb[U_HOLD_EL], tm_el, ts_el,
+        r_el, eps, r_el_d, eps_d,
+    )  # fmt: skip
     if par[P_FLEX_EL] != 0.0:
-        sh_el = shaft_torque(par[P_K_SH_EL], par[P_C_SH_EL], r_el, eps, r_el_d, eps_d)
-        t_el = sh_el + ts_el
-        rot_el = tm_el + friction(par[P_B_EL], par[P_C_EL], par[P_S_EL], r_el_d) - sh_el
-        if unb[U_CLAMP_EL] != 0.0:
-            rot_el += clamp_torque(par[P_STOP_K_EL], par[P_STOP_C_EL], unb[U_HOLD_EL], r_el, r_el_d)
         t_az -= par[P_JM_EL] * (wbe + r_el_d) * wbn  # the elevation rotor's reaction about k
-    else:
-        sh_el = tm_el
-        t_el = tm_el + ts_el + friction(par[P_B_EL], par[P_C_EL], par[P_S_EL], eps_d)
     t_az, t_el = joint_loads(par, unb, t_az, t_el, eta, eps, eta_d, eps_d)
-    if par[P_FLEX_AZ] == 0.0 and unb[U_CLAMP_AZ] != 0.0:
-        t_az += clamp_torque(par[P_STOP_K_AZ], par[P_STOP_C_AZ], unb[U_HOLD_AZ], eta, eta_d)
-    if par[P_FLEX_EL] == 0.0 and unb[U_CLAMP_EL] != 0.0:
-        t_el += clamp_torque(par[P_STOP_K_EL], par[P_STOP_C_EL], unb[U_HOLD_EL], eps, eps_d)
     return t_az, t_el, rot_az, rot_el, tm_az, tm_el, ts_az, ts_el, sh_az, sh_el
 
 

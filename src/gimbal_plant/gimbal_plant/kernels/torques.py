@@ -18,6 +18,8 @@ from gimbal_plant.kernels.layout import (
     P_CABLE_K_EL,
     P_CABLE_Q0_AZ,
     P_CABLE_Q0_EL,
+    P_FLEX_AZ,
+    P_FLEX_EL,
     P_KT_AZ,
     P_KT_EL,
     P_S_AZ,
@@ -102,10 +104,6 @@ def joint_torques(
     t_az = tm_az + ts_az + friction(par[P_B_AZ], par[P_C_AZ], par[P_S_AZ], eta_d)
     t_el = tm_el + ts_el + friction(par[P_B_EL], par[P_C_EL], par[P_S_EL], eps_d)
     t_az, t_el = joint_loads(par, unb, t_az, t_el, eta, eps, eta_d, eps_d)
-    if unb[U_CLAMP_AZ] != 0.0:  # a stuck rotor (added only while stuck, as the stops)
-        t_az += clamp_torque(par[P_STOP_K_AZ], par[P_STOP_C_AZ], unb[U_HOLD_AZ], eta, eta_d)
-    if unb[U_CLAMP_EL] != 0.0:
-        t_el += clamp_torque(par[P_STOP_K_EL], par[P_STOP_C_EL], unb[U_HOLD_EL], eps, eps_d)
     return t_az, t_el, tm_az, tm_el, ts_az, ts_el
 
 
@@ -115,7 +113,9 @@ def joint_loads(
     """The torques t_az, t_el on the joints with the loads of the joints themselves added: the
     external disturbance torques (unb[U_TX_*]), past a travel limit the hard stop's torque
     (stop_torque) and the cable restraint (cable_torque, where its stiffness or damping is not zero),
-    each only when non-zero. joint_torques' and the two-inertia plant's (structure.py) one copy."""
+    each only when non-zero, and a stuck rotor's clamp on the joint (clamp_torque, while unb's
+    U_CLAMP_* is on and the axis has no structural mode). joint_torques' and the two-inertia plant's
+    (structure.py) one copy."""
     tx_az, tx_el = unb[U_TX_AZ], unb[U_TX_EL]
     if tx_az != 0.0:
         t_az += tx_az
@@ -131,4 +131,10 @@ def joint_loads(
         t_az += cable_torque(par[P_CABLE_K_AZ], par[P_CABLE_C_AZ], par[P_CABLE_Q0_AZ], eta, eta_d)
     if par[P_CABLE_K_EL] != 0.0 or par[P_CABLE_C_EL] != 0.0:
         t_el += cable_torque(par[P_CABLE_K_EL], par[P_CABLE_C_EL], par[P_CABLE_Q0_EL], eps, eps_d)
+    # a stuck rotor (added only while stuck, as the stops) holds the joint where the axis has no
+    # structural mode (with it, the rotor: structure.rotor_torques)
+    if unb[U_CLAMP_AZ] != 0.0 and par[P_FLEX_AZ] == 0.0:
+        t_az += clamp_torque(par[P_STOP_K_AZ], par[P_STOP_C_AZ], unb[U_HOLD_AZ], eta, eta_d)
+    if unb[U_CLAMP_EL] != 0.0 and par[P_FLEX_EL] == 0.0:
+        t_el += clamp_torque(par[P_STOP_K_EL], par[P_STOP_C_EL], unb[U_HOLD_EL], eps, eps_d)
     return t_az, t_el
