@@ -78,25 +78,17 @@ class BaseMotion:
 CommandSample = tuple[float, float, float, float]
 
 
+@dataclass(eq=False, slots=True)
 class CommandProfile:
     """LOS commands as functions of time (SI): rates (rad/s) and angles (rad) per channel.
 
     ``sample(t) -> (rate_el, rate_az, angle_el, angle_az)``; an absent signal samples as NaN.
     """
 
-    __slots__ = ("rate_el", "rate_az", "angle_el", "angle_az")
-
-    def __init__(
-        self,
-        rate_el: Signal | None = None,
-        rate_az: Signal | None = None,
-        angle_el: Signal | None = None,
-        angle_az: Signal | None = None,
-    ) -> None:
-        self.rate_el = rate_el
-        self.rate_az = rate_az
-        self.angle_el = angle_el
-        self.angle_az = angle_az
+    rate_el: Signal | None = None
+    rate_az: Signal | None = None
+    angle_el: Signal | None = None
+    angle_az: Signal | None = None
 
     @classmethod
     def zero(cls) -> CommandProfile:
