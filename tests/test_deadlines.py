@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from gimbal_common.deadlines import Deadlines, Durations
+from gimbal_common.deadlines import Deadlines, Durations, wait_until
 
 MS = 1_000_000
 
@@ -27,3 +27,13 @@ def test_durations_give_p50_p99_max_in_microseconds_with_bounded_memory():
     s = t.summary_us()
     assert s["p50"] == 10.0 and s["p99"] == 10.0 and s["max"] == 2500.0
     assert len(t.counts) == 3 and t.n == 1002
+
+
+def test_a_tick_woken_early_waits_to_its_deadline_and_no_longer():
+    d = Deadlines.early(first_wake_ns=10 * MS, period_ns=MS, margin_ns=MS // 4)
+    assert d.deadline(1) == 10 * MS + MS // 4 and d.deadline(2) == 11 * MS + MS // 4  # each wake + margin
+    assert Deadlines.early(10 * MS, MS, 0).deadline(1) == 10 * MS  # margin 0: on the wake-up
+    now = iter(range(10 * MS, 20 * MS, 7_000))  # a clock read every 7 µs
+    assert wait_until(d.deadline(1), next(now), lambda: next(now)) == 10 * MS + 252_000  # the first read past it
+    late = 10 * MS + MS // 2
+    assert wait_until(d.deadline(1), late, lambda: 1 / 0) == late  # already past: no clock read, no wait

@@ -9,14 +9,22 @@ once, and the missed ticks never come), so a bounded run of n ticks took longer 
 samples than periods passed. ``Deadlines.due`` says how many ticks are due at a time, so a node
 catches up on every one it missed (counting each tick late by more than a period as an overrun),
 and ``Durations`` keeps how late each was (p50/p99/max, bounded memory).
+
+Waking on time: a timer's wake-up on this kind of machine (a VM, SCHED_FIFO) is late by 60-180 µs
+at p50-p99 before the executor adds its own dispatch. A tick woken ``margin`` early
+(``Deadlines.early``) waits the rest itself on the steady clock (``wait_until``: a busy wait,
+late by about a µs), bounded by its deadline; its lateness stays its start minus its deadline.
 """
 
 from __future__ import annotations
 
+import time
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 NS_PER_US = 1000
+WAKE_MARGIN_US = 150  # a steady-clock tick woken this early waits the rest (docs/realtime.md)
 QUANTILES = (("p50", 0.5), ("p99", 0.99))
 
 
@@ -33,6 +41,20 @@ class Deadlines:
     def due(self, now_ns: int) -> int:
         """How many ticks after tick 0 are due at ``now_ns``: tick j is due once its deadline passed."""
         return max(0, (now_ns - self.start_ns) // self.period_ns)
+
+    @classmethod
+    def early(cls, first_wake_ns: int, period_ns: int, margin_ns: int) -> Deadlines:
+        """The deadlines of a periodic timer whose first wake-up is at ``first_wake_ns``, each
+        ``margin_ns`` after its wake-up (0: on it)."""
+        return cls(first_wake_ns - period_ns + margin_ns, period_ns)
+
+
+def wait_until(deadline_ns: int, now_ns: int, clock: Callable[[], int] = time.monotonic_ns) -> int:
+    """The time ``deadline_ns`` of ``clock`` has passed, busy-waited from ``now_ns`` (at once if it
+    has): the rest of a tick woken early, at most its margin. A sleep would wake as late as the timer."""
+    while now_ns < deadline_ns:
+        now_ns = clock()
+    return now_ns
 
 
 @dataclass

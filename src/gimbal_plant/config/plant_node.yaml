@@ -9,6 +9,7 @@
     exit_when_done: true        # with a duration: exit 0 once done (realtime: the plant) (runner: false)
     executor: events            # events | single_threaded
     watchdog_periods: 0         # periods without a voltage command -> 0 V (WARN on /diagnostics); 0 = lockstep 20, realtime 0.1 s
+    wake_margin_us: 150         # realtime: wake each tick this early, wait the rest to its deadline; 0 = on it
     realtime_priority: 0        # realtime: SCHED_FIFO priority 1..99 for the process (needs CAP_SYS_NICE); 0 = normal
     voltage_joints: [azimuth, elevation]   # joints whose voltage each step waits for (lockstep)
     input_timeout: 5.0          # lockstep: s to wait for a step's inputs before naming the missing one

@@ -47,6 +47,7 @@ class PlantNode(GimbalNode):
         watchdog_periods = declare_runtime(self, "watchdog_periods")  # 0: the mode's default
         self.watchdog_periods = watchdog_periods or timeouts.default_watchdog_periods(self.mode, self.dt)
         self.realtime_priority = declare_runtime(self, "realtime_priority")
+        self.wake_margin_ns = declare_runtime(self, "wake_margin_us") * 1000
         self.max_input_voltage = declare_runtime(self, "max_input_voltage")
         self.max_base_rate = declare_runtime(self, "max_base_rate")
         self.max_base_accel = declare_runtime(self, "max_base_accel")

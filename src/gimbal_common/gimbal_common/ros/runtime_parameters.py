@@ -20,6 +20,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
 from gimbal_common import faults, timeouts
+from gimbal_common.deadlines import WAKE_MARGIN_US
 from gimbal_common.ros import topics
 from gimbal_common.ros.errors import NodeConfigError
 from gimbal_common.ros.lockstep.handshake import AUTO
@@ -235,6 +236,14 @@ RUNTIME = {
             " gimbal_common.ros.scheduling); 0 = normal",
             "an integer 0..99",
             _integer(0, 99),
+        ),
+        Runtime(
+            "wake_margin_us",
+            WAKE_MARGIN_US,
+            "realtime: wake each steady-clock tick this early and wait the rest to its deadline"
+            " (gimbal_common.deadlines); 0 = wake on the deadline",
+            "an integer 0..period in µs",
+            _integer(0, 1_000_000),
         ),
         Runtime(
             "rate_timeout_periods",

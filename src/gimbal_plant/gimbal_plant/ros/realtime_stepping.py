@@ -3,7 +3,9 @@ tick integrates one period with the latest voltage and base motion and publishes
 and /clock. Ticks are on absolute deadlines of the steady clock (start + k dt,
 ``gimbal_common.deadlines``): a callback does every tick whose deadline has passed, so simulated
 time never drifts from the steady clock and a run of n steps takes n periods; a tick later than a
-period is an overrun. The watchdog applies 0 V to a joint when no accepted voltage for it arrived for
+period is an overrun. The timer wakes each tick ``wake_margin_us`` early and the tick waits the
+rest to its deadline (``deadlines.wait_until``): the timer's wake-up and the executor's dispatch
+are late by more than that wait. The watchdog applies 0 V to a joint when no accepted voltage for it arrived for
 ``watchdog_periods`` periods. Ticks, overruns, tick lateness and sample-to-command latency are counted and
 reported (on /diagnostics and, once the bounded run is done or at exit, ``protocol.Realtime``)."""
 
@@ -12,7 +14,7 @@ from __future__ import annotations
 import time
 from typing import TYPE_CHECKING
 
-from gimbal_common.deadlines import Deadlines, Durations
+from gimbal_common.deadlines import Deadlines, Durations, wait_until
 from gimbal_common.ros.clocks import steady_clock
 from gimbal_common.ros.hygiene import LapseLog
 from gimbal_common.ros.scheduling import policy_now
@@ -61,8 +63,9 @@ class RealtimeStepping:
         node = self.node
         # Every thread of the process now; threads started later (the executor's) inherit it.
         self.priority_status = node.enter_realtime(node.realtime_priority)
-        self.deadlines = Deadlines(time.monotonic_ns(), node.dt_ns)
-        node.create_timer(node.dt, self._tick, clock=steady_clock())
+        timer = node.create_timer(node.dt, self._tick, clock=steady_clock())
+        first_wake = time.monotonic_ns() + timer.time_until_next_call()
+        self.deadlines = Deadlines.early(first_wake, node.dt_ns, node.wake_margin_ns)
         self._publish(node.base)
 
     def _publish(self, base: BaseSample) -> None:
@@ -87,14 +90,18 @@ class RealtimeStepping:
                 self.sent_at[k % SENT_RING] = None
 
     def _tick(self) -> None:
-        """Every tick whose deadline has passed: rcl's timer skips the periods it missed (a bounded
-        run then took longer than its duration), this catches up on them, CATCH_UP_MAX at most
-        before the executor's other work gets its turn."""
+        """Every tick whose deadline has passed, or, woken before the next one's (by the margin),
+        that one at its deadline: rcl's timer skips the periods it missed (a bounded run then took
+        longer than its duration), this catches up on them, CATCH_UP_MAX at most before the
+        executor's other work gets its turn."""
         node = self.node
         if node.done:
             return
         now_ns = time.monotonic_ns()
         due = self.deadlines.due(now_ns)
+        if node.k >= due:  # woken early (the margin): the next tick waits to its deadline
+            now_ns = wait_until(self.deadlines.deadline(node.k + 1), now_ns)
+            due = node.k + 1
         if node.n_steps:
             due = min(due, node.n_steps)
         for _ in range(CATCH_UP_MAX):
