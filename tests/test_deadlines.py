@@ -34,6 +34,6 @@ def test_a_tick_woken_early_waits_to_its_deadline_and_no_longer():
     assert d.deadline(1) == 10 * MS + MS // 4 and d.deadline(2) == 11 * MS + MS // 4  # each wake + margin
     assert Deadlines.early(10 * MS, MS, 0).deadline(1) == 10 * MS  # margin 0: on the wake-up
     now = iter(range(10 * MS, 20 * MS, 7_000))  # a clock read every 7 µs
-    assert wait_until(d.deadline(1), next(now), lambda: next(now)) == 10 * MS + 252_000  # the first read past it
+    assert wait_until(d.deadline(1), next(now), lambda: next(now)) == 10 * MS + 252_000  # 1st read past
     late = 10 * MS + MS // 2
     assert wait_until(d.deadline(1), late, lambda: 1 / 0) == late  # already past: no clock read, no wait

@@ -5,9 +5,10 @@ and /clock. Ticks are on absolute deadlines of the steady clock (start + k dt,
 time never drifts from the steady clock and a run of n steps takes n periods; a tick later than a
 period is an overrun. The timer wakes each tick ``wake_margin_us`` early and the tick waits the
 rest to its deadline (``deadlines.wait_until``): the timer's wake-up and the executor's dispatch
-are late by more than that wait. The watchdog applies 0 V to a joint when no accepted voltage for it arrived for
-``watchdog_periods`` periods. Ticks, overruns, tick lateness and sample-to-command latency are counted and
-reported (on /diagnostics and, once the bounded run is done or at exit, ``protocol.Realtime``)."""
+are late by more than that wait. The watchdog applies 0 V to a joint when no accepted voltage for
+it arrived for ``watchdog_periods`` periods. Ticks, overruns, tick lateness and sample-to-command
+latency are counted and reported (on /diagnostics and, once the bounded run is done or at exit,
+``protocol.Realtime``)."""
 
 from __future__ import annotations
 
