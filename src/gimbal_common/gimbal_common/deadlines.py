@@ -24,6 +24,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 NS_PER_US = 1000
+CATCH_UP_MAX = 100  # ticks one callback of a node on the plant's clock catches up on
 WAKE_MARGIN_US = 150  # a steady-clock tick woken this early waits the rest (docs/realtime.md)
 QUANTILES = (("p50", 0.5), ("p99", 0.99))
 
@@ -47,6 +48,15 @@ class Deadlines:
         """The deadlines of a periodic timer whose first wake-up is at ``first_wake_ns``, each
         ``margin_ns`` after its wake-up (0: on it)."""
         return cls(first_wake_ns - period_ns + margin_ns, period_ns)
+
+    @classmethod
+    def following(cls, first_tick_ns: int, period_ns: int) -> Deadlines:
+        """The deadlines of a node on the plant's /clock, whose step j is at j periods: the plant's
+        steps when the node's first tick comes within CATCH_UP_MAX periods of the clock's start
+        (the runner's runs: every node is up before the plant starts, and its first tick comes a
+        few periods in), so it sends every step's sample from step 0; else (started by hand
+        against a running plant, or on the wall clock) the grid of its first tick."""
+        return cls(0 if first_tick_ns < CATCH_UP_MAX * period_ns else first_tick_ns, period_ns)
 
 
 def wait_until(deadline_ns: int, now_ns: int, clock: Callable[[], int] = time.monotonic_ns) -> int:

@@ -16,7 +16,7 @@ from __future__ import annotations
 import json
 import math
 
-from gimbal_common.deadlines import Deadlines
+from gimbal_common.deadlines import CATCH_UP_MAX, Deadlines
 from gimbal_common.ros import messages, qos, topics, wire
 from gimbal_common.ros.errors import NodeConfigError
 from gimbal_common.ros.lockstep.announce import announce_ready_when_matched
@@ -29,8 +29,6 @@ from gimbal_common.timebase import NS_PER_S, step_index, step_time
 
 from gimbal_plant.base import BaseMotion, CommandProfile
 from gimbal_plant.profiles import Constant
-
-CATCH_UP_MAX = 100  # realtime: steps one timer callback catches up on
 
 
 def profiles_from_parameters(node_name: str, motion: str, base_rate, linear_accel, cmd_rate, cmd_angle):
@@ -139,13 +137,13 @@ class BaseMotionNode(GimbalNode):
             steps.end(j)
 
     def _on_timer(self) -> None:
-        """Every step whose deadline (the first tick's time + j periods, on the node's clock) has
-        passed: rcl's timer fires once for a /clock that jumped several periods, this publishes
-        each of them at its own time (``gimbal_common.deadlines``)."""
+        """Every step whose deadline (j periods on the node's clock: the plant's steps, from step 0,
+        ``Deadlines.following``) has passed: rcl's timer fires once for a /clock that jumped
+        several periods, this publishes each of them at its own time."""
         now_ns = self.get_clock().now().nanoseconds
         if self.t_start_ns is None:
-            self.t_start_ns = now_ns
-            self.deadlines = Deadlines(now_ns, self.dt_ns)
+            self.deadlines = Deadlines.following(now_ns, self.dt_ns)
+            self.t_start_ns = self.deadlines.start_ns
             self.run_started = True  # the plant's /clock runs: no more announcements
         due = self.deadlines.due(now_ns)
         for _ in range(CATCH_UP_MAX):

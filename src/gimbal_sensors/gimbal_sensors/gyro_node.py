@@ -21,7 +21,7 @@ value through the kernel the engine's loop calls; a ``gyro_dropout`` publishes n
 from __future__ import annotations
 
 from gimbal_common.compiled import note
-from gimbal_common.deadlines import Deadlines
+from gimbal_common.deadlines import CATCH_UP_MAX, Deadlines
 from gimbal_common.ros import messages, qos, topics, wire
 from gimbal_common.ros.hygiene import StalenessWatch
 from gimbal_common.ros.lockstep.announce import announce_ready_when_matched
@@ -37,8 +37,6 @@ from gimbal_sensors import compiled
 from gimbal_sensors.gyro import RateGyro
 from gimbal_sensors.kernels import faulty_gyro_output
 from gimbal_sensors.params import GyroParams
-
-CATCH_UP_MAX = 100  # realtime: samples one timer callback catches up on
 
 
 class GyroNode(GimbalNode):
@@ -121,17 +119,17 @@ class GyroNode(GimbalNode):
         return self.fault_status(level, text, values)
 
     def _on_timer(self) -> None:
-        """Every sample whose deadline (the first one's time + j periods, on the node's clock) has
-        passed: rcl's timer fires once for a /clock that jumped several periods, this publishes
-        each of them (``gimbal_common.deadlines``), the latest true rate held over them."""
+        """Every sample whose deadline (j periods on the node's clock: the plant's steps, from step
+        0, ``Deadlines.following``) has passed: rcl's timer fires once for a /clock that jumped
+        several periods, this publishes each of them, the latest true rate held over them."""
         now_ns = self.get_clock().now().nanoseconds
         if not self.rate_watch.fresh(now_ns):
             return
         if not self.started:
             self.started = True
-            self.deadlines = Deadlines(now_ns, self.dt_ns)
+            self.deadlines = Deadlines.following(now_ns, self.dt_ns)
             self.sample_j = 0
-            self._publish(now_ns, self.gyro.initial_output(self.true_rate), first=True)
+            self._publish(self.deadlines.start_ns, self.gyro.initial_output(self.true_rate), first=True)
             return
         due = self.deadlines.due(now_ns)
         for _ in range(CATCH_UP_MAX):
