@@ -37,3 +37,12 @@ def test_a_tick_woken_early_waits_to_its_deadline_and_no_longer():
     assert wait_until(d.deadline(1), next(now), lambda: next(now)) == 10 * MS + 252_000  # 1st read past
     late = 10 * MS + MS // 2
     assert wait_until(d.deadline(1), late, lambda: 1 / 0) == late  # already past: no clock read, no wait
+
+
+def test_a_node_on_the_plants_clock_serves_the_plants_steps_from_step_0():
+    # first tick 5 periods into the plant's run (the runner's runs): steps 0..5 are due, on the plant's grid
+    d = Deadlines.following(first_tick_ns=5 * MS + 300, period_ns=MS)
+    assert d.start_ns == 0 and d.due(5 * MS + 300) == 5 and d.deadline(7) == 7 * MS
+    # started against a plant long running (or on the wall clock): its own grid from its first tick
+    late = Deadlines.following(first_tick_ns=1234 * 10**9, period_ns=MS)
+    assert late.start_ns == 1234 * 10**9 and late.due(1234 * 10**9) == 0
