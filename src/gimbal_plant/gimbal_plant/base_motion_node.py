@@ -105,6 +105,9 @@ class BaseMotionNode(GimbalNode):
         else:
             self.t_start_ns: int | None = None
             self.create_timer(self.dt, self._on_timer)
+            # The first samples with the plant's first /clock: the timer's first tick comes a few
+            # periods later, and the controller answers no plant sample before its command.
+            self.wire_subscription(messages.Clock, topics.CLOCK, self._on_first_clock, qos.CLOCK)
             self.enter_realtime(realtime_priority)
 
     def _status(self) -> Status:
@@ -135,6 +138,10 @@ class BaseMotionNode(GimbalNode):
             steps.begin(j)
             self.publish_step(j, j * self.dt_ns, step_time(j, self.dt))
             steps.end(j)
+
+    def _on_first_clock(self, _msg: tuple) -> None:
+        if self.t_start_ns is None:
+            self._on_timer()
 
     def _on_timer(self) -> None:
         """Every step whose deadline (j periods on the node's clock: the plant's steps, from step 0,

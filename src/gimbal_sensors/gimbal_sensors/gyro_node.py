@@ -90,6 +90,8 @@ class GyroNode(GimbalNode):
             self.true_rate = w
             if self.mode == "realtime":  # only an accepted rate is a fresh one
                 self.rate_watch.arrived(self.get_clock().now().nanoseconds)
+                if not self.started:  # the first sample with the plant's first: its timer ticks later
+                    self._on_timer()
         if self.mode != "lockstep":
             return
         k = step_index(msg[0], self.dt_ns)
