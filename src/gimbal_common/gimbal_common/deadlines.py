@@ -19,9 +19,11 @@ late by about a µs), bounded by its deadline; its lateness stays its start minu
 from __future__ import annotations
 
 import time
+from bisect import bisect_left
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from itertools import accumulate
 
 NS_PER_US = 1000
 CATCH_UP_MAX = 100  # ticks one callback of a node on the plant's clock catches up on
@@ -83,17 +85,22 @@ class Durations:
 
     def quantile_us(self, q: float) -> float:
         """The q-quantile, µs (the µs bucket it falls in); 0.0 when empty."""
-        seen = 0
-        for us in sorted(self.counts):
-            seen += self.counts[us]
-            if seen >= q * self.n:
-                return float(us)
-        return 0.0
+        return self.quantiles_us((q,))[0]
+
+    def quantiles_us(self, qs: tuple[float, ...]) -> list[float]:
+        """The ``qs``-quantiles, µs, from one sort of the buckets and C-level passes (a realtime
+        plant's /diagnostics reads them once a second, between two ticks: ~1000 buckets)."""
+        if not self.n:
+            return [0.0] * len(qs)
+        buckets = sorted(self.counts)
+        seen = list(accumulate(map(self.counts.__getitem__, buckets)))
+        return [float(buckets[min(bisect_left(seen, q * self.n), len(buckets) - 1)]) for q in qs]
 
     def summary_us(self) -> dict[str, float]:
         """{"p50", "p99", "max"} in µs; {} when nothing was counted."""
         if not self.n:
             return {}
-        out = {name: self.quantile_us(q) for name, q in QUANTILES}
+        names, qs = zip(*QUANTILES, strict=True)
+        out = dict(zip(names, self.quantiles_us(qs), strict=True))
         out["max"] = self.max_ns / NS_PER_US
         return out
