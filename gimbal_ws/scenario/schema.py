@@ -225,8 +225,8 @@ class ChannelCommand(Strict):
 
 
 class Commands(Strict):
-    elevation: ChannelCommand = ChannelCommand()
-    azimuth: ChannelCommand = ChannelCommand()
+    elevation: ChannelCommand = Field(default_factory=ChannelCommand)
+    azimuth: ChannelCommand = Field(default_factory=ChannelCommand)
 
 
 class RateAxes(Strict):
@@ -283,8 +283,8 @@ class Replay(Strict):
 
 
 class Base(Strict):
-    angular_rate: RateAxes = RateAxes()
-    linear_accel: AccelAxes = AccelAxes()
+    angular_rate: RateAxes = Field(default_factory=RateAxes)
+    linear_accel: AccelAxes = Field(default_factory=AccelAxes)
     replay: Replay | None = None
 
     @model_validator(mode="after")
@@ -421,13 +421,13 @@ class ScenarioSpec(Strict):
     # locked: the gimbal starts at rest relative to the base (LOS turning with it);
     # stabilized: the joints start counter-rotating so the LOS is inertially still at t = 0.
     start: Literal["locked", "stabilized"] = "locked"
-    commands: Commands = Commands()
-    base: Base = Base()
-    disturbance_torque: JointTorques = JointTorques()
-    overrides: Overrides = Overrides()
-    delays: Delays = Delays()
-    seeds: Seeds = Seeds()
-    metrics: MetricSettings = MetricSettings()
+    commands: Commands = Field(default_factory=Commands)
+    base: Base = Field(default_factory=Base)
+    disturbance_torque: JointTorques = Field(default_factory=JointTorques)
+    overrides: Overrides = Field(default_factory=Overrides)
+    delays: Delays = Field(default_factory=Delays)
+    seeds: Seeds = Field(default_factory=Seeds)
+    metrics: MetricSettings = Field(default_factory=MetricSettings)
     faults: list[FaultSpec] = []
     # the RMS LOS jitter each axis must stay within (gimbal-ws budget, docs/budget.md)
     requirement: Annotated[Angle, _check("> 0 rad", lambda v: v > 0)] | None = None
