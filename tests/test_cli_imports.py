@@ -44,3 +44,17 @@ def test_an_in_process_engine_run_imports_no_ros_library(tmp_path) -> None:
     root = Path(__file__).resolve().parent.parent
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=root)
     assert out.stdout.strip().splitlines()[-1] == "0 []", out.stdout[-800:] + out.stderr[-800:]
+
+
+def test_validate_imports_no_ros_library() -> None:
+    """``validate`` loads no ROS library either (the bootstrapper passes over it too)."""
+    code = (
+        "import sys\n"
+        "from gimbal_ws.cli import main\n"
+        "rc = main(['validate', 'scenarios/test1_S1.yaml', 'scenarios/tracking_a1.yaml'])\n"
+        "ros = ('rclpy', 'rosidl_parser', 'rpyutils')\n"
+        "print(rc, sorted(m for m in sys.modules if m.split('.')[0] in ros))\n"
+    )
+    root = Path(__file__).resolve().parent.parent
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=root)
+    assert out.stdout.strip().splitlines()[-1] == "0 []", out.stdout[-800:] + out.stderr[-800:]

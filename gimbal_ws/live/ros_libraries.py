@@ -6,7 +6,8 @@ The venv's ros_wheels_bootstrapper (a ``.pth`` file) re-executes every Python st
 verb's 0.8 s at load 5 on the 2-core machine (bench/verb_phases.py). A verb that the graph daemon
 answers loads no ROS library, so it does not need that path; nor does ``run --engine core`` (the
 in-process engine: numba, numpy, the MCAP writer, never rclpy; tests/test_cli_imports.py
-checks that such a run imports no rclpy) or any ``--help`` (the parser imports only the standard
+checks that such a run imports no rclpy), ``validate`` (the scenario schema alone, checked the
+same way) or any ``--help`` (the parser imports only the standard
 library: tests/test_cli_imports.py). ``defer_at_startup`` (run by the venv's
 ``gimbal_ws_ros_libraries.pth``, which Python reads before the bootstrapper's: the Makefile writes
 it) lets the bootstrapper pass over such a verb; ``ensure()`` (before the verb's first import of
@@ -22,6 +23,7 @@ import sys
 GUARD = "_ROS_WHEELS_BOOTSTRAP_COMPLETE"  # ros_wheels_bootstrapper's: set, it does nothing
 DEFERRED = "GIMBAL_WS_ROS_LIBRARIES_DEFERRED"  # set here when the guard was set on its behalf
 ASKING_VERBS = ("topic", "node", "param")  # the verbs the graph daemon answers
+NO_ROS_VERBS = ("validate",)  # verbs that never load a ROS library (tests/test_cli_imports.py)
 
 
 def in_process_engine(words: list[str]) -> bool:
@@ -36,12 +38,14 @@ def in_process_engine(words: list[str]) -> bool:
 
 def should_defer(argv: list[str], env: dict[str, str], daemon_socket_exists) -> bool:
     """Whether ``argv`` (``sys.orig_argv``) is a ``gimbal-ws`` command that may load no ROS library:
-    a help, ``run --engine core``, or a verb that will ask a daemon."""
+    a help, ``run --engine core``, ``validate``, or a verb that will ask a daemon."""
     if env.get(GUARD) or len(argv) < 3 or os.path.basename(argv[1]) != "gimbal-ws":
         return False
     if "-h" in argv[2:] or "--help" in argv[2:] or in_process_engine(argv[2:]):
         return True
     words = [w for w in argv[2:] if not w.startswith("-")]
+    if words and words[0] in NO_ROS_VERBS:
+        return True
     if not words or words[0] not in ASKING_VERBS or "--no-daemon" in argv:
         return False
     from gimbal_ws.live.daemon_link import NO_DAEMON_ENV
