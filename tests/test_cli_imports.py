@@ -9,6 +9,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 HEAVY = ("numpy", "matplotlib", "rclpy", "mcap", "yaml", "pydantic", "pandas", "scipy", "numba")
 HEAVY += ("gimbal_plant", "gimbal_common", "gimbal_control", "gimbal_sensors")
 PLAIN = ("gimbal_common", "gimbal_common.names")  # no imports of their own
@@ -46,12 +48,32 @@ def test_an_in_process_engine_run_imports_no_ros_library(tmp_path) -> None:
     assert out.stdout.strip().splitlines()[-1] == "0 []", out.stdout[-800:] + out.stderr[-800:]
 
 
-def test_validate_imports_no_ros_library() -> None:
-    """``validate`` loads no ROS library either (the bootstrapper passes over it too)."""
+@pytest.mark.parametrize(
+    "words",
+    [
+        ["validate", "scenarios/test1_S1.yaml", "scenarios/vehicle_replay.yaml"],
+        [
+            "paper",
+            "--engine",
+            "core",
+            "--only",
+            "test1_S1,tracking_a1",
+            "--duration",
+            "0.05",
+            "--no-progress",
+        ],
+    ],
+    ids=["validate", "paper"],
+)
+def test_validate_and_an_engine_paper_import_no_ros_library(words, tmp_path) -> None:
+    """``validate`` and ``paper --engine core`` load no ROS library either (the bootstrapper passes
+    over them too)."""
+    if words[0] == "paper":
+        words = [*words, "--out", str(tmp_path / "paper")]
     code = (
         "import sys\n"
         "from gimbal_ws.cli import main\n"
-        "rc = main(['validate', 'scenarios/test1_S1.yaml', 'scenarios/tracking_a1.yaml'])\n"
+        f"rc = main({words!r})\n"
         "ros = ('rclpy', 'rosidl_parser', 'rpyutils')\n"
         "print(rc, sorted(m for m in sys.modules if m.split('.')[0] in ros))\n"
     )

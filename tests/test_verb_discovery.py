@@ -207,7 +207,12 @@ def test_only_a_verb_that_asks_a_daemon_defers_the_ros_libraries() -> None:
     assert defer("topic", "--help", socket=False) and defer("--help", socket=False) and defer("run", "-h")
     assert defer("run", "x.yaml", "--engine", "core", socket=False) and defer("run", "--engine=core", "x")
     assert not defer("run", "x", "--engine", "core", env={GUARD: "1"})
-    assert defer("validate", "x.yaml", socket=False) and not defer("validate", "x.yaml", env={GUARD: "1"})
+    assert defer("paper", "--engine", "core", socket=False) and not defer("paper", "--engine", "graph")
+    assert (
+        not defer("paper")
+        and defer("validate", "x.yaml", socket=False)
+        and not defer("validate", "x.yaml", env={GUARD: "1"})
+    )
     assert not should_defer(["/venv/bin/python", "-c", "pass", "topic"], {}, lambda: True)
 
 

@@ -4,10 +4,10 @@ The venv's ros_wheels_bootstrapper (a ``.pth`` file) re-executes every Python st
 ``_ROS_WHEELS_BOOTSTRAP_COMPLETE``, once, with ``LD_LIBRARY_PATH`` naming the ROS wheels' libraries
 (the loader reads it only at a process's start): a second interpreter start, 0.3 s of a by-hand
 verb's 0.8 s at load 5 on the 2-core machine (bench/verb_phases.py). A verb that the graph daemon
-answers loads no ROS library, so it does not need that path; nor does ``run --engine core`` (the
-in-process engine: numba, numpy, the MCAP writer, never rclpy; tests/test_cli_imports.py
-checks that such a run imports no rclpy), ``validate`` (the scenario schema alone, checked the
-same way) or any ``--help`` (the parser imports only the standard
+answers loads no ROS library, so it does not need that path; nor does ``run --engine core`` or
+``paper --engine core`` (the in-process engine: numba, numpy, the MCAP writer, never rclpy;
+tests/test_cli_imports.py checks that such runs import no rclpy), ``validate`` (the scenario
+schema alone, checked the same way) or any ``--help`` (the parser imports only the standard
 library: tests/test_cli_imports.py). ``defer_at_startup`` (run by the venv's
 ``gimbal_ws_ros_libraries.pth``, which Python reads before the bootstrapper's: the Makefile writes
 it) lets the bootstrapper pass over such a verb; ``ensure()`` (before the verb's first import of
@@ -27,10 +27,11 @@ NO_ROS_VERBS = ("validate",)  # verbs that never load a ROS library (tests/test_
 
 
 def in_process_engine(words: list[str]) -> bool:
-    """Whether ``words`` (a command line after ``gimbal-ws``) is ``run ... --engine core`` (spelled
-    ``--engine core`` or ``--engine=core``): a run that loads no ROS library."""
+    """Whether ``words`` (a command line after ``gimbal-ws``) is ``run ... --engine core`` or ``paper
+    ... --engine core`` (spelled ``--engine core`` or ``--engine=core``): runs that load no ROS
+    library."""
     verb = next((w for w in words if not w.startswith("-")), None)
-    if verb != "run":
+    if verb not in ("run", "paper"):
         return False
     pairs = zip(words, [*words[1:], ""], strict=True)
     return any(w == "--engine=core" or (w == "--engine" and nxt == "core") for w, nxt in pairs)
@@ -38,7 +39,7 @@ def in_process_engine(words: list[str]) -> bool:
 
 def should_defer(argv: list[str], env: dict[str, str], daemon_socket_exists) -> bool:
     """Whether ``argv`` (``sys.orig_argv``) is a ``gimbal-ws`` command that may load no ROS library:
-    a help, ``run --engine core``, ``validate``, or a verb that will ask a daemon."""
+    a help, ``run``/``paper --engine core``, ``validate``, or a verb that will ask a daemon."""
     if env.get(GUARD) or len(argv) < 3 or os.path.basename(argv[1]) != "gimbal-ws":
         return False
     if "-h" in argv[2:] or "--help" in argv[2:] or in_process_engine(argv[2:]):
