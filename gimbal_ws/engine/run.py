@@ -37,6 +37,10 @@ from gimbal_ws.rundata.runconfig import RunConfig
 from gimbal_ws.rundata.traces import RunTraces
 
 CHUNK = 1000  # steps per call of the loop (progress is reported between calls)
+# Steps recorded at a time (their messages encoded, then written as one block): a few MB of
+# messages that the allocator hands back for the next slab, where the whole run at once touched
+# ~70 MB of fresh memory (a 20 s run), each page's first touch a fault costing the kernel time.
+SLAB_STEPS = 2048
 
 
 class RunObjects:
@@ -93,9 +97,10 @@ def message_plan(config: RunConfig, objs: RunObjects) -> list[tuple[str, bytes]]
     return plan
 
 
-def encode_stream(topic: str, template: bytes, tr: RunTraces, stamps_ns) -> Any:
-    """Every step's message of one stream, (n, L) uint8: the template's layout filled with the
-    traces' values of the fields ``gimbal_ws.rundata.layout`` maps to that topic."""
+def encode_stream(topic: str, template: bytes, tr: RunTraces, stamps_ns, steps: slice = slice(None)) -> Any:
+    """Every step's message of one stream (of ``steps`` only: ``stamps_ns`` are theirs), (n, L)
+    uint8: the template's layout filled with the traces' values of the fields
+    ``gimbal_ws.rundata.layout`` maps to that topic."""
     from gimbal_common.ros.ports import RECORDED as TOPICS
 
     from gimbal_ws.recording.bulk import layout_of
@@ -110,7 +115,7 @@ def encode_stream(topic: str, template: bytes, tr: RunTraces, stamps_ns) -> Any:
         for col, key in enumerate(f.source.keys):
             key = key if f.source.array is None else (f.source.array, key)
             if key in layout.slots:  # e.g. a per-channel controller's voltage carries one joint
-                values[key] = data[:, col]
+                values[key] = data[steps, col]
     return layout.encode(stamps_ns, values)
 
 
@@ -118,7 +123,8 @@ def _record(config: RunConfig, objs: RunObjects, tr: RunTraces, path: Path) -> N
     """Write every step's messages (the very floats the step computed, in the order the nodes
     publish them, the bytes ``wire`` encodes) and then the base motion of step N, which the last
     step integrated towards: step 0 message by message (topics register on first use, as a
-    recorder sees them), steps 1..N-1 a stream at a time (``RunWriter.write_block``)."""
+    recorder sees them), steps 1..N-1 a stream at a time (``RunWriter.write_block``), SLAB_STEPS
+    steps a block."""
     import numpy as np
     from gimbal_common.ros import wire as m
     from gimbal_common.ros.ports import RECORDED as TOPICS
@@ -130,7 +136,6 @@ def _record(config: RunConfig, objs: RunObjects, tr: RunTraces, path: Path) -> N
     n, dt_ns = tr.n_steps, config.dt_ns
     stamps = np.arange(n, dtype=np.int64) * dt_ns
     plan = message_plan(config, objs)
-    payloads = [encode_stream(topic, template, tr, stamps) for topic, template in plan]
     writer = RunWriter(path, config.metadata(config.node_parameters()), derive_tf=True)
     unsent = _unsent(plan, objs, tr)
     try:
@@ -138,10 +143,17 @@ def _record(config: RunConfig, objs: RunObjects, tr: RunTraces, path: Path) -> N
             for topic, _ in plan:
                 writer.add_topic(topic, TOPICS[topic], offered(topic))
             if unsent is None:
-                for (topic, _), rows in zip(plan, payloads, strict=True):
-                    writer.write(topic, rows[0].tobytes(), 0, 0)
-                writer.write_block([t for t, _ in plan], [p[1:] for p in payloads], stamps[1:])
+                for topic, template in plan:
+                    first = encode_stream(topic, template, tr, stamps[:1], slice(0, 1))
+                    writer.write(topic, first[0].tobytes(), 0, 0)
+                for k in range(1, n, SLAB_STEPS):  # the same bytes as one block (write_block)
+                    steps = slice(k, min(n, k + SLAB_STEPS))
+                    payloads = [
+                        encode_stream(topic, template, tr, stamps[steps], steps) for topic, template in plan
+                    ]
+                    writer.write_block([t for t, _ in plan], payloads, stamps[steps])
             else:  # a gyro_dropout: what the nodes did not send, or sent empty, message by message
+                payloads = [encode_stream(topic, template, tr, stamps) for topic, template in plan]
                 for k in range(n):
                     t_ns = int(stamps[k])
                     for j, ((topic, _), rows) in enumerate(zip(plan, payloads, strict=True)):
