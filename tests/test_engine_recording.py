@@ -114,11 +114,17 @@ def _one_by_one(self, topics, payloads, log_times) -> None:
             self.write(topic, payload[k].tobytes(), t_ns, t_ns)
 
 
-def test_engine_recording_with_bulk_tf_equals_message_by_message(tmp_path, monkeypatch):
-    """A real run's recording (/tf derived from the joint states a block at a time) has the file
-    bytes of the same run written message by message, /tf derived per message: every chunk, index
-    and /tf quaternion bit (chunks closed by size only: the wall-time flush is off in both)."""
+@pytest.mark.parametrize("slab_steps", [None, 311])
+def test_engine_recording_with_bulk_tf_equals_message_by_message(tmp_path, monkeypatch, slab_steps):
+    """A real run's recording (/tf derived from the joint states a block at a time; the run in one
+    slab, or in slabs of 311 steps, each a block) has the file bytes of the same run written message
+    by message, /tf derived per message: every chunk, index and /tf quaternion bit (chunks closed by
+    size only: the wall-time flush is off in both)."""
+    from gimbal_ws.engine import run as engine_run
+
     cfg = _config("test1_S3", "cascade", duration=1.5)
+    if slab_steps is not None:
+        monkeypatch.setattr(engine_run, "SLAB_STEPS", slab_steps)
     init = RunWriter.__init__
 
     def no_wall_time_flush(self, *args, **kwargs) -> None:  # message by message takes seconds
