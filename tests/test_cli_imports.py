@@ -48,27 +48,47 @@ def test_an_in_process_engine_run_imports_no_ros_library(tmp_path) -> None:
     assert out.stdout.strip().splitlines()[-1] == "0 []", out.stdout[-800:] + out.stderr[-800:]
 
 
-@pytest.mark.parametrize(
-    "words",
-    [
-        ["validate", "scenarios/test1_S1.yaml", "scenarios/vehicle_replay.yaml"],
-        [
-            "paper",
-            "--engine",
-            "core",
-            "--only",
-            "test1_S1,tracking_a1",
-            "--duration",
-            "0.05",
-            "--no-progress",
-        ],
+NO_ROS_COMMANDS = {
+    "validate": ["validate", "scenarios/test1_S1.yaml", "scenarios/vehicle_replay.yaml"],
+    "paper": [
+        "paper",
+        "--engine",
+        "core",
+        "--only",
+        "test1_S1,tracking_a1",
+        "--duration",
+        "0.05",
+        "--no-progress",
     ],
-    ids=["validate", "paper"],
-)
-def test_validate_and_an_engine_paper_import_no_ros_library(words, tmp_path) -> None:
-    """``validate`` and ``paper --engine core`` load no ROS library either (the bootstrapper passes
-    over them too)."""
-    if words[0] == "paper":
+    "inspect": ["inspect", "{bag}", "--json"],
+    "export": ["export", "{bag}", "--csv", "{tmp}/csv"],
+    "plot": ["plot", "{bag}", "-o", "{tmp}/plot.png"],
+    "allan": ["allan", "{bag}", "--out", "{tmp}/allan"],
+    "analyze": ["analyze", "--out", "{tmp}/analysis"],
+}
+
+
+@pytest.fixture(scope="module")
+def engine_bag(tmp_path_factory) -> Path:
+    """A short engine run's recording (for the verbs that read one)."""
+    from gimbal_ws.cli import main
+
+    out = tmp_path_factory.mktemp("bag")
+    root = Path(__file__).resolve().parent.parent
+    args = ["run", str(root / "scenarios/test1_S1.yaml"), "--engine", "core", "--loop", "cascade"]
+    assert main([*args, "--set", 'duration="0.2 s"', "--no-progress", "--out", str(out)]) == 0
+    return next(out.glob("*/*.mcap"))
+
+
+@pytest.mark.parametrize("verb", sorted(NO_ROS_COMMANDS))
+def test_the_verbs_that_pass_over_the_ros_libraries_import_none(verb, engine_bag, tmp_path) -> None:
+    """``paper --engine core`` and every verb of ``ros_libraries.NO_ROS_VERBS`` load no ROS library
+    either (the bootstrapper passes over them too)."""
+    from gimbal_ws.live.ros_libraries import NO_ROS_VERBS
+
+    assert set(NO_ROS_VERBS) <= set(NO_ROS_COMMANDS)
+    words = [w.format(bag=engine_bag, tmp=tmp_path) for w in NO_ROS_COMMANDS[verb]]
+    if verb == "paper":
         words = [*words, "--out", str(tmp_path / "paper")]
     code = (
         "import sys\n"

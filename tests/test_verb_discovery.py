@@ -213,6 +213,8 @@ def test_only_a_verb_that_asks_a_daemon_defers_the_ros_libraries() -> None:
         and defer("validate", "x.yaml", socket=False)
         and not defer("validate", "x.yaml", env={GUARD: "1"})
     )
+    assert all(defer(v, "x.mcap", socket=False) for v in ("inspect", "export", "plot", "allan"))
+    assert defer("analyze", socket=False) and not defer("study", "x.yaml") and not defer("budget", "x.yaml")
     assert not should_defer(["/venv/bin/python", "-c", "pass", "topic"], {}, lambda: True)
 
 

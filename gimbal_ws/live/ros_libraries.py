@@ -6,13 +6,13 @@ The venv's ros_wheels_bootstrapper (a ``.pth`` file) re-executes every Python st
 verb's 0.8 s at load 5 on the 2-core machine (bench/verb_phases.py). A verb that the graph daemon
 answers loads no ROS library, so it does not need that path; nor does ``run --engine core`` or
 ``paper --engine core`` (the in-process engine: numba, numpy, the MCAP writer, never rclpy;
-tests/test_cli_imports.py checks that such runs import no rclpy), ``validate`` (the scenario
-schema alone, checked the same way) or any ``--help`` (the parser imports only the standard
-library: tests/test_cli_imports.py). ``defer_at_startup`` (run by the venv's
-``gimbal_ws_ros_libraries.pth``, which Python reads before the bootstrapper's: the Makefile writes
-it) lets the bootstrapper pass over such a verb; ``ensure()`` (before the verb's first import of
-rclpy, when no daemon answered) has the bootstrapper re-execute it then, exactly as it would have
-at the start: nothing was printed yet, argv and environment are the same.
+tests/test_cli_imports.py checks that such runs import no rclpy), the verbs of NO_ROS_VERBS
+(``validate``, reading a recording, the linear analysis: checked the same way) or any ``--help``
+(the parser imports only the standard library: tests/test_cli_imports.py). ``defer_at_startup`` (run
+by the venv's ``gimbal_ws_ros_libraries.pth``, which Python reads before the bootstrapper's: the
+Makefile writes it) lets the bootstrapper pass over such a verb; ``ensure()`` (before the verb's
+first import of rclpy, when no daemon answered) has the bootstrapper re-execute it then, exactly as
+it would have at the start: nothing was printed yet, argv and environment are the same.
 """
 
 from __future__ import annotations
@@ -23,7 +23,9 @@ import sys
 GUARD = "_ROS_WHEELS_BOOTSTRAP_COMPLETE"  # ros_wheels_bootstrapper's: set, it does nothing
 DEFERRED = "GIMBAL_WS_ROS_LIBRARIES_DEFERRED"  # set here when the guard was set on its behalf
 ASKING_VERBS = ("topic", "node", "param")  # the verbs the graph daemon answers
-NO_ROS_VERBS = ("validate",)  # verbs that never load a ROS library (tests/test_cli_imports.py)
+# verbs that never load a ROS library: a scenario's check, a recording's reading (MCAP, CSV, plots,
+# Allan deviation) and the linear analysis (tests/test_cli_imports.py runs each)
+NO_ROS_VERBS = ("validate", "inspect", "export", "plot", "allan", "analyze")
 
 
 def in_process_engine(words: list[str]) -> bool:
@@ -39,7 +41,8 @@ def in_process_engine(words: list[str]) -> bool:
 
 def should_defer(argv: list[str], env: dict[str, str], daemon_socket_exists) -> bool:
     """Whether ``argv`` (``sys.orig_argv``) is a ``gimbal-ws`` command that may load no ROS library:
-    a help, ``run``/``paper --engine core``, ``validate``, or a verb that will ask a daemon."""
+    a help, ``run``/``paper --engine core``, a verb of NO_ROS_VERBS, or a verb that will ask a
+    daemon."""
     if env.get(GUARD) or len(argv) < 3 or os.path.basename(argv[1]) != "gimbal-ws":
         return False
     if "-h" in argv[2:] or "--help" in argv[2:] or in_process_engine(argv[2:]):
