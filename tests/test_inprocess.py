@@ -50,7 +50,7 @@ class FakeNode:
         if readers:
             send(readers, data)
         if record is not None:
-            record(topic, data)
+            record(data)
 
     def request_stop(self, code: int) -> None:
         self.stopped_with = code
@@ -129,7 +129,7 @@ def test_connect_hands_the_recorded_topics_to_record_as_they_are_published():
     delivery = LocalDelivery(ex)
     a = FakeNode(reads=[], publishes=["/x", "/y"], log=log)
     b = FakeNode(reads=["/x"], publishes=[], log=log)
-    delivery.connect([a, b], record=lambda t, d: recorded.append((t, d)), recorded={"/x"})
+    delivery.connect([a, b], record=lambda t: lambda d: recorded.append((t, d)), recorded={"/x"})
     a.publish("/x", b"1")
     assert set(a.sends) == {"/x"}  # /y: read and recorded by nobody here
     assert recorded == [("/x", b"1")] and log == []  # recorded at once, delivered from the executor
@@ -155,7 +155,7 @@ def test_a_message_object_is_serialized_once_for_the_readers_and_the_recorder(mo
     sent: list = []
     recorded: list = []
     GimbalNode.publish_locally(
-        node, "/v", [print], lambda r, d: sent.append(d), 10, lambda t, d: recorded.append(d)
+        node, "/v", [print], lambda r, d: sent.append(d), 10, recorded.append
     )
     msg = Vector3Stamped()
     msg.vector.y = 2.5

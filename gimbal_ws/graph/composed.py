@@ -11,7 +11,7 @@ exits 0. Tied to the runner like every node (``gimbal_common.ros.lifeline``).
 
 The nodes hand each other their messages in-process (``gimbal_common.ros.inprocess``: the same CDR
 bytes, delivered from the executor, DDS only for subscribers outside the process) and hand the
-recorder every message they publish (``RecorderNode.record_local``). In real time the recorder's
+recorder every message they publish (``RecorderNode.local_sink``). In real time the recorder's
 bag is written by a process of its own (``gimbal_ws.recording.writer_process``): its chunks' records
 and compression took 2-5 ms of the graph's one thread every ~200 steps (docs/realtime.md).
 """
@@ -82,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
         # real time: the bag is written by a process of its own (no chunk work between the ticks)
         realtime = metadata.get("run", {}).get("time_mode") == "realtime"
         recorder = RecorderNode(args.out, metadata, local_topics=local, own_process=realtime)
-        delivery.connect(nodes, record=recorder.record_local, recorded=recorder.local_topics)
+        delivery.connect(nodes, record=recorder.local_sink, recorded=recorder.local_topics)
         executor.add_node(recorder)
 
         def drain_and_close() -> None:

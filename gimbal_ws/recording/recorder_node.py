@@ -181,6 +181,13 @@ class RecorderNode(Node):
         self.writer.add_topic(topic, type_name, [offered(topic)] * max(n_publishers, 1))
         self.local_topics.add(topic)
 
+    def local_sink(self, topic: str) -> Callable[[bytes], None]:
+        """``record_local`` of one topic of ``local_topics`` as one call per message: the writer's
+        ``stamped_sink`` for a topic whose first field is a stamp (every one of the graph's)."""
+        if self._stamped[topic]:
+            return self.writer.stamped_sink(topic)
+        return lambda raw: self.record_local(topic, raw)
+
     def record_local(self, topic: str, raw: bytes) -> None:
         """A message of ``topic`` (one of ``local_topics``) that a node of this process published:
         written as if DDS had delivered it (the same CDR bytes, stamped the same)."""

@@ -14,7 +14,7 @@ import functools
 import platform
 import struct
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
@@ -23,6 +23,8 @@ import mcap.writer
 import numpy as np
 from gimbal_common.ros.ports import DERIVED
 from gimbal_common.ros.topics import JOINT_STATES, TF
+from gimbal_common.ros.wire import stamp_ns
+from gimbal_common.timebase import NS_PER_S
 from mcap.opcode import Opcode
 from mcap.records import MessageIndex
 from mcap.writer import CompressionType
@@ -77,6 +79,7 @@ class _ChunkZstd:
 mcap.writer.zstandard = _ChunkZstd  # type: ignore[assignment] - mcap is pinned (requirements/*.lock)
 
 _PAIR = struct.Struct("<QQ")
+_STAMP = (struct.Struct(">iI").unpack_from, struct.Struct("<iI").unpack_from)  # as wire.stamp_ns reads
 _HEAD = struct.Struct("<BQHIQQ")  # a Message record's fields before its data (as MESSAGE_HEAD)
 
 
@@ -146,7 +149,8 @@ class RunWriter:
         self._pending = 0
         self._last_flush = time.monotonic()
         self._queue: list[bytes] = []  # the data of the messages written since the last _drain
-        self._queue_meta: list[tuple[int, int, int]] = []  # their (channel, log time, publish time)
+        # their (channel, log time, publish time); times None: the header stamp's (stamped_sink)
+        self._queue_meta: list[tuple[int, int | None, int | None]] = []
         self._closed = False
         records = {k: dict(v) for k, v in (metadata or {}).items()}
         # /tf, /tf_static and /robot_description written with the joint states (gimbal_ws.recording.tf)
@@ -220,6 +224,37 @@ class RunWriter:
                 if derived not in self._channels:  # (derived_qos builds a profile: once per topic)
                     self.add_topic(derived, DERIVED[derived].type, derived_qos(derived))
                 self.write(derived, data, t_ns, t_ns)
+
+    def stamped_sink(self, topic: str) -> Callable[[bytes], None]:
+        """``sink(cdr)``: ``write(topic, cdr, t, t)`` with ``t`` the message's header stamp
+        (``wire.stamp_ns``), for a publisher of this process (a composed graph's recorder), and
+        nothing once the bag is closed. One append per message: the stamp is read as the batch
+        moves into the chunk (``_drain``), and the chunk's age is left to ``maybe_flush`` (the
+        recorder's timer). Joint states with ``derive_tf`` go through ``write`` (their /tf)."""
+        if topic not in self._channels:
+            raise KeyError(f"topic {topic!r} not registered: call add_topic first")
+        if self._tf is not None and topic == JOINT_STATES:
+            write = self.write
+
+            def sink_with_tf(data: bytes) -> None:
+                if not self._closed:
+                    t = stamp_ns(data)
+                    write(topic, data, t, t)
+
+            return sink_with_tf
+        queue, meta, chunk_bytes = self._queue, self._queue_meta, self._chunk_bytes
+        entry = (self._channels[topic], None, None)  # (channel, times read from the data: _drain)
+
+        def sink(data: bytes) -> None:
+            if self._closed:
+                return
+            queue.append(data)
+            meta.append(entry)
+            self._pending += len(data) + MESSAGE_OVERHEAD
+            if self._pending >= chunk_bytes:
+                self.flush()
+
+        return sink
 
     def write_block(
         self, topics: Sequence[str], payloads: Sequence[np.ndarray], log_times: np.ndarray
@@ -422,24 +457,31 @@ class RunWriter:
         meta, queue = self._queue_meta, self._queue
         parts: list[bytes] = []
         offsets: list[int] = []
+        ids: list[int] = []
+        times: list[int] = []
         put, at, pack, info = parts.append, offsets.append, _HEAD.pack, self._channel_info
+        put_id, put_time, stamp_of = ids.append, times.append, _STAMP
         op = Opcode.MESSAGE.value
         offset = 0
         try:
             for (channel, log_time, publish_time), data in zip(meta, queue, strict=True):
+                if log_time is None:  # stamped_sink: logged and published at the header stamp
+                    sec, nanosec = stamp_of[data[1] & 1](data, 4)
+                    log_time = publish_time = sec * NS_PER_S + nanosec
                 topic = info[channel]
                 put(pack(op, 22 + len(data), channel, topic.count, log_time, publish_time))
                 put(data)
                 topic.count += 1
                 at(offset)
+                put_id(channel)
+                put_time(log_time)
                 offset += MESSAGE_OVERHEAD + len(data)
-            meta_array = np.array(meta, dtype=np.int64).reshape(-1, 3)
+            channels, logs = np.array(ids, dtype=np.int64), np.array(times, dtype=np.int64)
         except (struct.error, OverflowError) as exc:  # a time not in 0 .. 2**63-1 ns: batch not written
             raise ValueError(f"{self.mcap_path}: a message's log or publish time: {exc}") from None
         finally:
             queue.clear()
             meta.clear()
-        channels, logs = meta_array[:, 0], meta_array[:, 1]
         lo, hi = int(logs.min()), int(logs.max())
         self._info.start_ns = lo if self._info.start_ns is None else min(lo, self._info.start_ns)
         self._info.end_ns = hi if self._info.end_ns is None else max(hi, self._info.end_ns)

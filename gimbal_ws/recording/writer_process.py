@@ -24,9 +24,11 @@ import struct
 import subprocess
 import sys
 from collections import Counter
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, BinaryIO
+
+from gimbal_common.ros.wire import stamp_ns
 
 from gimbal_ws.recording.writer import RunWriter, check_metadata
 
@@ -109,6 +111,18 @@ class ProcessWriter:
         self._counts[topic] += 1
         if len(batch) >= SEND_BYTES:
             self._send_batch()
+
+    def stamped_sink(self, topic: str) -> Callable[[bytes], None]:
+        """``RunWriter.stamped_sink``: ``write(topic, cdr, t, t)`` at the header stamp ``t``; nothing
+        once closed."""
+        write = self.write
+
+        def sink(data: bytes) -> None:
+            if not self._closed:
+                t = stamp_ns(data)
+                write(topic, data, t, t)
+
+        return sink
 
     def maybe_flush(self) -> None:
         """Send what is buffered (the recorder's idle timer); the child flushes old chunks itself."""

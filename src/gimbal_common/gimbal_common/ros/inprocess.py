@@ -63,13 +63,14 @@ class LocalDelivery:
     def connect(
         self,
         nodes: Sequence[GimbalNode],
-        record: Callable[[str, bytes], None] | None = None,
+        record: Callable[[str], Callable[[bytes], None]] | None = None,
         recorded: Collection[str] = (),
     ) -> dict[str, int]:
         """Deliver in-process every topic that a node of ``nodes`` publishes and another (or the
-        same) reads, hand every message of their topics of ``recorded`` to ``record(topic, cdr)``
-        (a recorder in this process), and publish each of their topics on DDS only while someone
-        outside listens; returns the number of local readers per topic read here."""
+        same) reads, hand every message of their topics of ``recorded`` to ``record(topic)(cdr)``
+        (a recorder in this process: one sink per topic and publisher, asked for once), and publish
+        each of their topics on DDS only while someone outside listens; returns the number of
+        local readers per topic read here."""
         self._nodes = list(nodes)
         readers: dict[str, list[Reader]] = {}
         for node in nodes:
@@ -78,7 +79,7 @@ class LocalDelivery:
         for node in nodes:
             for topic in list(node.publishers_by_topic):
                 local = tuple(readers.get(topic, ()))
-                to_record = record if topic in recorded else None
+                to_record = record(topic) if record is not None and topic in recorded else None
                 node.publish_locally(topic, local, self.send, MATCH_CHECK_EVERY, to_record)
         for node in nodes:
             node.local_inputs.update(t for t, _read in node.raw_readers if t in readers)
@@ -127,12 +128,12 @@ class LocalPublishing:
         readers: Sequence[Callable[[bytes], None]],
         send: Callable[[Sequence, bytes], None],
         check_every: int,
-        record: Callable[[str, bytes], None] | None = None,
+        record: Callable[[bytes], None] | None = None,
     ) -> None:
         """Hand what this node's counted publisher of ``topic`` publishes to ``readers`` of this
         process (none: nobody here reads it) through ``send``
-        (``LocalDelivery``), and to ``record(topic, cdr)`` (a recorder
-        in this process: ``gimbal_ws.graph.composed``), still counted: a message object is serialized
+        (``LocalDelivery``), and to ``record(cdr)`` (a recorder's sink of the topic in this
+        process: ``gimbal_ws.graph.composed``), still counted: a message object is serialized
         once for both. DDS carries it only while more subscriptions are matched than these readers
         (someone outside the process listens), which is asked every ``check_every`` messages (the
         count is a call into Fast DDS)."""
@@ -158,6 +159,6 @@ class LocalPublishing:
                 if readers:
                     send(readers, data)
                 if record is not None:
-                    record(topic, data)
+                    record(data)
 
         pub.publish = publish
