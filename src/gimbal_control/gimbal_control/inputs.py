@@ -20,7 +20,7 @@ class ControllerInputs:
         self.latest: dict[str, tuple] = {}
 
     def set(self, key: str, values: tuple) -> None:
-        self.latest[key] = tuple(float(v) for v in values)
+        self.latest[key] = tuple(map(float, values))
 
     def get(self, key: str) -> tuple | None:
         return self.latest.get(key)

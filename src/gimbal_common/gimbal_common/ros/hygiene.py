@@ -7,7 +7,6 @@ logs nothing between its start and stop lines."""
 
 from __future__ import annotations
 
-import math
 import time
 from collections import Counter
 from collections.abc import Sequence
@@ -29,14 +28,16 @@ class InputGuard:
     def accept(self, topic: str, values: Sequence[float], limit: float | Sequence[float], what: str) -> bool:
         """True if every value is finite and |value| <= its limit (one for all, or one per value);
         otherwise count, log (throttled), refuse."""
+        # ``v - v == 0.0``: v is finite (inf - inf and NaN - NaN are NaN); ``v > lim or -v > lim``:
+        # |v| > lim; comparisons rather than calls: every input of every step passes here.
         if isinstance(limit, (int, float)):  # one limit for all: the common case, without a list
             for v in values:
-                if not math.isfinite(v) or abs(v) > limit:
+                if v - v != 0.0 or v > limit or -v > limit:
                     self.refuse(topic, f"{what}: {v!r} is not finite or exceeds {limit:g}")
                     return False
             return True
         for v, lim in zip(values, limit, strict=True):
-            if not math.isfinite(v) or abs(v) > lim:
+            if v - v != 0.0 or v > lim or -v > lim:
                 self.refuse(topic, f"{what}: {v!r} is not finite or exceeds {lim:g}")
                 return False
         return True
