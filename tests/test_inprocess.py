@@ -154,9 +154,7 @@ def test_a_message_object_is_serialized_once_for_the_readers_and_the_recorder(mo
     node = SimpleNamespace(publishers_by_topic={"/v": pub}, _dds_publish={"/v": dds.append}, sent={"/v": 0})
     sent: list = []
     recorded: list = []
-    GimbalNode.publish_locally(
-        node, "/v", [print], lambda r, d: sent.append(d), 10, recorded.append
-    )
+    GimbalNode.publish_locally(node, "/v", [print], lambda r, d: sent.append(d), 10, recorded.append)
     msg = Vector3Stamped()
     msg.vector.y = 2.5
     pub.publish(msg)

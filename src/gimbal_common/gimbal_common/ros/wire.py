@@ -314,11 +314,6 @@ class _Shapes(dict):
         if len(self) < self.LIMIT:
             self.setdefault(length, read)
 
-    def read(self, data: bytes) -> Decoded | None:
-        """``data`` read by its length's known shape; None if none is known or it is another."""
-        known = self.get(len(data))
-        return None if known is None else known(data)
-
 
 def _stamped_shape_reader(
     constant: bytes, total: int, n: int, skip: int
@@ -340,10 +335,11 @@ def _stamped_reader(shape: Stamped) -> Callable[[bytes], Decoded]:
     after the Header, its padding and the floats before them; a shorter buffer is refused."""
     n, skip, total = len(shape.read), shape.first, len(shape.floats)
     shapes = _Shapes()
+    known_shape = shapes.get
 
     def read_stamped(data: bytes) -> Decoded:
-        got = shapes.read(data)
-        if got is not None:
+        known = known_shape(len(data))  # its length's known shape, if any
+        if known is not None and (got := known(data)) is not None:
             return got
         decoded = _stamped_floats_any(data, n, skip, total)
         if data[:4] == _ENCAPSULATION_LE:
@@ -388,8 +384,8 @@ read_imu = _STAMPED_READERS["sensor_msgs/msg/Imu"]
 
 def read_joint_state(data: bytes) -> Decoded:
     """sensor_msgs/JointState → (t_ns, names, position, velocity, effort)."""
-    got = _JOINT_STATE_SHAPES.read(data)
-    if got is not None:
+    known = _JOINT_STATE_SHAPES.get(len(data))  # its length's known shape, if any
+    if known is not None and (got := known(data)) is not None:
         return got
     decoded = _read_joint_state_any(data)
     t_ns, names, *arrays = decoded
