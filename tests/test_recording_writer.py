@@ -103,3 +103,54 @@ def test_writer_refuses_an_existing_bag(tmp_path):
     bag, _ = _bag(tmp_path)
     with pytest.raises(FileExistsError):
         RunWriter(bag)
+
+
+def _messages_of(bag_file):
+    with open(bag_file, "rb") as f:
+        reader = make_reader(f)
+        out = [
+            (c.topic, m.sequence, m.log_time, m.publish_time, m.data) for _s, c, m in reader.iter_messages()
+        ]
+        summary = reader.get_summary()
+    return out, {c.topic: c.metadata for c in summary.channels.values()}
+
+
+def test_stamped_sinks_write_what_write_at_the_stamp_writes(tmp_path):
+    """RunWriter.stamped_sink (a composed graph's recorder): the same messages, stamps, sequence
+    numbers, order and channels as ``write(topic, cdr, stamp, stamp)``, joint states' /tf included
+    (derived a batch at a time), across chunks and with a message of another layout among them."""
+    from gimbal_common.ros import topics, wire
+
+    from gimbal_ws.recording.writer import RunWriter
+
+    def messages(k: int):
+        t = k * 1_000_000 + 7
+        yield topics.CLOCK, wire.clock(t)
+        position = (0.01 * k, -0.02 * k) if k != 40 else (0.1, 0.2, 0.3, 0.4)  # one of another layout
+        yield topics.JOINT_STATES, wire.joint_states(t, position, position, position)
+        yield topics.LOS_RATE, wire.los_rate(t, (0.1, float(k), -0.3))
+        yield topics.GYRO, wire.gyro(t, (0.0, 1.0, float(k)), 0.01)
+
+    def record(path, with_sinks: bool) -> None:
+        writer = RunWriter(path, {"run": {"k": "v"}}, derive_tf=True, chunk_bytes=4096)
+        for topic in (topics.CLOCK, topics.JOINT_STATES, topics.LOS_RATE, topics.GYRO):
+            writer.add_topic(topic, ports.RECORDED[topic])
+        sinks = {t: writer.stamped_sink(t) for t in writer.topics} if with_sinks else {}
+        for k in range(300):
+            for topic, data in messages(k):
+                if with_sinks:
+                    sinks[topic](data)
+                else:
+                    writer.write(topic, data, wire.stamp_ns(data), wire.stamp_ns(data))
+            if k == 150:
+                writer.flush()
+        writer.close()
+        if with_sinks:
+            sinks[topics.CLOCK](wire.clock(1))  # closed: nothing more
+
+    record(tmp_path / "a", with_sinks=False)
+    record(tmp_path / "b", with_sinks=True)
+    a, channels_a = _messages_of(tmp_path / "a" / "a_0.mcap")
+    b, channels_b = _messages_of(tmp_path / "b" / "b_0.mcap")
+    assert len(a) == 300 * 5 + 2  # a /tf for every joint state; /tf_static, /robot_description
+    assert b == a and channels_b == channels_a

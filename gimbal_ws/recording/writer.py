@@ -79,8 +79,18 @@ class _ChunkZstd:
 mcap.writer.zstandard = _ChunkZstd  # type: ignore[assignment] - mcap is pinned (requirements/*.lock)
 
 _PAIR = struct.Struct("<QQ")
-_STAMP = (struct.Struct(">iI").unpack_from, struct.Struct("<iI").unpack_from)  # as wire.stamp_ns reads
-_HEAD = struct.Struct("<BQHIQQ")  # a Message record's fields before its data (as MESSAGE_HEAD)
+_AT_STAMP = -1  # stamped_sink's log and publish time: the message's header stamp (read in _drain)
+_AT_STAMP_TF = -2  # the same, and a joint state whose /tf _drain derives
+
+
+def _stamps(data: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """The header stamps (ns) of the CDR messages starting at bytes ``at`` of ``data``, each in the
+    byte order its encapsulation names (``wire.stamp_ns``)."""
+    raw = data[at[:, None] + np.arange(4, 12)]  # sec, nanosec
+    little = (data[at + 1] & 1).astype(bool)
+    sec = np.where(little, raw[:, :4].copy().view("<i4")[:, 0], raw[:, :4].copy().view(">i4")[:, 0])
+    nanosec = np.where(little, raw[:, 4:].copy().view("<u4")[:, 0], raw[:, 4:].copy().view(">u4")[:, 0])
+    return sec.astype(np.int64) * NS_PER_S + nanosec.astype(np.int64)
 
 
 def software_versions() -> dict[str, str]:
@@ -155,6 +165,7 @@ class RunWriter:
         records = {k: dict(v) for k, v in (metadata or {}).items()}
         # /tf, /tf_static and /robot_description written with the joint states (gimbal_ws.recording.tf)
         self._tf = None
+        self._tf_bytes = 0  # a /tf record's bytes and a record's head, once the first /tf is written
         if derive_tf:
             from gimbal_ws.recording.tf import TfDeriver, urdf_from_metadata
 
@@ -211,10 +222,11 @@ class RunWriter:
         # Queued as it came; its Message record (sequence number, header) is made with the others
         # of the batch when they move into the open chunk (_drain).
         data = cdr if type(cdr) is bytes else bytes(cdr)
+        publish = log_time_ns if publish_time_ns is None else publish_time_ns
+        if not (0 <= log_time_ns < 2**63 and 0 <= publish < 2**63):
+            raise ValueError(f"{self.mcap_path}: a message's log or publish time: {log_time_ns}, {publish}")
         self._queue.append(data)
-        self._queue_meta.append(
-            (channel, log_time_ns, log_time_ns if publish_time_ns is None else publish_time_ns)
-        )
+        self._queue_meta.append((channel, log_time_ns, publish))
         self._pending += len(data) + MESSAGE_OVERHEAD
         if self._pending >= self._chunk_bytes or time.monotonic() - self._last_flush >= self._flush_interval:
             self.flush()
@@ -224,26 +236,38 @@ class RunWriter:
                 if derived not in self._channels:  # (derived_qos builds a profile: once per topic)
                     self.add_topic(derived, DERIVED[derived].type, derived_qos(derived))
                 self.write(derived, data, t_ns, t_ns)
+                if derived == TF:  # what a joint state's /tf adds to its record (stamped_sink)
+                    self._tf_bytes = len(data) + 2 * MESSAGE_OVERHEAD
 
     def stamped_sink(self, topic: str) -> Callable[[bytes], None]:
         """``sink(cdr)``: ``write(topic, cdr, t, t)`` with ``t`` the message's header stamp
         (``wire.stamp_ns``), for a publisher of this process (a composed graph's recorder), and
-        nothing once the bag is closed. One append per message: the stamp is read as the batch
-        moves into the chunk (``_drain``), and the chunk's age is left to ``maybe_flush`` (the
-        recorder's timer). Joint states with ``derive_tf`` go through ``write`` (their /tf)."""
+        nothing once the bag is closed. One append per message: the stamps are read, and the
+        joint states' /tf derived (``TfDeriver.on_joint_state_rows``), for the whole batch as it
+        moves into the chunk (``_drain``); the chunk's age is left to ``maybe_flush`` (the
+        recorder's timer)."""
         if topic not in self._channels:
             raise KeyError(f"topic {topic!r} not registered: call add_topic first")
+        queue, meta, chunk_bytes = self._queue, self._queue_meta, self._chunk_bytes
+        channel = self._channels[topic]
         if self._tf is not None and topic == JOINT_STATES:
-            write = self.write
+            write, entry = self.write, (channel, _AT_STAMP_TF, _AT_STAMP_TF)
 
             def sink_with_tf(data: bytes) -> None:
-                if not self._closed:
+                if self._closed:
+                    return
+                if self._tf_bytes == 0:  # until the first /tf is out (and its topics registered)
                     t = stamp_ns(data)
                     write(topic, data, t, t)
+                    return
+                queue.append(data)
+                meta.append(entry)
+                self._pending += len(data) + self._tf_bytes
+                if self._pending >= chunk_bytes:
+                    self.flush()
 
             return sink_with_tf
-        queue, meta, chunk_bytes = self._queue, self._queue_meta, self._chunk_bytes
-        entry = (self._channels[topic], None, None)  # (channel, times read from the data: _drain)
+        entry = (channel, _AT_STAMP, _AT_STAMP)
 
         def sink(data: bytes) -> None:
             if self._closed:
@@ -450,43 +474,85 @@ class RunWriter:
     def _drain(self) -> None:
         """Move the queued messages into the open chunk as Message records, with their sequence
         numbers (per topic, in the order written) and the bag's counts and time range: what
-        ``mcap``'s add_message does one message at a time (~10 µs each in Python), here one short
-        loop per message and a few numpy calls per batch."""
+        ``mcap``'s add_message does one message at a time (~10 µs each in Python), here for the
+        whole batch in numpy: the stamps of ``stamped_sink``'s messages, their joint states' /tf
+        (right after each), the records' heads."""
         if not self._queue_meta:
             return
-        meta, queue = self._queue_meta, self._queue
-        parts: list[bytes] = []
-        offsets: list[int] = []
-        ids: list[int] = []
-        times: list[int] = []
-        put, at, pack, info = parts.append, offsets.append, _HEAD.pack, self._channel_info
-        put_id, put_time, stamp_of = ids.append, times.append, _STAMP
-        op = Opcode.MESSAGE.value
-        offset = 0
-        try:
-            for (channel, log_time, publish_time), data in zip(meta, queue, strict=True):
-                if log_time is None:  # stamped_sink: logged and published at the header stamp
-                    sec, nanosec = stamp_of[data[1] & 1](data, 4)
-                    log_time = publish_time = sec * NS_PER_S + nanosec
-                topic = info[channel]
-                put(pack(op, 22 + len(data), channel, topic.count, log_time, publish_time))
-                put(data)
-                topic.count += 1
-                at(offset)
-                put_id(channel)
-                put_time(log_time)
-                offset += MESSAGE_OVERHEAD + len(data)
-            channels, logs = np.array(ids, dtype=np.int64), np.array(times, dtype=np.int64)
-        except (struct.error, OverflowError) as exc:  # a time not in 0 .. 2**63-1 ns: batch not written
-            raise ValueError(f"{self.mcap_path}: a message's log or publish time: {exc}") from None
-        finally:
-            queue.clear()
-            meta.clear()
+        queue, meta = list(self._queue), list(self._queue_meta)
+        self._queue.clear()  # (the sinks hold these lists)
+        self._queue_meta.clear()
+        if self._tf is not None and any(m[1] == _AT_STAMP_TF for m in meta):
+            queue, meta = self._with_joint_tf(queue, meta)
+        n = len(queue)
+        sizes = np.fromiter(map(len, queue), dtype=np.int64, count=n)
+        data = np.frombuffer(b"".join(queue), dtype=np.uint8)
+        starts = np.cumsum(sizes) - sizes
+        channels = np.fromiter((m[0] for m in meta), dtype=np.int64, count=n)
+        logs = np.fromiter((m[1] for m in meta), dtype=np.int64, count=n)
+        publish = np.fromiter((m[2] for m in meta), dtype=np.int64, count=n)
+        stamped = logs < 0  # _AT_STAMP, _AT_STAMP_TF: logged and published at the header stamp
+        if stamped.any():
+            at = starts[stamped]
+            if int(sizes[stamped].min()) < 12:
+                raise ValueError(f"{self.mcap_path}: a message too short for its stamp")
+            logs[stamped] = publish[stamped] = _stamps(data, at)
+        if int(logs.min()) < 0:
+            raise ValueError(f"{self.mcap_path}: a message's log or publish time: {int(logs.min())}")
+        sequence = np.empty(n, dtype=np.int64)
+        info = self._channel_info
+        for cid in np.unique(channels).tolist():
+            mine = channels == cid
+            topic = info[cid]
+            k = int(np.count_nonzero(mine))
+            sequence[mine] = topic.count + np.arange(k, dtype=np.int64)
+            topic.count += k
+        head = np.empty(n, dtype=MESSAGE_HEAD)
+        head["opcode"] = Opcode.MESSAGE
+        head["length"] = sizes + (MESSAGE_OVERHEAD - 9)
+        head["channel"] = channels
+        head["sequence"] = sequence
+        head["log_time"] = logs
+        head["publish_time"] = publish
+        offsets = starts + MESSAGE_OVERHEAD * np.arange(n, dtype=np.int64)  # of each record
+        records = np.empty(int(sizes.sum()) + MESSAGE_OVERHEAD * n, dtype=np.uint8)
+        at_head = offsets[:, None] + np.arange(MESSAGE_OVERHEAD)
+        records[at_head] = head.view(np.uint8).reshape(n, MESSAGE_OVERHEAD)
+        body = np.ones(records.shape[0], dtype=bool)
+        body[at_head] = False
+        records[body] = data
         lo, hi = int(logs.min()), int(logs.max())
         self._info.start_ns = lo if self._info.start_ns is None else min(lo, self._info.start_ns)
         self._info.end_ns = hi if self._info.end_ns is None else max(hi, self._info.end_ns)
-        records = np.frombuffer(b"".join(parts), dtype=np.uint8)
-        self._append_records(records, channels, logs, np.array(offsets, dtype=np.int64))
+        self._append_records(records, channels, logs, offsets)
+
+    def _with_joint_tf(self, queue: list[bytes], meta: list[tuple]) -> tuple[list[bytes], list[tuple]]:
+        """The batch with the /tf of each joint state of ``stamped_sink`` right after it, as
+        ``write`` derives it (all at once when they share one layout, else one by one)."""
+        marked = [i for i, m in enumerate(meta) if m[1] == _AT_STAMP_TF]
+        rows = np.frombuffer(b"".join(queue[i] for i in marked), dtype=np.uint8)
+        lengths = {len(queue[i]) for i in marked}
+        derived = None
+        if len(lengths) == 1:
+            derived = self._tf.on_joint_state_rows(rows.reshape(len(marked), lengths.pop()))
+        if derived is not None:
+            stamps, tf_rows = derived
+            tfs = [[(TF, row.tobytes(), int(t))] for row, t in zip(tf_rows, stamps.tolist(), strict=True)]
+        else:
+            tfs = [self._tf.on_joint_states(queue[i]) for i in marked]
+        out_queue: list[bytes] = []
+        out_meta: list[tuple] = []
+        previous = 0
+        for i, extra in zip(marked, tfs, strict=True):
+            out_queue += queue[previous : i + 1]
+            out_meta += meta[previous : i + 1]
+            for topic, data, t_ns in extra:
+                out_queue.append(data)
+                out_meta.append((self._channels[topic], t_ns, t_ns))
+            previous = i + 1
+        out_queue += queue[previous:]
+        out_meta += meta[previous:]
+        return out_queue, out_meta
 
     def flush(self) -> None:
         """Close the open chunk and hand everything to the OS (survives a SIGKILL from here on)."""
