@@ -476,27 +476,40 @@ class RunWriter:
         numbers (per topic, in the order written) and the bag's counts and time range: what
         ``mcap``'s add_message does one message at a time (~10 µs each in Python), here for the
         whole batch in numpy: the stamps of ``stamped_sink``'s messages, their joint states' /tf
-        (right after each), the records' heads."""
+        (right after each), the records' heads; then one join of heads and data."""
         if not self._queue_meta:
             return
-        queue, meta = list(self._queue), list(self._queue_meta)
-        self._queue.clear()  # (the sinks hold these lists)
-        self._queue_meta.clear()
-        if self._tf is not None and any(m[1] == _AT_STAMP_TF for m in meta):
-            queue, meta = self._with_joint_tf(queue, meta)
-        n = len(queue)
-        sizes = np.fromiter(map(len, queue), dtype=np.int64, count=n)
-        data = np.frombuffer(b"".join(queue), dtype=np.uint8)
-        starts = np.cumsum(sizes) - sizes
-        channels = np.fromiter((m[0] for m in meta), dtype=np.int64, count=n)
-        logs = np.fromiter((m[1] for m in meta), dtype=np.int64, count=n)
-        publish = np.fromiter((m[2] for m in meta), dtype=np.int64, count=n)
+        queue, meta = list(self._queue), self._queue_meta  # (cleared in place: the sinks hold them)
+        try:
+            n = len(queue)
+            sizes = np.fromiter(map(len, queue), dtype=np.int64, count=n)
+            channels, logs, publish = (np.array(column, dtype=np.int64) for column in zip(*meta, strict=True))
+        except OverflowError as exc:  # a time past 2**63-1 ns: the batch is not written
+            raise ValueError(f"{self.mcap_path}: a message's log or publish time: {exc}") from None
+        finally:
+            self._queue.clear()
+            meta.clear()
         stamped = logs < 0  # _AT_STAMP, _AT_STAMP_TF: logged and published at the header stamp
+        marked = np.flatnonzero(logs == _AT_STAMP_TF) if self._tf is not None else ()
         if stamped.any():
-            at = starts[stamped]
             if int(sizes[stamped].min()) < 12:
-                raise ValueError(f"{self.mcap_path}: a message too short for its stamp")
-            logs[stamped] = publish[stamped] = _stamps(data, at)
+                raise ValueError(f"{self.mcap_path}: a message too short for its header stamp")
+            data = np.frombuffer(b"".join(queue), dtype=np.uint8)
+            starts = np.cumsum(sizes) - sizes  # of each message's data in ``data``
+            logs[stamped] = publish[stamped] = _stamps(data, starts[stamped])
+            if len(marked):  # each joint state's /tf right after it
+                extra = self._joint_tf(data, starts[marked], sizes[marked], marked)
+                if extra is not None:
+                    tf_data, tf_channels, tf_logs, after = extra
+                    order = np.argsort(np.concatenate([2 * np.arange(n), 2 * after + 1]), kind="stable")
+                    every = queue + tf_data
+                    queue = [every[i] for i in order.tolist()]
+                    tf_sizes = np.fromiter(map(len, tf_data), dtype=np.int64, count=len(tf_data))
+                    sizes = np.concatenate([sizes, tf_sizes])[order]
+                    channels = np.concatenate([channels, tf_channels])[order]
+                    logs = np.concatenate([logs, tf_logs])[order]
+                    publish = np.concatenate([publish, tf_logs])[order]
+                    n = len(queue)
         if int(logs.min()) < 0:
             raise ValueError(f"{self.mcap_path}: a message's log or publish time: {int(logs.min())}")
         sequence = np.empty(n, dtype=np.int64)
@@ -514,45 +527,50 @@ class RunWriter:
         head["sequence"] = sequence
         head["log_time"] = logs
         head["publish_time"] = publish
-        offsets = starts + MESSAGE_OVERHEAD * np.arange(n, dtype=np.int64)  # of each record
-        records = np.empty(int(sizes.sum()) + MESSAGE_OVERHEAD * n, dtype=np.uint8)
-        at_head = offsets[:, None] + np.arange(MESSAGE_OVERHEAD)
-        records[at_head] = head.view(np.uint8).reshape(n, MESSAGE_OVERHEAD)
-        body = np.ones(records.shape[0], dtype=bool)
-        body[at_head] = False
-        records[body] = data
+        heads = head.tobytes()
+        parts: list[bytes] = [b""] * (2 * n)
+        parts[0::2] = [
+            heads[i : i + MESSAGE_OVERHEAD] for i in range(0, MESSAGE_OVERHEAD * n, MESSAGE_OVERHEAD)
+        ]
+        parts[1::2] = queue
+        records = np.frombuffer(b"".join(parts), dtype=np.uint8)
+        offsets = np.cumsum(sizes) - sizes + MESSAGE_OVERHEAD * np.arange(n, dtype=np.int64)  # records'
         lo, hi = int(logs.min()), int(logs.max())
         self._info.start_ns = lo if self._info.start_ns is None else min(lo, self._info.start_ns)
         self._info.end_ns = hi if self._info.end_ns is None else max(hi, self._info.end_ns)
         self._append_records(records, channels, logs, offsets)
 
-    def _with_joint_tf(self, queue: list[bytes], meta: list[tuple]) -> tuple[list[bytes], list[tuple]]:
-        """The batch with the /tf of each joint state of ``stamped_sink`` right after it, as
-        ``write`` derives it (all at once when they share one layout, else one by one)."""
-        marked = [i for i, m in enumerate(meta) if m[1] == _AT_STAMP_TF]
-        rows = np.frombuffer(b"".join(queue[i] for i in marked), dtype=np.uint8)
-        lengths = {len(queue[i]) for i in marked}
+    def _joint_tf(
+        self, data: np.ndarray, starts: np.ndarray, sizes: np.ndarray, index: np.ndarray
+    ) -> tuple[list[bytes], np.ndarray, np.ndarray, np.ndarray] | None:
+        """The messages ``write`` derives from the joint states at ``starts`` of ``data`` (batch
+        messages ``index``): their bytes, channels, stamps and the index of the joint state each
+        follows; all at once when the joint states share one layout, else one by one. None:
+        nothing derived."""
         derived = None
-        if len(lengths) == 1:
-            derived = self._tf.on_joint_state_rows(rows.reshape(len(marked), lengths.pop()))
+        if int(sizes.min()) == int(sizes.max()):
+            rows = data[starts[:, None] + np.arange(int(sizes[0]))]
+            derived = self._tf.on_joint_state_rows(rows)
         if derived is not None:
             stamps, tf_rows = derived
-            tfs = [[(TF, row.tobytes(), int(t))] for row, t in zip(tf_rows, stamps.tolist(), strict=True)]
-        else:
-            tfs = [self._tf.on_joint_states(queue[i]) for i in marked]
-        out_queue: list[bytes] = []
-        out_meta: list[tuple] = []
-        previous = 0
-        for i, extra in zip(marked, tfs, strict=True):
-            out_queue += queue[previous : i + 1]
-            out_meta += meta[previous : i + 1]
-            for topic, data, t_ns in extra:
-                out_queue.append(data)
-                out_meta.append((self._channels[topic], t_ns, t_ns))
-            previous = i + 1
-        out_queue += queue[previous:]
-        out_meta += meta[previous:]
-        return out_queue, out_meta
+            m, length = tf_rows.shape
+            block = tf_rows.tobytes()
+            tf_data = [block[i : i + length] for i in range(0, m * length, length)]
+            return tf_data, np.full(m, self._channels[TF], dtype=np.int64), stamps, index
+        out: list[tuple[str, bytes, int]] = []
+        after: list[int] = []
+        for i, at, size in zip(index.tolist(), starts.tolist(), sizes.tolist(), strict=True):
+            got = self._tf.on_joint_states(data[at : at + size].tobytes())
+            out += got
+            after += [i] * len(got)
+        if not out:
+            return None
+        return (
+            [d for _t, d, _s in out],
+            np.array([self._channels[t] for t, _d, _s in out], dtype=np.int64),
+            np.array([t_ns for _t, _d, t_ns in out], dtype=np.int64),
+            np.array(after, dtype=np.int64),
+        )
 
     def flush(self) -> None:
         """Close the open chunk and hand everything to the OS (survives a SIGKILL from here on)."""
