@@ -58,6 +58,7 @@ class ControllerNode(GimbalNode):
     def __init__(self, name: str = "controller", **kwargs) -> None:
         super().__init__(name, **kwargs)
         self.mode, self.dt_ns, self.dt, self.n_steps = declare_timing(self)
+        self.lockstep = self.mode == "lockstep"
         self.follow_plant_clock(self.mode)  # realtime: the plant's /clock, unless use_sim_time is given
         self.seed = declare_runtime(self, "seed")
         self.max_rate = declare_runtime(self, "max_input_rate")
@@ -140,6 +141,15 @@ class ControllerNode(GimbalNode):
         accepted = self.guard.accept(topic, values, limit, what)
         if accepted:
             self.inputs.set(key, values)
+        if self.lockstep:
+            k = step_index(t_ns, self.dt_ns)
+            held = self.inputs.get(key)
+            self.join.add(k, key, held if held is not None else (0.0,) * len(values))
+            if self.faults and faults.fault_row(self.faults, k, self.dt)[faults.F_GYRO_DROP] != 0.0:
+                self.join.add(k, "gyro", None)  # no sample comes for step k (gyro_dropout)
+            if k == self.steps.k:
+                self._lockstep_step()
+            return
         if self.mode == "realtime":
             # The gyro's age in plant samples: the stamp of the newest one seen (StalenessWatch).
             if key in self.plant_keys:
@@ -155,14 +165,6 @@ class ControllerNode(GimbalNode):
                     if all(k in x for k in self.join.required) and self._gyro_fresh():
                         self._compute(t_ns, {**x, **joined})
             return
-        if self.mode == "lockstep":
-            k = step_index(t_ns, self.dt_ns)
-            held = self.inputs.get(key)
-            self.join.add(k, key, held if held is not None else tuple(0.0 for _ in values))
-            if self.faults and faults.fault_row(self.faults, k, self.dt)[faults.F_GYRO_DROP] != 0.0:
-                self.join.add(k, "gyro", None)  # no sample comes for step k (gyro_dropout)
-            if k == self.steps.k:
-                self._lockstep_step()
 
     # Each callback gets the tuple gimbal_common.ros.wire decodes: (t_ns, fields...).
     def _on_gyro(self, msg: tuple) -> None:  # Imu: (t_ns, angular velocity xyz)

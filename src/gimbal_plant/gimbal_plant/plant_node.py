@@ -33,6 +33,7 @@ from gimbal_plant.ros.lockstep_stepping import LockstepStepping
 from gimbal_plant.ros.realtime_stepping import RealtimeStepping
 
 INPUTS = [port.topic for port in ports.NODES["plant"].subscribes]
+_VOLTAGE_OF = {joint: f"{joint} voltage" for joint in topics.JOINTS}  # what a refusal names
 
 
 class PlantNode(GimbalNode):
@@ -119,7 +120,7 @@ class PlantNode(GimbalNode):
             if joint not in self.voltage:
                 self.guard.refused[topics.MOTOR_VOLTAGE] += 1
                 continue
-            if self.guard.accept(topics.MOTOR_VOLTAGE, (volts,), self.max_input_voltage, f"{joint} voltage"):
+            if self.guard.accept(topics.MOTOR_VOLTAGE, (volts,), self.max_input_voltage, _VOLTAGE_OF[joint]):
                 self.voltage[joint] = float(volts)
                 accepted.append(joint)
             received.append(joint)  # a refused value holds the last good one

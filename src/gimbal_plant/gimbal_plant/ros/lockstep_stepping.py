@@ -28,7 +28,8 @@ class LockstepStepping:
     def __init__(self, node: PlantNode) -> None:
         self.node = node
         self.base_join = StepJoin(frozenset({"twist", "accel"}))
-        self.volt_join = StepJoin(frozenset(f"v:{j}" for j in node.voltage_joints))
+        self.volt_key = {j: f"v:{j}" for j in topics.JOINTS}  # a joint's voltage in the join
+        self.volt_join = StepJoin(frozenset(self.volt_key[j] for j in node.voltage_joints))
         self.outputs_sent = False
         self.step_base: BaseSample | None = None
         # a controller skipping steps, refused voltages: 0 V past watchdog_periods steps, by step
@@ -64,7 +65,7 @@ class LockstepStepping:
     def on_voltage(self, k: int, received: list[str], accepted: list[str]) -> None:
         self.watchdog.feed(accepted, k)  # only a good value feeds the watchdog
         for joint in received:
-            self.volt_join.add(k, f"v:{joint}", self.node.voltage[joint])
+            self.volt_join.add(k, self.volt_key[joint], self.node.voltage[joint])
         if k == self.node.k:
             self.advance()
 
