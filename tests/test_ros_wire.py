@@ -216,3 +216,18 @@ def test_a_generically_decoded_message_reads_as_wire_reads_it(cls, data) -> None
 
     type_name = next(name for name in wire.READERS if name.endswith(f"/{cls.__name__}"))
     assert _normalize(type_name, deserialize_message(data, cls)) == wire.READERS[type_name](data)
+
+
+@pytest.mark.parametrize("n", [2, 4])
+def test_the_loop_shapes_encode_as_joint_state_does(n):
+    """joint_states (with and without the motor side), motor_current and disturbance, each packed
+    by a layout made once: the bytes ``joint_state`` writes field by field, for the same names."""
+    rng = random.Random(n)
+    names = (topics.JOINTS + topics.MOTOR_JOINTS)[:n]
+    pos, vel, eff = ([rng.uniform(-5, 5) for _ in range(n)] for _ in range(3))
+    t_ns = rng.randrange(0, 10**12)
+    assert wire.joint_states(t_ns, pos, vel, eff) == wire.joint_state(t_ns, names, pos, vel, eff)
+    cur = eff[:2]
+    assert wire.motor_current(t_ns, cur) == wire.joint_state(t_ns, topics.JOINTS, effort=cur)
+    dist = [rng.uniform(-1, 1) for _ in range(4)]
+    assert wire.disturbance(t_ns, *dist) == wire.joint_state(t_ns, topics.DISTURBANCE_NAMES, effort=dist)

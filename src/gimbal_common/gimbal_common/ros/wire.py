@@ -243,11 +243,36 @@ def joint_state(
     return layout.pack(_ENCAPSULATION_LE, sec, nsec, c_pos, *position, c_vel, *velocity, c_eff, *effort)
 
 
+def _joint_state_encoder(names: tuple[str, ...], lengths: tuple[int, int, int]) -> Callable[..., bytes]:
+    """``joint_state`` of these ``names`` and sequence ``lengths``: ``encode(t_ns, *position,
+    *velocity, *effort)`` (the loop's fixed shapes: no layout lookup per message)."""
+    layout, c_pos, c_vel, c_eff = _joint_state_layout(names, lengths)
+    pack, n_pos, n_vel = layout.pack, lengths[0], lengths[0] + lengths[1]
+
+    def encode(t_ns: int, *values: float) -> bytes:
+        sec, nsec = divmod(t_ns, NS_PER_S)
+        return pack(
+            _ENCAPSULATION_LE, sec, nsec, c_pos, *values[:n_pos], c_vel, *values[n_pos:n_vel], c_eff,
+            *values[n_vel:],
+        )  # fmt: skip
+
+    return encode
+
+
+_JOINTS = topics.JOINTS, topics.JOINTS + topics.MOTOR_JOINTS  # joint_states without, with the motor side
+_joint_states = {len(n): _joint_state_encoder(n, (len(n),) * 3) for n in _JOINTS}
+_motor_current = _joint_state_encoder(topics.JOINTS, (0, 0, len(topics.JOINTS)))
+_disturbance = _joint_state_encoder(topics.DISTURBANCE_NAMES, (0, 0, len(topics.DISTURBANCE_NAMES)))
+
+
 def joint_states(
     t_ns: int, position: Sequence[float], velocity: Sequence[float], effort: Sequence[float]
 ) -> bytes:
     """The gimbal's joint angles (rad), relative rates (rad/s) and motor torques (N·m); with four
     values each, then the motor side (topics.MOTOR_JOINTS: rotor angles, rates, shaft torques)."""
+    encode = _joint_states.get(len(position))
+    if encode is not None and len(velocity) == len(effort) == len(position):
+        return encode(t_ns, *position, *velocity, *effort)
     names = topics.JOINTS if len(position) == len(topics.JOINTS) else topics.JOINTS + topics.MOTOR_JOINTS
     return joint_state(t_ns, names, position, velocity, effort)
 
@@ -259,12 +284,14 @@ def motor_voltage(t_ns: int, joints: Sequence[str], volts: Sequence[float]) -> b
 
 def motor_current(t_ns: int, currents: Sequence[float]) -> bytes:
     """Armature current (A) per joint (azimuth, elevation) in ``effort``."""
+    if len(currents) == len(topics.JOINTS):
+        return _motor_current(t_ns, *currents)
     return joint_state(t_ns, topics.JOINTS, effort=currents)
 
 
 def disturbance(t_ns: int, dynamic_az: float, dynamic_el: float, static_az: float, static_el: float) -> bytes:
     """Disturbance torques (N·m) per axis in ``effort``, named per DISTURBANCE_NAMES."""
-    return joint_state(t_ns, topics.DISTURBANCE_NAMES, effort=(dynamic_az, dynamic_el, static_az, static_el))
+    return _disturbance(t_ns, dynamic_az, dynamic_el, static_az, static_el)
 
 
 # ----------------------------------------------------------------------------------------- decode
