@@ -72,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
 
     def attach(executor) -> Callable[[], None]:
         # The nodes hand each other what they publish (gimbal_common.ros.inprocess: no DDS between
-        # them) and hand the recorder all of it (RecorderNode.record_local): no DDS delivery and no
+        # them) and hand the recorder all of it (RecorderNode.local_sink): no DDS delivery and no
         # callback per recorded message, and nothing for the plant's start to wait for.
         delivery = LocalDelivery(executor)
         if args.out is None:  # up --composed: whoever records does it over DDS
