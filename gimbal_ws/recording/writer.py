@@ -483,7 +483,9 @@ class RunWriter:
         try:
             n = len(queue)
             sizes = np.fromiter(map(len, queue), dtype=np.int64, count=n)
-            channels, logs, publish = (np.array(column, dtype=np.int64) for column in zip(*meta, strict=True))
+            channels, logs, publish = (
+                np.fromiter(column, dtype=np.int64, count=n) for column in zip(*meta, strict=True)
+            )
         except OverflowError as exc:  # a time past 2**63-1 ns: the batch is not written
             raise ValueError(f"{self.mcap_path}: a message's log or publish time: {exc}") from None
         finally:
