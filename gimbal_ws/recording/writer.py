@@ -159,8 +159,8 @@ class RunWriter:
         self._pending = 0
         self._last_flush = time.monotonic()
         self._queue: list[bytes] = []  # the data of the messages written since the last _drain
-        # their (channel, log time, publish time); times None: the header stamp's (stamped_sink)
-        self._queue_meta: list[tuple[int, int | None, int | None]] = []
+        # their (channel, log time, publish time); times < 0: the header stamp's (stamped_sink)
+        self._queue_meta: list[tuple[int, int, int]] = []
         self._closed = False
         records = {k: dict(v) for k, v in (metadata or {}).items()}
         # /tf, /tf_static and /robot_description written with the joint states (gimbal_ws.recording.tf)
