@@ -98,7 +98,7 @@ class RecorderNode(Node):
                 )
         # The graph's own topics published by nodes of this process (composed: topic -> number of
         # publishers), handed over by them (``record_local``) rather than delivered by DDS: no
-        # subscription, so discovery skips them (they are registered); bench/graph_step.py.
+        # subscription, so discovery skips them (they are registered).
         self.local_topics: set[str] = set()
         for topic, n_publishers in (local_topics or {}).items():
             wanted = self._include is None or topic in self._include

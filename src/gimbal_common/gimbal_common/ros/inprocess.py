@@ -4,8 +4,8 @@ nodes' subscriptions of its topic in this process without going through DDS.
 
 What it replaces: every message of a composed step went through Fast DDS twice, its publish (the
 writer's history, the matched readers' histories, the listener's event) and the EventsExecutor's
-take and dispatch; together about a third of the composed process's CPU (bench/graph_step.py,
-py-spy). With ``LocalDelivery`` a node's publisher of a topic that nodes of this process read
+take and dispatch; together a large share of the composed process's CPU (bench/README.md,
+a composed step). With ``LocalDelivery`` a node's publisher of a topic that nodes of this process read
 (through ``GimbalNode.wire_subscription``) hands the CDR bytes to those readers instead:
 
 * the readers run from the executor, never inside the publisher's call: a message joins a queue,

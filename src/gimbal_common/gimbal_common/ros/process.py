@@ -102,8 +102,8 @@ def spin_while(
     An EventsExecutor runs its own loop in C++ (``spin_until_future_complete``) until a future that a
     steady timer of ``node`` completes once ``keep_going()`` turns false: no Python runs between two
     callbacks. A loop of ``spin_once`` calls ran the Python condition, rclpy.ok()'s lock and the
-    call into C++ once per message, ~20 times a step of a composed graph (bench/graph_step.py:
-    about a tenth of its CPU). The timer is what checks ``keep_going()`` while the graph steps:
+    call into C++ once per message, ~20 times a step of a composed graph
+    (bench/README.md, a composed step). The timer is what checks ``keep_going()`` while the graph steps:
     this rclpy's EventsExecutor returns from ``spin_until_future_complete(timeout_sec=...)`` at
     the timeout only once it is idle, and a stepping graph never is (checked: a two-node ping-pong
     kept a 0.1 s spin in it for good), so without the timer a SIGINT, SIGTERM or the runner's

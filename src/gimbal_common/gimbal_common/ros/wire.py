@@ -92,8 +92,8 @@ STAMPED: dict[str, Stamped] = {
 # Each message shape (a stamped type's frame and float64 count; a JointState's names and sequence
 # lengths) is compiled once into one ``struct.Struct`` whose ``s`` fields hold the bytes that every
 # message of that shape shares (frame_id, names, counts, zeroed padding): a message is then one
-# ``pack`` call of its stamp and values (bench/graph_step.py: the field-by-field encoders were a
-# tenth of a composed graph's CPU).
+# ``pack`` call of its stamp and values (field-by-field encoders cost a composed graph much of
+# its CPU: bench/README.md, a composed step).
 @cache
 def _header_bytes(frame: str) -> tuple[bytes, int]:
     """The frame_id part of a std_msgs/Header (uint32 length, chars, NUL) and the padding that
