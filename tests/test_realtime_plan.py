@@ -8,9 +8,11 @@ import argparse
 from pathlib import Path
 
 import pytest
+import yaml
 
 from gimbal_ws.commands import options as opt
 from gimbal_ws.commands.run import graph_and_jobs
+from gimbal_ws.graph.parameters import realtime_priority
 from gimbal_ws.graph.pinning import cores_needed, cpu_plan
 from gimbal_ws.graph.realtime_plan import plan_realtime
 from gimbal_ws.live.up import COMPOSED, plan_graph
@@ -88,3 +90,29 @@ def test_up_in_real_time_on_too_few_cpus_runs_the_composed_graph_and_says_so(tmp
     monkeypatch.setattr("gimbal_ws.graph.pinning.cpu_count", lambda: 3)
     graph = plan_graph(scenario, None, "realtime", tmp_path / "3", recorded=False, composed=None)
     assert "plant" in graph.commands and "one process per node (3 CPUs here" in graph.said[0]
+
+
+@pytest.mark.parametrize("scenario", [None, REPO / "scenarios" / "test1_S1.yaml"])
+def test_up_s_composed_graph_in_real_time_runs_at_the_runner_s_priority(tmp_path, scenario):
+    """``up``'s composed real-time graph asks for SCHED_FIFO as the runner's does (at normal priority
+    a loaded machine made its plant take 7.7 s for 3 s); one process per node and lockstep do not."""
+
+    def priorities(run_dir: Path, mode: str, composed: bool) -> set[int]:
+        graph = plan_graph(scenario, None, mode, run_dir, recorded=True, composed=composed)
+        if scenario is None:  # the nodes' own parameter files, and --set for every node
+            argv = [a for command in graph.commands.values() for a in command]
+            return {int(a.split(":=")[1]) for a in argv if a.startswith("realtime_priority:=")}
+        files = sorted((run_dir / "params").glob("*.yaml"))  # what each node is given
+        assert len(files) == 4
+        return {
+            int(
+                next(iter(yaml.safe_load(f.read_text()).values()))["ros__parameters"].get(
+                    "realtime_priority", 0
+                )
+            )
+            for f in files
+        }
+
+    assert priorities(tmp_path / "c", "realtime", True) == {realtime_priority()} and realtime_priority() > 0
+    assert priorities(tmp_path / "p", "realtime", False) <= {0}
+    assert priorities(tmp_path / "l", "lockstep", True) <= {0}

@@ -120,6 +120,10 @@ def plan_graph(
         if composed:
             nodes = [f"{n}=" + ",".join(map(str, launch.default_param_files(n))) for n in ports.NODES]
             argv = [a for n in nodes for a in ("--node", n)] + ["--set", f"mode:={mode}"]
+            if mode == "realtime":  # the composed graph's process at SCHED_FIFO, as the runner's
+                from gimbal_ws.graph.parameters import realtime_priority
+
+                argv += ["--set", f"realtime_priority:={realtime_priority()}"]
             return UpGraph({COMPOSED: composed_command(argv)}, said=chose)
         return UpGraph(
             {
@@ -136,7 +140,7 @@ def plan_graph(
     loaded = load_scenario(scenario, settings=settings)
     chosen, said = scenario_loop(loaded.loops, loop)
     config = from_scenario(loaded, chosen)
-    plan = plan_run(config, mode, timeout=5.0, executor="events", recorded=recorded)
+    plan = plan_run(config, mode, timeout=5.0, executor="events", recorded=recorded, composed=composed)
     params = plan.params
     params["plant"]["exit_when_done"] = True  # the end of the scenario ends `up`; the rest it stops
     # The start gate's bound, as the runner's start-up: nodes started together on a loaded 2-core
