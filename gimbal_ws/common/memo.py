@@ -12,14 +12,23 @@ from typing import Any, TypeVar
 T = TypeVar("T")
 
 
+_PLAIN = frozenset({float, int, bool, str, type(None)})  # values that are their own key (with their type)
+
+
 def freeze(value: Any) -> Hashable:
     """A hashable key equal for equal plain data of the same types (True, 1 and 1.0 differ: a
-    parameter's check depends on its type)."""
+    parameter's check depends on its type). A run looks up each of its parameter dicts (tens of
+    numbers) several times: the plain values are keyed inline, not by a call each."""
+    t = type(value)
+    if t in _PLAIN:
+        return (t, value)
     if isinstance(value, dict):
-        return ("dict", tuple(sorted((str(k), freeze(v)) for k, v in value.items())))
+        items = [(str(k), (type(v), v) if type(v) in _PLAIN else freeze(v)) for k, v in value.items()]
+        items.sort()
+        return (dict, tuple(items))
     if isinstance(value, list | tuple):
-        return (type(value).__name__, tuple(freeze(v) for v in value))
-    return (type(value).__name__, value)
+        return (t, tuple([(type(v), v) if type(v) in _PLAIN else freeze(v) for v in value]))
+    return (t, value)
 
 
 class Memo:
@@ -59,4 +68,11 @@ def params(cls: type, flat: dict[str, Any], source: str) -> Any:
 def flat_defaults(cls: type) -> dict[str, Any]:
     """A copy of ``cls().to_flat()`` (built once per process; its lists copied too)."""
     flat = _PARAMS.get((cls, "defaults"), lambda: cls().to_flat())
+    return {k: list(v) if isinstance(v, list) else v for k, v in flat.items()}
+
+
+def flat_of(obj: Any) -> dict[str, Any]:
+    """A copy of ``obj.to_flat()`` of a frozen parameter object (built once for equal objects: a
+    run's loops each record their plant's parameters; its lists copied too)."""
+    flat = _PARAMS.get(("flat", obj), obj.to_flat)
     return {k: list(v) if isinstance(v, list) else v for k, v in flat.items()}

@@ -26,6 +26,7 @@ from gimbal_sensors.params import GyroParams
 
 from gimbal_ws.common.errors import UserError
 from gimbal_ws.common.memo import flat_defaults as _defaults
+from gimbal_ws.common.memo import flat_of
 from gimbal_ws.common.memo import params as _params
 
 # The scenario's ``pickoff`` section sets the controller's pick-off fields (the pick-off model runs
@@ -100,7 +101,7 @@ class RunConfig:
     def trace_metadata(self, plant_params: PlantParams | None = None) -> dict[str, Any]:
         """What RunTraces.metadata holds for a run of this config (engine and loader alike);
         ``plant_params``: this config's, when the caller has them already (core_objects)."""
-        plant = (plant_params or self.core_objects()[0]).to_flat()
+        plant = flat_of(plant_params or self.core_objects()[0])
         return {
             "scenario": self.scenario,
             "loop": self.loop,

@@ -131,6 +131,21 @@ def _type_hints(cls: type) -> dict[str, Any]:
     return typing.get_type_hints(cls)
 
 
+@functools.cache
+def _flat_units(cls: type, prefix: str) -> dict[str, str]:
+    """``FlatParams.flat_units``, once per class and prefix (a study's run asks for it for each of
+    its varied parameters: the walk over the nested fields was a tenth of a run's set-up)."""
+    out: dict[str, str] = {}
+    hints = _type_hints(cls)
+    for f in dataclasses.fields(cls):  # type: ignore[arg-type]
+        name = f"{prefix}{_flat_name(f)}"
+        if f.metadata.get("nested"):
+            out.update(_flat_units(hints[f.name], f"{name}."))
+        elif f.metadata.get("unit"):
+            out[name] = f.metadata["unit"]
+    return out
+
+
 def resolve_type_hints() -> None:
     """Resolve every params class's field types now (``_type_hints``): a fork server does it once
     for the node processes it forks (``gimbal_ws.graph.spawner.warm``)."""
@@ -212,15 +227,7 @@ class FlatParams:
     @classmethod
     def flat_units(cls, prefix: str = "") -> dict[str, str]:
         """{flat name: unit} of the fields declared with a ``unit`` (param(unit=...))."""
-        out: dict[str, str] = {}
-        hints = _type_hints(cls)
-        for f in dataclasses.fields(cls):  # type: ignore[arg-type]
-            name = f"{prefix}{_flat_name(f)}"
-            if f.metadata.get("nested"):
-                out.update(hints[f.name].flat_units(f"{name}."))
-            elif f.metadata.get("unit"):
-                out[name] = f.metadata["unit"]
-        return out
+        return dict(_flat_units(cls, prefix))
 
     def to_dict(self) -> dict[str, Any]:
         """The nested form of the flat names (``{"motor": {"azimuth": {...}}}``), as in YAML files."""
