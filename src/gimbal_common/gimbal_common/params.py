@@ -132,6 +132,13 @@ def _type_hints(cls: type) -> dict[str, Any]:
 
 
 @functools.cache
+def _default(cls: type[T]) -> T:
+    """``cls()``, built (and validated) once per class: the frozen defaults ``from_flat`` starts
+    from, shared (a study builds a run's parameters from them, each run)."""
+    return cls()
+
+
+@functools.cache
 def _flat_units(cls: type, prefix: str) -> dict[str, str]:
     """``FlatParams.flat_units``, once per class and prefix (a study's run asks for it for each of
     its varied parameters: the walk over the nested fields was a tenth of a run's set-up)."""
@@ -182,7 +189,7 @@ class FlatParams:
             raise ParameterError("<root>", "parameters must be a mapping of dotted names to values", source)
         remaining = dict(d)
         try:
-            obj = cls._from_flat(remaining, "", cls())  # type: ignore[call-arg]
+            obj = cls._from_flat(remaining, "", _default(cls))
         except ParameterError as exc:
             raise exc.within(source=source) from None
         if remaining:
