@@ -253,6 +253,9 @@ class Case:
     figures: Callable[[str], dict[str, float]] | None = None
     tree_rss: bool = False  # also the whole process tree's resident memory (Sample.tree_rss_mib)
     ok_codes: tuple[int, ...] = (0,)  # the exit statuses of a completed command (budget: 1, a failed axis)
+    # check(tree, scratch): a check of this checkout's output after each of its pairs, untimed (a
+    # line for the log; BenchError when the output is wrong)
+    check: Callable[[Tree, Path], str] | None = None
 
 
 Derived = Callable[[dict[str, Sample]], dict[str, dict[str, float]]]
@@ -319,10 +322,12 @@ def measure_group(group: Group, trees: list[Tree], s: Settings) -> dict[str, Any
                         case.argv(tree, scratch), env_of[tree.label], tree.root, case.timeout_s,
                         case.tree_rss,
                     )  # fmt: skip
-                    shutil.rmtree(scratch, ignore_errors=True)
                     if sample.code not in case.ok_codes:
                         tail = (sample.stderr or sample.stdout)[-1500:]
                         raise BenchError(f"{case.name} ({tree.label}) exited {sample.code}: {tail}")
+                    if case.check is not None and tree.label == "A" and kind == "pair":
+                        s.log(f"  {case.name:28s} A check: {case.check(tree, scratch)}")
+                    shutil.rmtree(scratch, ignore_errors=True)
                     if kind == "pair":
                         samples[case.name][tree.label].append(sample)
                     s.log(

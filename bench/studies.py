@@ -1,11 +1,18 @@
 """studies: the Monte Carlo of studies/test2_a2_tolerances.yaml (``gimbal-ws study``: process start,
 workers, runs, results, summary, report and figures) at its 1000 runs with one worker (in-process)
 and two (a local Dask cluster), and ``gimbal-ws freqresp`` of four frequencies; study-scale: the same
-study at 10,000 runs on two workers, with the resident memory of its whole process tree."""
+study at 10,000 runs on two workers, with the resident memory of its whole process tree, and a
+sample of its runs done again one at a time (``gimbal-ws study --only INDEX``), which must give the
+same rows, value for value."""
 
 from __future__ import annotations
 
+import csv
+import json
+import math
+import random
 import re
+import subprocess
 from pathlib import Path
 
 from .commands import scenario
@@ -39,6 +46,55 @@ def _study(files: dict[str, Path], workers: int):
         str(d / "study"),
         "--no-progress",
     ]
+
+
+def _rows_alone(files: dict[str, Path], sample: int):
+    """A ``check``: ``sample`` runs of the study's results (its first, its last and others drawn
+    with a fixed seed), each done again alone by ``gimbal-ws study --only INDEX`` in a process of
+    its own, equal their rows of ``results.csv`` exactly (every column; NaN where NaN)."""
+
+    def check(tree: Tree, scratch: Path) -> str:
+        with (scratch / "study" / "results.csv").open(newline="") as f:
+            table = {(int(r["run"]), r["loop"]): r for r in csv.DictReader(f)}
+        n = 1 + max(run for run, _ in table)
+        picks = sorted({0, n - 1, *random.Random(n).sample(range(n), min(n, max(0, sample - 2)))})
+        for i in picks:
+            argv = [
+                str(tree.cli),
+                "study",
+                str(files[tree.label]),
+                "--only",
+                str(i),
+                "--out",
+                str(scratch / "alone"),
+            ]
+            proc = subprocess.run(
+                argv, env=tree.env(), cwd=tree.root, capture_output=True, text=True, timeout=300
+            )
+            rows = [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
+            if proc.returncode not in (0, 1) or not rows:
+                raise BenchError(f"study --only {i} exited {proc.returncode}: {proc.stderr[-1500:]}")
+            for row in rows:
+                want = table[(int(row["run"]), row["loop"])]
+                bad = [k for k, v in row.items() if not _same(want.get(k), v)]
+                if bad or set(row) != set(want):
+                    raise BenchError(
+                        f"run {i} ({row['loop']}) alone differs from its row in {bad or 'its columns'}"
+                    )
+        return f"{len(picks)} of {n} runs done alone equal their rows"
+
+    return check
+
+
+def _same(written: str | None, alone) -> bool:
+    """Whether a results.csv cell equals the value ``--only`` printed (JSON: null for NaN)."""
+    if written is None:
+        return False
+    if alone is None:
+        return written == "" or math.isnan(float(written))
+    if isinstance(alone, str):
+        return written == alone
+    return float(written) == float(alone)
 
 
 def groups(quick: bool) -> list[Group]:
@@ -83,5 +139,6 @@ def scale_groups(quick: bool) -> list[Group]:
         _study(files, 2),
         timeout_s=1800.0,
         tree_rss=True,
+        check=_rows_alone(files, 4 if quick else 12),
     )
     return [Group([case], prepare=_study_files(samples, files))]
