@@ -325,8 +325,8 @@ def measure_group(group: Group, trees: list[Tree], s: Settings) -> dict[str, Any
                     if sample.code not in case.ok_codes:
                         tail = (sample.stderr or sample.stdout)[-1500:]
                         raise BenchError(f"{case.name} ({tree.label}) exited {sample.code}: {tail}")
-                    if case.check is not None and tree.label == "A" and kind == "pair":
-                        s.log(f"  {case.name:28s} A check: {case.check(tree, scratch)}")
+                    checked = case.check is not None and tree.label == "A" and kind == "pair"
+                    note = case.check(tree, scratch) if checked and case.check is not None else None
                     shutil.rmtree(scratch, ignore_errors=True)
                     if kind == "pair":
                         samples[case.name][tree.label].append(sample)
@@ -334,6 +334,8 @@ def measure_group(group: Group, trees: list[Tree], s: Settings) -> dict[str, Any
                         f"  {case.name:28s} {tree.label} {kind} {i + 1}: {sample.wall_s:7.2f} s wall,"
                         f" {sample.cpu_s:7.2f} s CPU, load {load()[0]:.1f}"
                     )
+                    if note is not None:
+                        s.log(f"  {case.name:28s} {tree.label} check: {note}")
             if kind == "pair" and group.derived is not None:
                 this_round = {name: got[tree.label][-1] for name, got in samples.items()}
                 for name, figs in group.derived(this_round).items():
