@@ -110,13 +110,19 @@ def start_method() -> str:
     import multiprocessing
 
     import dask
-    from distributed.utils import get_mp_context
+    from distributed import utils
 
     if "forkserver" not in multiprocessing.get_all_start_methods():
         return "spawn"
-    with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
-        get_mp_context()  # Dask sets its own preload list once, at its first forkserver context
-    # ours, set after Dask's; it applies when the server starts (the first worker of this process)
+    if hasattr(utils, "_forkserver_preload_set"):
+        # Dask sets its own preload list once, at its first forkserver context, importing each
+        # package of it here first (pandas among them: half a second before the cluster starts);
+        # ours is the list, so Dask's is marked as set
+        utils._forkserver_preload_set = True
+    else:
+        with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
+            utils.get_mp_context()  # Dask's list, set before ours
+    # ours; it applies when the server starts (the first worker of this process)
     multiprocessing.get_context("forkserver").set_forkserver_preload(list(WORKER_PRELOAD))
     return "forkserver"
 
