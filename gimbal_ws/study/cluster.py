@@ -61,7 +61,7 @@ def dask_client(workers: int, scheduler: str | None, here: bool = False) -> Iter
                 dashboard_address=None, scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
                 silence_logs=40, memory_limit=_memory_limit(workers),
             )  # fmt: skip
-            scope.callback(cluster.close, timeout=30)
+            scope.callback(_close_quietly, cluster)
             if here:
                 _add_workers(cluster, workers)
             client = Client(cluster)
@@ -72,6 +72,22 @@ def dask_client(workers: int, scheduler: str | None, here: bool = False) -> Iter
                 raise UserError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
         with client:
             yield client
+
+
+def _close_quietly(cluster: Any) -> None:
+    """Close the local cluster without its teardown's noise on the command's stderr: a worker
+    thread of this process whose heartbeat is in flight as the scheduler closes logs the closed
+    stream as an ERROR with its traceback (seen under load after every run was done). Errors while
+    the study runs are still shown; only those of the close are dropped."""
+    import logging
+
+    logger = logging.getLogger("distributed")
+    level = logger.level
+    logger.setLevel(logging.CRITICAL)
+    try:
+        cluster.close(timeout=30)
+    finally:
+        logger.setLevel(level)
 
 
 def _memory_limit(workers: int) -> int:
