@@ -149,11 +149,25 @@ def coefficients() -> Callable:
     return _COEFFICIENTS
 
 
+_AOT_LIMIT_COUNTS_TRIED = False
+
+
 def limit_counts() -> Callable | None:
-    """``gimbal_plant.kernels.limit_counts`` compiled over float arrays, if this process has built
-    the compiled loop (an engine run, a study's worker); None otherwise (metrics of a recording
-    need not pay for loading or compiling the loop)."""
-    return _LIMIT_COUNTS if _LOOP is not None else None
+    """``gimbal_plant.kernels.limit_counts`` compiled over float arrays: the loop's if this process
+    has built it (an engine run, a study's worker), else the ahead-of-time module's where it is
+    built (it loads in about a millisecond, without numba); None otherwise (metrics of a recording
+    need not pay for compiling the loop)."""
+    global _LIMIT_COUNTS, _AOT_LIMIT_COUNTS_TRIED
+    if _LOOP is not None:
+        return _LIMIT_COUNTS
+    if not _AOT_LIMIT_COUNTS_TRIED and os.environ.get(NO_AOT_ENV) != "0":
+        _AOT_LIMIT_COUNTS_TRIED = True
+        from gimbal_ws.engine import aot
+
+        module = aot.load()
+        if module is not None:
+            _LIMIT_COUNTS = module.limit_counts
+    return _LIMIT_COUNTS if _AOT_LIMIT_COUNTS_TRIED else None
 
 
 def _entry(k0, k1, *args):

@@ -262,6 +262,7 @@ class GimbalPlant:
         self._tables: dict[float, tuple[list, list[bool]]] = {}
         self._unb_in: object = None  # last base linear acceleration seen, and its eq (15) terms
         self._unb: tuple[float, float, float, float] = (0.0,) * 4
+        self._row_of: tuple | None = None  # (linear_accel, torque, clamp, their torque row): torque_inputs
         self._kernels: ModuleType | None = None  # resolved at the first outputs or step (_step_kernels)
         self._compiled_tables: dict[float, tuple[np.ndarray, np.ndarray]] = {}
         self.reset()
@@ -299,6 +300,8 @@ class GimbalPlant:
         self.voltage_line = delay_line.new_lines(
             (p.motor_azimuth.voltage_delay_samples, p.motor_elevation.voltage_delay_samples)
         )
+        # new_lines' layout: [n_az, ...] then [n_el, ...], so the heads are 0 exactly without a delay
+        self._voltage_delayed = self.voltage_line[0] != 0.0 or self.voltage_line[1] != 0.0
 
     def hold_stuck(self, fault: tuple[float, ...] | None) -> None:
         """Apply the stuck_rotor faults of the step about to be output and integrated (fault: its
@@ -356,8 +359,16 @@ class GimbalPlant:
         """The torque row of a step (kernels.U_*): eq (15)'s terms of the base linear acceleration,
         the external disturbance torques (azimuth, elevation), N m, and the stuck rotors' clamp
         (hold_stuck)."""
+        # A step asks twice (its outputs, then its integration) with the same tuples: the row is a
+        # function of their values, so the very same (immutable) objects give the row made last time.
+        last = self._row_of
+        if last is not None and last[0] is linear_accel and last[1] is torque and last[2] is self.clamp:
+            return last[3]
         held = (*self.unbalance_inputs(linear_accel), float(torque[0]), float(torque[1]))
-        return kernels.torque_row(held, self.clamp)
+        row = kernels.torque_row(held, self.clamp)
+        if type(linear_accel) is tuple and type(torque) is tuple:
+            self._row_of = (linear_accel, torque, self.clamp, row)
+        return row
 
     # --- outputs --------------------------------------------------------------------------
     def outputs(self, base: BaseSample, torque: tuple[float, float] = (0.0, 0.0)) -> PlantOutputs:
@@ -418,19 +429,22 @@ class GimbalPlant:
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f"dt must be positive and finite, got {dt!r}")
         v_az, v_el = float(v_az), float(v_el)
-        for v in (v_az, v_el):
-            if not math.isfinite(v):
-                raise ValueError(f"armature voltage command must be finite, got {v!r}")
+        if v_az - v_az != 0.0 or v_el - v_el != 0.0:  # not finite (inf - inf and NaN - NaN are NaN)
+            bad = v_az if v_az - v_az != 0.0 else v_el
+            raise ValueError(f"armature voltage command must be finite, got {bad!r}")
         self.limit_steps.count(self.kernel_params, self.state, v_az, v_el)  # on the command, as metrics
-        v_az, v_el = delay_line.delay2(self.voltage_line, v_az, v_el)  # the drive acts on v of step k - n
+        if self._voltage_delayed:  # the drive acts on v of step k - n (delay2 of no delay: v itself)
+            v_az, v_el = delay_line.delay2(self.voltage_line, v_az, v_el)
         if fault is not None:
             ke_az, ke_el = self.kernel_params[kernels.P_KE_AZ], self.kernel_params[kernels.P_KE_EL]
             m_az, m_el = kernels.motor_rates(self.kernel_params, self.state)
             v_az = kernels.faulty_voltage(v_az, fault[F_LOSS_AZ], fault[F_OPEN_AZ], ke_az, m_az)
             v_el = kernels.faulty_voltage(v_el, fault[F_LOSS_EL], fault[F_OPEN_EL], ke_el, m_el)
-        w0i, w0j, w0k = (float(v) for v in base.omega)
+        w0 = base.omega
+        w0i, w0j, w0k = float(w0[0]), float(w0[1]), float(w0[2])
         if base_next is None:
-            wdi, wdj, wdk = (float(v) for v in base.omega_dot)
+            wd = base.omega_dot
+            wdi, wdj, wdk = float(wd[0]), float(wd[1]), float(wd[2])
         else:
             w1i, w1j, w1k = base_next.omega
             wdi, wdj, wdk = kernels.base_rate_slope(w0i, w0j, w0k, float(w1i), float(w1j), float(w1k), dt)
@@ -493,9 +507,23 @@ class LimitSteps:
         self.saturated = [0, 0]
         self.current_limited = [0, 0]
         self.at_stop = [0, 0]
+        self._par: tuple[float, ...] | None = None  # the parameters _clip_only was judged for
+        self._clip_only: tuple[float, float] | None = None
 
     def count(self, par: tuple[float, ...], x: PlantState, v_az: float, v_el: float) -> None:
         k = kernels
+        if par is not self._par:
+            self._par, self._clip_only = par, _clip_only(par)
+        if self._clip_only is not None:  # no current foldback: drive_limits without a call
+            vl_az, vl_el = self._clip_only
+            if v_az >= vl_az or v_az <= -vl_az:
+                self.saturated[0] += 1
+            if v_el >= vl_el or v_el <= -vl_el:
+                self.saturated[1] += 1
+            if par[k.P_TRAVEL_AZ] > 0.0 or par[k.P_TRAVEL_EL] > 0.0:
+                self.at_stop[0] += int(k.at_stop(par[k.P_TRAVEL_AZ], x[k.X_ETA]))
+                self.at_stop[1] += int(k.at_stop(par[k.P_TRAVEL_EL], x[k.X_EPS]))
+            return
         m_az, m_el = k.motor_rates(par, x)  # the drive sees the motor's rate
         sat_az, cur_az = k.drive_limits(
             v_az, par[k.P_VLIM_AZ], par[k.P_ILIM_AZ], par[k.P_R_AZ], par[k.P_KE_AZ], m_az
@@ -520,6 +548,17 @@ class LimitSteps:
             for j, joint in enumerate(("azimuth", "elevation")):
                 out[f"{what}_s.{joint}"] = getattr(self, what)[j] * dt
         return out
+
+
+def _clip_only(par: tuple[float, ...]) -> tuple[float, float] | None:
+    """(voltage limit azimuth, elevation) where neither drive has a current foldback and both
+    voltage limits are > 0: kernels.drive_limits of a finite command v is then (|v| >= limit, 0)
+    (the clip reaches +-limit exactly when v is at or past it); None otherwise."""
+    k = kernels
+    vl_az, vl_el = par[k.P_VLIM_AZ], par[k.P_VLIM_EL]
+    if par[k.P_ILIM_AZ] > 0.0 or par[k.P_ILIM_EL] > 0.0 or not (vl_az > 0.0 and vl_el > 0.0):
+        return None
+    return vl_az, vl_el
 
 
 def outputs_of(o: tuple[float, ...]) -> PlantOutputs:
