@@ -143,7 +143,7 @@ class ControllerNode(GimbalNode):
             self.inputs.set(key, values)
         if self.lockstep:
             k = step_index(t_ns, self.dt_ns)
-            held = self.inputs.get(key)
+            held = self.inputs.latest.get(key)
             self.join.add(k, key, held if held is not None else (0.0,) * len(values))
             if self.faults and faults.fault_row(self.faults, k, self.dt)[faults.F_GYRO_DROP] != 0.0:
                 self.join.add(k, "gyro", None)  # no sample comes for step k (gyro_dropout)

@@ -34,6 +34,7 @@ from gimbal_plant.ros.realtime_stepping import RealtimeStepping
 
 INPUTS = [port.topic for port in ports.NODES["plant"].subscribes]
 _VOLTAGE_OF = {joint: f"{joint} voltage" for joint in topics.JOINTS}  # what a refusal names
+_NO_TORQUE = (0.0, 0.0)  # one object: GimbalPlant.torque_inputs knows it from the step's outputs
 
 
 class PlantNode(GimbalNode):
@@ -57,6 +58,7 @@ class PlantNode(GimbalNode):
         # A scenario's node_kill: (node, step) the runner kills once this plant has done that step.
         self.kill = next(iter(faults.kills(self.faults, self.dt)), None)
         self.disturbance_torque = _declare_disturbance_torque(self)
+        self._no_torque = self.disturbance_torque.is_zero  # fixed while the node runs
         self.cfg = CoreParameters.of(self, PlantParams, fixed="plant")
         self.plant = GimbalPlant(self.cfg.value)
         note(compiled.BUILD, self.get_logger().info, "the plant's kernels")
@@ -157,8 +159,8 @@ class PlantNode(GimbalNode):
 
     def torque(self) -> tuple[float, float]:
         """The external disturbance torques of step k (azimuth, elevation; N m), held over it."""
-        if self.disturbance_torque.is_zero:
-            return (0.0, 0.0)
+        if self._no_torque:
+            return _NO_TORQUE
         return self.disturbance_torque.sample(step_time(self.k, self.dt))
 
     def fault_row(self) -> tuple[float, ...] | None:
