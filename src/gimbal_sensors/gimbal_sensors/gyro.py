@@ -76,6 +76,8 @@ class RateGyro:
         self.state: tuple[float, ...] = (0.0,) * kernels.N_GYRO_STATE
         d = self.params.delay_samples
         self.line = delay_line.new_lines((d.r, d.e, d.d))
+        # new_lines' layout: each line's head is its length, so the heads are 0 exactly without a delay
+        self._delayed = self.line[0] != 0.0 or self.line[1] != 0.0 or self.line[2] != 0.0
 
     @property
     def filter_state(self) -> np.ndarray:
@@ -101,6 +103,8 @@ class RateGyro:
         par, k = self.kernel_params, sensor_kernels()
         noise = self._draws(k, self._step_draws)
         self.state, y, _ = k.gyro_step(par, self.state, ur, ue, ud, noise, 0)
+        if not self._delayed:  # delay3 of no delay: y itself
+            return y[0], y[1], y[2]
         return delay_line.delay3(self.line, y[0], y[1], y[2])
 
     def _draws(self, k: ModuleType, count: int) -> np.ndarray | list[float]:

@@ -47,6 +47,8 @@ class RatePickoff:
         self._rng = np.random.default_rng(self.seed)
         d = self.params.delay_samples
         self.line = delay_line.new_lines((d.azimuth, d.elevation))
+        # new_lines' layout: each line's head is its length, so the heads are 0 exactly without a delay
+        self._delayed = self.line[0] != 0.0 or self.line[1] != 0.0
         self.started = False
 
     def draw_noise(self, count: int) -> list[float]:
@@ -64,4 +66,6 @@ class RatePickoff:
         if not self.started:  # before the first reading the rate was the first reading's
             self.started = True
             delay_line.fill2(self.line, az, el)
+        if not self._delayed:  # delay2 of no delay: the reading itself
+            return az, el
         return delay_line.delay2(self.line, az, el)
