@@ -374,13 +374,16 @@ class GimbalPlant:
     def outputs(self, base: BaseSample, torque: tuple[float, float] = (0.0, 0.0)) -> PlantOutputs:
         """Outputs for the current state and the base sample of the same instant, under the
         external disturbance torques ``torque`` (azimuth, elevation; N m) of the step."""
+        return outputs_of(self.output_row(base, torque))
+
+    def output_row(self, base: BaseSample, torque: tuple[float, float] = (0.0, 0.0)) -> tuple[float, ...]:
+        """``outputs`` as kernels.plant_outputs gives them (by kernels.O_*), without the named tuple."""
         wpi, wpj, wpk = base.omega
         dpi, dpj, dpk = base.omega_dot
-        o = self._step_kernels().plant_outputs(
+        return self._step_kernels().plant_outputs(
             self.kernel_params, self.state, float(wpi), float(wpj), float(wpk),
             float(dpi), float(dpj), float(dpk), self.torque_inputs(base.linear_accel, torque),
         )  # fmt: skip
-        return outputs_of(o)
 
     # --- integration ----------------------------------------------------------------------
     def coefficients(self, h: float, g: int) -> tuple[float, ...]:

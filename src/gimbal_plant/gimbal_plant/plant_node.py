@@ -25,7 +25,7 @@ from gimbal_common.ros.runtime_parameters import declare_faults, declare_runtime
 from gimbal_common.timebase import step_index, step_time
 
 from gimbal_common import faults, protocol, timeouts
-from gimbal_plant import compiled
+from gimbal_plant import compiled, kernels
 from gimbal_plant.base import BaseSample, DisturbanceTorque
 from gimbal_plant.params import PlantParams
 from gimbal_plant.plant import GimbalPlant
@@ -61,6 +61,7 @@ class PlantNode(GimbalNode):
         self._no_torque = self.disturbance_torque.is_zero  # fixed while the node runs
         self.cfg = CoreParameters.of(self, PlantParams, fixed="plant")
         self.plant = GimbalPlant(self.cfg.value)
+        self.flexible = self.plant.params.flexible  # the plant's parameters are fixed while it runs
         note(compiled.BUILD, self.get_logger().info, "the plant's kernels")
         try:  # hard stops too stiff for the control period: refused before the first step
             self.plant.substep_length(self.dt)
@@ -135,26 +136,21 @@ class PlantNode(GimbalNode):
         t_ns = self.k * self.dt_ns
         if self.faults:  # stuck rotors are held from the step they stick at (GimbalPlant.hold_stuck)
             self.plant.hold_stuck(self.fault_row())
-        out = self.plant.outputs(base, self.torque())
-        position, velocity = (out.eta, out.eps), (out.eta_d, out.eps_d)
-        effort = (out.torque_motor_az, out.torque_motor_el)
-        if self.plant.params.flexible:  # a structural mode: the motor side too (topics.MOTOR_JOINTS)
-            position, velocity = position + out.motor_position, velocity + out.motor_velocity
-            effort = effort + out.shaft_torque
-        self.pub_joints.publish(wire.joint_states(t_ns, position, velocity, effort))
-        self.pub_rate.publish(wire.los_rate(t_ns, out.omega_A))
-        self.publish_clock_once()
-        self.pub_angle.publish(wire.los_angle(t_ns, out.los_angle_e, out.los_angle_d))
-        self.pub_dist.publish(
-            wire.disturbance(
-                t_ns,
-                out.disturbance_dynamic_az,
-                out.disturbance_dynamic_el,
-                out.disturbance_static_az,
-                out.disturbance_static_el,
+        o, k = self.plant.output_row(base, self.torque()), kernels  # gimbal_plant.plant.outputs_of's fields
+        position, velocity = (o[k.O_ETA], o[k.O_EPS]), (o[k.O_ETA_D], o[k.O_EPS_D])
+        effort = (o[k.O_TM_AZ], o[k.O_TM_EL])
+        if self.flexible:  # a structural mode: the motor side too (topics.MOTOR_JOINTS)
+            position, velocity = (
+                position + (o[k.O_R_AZ], o[k.O_R_EL]),
+                velocity + (o[k.O_R_AZ_D], o[k.O_R_EL_D]),
             )
-        )
-        self.pub_current.publish(wire.motor_current(t_ns, (out.current_az, out.current_el)))
+            effort = effort + (o[k.O_TSH_AZ], o[k.O_TSH_EL])
+        self.pub_joints.publish(wire.joint_states(t_ns, position, velocity, effort))
+        self.pub_rate.publish(wire.los_rate(t_ns, (o[k.O_W_AR], o[k.O_W_AE], o[k.O_W_AD])))
+        self.publish_clock_once()
+        self.pub_angle.publish(wire.los_angle(t_ns, o[k.O_LOS_E], o[k.O_LOS_D]))
+        self.pub_dist.publish(wire.disturbance(t_ns, o[k.O_TD_AZ], o[k.O_TD_EL], o[k.O_TS_AZ], o[k.O_TS_EL]))
+        self.pub_current.publish(wire.motor_current(t_ns, (o[k.O_I_AZ], o[k.O_I_EL])))
         self.published += 1
 
     def torque(self) -> tuple[float, float]:

@@ -22,9 +22,7 @@ class StepFollower:
         self.last = n_steps - 1 + extra_steps
         self.lacking = lacking
         self.k = 0
-
-    def begin(self, k: int) -> None:
-        self.node.diagnostics_tick(k)
+        self.begin: Callable[[int], None] = node.diagnostics_tick  # begin(k): the node's, one call less
 
     def end(self, k: int) -> None:
         self.k = k + 1
