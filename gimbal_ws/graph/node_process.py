@@ -14,23 +14,49 @@ from gimbal_ws.graph.pinning import pin
 from gimbal_ws.graph.spawner import Spawner
 
 
-class NodeProcess(process.Process):
-    """``popen``: a ``subprocess.Popen`` or a ``spawner.ForkedProcess`` (``launch``).
-    What it reports: ``sent`` (its publishers' counts), ``recorded`` and ``drained`` (a recorder's
-    counts, once it takes nothing more), ``realtime`` (the plant's ticks, overruns and jitter);
-    any other report goes to ``lines`` as (name, report)."""
+class Reported:
+    """What a process reported of its run (the runner's node processes, ``up``'s): ``sent`` (its
+    publishers' counts), ``recorded`` and ``drained`` (a recorder's counts, once it takes nothing
+    more), ``realtime`` (the plant's ticks, overruns and jitter)."""
+
+    def __init__(self) -> None:
+        self.sent: dict[str, int] = {}
+        self.recorded: dict[str, int] = {}
+        self.realtime: protocol.Realtime | None = None
+        self.drained = threading.Event()  # a recorder's counts came: it takes nothing more
+
+    def take(self, report: protocol.Message | None) -> bool:
+        """Keep ``report`` if it is one of those; False for any other (or None)."""
+        if isinstance(report, protocol.Sent):
+            for topic, n in report.sent.items():
+                self.sent[topic] = self.sent.get(topic, 0) + n
+        elif isinstance(report, protocol.Recorded):
+            self.recorded = report.counts
+            self.drained.set()
+        elif isinstance(report, protocol.Realtime):
+            self.realtime = report
+        else:
+            return False
+        return True
+
+    def read(self, reports: protocol.Channel) -> None:
+        """Keep what the process reports on ``reports`` until it exits (the rest is dropped)."""
+        for report in reports.reports():
+            self.take(report)
+
+
+class NodeProcess(process.Process, Reported):
+    """``popen``: a ``subprocess.Popen`` or a ``spawner.ForkedProcess`` (``launch``). What it
+    reports is kept (``Reported``); any other report goes to ``lines`` as (name, report)."""
 
     def __init__(self, name: str, popen, reports: protocol.Channel, log: Path, lines: queue.Queue) -> None:
-        super().__init__(name, popen)
+        process.Process.__init__(self, name, popen)
+        Reported.__init__(self)
         self.log_path = log
         # Appending: a forked child opens the same file itself (O_APPEND too), a started one
         # inherits this descriptor; either way the runner's lines and the node's never overwrite.
         self.log = open(log, "a", buffering=1)  # noqa: SIM115 (closed in close()); line-buffered: tail -f
         self.reports = reports
-        self.sent: dict[str, int] = {}
-        self.recorded: dict[str, int] = {}
-        self.realtime: protocol.Realtime | None = None
-        self.drained = threading.Event()  # a recorder's counts came: it takes nothing more
         self.read_with(self._pump, lines)
 
     @classmethod
@@ -64,15 +90,7 @@ class NodeProcess(process.Process):
         for line in self.reports.lines():
             self.log.write(line)  # the log keeps the reports beside the node's own output
             report = protocol.parse(line)
-            if isinstance(report, protocol.Sent):
-                for topic, n in report.sent.items():
-                    self.sent[topic] = self.sent.get(topic, 0) + n
-            elif isinstance(report, protocol.Recorded):
-                self.recorded = report.counts
-                self.drained.set()
-            elif isinstance(report, protocol.Realtime):  # the plant's ticks, overruns and jitter
-                self.realtime = report
-            elif report is not None:
+            if report is not None and not self.take(report):
                 lines.put((self.name, report))
 
     def log_lines(self) -> list[str]:

@@ -11,12 +11,15 @@ when more than ``DEGRADED_FRACTION`` (1 %) of any loop topic's messages were los
 more than 1 % of the plant's ticks overran (came more than one period late), or when the plant took
 more than 1 % longer than real time for its simulated duration. The runner prints the report's
 summary and problems in the summary table, writes the report to ``logs/<run>/realtime.json`` and
-the plant's timing (``timing``) to the recording's metadata (record ``realtime``), and the batch
-keeps it in the run's outcome.
+the plant's timing (``closing_metadata``) to the recording's metadata (record ``realtime``), and
+the batch keeps it in the run's outcome; ``gimbal-ws up SCENARIO`` prints the same summary and
+problems as it ends (``gimbal_ws.live.up``). Without a recorder (``up`` without ``--record``)
+nothing can be lost: the report counts what was not sent.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -27,11 +30,11 @@ DEGRADED_FRACTION = 0.01
 class TopicCounts:
     expected: int  # what the topic's publishers would send in the run's duration at their rate
     sent: int  # what they counted as published
-    recorded: int  # what the recorder wrote
+    recorded: int | None  # what the recorder wrote (None: nothing recorded the run)
 
     @property
     def lost(self) -> int:
-        return max(0, self.sent - self.recorded)
+        return 0 if self.recorded is None else max(0, self.sent - self.recorded)
 
     @property
     def unsent(self) -> int:
@@ -57,6 +60,11 @@ class RealtimeReport:
     def lost(self) -> int:
         return sum(c.lost for c in self.topics.values())
 
+    @property
+    def recording(self) -> bool:
+        """Whether a recorder's counts are in the report (else nothing could be lost)."""
+        return any(c.recorded is not None for c in self.topics.values())
+
     def summary(self) -> str:
         """One phrase: the plant's scheduling policy, its time, overruns, lateness and latency,
         messages not sent and lost."""
@@ -70,7 +78,7 @@ class RealtimeReport:
         for what, figures in (("lateness", self.lateness_us), ("sample to command", self.latency_us)):
             if figures:
                 parts.append(f"{what} " + " / ".join(f"{q} {format_us(v)}" for q, v in figures.items()))
-        parts.append(f"{self.unsent} messages not sent, {self.lost} lost")
+        parts.append(f"{self.unsent} messages not sent" + (f", {self.lost} lost" if self.recording else ""))
         return ", ".join(parts)
 
     def timing(self) -> dict[str, str]:
@@ -123,18 +131,20 @@ def format_us(us: float) -> str:
 def build_report(
     sim_s: float,
     expected: dict[str, int],
-    sent: dict[str, int],
-    recorded: dict[str, int],
-    plant: dict[str, Any],
+    sent: Mapping[str, int],
+    recorded: Mapping[str, int] | None,
+    plant: Mapping[str, Any],
 ) -> RealtimeReport:
     """``expected``: per loop topic, what a complete run publishes (the lockstep counts, which are
-    the rates times the duration); ``plant``: the plant's own GIMBAL_REALTIME report (its fields:
-    ``protocol.Realtime``)."""
+    the rates times the duration); ``sent``: the publishers' own counts (``total_sent``);
+    ``recorded``: the recorder's (None: no recorder); ``plant``: the plant's own GIMBAL_REALTIME
+    report (its fields: ``protocol.Realtime``)."""
     report = RealtimeReport(sim_s=sim_s)
     for topic in sorted(set(expected) | set(sent)):
         if topic == "/diagnostics":  # on wall-clock timers in realtime: not a loop topic
             continue
-        report.topics[topic] = TopicCounts(expected.get(topic, 0), sent.get(topic, 0), recorded.get(topic, 0))
+        wrote = None if recorded is None else recorded.get(topic, 0)
+        report.topics[topic] = TopicCounts(expected.get(topic, 0), sent.get(topic, 0), wrote)
     report.ticks = int(plant.get("ticks", 0))
     report.overruns = int(plant.get("overruns", 0))
     report.plant_wall_s = plant.get("wall_s")
@@ -145,3 +155,19 @@ def build_report(
             if value is not None:
                 figures[q] = float(value)
     return report
+
+
+def total_sent(counts: Iterable[Mapping[str, int]]) -> dict[str, int]:
+    """Per topic, what every process of the run reported as published (``protocol.Sent``)."""
+    out: dict[str, int] = {}
+    for one in counts:
+        for topic, n in one.items():
+            out[topic] = out.get(topic, 0) + n
+    return out
+
+
+def closing_metadata(sim_s: float, plant: Mapping[str, Any]) -> dict[str, dict[str, str]]:
+    """The recording's metadata known only once the plant is done (record ``realtime``: its
+    ``timing``), which the runner and ``up`` hand their recorder before they stop it (the
+    recorder's ``--closing-metadata-json``)."""
+    return {"realtime": build_report(sim_s, {}, {}, None, plant).timing()}

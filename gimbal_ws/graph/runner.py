@@ -39,7 +39,7 @@ from gimbal_ws.graph.isolation import claim_domain, isolated_env
 from gimbal_ws.graph.node_process import NodeProcess
 from gimbal_ws.graph.parameters import RunPlan, plan_run
 from gimbal_ws.graph.pinning import allowed_cpus, cpu_plan
-from gimbal_ws.graph.realtime_report import build_report
+from gimbal_ws.graph.realtime_report import build_report, closing_metadata, total_sent
 from gimbal_ws.graph.shared_memory import clean_dead_segments
 from gimbal_ws.graph.spawner import Spawner, fork_available, shared
 from gimbal_ws.graph.stall_report import stall_reports
@@ -186,8 +186,8 @@ def run_graph(
         if failure is None and not realtime:
             expect_file.write_text(json.dumps(plan.expected))
         if failure is None and realtime and procs[plant].realtime is not None:  # reported before Done
-            timing = build_report(config.duration, {}, {}, {}, dataclasses.asdict(procs[plant].realtime))
-            closing_file.write_text(json.dumps({"realtime": timing.timing()}))
+            timing = closing_metadata(config.duration, dataclasses.asdict(procs[plant].realtime))
+            closing_file.write_text(json.dumps(timing))
         if failure is not None:
             stop_failed(procs, plant, recorder, hurry)
             said = stall_reports(procs)
@@ -223,10 +223,7 @@ def _result(
     """A completed run's result, once every process has stopped: every one must have exited 0 and,
     in lockstep, the recorder must hold every message the publishers say they sent."""
     recorded = procs[recorder].recorded
-    sent: dict[str, int] = {}
-    for proc in procs.values():
-        for topic, n in proc.sent.items():
-            sent[topic] = sent.get(topic, 0) + n
+    sent = total_sent(proc.sent for proc in procs.values())
     bad = {n: c for n, c in exit_codes.items() if c != 0}
     if bad:
         raise RunFailed(f"{config.run_name}: nodes did not exit cleanly: {bad} (logs: {log_dir})")

@@ -11,7 +11,10 @@ recorder (``--record DIR``) and the Foxglove bridge (``--foxglove [[HOST:]PORT]`
 (``gimbal_ws.live.graph_daemon``) for the graph's lifetime, which answers the by-hand verbs in this
 domain without a discovery of their own; if it fails, the verbs discover directly and the graph runs
 on. Each process's output
-is printed with its name in front, as ``ros2 launch`` does. Ctrl-C (or SIGTERM) stops the recorder
+is printed with its name in front, as ``ros2 launch`` does; the nodes and the recorder report to
+``up`` as to the runner (``gimbal_common.protocol``), so that a scenario's run ends with its
+verdict (``verdict``: in real time the runner's realtime report, degraded exits 1; in lockstep a
+word only when the recorder lost messages). Ctrl-C (or SIGTERM) stops the recorder
 and the bridge first (the recorder drains and finalizes the bag), then the nodes, each stage's
 processes together (``gimbal_ws.common.process``); a stage gets its grace (RECORDER_STOP_GRACE_S,
 then process.STOP_GRACE_S) before what is left of it is killed; a second Ctrl-C cuts the waits
@@ -20,6 +23,7 @@ short.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import sys
@@ -27,10 +31,13 @@ import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from gimbal_common import protocol
 from gimbal_ws.common import process
 from gimbal_ws.common.errors import UserError
 from gimbal_ws.common.interrupt import RunStop
 from gimbal_ws.graph.isolation import CLAIMED_ENV, DomainClaim, hold_domain
+from gimbal_ws.graph.node_process import Reported
+from gimbal_ws.graph.realtime_report import RealtimeReport, build_report, closing_metadata, total_sent
 
 # The recorder's stage waits longer than a node's (process.STOP_GRACE_S): a recorder killed while
 # it finalizes loses the recording (the MCAP has no summary). Measured at a load of 13: recorder
@@ -42,6 +49,8 @@ DAEMON = "graph_daemon"  # up's process that answers the verbs (gimbal_ws.live.g
 SAID = ("stopping the graph (again to hurry)", "cutting the waits short")
 DEFAULT_LOOP = "cascade"  # of a scenario with both loops (the nodes' own default too)
 COMPOSED = "composed"  # up's one process of the composed graph
+EXPECT_FILE = "expected_counts.json"  # in the run directory: a complete lockstep run's counts
+CLOSING_FILE = "closing_metadata.json"  # in the run directory: the plant's timing, for the recording
 
 
 def print_lines(name: str, stream, out, lock: threading.Lock) -> None:
@@ -52,11 +61,34 @@ def print_lines(name: str, stream, out, lock: threading.Lock) -> None:
             out.flush()
 
 
-def launch(name: str, argv: list[str], env: dict[str, str], out, lock: threading.Lock) -> process.Process:
-    """Start one of up's processes, tied to ``up``, its output printed with its name."""
-    popen = process.start(argv, env, stdout=process.subprocess.PIPE, text=True)
+def launch(
+    name: str,
+    argv: list[str],
+    env: dict[str, str],
+    out,
+    lock: threading.Lock,
+    reported: Reported | None = None,
+) -> process.Process:
+    """Start one of up's processes, tied to ``up``, its output printed with its name; with
+    ``reported``, on a report channel of its own (``protocol.Channel``, as the runner's), what it
+    reports kept there."""
+    channel = protocol.Channel() if reported is not None else None
+    extra = channel.env if channel is not None else {}
+    try:
+        popen = process.start(
+            argv,
+            {**env, **extra},
+            stdout=process.subprocess.PIPE,
+            text=True,
+            pass_fds=channel.pass_fds if channel is not None else (),
+        )
+    finally:
+        if channel is not None:
+            channel.started()
     proc = process.Process(name, popen)
     proc.read_with(print_lines, name, popen.stdout, out, lock)
+    if channel is not None:
+        proc.read_with(reported.read, channel)
     return proc
 
 
@@ -64,12 +96,15 @@ def launch(name: str, argv: list[str], env: dict[str, str], out, lock: threading
 class UpGraph:
     """What ``up`` starts: each node's command line; the run's duration in simulated seconds (0:
     until stopped); what ``up`` says about the scenario; the metadata of its recording (with a
-    scenario: a run's, ``gimbal_ws.graph.parameters.RunPlan.metadata``, in ``metadata_file``)."""
+    scenario: a run's, ``gimbal_ws.graph.parameters.RunPlan.metadata``, in ``metadata_file``);
+    the time mode, and per topic what a complete run sends (``RunPlan.expected``)."""
 
     commands: dict[str, list[str]]
     duration: float = 0.0
     said: list[str] = field(default_factory=list)
     metadata_file: Path | None = None
+    mode: str = "realtime"
+    expected: dict[str, int] = field(default_factory=dict)
 
     @property
     def plant_process(self) -> str:
@@ -157,7 +192,8 @@ def plan_graph(
         commands = {COMPOSED: composed_command(["--params-dir", str(param_dir)])}
     metadata_file = run_dir / "metadata.json"
     metadata_file.write_text(json.dumps(plan.metadata))
-    return UpGraph(commands, config.duration, [*chose, f"{config.scenario}: {said}"], metadata_file)
+    said_all = [*chose, f"{config.scenario}: {said}"]
+    return UpGraph(commands, config.duration, said_all, metadata_file, mode, dict(plan.expected))
 
 
 def composed_command(args: list[str]) -> list[str]:
@@ -180,7 +216,7 @@ def bring_up(
 ) -> int:
     """Start everything, wait for Ctrl-C/SIGTERM, for the end of a scenario's duration (the plant
     exits 0) or for a node to exit, stop everything; the exit code is 0 when every process exited
-    cleanly."""
+    cleanly and a scenario's run held (``verdict``)."""
     graph = plan_graph(
         scenario, loop, mode, run_dir, recorded=record is not None, settings=settings, composed=composed
     )
@@ -198,6 +234,11 @@ def bring_up(
         )
         if graph.metadata_file is not None:  # a run's metadata: the run, the scenario, the parameters
             extra["recorder"] += ["--metadata-json", str(graph.metadata_file)]
+        if duration:  # what is known once the plant is done (hand_over), read at the recorder's stop
+            for path in (run_dir / CLOSING_FILE, run_dir / EXPECT_FILE):
+                path.unlink(missing_ok=True)  # a previous up's in this run directory
+            extra["recorder"] += ["--closing-metadata-json", str(run_dir / CLOSING_FILE)]
+            extra["recorder"] += ["--expect", str(run_dir / EXPECT_FILE)]
     if foxglove_port is not None:
         extra["foxglove"] = process.python_module(
             "gimbal_ws.live.foxglove_bridge", "--port", str(foxglove_port), "--host", foxglove_host
@@ -205,13 +246,15 @@ def bring_up(
 
     lock = threading.Lock()
     procs: dict[str, process.Process] = {}
+    # What the nodes and the recorder report (the bridge and the daemon report nothing).
+    reported = {name: Reported() for name in {**extra, **commands} if name in commands or name == "recorder"}
     from gimbal_ws.live import discovery
 
     env = discovery.environment(dict(os.environ, PYTHONUNBUFFERED="1"), run_dir)
     with RunStop(said=SAID).installed() as stop:
         try:
             for name, argv in {**extra, **commands}.items():  # recorder and bridge first: they miss nothing
-                procs[name] = launch(name, argv, env, out, lock)
+                procs[name] = launch(name, argv, env, out, lock, reported.get(name))
             with lock:
                 domain = os.environ.get("ROS_DOMAIN_ID", "0")
                 names = ", ".join(procs)
@@ -247,6 +290,9 @@ def bring_up(
                     break
                 if failed or finished:
                     break
+            if finished:  # before the recorder stops: its drain target, the plant's timing
+                procs[graph.plant_process].wait(0.0)  # its reports read to the end
+                hand_over(graph, reported[graph.plant_process], run_dir)
         finally:
             # The recorder and the bridge first (the recorder drains while the graph still runs), then
             # the nodes; a second Ctrl-C cuts the waits short.
@@ -261,6 +307,7 @@ def bring_up(
                 claim.release()
     bad = {n: c for n, c in codes.items() if c != 0}
     slow = {n: t for n, t in took.items() if t > SLOW_STOP_S}
+    said, short = verdict(graph, reported, run_dir) if finished else ([], None)
     with lock:
         if slow:
             out.write(
@@ -268,6 +315,8 @@ def bring_up(
             )
         if finished:
             out.write(f"gimbal-ws up: {finished}; stopped the graph\n")
+        for line in said:
+            out.write(f"gimbal-ws up: {line}\n")
         if failed:
             out.write(f"gimbal-ws up: stopped because {failed}\n")
         if bad:
@@ -276,8 +325,49 @@ def bring_up(
             out.write("gimbal-ws up: every process stopped cleanly\n")
         if record is not None:
             out.write(f"gimbal-ws up: recording in {record}\n")
+        if short:
+            out.write(f"gimbal-ws up: exit 1: {short}\n")
         out.flush()
-    return 1 if (bad or failed) else 0
+    return 1 if (bad or failed or short) else 0
+
+
+def hand_over(graph: UpGraph, plant: Reported, run_dir: Path) -> None:
+    """What the recorder takes at its stop once the scenario is done (as the runner's): in lockstep
+    the counts of a complete run to drain until (``EXPECT_FILE``), in real time the plant's timing
+    for the recording's metadata (``CLOSING_FILE``)."""
+    if graph.mode == "lockstep":
+        (run_dir / EXPECT_FILE).write_text(json.dumps(graph.expected))
+    elif plant.realtime is not None:
+        timing = closing_metadata(graph.duration, dataclasses.asdict(plant.realtime))
+        (run_dir / CLOSING_FILE).write_text(json.dumps(timing))
+
+
+def run_report(graph: UpGraph, reported: dict[str, Reported]) -> RealtimeReport:
+    """The runner's report of a completed run (``realtime_report.build_report``) from what up's
+    processes reported: the nodes' sent counts, the recorder's (none without ``--record``, or
+    if it never drained), the plant's timing."""
+    recorder = reported.get("recorder")
+    recorded = recorder.recorded if recorder is not None and recorder.drained.is_set() else None
+    sent = total_sent(r.sent for r in reported.values())
+    plant = reported[graph.plant_process].realtime
+    timing = dataclasses.asdict(plant) if plant is not None else {}
+    return build_report(graph.duration, graph.expected, sent, recorded, timing)
+
+
+def verdict(graph: UpGraph, reported: dict[str, Reported], run_dir: Path) -> tuple[list[str], str | None]:
+    """How a completed scenario's run held: the lines to say, and why it fell short (exit 1) or
+    None. In real time the runner's summary, its problems beyond 1 % (degraded), the report in
+    ``run_dir / realtime.json``; in lockstep nothing unless the recorder lost messages."""
+    report = run_report(graph, reported)
+    if graph.mode == "lockstep":
+        lost = [f"{t}: sent {c.sent}, recorded {c.recorded}" for t, c in report.topics.items() if c.lost]
+        return [], f"the recorder lost {report.lost} messages ({', '.join(lost)})" if lost else None
+    (run_dir / "realtime.json").write_text(json.dumps(report.as_dict(), indent=1))
+    problems = report.problems()
+    if reported[graph.plant_process].realtime is None:
+        problems.insert(0, "the plant reported no timing")
+    short = "degraded real-time run: " + "; ".join(problems) if problems else None
+    return [f"real time: {report.summary()}"], short
 
 
 def reserve_domain() -> DomainClaim | None:
