@@ -70,7 +70,8 @@ def test_messages_lost_or_a_plant_without_a_report_degrade_the_run(tmp_path) -> 
     recorded = {"/gimbal/los_rate": 2366, "/gimbal/motor/voltage": 3000}
     _, short = verdict(graph("realtime"), processes(None, recorded), tmp_path)
     assert short == (
-        "degraded real-time run: the plant reported no timing; /gimbal/los_rate 21.1 % lost (2366 of 3000 recorded)"
+        "degraded real-time run: the plant reported no timing;"
+        " /gimbal/los_rate 21.1 % lost (2366 of 3000 recorded)"
     )
 
 
