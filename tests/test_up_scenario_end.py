@@ -1,7 +1,9 @@
 """``gimbal-ws up SCENARIO`` runs the scenario for its duration, then says so and stops the whole
 graph, exit 0 (rather than keep the nodes up after the plant has stopped publishing: a live-looking
 graph that publishes nothing), a verb started against it receives the plant's data, and its
-recording carries a run's metadata."""
+recording carries a run's metadata. In real time it says how real time held (the runner's summary)
+and exits 1 when the run was degraded, saying why in its last line (tests/test_up_verdict.py:
+one degraded on purpose); in lockstep it says nothing of it."""
 
 from __future__ import annotations
 
@@ -64,7 +66,7 @@ def test_up_ends_with_the_scenario_and_echo_receives_its_data(ros_domain: int, t
         deadline = time.monotonic() + 300
         while up.popen.poll() is None and time.monotonic() < deadline:
             time.sleep(0.2)
-        assert up.popen.poll() == 0, "".join(up.lines[-20:])
+        code = up.popen.poll()
     finally:
         if echo.poll() is None:
             echo.kill()
@@ -72,6 +74,13 @@ def test_up_ends_with_the_scenario_and_echo_receives_its_data(ros_domain: int, t
         up.stop()
         up.pump.join(timeout=10)
     text = "".join(up.lines)
+    said = [line for line in up.lines if line.startswith("gimbal-ws up:")]
+    # A loaded machine may degrade a real-time run: then up exits 1 and its last line says why.
+    degraded = said[-1].startswith("gimbal-ws up: exit 1: degraded real-time run: ")
+    assert code == (1 if degraded else 0), text
+    summary = [s for s in said if s.startswith("gimbal-ws up: real time: ") and "ticks overran" in s]
+    assert len(summary) == (1 if mode == "realtime" else 0), text
+    assert not (degraded and mode == "lockstep"), text
     assert f"the scenario's {duration} s are done; stopped the graph" in text
     assert "every process stopped cleanly" in text
     assert "duration done" in text  # the plant's own log line
@@ -80,6 +89,10 @@ def test_up_ends_with_the_scenario_and_echo_receives_its_data(ros_domain: int, t
     metadata = read_summary(bag).metadata
     assert metadata["run"]["loop"] == "cascade" and metadata["run"]["time_mode"] == mode
     assert {json.loads(p)["mode"] for p in metadata["parameters"].values()} == {mode}
+    if mode == "realtime":  # the plant's timing, where the runner's recording has it
+        assert metadata["realtime"]["ticks"] == str(duration * 250)
+    else:
+        assert "realtime" not in metadata
 
 
 def test_up_refuses_set_without_a_scenario(tmp_path) -> None:
