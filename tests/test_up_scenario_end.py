@@ -83,7 +83,8 @@ def test_up_ends_with_the_scenario_and_echo_receives_its_data(ros_domain: int, t
     assert not (degraded and mode == "lockstep"), text
     assert f"the scenario's {duration} s are done; stopped the graph" in text
     assert "every process stopped cleanly" in text
-    assert "duration done" in text  # the plant's own log line
+    # ended by the plant's report of its last step (protocol.Done); in real time it logs it too
+    assert mode == "lockstep" or "duration done" in text
     assert "gimbal-ws up: test1_S1: the cascade loop of traditional and cascade" in text
     # The recording carries a run's metadata: the run, and the parameters the nodes were given.
     metadata = read_summary(bag).metadata

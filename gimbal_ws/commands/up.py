@@ -9,8 +9,9 @@ node in one process (in real time the default where the cores hold too few for o
 node; ``--process-per-node`` overrides); ``--foxglove [[HOST:]PORT]``
 serves every topic to Foxglove (ws://localhost:PORT, default 8765; HOST 0.0.0.0 for every
 interface, without authentication). Ctrl-C stops everything cleanly. A scenario runs for its
-``duration`` (``--set duration=...`` changes it): the plant then exits and ``up`` stops the rest
-and exits 0, rather than leave a graph up that publishes nothing.
+``duration`` (``--set duration=...`` changes it): the plant then reports its last step and ``up``
+stops the recorder, then every node, and exits 0 (1 if the run fell short: ``live.up.verdict``),
+rather than leave a graph up that publishes nothing.
 """
 
 from __future__ import annotations

@@ -44,13 +44,28 @@ from gimbal_ws.graph.realtime_report import RealtimeReport, build_report, closin
 # 1.4 s, bridge 1.2 s, plant 1.5 s.
 RECORDER_STOP_GRACE_S = 30.0
 SLOW_STOP_S = 3.0  # a process that took longer to exit is named in the final report
-RECORDER_DRAIN_S = 1.0  # s the recorder takes what is in flight at stop (the graph runs on)
+RECORDER_DRAIN_S = 1.0  # s the recorder drains at stop without a scenario (the graph runs on)
 DAEMON = "graph_daemon"  # up's process that answers the verbs (gimbal_ws.live.graph_daemon)
 SAID = ("stopping the graph (again to hurry)", "cutting the waits short")
 DEFAULT_LOOP = "cascade"  # of a scenario with both loops (the nodes' own default too)
 COMPOSED = "composed"  # up's one process of the composed graph
 EXPECT_FILE = "expected_counts.json"  # in the run directory: a complete lockstep run's counts
 CLOSING_FILE = "closing_metadata.json"  # in the run directory: the plant's timing, for the recording
+
+
+class Reports(Reported):
+    """What one of up's processes reports (``Reported``), and whether the plant has reported the
+    scenario's last step (``done``: ``protocol.Done``, after its ``protocol.Realtime``)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.done = threading.Event()
+
+    def take(self, report: protocol.Message | None) -> bool:
+        if isinstance(report, protocol.Done):
+            self.done.set()
+            return True
+        return super().take(report)
 
 
 def print_lines(name: str, stream, out, lock: threading.Lock) -> None:
@@ -134,9 +149,11 @@ def plan_graph(
 ) -> UpGraph:
     """argv of every node: its parameter files, then the mode (without a scenario, the plant's
     lockstep start waits for whoever announced: ``gimbal_common.ros.lockstep``). With a scenario,
-    the runner's parameters (``plan_run``) for one loop (``scenario_loop``), and the plant exits 0
-    after the scenario's last step (``exit_when_done``), which ends ``up``. The parameter files
-    and the recording's metadata go to ``run_dir``. ``composed``: one process for every node
+    the runner's parameters (``plan_run``) for one loop (``scenario_loop``): the plant reports the
+    scenario's last step (``protocol.Done``), which ends ``up``, and waits, as under the runner, to
+    be stopped after the recorder (which drains while the publishers still hold what it has not
+    taken: a plant that exited took with it what a lagging recorder had yet to read). The
+    parameter files and the recording's metadata go to ``run_dir``. ``composed``: one process for every node
     (None: in real time where the cores hold too few for one process per node, and ``up`` says
     which it chose)."""
     from gimbal_common.ros import ports
@@ -177,7 +194,6 @@ def plan_graph(
     config = from_scenario(loaded, chosen)
     plan = plan_run(config, mode, timeout=5.0, executor="events", recorded=recorded, composed=composed)
     params = plan.params
-    params["plant"]["exit_when_done"] = True  # the end of the scenario ends `up`; the rest it stops
     # The start gate's bound, as the runner's start-up: nodes started together on a loaded 2-core
     # machine took over 30 s to come up.
     params["plant"]["startup_timeout"] = max(float(params["plant"].get("startup_timeout", 0.0)), 60.0)
@@ -228,10 +244,10 @@ def bring_up(
     # The daemon first: it listens while the nodes start, so it has the graph when they are up.
     extra: dict[str, list[str]] = {DAEMON: process.python_module("gimbal_ws.live.graph_daemon", "--replace")}
     if record is not None:
-        # The graph keeps publishing while the recorder stops: no quiet to wait for, a short drain.
-        extra["recorder"] = process.python_module(
-            "gimbal_ws.recording.recorder_node", "--out", str(record), "--drain-max", str(RECORDER_DRAIN_S)
-        )
+        extra["recorder"] = process.python_module("gimbal_ws.recording.recorder_node", "--out", str(record))
+        if not duration:  # the graph keeps publishing while the recorder stops: no quiet, a short drain
+            extra["recorder"] += ["--drain-max", str(RECORDER_DRAIN_S)]
+        # (a scenario's graph is idle once the plant is done: the runner's drain, the recorder's default)
         if graph.metadata_file is not None:  # a run's metadata: the run, the scenario, the parameters
             extra["recorder"] += ["--metadata-json", str(graph.metadata_file)]
         if duration:  # what is known once the plant is done (hand_over), read at the recorder's stop
@@ -247,7 +263,7 @@ def bring_up(
     lock = threading.Lock()
     procs: dict[str, process.Process] = {}
     # What the nodes and the recorder report (the bridge and the daemon report nothing).
-    reported = {name: Reported() for name in {**extra, **commands} if name in commands or name == "recorder"}
+    reported = {name: Reports() for name in {**extra, **commands} if name in commands or name == "recorder"}
     from gimbal_ws.live import discovery
 
     env = discovery.environment(dict(os.environ, PYTHONUNBUFFERED="1"), run_dir)
@@ -270,6 +286,9 @@ def bring_up(
             failed = finished = None
             daemon_noted = False
             while not stop.requested.wait(0.2):
+                if duration and reported[graph.plant_process].done.is_set():
+                    finished = f"the scenario's {duration:g} s are done"
+                    break
                 for name, proc in procs.items():
                     code = proc.poll()
                     if code is None:
@@ -283,15 +302,11 @@ def bring_up(
                                     " the verbs discover the graph themselves (slower)\n"
                                 )
                         continue
-                    if name == graph.plant_process and duration and code == 0:
-                        finished = f"the scenario's {duration:g} s are done"
-                    else:
-                        failed = f"{name} exited with code {code}"
+                    failed = f"{name} exited with code {code}"
                     break
-                if failed or finished:
+                if failed:
                     break
             if finished:  # before the recorder stops: its drain target, the plant's timing
-                procs[graph.plant_process].wait(0.0)  # its reports read to the end
                 hand_over(graph, reported[graph.plant_process], run_dir)
         finally:
             # The recorder and the bridge first (the recorder drains while the graph still runs), then
