@@ -32,23 +32,21 @@ def test_building_the_parser_imports_nothing_heavy() -> None:
     assert out.stdout.strip().splitlines()[-1] == "[]", out.stdout[-500:]
 
 
-def test_an_in_process_engine_run_imports_no_ros_library(tmp_path) -> None:
-    """``run --engine core`` loads no ROS library, so the venv's ros_wheels_bootstrapper need not
-    re-execute Python for it (gimbal_ws.live.ros_libraries)."""
-    code = (
-        "import sys\n"
-        "from gimbal_ws.cli import main\n"
-        "rc = main(['run', 'scenarios/test1_S1.yaml', '--engine', 'core', '--no-progress',"
-        f" '--loop', 'cascade', '--set', 'duration=\"0.05 s\"', '--out', {str(tmp_path / 'run')!r}])\n"
-        "ros = ('rclpy', 'rosidl_parser', 'rpyutils')\n"
-        "print(rc, sorted(m for m in sys.modules if m.split('.')[0] in ros))\n"
-    )
-    root = Path(__file__).resolve().parent.parent
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=root)
-    assert out.stdout.strip().splitlines()[-1] == "0 []", out.stdout[-800:] + out.stderr[-800:]
-
-
 NO_ROS_COMMANDS = {
+    # an in-process engine run: the venv's ros_wheels_bootstrapper need not re-execute Python for it
+    "run": [
+        "run",
+        "scenarios/test1_S1.yaml",
+        "--engine",
+        "core",
+        "--no-progress",
+        "--loop",
+        "cascade",
+        "--set",
+        'duration="0.05 s"',
+        "--out",
+        "{tmp}/run",
+    ],
     "validate": ["validate", "scenarios/test1_S1.yaml", "scenarios/vehicle_replay.yaml"],
     "paper": [
         "paper",
@@ -82,8 +80,8 @@ def engine_bag(tmp_path_factory) -> Path:
 
 @pytest.mark.parametrize("verb", sorted(NO_ROS_COMMANDS))
 def test_the_verbs_that_pass_over_the_ros_libraries_import_none(verb, engine_bag, tmp_path) -> None:
-    """``paper --engine core`` and every verb of ``ros_libraries.NO_ROS_VERBS`` load no ROS library
-    either (the bootstrapper passes over them too)."""
+    """``run --engine core``, ``paper --engine core`` and every verb of ``ros_libraries.NO_ROS_VERBS``
+    load no ROS library (gimbal_ws.live.ros_libraries: the bootstrapper passes over them)."""
     from gimbal_ws.live.ros_libraries import NO_ROS_VERBS
 
     assert set(NO_ROS_VERBS) <= set(NO_ROS_COMMANDS)
