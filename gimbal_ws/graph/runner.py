@@ -35,11 +35,12 @@ from gimbal_ws.common.interrupt import RunStop
 from gimbal_ws.common.process import python_module
 from gimbal_ws.common.timing import real_time_factor
 from gimbal_ws.graph import launch
+from gimbal_ws.graph.handover import RecorderHandover
 from gimbal_ws.graph.isolation import claim_domain, isolated_env
 from gimbal_ws.graph.node_process import NodeProcess
 from gimbal_ws.graph.parameters import RunPlan, plan_run
 from gimbal_ws.graph.pinning import allowed_cpus, cpu_plan
-from gimbal_ws.graph.realtime_report import build_report, closing_metadata, total_sent
+from gimbal_ws.graph.realtime_report import build_report, total_sent
 from gimbal_ws.graph.shared_memory import clean_dead_segments
 from gimbal_ws.graph.spawner import Spawner, fork_available, shared
 from gimbal_ws.graph.stall_report import stall_reports
@@ -149,20 +150,18 @@ def run_graph(
     procs: dict[str, NodeProcess] = {}
     hurry = stop.hurry if stop is not None else None
     try:
-        expect_file = log_dir / "expected_counts.json"  # written at the end of a completed lockstep run
-        closing_file = log_dir / "closing_metadata.json"  # written at the end of a completed realtime run
-        closing = ["--closing-metadata-json", str(closing_file)]
+        handover = RecorderHandover(log_dir)  # written once the plant is done (below)
         if composed:
             commands = {
                 "composed": python_module(
                     "gimbal_ws.graph.composed",
                     *("--params-dir", str(param_dir), "--out", str(bag), "--metadata-json", str(meta_file)),
-                    *("--executor", executor, "--expect", str(expect_file), *closing),
+                    *("--executor", executor, *handover.argv()),
                 )
             }
         else:
             rec_argv = python_module("gimbal_ws.recording.recorder_node", "--out", str(bag))
-            rec_argv += ["--metadata-json", str(meta_file), "--expect", str(expect_file), *closing]
+            rec_argv += ["--metadata-json", str(meta_file), *handover.argv()]
             for topic in ports.recorded_topics(plan.node_params, config.port_shape()):  # subscribed at start
                 rec_argv += ["--graph-topic", topic]
             commands = {"recorder": rec_argv}
@@ -183,11 +182,8 @@ def run_graph(
                 f"(logs: {log_dir}; recording so far: {bag})"
             )
         recorder = "recorder" if "recorder" in procs else plant
-        if failure is None and not realtime:
-            expect_file.write_text(json.dumps(plan.expected))
-        if failure is None and realtime and procs[plant].realtime is not None:  # reported before Done
-            timing = closing_metadata(config.duration, dataclasses.asdict(procs[plant].realtime))
-            closing_file.write_text(json.dumps(timing))
+        if failure is None:  # the plant's timing in real time is reported before Done
+            handover.write(realtime, plan.expected, config.duration, procs[plant].realtime)
         if failure is not None:
             stop_failed(procs, plant, recorder, hurry)
             said = stall_reports(procs)

@@ -35,9 +35,10 @@ from gimbal_common import protocol
 from gimbal_ws.common import process
 from gimbal_ws.common.errors import UserError
 from gimbal_ws.common.interrupt import RunStop
+from gimbal_ws.graph.handover import RecorderHandover
 from gimbal_ws.graph.isolation import CLAIMED_ENV, DomainClaim, hold_domain
 from gimbal_ws.graph.node_process import Reported
-from gimbal_ws.graph.realtime_report import RealtimeReport, build_report, closing_metadata, total_sent
+from gimbal_ws.graph.realtime_report import RealtimeReport, build_report, total_sent
 
 # The recorder's stage waits longer than a node's (process.STOP_GRACE_S): a recorder killed while
 # it finalizes loses the recording (the MCAP has no summary). Measured at a load of 13: recorder
@@ -49,8 +50,6 @@ DAEMON = "graph_daemon"  # up's process that answers the verbs (gimbal_ws.live.g
 SAID = ("stopping the graph (again to hurry)", "cutting the waits short")
 DEFAULT_LOOP = "cascade"  # of a scenario with both loops (the nodes' own default too)
 COMPOSED = "composed"  # up's one process of the composed graph
-EXPECT_FILE = "expected_counts.json"  # in the run directory: a complete lockstep run's counts
-CLOSING_FILE = "closing_metadata.json"  # in the run directory: the plant's timing, for the recording
 
 
 class Reports(Reported):
@@ -243,6 +242,7 @@ def bring_up(
     clean_dead_segments()  # what dead processes left of Fast DDS's shared memory (at the end too)
     # The daemon first: it listens while the nodes start, so it has the graph when they are up.
     extra: dict[str, list[str]] = {DAEMON: process.python_module("gimbal_ws.live.graph_daemon", "--replace")}
+    handover = RecorderHandover(run_dir)  # written once the scenario is done (below)
     if record is not None:
         extra["recorder"] = process.python_module("gimbal_ws.recording.recorder_node", "--out", str(record))
         if not duration:  # the graph keeps publishing while the recorder stops: no quiet, a short drain
@@ -250,11 +250,9 @@ def bring_up(
         # (a scenario's graph is idle once the plant is done: the runner's drain, the recorder's default)
         if graph.metadata_file is not None:  # a run's metadata: the run, the scenario, the parameters
             extra["recorder"] += ["--metadata-json", str(graph.metadata_file)]
-        if duration:  # what is known once the plant is done (hand_over), read at the recorder's stop
-            for path in (run_dir / CLOSING_FILE, run_dir / EXPECT_FILE):
-                path.unlink(missing_ok=True)  # a previous up's in this run directory
-            extra["recorder"] += ["--closing-metadata-json", str(run_dir / CLOSING_FILE)]
-            extra["recorder"] += ["--expect", str(run_dir / EXPECT_FILE)]
+        if duration:  # what is known once the plant is done, read at the recorder's stop
+            handover.clear()  # a previous up's in this run directory
+            extra["recorder"] += handover.argv()
     if foxglove_port is not None:
         extra["foxglove"] = process.python_module(
             "gimbal_ws.live.foxglove_bridge", "--port", str(foxglove_port), "--host", foxglove_host
@@ -307,7 +305,8 @@ def bring_up(
                 if failed:
                     break
             if finished:  # before the recorder stops: its drain target, the plant's timing
-                hand_over(graph, reported[graph.plant_process], run_dir)
+                plant_report = reported[graph.plant_process].realtime
+                handover.write(graph.mode != "lockstep", graph.expected, graph.duration, plant_report)
         finally:
             # The recorder and the bridge first (the recorder drains while the graph still runs), then
             # the nodes; a second Ctrl-C cuts the waits short.
@@ -344,17 +343,6 @@ def bring_up(
             out.write(f"gimbal-ws up: exit 1: {short}\n")
         out.flush()
     return 1 if (bad or failed or short) else 0
-
-
-def hand_over(graph: UpGraph, plant: Reported, run_dir: Path) -> None:
-    """What the recorder takes at its stop once the scenario is done (as the runner's): in lockstep
-    the counts of a complete run to drain until (``EXPECT_FILE``), in real time the plant's timing
-    for the recording's metadata (``CLOSING_FILE``)."""
-    if graph.mode == "lockstep":
-        (run_dir / EXPECT_FILE).write_text(json.dumps(graph.expected))
-    elif plant.realtime is not None:
-        timing = closing_metadata(graph.duration, dataclasses.asdict(plant.realtime))
-        (run_dir / CLOSING_FILE).write_text(json.dumps(timing))
 
 
 def run_report(graph: UpGraph, reported: dict[str, Reported]) -> RealtimeReport:
