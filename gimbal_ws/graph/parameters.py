@@ -107,6 +107,13 @@ def expected_counts(config: RunConfig, nodes: Sequence[str]) -> dict[str, int]:
     return counts
 
 
+def graph_priority(mode: str, composed: bool) -> int:
+    """The SCHED_FIFO priority a graph's nodes are given (0: the normal policy): a real-time
+    composed graph's ``realtime_priority()``; one process per node and lockstep stay normal
+    (``run_parameters`` says why)."""
+    return realtime_priority() if mode == "realtime" and composed else 0
+
+
 def run_parameters(
     config: RunConfig,
     mode: str,
@@ -124,7 +131,7 @@ def run_parameters(
     SCHED_FIFO ``realtime_priority()``. One process per node stays at normal priority: several
     SCHED_FIFO processes that wait for each other on one CPU were seen to stop being scheduled
     (docs/realtime.md)."""
-    priority = realtime_priority() if mode == "realtime" and composed else 0
+    priority = graph_priority(mode, composed)
     base = config.node_parameters(mode) if node_params is None else node_params
     params = {name: dict(p) for name, p in base.items()}
     for node, items in await_matched(config, list(params), recorded).items():

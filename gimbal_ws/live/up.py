@@ -171,10 +171,10 @@ def plan_graph(
         if composed:
             nodes = [f"{n}=" + ",".join(map(str, launch.default_param_files(n))) for n in ports.NODES]
             argv = [a for n in nodes for a in ("--node", n)] + ["--set", f"mode:={mode}"]
-            if mode == "realtime":  # the composed graph's process at SCHED_FIFO, as the runner's
-                from gimbal_ws.graph.parameters import realtime_priority
+            from gimbal_ws.graph.parameters import graph_priority
 
-                argv += ["--set", f"realtime_priority:={realtime_priority()}"]
+            if priority := graph_priority(mode, composed):  # SCHED_FIFO as the runner's graph
+                argv += ["--set", f"realtime_priority:={priority}"]
             return UpGraph({COMPOSED: composed_command(argv)}, said=chose)
         return UpGraph(
             {
