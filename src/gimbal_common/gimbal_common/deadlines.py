@@ -10,10 +10,10 @@ samples than periods passed. ``Deadlines.due`` says how many ticks are due at a 
 catches up on every one it missed (counting each tick late by more than a period as an overrun),
 and ``Durations`` keeps how late each was (p50/p99/max, bounded memory).
 
-Waking on time: a timer's wake-up on this kind of machine (a VM, SCHED_FIFO) is late by 60-180 µs
-at p50-p99 before the executor adds its own dispatch. A tick woken ``margin`` early
-(``Deadlines.early``) waits the rest itself on the steady clock (``wait_until``: a busy wait,
-late by about a µs), bounded by its deadline; its lateness stays its start minus its deadline.
+Waking on time: a timer's wake-up is late by more than a busy wait (on a VM, at SCHED_FIFO, by
+tens to hundreds of µs: bench/README.md) before the executor adds its own dispatch. A tick woken
+``margin`` early (``Deadlines.early``) waits the rest itself on the steady clock (``wait_until``:
+a busy wait), bounded by its deadline; its lateness stays its start minus its deadline.
 """
 
 from __future__ import annotations
