@@ -86,3 +86,17 @@ def test_node_kill_fails_the_graph_run_naming_the_node(ros_domain, tmp_path, com
     if not composed:  # the recorder outlived the kill and closed the bag (composed: killed too)
         t = load_traces(tmp_path / "graph" / config.run_name).t
         assert 0.15 < t[-1] <= 0.2 + 1.5 * config.dt, t[-1]
+
+
+@pytest.mark.parametrize("composed", [False, True], ids=["processes", "composed"])
+def test_a_kill_at_a_step_happens_in_a_run_faster_than_its_progress_reports(ros_domain, tmp_path, composed):
+    """``kill_after_steps`` (the chaos tests' kill) is a node_kill at its simulated step: a run of
+    450 steps is done long before a progress report every 0.5 s would come at step 200."""
+    config = from_scenario(load_scenario_text(SCENARIO), "cascade")
+    config.faults = []
+    victim = "composed" if composed else "gyro"
+    with pytest.raises(RunFailed, match=f"node {victim} .*exited with code -9") as failed:
+        run_graph(config, tmp_path / "graph", composed=composed, kill_after_steps=(victim, 200))
+    if not composed:  # the held graph's recording ends at the kill's step
+        t = load_traces(tmp_path / "graph" / config.run_name).t
+        assert 0.15 < t[-1] <= 0.2 + 1.5 * config.dt, (t[-1], str(failed.value))

@@ -97,8 +97,9 @@ def run_graph(
     A scenario's ``node_kill`` fault: the plant reports the fault's step once it has done it
     (``protocol.Kill``; in lockstep it then holds) and the node is SIGKILLed at once (composed:
     the process of every node, as a crashed component takes its container down); the run fails,
-    naming the node. ``kill_after_steps`` (node, k): SIGKILL that node at the plant's first
-    progress report at or after step k (the chaos tests' kill at an unforeseen moment).
+    naming the node. ``kill_after_steps`` (node, k): the same at step k for a node or a process
+    (``composed``) of the run's choosing (the chaos tests' kill at a random step), whatever the
+    machine's speed.
 
     ``pin_cpus`` (one process per node): the plant and controllers share one CPU, the other nodes
     the rest (``cpu_plan``).
@@ -118,6 +119,8 @@ def run_graph(
     spawn = spawn or ("fork" if fork_available() else "exec")
     if spawn not in ("fork", "exec"):
         raise ValueError(f"spawn must be fork or exec, got {spawn!r}")
+    if kill_after_steps is not None:
+        config = config.with_kill(*kill_after_steps)
     realtime = mode == "realtime"
     out_dir = Path(out_dir)
     bag = out_dir / config.run_name
@@ -172,9 +175,7 @@ def run_graph(
             log = log_dir / f"{name}.log"
             procs[name] = NodeProcess.launch(name, argv, env, log, lines, cpus.get(name), server)
         plant = "composed" if composed else "plant"
-        done, failure = supervise(
-            procs, plant, lines, config.n_steps, timeout, progress, kill_after_steps, stop
-        )
+        done, failure = supervise(procs, plant, lines, config.n_steps, timeout, progress, stop)
         if failure == INTERRUPTED:
             stop_interrupted(procs, hurry)
             raise RunInterrupted(

@@ -26,7 +26,6 @@ def supervise(
     n_steps: int,
     timeout: float,
     progress: Callable[[int, int], None] | None,
-    kill_after_steps: tuple[str, int] | None,
     stop: RunStop | None = None,
 ) -> tuple[float | None, str | None]:
     """Follow the run until the plant (process ``plant``) is done; return (the plant's wall
@@ -50,11 +49,11 @@ def supervise(
             started, last_progress = True, now
             if progress is not None:
                 progress(k, n_steps)
-            if kill_after_steps is not None and k >= kill_after_steps[1] and kill_after_steps[0] in procs:
-                procs[kill_after_steps[0]].signal(signal.SIGKILL)
-                kill_after_steps = None
-        elif isinstance(report, protocol.Kill):  # a scenario's node_kill, at its simulated step
-            victims = [n for n in procs if ports.role_of(n) == report.node]
+        elif isinstance(report, protocol.Kill):  # a node_kill, at its simulated step
+            if progress is not None:
+                progress(report.step, n_steps)  # the plant has done that step
+            # the nodes of that role, or the process of that name (the composed process)
+            victims = [n for n in procs if report.node in (ports.role_of(n), n)]
             for victim in victims or [plant]:  # composed: the one process
                 procs[victim].signal(signal.SIGKILL)
             if not victims:

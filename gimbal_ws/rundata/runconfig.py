@@ -7,6 +7,7 @@ parameters, so the graph is configured with exactly the values the engine uses.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -61,6 +62,14 @@ class RunConfig:
 
     def fault_list(self) -> list[Fault]:
         return [Fault.from_spec(f) for f in self.faults]
+
+    def with_kill(self, node: str, step: int) -> RunConfig:
+        """This run with a node_kill of ``node`` (a node's role or a process's name) once the
+        plant has done ``step``; ValueError if it has one already (the plant carries out one)."""
+        if any(f.kind == "node_kill" for f in self.fault_list()):
+            raise ValueError(f"{self.scenario}: the run has a node_kill already")
+        kill = {"kind": "node_kill", "node": node, "start": step * self.dt}
+        return dataclasses.replace(self, faults=[*self.faults, kill])
 
     @property
     def dt_ns(self) -> int:
