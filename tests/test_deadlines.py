@@ -46,3 +46,11 @@ def test_a_node_on_the_plants_clock_serves_the_plants_steps_from_step_0():
     # started against a plant long running (or on the wall clock): its own grid from its first tick
     late = Deadlines.following(first_tick_ns=1234 * 10**9, period_ns=MS)
     assert late.start_ns == 1234 * 10**9 and late.due(1234 * 10**9) == 0
+
+
+def test_the_next_tick_starts_now_if_due_at_its_deadline_if_within_the_margin_else_later():
+    d = Deadlines(start_ns=0, period_ns=MS)
+    assert d.start_of(3, 3 * MS + 5, MS // 4) == 3 * MS + 5  # overdue: at once
+    assert d.start_of(3, 3 * MS - MS // 4, MS // 4) == 3 * MS  # within the margin: at its deadline
+    assert d.start_of(3, 3 * MS - MS // 4 - 1, MS // 4) is None  # further: a later wake-up's
+    assert d.start_of(3, 3 * MS - 1, 0) is None  # margin 0: only once due

@@ -45,6 +45,19 @@ class Deadlines:
         """How many ticks after tick 0 are due at ``now_ns``: tick j is due once its deadline passed."""
         return max(0, (now_ns - self.start_ns) // self.period_ns)
 
+    def start_of(self, j: int, now_ns: int, margin_ns: int) -> int | None:
+        """When tick j starts, the ticks before it done at ``now_ns``: at once if its deadline has
+        passed, at its deadline if that is at most ``margin_ns`` away (a tick woken early waits),
+        else None (it waits for a later wake-up). A wake-up late by more than a period less the
+        margin finds its own tick overdue and the next one's deadline close: both are done, the
+        next at its deadline; rcl's timer wakes on the ticks' own grid and skips the periods it
+        missed, so a wake-up that did only the overdue tick put every later tick a period late
+        (each wake-up then found only the previous tick due)."""
+        deadline = self.deadline(j)
+        if deadline <= now_ns:
+            return now_ns
+        return deadline if deadline - now_ns <= margin_ns else None
+
     @classmethod
     def early(cls, first_wake_ns: int, period_ns: int, margin_ns: int) -> Deadlines:
         """The deadlines of a periodic timer whose first wake-up is at ``first_wake_ns``, each

@@ -47,7 +47,8 @@ class RealtimeStepping:
         self.lateness = Durations()  # each tick's wake-up minus its deadline
         self.latency = Durations()  # step k's outputs out to its first voltage command back
         self.sent_at: list[tuple[int, int] | None] = [None] * SENT_RING
-        self.deadlines = Deadlines(time.monotonic_ns(), node.dt_ns)
+        self.clock = time.monotonic_ns  # the steady clock the ticks are on
+        self.deadlines = Deadlines(self.clock(), node.dt_ns)
         self.last_progress_ns = 0
         self.wall_s: float | None = None  # wall time of a bounded run's n_steps ticks
         self.reported = False
@@ -65,7 +66,7 @@ class RealtimeStepping:
         # Every thread of the process now; threads started later (the executor's) inherit it.
         self.priority_status = node.enter_realtime(node.realtime_priority)
         timer = node.create_timer(node.dt, self._tick, clock=steady_clock())
-        first_wake = time.monotonic_ns() + timer.time_until_next_call()
+        first_wake = self.clock() + timer.time_until_next_call()
         self.deadlines = Deadlines.early(first_wake, node.dt_ns, node.wake_margin_ns)
         self._publish(node.base)
 
@@ -91,25 +92,22 @@ class RealtimeStepping:
                 self.sent_at[k % SENT_RING] = None
 
     def _tick(self) -> None:
-        """Every tick whose deadline has passed, or, woken before the next one's (by the margin),
-        that one at its deadline: rcl's timer skips the periods it missed (a bounded run then took
-        longer than its duration), this catches up on them, CATCH_UP_MAX at most before the
-        executor's other work gets its turn."""
+        """Every tick whose deadline has passed, then the next one if its deadline is within the
+        margin, at its deadline (``Deadlines.start_of``): rcl's timer skips the periods it missed
+        (a bounded run then took longer than its duration), this catches up on them, CATCH_UP_MAX
+        at most before the executor's other work gets its turn."""
         node = self.node
         if node.done:
             return
-        now_ns = time.monotonic_ns()
-        due = self.deadlines.due(now_ns)
-        if node.k >= due:  # woken early (the margin): the next tick waits to its deadline
-            now_ns = wait_until(self.deadlines.deadline(node.k + 1), now_ns)
-            due = node.k + 1
-        if node.n_steps:
-            due = min(due, node.n_steps)
+        now_ns = self.clock()
         for _ in range(CATCH_UP_MAX):
-            if node.k >= due:
+            if node.n_steps and node.k >= node.n_steps:
                 break
-            self._step(now_ns)
-            now_ns = time.monotonic_ns()
+            start_ns = self.deadlines.start_of(node.k + 1, now_ns, node.wake_margin_ns)
+            if start_ns is None:
+                break
+            self._step(wait_until(start_ns, now_ns, self.clock))
+            now_ns = self.clock()
         if node.n_steps and node.k >= node.n_steps:  # a bounded realtime run (the runner's --mode realtime)
             self.wall_s = (now_ns - self.deadlines.start_ns) / 1e9
             node.finish_run()
