@@ -6,7 +6,7 @@ from __future__ import annotations
 from types import SimpleNamespace
 
 from gimbal_common.deadlines import Deadlines
-from gimbal_plant.ros.realtime_stepping import RealtimeStepping
+from gimbal_plant.ros.realtime_stepping import FIRST_TICK_AFTER_NS, RealtimeStepping
 
 US = 1_000
 PERIOD, MARGIN, WAKE_LATE = 1000 * US, 150 * US, 60 * US  # the timer's wake-up: 60 µs after its time
@@ -65,3 +65,27 @@ def test_a_wake_up_a_period_late_makes_its_tick_late_and_no_later_one():
 def test_a_stall_of_several_periods_is_caught_up_at_once_then_back_on_the_grid():
     lateness = run_ticks(20, late_wake=5, late_by=3 * PERIOD + PERIOD // 2)
     assert all(x > 0 for x in lateness[4:8]) and lateness[8:] == [0] * 12
+
+
+def test_tick_1_waits_for_step_0_through_the_graph_on_the_timers_grid():
+    clock = Clock(10 * PERIOD)
+    published: list[int] = []
+    node = SimpleNamespace(
+        k=0,
+        dt=PERIOD / 1e9,
+        dt_ns=PERIOD,
+        wake_margin_ns=MARGIN,
+        realtime_priority=50,
+        base=None,
+        enter_realtime=lambda _priority: "SCHED_FIFO 50",
+        create_timer=lambda *_a, **_k: SimpleNamespace(time_until_next_call=lambda: PERIOD - 7 * US),
+        publish_outputs=lambda _base: published.append(node.k),
+    )
+    stepping = RealtimeStepping.__new__(RealtimeStepping)
+    stepping.node, stepping.clock, stepping.sent_at = node, clock, [None] * 8
+    started = clock.t
+    stepping._start()
+    first_wake = stepping.deadlines.deadline(1) - MARGIN
+    assert published == [0]  # step 0's outputs at once
+    assert first_wake - started >= FIRST_TICK_AFTER_NS  # tick 1 after they went through the graph
+    assert (first_wake - (started + 5 * US + PERIOD - 7 * US)) % PERIOD == 0  # on the timer's wake-ups

@@ -30,6 +30,7 @@ if TYPE_CHECKING:
 
 PROGRESS_PERIOD_NS = 500_000_000  # realtime progress by wall time: a slow tick is still progress
 CATCH_UP_MAX = 20  # ticks one timer callback catches up on before the executor's turn
+FIRST_TICK_AFTER_NS = 5_000_000  # from the real-time start to tick 1's wake-up, at least
 SENT_RING = 4096  # steps whose output time is kept for the sample-to-command latency
 
 
@@ -66,7 +67,11 @@ class RealtimeStepping:
         # Every thread of the process now; threads started later (the executor's) inherit it.
         self.priority_status = node.enter_realtime(node.realtime_priority)
         timer = node.create_timer(node.dt, self._tick, clock=steady_clock())
-        first_wake = self.clock() + timer.time_until_next_call()
+        now_ns = self.clock()
+        first_wake = now_ns + timer.time_until_next_call()
+        # Tick 1 once step 0's outputs have been through the graph (their first calls cost several
+        # periods): the timer's wake-ups before it find nothing due (Deadlines.start_of).
+        first_wake += node.dt_ns * max(0, -(-(now_ns + FIRST_TICK_AFTER_NS - first_wake) // node.dt_ns))
         self.deadlines = Deadlines.early(first_wake, node.dt_ns, node.wake_margin_ns)
         self._publish(node.base)
 
