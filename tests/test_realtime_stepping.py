@@ -78,7 +78,9 @@ def test_tick_1_waits_for_step_0_through_the_graph_on_the_timers_grid():
         realtime_priority=50,
         base=None,
         enter_realtime=lambda _priority: "SCHED_FIFO 50",
-        create_timer=lambda *_a, **_k: SimpleNamespace(time_until_next_call=lambda: PERIOD - 7 * US),
+        create_timer=lambda *_a, **_k: SimpleNamespace(
+            timer_period_ns=PERIOD, time_until_next_call=lambda: PERIOD - 7 * US
+        ),
         publish_outputs=lambda _base: published.append(node.k),
     )
     stepping = RealtimeStepping.__new__(RealtimeStepping)

@@ -67,12 +67,16 @@ class RealtimeStepping:
         # Every thread of the process now; threads started later (the executor's) inherit it.
         self.priority_status = node.enter_realtime(node.realtime_priority)
         timer = node.create_timer(node.dt, self._tick, clock=steady_clock())
+        # The deadlines on the timer's own grid (its period, its next wake-up; the clock read
+        # first, so no deadline is further than the margin from its wake-up): a wake-up finding
+        # the next deadline further than that has nothing to do (Deadlines.start_of).
+        period_ns = timer.timer_period_ns
         now_ns = self.clock()
         first_wake = now_ns + timer.time_until_next_call()
         # Tick 1 once step 0's outputs have been through the graph (their first calls cost several
-        # periods): the timer's wake-ups before it find nothing due (Deadlines.start_of).
-        first_wake += node.dt_ns * max(0, -(-(now_ns + FIRST_TICK_AFTER_NS - first_wake) // node.dt_ns))
-        self.deadlines = Deadlines.early(first_wake, node.dt_ns, node.wake_margin_ns)
+        # periods): the timer's wake-ups before it find nothing due.
+        first_wake += period_ns * max(0, -(-(now_ns + FIRST_TICK_AFTER_NS - first_wake) // period_ns))
+        self.deadlines = Deadlines.early(first_wake, period_ns, node.wake_margin_ns)
         self._publish(node.base)
 
     def _publish(self, base: BaseSample) -> None:
