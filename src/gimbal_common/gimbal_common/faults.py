@@ -207,7 +207,9 @@ def diagnostics_events(faults: list[Fault], n_steps: int, dt: float) -> dict[str
     GYRO_TIMEOUT_PERIODS steps old; a joint without a command for more than WATCHDOG_PERIODS steps
     gets 0 V). The runner's expected counts add them."""
     out: dict[str, int] = {}
-    for node in APPLIED_BY:
+    for node, kinds in APPLIED_BY.items():
+        if not any(f.kind in kinds for f in faults):  # nothing to change: no step to look at
+            continue
         before: tuple[Fault, ...] = ()
         for k in range(n_steps):
             now = applied_active(faults, node, step_time(k, dt))
