@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from gimbal_control.controller import GimbalController
-from gimbal_control.params import ControllerParams, ParameterError, load_controller_params
+from gimbal_control.params import ControllerParams, NotchParams, ParameterError, load_controller_params
 
 CONFIG = Path(__file__).resolve().parents[1] / "src/gimbal_control/config/controller.yaml"
 DT = 1e-3
@@ -116,3 +116,43 @@ def test_a_partial_parameter_set_changes_only_what_it_names(tmp_path) -> None:
     path = tmp_path / "gain.yaml"
     path.write_text("/**:\n  ros__parameters:\n    elevation:\n      outer: {kp: 0.2}\n")
     assert ControllerParams.load(path) == partial
+
+
+@pytest.mark.parametrize(
+    "params",
+    [
+        ControllerParams(),
+        ControllerParams(structure="traditional"),
+        ControllerParams(channels="elevation", voltage_limit=0.5),  # saturates: the flags go round
+        ControllerParams(mode="tracking", channels="azimuth"),
+    ],
+    ids=["cascade", "traditional", "one-channel-saturating", "tracking"],
+)
+def test_the_state_kept_between_steps_is_the_loops_state(params: ControllerParams) -> None:
+    """A controller hands its kernel the state the kernel returned last and parameters built
+    once: the same voltages as one whose state and parameters are rebuilt from its loops every
+    step, also across a change of gains, filters and the tracking time constant."""
+    kept, rebuilt = GimbalController(params, DT), GimbalController(params, DT)
+    rng = np.random.default_rng(3)
+    for k in range(600):
+        if k == 200:
+            for c in (kept, rebuilt):
+                for ch in c.loops:
+                    inner = (30.0, 2.0) if c.loops[ch].inner is not None else None
+                    c.set_gains(ch, outer=(0.3, 9.0), inner=inner)
+        if k == 300:
+            for c in (kept, rebuilt):
+                for ch in c.loops:
+                    g = params.gains(ch)
+                    c.set_filters(ch, NotchParams(enabled=True, frequency_hz=40.0), g.lowpass)
+        if k == 400 and params.mode == "tracking":
+            for c in (kept, rebuilt):
+                c.set_tracking_time_constant(0.2)
+        rebuilt.load_state(rebuilt.kernel_state)  # the state as the loops hold it
+        rebuilt._params = None  # noqa: SLF001 - the parameters as the loops hold them
+        x = rng.normal(size=6)
+        inputs = (x[0], x[1], x[2], x[3], (0.0, x[4], x[5]), x[4] * 0.5, x[5] * 0.5, x[2] * 0.1, x[3] * 0.1)
+        assert kept.step(*inputs) == rebuilt.step(*inputs)
+    # NaN (a traditional loop's reference) equals NaN here
+    np.testing.assert_array_equal(kept.kernel_state, rebuilt.kernel_state)
+    assert kept.last_rate_cmd == rebuilt.last_rate_cmd

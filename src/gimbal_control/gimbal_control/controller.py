@@ -30,6 +30,12 @@ class GimbalController:
         self.loops = {ch: StabilizationLoop(p.structure, p.gains(ch), p, dt, f"{ch}.") for ch in p.served()}
         self.tracking = TrackingLoop(p.tracking.time_constant) if p.mode == "tracking" else None
         self.last_rate_cmd: dict[str, float] = {}
+        # What each step hands the kernel, kept between steps: the parameters until one changes
+        # (set_gains, set_filters, set_tracking_time_constant), and the state the kernel returned
+        # (the loops' state, which load_state keeps, in the kernel's layout) until reset or load_state.
+        self._params: tuple[float, ...] | None = None
+        self._state: tuple[float, ...] | None = None
+        self._step_kernel = None  # control_kernels().controller_step, looked up at the first step
 
     def make_pickoff(self, seed: int = 0) -> RatePickoff:
         """The inner-loop rate sensor these params select (inner_feedback, noise, quantization)."""
@@ -54,9 +60,12 @@ class GimbalController:
         Inputs not used by the configuration (angles in stabilization mode, pick-offs in the
         traditional loop, signals of an unserved channel) may be NaN.
         """
-        code, bad, v_az, v_el, st = control_kernels().controller_step(
+        step = self._step_kernel
+        if step is None:
+            step = self._step_kernel = control_kernels().controller_step
+        code, bad, v_az, v_el, st = step(
             self.kernel_params,
-            self.kernel_state,
+            self._state if self._state is not None else self.kernel_state,
             rate_cmd_el,
             rate_cmd_az,
             angle_cmd_el,
@@ -71,19 +80,22 @@ class GimbalController:
         if code:
             raise ValueError(input_error(code, bad))
         self.load_state(st)
+        self._state = st
         loops = self.loops
         return (v_az if "azimuth" in loops else None), (v_el if "elevation" in loops else None)
 
     @property
     def kernel_params(self) -> tuple[float, ...]:
         """This controller's parameters in the kernels' layout (gimbal_control.kernels.C_*)."""
-        el, az = self.loops.get("elevation"), self.loops.get("azimuth")
-        t = float(self.tracking.time_constant) if self.tracking is not None else 0.0
-        return (
-            (t,)
-            + (el.kernel_params if el is not None else _UNSERVED)
-            + (az.kernel_params if az is not None else _UNSERVED)
-        )
+        if self._params is None:
+            el, az = self.loops.get("elevation"), self.loops.get("azimuth")
+            t = float(self.tracking.time_constant) if self.tracking is not None else 0.0
+            self._params = (
+                (t,)
+                + (el.kernel_params if el is not None else _UNSERVED)
+                + (az.kernel_params if az is not None else _UNSERVED)
+            )
+        return self._params
 
     @property
     def kernel_state(self) -> tuple[float, ...]:
@@ -93,6 +105,7 @@ class GimbalController:
 
     def load_state(self, st) -> None:
         """Take the state a kernel returned (gimbal_control.kernels.CST_*)."""
+        self._state = None
         el, az = self.loops.get("elevation"), self.loops.get("azimuth")
         if el is not None:
             el.load_state(st[kernels.CST_EL : kernels.CST_EL + kernels.N_CHANNEL_STATE])
@@ -111,6 +124,7 @@ class GimbalController:
         if channel not in self.loops:
             raise ValueError(f"channel {channel!r} is not served (served: {', '.join(self.loops)})")
         self.loops[channel].set_gains(outer=outer, inner=inner)
+        self._params = None
 
     def check_filters(self, params: ControllerParams) -> None:
         """A ValueError if ``params``' loop filters cannot run at this controller's rate (a centre
@@ -125,11 +139,20 @@ class GimbalController:
         if channel not in self.loops:
             raise ValueError(f"channel {channel!r} is not served (served: {', '.join(self.loops)})")
         self.loops[channel].set_filters(notch, lowpass, f"{channel}.")
+        self._params = None
+
+    def set_tracking_time_constant(self, time_constant: float) -> None:
+        """Runtime change of the tracking loop's time constant T (Fig 12), from the next step on."""
+        if self.tracking is None:
+            raise ValueError("not a tracking controller")
+        self.tracking.time_constant = time_constant
+        self._params = None
 
     def reset(self) -> None:
         for loop in self.loops.values():
             loop.reset()
         self.last_rate_cmd.clear()
+        self._state = None
 
 
 _KERNELS: ModuleType | None = None

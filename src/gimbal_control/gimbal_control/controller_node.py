@@ -132,7 +132,7 @@ class ControllerNode(GimbalNode):
             self.controller.set_gains(ch, outer=(g.outer.kp, g.outer.ki), inner=inner)
             self.controller.set_filters(ch, g.notch, g.lowpass)
         if self.controller.tracking is not None:
-            self.controller.tracking.time_constant = value.tracking.time_constant
+            self.controller.set_tracking_time_constant(value.tracking.time_constant)
         self.get_logger().info(f"gains and filters updated: {', '.join(sorted(changed))}")
         return None
 
