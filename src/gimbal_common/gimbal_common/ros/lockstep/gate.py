@@ -19,12 +19,16 @@ from gimbal_common.ros import ports, qos, topics
 from gimbal_common.ros.clocks import steady_clock
 from gimbal_common.ros.lockstep.announce import unmatched
 from gimbal_common.ros.lockstep.handshake import AUTO, parse_announcement
-from gimbal_common.ros.lockstep.supervisor import POLL_PERIOD_S, fail_run
+from gimbal_common.ros.lockstep.supervisor import fail_run
 
 if TYPE_CHECKING:
     from gimbal_common.ros.node import GimbalNode
 
 WAIT_REPORT_S = 2.0  # the start gate says what it waits for this often
+# How often the gate looks: a composed graph is complete at the first look, which came 50 ms after
+# the plant's start at the supervisor's period, each run's wait; a look (the graph's matches and
+# publishers) costs tens of µs.
+GATE_POLL_S = 0.005
 
 
 def expected_publisher(topic: str) -> str:
@@ -138,7 +142,7 @@ class StartGate:
                 reason = f"graph incomplete after {self.startup_timeout:.1f} s: " + "; ".join(lacking)
                 fail_run(self.node, reason, fail_t_ns())
 
-        self._timer = self.node.create_timer(POLL_PERIOD_S, poll, clock=steady_clock())
+        self._timer = self.node.create_timer(GATE_POLL_S, poll, clock=steady_clock())
 
     def _waited(self, lacking: list[str]) -> float:
         """Seconds spent waiting; every WAIT_REPORT_S says what for."""
