@@ -139,11 +139,9 @@ class ControllerNode(GimbalNode):
     # ---------------------------------------------------------------- inputs
     def _input(self, t_ns: int, key: str, topic: str, values: tuple, limit, what: str) -> None:
         accepted = self.guard.accept(topic, values, limit, what)
-        if accepted:
-            self.inputs.set(key, values)
+        held = self.inputs.set(key, values) if accepted else self.inputs.latest.get(key)
         if self.lockstep:
             k = step_index(t_ns, self.dt_ns)
-            held = self.inputs.latest.get(key)
             self.join.add(k, key, held if held is not None else (0.0,) * len(values))
             if self.faults and faults.fault_row(self.faults, k, self.dt)[faults.F_GYRO_DROP] != 0.0:
                 self.join.add(k, "gyro", None)  # no sample comes for step k (gyro_dropout)

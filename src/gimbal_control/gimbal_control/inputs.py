@@ -19,8 +19,10 @@ class ControllerInputs:
     def __init__(self) -> None:
         self.latest: dict[str, tuple] = {}
 
-    def set(self, key: str, values: tuple) -> None:
-        self.latest[key] = tuple(map(float, values))
+    def set(self, key: str, values: tuple) -> tuple:
+        """Hold ``values`` (as floats) as the latest of ``key``; returns what is held."""
+        held = self.latest[key] = tuple(map(float, values))
+        return held
 
     def get(self, key: str) -> tuple | None:
         return self.latest.get(key)
