@@ -170,6 +170,9 @@ def graph_and_jobs(args: argparse.Namespace, n_runs: int) -> tuple[bool, int | N
 
 
 def _run(args: argparse.Namespace, t0: float) -> int:
+    from gimbal_ws.common.blas import import_numpy
+
+    import_numpy()  # before anything imports it: its BLAS on one thread (gimbal_ws.common.blas)
     from gimbal_ws.batch.runs import execute
     from gimbal_ws.rundata.runconfig import load_configs
 
