@@ -13,6 +13,7 @@ import importlib
 import os
 import sys
 
+from gimbal_ws.common import startup
 from gimbal_ws.common.errors import RunFailed, UserError, error_lines
 
 VERBS = (
@@ -64,6 +65,8 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    if argv is None:  # the command itself, not a caller's main(words): the process ends with it
+        startup.command_process()
     words = sys.argv[1:] if argv is None else argv
     verb = next((w for w in words if not w.startswith("-")), None)
     parser = build_parser(verb if verb in VERBS else None)
@@ -86,19 +89,7 @@ def main(argv: list[str] | None = None) -> int:
             sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - no flush error at exit
         return 0
     finally:
-        if argv is None:  # the command itself (not a caller's main(words)): the process ends next
-            exiting()
-
-
-def exiting() -> None:
-    """What a command does before its interpreter exits: every object alive now moved out of the
-    garbage collector's sight (``gc.freeze``), so that the collections of the interpreter's
-    finalization do not walk them all again (0.08-0.2 s of an engine run's exit on the 2-core machine,
-    its ~46,000 objects: pydantic's models, numpy, the parameter classes). Nothing else changes at
-    exit: objects are still freed as the modules are cleared, and atexit handlers run."""
-    import gc
-
-    gc.freeze()
+        startup.exiting()
 
 
 if __name__ == "__main__":

@@ -15,6 +15,7 @@ from gimbal_common.names import LOOP_CHOICES
 
 from gimbal_ws.commands import options as opt
 from gimbal_ws.commands.outdir import default_out, refuse_or_replace
+from gimbal_ws.common import startup
 from gimbal_ws.common.errors import RunFailed, UserError
 from gimbal_ws.common.interrupt import RunStop
 
@@ -170,15 +171,17 @@ def graph_and_jobs(args: argparse.Namespace, n_runs: int) -> tuple[bool, int | N
 
 
 def _run(args: argparse.Namespace, t0: float) -> int:
-    from gimbal_ws.common.blas import import_numpy
+    with startup.loading():  # (gimbal_ws.common.startup)
+        startup.import_numpy()  # before anything imports it: its BLAS on one thread
+        from gimbal_ws.batch.runs import execute
+        from gimbal_ws.rundata.runconfig import load_configs
 
-    import_numpy()  # before anything imports it: its BLAS on one thread (gimbal_ws.common.blas)
-    from gimbal_ws.batch.runs import execute
-    from gimbal_ws.rundata.runconfig import load_configs
-
-    configs = load_configs(
-        args.scenario, args.loop, args.split_controllers, opt.parse_settings(args.settings)
-    )
+        configs = load_configs(
+            args.scenario, args.loop, args.split_controllers, opt.parse_settings(args.settings)
+        )
+        if args.engine == "core":  # what the run imports as it starts
+            import gimbal_ws.engine.run  # noqa: F401
+            import gimbal_ws.recording.writer  # noqa: F401
     out = args.out or default_out(configs[0].scenario)
     refuse_or_replace(out, {c.run_name for c in configs}, args.force)
     composed, jobs = graph_and_jobs(args, len(configs))

@@ -1,0 +1,80 @@
+"""What a command's start costs beyond its imports, and how it is kept small.
+
+- numpy's OpenBLAS starts a thread per core at load that spins for a while before it sleeps: ~0.09 s
+  of CPU on the 2-core machine for every process that imports numpy, taken from the command's own
+  threads (the recording's compression) and from whatever else runs. gimbal-ws's arrays are small
+  (3x3 matrices, traces of a few thousand samples), which OpenBLAS computes on the calling thread
+  anyway, so one thread changes no result (the recordings and metrics are compared bit for bit).
+  ``import_numpy`` imports it so, unless the user set OpenBLAS's threads; the environment is
+  restored after the import, so the processes the command starts (nodes, workers) start as they
+  would have.
+- The garbage collector walks every container a command's imports build (classes, functions,
+  pydantic's models and schemas, numpy's tables: ~46,000 objects) again and again as they are
+  built, ~0.04 s of an engine run, and once more in the interpreter's finalization (0.08-0.2 s of
+  its exit). All of it lives until the process ends. The command's own process (``cli.main`` as the
+  console script: ``command_process``) therefore pauses the collector while it loads
+  (``loading``), then freezes what was built (``gc.freeze``: never walked again; what the run
+  builds afterwards is collected as always), and freezes everything again before it exits
+  (``exiting``). A caller of ``cli.main(words)`` (a test) is left as it is.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import gc
+import os
+import sys
+from collections.abc import Iterator
+
+# what OpenBLAS reads for its thread count at load, in its order
+THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS")
+
+_command = False  # this process is a gimbal-ws command (command_process), not a caller of cli.main
+
+
+def import_numpy() -> None:
+    """Import numpy (a no-op once imported) with OpenBLAS on one thread unless the environment
+    names a thread count."""
+    if "numpy" in sys.modules or any(os.environ.get(v) for v in THREAD_VARIABLES):
+        import numpy  # noqa: F401
+
+        return
+    name = THREAD_VARIABLES[0]
+    before = os.environ.get(name)  # None, or set empty (OpenBLAS's default)
+    os.environ[name] = "1"
+    try:
+        import numpy  # noqa: F401
+    finally:
+        if before is None:
+            del os.environ[name]
+        else:
+            os.environ[name] = before
+
+
+def command_process() -> None:
+    """This process is a gimbal-ws command: it ends when the verb returns (``cli.main``)."""
+    global _command  # noqa: PLW0603 - one flag per process
+    _command = True
+
+
+@contextlib.contextmanager
+def loading() -> Iterator[None]:
+    """A command's imports and loading (its scenario, its parameters): in the command's own process,
+    without the collector, and what they built frozen after (``gc.freeze``); elsewhere nothing."""
+    if not _command or not gc.isenabled():
+        yield
+        return
+    gc.disable()
+    try:
+        yield
+    finally:
+        gc.freeze()
+        gc.enable()
+
+
+def exiting() -> None:
+    """Before the command's interpreter exits: every object alive frozen, so that the collections
+    of the finalization do not walk them all again. Objects are still freed as the modules are
+    cleared, and atexit handlers run."""
+    if _command:
+        gc.freeze()
