@@ -11,12 +11,13 @@ message, chunk boundaries anywhere in a step).
 A block's chunks are compressed (and their CRCs computed) on COMPRESS_THREADS threads, in order:
 zstandard and zlib let go of the GIL for it, each chunk is compressed alone as before (the same
 bytes), and the file is written chunk after chunk as they come (compression was half of writing
-a recording: 0.16 s of a 20 s run's 0.41 s).
+a recording: 0.16 s of a 20 s run's 0.41 s). ``ChunkPipeline`` lets them compress while its writer
+goes on (the engine encodes its next block of steps meanwhile) and writes them before the writer
+writes anything else: a block's chunks reach the file at the writer's next write, flush or close.
 """
 
 from __future__ import annotations
 
-import contextlib
 import os
 import struct
 import zlib
@@ -90,43 +91,94 @@ def message_indexes(
     return out
 
 
-def write_chunks(
-    stream: BinaryIO,
-    flat: np.ndarray,
-    starts: np.ndarray,
-    ends: np.ndarray,
-    channels: np.ndarray,
-    logs: np.ndarray,
-    bounds: list[tuple[int, int]],
-    period: int,
-    compress: Callable[[Any], bytes],
-    compression: str,
-    chunk_indices: list[ChunkIndex],
-    statistics: Any,
-) -> None:
-    """Write one chunk per (first, last) of ``bounds`` (message positions, inclusive, one run) to
-    ``stream`` at its position: ``flat`` the Message records, message i at ``flat[starts[i]:ends[i]]``
-    on ``channels[i]`` (repeating with ``period``, see message_indexes) logged at ``logs[i]``. The
-    chunk indexes go to ``chunk_indices`` and the counts to ``statistics`` (the mcap writer's own,
-    for its summary), as its chunk finalizing does; the stream is flushed after each chunk (a
-    killed writer keeps every chunk written)."""
-    name = compression.encode()
-    spans = [(int(starts[first]), int(ends[last])) for first, last in bounds]
+class ChunkPipeline:
+    """The chunks of a writer's blocks, written to ``stream`` in the order given: compressed with
+    ``compress`` (on COMPRESS_THREADS threads, one pool for the writer's life) while the writer goes
+    on, and written by ``settle``, which the writer calls before it writes anything else to the
+    stream. The chunk indexes go to ``chunk_indices`` and the counts to ``statistics`` (the mcap
+    writer's own, for its summary), as its chunk finalizing does; the stream is flushed after each
+    chunk (a killed writer keeps every chunk written)."""
 
-    def packed(span: tuple[int, int]) -> tuple[bytes, int]:
-        records = memoryview(flat[span[0] : span[1]])
-        return compress(records), zlib.crc32(records)
+    def __init__(
+        self,
+        stream: BinaryIO,
+        compress: Callable[[Any], bytes],
+        compression: str,
+        chunk_indices: list[ChunkIndex],
+        statistics: Any,
+    ) -> None:
+        self._stream = stream
+        self._compress = compress
+        self._compression = compression
+        self._chunk_indices = chunk_indices
+        self._statistics = statistics
+        self._pool: ThreadPoolExecutor | None = None
+        self._pending: list[tuple] = []  # per submitted block: what settle writes
 
-    threads = min(COMPRESS_THREADS, len(spans))
-    with ThreadPoolExecutor(threads, "mcap-chunk") if threads > 1 else contextlib.nullcontext() as pool:
-        results = pool.map(packed, spans) if pool is not None else map(packed, spans)
+    def submit(
+        self,
+        flat: np.ndarray,
+        starts: np.ndarray,
+        ends: np.ndarray,
+        channels: np.ndarray,
+        logs: np.ndarray,
+        bounds: list[tuple[int, int]],
+        period: int,
+    ) -> None:
+        """One chunk per (first, last) of ``bounds`` (message positions, inclusive, one run):
+        ``flat`` the Message records (left unchanged until settled), message i at
+        ``flat[starts[i]:ends[i]]`` on ``channels[i]`` (repeating with ``period``, see
+        message_indexes) logged at ``logs[i]``. The blocks submitted before are written first."""
+        self.settle()
+        spans = [(int(starts[first]), int(ends[last])) for first, last in bounds]
+        compress = self._compress
+
+        def packed(span: tuple[int, int]) -> tuple[bytes, int]:
+            records = memoryview(flat[span[0] : span[1]])
+            return compress(records), zlib.crc32(records)
+
+        if COMPRESS_THREADS > 1 and len(spans) > 1:
+            if self._pool is None:
+                self._pool = ThreadPoolExecutor(COMPRESS_THREADS, "mcap-chunk")
+            results: Any = [self._pool.submit(packed, span) for span in spans]
+        else:
+            results = None
         indexes = message_indexes(channels, logs, starts, bounds, period)  # while the chunks compress
-        for (first, last), (base, stop), (ids, index_records), (data, crc) in zip(
-            bounds, spans, indexes, results, strict=True
-        ):
-            _write_chunk(stream, name, logs[first : last + 1], stop - base, data, crc, ids, index_records,
-                         chunk_indices, compression)  # fmt: skip
-            statistics.chunk_count += 1
+        if results is None:
+            results = [_Done(packed(span)) for span in spans]
+        self._pending.append((bounds, spans, indexes, results, logs))
+
+    def settle(self) -> None:
+        """Write every submitted chunk (waiting for its compression) in order."""
+        pending, self._pending = self._pending, []
+        name = self._compression.encode()
+        for bounds, spans, indexes, results, logs in pending:
+            for (first, last), (base, stop), (ids, index_records), result in zip(
+                bounds, spans, indexes, results, strict=True
+            ):
+                data, crc = result.result()
+                _write_chunk(self._stream, name, logs[first : last + 1], stop - base, data, crc, ids,
+                             index_records, self._chunk_indices, self._compression)  # fmt: skip
+                self._statistics.chunk_count += 1
+
+    def close(self) -> None:
+        """Settle, and end the compression threads."""
+        try:
+            self.settle()
+        finally:
+            if self._pool is not None:
+                self._pool.shutdown(wait=True, cancel_futures=True)
+                self._pool = None
+
+
+class _Done:
+    """A result computed at once, read as a future's (``ChunkPipeline`` on one thread)."""
+
+    def __init__(self, value: Any) -> None:
+        self._value = value
+
+    def result(self) -> Any:
+        return self._value
 
 
 def _write_chunk(

@@ -32,7 +32,7 @@ from mcap.writer import Writer as McapWriter
 
 from gimbal_ws.recording import cdr, msgdefs
 from gimbal_ws.recording.bag import ROS_DISTRO, BagInfo, TopicInfo
-from gimbal_ws.recording.chunks import MESSAGE_HEAD, MESSAGE_OVERHEAD, write_chunks
+from gimbal_ws.recording.chunks import MESSAGE_HEAD, MESSAGE_OVERHEAD, ChunkPipeline
 from gimbal_ws.recording.qos import LOOP_QOS, Qos, qos_yaml
 from gimbal_ws.recording.qos import derived as derived_qos
 
@@ -91,6 +91,13 @@ def _stamps(data: np.ndarray, at: np.ndarray) -> np.ndarray:
     sec = np.where(little, raw[:, :4].copy().view("<i4")[:, 0], raw[:, :4].copy().view(">i4")[:, 0])
     nanosec = np.where(little, raw[:, 4:].copy().view("<u4")[:, 0], raw[:, 4:].copy().view(">u4")[:, 0])
     return sec.astype(np.int64) * NS_PER_S + nanosec.astype(np.int64)
+
+
+def _in_order_of_first(channels: np.ndarray) -> list[int]:
+    """The distinct ids of ``channels`` (non-negative integers) in the order of their first
+    appearance; np.unique is not used for it, it imports numpy.ma (~5 ms of an engine command)."""
+    present = np.flatnonzero(np.bincount(channels)).tolist()
+    return sorted(present, key=lambda c: int(np.argmax(channels == c)))
 
 
 def software_versions() -> dict[str, str]:
@@ -162,6 +169,11 @@ class RunWriter:
         # their (channel, log time, publish time); times < 0: the header stamp's (stamped_sink)
         self._queue_meta: list[tuple[int, int, int]] = []
         self._closed = False
+        # write_block's chunks (written before anything else reaches the file: _settle)
+        self._chunks = ChunkPipeline(
+            self._file, _ChunkZstd.compress, "zstd",
+            self._mcap._Writer__chunk_indices, self._mcap._Writer__statistics,  # noqa: SLF001
+        )  # fmt: skip
         records = {k: dict(v) for k, v in (metadata or {}).items()}
         # /tf, /tf_static and /robot_description written with the joint states (gimbal_ws.recording.tf)
         self._tf = None
@@ -179,6 +191,7 @@ class RunWriter:
         """An MCAP metadata record (string keys and values)."""
         check_metadata(name, data)
         self._drain()
+        self._chunks.settle()
         self._mcap.add_metadata(name, dict(data))
 
     def add_topic(self, topic: str, type_name: str, qos: Qos | list[Qos] | None = None) -> None:
@@ -409,17 +422,15 @@ class RunWriter:
     def _write_direct(
         self, bounds: list[tuple[int, int]], flat, starts, ends, channels, logs, period
     ) -> None:
-        """The chunks ``bounds`` (first, last message) of a block, written by chunks.write_chunks with
-        the bytes the mcap writer writes for them (and its statistics updated as it would); empties
-        ``bounds``. The open chunk must be empty."""
+        """The chunks ``bounds`` (first, last message) of a block, handed to the chunk pipeline
+        (chunks.ChunkPipeline: the bytes the mcap writer writes for them, its statistics updated as
+        it would), which writes them before anything else reaches the file; empties ``bounds``.
+        The open chunk must be empty."""
         if not bounds:
             return
         sel = slice(bounds[0][0], bounds[-1][1] + 1)
         self._count_messages(channels[sel], logs[sel])
-        chunk_indices = self._mcap._Writer__chunk_indices  # noqa: SLF001
-        stats = self._mcap._Writer__statistics  # noqa: SLF001
-        write_chunks(self._file, flat, starts, ends, channels, logs, bounds, period,
-                     _ChunkZstd.compress, "zstd", chunk_indices, stats)  # fmt: skip
+        self._chunks.submit(flat, starts, ends, channels, logs, list(bounds), period)
         self._last_flush = time.monotonic()
         bounds.clear()
 
@@ -451,9 +462,7 @@ class RunWriter:
         builder.message_end_time = max(hi, builder.message_end_time)
         builder.num_messages += int(channels.size)
         self._count_messages(channels, logs)
-        # channels in the order of their first message here (the chunk's index order)
-        _, first_at = np.unique(channels, return_index=True)
-        for cid in channels[np.sort(first_at)].tolist():
+        for cid in _in_order_of_first(channels):  # the chunk's index order
             mine = channels == cid
             pairs = np.empty((int(np.count_nonzero(mine)), 2), dtype="<u8")
             pairs[:, 0] = logs[mine]
@@ -516,7 +525,7 @@ class RunWriter:
             raise ValueError(f"{self.mcap_path}: a message's log or publish time: {int(logs.min())}")
         sequence = np.empty(n, dtype=np.int64)
         info = self._channel_info
-        for cid in np.unique(channels).tolist():
+        for cid in np.flatnonzero(np.bincount(channels)).tolist():  # (np.unique: _in_order_of_first)
             mine = channels == cid
             topic = info[cid]
             k = int(np.count_nonzero(mine))
@@ -579,6 +588,7 @@ class RunWriter:
         if self._closed:
             return
         self._drain()
+        self._chunks.settle()  # write_block's chunks before the open one
         self._mcap.flush()
         self._pending = 0
         self._last_flush = time.monotonic()
@@ -598,6 +608,7 @@ class RunWriter:
         if self._closed:
             return self.counts()
         self._drain()
+        self._chunks.close()
         self._mcap.add_metadata(
             "rosbag2", {"serialized_metadata": self._info.to_yaml(), "ROS_DISTRO": ROS_DISTRO}
         )
