@@ -14,8 +14,9 @@
   its exit). All of it lives until the process ends. The command's own process (``cli.main`` as the
   console script: ``command_process``) therefore pauses the collector while it loads
   (``loading``), then freezes what was built (``gc.freeze``: never walked again; what the run
-  builds afterwards is collected as always), and freezes everything again before it exits
-  (``exiting``). A caller of ``cli.main(words)`` (a test) is left as it is.
+  builds afterwards is collected as always), and, having loaded so, freezes everything again
+  before it exits (``exiting``; a verb that does not use ``loading`` exits as before). A caller of
+  ``cli.main(words)`` (a test) is left as it is.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from collections.abc import Iterator
 THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS")
 
 _command = False  # this process is a gimbal-ws command (command_process), not a caller of cli.main
+_loaded = False  # the command loaded through ``loading``
 
 
 def import_numpy() -> None:
@@ -61,6 +63,7 @@ def command_process() -> None:
 def loading() -> Iterator[None]:
     """A command's imports and loading (its scenario, its parameters): in the command's own process,
     without the collector, and what they built frozen after (``gc.freeze``); elsewhere nothing."""
+    global _loaded  # noqa: PLW0603
     if not _command or not gc.isenabled():
         yield
         return
@@ -70,11 +73,12 @@ def loading() -> Iterator[None]:
     finally:
         gc.freeze()
         gc.enable()
+        _loaded = True
 
 
 def exiting() -> None:
-    """Before the command's interpreter exits: every object alive frozen, so that the collections
-    of the finalization do not walk them all again. Objects are still freed as the modules are
-    cleared, and atexit handlers run."""
-    if _command:
+    """Before the interpreter of a command that loaded through ``loading`` exits: every object
+    alive frozen, so that the collections of the finalization do not walk them all again. Objects
+    are still freed as the modules are cleared, and atexit handlers run."""
+    if _loaded:
         gc.freeze()
