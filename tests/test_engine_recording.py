@@ -12,6 +12,7 @@ from mcap.reader import make_reader
 
 from gimbal_ws.analysis.metrics import compute_metrics
 from gimbal_ws.engine.run import run_engine
+from gimbal_ws.recording import chunks
 from gimbal_ws.recording.writer import RunWriter
 from gimbal_ws.rundata import load as loader
 from gimbal_ws.rundata.load import load_traces
@@ -74,10 +75,14 @@ def test_a_damaged_chunk_is_a_clear_error_and_threads_decode_as_one(tmp_path, mo
         load_traces(bag)
 
 
+@pytest.mark.parametrize("threads", [1, 2])
 @pytest.mark.parametrize("chunk_bytes", [700, 4096, 256 * 1024])
-def test_write_block_equals_message_by_message(tmp_path, chunk_bytes):
+def test_write_block_equals_message_by_message(tmp_path, monkeypatch, chunk_bytes, threads):
     """Same file bytes as ``write`` per message (chunk boundaries mid-step included), with a topic
-    carried by two streams, and messages written one by one before and after the block."""
+    carried by two streams, and messages written one by one before, between and after two blocks
+    (the first block's chunks still compressing as the writer goes on: chunks.ChunkPipeline), its
+    chunks compressed on one thread or on two."""
+    monkeypatch.setattr(chunks, "COMPRESS_THREADS", threads)
     topics = ["/clock", "/gimbal/joint_states", "/gimbal/motor/voltage", "/gimbal/motor/voltage"]
     types = {"/clock": "rosgraph_msgs/msg/Clock"}
     rng = np.random.default_rng(7)
@@ -90,20 +95,21 @@ def test_write_block_equals_message_by_message(tmp_path, chunk_bytes):
         for t in dict.fromkeys(topics):
             w.add_topic(t, types.get(t, "sensor_msgs/msg/JointState"))
         w.write("/clock", bytes(12), 1, 1)
-        if bulk:
-            w.write_block(topics, payloads, logs)
-        else:
-            for k in range(len(logs)):
-                for t, p in zip(topics, payloads, strict=True):
-                    w.write(t, p[k].tobytes(), int(logs[k]), int(logs[k]))
-        w.write("/clock", bytes(12), 10**7, 10**7)
+        for block in (slice(0, 250), slice(250, 400)):
+            if bulk:
+                w.write_block(topics, [p[block] for p in payloads], logs[block])
+            else:
+                for k in range(block.start, block.stop):
+                    for t, p in zip(topics, payloads, strict=True):
+                        w.write(t, p[k].tobytes(), int(logs[k]), int(logs[k]))
+            w.write("/clock", bytes(12), 10**7 + block.start, 10**7 + block.start)
         w.close()
         return (bag / "run_0.mcap").read_bytes()
 
     single, bulk = write(False), write(True)
     assert bulk == single
     with (tmp_path / "bulk" / "run" / "run_0.mcap").open("rb") as f:
-        assert sum(1 for _ in make_reader(f).iter_messages()) == 1 + 4 * 400 + 1
+        assert sum(1 for _ in make_reader(f).iter_messages()) == 1 + 4 * 400 + 2
 
 
 def _one_by_one(self, topics, payloads, log_times) -> None:

@@ -22,7 +22,7 @@ import os
 import struct
 import zlib
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Any, BinaryIO
 
 import numpy as np
@@ -97,7 +97,8 @@ class ChunkPipeline:
     on, and written by ``settle``, which the writer calls before it writes anything else to the
     stream. The chunk indexes go to ``chunk_indices`` and the counts to ``statistics`` (the mcap
     writer's own, for its summary), as its chunk finalizing does; the stream is flushed after each
-    chunk (a killed writer keeps every chunk written)."""
+    chunk written (a killed writer keeps every chunk written; those of its last block not yet
+    settled are lost with it, as its open chunk is)."""
 
     def __init__(
         self,
@@ -144,8 +145,10 @@ class ChunkPipeline:
         else:
             results = None
         indexes = message_indexes(channels, logs, starts, bounds, period)  # while the chunks compress
-        if results is None:
-            results = [_Done(packed(span)) for span in spans]
+        if results is None:  # one thread: compressed now
+            results = [Future() for _ in spans]
+            for fut, span in zip(results, spans, strict=True):
+                fut.set_result(packed(span))
         self._pending.append((bounds, spans, indexes, results, logs))
 
     def settle(self) -> None:
@@ -169,16 +172,6 @@ class ChunkPipeline:
             if self._pool is not None:
                 self._pool.shutdown(wait=True, cancel_futures=True)
                 self._pool = None
-
-
-class _Done:
-    """A result computed at once, read as a future's (``ChunkPipeline`` on one thread)."""
-
-    def __init__(self, value: Any) -> None:
-        self._value = value
-
-    def result(self) -> Any:
-        return self._value
 
 
 def _write_chunk(
