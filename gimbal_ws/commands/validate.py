@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from gimbal_ws.common import startup
 from gimbal_ws.common.errors import UserError, error_lines
 
 HELP = "check scenario files against the schema (file, line, field and what was expected on error)"
@@ -19,7 +20,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from gimbal_ws.scenario import load_scenario
+    with startup.loading():  # (gimbal_ws.common.startup)
+        startup.import_numpy()
+        from gimbal_ws.scenario import load_scenario
 
     failed = 0
     for file in args.files:
