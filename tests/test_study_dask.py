@@ -108,19 +108,21 @@ def test_a_study_on_two_workers_equals_its_runs_done_one_at_a_time(tmp_path: Pat
 @pytest.mark.timeout(240)
 def test_local_cluster_has_a_worker_in_this_process_and_offloads_to_the_others() -> None:
     """dask_client(here=True): one worker is a thread of this process (its tasks see this process's
-    id), the others are processes; ``elsewhere`` runs on one of those; nothing of the cluster
-    outlives the context."""
+    id), the others are processes; ``elsewhere`` runs on one of those, also what it was given
+    before that process joined; nothing of the cluster outlives the context."""
     import threading
 
     from gimbal_ws.study.cluster import HERE, dask_client, elsewhere
 
     threads = set(threading.enumerate())
     with dask_client(2, None, here=True) as client:
+        offload = elsewhere(client, local=True)
+        early = offload(os.getpid)  # the worker process is still starting
         client.wait_for_workers(2, timeout=120)
         names = {w["name"]: a for a, w in client.scheduler_info()["workers"].items()}
         assert set(names) == {HERE, 0}
         assert client.submit(os.getpid, workers=[names[HERE]], pure=False).result() == os.getpid()
-        assert elsewhere(client, os.getpid)() != os.getpid()
+        assert early() == offload(os.getpid)() != os.getpid()
     deadline = time.monotonic() + 10
     while set(threading.enumerate()) - threads and time.monotonic() < deadline:
         time.sleep(0.1)
@@ -134,4 +136,4 @@ def test_offload_runs_here_while_no_worker_process_has_joined() -> None:
         def scheduler_info(self) -> dict:
             return {"workers": {"tcp://127.0.0.1:1": {"name": HERE}}}
 
-    assert elsewhere(OnlyHere(), os.getpid)() == os.getpid()
+    assert elsewhere(OnlyHere(), local=False)(os.getpid)() == os.getpid()

@@ -4,6 +4,8 @@ parallel on Dask distributed; results.parquet/csv, summary.json, report.md (docs
 from __future__ import annotations
 
 import argparse
+import atexit
+import gc
 import json
 import math
 import sys
@@ -80,6 +82,9 @@ def run(args: argparse.Namespace) -> int:
     from gimbal_ws.study.cluster import start_workers
     from gimbal_ws.study.spec import load_study
 
+    # the last collection of the interpreter's exit is left to the process's end: over the
+    # objects of numba, pandas, Dask and matplotlib it costs more than half a second
+    atexit.register(gc.freeze)
     if args.only is None and args.engine != "graph":
         start_workers(args.workers, args.scheduler)  # beside the study's loading
     study = load_study(args.study)
@@ -106,12 +111,12 @@ def run(args: argparse.Namespace) -> int:
         frame = pd.DataFrame(evaluate_graph(study, list(range(study.n_runs)), out), columns=columns(study))
         return _report(study, out, frame, here, time.perf_counter() - t0)
     from gimbal_ws.study.execute import run_study
-    from gimbal_ws.study.report import import_figures
+    from gimbal_ws.study.report import warm_figures
 
-    # the report is written while the cluster is up (a worker draws a figure)
+    # the report is written while the cluster is up (a worker draws the figures, warmed meanwhile)
     return run_study(
         study, out, workers=args.workers, scheduler=args.scheduler, progress=progress(not args.no_progress),
-        meanwhile=import_figures,
+        meanwhile=lambda offload: offload(warm_figures),
         finish=lambda frame, offload: _report(study, out, frame, offload, time.perf_counter() - t0),
     )  # fmt: skip
 

@@ -62,9 +62,11 @@ def dask_client(workers: int, scheduler: str | None, here: bool = False) -> Iter
                 silence_logs=40, memory_limit=_memory_limit(workers),
             )  # fmt: skip
             scope.callback(_close_quietly, cluster)
+            # a Client of a cluster waits for the cluster's workers to start: made before they are
+            # added, it does not wait for the worker processes
+            client = Client(cluster)
             if here:
                 _add_workers(cluster, workers)
-            client = Client(cluster)
         else:
             try:
                 client = Client(scheduler, timeout=20)
@@ -101,22 +103,43 @@ def _memory_limit(workers: int) -> int:
 
 def _add_workers(cluster: Any, workers: int) -> None:
     """A worker thread in this process and ``workers - 1`` worker processes, started without
-    waiting (``SpecCluster.scale`` starts them on the cluster's event loop)."""
+    waiting (``SpecCluster.scale`` starts them on the cluster's event loop); the first process
+    holds the ``OFFLOAD`` resource."""
     from distributed import Worker
 
+    if workers > 1:
+        ((name, spec),) = cluster.new_worker_spec().items()
+        resources = {**(spec["options"].get("resources") or {}), OFFLOAD: 1}
+        cluster.worker_spec[name] = {**spec, "options": {**spec["options"], "resources": resources}}
     options = {k: v for k, v in cluster.new_spec["options"].items() if k != "memory_limit"}
     # no memory limit of its own: this process's memory is the command's, not a worker's to pause
     cluster.worker_spec[HERE] = {"cls": Worker, "options": {**options, "memory_limit": 0}}
     cluster.scale(workers)
 
 
-def elsewhere(client: Any, fn: Callable[..., Any], *args: Any) -> Callable[[], Any]:
-    """``fn(*args)`` on a worker of ``client``'s cluster other than this process's own (which is
-    left to this process's work), or here if there is none yet; call the result for fn's result."""
-    others = [a for a, w in client.scheduler_info()["workers"].items() if w.get("name") != HERE]
-    if not others:
-        return lambda: fn(*args)
-    return client.submit(fn, *args, workers=others, allow_other_workers=False, pure=False).result
+OFFLOAD = "gimbal_ws_offload"  # the resource of the local cluster's worker process that takes offloads
+
+
+def elsewhere(client: Any, local: bool) -> Callable[..., Callable[[], Any]]:
+    """``offload(fn, *args)``: ``fn(*args)`` on one worker of ``client``'s cluster other than this
+    process's own (which is left to this process's work), the same worker for every call, so what
+    one call loads (e.g. matplotlib) serves the next; call its result for fn's result.
+
+    ``local``: a cluster of ``dask_client(here=True)``, whose first worker process takes them (a
+    call made before that process joined waits for it); otherwise the first other worker connected
+    now, or this process if there is none."""
+    if local:
+        where: dict[str, Any] | None = {"resources": {OFFLOAD: 1}}
+    else:
+        others = [a for a, w in client.scheduler_info()["workers"].items() if w.get("name") != HERE]
+        where = {"workers": others[:1], "allow_other_workers": False} if others else None
+
+    def offload(fn: Callable[..., Any], *args: Any) -> Callable[[], Any]:
+        if where is None:
+            return lambda: fn(*args)
+        return client.submit(fn, *args, pure=False, priority=1, **where).result
+
+    return offload
 
 
 def start_method() -> str:

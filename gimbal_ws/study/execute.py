@@ -323,10 +323,11 @@ def run_study(
     """Run every run not yet done under ``out``; return the full results frame (None when
     ``stop_after`` chunks were done and some remain: used by the resume test).
 
-    ``meanwhile()``: once the runs are under way on a cluster, what this process would otherwise
-    do after them (imports). ``finish(frame, offload)``: what follows the runs, while the cluster is
-    still up; ``offload(fn, *args)`` runs ``fn`` in a worker process (this process's own worker is
-    left to this work), or here if there is none; run_study returns finish's result."""
+    ``meanwhile(offload)``: once the runs are under way on a cluster, what would otherwise be done
+    after them (imports, in the worker that ``finish`` offloads to; what it returns is kept until
+    the cluster closes). ``finish(frame, offload)``: what follows the runs, while the cluster is
+    still up; ``offload(fn, *args)`` runs ``fn`` in one worker process (this process's own worker
+    is left to this work), or here if there is none; run_study returns finish's result."""
     from gimbal_ws.study.cluster import local_workers
 
     workers = local_workers(workers, scheduler)
@@ -363,9 +364,12 @@ def _on_dask(study: Study, todo: list[list[int]], workers: int, scheduler: str |
     with dask_client(workers, scheduler, here=scheduler is None) as client:
         remote = client.scatter(study, broadcast=True)
         futures = {client.submit(chunk_file, remote, c, pure=False): c for c in todo}
-        if meanwhile is not None:
-            meanwhile()
-        yield (lambda fn, *args: elsewhere(client, fn, *args)), _as_finished(futures)
+        offload = elsewhere(client, local=scheduler is None)
+        started = None if meanwhile is None else meanwhile(offload)
+        try:
+            yield offload, _as_finished(futures)
+        finally:
+            del started  # kept until here: a future dropped is a task cancelled
 
 
 def _as_finished(futures: dict) -> Iterator[tuple[list[int], bytes]]:

@@ -153,11 +153,17 @@ def _figure_metrics(frame, study: Study) -> list[str]:
 COLORS = {"traditional": "tab:orange", "cascade": "tab:blue"}
 
 
-def import_figures() -> None:
-    """Import what the figures are drawn with (matplotlib's Figure and Agg: 0.5 s of CPU), e.g.
-    while a study's runs go on."""
-    import matplotlib.backends.backend_agg  # noqa: F401
-    import matplotlib.figure  # noqa: F401
+def warm_figures() -> None:
+    """Import what the figures are drawn with (matplotlib's Figure and Agg: 0.5 s of CPU) and draw
+    a little text (its first draw loads the font: a quarter of a second more), e.g. in the worker
+    that will draw them while a study's runs go on."""
+    import io
+
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(1, 1))
+    fig.add_axes((0, 0, 1, 1)).text(0.5, 0.5, "0.1", fontsize=7)
+    fig.savefig(io.BytesIO(), dpi=10, format="png")
 
 
 def figures(frame, study: Study, out: Path, offload: Offload = here) -> Callable[[], list[Path]]:
@@ -165,26 +171,35 @@ def figures(frame, study: Study, out: Path, offload: Offload = here) -> Callable
     drawn with matplotlib's Figure and Agg directly (no pyplot) and cheaply: the figures of a
     study cost more than its runs when each of 40 panels was an Axes with its own ticks.
 
-    The scatter matrix is started at once by ``offload`` (in a worker process); the returned
-    function draws the histograms here, writes both and returns their paths: what the caller does
-    in between runs beside the worker's drawing."""
+    Both are started at once by ``offload`` (in a worker process); the returned function writes
+    them and returns their paths: what the caller does in between runs beside the drawing."""
     cols = _figure_metrics(frame, study)
     ok = frame[frame["status"] == "ok"]
     keys = numeric_keys(frame, study)
-    scatter = offload(scatter_matrix_png, ok, study, cols, keys) if cols and keys else None
+    drawn = offload(figure_pngs, ok, study, cols, keys) if cols else None
 
     def finish() -> list[Path]:
-        paths = [_histograms(ok, study, cols, out / "histograms.png")] if cols else []
-        if scatter is not None:
-            path = out / "metric_vs_parameter.png"
-            path.write_bytes(scatter())
-            paths.append(path)
+        if drawn is None:
+            return []
+        paths = []
+        for name, png in zip(("histograms.png", "metric_vs_parameter.png"), drawn(), strict=True):
+            if png is not None:
+                (out / name).write_bytes(png)
+                paths.append(out / name)
         return paths
 
     return finish
 
 
-def _histograms(ok, study: Study, cols: list[str], path: Path) -> Path:
+def figure_pngs(ok, study: Study, cols: list[str], keys: list[str]) -> tuple[bytes, bytes | None]:
+    """The PNG files' bytes of the histograms and of the scatter matrix (None without numeric
+    varied values)."""
+    return histograms_png(ok, study, cols), scatter_matrix_png(ok, study, cols, keys) if keys else None
+
+
+def histograms_png(ok, study: Study, cols: list[str]) -> bytes:
+    import io
+
     from matplotlib.figure import Figure
 
     n = len(cols)
@@ -214,8 +229,9 @@ def _histograms(ok, study: Study, cols: list[str], path: Path) -> Path:
     # a fixed layout (tight_layout measures every tick label's text)
     fig.subplots_adjust(left=0.5 / (4 * ncol), right=0.99, bottom=0.35 / (3 * nrow),
                         top=1.0 - 0.6 / (3 * nrow), wspace=0.2, hspace=0.35)  # fmt: skip
-    fig.savefig(path, dpi=90)
-    return path
+    png = io.BytesIO()
+    fig.savefig(png, dpi=90, format="png")
+    return png.getvalue()
 
 
 def _span(v: np.ndarray) -> tuple[float, float]:
