@@ -137,3 +137,31 @@ def test_offload_runs_here_while_no_worker_process_has_joined() -> None:
             return {"workers": {"tcp://127.0.0.1:1": {"name": HERE}}}
 
     assert elsewhere(OnlyHere(), local=False)(os.getpid)() == os.getpid()
+
+
+def test_offload_is_done_here_when_the_worker_process_never_joined() -> None:
+    """A local cluster's offload is queued for its worker process; if that process has not joined
+    when the result is asked for (every run was done here), the result is computed here."""
+    from gimbal_ws.study.cluster import HERE, elsewhere
+
+    class Queued:
+        cancelled = False
+
+        def cancel(self) -> None:
+            self.cancelled = True
+
+        def result(self) -> int:
+            raise AssertionError("waited for a worker that never joined")
+
+    class OnlyHere:
+        queued = Queued()
+
+        def scheduler_info(self) -> dict:
+            return {"workers": {"tcp://127.0.0.1:1": {"name": HERE, "resources": {}}}}
+
+        def submit(self, fn, *args, **kwargs) -> Queued:
+            return self.queued
+
+    client = OnlyHere()
+    assert elsewhere(client, local=True)(os.getpid)() == os.getpid()
+    assert client.queued.cancelled

@@ -126,7 +126,8 @@ def elsewhere(client: Any, local: bool) -> Callable[..., Callable[[], Any]]:
     one call loads (e.g. matplotlib) serves the next; call its result for fn's result.
 
     ``local``: a cluster of ``dask_client(here=True)``, whose first worker process takes them (a
-    call made before that process joined waits for it); otherwise the first other worker connected
+    call made before that process joined is queued for it; its result is computed here if the
+    process has still not joined when it is asked for); otherwise the first other worker connected
     now, or this process if there is none."""
     if local:
         where: dict[str, Any] | None = {"resources": {OFFLOAD: 1}}
@@ -137,9 +138,22 @@ def elsewhere(client: Any, local: bool) -> Callable[..., Callable[[], Any]]:
     def offload(fn: Callable[..., Any], *args: Any) -> Callable[[], Any]:
         if where is None:
             return lambda: fn(*args)
-        return client.submit(fn, *args, pure=False, priority=1, **where).result
+        future = client.submit(fn, *args, pure=False, priority=1, **where)
+
+        def result() -> Any:
+            if local and not _joined(client):  # every run was done here: so is this
+                future.cancel()
+                return fn(*args)
+            return future.result()
+
+        return result
 
     return offload
+
+
+def _joined(client: Any) -> bool:
+    """Whether the local cluster's worker process that takes offloads has joined."""
+    return any(OFFLOAD in (w.get("resources") or {}) for w in client.scheduler_info()["workers"].values())
 
 
 def start_method() -> str:
