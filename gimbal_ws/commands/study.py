@@ -4,8 +4,6 @@ parallel on Dask distributed; results.parquet/csv, summary.json, report.md (docs
 from __future__ import annotations
 
 import argparse
-import atexit
-import gc
 import json
 import math
 import sys
@@ -13,6 +11,7 @@ import time
 from pathlib import Path
 
 from gimbal_ws.commands import options as opt
+from gimbal_ws.common import startup
 from gimbal_ws.common.errors import RunFailed, UserError
 
 HELP = "run a parameter grid or Monte Carlo study of a scenario (local Dask cluster by default)"
@@ -79,12 +78,12 @@ def _check_recorded(rows: list[dict], record: Path) -> list[dict]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from gimbal_ws.study.cluster import start_workers
-    from gimbal_ws.study.spec import load_study
+    # loaded as the run command loads (gimbal_ws.common.startup), so the interpreter's exit does
+    # not walk the objects of numba, pandas, Dask and matplotlib again (over half a second)
+    with startup.loading():
+        from gimbal_ws.study.cluster import start_workers
+        from gimbal_ws.study.spec import load_study
 
-    # the last collection of the interpreter's exit is left to the process's end: over the
-    # objects of numba, pandas, Dask and matplotlib it costs more than half a second
-    atexit.register(gc.freeze)
     if args.only is None and args.engine != "graph":
         start_workers(args.workers, args.scheduler)  # beside the study's loading
     study = load_study(args.study)
