@@ -29,7 +29,7 @@ def _plant(logger: _Logger, periods: int = 20):
         dt_ns=1_000_000,
         watchdog_periods=periods,
         get_logger=lambda: logger,
-        publish_diagnostics=lambda _t: None,
+        diagnostics_event=lambda _t: None,
     )
     rt = RealtimeStepping.__new__(RealtimeStepping)  # only the watchdog's part of a realtime plant
     rt.node, rt.watchdog = node, Watchdog(["azimuth", "elevation"], periods)

@@ -162,6 +162,7 @@ class ControllerNode(GimbalNode):
                     x = self.inputs.snapshot() or {}
                     if all(k in x for k in self.join.required) and self._gyro_fresh():
                         self._compute(t_ns, {**x, **joined})
+                    self.diagnostics_after_step()
             return
 
     # Each callback gets the tuple gimbal_common.ros.wire decodes: (t_ns, fields...).
@@ -242,6 +243,7 @@ class ControllerNode(GimbalNode):
             return  # not every input has arrived yet
         if self._gyro_fresh():
             self._compute(self.get_clock().now().nanoseconds, x)
+        self.diagnostics_after_step()
 
     def finish(self) -> None:
         self.gyro_watch.close()

@@ -161,6 +161,7 @@ class BaseMotionNode(GimbalNode):
                 j, self.deadlines.deadline(j), (self.deadlines.deadline(j) - self.t_start_ns) / NS_PER_S
             )
             self.steps.k += 1  # realtime: a count of the samples, on the node's clock
+        self.diagnostics_after_step()
 
 
 def _or_zero(v: float) -> float:

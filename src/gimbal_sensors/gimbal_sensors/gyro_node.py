@@ -139,6 +139,7 @@ class GyroNode(GimbalNode):
                 break
             self.sample_j += 1
             self._publish(self.deadlines.deadline(self.sample_j), self.gyro.step(self.true_rate))
+        self.diagnostics_after_step()
 
 
 def main(argv: list[str] | None = None) -> None:

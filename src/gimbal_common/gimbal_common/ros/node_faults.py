@@ -14,14 +14,15 @@ class NodeFaults:
 
     def fault_row_at(self, k: int) -> tuple[float, ...]:
         """The fault row of step k (gimbal_common.faults) of the node's ``faults``. When the set of
-        active faults this node applies changes, /diagnostics goes out at once (stamped t_k), so a
-        window shorter than the diagnostics period is still reported, and its end too."""
+        active faults this node applies changes, /diagnostics goes out (``diagnostics_event``: in
+        lockstep at once, stamped t_k; in realtime after the step), so a window shorter than the
+        diagnostics period is still reported, and its end too."""
         dt = self._diag_dt_ns / NS_PER_S
         row = faults_mod.fault_row(self.faults, k, dt)
         active = faults_mod.applied_active(self.faults, self.fault_role, step_time(k, dt))
         if active != self._faults_active:  # faults.diagnostics_events counts these for the runner
             self._faults_active = active
-            self.publish_diagnostics(k * self._diag_dt_ns)
+            self.diagnostics_event(k * self._diag_dt_ns)
         return row
 
     def fault_status(self, level: str, text: str, values: dict[str, object]) -> Status:

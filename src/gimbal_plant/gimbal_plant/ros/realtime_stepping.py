@@ -109,6 +109,7 @@ class RealtimeStepping:
         if node.done:
             return
         now_ns = self.clock()
+        stepped = False
         for _ in range(CATCH_UP_MAX):
             if node.n_steps and node.k >= node.n_steps:
                 break
@@ -117,6 +118,9 @@ class RealtimeStepping:
                 break
             self._step(wait_until(start_ns, now_ns, self.clock))
             now_ns = self.clock()
+            stepped = True
+        if stepped:  # a /diagnostics due (its timer, the watchdog) in the slack after the ticks
+            node.diagnostics_after_step()
         if node.n_steps and node.k >= node.n_steps:  # a bounded realtime run (the runner's --mode realtime)
             self.wall_s = (now_ns - self.deadlines.start_ns) / 1e9
             node.finish_run()
@@ -146,9 +150,10 @@ class RealtimeStepping:
 
     def _watch_voltages(self) -> None:
         """The watchdog: which joints had no accepted voltage for ``watchdog_periods`` periods.
-        Every change is on /diagnostics, with the count (watchdog_trips); a trip is a lapse of
-        ``LapseLog`` (a long one logged as it happens, brief ones as a digest). The wait for a
-        joint's first command (a realtime plant started before its controller) is no trip."""
+        Every change is on /diagnostics (after the tick), with the count (watchdog_trips); a trip
+        is a lapse of ``LapseLog`` (a long one logged as it happens, brief ones as a digest). The
+        wait for a joint's first command (a realtime plant started before its controller) is no
+        trip."""
         node, watchdog = self.node, self.watchdog
         if watchdog.check(node.k):
             starved = watchdog.starved
@@ -164,7 +169,7 @@ class RealtimeStepping:
                 self.lapses.end()
             else:
                 node.get_logger().info("watchdog: voltage commands arrived")
-            node.publish_diagnostics(node.k * node.dt_ns)
+            node.diagnostics_event(node.k * node.dt_ns)
         if self.lapses.active:
             fed = min(watchdog.last_fed[j] for j in watchdog.starved)
             self.lapses.lasting((node.k - fed) * node.dt_ns, ", ".join(watchdog.starved))
