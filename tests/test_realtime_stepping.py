@@ -29,7 +29,9 @@ def run_ticks(n: int, late_wake: int, late_by: int) -> list[int]:
     wake-up ``late_by`` later still."""
     first_wake = 10 * PERIOD
     clock = Clock(first_wake)
-    node = SimpleNamespace(done=False, k=0, n_steps=0, wake_margin_ns=MARGIN)  # unbounded
+    node = SimpleNamespace(
+        done=False, k=0, n_steps=0, wake_margin_ns=MARGIN, diagnostics_after_step=lambda: None
+    )
     stepping = RealtimeStepping.__new__(RealtimeStepping)
     stepping.node, stepping.clock = node, clock
     stepping.deadlines = Deadlines.early(first_wake, PERIOD, MARGIN)
