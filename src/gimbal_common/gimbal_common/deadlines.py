@@ -19,7 +19,7 @@ a busy wait), bounded by its deadline; its lateness stays its start minus its de
 from __future__ import annotations
 
 import time
-from bisect import bisect_left
+from bisect import bisect_left, insort
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -89,10 +89,14 @@ class Durations:
     counts: Counter[int] = field(default_factory=Counter)
     n: int = 0
     max_ns: int = 0
+    buckets: list[int] = field(default_factory=list)  # the keys of ``counts``, sorted as they come
 
     def add(self, ns: int) -> None:
         ns = max(0, ns)
-        self.counts[ns // NS_PER_US] += 1
+        bucket = ns // NS_PER_US
+        if bucket not in self.counts:  # rare once the run is going: the quantiles need no sort
+            insort(self.buckets, bucket)
+        self.counts[bucket] += 1
         self.n += 1
         self.max_ns = max(self.max_ns, ns)
 
@@ -101,11 +105,11 @@ class Durations:
         return self.quantiles_us((q,))[0]
 
     def quantiles_us(self, qs: tuple[float, ...]) -> list[float]:
-        """The ``qs``-quantiles, µs, from one sort of the buckets and C-level passes (a realtime
-        plant's /diagnostics reads them once a second, between two ticks: ~1000 buckets)."""
+        """The ``qs``-quantiles, µs, from the buckets kept sorted and C-level passes (a realtime
+        plant's /diagnostics reads them once a second, after a tick: ~1000 buckets)."""
         if not self.n:
             return [0.0] * len(qs)
-        buckets = sorted(self.counts)
+        buckets = self.buckets
         seen = list(accumulate(map(self.counts.__getitem__, buckets)))
         return [float(buckets[min(bisect_left(seen, q * self.n), len(buckets) - 1)]) for q in qs]
 
