@@ -28,7 +28,10 @@ class FakeNode:
     """What LocalDelivery uses of a GimbalNode."""
 
     def __init__(self, reads: list[str], publishes: list[str], log: list) -> None:
-        self.raw_readers = [(t, lambda data, t=t: self._read(t, data)) for t in reads]
+        self.raw_readers = [
+            (t, lambda data, t=t: self._read(t, data), lambda values, t=t: self._read(t, ("taken", values)))
+            for t in reads
+        ]
         self.log = log
         self.on_read = None  # (topic, data) -> None: what the node does with a message
         self.publishers_by_topic = {t: object() for t in publishes}
@@ -41,14 +44,21 @@ class FakeNode:
         if self.on_read is not None:
             self.on_read(topic, data)
 
-    def publish_locally(self, topic, readers, send, _check_every, record=None) -> None:
+    def publish_locally(self, topic, readers, send, _check_every, record=None, takers=()) -> None:
         if readers or record is not None:
-            self.sends[topic] = (readers, send, record)
+            self.sends[topic] = (readers, send, record, takers)
 
     def publish(self, topic: str, data: bytes) -> None:
-        readers, send, record = self.sends[topic]
+        readers, send, record, _takers = self.sends[topic]
         if readers:
             send(readers, data)
+        if record is not None:
+            record(data)
+
+    def publish_wired(self, topic: str, data: bytes, decoded: tuple) -> None:
+        _readers, send, record, takers = self.sends[topic]
+        if takers:
+            send(takers, decoded)
         if record is not None:
             record(data)
 
@@ -226,3 +236,44 @@ def test_nodes_in_one_process_get_each_message_once_and_outside_listeners_still_
             node.destroy_node()
     finally:
         rclpy.shutdown(context=context)
+
+
+def test_a_wired_message_hands_the_readers_its_tuple_and_the_recorder_and_dds_its_bytes():
+    """GimbalNode.publish_locally's publish_wired: the readers here are handed the decoded tuple (no
+    decoding), the recorder and DDS (someone outside listens) the bytes; counted once."""
+    from types import SimpleNamespace
+
+    from gimbal_common.ros import wire
+    from gimbal_common.ros.node import GimbalNode
+
+    matched = [1]
+    pub = SimpleNamespace(get_subscription_count=lambda: matched[0])
+    dds: list = []
+    node = SimpleNamespace(publishers_by_topic={"/v": pub}, _dds_publish={"/v": dds.append}, sent={"/v": 0})
+    sent: list = []
+    recorded: list = []
+
+    def never(_data):
+        raise AssertionError("a wired message reached a reader of bytes")
+
+    take = object()
+    GimbalNode.publish_locally(
+        node, "/v", [never], lambda r, d: sent.append((r, d)), 1, recorded.append, [take]
+    )
+    wired = wire.los_rate_wired(5, (1.0, 2.0, 3.0))
+    pub.publish_wired(wired)
+    matched[0] = 2  # someone outside the process subscribes: DDS carries the bytes
+    pub.publish_wired(wired)
+    assert sent == [([take], wired[1])] * 2 and recorded == [wired[0]] * 2
+    assert dds == [wired[0]] and node.sent["/v"] == 2
+
+
+def test_connect_hands_each_publisher_the_takers_of_its_topics_readers_in_their_order():
+    log: list = []
+    ex = FakeExecutor()
+    a = FakeNode(reads=["/x"], publishes=[], log=log)
+    b = FakeNode(reads=["/x"], publishes=["/x"], log=log)
+    LocalDelivery(ex).connect([a, b])
+    b.publish_wired("/x", b"cdr", (7, 1.0))
+    ex.run()
+    assert log == [(a, "/x", ("taken", (7, 1.0))), (b, "/x", ("taken", (7, 1.0)))]

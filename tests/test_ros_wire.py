@@ -231,3 +231,66 @@ def test_the_loop_shapes_encode_as_joint_state_does(n):
     assert wire.motor_current(t_ns, cur) == wire.joint_state(t_ns, topics.JOINTS, effort=cur)
     dist = [rng.uniform(-1, 1) for _ in range(4)]
     assert wire.disturbance(t_ns, *dist) == wire.joint_state(t_ns, topics.DISTURBANCE_NAMES, effort=dist)
+
+
+def _wired_cases():
+    """(name, (bytes, decoded), the reader and the plain encoder's bytes) of every wire.*_wired,
+    with numpy float64 and int values among the floats (what a node may hand them)."""
+    import numpy as np
+
+    f, n = np.float64(-0.0), np.float64(2.5e-7)
+    three, four = (np.float64(_f()), 0, _f()), (_f(), n, _f(), f)
+    eight = tuple(np.float64(_f()) for _ in range(8))
+    nan = float("nan")
+    return [
+        ("clock", wire.clock_wired(T_NS), wire.read_clock, wire.clock(T_NS)),
+        ("twist", wire.base_twist_wired(T_NS, three), wire.read_twist_or_accel_stamped,
+         wire.base_twist(T_NS, three)),
+        ("accel", wire.base_accel_wired(T_NS, three, (n, 1, f)), wire.read_twist_or_accel_stamped,
+         wire.base_accel(T_NS, three, (n, 1, f))),
+        ("command", wire.los_command_wired(T_NS, n, 0), wire.read_vector3_stamped,
+         wire.los_command(T_NS, n, 0)),
+        ("angle", wire.los_command_wired(T_NS, nan, f), wire.read_vector3_stamped,
+         wire.los_angle(T_NS, nan, f)),
+        ("rate", wire.los_rate_wired(T_NS, three), wire.read_vector3_stamped, wire.los_rate(T_NS, three)),
+        ("gyro", wire.gyro_wired(T_NS, three, n), wire.read_imu, wire.gyro(T_NS, three, n)),
+        ("joints", wire.joint_states_wired(T_NS, four[:2], three[:2], (f, 1)), wire.read_joint_state,
+         wire.joint_states(T_NS, four[:2], three[:2], (f, 1))),
+        ("joints, motor side", wire.joint_states_wired(T_NS, four, eight[:4], eight[4:]),
+         wire.read_joint_state, wire.joint_states(T_NS, four, eight[:4], eight[4:])),
+        ("voltage", wire.motor_voltage_wired(T_NS, ["elevation"], [n]), wire.read_joint_state,
+         wire.motor_voltage(T_NS, ["elevation"], [n])),
+        ("no voltage", wire.motor_voltage_wired(T_NS, [], []), wire.read_joint_state,
+         wire.motor_voltage(T_NS, [], [])),
+    ]  # fmt: skip
+
+
+def _types(value) -> object:
+    if isinstance(value, (tuple, list)):
+        return type(value), [_types(v) for v in value]
+    return type(value)
+
+
+@pytest.mark.parametrize("case", _wired_cases(), ids=lambda c: c[0])
+def test_a_wired_message_is_the_encoders_bytes_and_what_its_reader_reads_of_them(case) -> None:
+    """In-process readers take the tuple instead of decoding the bytes (inprocess): the tuple must
+    be what decoding gives, value for value (bit for bit: -0.0, NaN) and type for type, also when
+    the node handed numpy floats or ints; the bytes are the plain encoder's."""
+    _name, (data, decoded), read, plain = case
+    assert data == plain
+    got = read(data)
+    assert _types(decoded) == _types(got)
+    assert repr(decoded) == repr(got)  # NaN and -0.0 compare as themselves in their repr
+    assert wire.struct.pack(f"<{len(_flat(decoded))}d", *_flat(decoded)) == wire.struct.pack(
+        f"<{len(_flat(got))}d", *_flat(got)
+    )
+
+
+def _flat(decoded) -> list[float]:
+    out: list[float] = []
+    for v in decoded[1:]:
+        if isinstance(v, tuple):
+            out.extend(v)
+        elif isinstance(v, float):
+            out.append(v)
+    return out

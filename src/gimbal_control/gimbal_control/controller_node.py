@@ -209,7 +209,7 @@ class ControllerNode(GimbalNode):
             if row[faults.F_PICKOFF_FAIL] != 0.0:
                 pick_az = pick_el = 0.0
         if skip:
-            self.pub.publish(wire.motor_voltage(t_ns, [], []))
+            self.pub.publish_wired(wire.motor_voltage_wired(t_ns, [], []))
             return
         rate_el, rate_az = x.get("rate_cmd", (math.nan, math.nan))
         angle_el, angle_az = x.get("angle_cmd", (math.nan, math.nan))
@@ -218,7 +218,7 @@ class ControllerNode(GimbalNode):
             rate_el, rate_az, angle_el, angle_az, x["gyro"], pick_az, pick_el, los_el, los_az
         )
         volts = {"azimuth": v_az, "elevation": v_el}
-        self.pub.publish(wire.motor_voltage(t_ns, self.joints, [volts[j] for j in self.joints]))
+        self.pub.publish_wired(wire.motor_voltage_wired(t_ns, self.joints, [volts[j] for j in self.joints]))
 
     def _lockstep_step(self) -> None:
         while (x := self.join.take(k := self.steps.k)) is not None:

@@ -115,13 +115,13 @@ class BaseMotionNode(GimbalNode):
 
     def publish_step(self, k: int, t_ns: int, t: float) -> None:
         sample = self.base.sample(t)
-        self.pub_twist.publish(wire.base_twist(t_ns, sample.omega))
-        self.pub_accel.publish(wire.base_accel(t_ns, sample.omega_dot, sample.linear_accel))
+        self.pub_twist.publish_wired(wire.base_twist_wired(t_ns, sample.omega))
+        self.pub_accel.publish_wired(wire.base_accel_wired(t_ns, sample.omega_dot, sample.linear_accel))
         rate_el, rate_az, angle_el, angle_az = self.commands.sample(t)
         if self.pub_rate is not None:
-            self.pub_rate.publish(wire.los_command(t_ns, _or_zero(rate_el), _or_zero(rate_az)))
+            self.pub_rate.publish_wired(wire.los_command_wired(t_ns, _or_zero(rate_el), _or_zero(rate_az)))
         if self.pub_angle is not None:
-            self.pub_angle.publish(wire.los_command(t_ns, _or_zero(angle_el), _or_zero(angle_az)))
+            self.pub_angle.publish_wired(wire.los_command_wired(t_ns, _or_zero(angle_el), _or_zero(angle_az)))
 
     def _on_clock(self, msg: tuple) -> None:  # (t_ns,): wire
         k = step_index(msg[0], self.dt_ns)

@@ -145,10 +145,10 @@ class PlantNode(GimbalNode):
                 velocity + (o[k.O_R_AZ_D], o[k.O_R_EL_D]),
             )
             effort = effort + (o[k.O_TSH_AZ], o[k.O_TSH_EL])
-        self.pub_joints.publish(wire.joint_states(t_ns, position, velocity, effort))
-        self.pub_rate.publish(wire.los_rate(t_ns, (o[k.O_W_AR], o[k.O_W_AE], o[k.O_W_AD])))
+        self.pub_joints.publish_wired(wire.joint_states_wired(t_ns, position, velocity, effort))
+        self.pub_rate.publish_wired(wire.los_rate_wired(t_ns, (o[k.O_W_AR], o[k.O_W_AE], o[k.O_W_AD])))
         self.publish_clock_once()
-        self.pub_angle.publish(wire.los_angle(t_ns, o[k.O_LOS_E], o[k.O_LOS_D]))
+        self.pub_angle.publish_wired(wire.los_command_wired(t_ns, o[k.O_LOS_E], o[k.O_LOS_D]))
         self.pub_dist.publish(wire.disturbance(t_ns, o[k.O_TD_AZ], o[k.O_TD_EL], o[k.O_TS_AZ], o[k.O_TS_EL]))
         self.pub_current.publish(wire.motor_current(t_ns, (o[k.O_I_AZ], o[k.O_I_EL])))
         self.published += 1
@@ -165,7 +165,7 @@ class PlantNode(GimbalNode):
 
     def publish_clock_once(self) -> None:
         if not self.clock_sent:
-            self.pub_clock.publish(wire.clock(self.k * self.dt_ns))
+            self.pub_clock.publish_wired(wire.clock_wired(self.k * self.dt_ns))
             self.clock_sent = True
 
     def next_step(self) -> None:

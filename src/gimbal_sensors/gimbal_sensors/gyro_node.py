@@ -82,7 +82,7 @@ class GyroNode(GimbalNode):
             last = tuple(y) if first else self.last_published
             y = faulty_gyro_output(row, y[0], y[1], y[2], last[0], last[1], last[2])
         self.last_published = tuple(y)
-        self.pub.publish(wire.gyro(t_ns, y))
+        self.pub.publish_wired(wire.gyro_wired(t_ns, y))
 
     def _on_rate(self, msg: tuple) -> None:  # (t_ns, x, y, z): wire
         w = msg[1:4]

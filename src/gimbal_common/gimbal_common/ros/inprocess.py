@@ -27,9 +27,10 @@ a composed step). With ``LocalDelivery`` a node's publisher of a topic that node
 * ``close()`` (a composed process's stop, before the recorder drains) drops what is queued and
   delivers nothing more: the graph stops stepping.
 
-The messages are the very bytes DDS would carry, read by the same decoding and input checks, and
-each node still steps only when its lockstep inputs are complete, so a composed run computes and
-records what a run of one process per node does (tests/test_graph_lockstep.py).
+The messages are the very bytes DDS would carry (a reader here is handed the tuple its decoding
+gives for them, made with them by ``wire.*_wired``: tests/test_ros_wire.py), read by the same input
+checks, and each node still steps only when its lockstep inputs are complete, so a composed run
+computes and records what a run of one process per node does (tests/test_graph_lockstep.py).
 """
 
 from __future__ import annotations
@@ -44,6 +45,7 @@ if TYPE_CHECKING:
     from gimbal_common.ros.node import GimbalNode
 
 Reader = Callable[[bytes], None]
+Taker = Callable[[tuple], None]  # a reader of the tuple its CDR reader decodes (wire.*_wired)
 
 BATCH = 200  # messages one executor task delivers (about 20 steps of a composed graph)
 MATCH_CHECK_EVERY = 100  # messages of a publisher between two looks at its matched subscriptions
@@ -54,7 +56,7 @@ class LocalDelivery:
 
     def __init__(self, executor) -> None:
         self._post = executor.create_task
-        self._queue: deque[tuple[Sequence[Reader], bytes]] = deque()
+        self._queue: deque[tuple[Sequence[Reader] | Sequence[Taker], bytes | tuple]] = deque()
         self._posted = False
         self._closed = False
         self._nodes: list[GimbalNode] = []
@@ -73,19 +75,23 @@ class LocalDelivery:
         local readers per topic read here."""
         self._nodes = list(nodes)
         readers: dict[str, list[Reader]] = {}
+        takers: dict[str, list[Taker]] = {}
         for node in nodes:
-            for topic, read in node.raw_readers:
+            for topic, read, take in node.raw_readers:
                 readers.setdefault(topic, []).append(read)
+                takers.setdefault(topic, []).append(take)
         for node in nodes:
             for topic in list(node.publishers_by_topic):
-                local = tuple(readers.get(topic, ()))
+                local, local_takers = tuple(readers.get(topic, ())), tuple(takers.get(topic, ()))
                 to_record = record(topic) if record is not None and topic in recorded else None
-                node.publish_locally(topic, local, self.send, MATCH_CHECK_EVERY, to_record)
+                node.publish_locally(topic, local, self.send, MATCH_CHECK_EVERY, to_record, local_takers)
         for node in nodes:
-            node.local_inputs.update(t for t, _read in node.raw_readers if t in readers)
+            node.local_inputs.update(t for t, *_read in node.raw_readers if t in readers)
         return {topic: len(r) for topic, r in readers.items()}
 
-    def send(self, readers: Sequence[Reader], data: bytes) -> None:
+    def send(self, readers: Sequence[Reader] | Sequence[Taker], data: bytes | tuple) -> None:
+        """Queue ``data`` for ``readers`` (CDR bytes for readers of bytes, a decoded tuple for
+        takers)."""
         if self._closed:
             return
         self._queue.append((readers, data))
@@ -129,6 +135,7 @@ class LocalPublishing:
         send: Callable[[Sequence, bytes], None],
         check_every: int,
         record: Callable[[bytes], None] | None = None,
+        takers: Sequence[Callable[[tuple], None]] = (),
     ) -> None:
         """Hand what this node's counted publisher of ``topic`` publishes to ``readers`` of this
         process (none: nobody here reads it) through ``send``
@@ -136,7 +143,11 @@ class LocalPublishing:
         process: ``gimbal_ws.graph.composed``), still counted: a message object is serialized
         once for both. DDS carries it only while more subscriptions are matched than these readers
         (someone outside the process listens), which is asked every ``check_every`` messages (the
-        count is a call into Fast DDS)."""
+        count is a call into Fast DDS). Its ``publish_wired((cdr, decoded))`` (``wire.*_wired``)
+        hands ``takers`` (``readers``' takers of decoded tuples, in the same order) the tuple their
+        readers would decode from ``cdr``, and ``cdr`` itself to DDS and the recorder: no reader
+        in this process decodes the bytes a node here packed. The tuple is shared by the readers of
+        one message (its JointState names list too): a reader must not change what it is given."""
         from rclpy.serialization import serialize_message
 
         pub = self.publishers_by_topic[topic]
@@ -161,4 +172,19 @@ class LocalPublishing:
                 if record is not None:
                     record(data)
 
+        def publish_wired(wired) -> None:
+            nonlocal countdown, outside
+            data, decoded = wired
+            if countdown == 0:
+                countdown, outside = check_every, matched() > n_local
+            countdown -= 1
+            if outside:
+                dds_publish(data)
+            sent[topic] += 1
+            if takers:
+                send(takers, decoded)
+            if record is not None:
+                record(data)
+
         pub.publish = publish
+        pub.publish_wired = publish_wired

@@ -32,7 +32,8 @@ class GimbalNode(NodeDiagnostics, NodeFaults, LocalPublishing, Node):
         self.sent: Counter[str] = Counter()
         self.publishers_by_topic: dict[str, object] = {}
         self.subscribed_topics: list[str] = []  # what this node announces it reads (lockstep start)
-        self.raw_readers: list[tuple[str, Callable[[bytes], None]]] = []  # (topic, CDR reader)
+        # (topic, its CDR reader, its reader of the decoded tuple: gimbal_common.ros.inprocess)
+        self.raw_readers: list[tuple[str, Callable[[bytes], None], Callable[[tuple], None]]] = []
         self.local_inputs: set[str] = set()  # topics fed in-process (gimbal_common.ros.inprocess)
         self._dds_publish: dict[str, Callable[[object], None]] = {}
         self.guard = InputGuard(self)
@@ -71,6 +72,10 @@ class GimbalNode(NodeDiagnostics, NodeFaults, LocalPublishing, Node):
                 return
             callback(values)
 
+        def take(values: tuple) -> None:  # in-process: the tuple the sender's bytes decode to
+            self.run_started = True
+            callback(values)
+
         local = self.local_inputs
 
         def on_dds(data: bytes) -> None:
@@ -78,12 +83,13 @@ class GimbalNode(NodeDiagnostics, NodeFaults, LocalPublishing, Node):
                 on_raw(data)
 
         self.subscribed_topics.append(topic)
-        self.raw_readers.append((topic, on_raw))
+        self.raw_readers.append((topic, on_raw, take))
         return self.create_subscription(msg_type, topic, on_dds, qos_profile, raw=True)
 
     def counted_publisher(self, msg_type, topic: str, qos_profile):
         """A publisher whose messages are counted per topic (the runner checks them against the
-        recorder's counts: in lockstep nothing may be lost)."""
+        recorder's counts: in lockstep nothing may be lost). Its ``publish_wired(wired)`` publishes
+        a ``wire.*_wired`` message (its bytes; in-process readers take its decoded tuple)."""
         pub = self.create_publisher(msg_type, topic, qos_profile)
         raw_publish = pub.publish
         sent = self.sent
@@ -92,7 +98,12 @@ class GimbalNode(NodeDiagnostics, NodeFaults, LocalPublishing, Node):
             raw_publish(msg)
             sent[topic] += 1
 
+        def publish_wired(wired: wire.Wired) -> None:
+            raw_publish(wired[0])
+            sent[topic] += 1
+
         pub.publish = publish
+        pub.publish_wired = publish_wired
         self.publishers_by_topic[topic] = pub
         self._dds_publish[topic] = raw_publish
         return pub

@@ -294,6 +294,69 @@ def disturbance(t_ns: int, dynamic_az: float, dynamic_el: float, static_az: floa
     return _disturbance(t_ns, dynamic_az, dynamic_el, static_az, static_el)
 
 
+# ------------------------------------------------------------------------- encode, with its reading
+# In one process (``gimbal_common.ros.inprocess``) a reader is handed what its reader of ``READERS``
+# would decode from a message's bytes, without decoding them: each ``*_wired`` gives (the bytes,
+# that tuple), both made from the same values, taken as Python floats (what ``struct`` gives back:
+# a numpy float64 or an int would reach the reader as another type than the bytes give it).
+# tests/test_ros_wire.py reads every one's bytes back against its tuple, type for type.
+Wired = tuple[bytes, Decoded]
+
+
+def clock_wired(t_ns: int) -> Wired:
+    return clock(t_ns), (t_ns,)
+
+
+def base_twist_wired(t_ns: int, omega: Sequence[float]) -> Wired:
+    """``base_twist`` and its ``read_twist_or_accel_stamped``."""
+    x, y, z = omega
+    decoded = (t_ns, 0.0, 0.0, 0.0, float(x), float(y), float(z))
+    return _base6(*decoded), decoded
+
+
+def base_accel_wired(t_ns: int, omega_dot: Sequence[float], linear: Sequence[float]) -> Wired:
+    """``base_accel`` and its ``read_twist_or_accel_stamped``."""
+    (a, b, c), (x, y, z) = linear, omega_dot
+    decoded = (t_ns, float(a), float(b), float(c), float(x), float(y), float(z))
+    return _base6(*decoded), decoded
+
+
+def los_command_wired(t_ns: int, elevation: float, azimuth: float) -> Wired:
+    """``los_command`` (and ``los_angle``: the same message) and its ``read_vector3_stamped``."""
+    decoded = (t_ns, 0.0, float(elevation), float(azimuth))
+    return _inner3(*decoded), decoded
+
+
+def los_rate_wired(t_ns: int, omega_a: Sequence[float]) -> Wired:
+    """``los_rate`` and its ``read_vector3_stamped``."""
+    x, y, z = omega_a
+    decoded = (t_ns, float(x), float(y), float(z))
+    return _inner3(*decoded), decoded
+
+
+def gyro_wired(t_ns: int, rate_rde: Sequence[float], noise_density: float = 0.0) -> Wired:
+    """``gyro`` and its ``read_imu`` (the angular velocity only)."""
+    x, y, z = rate_rde
+    decoded = (t_ns, float(x), float(y), float(z))
+    var = float(noise_density) ** 2
+    return _imu(*decoded, var, 0.0, 0.0, 0.0, var, 0.0, 0.0, 0.0, var), decoded
+
+
+def joint_states_wired(
+    t_ns: int, position: Sequence[float], velocity: Sequence[float], effort: Sequence[float]
+) -> Wired:
+    """``joint_states`` and its ``read_joint_state``."""
+    p, v, e = tuple(map(float, position)), tuple(map(float, velocity)), tuple(map(float, effort))
+    names = topics.JOINTS if len(p) == len(topics.JOINTS) else topics.JOINTS + topics.MOTOR_JOINTS
+    return joint_states(t_ns, p, v, e), (t_ns, list(names), p, v, e)
+
+
+def motor_voltage_wired(t_ns: int, joints: Sequence[str], volts: Sequence[float]) -> Wired:
+    """``motor_voltage`` and its ``read_joint_state``."""
+    e = tuple(map(float, volts))
+    return joint_state(t_ns, joints, effort=e), (t_ns, list(joints), (), (), e)
+
+
 # ----------------------------------------------------------------------------------------- decode
 def _order(data: bytes, minimum: int) -> str:
     if len(data) < minimum or data[0] != 0 or data[1] > 1:
