@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from gimbal_common.ros import ports
+from gimbal_common.ros.private_run import mark_private
 
 from gimbal_ws.common.errors import RunFailed, RunInterrupted
 from gimbal_ws.common.interrupt import RunStop
@@ -149,6 +150,8 @@ def run_graph(
             own_server.close()
         raise
     env = isolated_env(claim.domain_id, localhost_only=localhost_only)
+    if localhost_only:  # nothing outside the run reaches its nodes: no parameter services, no events
+        mark_private(env)
     lines: queue.Queue = queue.Queue()
     procs: dict[str, NodeProcess] = {}
     hurry = stop.hurry if stop is not None else None

@@ -16,9 +16,18 @@ from gimbal_common.ros.diagnostics import NodeDiagnostics, Status
 from gimbal_common.ros.hygiene import InputGuard
 from gimbal_common.ros.inprocess import LocalPublishing
 from gimbal_common.ros.node_faults import NodeFaults
+from gimbal_common.ros.private_run import is_private
 from gimbal_common.ros.typesupport import skip_generator
 
 __all__ = ["GimbalNode", "Status"]
+
+
+class _NoParameterEvents:
+    """rclpy's /parameter_events publisher of a node of a private run (``private_run``): what it
+    is given goes nowhere."""
+
+    def publish(self, _msg) -> None:
+        return None
 
 
 class GimbalNode(NodeDiagnostics, NodeFaults, LocalPublishing, Node):
@@ -26,7 +35,13 @@ class GimbalNode(NodeDiagnostics, NodeFaults, LocalPublishing, Node):
 
     def __init__(self, name: str, **kwargs) -> None:
         skip_generator()  # before the first type support is imported (Node's parameter events)
+        private = is_private()  # no parameter services, no /parameter_events
+        if private:
+            kwargs.setdefault("start_parameter_services", False)
         super().__init__(name, **kwargs)
+        if private:  # rclpy has no option for it: its publisher is replaced (Node.set_parameters uses it)
+            self.destroy_publisher(self._parameter_event_publisher)
+            self._parameter_event_publisher = _NoParameterEvents()
         self.stop_requested = False
         self.exit_code = 0
         self.sent: Counter[str] = Counter()
