@@ -90,6 +90,17 @@ def ros_procs(ros_domain: int) -> Iterator[ProcessSet]:
 
 
 @pytest.fixture
+def context(ros_domain):
+    """An rclpy context of its own in the session's domain, shut down after the test."""
+    import rclpy
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    yield ctx
+    rclpy.shutdown(context=ctx)
+
+
+@pytest.fixture
 def probe(ros_domain):
     """A node listening to the graph in the session's domain (tests/ros_probe.py), closed after."""
     from ros_probe import Probe

@@ -11,7 +11,6 @@ import math
 from pathlib import Path
 
 import pytest
-import rclpy
 from gimbal_common.params import read_ros_params
 from gimbal_control.controller_node import ControllerNode
 from gimbal_plant.base_motion_node import BaseMotionNode
@@ -34,14 +33,6 @@ def _plain(v):
     if isinstance(v, (list, tuple)) or type(v).__name__ == "array":
         return [_plain(x) for x in v]
     return float(v) if isinstance(v, int) and not isinstance(v, bool) else v
-
-
-@pytest.fixture
-def context(ros_domain):
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    rclpy.shutdown(context=ctx)
 
 
 @pytest.mark.parametrize("node_class", list(FILES), ids=lambda c: c.__name__)

@@ -5,21 +5,12 @@ node started by hand, an opened run) it has both. Its parameters are declared an
 from __future__ import annotations
 
 import pytest
-import rclpy
 from gimbal_common.ros import private_run
 from gimbal_plant.base_motion_node import BaseMotionNode
 from rcl_interfaces.msg import ParameterEvent
 from rclpy.publisher import Publisher
 
 pytestmark = pytest.mark.ros
-
-
-@pytest.fixture
-def context(ros_domain):
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    rclpy.shutdown(context=ctx)
 
 
 def _built(context, monkeypatch, private: bool):

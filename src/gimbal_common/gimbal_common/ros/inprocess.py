@@ -141,7 +141,7 @@ class LocalPublishing:
         process (none: nobody here reads it) through ``send``
         (``LocalDelivery``), and to ``record(cdr)`` (a recorder's sink of the topic in this
         process: ``gimbal_ws.graph.composed``), still counted: a message object is serialized
-        once for both. DDS carries it only while more subscriptions are matched than these readers
+        once for all three. DDS carries it only while more subscriptions are matched than these readers
         (someone outside the process listens), which is asked every ``check_every`` messages (the
         count is a call into Fast DDS). Its ``publish_wired((cdr, decoded))`` (``wire.*_wired``)
         hands ``takers`` (``readers``' takers of decoded tuples, in the same order) the tuple their
@@ -157,21 +157,6 @@ class LocalPublishing:
         sent = self.sent
         countdown, outside = 0, False
 
-        def publish(msg) -> None:
-            nonlocal countdown, outside
-            if countdown == 0:
-                countdown, outside = check_every, matched() > n_local
-            countdown -= 1
-            if outside:
-                dds_publish(msg)
-            sent[topic] += 1
-            if readers or record is not None:
-                data = msg if isinstance(msg, bytes) else serialize_message(msg)
-                if readers:
-                    send(readers, data)
-                if record is not None:
-                    record(data)
-
         def publish_wired(wired) -> None:
             nonlocal countdown, outside
             data, decoded = wired
@@ -181,10 +166,16 @@ class LocalPublishing:
             if outside:
                 dds_publish(data)
             sent[topic] += 1
-            if takers:
+            if decoded is None:  # bytes alone (publish): the readers decode them
+                if readers:
+                    send(readers, data)
+            elif takers:
                 send(takers, decoded)
             if record is not None:
                 record(data)
+
+        def publish(msg) -> None:  # CDR bytes or a message object (serialized once for all)
+            publish_wired((msg if isinstance(msg, bytes) else serialize_message(msg), None))
 
         pub.publish = publish
         pub.publish_wired = publish_wired
