@@ -39,7 +39,9 @@ class GimbalNode(NodeDiagnostics, NodeFaults, LocalPublishing, Node):
         if private:
             kwargs.setdefault("start_parameter_services", False)
         super().__init__(name, **kwargs)
-        if private:  # rclpy has no option for it: its publisher is replaced (Node.set_parameters uses it)
+        # rclpy has no option for it: its publisher is replaced (Node.set_parameters uses it); an
+        # rclpy without that attribute keeps publishing them, as any run outside the runner does
+        if private and getattr(self, "_parameter_event_publisher", None) is not None:
             self.destroy_publisher(self._parameter_event_publisher)
             self._parameter_event_publisher = _NoParameterEvents()
         self.stop_requested = False
