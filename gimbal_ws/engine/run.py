@@ -303,7 +303,9 @@ def run_loop(
 
     # parameters and state, as the core objects pack them
     plant_par = tuple(plant.kernel_params)  # fixed-size parameters as tuples (see gimbal_ws.engine.jit)
-    h = plant.substep_length(dt)
+    # the substep and its hard-stop check (GimbalPlant.substep_length), once for equal parameters:
+    # a study's loops share their plant
+    h = _SUBSTEPS.get((objs.plant_params, dt), lambda: plant.substep_length(dt))
     if arrays:  # shared with the runs of an equal plant (a study's loops): see _TABLES
         table, have = _TABLES.get((np.array(plant_par).tobytes(), h), _empty_table)
     else:
@@ -377,22 +379,31 @@ def run_loop(
     return tr
 
 
+# The traces' step columns in the loop's record (steploop.REC_*, gimbal_plant.kernels.O_*).
+_COLUMNS = (
+    ("los_rate", (pk.O_W_AR, pk.O_W_AE, pk.O_W_AD)),
+    ("los_angle", (pk.O_LOS_E, pk.O_LOS_D)),
+    ("gyro", (steploop.REC_GYRO, steploop.REC_GYRO + 1, steploop.REC_GYRO + 2)),
+    ("joint_position", (pk.O_ETA, pk.O_EPS)),
+    ("joint_velocity", (pk.O_ETA_D, pk.O_EPS_D)),
+    ("motor_torque", (pk.O_TM_AZ, pk.O_TM_EL)),
+    ("motor_current", (pk.O_I_AZ, pk.O_I_EL)),
+    ("voltage", (steploop.REC_V_AZ, steploop.REC_V_EL)),
+    ("disturbance_dynamic", (pk.O_TD_AZ, pk.O_TD_EL)),
+    ("disturbance_static", (pk.O_TS_AZ, pk.O_TS_EL)),
+)
+# the motor side, published only with a structural mode (NaN otherwise)
+_FLEXIBLE_COLUMNS = (
+    ("motor_position", (pk.O_R_AZ, pk.O_R_EL)),
+    ("motor_velocity", (pk.O_R_AZ_D, pk.O_R_EL_D)),
+    ("shaft_torque", (pk.O_TSH_AZ, pk.O_TSH_EL)),
+)
+
+
 def _fill(tr: RunTraces, rec: np.ndarray, flexible: bool) -> None:
-    """The traces' step columns from the loop's record (steploop.REC_*, gimbal_plant.kernels.O_*)."""
-    tr.los_rate[:] = rec[:, [pk.O_W_AR, pk.O_W_AE, pk.O_W_AD]]
-    tr.los_angle[:] = rec[:, [pk.O_LOS_E, pk.O_LOS_D]]
-    tr.gyro[:] = rec[:, steploop.REC_GYRO : steploop.REC_GYRO + 3]
-    tr.joint_position[:] = rec[:, [pk.O_ETA, pk.O_EPS]]
-    tr.joint_velocity[:] = rec[:, [pk.O_ETA_D, pk.O_EPS_D]]
-    tr.motor_torque[:] = rec[:, [pk.O_TM_AZ, pk.O_TM_EL]]
-    tr.motor_current[:] = rec[:, [pk.O_I_AZ, pk.O_I_EL]]
-    tr.voltage[:] = rec[:, [steploop.REC_V_AZ, steploop.REC_V_EL]]
-    tr.disturbance_dynamic[:] = rec[:, [pk.O_TD_AZ, pk.O_TD_EL]]
-    tr.disturbance_static[:] = rec[:, [pk.O_TS_AZ, pk.O_TS_EL]]
-    if flexible:  # the motor side is published only with a structural mode (NaN otherwise)
-        tr.motor_position[:] = rec[:, [pk.O_R_AZ, pk.O_R_EL]]
-        tr.motor_velocity[:] = rec[:, [pk.O_R_AZ_D, pk.O_R_EL_D]]
-        tr.shaft_torque[:] = rec[:, [pk.O_TSH_AZ, pk.O_TSH_EL]]
+    """The traces' step columns from the loop's record, each taken straight into its trace."""
+    for name, cols in _COLUMNS + (_FLEXIBLE_COLUMNS if flexible else ()):
+        np.take(rec, cols, axis=1, out=getattr(tr, name))
 
 
 # The coefficient tables of recent plants (kernels.etd_coefficients' rows, filled as the loop needs
@@ -404,6 +415,11 @@ _TABLES = Memo(4)
 
 def _empty_table() -> tuple[np.ndarray, np.ndarray]:
     return np.zeros((pk.GRID, pk.N_COEFFICIENTS)), np.zeros(pk.GRID, dtype=np.bool_)
+
+
+# Substeps of recent plants, by their parameters and control step (GimbalPlant.substep_length: a
+# refused plant raises every time, nothing is kept for it).
+_SUBSTEPS = Memo(8)
 
 
 # Sampled signals of recent runs (a study's runs share their base motion and commands): the step
