@@ -50,6 +50,13 @@ class Memo:
         self._items.move_to_end(key)
         return value
 
+    def put(self, key: Hashable, value: Any) -> None:
+        """Keep ``value`` for ``key`` (in place of any value it had)."""
+        self._items[key] = value
+        self._items.move_to_end(key)
+        if len(self._items) > self.size:
+            self._items.popitem(last=False)
+
     def clear(self) -> None:
         self._items.clear()
 

@@ -308,6 +308,14 @@ def run_loop(
     h = _SUBSTEPS.get((objs.plant_params, dt), lambda: plant.substep_length(dt))
     if arrays:  # shared with the runs of an equal plant (a study's loops): see _TABLES
         table, have = _TABLES.get((np.array(plant_par).tobytes(), h), _empty_table)
+        # the grid points the last run of this scenario and loop on this step grid passed (a row is a
+        # function of the plant and its grid point alone), filled before the loop starts: a study's
+        # runs pass where the previous one did, so the loop rarely stops for a row
+        route = (config.scenario, config.loop, n, dt, h)
+        for g in _ROUTES.get(route, tuple):
+            if not have[g]:
+                fill_coefficients(plant_par, h, int(g), table[g])
+                have[g] = True
     else:
         table, have = [None] * pk.GRID, [False] * pk.GRID
     gyro_par = gyro.kernel_params
@@ -372,11 +380,24 @@ def run_loop(
             have[info] = True
         elif status == steploop.NOT_FINITE:
             raise ValueError(input_error(int(info), float(value)))
-    _fill(tr, np.asarray(rec, dtype=float).reshape(n, steploop.N_REC), objs.plant_params.flexible)
+    rec = np.asarray(rec, dtype=float).reshape(n, steploop.N_REC)
+    if arrays:
+        _ROUTES.put(route, _passed(rec[:, pk.O_EPS]))
+    _fill(tr, rec, objs.plant_params.flexible)
     tr.metadata = config.trace_metadata(objs.plant_params)
     # what gimbal_ws.analysis.metrics would otherwise parse back from metadata['params']['plant']
     tr.metadata["plant_kernel_params"] = tuple(plant.kernel_params)
     return tr
+
+
+def _passed(eps: np.ndarray) -> tuple[int, ...]:
+    """The grid points (gimbal_plant.kernels.grid_index) of an elevation path through ``eps``: every
+    point between the nearest to its least and to its largest value (the path is continuous)."""
+    if not eps.size or not np.isfinite(eps).all():
+        return ()
+    per_rad = pk.GRID / (2.0 * math.pi)
+    lo, hi = round(float(eps.min()) * per_rad), round(float(eps.max()) * per_rad)
+    return tuple(g % pk.GRID for g in range(lo, hi + 1))
 
 
 # The traces' step columns in the loop's record (steploop.REC_*, gimbal_plant.kernels.O_*).
@@ -415,6 +436,10 @@ _TABLES = Memo(4)
 
 def _empty_table() -> tuple[np.ndarray, np.ndarray]:
     return np.zeros((pk.GRID, pk.N_COEFFICIENTS)), np.zeros(pk.GRID, dtype=np.bool_)
+
+
+# The grid points whose coefficient rows recent runs filled, by scenario and step grid (run_loop).
+_ROUTES = Memo(8)
 
 
 # Substeps of recent plants, by their parameters and control step (GimbalPlant.substep_length: a
