@@ -1,5 +1,6 @@
 """The engine's per-process memos (gimbal_ws.common.memo: parameter objects, sampled signals, coefficient
-tables shared by runs of an equal plant) change no number: a run after others equals a run in a
+tables shared by runs of an equal plant, the rows filled ahead along the last run's route)
+change no number: a run after others equals a run in a
 fresh state, bit for bit, and what is shared cannot be written."""
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ FIELDS = [f.name for f in dataclasses.fields(RunTraces) if f.name != "metadata"]
 
 
 def _clear() -> None:
-    for cache in (engine._SAMPLED, engine._TABLES, memo._PARAMS):
+    for cache in (engine._SAMPLED, engine._TABLES, engine._ROUTES, engine._SUBSTEPS, memo._PARAMS):
         cache.clear()
 
 
@@ -68,3 +69,48 @@ def test_shared_values_are_read_only_and_keys_tell_types_apart() -> None:
     for k in range(3):
         memo.get(k, lambda k=k: k * 10)
     assert list(memo._items) == [1, 2] and memo.get(1, lambda: -1) == 10
+
+
+def test_rows_filled_ahead_along_the_last_route_change_no_number(monkeypatch) -> None:
+    """A run of another plant (its rows filled before the loop along the route the first run
+    passed) equals that run in a fresh state, its loop stopping for few rows (a fresh run's stops
+    once for each), and the rows a fresh run fills are on its route."""
+    pytest.importorskip("numba")
+    from gimbal_ws.engine import jit
+
+    loop = jit.loop()
+    calls = [0]
+    checked = loop.for_args
+
+    def counted(args):
+        fn = checked(args)
+
+        def call(*a):
+            calls[0] += 1
+            return fn(*a)
+
+        return call
+
+    monkeypatch.setattr(loop, "for_args", counted)
+    sc = load_scenario(ROOT / "scenarios/test2_a2.yaml", settings=None)
+    first = dataclasses.replace(from_scenario(sc, "traditional"), duration=0.4)
+    other = dataclasses.replace(first, plant={**first.plant, "inner.cg_offset": 0.9e-3})
+    _clear()
+    ref = engine.run_engine(other, compiled=True)
+    ((_, have),) = engine._TABLES._items.values()
+    route = engine._passed(ref.joint_position[:, 1])
+    fresh_stops = calls[0]  # once per row it needs, and CHUNK steps a call
+    assert fresh_stops > 50 and set(np.flatnonzero(have).tolist()) <= set(route)
+    _clear()
+    engine.run_engine(first, compiled=True)
+    calls[0] = 0
+    _equal(engine.run_engine(other, compiled=True), ref)
+    assert len(engine._TABLES._items) == 2 and calls[0] < fresh_stops / 4
+
+
+def test_a_route_through_elevation_zero_wraps() -> None:
+    from gimbal_plant import kernels as pk
+
+    step = 2 * np.pi / pk.GRID
+    assert engine._passed(np.array([-1.2 * step, 0.3 * step, 2.0 * step])) == (pk.GRID - 1, 0, 1, 2)
+    assert engine._passed(np.array([0.1, np.nan])) == ()
