@@ -13,6 +13,9 @@ and is drawn again if the outcomes the paper ends with differ from those it was 
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
 from collections.abc import Iterable
 from concurrent.futures import Future
 from pathlib import Path
@@ -42,6 +45,26 @@ def _figure(spec: FigureSpec, runs: dict, out: Path, failed: dict[Key, str], not
     return plot_figure(spec, runs, out, failed, note)
 
 
+def _side_init() -> None:
+    """The side process's start: tied to the runner (``worker_init``); at its exit, once the pool has
+    told it to stop (every result already sent back), it leaves without the interpreter's teardown of
+    matplotlib, scipy and python-control, which took 0.17 s of the paper's end on a quiet machine
+    and 0.5-0.9 s on a loaded one."""
+    import atexit
+
+    from gimbal_ws.batch.runs import worker_init
+
+    worker_init()
+    atexit.register(_exit_now)
+
+
+def _exit_now() -> None:
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError, ValueError):
+            stream.flush()
+    os._exit(0)
+
+
 def _keys(spec: FigureSpec) -> set[Key]:
     return {(s, lp) for s in spec.scenarios for lp in LOOPS}
 
@@ -67,10 +90,8 @@ class SideWork:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
-        from gimbal_ws.batch.runs import worker_init
-
         self._pool = ProcessPoolExecutor(
-            max_workers=1, mp_context=multiprocessing.get_context("spawn"), initializer=worker_init
+            max_workers=1, mp_context=multiprocessing.get_context("spawn"), initializer=_side_init
         )
         self._analysis = self._pool.submit(_analysis, self._config)
 
