@@ -165,3 +165,19 @@ def test_offload_is_done_here_when_the_worker_process_never_joined() -> None:
     client = OnlyHere()
     assert elsewhere(client, local=True)(os.getpid)() == os.getpid()
     assert client.queued.cancelled
+
+
+def test_workers_import_the_installed_code_not_a_package_in_the_working_directory(tmp_path: Path) -> None:
+    """A study started where a directory holds a ``gimbal_ws`` of its own (another checkout):
+    the workers' fork server imports the installed one, as the command does."""
+    fake = tmp_path / "gimbal_ws"
+    fake.mkdir()
+    marker = tmp_path / "fake_imported"
+    (fake / "__init__.py").write_text(f"open({str(marker)!r}, 'w').close()\nraise SystemExit(3)\n")
+    study = write_study(tmp_path, STUDY.replace("samples: 6", "samples: 4"))
+    argv = [str(BIN / "gimbal-ws"), "study", str(study), "--workers", "2", "--no-progress"]
+    argv += ["--out", str(tmp_path / "out")]
+    out = subprocess.run(argv, cwd=tmp_path, capture_output=True, text=True, timeout=180)
+    assert out.returncode == 0, out.stderr
+    assert not marker.exists(), "a worker imported the working directory's gimbal_ws"
+    assert "Nanny failed" not in out.stderr, out.stderr[-2000:]

@@ -191,4 +191,15 @@ def start_fork_server() -> None:
     if "forkserver" not in multiprocessing.get_all_start_methods():
         return
     multiprocessing.get_context("forkserver").set_forkserver_preload(list(WORKER_PRELOAD))
-    forkserver.ensure_running()
+    # The server is ``python -c ...``, whose import path starts with the working directory (this
+    # Python's fork server does not take the command's): a gimbal_ws there would be imported in
+    # the workers in place of the installed one. Started with PYTHONSAFEPATH, it has none.
+    before = os.environ.get("PYTHONSAFEPATH")
+    os.environ["PYTHONSAFEPATH"] = "1"
+    try:
+        forkserver.ensure_running()
+    finally:
+        if before is None:
+            del os.environ["PYTHONSAFEPATH"]
+        else:
+            os.environ["PYTHONSAFEPATH"] = before
