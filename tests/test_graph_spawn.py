@@ -202,3 +202,23 @@ def test_after_the_servers_warm_up_a_forked_graph_imports_nothing_to_build(ros_d
     assert built["nodes"] == sorted(config.node_parameters())
     assert built["imported"] == []
     assert built["computed"] == {}
+
+
+GRAPH_STARTS = [(True, "fork"), (False, "fork"), (False, "exec")]
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize(("composed", "spawn"), GRAPH_STARTS, ids=["composed", "fork", "exec"])
+def test_a_gimbal_ws_in_the_working_directory_is_not_what_the_nodes_run(
+    ros_domain, tmp_path, monkeypatch, composed, spawn
+):
+    """A run started where a directory holds a ``gimbal_ws`` of its own (another checkout): every
+    process of the run imports the installed one, as the command does (``python -P -m``)."""
+    marker = tmp_path / "fake_imported"
+    (tmp_path / "gimbal_ws").mkdir()
+    fake = f"open({str(marker)!r}, 'a').close()\nraise SystemExit(3)\n"
+    (tmp_path / "gimbal_ws" / "__init__.py").write_text(fake)
+    monkeypatch.chdir(tmp_path)
+    result = run_graph(_config(0.1), tmp_path / "out", composed=composed, spawn=spawn)
+    assert set(result.exit_codes.values()) == {0}
+    assert not marker.exists(), "a process of the run imported the working directory's gimbal_ws"

@@ -36,9 +36,14 @@ JOIN_S = 2.0  # the threads that read a process's output end within this once it
 POLL_S = 0.05  # a stop sees each exit within this
 
 
+SAFE_PATH = "-P"  # no working directory on the module's import path (Python 3.11's -P)
+
+
 def python_module(module: str, *args: str) -> list[str]:
-    """The command line of ``python -m module args`` with this Python."""
-    return [sys.executable, "-m", module, *args]
+    """The command line of ``python -P -m module args`` with this Python: without ``-P``, ``-m`` puts
+    the working directory first on the import path, so a ``gimbal_ws`` there (another checkout)
+    would run in place of the installed one."""
+    return [sys.executable, SAFE_PATH, "-m", module, *args]
 
 
 def start(

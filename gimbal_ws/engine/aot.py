@@ -35,6 +35,7 @@ from types import ModuleType
 from gimbal_common.compiled import KernelBuild
 
 from gimbal_common import compiled
+from gimbal_ws.common.process import python_module
 from gimbal_ws.engine import steploop
 
 MODULE = "gimbal_steploop_aot"
@@ -261,7 +262,7 @@ def _ensure(path: Path, args: list[str], what: str, fallback: str, quiet: bool) 
     tmp = Path(tempfile.mkdtemp(prefix=f".{path.parent.name}-", dir=path.parent.parent))
     try:
         proc = subprocess.run(
-            [sys.executable, "-m", "gimbal_ws.engine.aot", "--build-into", str(tmp / path.name), *args],
+            python_module("gimbal_ws.engine.aot", "--build-into", str(tmp / path.name), *args),
             capture_output=True, text=True, timeout=BUILD_TIMEOUT_S,
         )  # fmt: skip
         if proc.returncode != 0 or not (tmp / path.name).is_file():

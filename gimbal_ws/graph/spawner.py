@@ -52,7 +52,7 @@ from gimbal_common.ros.typesupport import skip_generator
 
 from gimbal_common import protocol
 from gimbal_ws.common import process
-from gimbal_ws.common.process import python_module
+from gimbal_ws.common.process import SAFE_PATH, python_module
 
 PRELOAD = (
     "gimbal_ws.graph.composed",  # imports every node class of the graph and the recorder node
@@ -91,10 +91,14 @@ def fork_available() -> bool:
 def _run_argv(argv: Sequence[str]) -> int:
     """Run ``argv`` in this (forked) process as its exec would: ``python -m module args`` or a Python
     script with its arguments; anything else is executed. Returns the exit code, if it returns."""
-    if len(argv) >= 3 and argv[1] == "-m" and Path(argv[0]).name.startswith("python"):
-        sys.argv = [argv[2], *argv[3:]]
-        runpy.run_module(argv[2], run_name="__main__", alter_sys=True)
-        return 0
+    if Path(argv[0]).name.startswith("python"):
+        words = list(argv[1:])
+        if words[:1] == [SAFE_PATH]:  # python_module's: this server's path has no working directory
+            words = words[1:]
+        if len(words) >= 2 and words[0] == "-m":
+            sys.argv = [words[1], *words[2:]]
+            runpy.run_module(words[1], run_name="__main__", alter_sys=True)
+            return 0
     script = Path(argv[0])
     with contextlib.suppress(OSError):
         with script.open("rb") as f:

@@ -30,6 +30,7 @@ from typing import Any, BinaryIO
 
 from gimbal_common.ros.wire import stamp_ns
 
+from gimbal_ws.common.process import python_module
 from gimbal_ws.recording.writer import RunWriter, check_metadata
 
 SEND_BYTES = 8192  # messages buffered before a send (about 6 steps of the full graph)
@@ -55,7 +56,7 @@ class ProcessWriter:
     ) -> None:
         self.path = Path(path)
         self._proc = subprocess.Popen(
-            [sys.executable, "-m", "gimbal_ws.recording.writer_process"],
+            python_module("gimbal_ws.recording.writer_process"),
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
         )
