@@ -13,6 +13,7 @@ from __future__ import annotations
 import functools
 import platform
 import struct
+import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
 from importlib.metadata import PackageNotFoundError, version
@@ -70,10 +71,22 @@ ZSTD_LEVEL = 1  # the chunks' compression level (zstd; the recording contract na
 class _ChunkZstd:
     """What ``mcap.writer`` compresses each chunk with (its module's ``zstandard``): zstd level
     ZSTD_LEVEL instead of zstandard's default 3. On a recording's chunks (a 20 s run: 34 MB in 131
-    chunks) level 1 takes half the time of level 3 for the same size (4.31 MB at both)."""
+    chunks) level 1 takes half the time of level 3 for the same size (4.31 MB at both). Each thread
+    compresses with one compressor of its own, made at its first chunk: ``zstandard.compress`` is
+    ``ZstdCompressor(level).compress`` (the same bytes), which allocates a context for every chunk
+    (~8 ms of a 20 s run's CPU); a compressor is not to be shared between threads."""
 
     zstandard = getattr(mcap.writer.zstandard, "zstandard", mcap.writer.zstandard)  # the module
-    compress = staticmethod(functools.partial(zstandard.compress, level=ZSTD_LEVEL))
+    _mine = threading.local()
+
+    @staticmethod
+    def compress(data: Any) -> bytes:
+        mine = _ChunkZstd._mine
+        try:
+            compressor = mine.compressor
+        except AttributeError:
+            compressor = mine.compressor = _ChunkZstd.zstandard.ZstdCompressor(level=ZSTD_LEVEL)
+        return compressor.compress(data)
 
 
 mcap.writer.zstandard = _ChunkZstd  # type: ignore[assignment] - mcap is pinned (requirements/*.lock)
