@@ -70,11 +70,19 @@ class RunTraces:
 
     @classmethod
     def empty(cls, n: int) -> RunTraces:
-        """All NaN (``t`` zero), ``n`` rows."""
+        """All NaN (``t`` zero), ``n`` rows: C-contiguous views of one block. One allocation of a
+        run's ~40 arrays (a 20 s run: 6.7 MB) takes its pages in large enough pieces for the
+        kernel's huge pages (numpy asks for them from 4 MB): ~100 page faults instead of ~1600, each
+        dear on a VM (the run's start, bench/README.md)."""
         widths = {f.name: _WIDTH[f.name] for f in fields(cls) if f.name != "metadata"}
-        return cls(
-            **{name: (np.zeros(n) if w == 0 else np.full((n, w), np.nan)) for name, w in widths.items()}
-        )
+        block = np.empty(n * sum(max(w, 1) for w in widths.values()))
+        arrays, at = {}, 0
+        for name, w in widths.items():
+            part = block[at : at + n * max(w, 1)]
+            part.fill(0.0 if w == 0 else np.nan)
+            arrays[name] = part if w == 0 else part.reshape(n, w)
+            at += part.size
+        return cls(**arrays)
 
 
 _WIDTH = {name: FIELD[name].width for name in FIELD}
