@@ -8,14 +8,12 @@ which a side process draws while the other runs go on (gimbal_ws.report.paper_si
 from __future__ import annotations
 
 import argparse
-import contextlib
 import dataclasses
 import math
 import os
 import platform
 import sys
 import time
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -220,27 +218,14 @@ def run_paper(
     Through the graph, the command's fork server starts first (``gimbal_ws.graph.spawner.serving``): its
     imports for the nodes overlap this process's own, and every run's processes are forked by it (the
     caller's, if it already holds one: ``run``)."""
-    with _fork_server(engine):
+    from gimbal_ws.commands.run import graph_server
+
+    with graph_server(engine):
         return _run_paper(
             out, engine=engine, jobs=jobs, duration=duration, only=only, scenario_dir=scenario_dir,
             force=force, timeout=timeout, show_progress=show_progress, composed=composed,
             settings=settings, log=log, stop=stop,
         )  # fmt: skip
-
-
-@contextlib.contextmanager
-def _fork_server(engine: str) -> Iterator[None]:
-    """The command's fork server (``gimbal_ws.commands.run.graph_server``), unless one is held already."""
-    if engine == "graph":
-        from gimbal_ws.graph.spawner import shared
-
-        if shared() is not None:
-            yield
-            return
-    from gimbal_ws.commands.run import graph_server
-
-    with graph_server(engine):
-        yield
 
 
 def _run_paper(
@@ -357,11 +342,11 @@ def _run_paper(
 
 
 def run(args: argparse.Namespace) -> int:
-    from gimbal_ws.commands.run import summary_table
+    from gimbal_ws.commands.run import graph_server, summary_table
 
     duration = args.duration if args.duration is not None else (QUICK_DURATION if args.quick else None)
     # The fork server first: its imports for the nodes overlap those of the settings (numpy, pydantic).
-    with RunStop().installed() as stop, _fork_server(args.engine):
+    with RunStop().installed() as stop, graph_server(args.engine):
         result = run_paper(
             args.out, engine=args.engine, jobs=args.jobs, duration=duration, only=args.only,
             scenario_dir=args.scenario_dir, force=args.force, timeout=args.timeout,

@@ -147,12 +147,16 @@ def run(args: argparse.Namespace) -> int:
 @contextlib.contextmanager
 def graph_server(engine: str) -> Iterator[None]:
     """Graph runs: the command's fork server (``gimbal_ws.graph.spawner.serving``), started first, so that
-    its imports for the nodes overlap this process's own (the runner, the scenario, the batch)."""
+    its imports for the nodes overlap this process's own (the runner, the scenario, the batch); the
+    one already held, if there is one."""
     if engine != "graph":
         yield
         return
-    from gimbal_ws.graph.spawner import serving
+    from gimbal_ws.graph.spawner import serving, shared
 
+    if shared() is not None:
+        yield
+        return
     with serving():
         yield
 
