@@ -34,23 +34,29 @@ _command = False  # this process is a gimbal-ws command (command_process), not a
 _loaded = False  # the command loaded through ``loading``
 
 
-def import_numpy() -> None:
-    """Import numpy (a no-op once imported) with OpenBLAS on one thread unless the environment
-    names a thread count."""
-    if "numpy" in sys.modules or any(os.environ.get(v) for v in THREAD_VARIABLES):
-        import numpy  # noqa: F401
-
-        return
-    name = THREAD_VARIABLES[0]
-    before = os.environ.get(name)  # None, or set empty (OpenBLAS's default)
-    os.environ[name] = "1"
+@contextlib.contextmanager
+def environment(name: str, value: str) -> Iterator[None]:
+    """``os.environ[name]`` is ``value`` inside, and after as it was before (unset, or its value)."""
+    before = os.environ.get(name)
+    os.environ[name] = value
     try:
-        import numpy  # noqa: F401
+        yield
     finally:
         if before is None:
             del os.environ[name]
         else:
             os.environ[name] = before
+
+
+def import_numpy() -> None:
+    """Import numpy (a no-op once imported) with OpenBLAS on one thread unless the environment
+    names a thread count (set empty: OpenBLAS's default)."""
+    if "numpy" in sys.modules or any(os.environ.get(v) for v in THREAD_VARIABLES):
+        import numpy  # noqa: F401
+
+        return
+    with environment(THREAD_VARIABLES[0], "1"):
+        import numpy  # noqa: F401
 
 
 def command_process() -> None:

@@ -10,6 +10,7 @@ from collections.abc import Callable, Iterator
 from typing import Any
 
 from gimbal_ws.common.errors import UserError
+from gimbal_ws.common.startup import environment
 
 WORKER_PRELOAD = ("distributed", "gimbal_ws.study.worker_start")
 HERE = "here"  # the name of the local cluster's worker in this process (dask_client(here=True))
@@ -194,12 +195,5 @@ def start_fork_server() -> None:
     # The server is ``python -c ...``, whose import path starts with the working directory (this
     # Python's fork server does not take the command's): a gimbal_ws there would be imported in
     # the workers in place of the installed one. Started with PYTHONSAFEPATH, it has none.
-    before = os.environ.get("PYTHONSAFEPATH")
-    os.environ["PYTHONSAFEPATH"] = "1"
-    try:
+    with environment("PYTHONSAFEPATH", "1"):
         forkserver.ensure_running()
-    finally:
-        if before is None:
-            del os.environ["PYTHONSAFEPATH"]
-        else:
-            os.environ["PYTHONSAFEPATH"] = before
