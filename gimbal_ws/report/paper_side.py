@@ -13,9 +13,6 @@ and is drawn again if the outcomes the paper ends with differ from those it was 
 
 from __future__ import annotations
 
-import contextlib
-import os
-import sys
 from collections.abc import Iterable
 from concurrent.futures import Future
 from pathlib import Path
@@ -52,17 +49,12 @@ def _side_init() -> None:
     and 0.5-0.9 s on a loaded one."""
     import atexit
 
+    from gimbal_common.process_exit import leave_now
+
     from gimbal_ws.batch.runs import worker_init
 
     worker_init()
-    atexit.register(_exit_now)
-
-
-def _exit_now() -> None:
-    for stream in (sys.stdout, sys.stderr):
-        with contextlib.suppress(OSError, ValueError):
-            stream.flush()
-    os._exit(0)
+    atexit.register(leave_now, 0)
 
 
 def _keys(spec: FigureSpec) -> set[Key]:

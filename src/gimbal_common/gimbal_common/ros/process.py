@@ -13,8 +13,6 @@ bench/ measures both), spinning in its own C++ loop between two checks of the st
 
 from __future__ import annotations
 
-import contextlib
-import os
 import signal
 import sys
 import time
@@ -27,6 +25,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from gimbal_common import protocol
+from gimbal_common.process_exit import leave_now
 from gimbal_common.ros.clocks import steady_clock
 from gimbal_common.ros.errors import NodeConfigError
 from gimbal_common.ros.lifeline import CHECK_PERIOD_S, Lifeline, tie_to_parent
@@ -240,7 +239,4 @@ def exit_process(code: int) -> None:
     """End a node process with ``code`` once ``run_nodes`` has returned (every node finalized and
     destroyed, rclpy shut down): flush stdio and leave without the interpreter's teardown of every
     module, which took ~0.2 s (1 s on a loaded machine) of a stop that must end within 2 s."""
-    for stream in (sys.stdout, sys.stderr):
-        with contextlib.suppress(OSError, ValueError):
-            stream.flush()
-    os._exit(code)
+    leave_now(code)
