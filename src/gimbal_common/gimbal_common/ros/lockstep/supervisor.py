@@ -20,7 +20,7 @@ if TYPE_CHECKING:
     from gimbal_common.ros.node import GimbalNode
 
 PROGRESS_PERIOD_S = 0.5  # protocol.Progress about twice a second
-POLL_PERIOD_S = 0.05  # the gate's and the supervisor's steady-clock timers
+POLL_PERIOD_S = 0.05  # the supervisor's steady-clock timer (the start gate looks more often: GATE_POLL_S)
 
 
 def fail_run(node: GimbalNode, reason: str, t_ns: int) -> None:
