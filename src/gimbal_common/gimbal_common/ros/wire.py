@@ -94,12 +94,20 @@ STAMPED: dict[str, Stamped] = {
 # message of that shape shares (frame_id, names, counts, zeroed padding): a message is then one
 # ``pack`` call of its stamp and values (field-by-field encoders cost a composed graph much of
 # its CPU: bench/README.md, a composed step).
+_U32 = struct.Struct("<I").pack
+
+
+def _string(text: str) -> bytes:
+    """A CDR string: uint32 count (its NUL included), the UTF-8 chars, NUL (aligned by the caller)."""
+    data = text.encode()
+    return _U32(len(data) + 1) + data + b"\x00"
+
+
 @cache
 def _header_bytes(frame: str) -> tuple[bytes, int]:
-    """The frame_id part of a std_msgs/Header (uint32 length, chars, NUL) and the padding that
-    aligns what follows to 8 (body offset 8 + len(part), as the stamp takes body bytes 0..7)."""
-    data = frame.encode() + b"\x00"
-    part = struct.pack("<I", len(data)) + data
+    """The frame_id part of a std_msgs/Header and the padding that aligns what follows to 8 (body
+    offset 8 + len(part), as the stamp takes body bytes 0..7)."""
+    part = _string(frame)
     return part, -(8 + len(part)) % 8
 
 
@@ -209,17 +217,16 @@ def _joint_state_layout(
     def align(n: int) -> None:
         put(bytes(-body % n))
 
-    put(struct.pack("<I", 1) + b"\x00")  # frame_id "" (a string's length counts its NUL)
+    put(_string(""))  # frame_id
     align(4)
-    put(struct.pack("<I", len(names)))
+    put(_U32(len(names)))
     for name in names:
         align(4)
-        data = name.encode() + b"\x00"
-        put(struct.pack("<I", len(data)) + data)
+        put(_string(name))
     fmt, constants = "<4siI", []
     for n in lengths:
         align(4)
-        put(struct.pack("<I", n))
+        put(_U32(n))
         if n:  # an empty float64 sequence adds no alignment
             align(8)
         fmt += f"{len(constant)}s{n}d"
@@ -292,6 +299,35 @@ def motor_current(t_ns: int, currents: Sequence[float]) -> bytes:
 def disturbance(t_ns: int, dynamic_az: float, dynamic_el: float, static_az: float, static_el: float) -> bytes:
     """Disturbance torques (N·m) per axis in ``effort``, named per DISTURBANCE_NAMES."""
     return _disturbance(t_ns, dynamic_az, dynamic_el, static_az, static_el)
+
+
+# A DiagnosticArray of one DiagnosticStatus: encapsulation, stamp, frame_id "" (uint32 1, NUL),
+# padding to 4, the status sequence's count (1), the status's level (one octet), then its strings.
+_DIAGNOSTICS_HEAD = struct.Struct("<4siII4xIc")
+
+
+def diagnostic_array(
+    t_ns: int, level: bytes, name: str, message: str, hardware_id: str, values: dict[str, object]
+) -> bytes:
+    """A diagnostic_msgs/DiagnosticArray of one DiagnosticStatus (``level`` its octet; ``values``
+    as KeyValue strings), stamped ``t_ns``, with zeroed padding."""
+    sec, nsec = divmod(t_ns, NS_PER_S)
+    parts = [_DIAGNOSTICS_HEAD.pack(_ENCAPSULATION_LE, sec, nsec, 1, 1, level)]
+    pos = _DIAGNOSTICS_HEAD.size  # from the buffer's start: the same alignment modulo 4 as the body's
+
+    def put(data: bytes) -> None:
+        nonlocal pos
+        pad = bytes(-pos % 4)
+        parts.append(pad + data)
+        pos += len(pad) + len(data)
+
+    for text in (name, message, hardware_id):
+        put(_string(text))
+    put(_U32(len(values)))
+    for key, value in values.items():
+        put(_string(str(key)))
+        put(_string(str(value)))
+    return b"".join(parts)
 
 
 # ------------------------------------------------------------------------- encode, with its reading
