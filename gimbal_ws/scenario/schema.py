@@ -3,9 +3,10 @@
 See docs/scenarios.md for the format. Profiles come in three families that differ only in the
 dimension of their quantities: angular rate (rate commands, base rates), angle (angle commands) and
 linear acceleration (base acceleration).
-"""
 
-from __future__ import annotations
+Annotations are evaluated as the classes are defined (no ``from __future__ import annotations``):
+pydantic then reads types, not strings it would have to compile and evaluate (~165 of them).
+"""
 
 import math
 from functools import cache
@@ -38,6 +39,13 @@ SCHEMA_VERSION = 1
 # locked package registers one: tests/test_scenario_files.py checks). Marked looked up.
 if pydantic_plugins._plugins is None:  # noqa: SLF001 - pydantic is pinned (requirements/*.lock)
     pydantic_plugins._plugins = {}  # noqa: SLF001
+
+
+def section() -> Any:
+    """A section's field: left out, an empty mapping validated by the enclosing model (its own
+    defaults), so the section's model needs no validator of its own (pydantic builds one per model
+    it instantiates directly: ~0.003 s each, a scenario's first validation builds the whole tree)."""
+    return Field(default_factory=dict, validate_default=True)
 
 
 def _quantity(dim: Dim) -> Any:
@@ -225,8 +233,8 @@ class ChannelCommand(Strict):
 
 
 class Commands(Strict):
-    elevation: ChannelCommand = Field(default_factory=ChannelCommand)
-    azimuth: ChannelCommand = Field(default_factory=ChannelCommand)
+    elevation: ChannelCommand = section()
+    azimuth: ChannelCommand = section()
 
 
 class RateAxes(Strict):
@@ -283,13 +291,14 @@ class Replay(Strict):
 
 
 class Base(Strict):
-    angular_rate: RateAxes = Field(default_factory=RateAxes)
-    linear_accel: AccelAxes = Field(default_factory=AccelAxes)
+    angular_rate: RateAxes = section()
+    linear_accel: AccelAxes = section()
     replay: Replay | None = None
 
     @model_validator(mode="after")
     def _replay_alone(self) -> Self:
-        if self.replay is not None and (self.angular_rate != RateAxes() or self.linear_accel != AccelAxes()):
+        given = [getattr(axes, a) for axes in (self.angular_rate, self.linear_accel) for a in "ijk"]
+        if self.replay is not None and any(p is not None for p in given):
             raise ValueError("'replay' gives the rates and accelerations: remove angular_rate/linear_accel")
         return self
 
@@ -421,13 +430,13 @@ class ScenarioSpec(Strict):
     # locked: the gimbal starts at rest relative to the base (LOS turning with it);
     # stabilized: the joints start counter-rotating so the LOS is inertially still at t = 0.
     start: Literal["locked", "stabilized"] = "locked"
-    commands: Commands = Field(default_factory=Commands)
-    base: Base = Field(default_factory=Base)
-    disturbance_torque: JointTorques = Field(default_factory=JointTorques)
-    overrides: Overrides = Field(default_factory=Overrides)
-    delays: Delays = Field(default_factory=Delays)
-    seeds: Seeds = Field(default_factory=Seeds)
-    metrics: MetricSettings = Field(default_factory=MetricSettings)
+    commands: Commands = section()
+    base: Base = section()
+    disturbance_torque: JointTorques = section()
+    overrides: Overrides = section()
+    delays: Delays = section()
+    seeds: Seeds = section()
+    metrics: MetricSettings = section()
     faults: list[FaultSpec] = []
     # the RMS LOS jitter each axis must stay within (gimbal-ws budget, docs/budget.md)
     requirement: Annotated[Angle, _check("> 0 rad", lambda v: v > 0)] | None = None
