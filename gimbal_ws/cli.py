@@ -71,6 +71,13 @@ def main(argv: list[str] | None = None) -> int:
     verb = next((w for w in words if not w.startswith("-")), None)
     parser = build_parser(verb if verb in VERBS else None)
     args = parser.parse_args(argv)
+    code = _verb(args)
+    startup.done(code)  # a verb that asked to: the process ends here (gimbal_ws.common.startup)
+    return code
+
+
+def _verb(args: argparse.Namespace) -> int:
+    """The verb's exit code; a user's mistake or a failed run printed, never a traceback."""
     try:
         return int(args._module.run(args) or 0)
     except UserError as exc:

@@ -66,3 +66,41 @@ def test_the_collector_paused_and_frozen_only_in_a_commands_process():
     assert command["frozen"] > 10_000 and command["at_exit"] >= 1000  # numpy's, the run's
     caller = _run("COMMAND = False\n" + _LOADING, _env())
     assert caller == {"paused": False, "frozen": 0, "enabled": True, "at_exit": 0}
+
+
+_DONE = """
+import atexit, sys, threading
+from gimbal_ws.common import startup
+if COMMAND:
+    startup.command_process()
+if LEAVE:
+    startup.leave_when_done()
+atexit.register(lambda: print("exit handler"))
+if THREAD:
+    stop = threading.Event()
+    threading.Thread(target=stop.wait, args=(5,)).start()
+print("before")  # left in stdout's buffer (a pipe)
+startup.done(3)
+print("returned")
+if THREAD:
+    stop.set()
+"""
+
+
+def _done(command: bool, leave: bool, thread: bool = False) -> tuple[int, list[str]]:
+    head = f"COMMAND, LEAVE, THREAD = {command}, {leave}, {thread}\n"
+    out = subprocess.run(
+        [sys.executable, "-c", head + _DONE], env=_env(), capture_output=True, text=True, timeout=60
+    )
+    return out.returncode, out.stdout.splitlines()
+
+
+def test_a_command_that_asked_to_leave_ends_at_done_with_its_code_and_its_exit_handlers_run():
+    assert _done(command=True, leave=True) == (3, ["before", "exit handler"])
+
+
+def test_done_leaves_every_other_process_and_one_with_a_thread_alive_as_it_was():
+    as_python = (0, ["before", "returned", "exit handler"])
+    assert _done(command=True, leave=False) == as_python
+    assert _done(command=False, leave=True) == as_python
+    assert _done(command=True, leave=True, thread=True) == as_python

@@ -186,6 +186,8 @@ def _run(args: argparse.Namespace, t0: float) -> int:
         if args.engine == "core":  # what the run imports as it starts
             import gimbal_ws.engine.run  # noqa: F401
             import gimbal_ws.recording.writer  # noqa: F401
+
+            startup.leave_when_done()  # the recordings are closed when the verb returns
     out = args.out or default_out(configs[0].scenario)
     refuse_or_replace(out, {c.run_name for c in configs}, args.force)
     composed, jobs = graph_and_jobs(args, len(configs))

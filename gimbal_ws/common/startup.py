@@ -21,10 +21,12 @@
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import gc
 import os
 import sys
+import threading
 from collections.abc import Iterator
 
 # what OpenBLAS reads for its thread count at load, in its order
@@ -32,6 +34,7 @@ THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS
 
 _command = False  # this process is a gimbal-ws command (command_process), not a caller of cli.main
 _loaded = False  # the command loaded through ``loading``
+_leave = False  # the verb's work ends when it returns (``leave_when_done``)
 
 
 @contextlib.contextmanager
@@ -88,3 +91,22 @@ def exiting() -> None:
     are still freed as the modules are cleared, and atexit handlers run."""
     if _loaded:
         gc.freeze()
+
+
+def leave_when_done() -> None:
+    """The verb's work ends when it returns (nothing of it runs or is written afterwards): its
+    command's process then ends at once (``done``)."""
+    global _leave  # noqa: PLW0603
+    _leave = True
+
+
+def done(code: int) -> None:
+    """After the verb returned ``code``: in a command's own process whose verb asked to
+    (``leave_when_done``) and where no other thread is alive, the exit handlers run and the process
+    ends with ``code``, without the interpreter's teardown; otherwise nothing."""
+    if not (_command and _leave) or threading.active_count() > 1:
+        return
+    from gimbal_common.process_exit import leave_now  # (the parser imports none of gimbal_common)
+
+    atexit._run_exitfuncs()  # noqa: SLF001 - what the interpreter's exit runs first
+    leave_now(code)
