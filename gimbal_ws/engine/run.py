@@ -97,18 +97,27 @@ def message_plan(config: RunConfig, objs: RunObjects) -> list[tuple[str, bytes]]
     return plan
 
 
-def encode_stream(topic: str, template: bytes, tr: RunTraces, stamps_ns, steps: slice = slice(None)) -> Any:
-    """Every step's message of one stream (of ``steps`` only: ``stamps_ns`` are theirs), (n, L)
-    uint8: the template's layout filled with the traces' values of the fields
-    ``gimbal_ws.rundata.layout`` maps to that topic."""
+def stream_layout(topic: str, template: bytes) -> Any:
+    """The bulk layout (gimbal_ws.recording.bulk) of a stream's messages, from its template."""
     from gimbal_common.ros.ports import RECORDED as TOPICS
 
     from gimbal_ws.recording.bulk import layout_of
-    from gimbal_ws.rundata import layout as schema
 
     layout = layout_of(TOPICS[topic], template)
     if layout is None:
         raise ValueError(f"{topic}: no bulk layout for the template {template.hex()}")
+    return layout
+
+
+def encode_stream(
+    topic: str, template: bytes, tr: RunTraces, stamps_ns, steps: slice = slice(None), layout: Any = None
+) -> Any:
+    """Every step's message of one stream (of ``steps`` only: ``stamps_ns`` are theirs), (n, L)
+    uint8: the template's layout (``layout``, else found from it) filled with the traces' values of
+    the fields ``gimbal_ws.rundata.layout`` maps to that topic."""
+    from gimbal_ws.rundata import layout as schema
+
+    layout = layout or stream_layout(topic, template)
     values = {}
     for f in schema.fields_of(topic):
         data = getattr(tr, f.name)
@@ -143,13 +152,15 @@ def _record(config: RunConfig, objs: RunObjects, tr: RunTraces, path: Path) -> N
             for topic, _ in plan:
                 writer.add_topic(topic, TOPICS[topic], offered(topic))
             if unsent is None:
-                for topic, template in plan:
-                    first = encode_stream(topic, template, tr, stamps[:1], slice(0, 1))
+                layouts = [stream_layout(topic, template) for topic, template in plan]  # once a stream
+                for (topic, template), layout in zip(plan, layouts, strict=True):
+                    first = encode_stream(topic, template, tr, stamps[:1], slice(0, 1), layout)
                     writer.write(topic, first[0].tobytes(), 0, 0)
                 for k in range(1, n, SLAB_STEPS):  # the same bytes as one block (write_block)
                     steps = slice(k, min(n, k + SLAB_STEPS))
                     payloads = [
-                        encode_stream(topic, template, tr, stamps[steps], steps) for topic, template in plan
+                        encode_stream(topic, template, tr, stamps[steps], steps, layout)
+                        for (topic, template), layout in zip(plan, layouts, strict=True)
                     ]
                     writer.write_block([t for t, _ in plan], payloads, stamps[steps])
             else:  # a gyro_dropout: what the nodes did not send, or sent empty, message by message

@@ -174,6 +174,24 @@ class ChunkPipeline:
                 self._pool = None
 
 
+class _PackedChunkIndex(ChunkIndex):
+    """A ChunkIndex written in one piece: the bytes ``ChunkIndex.write`` writes field by field
+    (~30 calls of the record builder each: the summary of a 20 s run holds 131)."""
+
+    def write(self, stream: Any) -> None:
+        offsets = self.message_index_offsets
+        name = self.compression.encode()
+        body = struct.pack(
+            f"<QQQQI{'HQ' * len(offsets)}QI{len(name)}sQQ",
+            self.message_start_time, self.message_end_time, self.chunk_start_offset, self.chunk_length,
+            10 * len(offsets), *(v for pair in offsets.items() for v in pair), self.message_index_length,
+            len(name), name, self.compressed_size, self.uncompressed_size,
+        )  # fmt: skip
+        stream.start_record(Opcode.CHUNK_INDEX)
+        stream.write(body)
+        stream.finish_record()
+
+
 def _write_chunk(
     stream: BinaryIO,
     name: bytes,
@@ -202,7 +220,7 @@ def _write_chunk(
     stream.write(b"".join(index_records))
     stream.flush()
     chunk_indices.append(
-        ChunkIndex(
+        _PackedChunkIndex(
             message_start_time=lo,
             message_end_time=hi,
             chunk_start_offset=chunk_start,

@@ -377,24 +377,26 @@ class RunWriter:
         if n == 0 or m == 0:
             return
         sizes = np.array([MESSAGE_OVERHEAD + p.shape[1] for p in payloads], dtype=np.int64)
-        records = np.empty((n, int(sizes.sum())), dtype=np.uint8)
+        width = int(sizes.sum())
+        records = np.empty((n, width), dtype=np.uint8)
         per_step = {t: topics.count(t) for t in topics}
         rank: dict[str, int] = {}
         off = 0
+        steps = np.arange(n, dtype=np.uint64)
         for j, (topic, payload) in enumerate(zip(topics, payloads, strict=True)):
             if payload.shape[0] != n or payload.dtype != np.uint8:
                 got = f"{payload.shape} {payload.dtype}"
                 raise ValueError(f"payload {j} ({topic}): expected ({n}, L) uint8, got {got}")
-            head = np.empty(n, dtype=MESSAGE_HEAD)
+            # the stream's record heads, a view into ``records`` (filled in place)
+            head = np.ndarray((n,), dtype=MESSAGE_HEAD, buffer=records, offset=off, strides=(width,))
             head["opcode"] = Opcode.MESSAGE
             head["length"] = sizes[j] - 9
             head["channel"] = self._channels[topic]
             first = self._info.topics[topic].count + rank.get(topic, 0)
-            head["sequence"] = first + per_step[topic] * np.arange(n, dtype=np.uint64)
+            head["sequence"] = first + per_step[topic] * steps
             head["log_time"] = logs[:, j]
             head["publish_time"] = logs[:, j]
             rank[topic] = rank.get(topic, 0) + 1
-            records[:, off : off + MESSAGE_OVERHEAD] = head.view(np.uint8).reshape(n, MESSAGE_OVERHEAD)
             records[:, off + MESSAGE_OVERHEAD : off + sizes[j]] = payload
             off += int(sizes[j])
         for topic, count in per_step.items():
