@@ -98,7 +98,8 @@ class ChunkPipeline:
     stream. The chunk indexes go to ``chunk_indices`` and the counts to ``statistics`` (the mcap
     writer's own, for its summary), as its chunk finalizing does; the stream is flushed after each
     chunk written (a killed writer keeps every chunk written; those of its last block not yet
-    settled are lost with it, as its open chunk is)."""
+    settled are lost with it, as its open chunk is). A chunk the writer closed itself (``add``: its
+    open chunk, closed within a block) is compressed with the next block's chunks."""
 
     def __init__(
         self,
@@ -114,7 +115,15 @@ class ChunkPipeline:
         self._chunk_indices = chunk_indices
         self._statistics = statistics
         self._pool: ThreadPoolExecutor | None = None
-        self._pending: list[tuple] = []  # per submitted block: what settle writes
+        # per chunk, in file order: (records to compress, message log times, channel ids, index records)
+        self._added: list[tuple[Any, np.ndarray, list[int], list[bytes]]] = []
+        self._pending: list[tuple] = []  # per chunk started: what settle writes, and its compression
+
+    def add(self, records: bytes, start: int, end: int, ids: list[int], index_records: list[bytes]) -> None:
+        """One chunk: its Message (and other) records, its messages logged from ``start`` to
+        ``end``, its MessageIndex records (of channels ``ids``); compressed with the next block
+        (``submit``) or by ``settle``."""
+        self._added.append((records, np.array([start, end], dtype=np.int64), ids, index_records))
 
     def submit(
         self,
@@ -130,39 +139,50 @@ class ChunkPipeline:
         ``flat`` the Message records (left unchanged until settled), message i at
         ``flat[starts[i]:ends[i]]`` on ``channels[i]`` (repeating with ``period``, see
         message_indexes) logged at ``logs[i]``. The blocks submitted before are written first."""
-        self.settle()
-        spans = [(int(starts[first]), int(ends[last])) for first, last in bounds]
-        compress = self._compress
+        self._write(self._pending)
+        chunks = self._added
+        self._added = []
+        for first, last in bounds:
+            chunks.append((memoryview(flat[int(starts[first]) : int(ends[last])]), logs[first : last + 1]))
+        results = self._start([c[0] for c in chunks])
+        indexes = message_indexes(channels, logs, starts, bounds, period)  # while the chunks compress
+        indexes = [(c[2], c[3]) for c in chunks[: len(chunks) - len(indexes)]] + indexes
+        self._pending = [
+            (c[0], c[1], ids, records, result)
+            for c, (ids, records), result in zip(chunks, indexes, results, strict=True)
+        ]
 
-        def packed(span: tuple[int, int]) -> tuple[bytes, int]:
-            records = memoryview(flat[span[0] : span[1]])
-            return compress(records), zlib.crc32(records)
+    def _start(self, data: list[Any]) -> list[Future]:
+        """The compressed records and CRC32 of each of ``data``: on the threads when more than one."""
 
-        if COMPRESS_THREADS > 1 and len(spans) > 1:
+        def packed(records: Any) -> tuple[bytes, int]:
+            return self._compress(records), zlib.crc32(records)
+
+        if COMPRESS_THREADS > 1 and len(data) > 1:
             if self._pool is None:
                 self._pool = ThreadPoolExecutor(COMPRESS_THREADS, "mcap-chunk")
-            results: Any = [self._pool.submit(packed, span) for span in spans]
-        else:
-            results = None
-        indexes = message_indexes(channels, logs, starts, bounds, period)  # while the chunks compress
-        if results is None:  # one thread: compressed now
-            results = [Future() for _ in spans]
-            for fut, span in zip(results, spans, strict=True):
-                fut.set_result(packed(span))
-        self._pending.append((bounds, spans, indexes, results, logs))
+            return [self._pool.submit(packed, d) for d in data]
+        results = [Future() for _ in data]
+        for fut, d in zip(results, data, strict=True):
+            fut.set_result(packed(d))
+        return results
 
     def settle(self) -> None:
-        """Write every submitted chunk (waiting for its compression) in order."""
+        """Write every chunk submitted or added (waiting for its compression) in order."""
         pending, self._pending = self._pending, []
+        added, self._added = self._added, []
+        self._write(pending)
+        results = self._start([c[0] for c in added])
+        self._write([(*c, result) for c, result in zip(added, results, strict=True)])
+
+    def _write(self, chunks: list[tuple]) -> None:
         name = self._compression.encode()
-        for bounds, spans, indexes, results, logs in pending:
-            for (first, last), (base, stop), (ids, index_records), result in zip(
-                bounds, spans, indexes, results, strict=True
-            ):
-                data, crc = result.result()
-                _write_chunk(self._stream, name, logs[first : last + 1], stop - base, data, crc, ids,
-                             index_records, self._chunk_indices, self._compression)  # fmt: skip
-                self._statistics.chunk_count += 1
+        for records, logs, ids, index_records, result in chunks:
+            data, crc = result.result()
+            _write_chunk(self._stream, name, logs, len(records), data, crc, ids, index_records,
+                         self._chunk_indices, self._compression)  # fmt: skip
+            self._statistics.chunk_count += 1
+        chunks.clear()
 
     def close(self) -> None:
         """Settle, and end the compression threads."""

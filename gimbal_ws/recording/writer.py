@@ -26,6 +26,7 @@ from gimbal_common.ros.ports import DERIVED
 from gimbal_common.ros.topics import JOINT_STATES, TF
 from gimbal_common.ros.wire import stamp_ns
 from gimbal_common.timebase import NS_PER_S
+from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
 from mcap.records import MessageIndex
 from mcap.writer import CompressionType
@@ -431,8 +432,30 @@ class RunWriter:
             self._pending += int(ends[last]) - base
             first = last + 1
             if self._pending >= self._chunk_bytes:
-                self.flush()
+                self._close_open_chunk()
         self._write_direct(direct, flat, starts, ends, channels, flat_logs, m)
+
+    def _close_open_chunk(self) -> None:
+        """Close the open chunk within a block: its records, times and message indexes, as the mcap
+        writer finalizes them, handed to the chunk pipeline (compressed with the block's next
+        chunks, on its threads, and written in order); ``flush`` where the mcap writer holds
+        records of its own to write first."""
+        if self._mcap._Writer__record_builder.count:  # noqa: SLF001 - mcap is pinned (requirements.lock)
+            self.flush()
+            return
+        builder = self._mcap._Writer__chunk_builder  # noqa: SLF001
+        if builder.num_messages:
+            ids, index_records = [], []
+            for cid, index in builder.message_indices.items():  # mcap's order
+                record = RecordBuilder()
+                index.write(record)
+                ids.append(cid)
+                index_records.append(record.end())
+            start, end = builder.message_start_time, builder.message_end_time
+            self._chunks.add(builder.end(), start, end, ids, index_records)
+            builder.reset()
+        self._pending = 0
+        self._last_flush = time.monotonic()
 
     def _write_direct(
         self, bounds: list[tuple[int, int]], flat, starts, ends, channels, logs, period
