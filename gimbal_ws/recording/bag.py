@@ -75,9 +75,14 @@ class BagInfo:
     def to_yaml(self) -> str:
         return dump_yaml(self.to_dict(), sort_keys=False, default_flow_style=False)
 
-    def write_metadata_yaml(self, bag_dir: Path) -> Path:
+    def metadata_yaml(self) -> str:
+        """The text of ``metadata.yaml``."""
+        return dump_yaml({"rosbag2_bagfile_information": self.to_dict()}, sort_keys=False)
+
+    def write_metadata_yaml(self, bag_dir: Path, text: str | None = None) -> Path:
+        """``metadata.yaml`` (``text``: its ``metadata_yaml()``, rendered before) written whole."""
         path = bag_dir / "metadata.yaml"
         tmp = path.with_suffix(".yaml.tmp")
-        tmp.write_text(dump_yaml({"rosbag2_bagfile_information": self.to_dict()}, sort_keys=False))
+        tmp.write_text(self.metadata_yaml() if text is None else text)
         tmp.replace(path)
         return path

@@ -645,16 +645,15 @@ class RunWriter:
         """Write the rosbag2 record, summary and index, then ``metadata.yaml``; returns the counts."""
         if self._closed:
             return self.counts()
-        self._drain()
+        self._drain()  # every message counted: the bag's texts are final, rendered while the last
+        serialized, document = self._info.to_yaml(), self._info.metadata_yaml()  # chunks compress
         self._chunks.close()
-        self._mcap.add_metadata(
-            "rosbag2", {"serialized_metadata": self._info.to_yaml(), "ROS_DISTRO": ROS_DISTRO}
-        )
+        self._mcap.add_metadata("rosbag2", {"serialized_metadata": serialized, "ROS_DISTRO": ROS_DISTRO})
         self._mcap.finish()
         self._file.flush()
         self._file.close()
         self._closed = True
-        self._info.write_metadata_yaml(self.path)
+        self._info.write_metadata_yaml(self.path, document)
         return self.counts()
 
     @property
