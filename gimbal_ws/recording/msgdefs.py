@@ -61,7 +61,8 @@ def normalize_type(type_name: str) -> str:
     raise ValueError(f"not a ROS message type name: {type_name!r} (expected pkg/msg/Type)")
 
 
-def _share_dir(package: str) -> Path:
+@cache
+def _share_dir(package: str) -> Path:  # a process's ament index does not change (~20 lookups a run)
     os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
     from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 
