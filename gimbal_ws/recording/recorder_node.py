@@ -28,7 +28,7 @@ from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 
 import rclpy
-from gimbal_common.ros import ports
+from gimbal_common.ros import ports, scheduling
 from gimbal_common.ros.process import STOP_POLL_S, StopFlag, exit_process
 from gimbal_common.ros.typesupport import skip_generator
 from gimbal_common.ros.wire import stamp_ns
@@ -392,6 +392,8 @@ def main(argv: list[str] | None = None) -> int:
     # EventsExecutor driven by spin_once: the fastest way this rclpy takes messages (bench/).
     executor = EventsExecutor()
     executor.add_node(node)
+    # its Fast DDS threads wake on every message of the graph: never at the cost of a running node
+    scheduling.batch_middleware_threads()
     try:
         while not stop.should_stop():
             executor.spin_once(timeout_sec=STOP_POLL_S)

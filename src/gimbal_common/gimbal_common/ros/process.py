@@ -26,6 +26,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from gimbal_common import protocol
 from gimbal_common.process_exit import leave_now
+from gimbal_common.ros import scheduling
 from gimbal_common.ros.clocks import steady_clock
 from gimbal_common.ros.errors import NodeConfigError
 from gimbal_common.ros.lifeline import CHECK_PERIOD_S, Lifeline, tie_to_parent
@@ -221,6 +222,8 @@ def run_nodes(
                 if node.has_parameter("executor"):
                     executor_kind = node.get_parameter("executor").value
         executor = make_executor(executor_kind)
+        if nodes and all(getattr(node, "mode", "") == "lockstep" for node in nodes):
+            scheduling.batch_middleware_threads()  # realtime nodes keep their policy (enter_realtime)
         before_finish = attach(executor) if attach is not None else None
         code = spin_nodes(nodes, executor, stop, before_finish=before_finish)
         executor.shutdown()

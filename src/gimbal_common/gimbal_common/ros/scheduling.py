@@ -16,6 +16,12 @@ on a real-time policy without blocking: past ``RT_SOFT_LIMIT_US`` the kernel sen
 which the process goes back to the normal policy for the rest of its life and says so; past
 ``RT_HARD_LIMIT_US`` (a handler that could not run) it is killed. A 1 kHz node blocks every period,
 far below either.
+
+Lockstep has the opposite need (``batch_middleware_threads``): no deadline, only a step's messages,
+each of which wakes a Fast DDS thread (the shared-memory receiver, the event thread that restarts
+and cancels a reliable writer's heartbeat timer per sample and acknowledgement). Under the normal
+policy each wake-up preempts the thread that caused it, on the CPU the two share (bench/README.md,
+"One process per node: where a step's time goes").
 """
 
 from __future__ import annotations
@@ -63,6 +69,34 @@ def set_fifo_priority(priority: int) -> str | None:
     except OSError as exc:
         return exc.strerror or str(exc)
     return None
+
+
+# Fast DDS names the threads it starts dds.<job>.<n>: dds.ev (timed events), dds.shm (a shared-memory
+# port's receiver), dds.udp (a UDP receiver), ...
+MIDDLEWARE_THREAD_PREFIX = "dds."
+
+
+def batch_middleware_threads() -> int:
+    """Move this process's Fast DDS threads (``MIDDLEWARE_THREAD_PREFIX``) to SCHED_BATCH; returns
+    how many. A SCHED_BATCH thread that wakes up does not preempt the running thread: it runs when
+    that one blocks (a lockstep node waiting for its next input) or at the scheduler's tick, and
+    several wake-ups before it runs are one switch. Measured on the one-process-per-node lockstep
+    graph: ~20 context switches a step fewer in the plant's process and about a third of the
+    graph's CPU a step (bench/README.md). Threads started later keep the normal policy; a thread
+    that ended meanwhile, or a platform without SCHED_BATCH, is left alone."""
+    if not hasattr(os, "SCHED_BATCH"):
+        return 0
+    moved = 0
+    for tid in _threads():
+        try:
+            with open(f"/proc/self/task/{tid}/comm") as f:
+                name = f.read().strip()
+            if name.startswith(MIDDLEWARE_THREAD_PREFIX):
+                os.sched_setscheduler(tid, os.SCHED_BATCH, os.sched_param(0))
+                moved += 1
+        except OSError:
+            continue
+    return moved
 
 
 def set_normal_priority() -> None:
