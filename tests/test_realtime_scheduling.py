@@ -77,3 +77,34 @@ def test_a_real_time_process_that_never_blocks_goes_back_to_normal_priority():
 def test_priority_zero_leaves_the_process_alone():
     proc = subprocess.run([sys.executable, "-c", _CHILD, "0"], capture_output=True, text=True, timeout=30)
     assert proc.returncode == 0 and proc.stdout.strip() == "normal (realtime_priority 0)"
+
+
+_BATCH_CHILD = """
+import os, threading
+from gimbal_common.ros import scheduling
+names, ready, done = ["dds.shm.7411", "dds.ev.0", "worker"], threading.Barrier(4), threading.Event()
+def run(name):
+    with open(f"/proc/self/task/{threading.get_native_id()}/comm", "w") as f:
+        f.write(name)
+    ready.wait()
+    done.wait()
+threads = [threading.Thread(target=run, args=(n,)) for n in names]
+for t in threads:
+    t.start()
+ready.wait()
+print(scheduling.batch_middleware_threads())
+for tid in sorted(os.listdir("/proc/self/task")):
+    with open(f"/proc/self/task/{tid}/comm") as f:
+        print(f.read().strip(), os.sched_getscheduler(int(tid)) == os.SCHED_BATCH)
+done.set()
+"""
+
+
+@pytest.mark.skipif(not hasattr(os, "SCHED_BATCH"), reason="no SCHED_BATCH on this platform")
+def test_lockstep_moves_only_the_middlewares_threads_to_sched_batch():
+    proc = subprocess.run([sys.executable, "-c", _BATCH_CHILD], capture_output=True, text=True, timeout=30)
+    assert proc.returncode == 0, proc.stderr
+    moved, *threads = proc.stdout.splitlines()
+    assert moved == "2"
+    batch = {line.rsplit(" ", 1)[0] for line in threads if line.endswith(" True")}
+    assert batch == {"dds.ev.0", "dds.shm.7411"} and len(threads) == 4  # the main thread and worker stay
