@@ -222,8 +222,11 @@ def run_nodes(
                 if node.has_parameter("executor"):
                     executor_kind = node.get_parameter("executor").value
         executor = make_executor(executor_kind)
-        if nodes and all(getattr(node, "mode", "") == "lockstep" for node in nodes):
-            scheduling.batch_middleware_threads()  # realtime nodes keep their policy (enter_realtime)
+        if len(nodes) == 1 and getattr(nodes[0], "mode", "") == "lockstep":
+            # Every message of its steps goes through Fast DDS's threads. Not for realtime nodes
+            # (they keep enter_realtime's policy) nor composed ones (their loop is in-process,
+            # gimbal_common.ros.inprocess: nothing to gain, and paired runs showed none).
+            scheduling.batch_middleware_threads()
         before_finish = attach(executor) if attach is not None else None
         code = spin_nodes(nodes, executor, stop, before_finish=before_finish)
         executor.shutdown()
