@@ -80,10 +80,9 @@ def batch_middleware_threads() -> int:
     """Move this process's Fast DDS threads (``MIDDLEWARE_THREAD_PREFIX``) to SCHED_BATCH; returns
     how many. A SCHED_BATCH thread that wakes up does not preempt the running thread: it runs when
     that one blocks (a lockstep node waiting for its next input) or at the scheduler's tick, and
-    several wake-ups before it runs are one switch. Measured on the one-process-per-node lockstep
-    graph: ~20 context switches a step fewer in the plant's process and about a third of the
-    graph's CPU a step (bench/README.md). Threads started later keep the normal policy; a thread
-    that ended meanwhile, or a platform without SCHED_BATCH, is left alone."""
+    several wake-ups before it runs are one switch (what it saves the one-process-per-node lockstep
+    graph: bench/README.md). Threads started later keep the normal policy; a thread that ended
+    meanwhile, or a platform without SCHED_BATCH, is left alone."""
     if not hasattr(os, "SCHED_BATCH"):
         return 0
     moved = 0
