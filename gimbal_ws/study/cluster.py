@@ -15,6 +15,18 @@ from gimbal_ws.common.startup import environment
 WORKER_PRELOAD = ("distributed", "gimbal_ws.study.worker_start")
 HERE = "here"  # the name of the local cluster's worker in this process (dask_client(here=True))
 
+# The local cluster's own bookkeeping, made rarer: every server (the scheduler and this process's
+# worker and nanny share one event loop with the worker thread here) samples its worker thread's
+# stack every 10 ms for a profile, wakes every 20 ms to time its loop and every 0.5 s reads psutil's
+# process, disk and network counters, all for a dashboard the study does not start. In a 2-worker
+# study they took ~15 % of a core and each wake-up takes the GIL from this process's worker thread.
+# The memory monitors (a worker paused or restarted near its limit) keep their period.
+QUIET = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "500ms",  # a blocked loop is still reported (after 3 s)
+    "distributed.admin.system-monitor.interval": "5s",
+}
+
 
 def local_workers(workers: int | None, scheduler: str | None) -> int:
     """Workers of a study run here: ``workers``, by default one per core (0 at a scheduler)."""
@@ -54,7 +66,7 @@ def dask_client(workers: int, scheduler: str | None, here: bool = False) -> Iter
         if scheduler is None:
             # for the cluster's life (a worker the nanny restarts is started the same way)
             method = {"distributed.worker.multiprocessing-method": start_method()}
-            scope.enter_context(dask.config.set(method))
+            scope.enter_context(dask.config.set({**method, **QUIET}))  # the nanny passes it on
             # no dashboard; the scheduler's HTTP routes (health) on a free local port: on 8787,
             # when taken (another study, any Dask), Dask warns on the command's stderr
             cluster = LocalCluster(
