@@ -82,10 +82,11 @@ def run(args: argparse.Namespace) -> int:
     # not walk the objects of numba, pandas, Dask and matplotlib again (over half a second)
     with startup.loading():
         from gimbal_ws.study.cluster import start_workers
+
+        if args.only is None and args.engine != "graph":
+            start_workers(args.workers, args.scheduler)  # beside the study's imports and loading
         from gimbal_ws.study.spec import load_study
 
-    if args.only is None and args.engine != "graph":
-        start_workers(args.workers, args.scheduler)  # beside the study's loading
     study = load_study(args.study)
     out = args.out or Path("studies_out") / study.name
     if args.record and args.only is None:
