@@ -19,9 +19,8 @@ HERE = "here"  # the name of the local cluster's worker in this process (dask_cl
 # worker and nanny share one event loop with the worker thread here) samples its worker thread's
 # stack every 10 ms for a profile, wakes every 20 ms to time its loop and every 0.5 s reads psutil's
 # process, disk and network counters, all for a dashboard the study does not start. In a 2-worker
-# study they were most of the CPU of both processes' event loops (4-5 s and 2.5-3.4 s of a
-# 1000-run study on a loaded machine; ~1 s and ~0.5 s without), and each of their wake-ups takes
-# the GIL from this process's worker thread.
+# study they were most of the CPU of both processes' event loops (bench/README.md), and each of
+# their wake-ups takes the GIL from this process's worker thread.
 # The memory monitors (a worker paused or restarted near its limit) keep their period.
 QUIET = {
     "distributed.worker.profile.enabled": False,
