@@ -71,6 +71,35 @@ def test_shared_values_are_read_only_and_keys_tell_types_apart() -> None:
     assert list(memo._items) == [1, 2] and memo.get(1, lambda: -1) == 10
 
 
+def test_parameter_objects_built_from_the_last_equal_those_built_whole() -> None:
+    """memo.params builds a dict of the last one's names from the last object (its changed
+    sections only): the same objects as from_flat, and the same refusals, a value of another type
+    (1.0 for an int) counting as a change."""
+    from gimbal_plant.params import ParameterError, PlantParams
+
+    _clear()
+    base = memo.flat_defaults(PlantParams)
+    runs = [
+        {"inner.cg_offset": 0.0007},
+        {"inner.cg_offset": 0.0008, "motor.elevation.resistance": 4.6},
+        {"inner.cg_offset": 0.0008, "motor.elevation.resistance": -4.6},  # refused
+        {"integrator.substeps": 2},
+        {"integrator.substeps": 2.0},  # refused: 2.0 == 2, but a count is an int
+        {"motor.elevation.rotor_inertia": 0.01},  # refused by the plant's own rule (triangle)
+        {"inner.cg_offset": 0.0009},
+    ]
+    for changes in runs:
+        flat = {**base, **changes}
+        try:
+            whole = PlantParams.from_flat(dict(flat), source="s")
+        except ParameterError as exc:
+            with pytest.raises(ParameterError) as info:
+                memo.params(PlantParams, flat, "s")
+            assert str(info.value) == str(exc)
+            continue
+        assert memo.params(PlantParams, flat, "s") == whole
+
+
 def test_rows_filled_ahead_along_the_last_route_change_no_number(monkeypatch) -> None:
     """A run of another plant (its rows filled before the loop along the route the first run
     passed) equals that run in a fresh state, its loop stopping for few rows (a fresh run's stops

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -69,6 +70,49 @@ def test_refused_with_field_and_rule(override: dict, field: str, rule: str) -> N
     assert rule in err.rule, err
     assert str(err).startswith("test.yaml: " + field)
     assert isinstance(err, ValueError)
+
+
+# an earlier plant that the cases below change (as a study's run changes the one before it)
+EARLIER = {"inner.cg_offset": 0.0007, "motor.elevation.resistance": 4.7, "initial.elevation_rate": 0.1}
+
+
+@pytest.mark.parametrize(("override", "field", "rule"), BAD)
+def test_with_flat_refuses_what_from_flat_refuses(override: dict, field: str, rule: str) -> None:
+    """Changing an earlier object's names (only their sections built again) refuses exactly what
+    building the whole from its merged names refuses, with the same message."""
+    earlier = PlantParams.from_flat(EARLIER)
+    with pytest.raises(ParameterError) as whole:
+        PlantParams.from_flat({**EARLIER, **override}, source="test.yaml")
+    with pytest.raises(ParameterError) as changed:
+        earlier.with_flat(override, source="test.yaml")
+    assert str(changed.value) == str(whole.value)
+    assert (changed.value.field, changed.value.rule) == (whole.value.field, whole.value.rule)
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {},
+        {"inner.cg_offset": 0.0009},
+        {"inner.inertia": [0.0062, 0.0104, 0.0062, 2.0e-4, 1.0e-4, 0.0], "motor.azimuth.resistance": 4.4},
+        {"initial.elevation": 0.2, "limits.elevation.travel": 1.0, "integrator.substeps": 2},
+        {"motor.elevation.resistance": 4.5, "structure.elevation.frequency": 80.0},
+        # two refusals: the first section in field order is the one reported, either way
+        {"motor.elevation.resistance": -1.0, "inner.mass": -1.0},
+        {"initial.elevation": 1.5, "limits.elevation.travel": 1.0},
+    ],
+)
+def test_with_flat_equals_from_flat(changes: dict) -> None:
+    earlier = PlantParams.from_flat(EARLIER)
+    try:
+        whole = PlantParams.from_flat({**EARLIER, **changes}, source="s")
+    except ParameterError as exc:
+        with pytest.raises(ParameterError, match="^" + re.escape(str(exc)) + "$"):
+            earlier.with_flat(changes, source="s")
+        return
+    changed = earlier.with_flat(changes, source="s")
+    assert changed == whole and changed.to_flat() == whole.to_flat()
+    assert (changed is earlier) == (not changes)
 
 
 def test_yaml_file_errors(tmp_path: Path) -> None:

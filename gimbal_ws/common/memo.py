@@ -50,6 +50,10 @@ class Memo:
         self._items.move_to_end(key)
         return value
 
+    def find(self, key: Hashable) -> Any:
+        """The value kept for ``key``, or None."""
+        return self._items.get(key)
+
     def put(self, key: Hashable, value: Any) -> None:
         """Keep ``value`` for ``key`` (in place of any value it had)."""
         self._items[key] = value
@@ -68,8 +72,36 @@ _PARAMS = Memo(64)
 
 def params(cls: type, flat: dict[str, Any], source: str) -> Any:
     """``cls.from_flat(flat, source)``: the same object for equal dicts (a refused dict raises every
-    time)."""
-    return _PARAMS.get((cls, freeze(flat)), lambda: cls.from_flat(dict(flat), source=source))
+    time). A dict of the same names as the last one built of ``cls`` is built from that object
+    (``with_flat`` of the names whose values changed, with their types: a study's runs differ in a
+    few parameters), so only its changed sections are validated again."""
+    key = (cls, freeze(flat))
+
+    def make() -> Any:
+        items, last = key[1][1], _PARAMS.find((cls, "last"))
+        changes = None if last is None else _changes(last[0], items, flat)
+        if changes is None:
+            obj = cls.from_flat(dict(flat), source=source)
+        else:
+            obj = last[1].with_flat(changes, source=source)
+        _PARAMS.put((cls, "last"), (items, obj))  # the last object built of cls, with its dict's items
+        return obj
+
+    return _PARAMS.get(key, make)
+
+
+def _changes(before: tuple, items: tuple, flat: dict[str, Any]) -> dict[str, Any] | None:
+    """The entries of ``flat`` (frozen: ``items``) whose value or type differs from ``before``'s
+    (the same names, sorted alike), or None when the names differ."""
+    if len(before) != len(items):
+        return None
+    changes = {}
+    for (old_name, old), (name, new) in zip(before, items, strict=True):
+        if old_name != name or name not in flat:
+            return None
+        if old != new:
+            changes[name] = flat[name]
+    return changes
 
 
 def flat_defaults(cls: type) -> dict[str, Any]:

@@ -153,6 +153,21 @@ def _flat_units(cls: type, prefix: str) -> dict[str, str]:
     return out
 
 
+@functools.cache
+def _section_names(cls: type, prefix: str) -> frozenset[str]:
+    """Every flat name of ``cls`` under ``prefix`` (those of its nested sections too), once per
+    class and prefix."""
+    out: set[str] = set()
+    hints = _type_hints(cls)
+    for f in dataclasses.fields(cls):  # type: ignore[arg-type]
+        name = f"{prefix}{_flat_name(f)}"
+        if f.metadata.get("nested"):
+            out |= _section_names(hints[f.name], f"{name}.")
+        else:
+            out.add(name)
+    return frozenset(out)
+
+
 def resolve_type_hints() -> None:
     """Resolve every params class's field types now (``_type_hints``): a fork server does it once
     for the node processes it forks (``gimbal_ws.graph.spawner.warm``)."""
@@ -198,8 +213,29 @@ class FlatParams:
             raise ParameterError(unknown, f"unknown parameter (known: {known})", source)
         return obj
 
+    def with_flat(self: T, changes: Mapping[str, object], source: str = "<dict>") -> T:
+        """This object with the flat names in ``changes`` set: ``from_flat`` of this object's flat
+        names updated with ``changes``, the same object or the same refusal. Only the sections
+        holding a changed name are built again (and validated: their own rules and those of every
+        section around them); the others are this object's own, validated when it was built."""
+        remaining = dict(changes)
+        try:
+            obj = type(self)._from_flat(remaining, "", self)
+        except ParameterError as exc:
+            raise exc.within(source=source) from None
+        if remaining:
+            unknown = ", ".join(sorted(remaining))
+            known = ", ".join(type(self).flat_names())
+            raise ParameterError(unknown, f"unknown parameter (known: {known})", source)
+        return obj
+
     @classmethod
     def _from_flat(cls: type[T], remaining: dict[str, object], prefix: str, default: T) -> T:
+        """``default`` with the names of ``remaining`` under ``prefix`` taken from it (popped); a
+        section none of whose names is there is ``default``'s own (frozen, validated when built):
+        building it again from the same values would give an equal object."""
+        if remaining.keys().isdisjoint(_section_names(cls, prefix)):
+            return default
         kwargs: dict[str, Any] = {}
         hints = _type_hints(cls)
         for f in dataclasses.fields(cls):  # type: ignore[arg-type]
