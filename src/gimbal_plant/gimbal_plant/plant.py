@@ -164,13 +164,16 @@ def _spring_rate(stiffness: float, damping: float, m: float) -> float:
     return math.sqrt(k) if disc < 0.0 else 0.5 * (c + math.sqrt(disc))
 
 
+_GRID_ANGLES = tuple(2.0 * math.pi * g / GRID for g in range(GRID))  # every elevation of the grid, rad
+
+
 def stop_rates(params: PlantParams) -> dict[str, float]:
     """Per joint spring-damper, by its parameter prefix (``limits.<joint>`` for a stop,
     ``cable.<joint>`` for a cable restraint): the largest |lambda| (rad/s) of it on the gimbal
     (_spring_rate) with m the largest diagonal entry of M(eps)^-1 where it can act (a stop: at
     eps = +-travel for elevation; otherwise over every elevation)."""
     a, b = params.body_inertias()
-    grid = [2.0 * math.pi * g / GRID for g in range(GRID)]
+    grid = _GRID_ANGLES
     out: dict[str, float] = {}
     for j, name, lim in ((0, "azimuth", params.limits_azimuth), (1, "elevation", params.limits_elevation)):
         if lim.travel <= 0.0:
