@@ -291,3 +291,68 @@ def test_without_the_built_module_numba_runs_the_loop_and_says_so_once(tmp_path,
     assert jit.kind() == "jit"
     assert capsys.readouterr().err.count("not built ahead of time") == 1
     _assert_identical(first, run_engine(cfg, compiled=False))
+
+
+def _accepted_by_name(spec, args) -> bool:
+    """The rule of aot.accepts written out by the dtype's name (the reference its faster form
+    keeps: the same arguments refused)."""
+    if len(args) != len(spec):
+        return False
+    for a, (what, n) in zip(args, spec, strict=True):
+        if what == "float":
+            ok = isinstance(a, float)
+        elif what == "tuple":
+            ok = type(a) is tuple and len(a) == n and all(isinstance(v, float) for v in a)
+        else:
+            ok = (
+                type(a) is np.ndarray and a.ndim == n and a.dtype.name == what
+                and a.flags.c_contiguous and a.flags.writeable and a.flags.aligned
+            )  # fmt: skip
+        if not ok:
+            return False
+    return True
+
+
+class _Sub(np.ndarray):
+    """An ndarray subclass (the compiled module takes plain ndarrays only)."""
+
+
+def _variants(what: str, n: int) -> list:
+    """Values for an argument of loop_args' kind (what, n): one it takes and many it may refuse."""
+    if what == "float":
+        return [0.001, np.float64(0.001), 1, True, "0.001", None]
+    if what == "tuple":
+        good = tuple(float(k) for k in range(n))
+        return [good, good[:-1], list(good), (*good[:-1], 1), (*good[:-1], np.float64(1.0)), np.array(good)]
+    shape = (4,) * n
+    base = np.zeros(shape, dtype=what)
+    frozen = base.copy()
+    frozen.setflags(write=False)
+    unaligned = np.frombuffer(bytes(1 + base.nbytes), dtype=np.uint8)[1:].view(what).reshape(shape)
+    out = [base, frozen, unaligned, np.zeros((4,) * (n + 1), dtype=what), np.zeros(4, dtype=what)[::2]]
+    out += [
+        np.zeros(shape, dtype=d) for d in ("float64", ">f8", "float32", "int64", "longlong", "int32", "bool")
+    ]
+    out += [
+        np.zeros((8,) * n, dtype=what)[(slice(None, None, 2),) * n],
+        base.tolist(),
+        base.view(_Sub),
+    ]
+    return out
+
+
+def test_aot_accepts_refuses_what_its_rule_by_dtype_name_refuses():
+    from gimbal_ws.engine import aot
+
+    spec = aot.loop_args()
+    good = tuple(_variants(what, n)[0] for what, n in spec)
+    assert aot.accepts(spec, good) and _accepted_by_name(spec, good)
+    assert not aot.accepts(spec, good[:-1])
+    seen = set()
+    for i, (what, n) in enumerate(spec):
+        for v in _variants(what, n):
+            args = (*good[:i], v, *good[i + 1 :])
+            got = aot.accepts(spec, args)
+            assert got == _accepted_by_name(spec, args), (i, what, n, v)
+            seen.add(got)
+    assert seen == {True, False}

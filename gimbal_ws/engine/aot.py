@@ -29,6 +29,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
+from itertools import repeat
 from pathlib import Path
 from types import ModuleType
 
@@ -104,6 +105,11 @@ def loop_args() -> tuple[tuple[str, int], ...]:
     )  # fmt: skip
 
 
+# A numpy dtype's name in loop_args as (kind, itemsize): the same dtypes (either byte order), told
+# apart by two of the dtype's own fields instead of its name, which numpy builds in Python per call.
+_DTYPES = {"float64": ("f", 8), "bool": ("b", 1), "int64": ("i", 8)}
+
+
 def accepts(spec: tuple[tuple[str, int], ...], args: tuple) -> bool:
     """Whether ``args`` are of ``spec`` (loop_args) exactly: what the module's run_steps was
     compiled for (it converts its arguments to those types without asking)."""
@@ -116,13 +122,14 @@ def accepts(spec: tuple[tuple[str, int], ...], args: tuple) -> bool:
             if not isinstance(a, float):
                 return False
         elif what == "tuple":
-            if type(a) is not tuple or len(a) != n or not all(isinstance(v, float) for v in a):
+            if type(a) is not tuple or len(a) != n or not all(map(isinstance, a, repeat(float))):
                 return False
-        elif not (
-            type(a) is np.ndarray and a.ndim == n and a.dtype.name == what
-            and a.flags.c_contiguous and a.flags.writeable and a.flags.aligned
-        ):  # fmt: skip
-            return False
+        else:
+            if type(a) is not np.ndarray or a.ndim != n or (a.dtype.kind, a.dtype.itemsize) != _DTYPES[what]:
+                return False
+            flags = a.flags
+            if not (flags.c_contiguous and flags.writeable and flags.aligned):
+                return False
     return True
 
 
