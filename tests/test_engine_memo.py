@@ -143,3 +143,15 @@ def test_a_route_through_elevation_zero_wraps() -> None:
     step = 2 * np.pi / pk.GRID
     assert engine._passed(np.array([-1.2 * step, 0.3 * step, 2.0 * step])) == (pk.GRID - 1, 0, 1, 2)
     assert engine._passed(np.array([0.1, np.nan])) == ()
+
+
+def test_a_gyro_packs_the_parameters_of_its_own_object_and_period() -> None:
+    """RateGyro keeps the packed parameters of recent parameter objects: each gyro gets those of
+    its object and period, equal to packing them afresh."""
+    from gimbal_sensors.gyro import RateGyro, pack_params
+    from gimbal_sensors.params import GyroParams
+
+    a, b = GyroParams(), GyroParams(natural_frequency=300.0)
+    for p, dt in ((a, 1e-3), (b, 1e-3), (a, 5e-4), (a, 1e-3), (GyroParams(), 5e-4)):
+        assert RateGyro(p, dt).kernel_params == pack_params(p, dt)
+    assert pack_params(a, 1e-3) != pack_params(b, 1e-3) != pack_params(a, 5e-4)

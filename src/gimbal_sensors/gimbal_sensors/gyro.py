@@ -66,7 +66,7 @@ class RateGyro:
         self.params = params or GyroParams()
         self.dt = dt
         self.seed = seed
-        self.kernel_params = pack_params(self.params, dt)
+        self.kernel_params = _packed(self.params, dt)
         self._step_draws = kernels.gyro_step_draws(self.kernel_params)
         self.reset()
 
@@ -131,6 +131,21 @@ def sensor_kernels() -> ModuleType:
     if _KERNELS is None:
         _KERNELS = compiled.kernels() or kernels
     return _KERNELS
+
+
+# pack_params of the last few parameter objects, by the object's identity (they are frozen): the
+# gyros of a study's runs, each built anew, share their parameters (the ZOH matrices' exponential).
+_PACKED: dict[tuple[int, float], tuple[GyroParams, tuple[float, ...]]] = {}
+
+
+def _packed(p: GyroParams, dt: float) -> tuple[float, ...]:
+    key = (id(p), dt)
+    got = _PACKED.get(key)
+    if got is None or got[0] is not p:
+        if len(_PACKED) >= 8:
+            del _PACKED[next(iter(_PACKED))]
+        got = _PACKED[key] = (p, pack_params(p, dt))
+    return got[1]
 
 
 def pack_params(p: GyroParams, dt: float) -> tuple[float, ...]:
