@@ -333,9 +333,10 @@ def run_loop(
     n_draws = sk.gyro_init_draws(gyro_par) + n * sk.gyro_step_draws(gyro_par)
     gyro_noise = gyro.draw_noise(n_draws) or [0.0]
     pick_noise = []
+    quiet = np.zeros(2 * n) if arrays else [0.0] * (2 * n)  # a pick-off without noise reads zeros
     for pick in pickoffs:
         draws = n * sk.pickoff_draws(pick.kernel_params)
-        pick_noise.append(pick.draw_noise(draws) if draws else [0.0] * (2 * n))
+        pick_noise.append(pick.draw_noise(draws) if draws else quiet)
     ctl_par = [ctl.kernel_params for ctl in controllers]
     ctl_st = [list(ctl.kernel_state) for ctl in controllers]
     pick_par = [pick.kernel_params for pick in pickoffs]
