@@ -154,3 +154,42 @@ def test_missing_seconds_count_gaps_of_recorded_topics_only() -> None:
     tr.metadata["source"]["topics"] = ["/gimbal/joint_states", "/gimbal/los_rate"]
     el, _ = compute_metrics(tr)
     assert math.isnan(el["gyro_lost_s"]) and math.isnan(el["no_command_s"])
+
+
+def _with_gaps(rng: np.random.Generator, shape: tuple[int, ...], what: str) -> np.ndarray:
+    """Random values with NaN, +-inf or whole NaN rows put in, per ``what``."""
+    x = rng.normal(size=shape)
+    if what == "nan":
+        x[rng.random(shape) < 0.1] = np.nan
+    elif what == "inf":
+        x[rng.random(shape) < 0.05] = np.inf
+        x[rng.random(shape) < 0.05] = -np.inf
+    elif what == "nan rows":
+        x[rng.random(shape[0]) < 0.2] = np.nan
+    elif what == "all nan":
+        x[:] = np.nan
+    return x
+
+
+@pytest.mark.parametrize("what", ["finite", "nan", "inf", "nan rows", "all nan", "empty"])
+def test_peak_integral_and_gyro_lost_equal_their_definitions(what: str) -> None:
+    """The fast routes (every value finite, no NaN at all) give the very numbers of the plain
+    definitions: max |x| over the finite samples, the trapezoid of nan_to_num of the rate, the
+    steps whose every gyro axis is NaN."""
+    from gimbal_ws.analysis import metrics as m
+
+    rng = np.random.default_rng(len(what))
+    n = 0 if what == "empty" else 500
+    x = _with_gaps(rng, (n, 2), what)[:, 1]  # a strided column, as traces hold them
+    finite = np.isfinite(x)
+    want = float(np.max(np.abs(x[finite]))) if finite.any() else math.nan
+    assert np.array_equal(m._peak(x), want, equal_nan=True)
+    t = np.arange(n) * DT
+    r = np.nan_to_num(x)
+    want_integral = np.zeros_like(r)
+    want_integral[1:] = np.cumsum(0.5 * (r[1:] + r[:-1]) * np.diff(t))
+    assert m._integral(t, x).tobytes() == want_integral.tobytes()
+    tr = RunTraces.empty(max(n, 1))
+    tr.gyro[:] = _with_gaps(rng, tr.gyro.shape, what if what != "empty" else "finite")
+    lost = int(np.isnan(tr.gyro).all(axis=1).sum()) * DT
+    assert m.missing_seconds(tr, "elevation", DT)["gyro_lost_s"] == lost

@@ -142,7 +142,9 @@ def los_jitter(t: np.ndarray, angle_error: np.ndarray, window: float = 0.5) -> f
 
 def _integral(t: np.ndarray, rate: np.ndarray) -> np.ndarray:
     """Cumulative trapezoidal integral of ``rate`` from t[0] (0 where the command is absent)."""
-    r = np.nan_to_num(np.asarray(rate, dtype=float))
+    r = np.asarray(rate, dtype=float)
+    if not np.isfinite(r).all():  # nan_to_num of finite values is the values
+        r = np.nan_to_num(r)
     out = np.zeros_like(r)
     out[1:] = np.cumsum(0.5 * (r[1:] + r[:-1]) * np.diff(t))
     return out
@@ -289,9 +291,11 @@ def missing_seconds(traces: RunTraces, channel: str, dt: float) -> dict[str, flo
             return NAN
         return int(missing.sum()) * dt
 
+    gyro_nan = np.isnan(traces.gyro)
     return {
         "no_command_s": seconds("voltage", np.isnan(traces.voltage[:, column("voltage", channel)])),
-        "gyro_lost_s": seconds("gyro", np.isnan(traces.gyro).all(axis=1)),
+        # a step without a sample: all its axes NaN (none when no axis is NaN anywhere)
+        "gyro_lost_s": seconds("gyro", gyro_nan.all(axis=1) if gyro_nan.any() else gyro_nan[:0]),
     }
 
 
@@ -304,6 +308,10 @@ def missing_by_channel(traces: RunTraces) -> dict[str, dict[str, float]]:
 
 def _peak(x: np.ndarray) -> float:
     """max |x| over the recorded samples; NaN when none was recorded."""
+    if x.size:
+        peak = float(np.max(np.abs(x)))
+        if math.isfinite(peak):  # every sample finite (a NaN or an infinity would be the max)
+            return peak
     finite = np.isfinite(x)
     return float(np.max(np.abs(x[finite]))) if finite.any() else NAN
 
