@@ -176,11 +176,33 @@ def resolve_type_hints() -> None:
         cls = pending.pop()
         pending.extend(cls.__subclasses__())
         if dataclasses.is_dataclass(cls):
-            _type_hints(cls)
+            _slots(cls)
 
 
 def _flat_name(f: dataclasses.Field) -> str:
     return f.metadata.get("flat") or f.name
+
+
+class _Slot(typing.NamedTuple):
+    """A field of a params class as its methods walk it (``_slots``)."""
+
+    field: dataclasses.Field
+    name: str  # the attribute
+    flat: str  # its flat name (a nested section's prefix), without the enclosing prefix
+    nested: bool
+    hint: Any  # its resolved type
+
+
+@functools.cache
+def _slots(cls: type) -> tuple[_Slot, ...]:
+    """The fields of a params class with their flat names and types, once per class:
+    ``dataclasses.fields`` and the metadata look-ups at every construction and ``to_flat`` were
+    a tenth of a study run's parameter set-up (cProfile)."""
+    hints = _type_hints(cls)
+    return tuple(
+        _Slot(f, f.name, _flat_name(f), bool(f.metadata.get("nested")), hints[f.name])
+        for f in dataclasses.fields(cls)  # type: ignore[arg-type]
+    )
 
 
 class FlatParams:
@@ -188,14 +210,13 @@ class FlatParams:
     YAML loading."""
 
     def __post_init__(self) -> None:
-        hints = _type_hints(type(self))
-        for f in dataclasses.fields(self):  # type: ignore[arg-type]
-            value = getattr(self, f.name)
-            if f.metadata.get("nested"):
-                if not isinstance(value, hints[f.name]):
-                    raise ParameterError(_flat_name(f), f"must be a {hints[f.name].__name__} section")
+        for s in _slots(type(self)):
+            value = getattr(self, s.name)
+            if s.nested:
+                if not isinstance(value, s.hint):
+                    raise ParameterError(s.flat, f"must be a {s.hint.__name__} section")
                 continue
-            object.__setattr__(self, f.name, _coerce(f, hints[f.name], value))
+            object.__setattr__(self, s.name, _coerce(s.field, s.hint, value))
 
     @classmethod
     def from_flat(cls: type[T], d: Mapping[str, object], source: str = "<dict>") -> T:
@@ -237,13 +258,12 @@ class FlatParams:
         if remaining.keys().isdisjoint(_section_names(cls, prefix)):
             return default
         kwargs: dict[str, Any] = {}
-        hints = _type_hints(cls)
-        for f in dataclasses.fields(cls):  # type: ignore[arg-type]
-            name = f"{prefix}{_flat_name(f)}"
-            if f.metadata.get("nested"):
-                kwargs[f.name] = hints[f.name]._from_flat(remaining, f"{name}.", getattr(default, f.name))
+        for s in _slots(cls):
+            name = f"{prefix}{s.flat}"
+            if s.nested:
+                kwargs[s.name] = s.hint._from_flat(remaining, f"{name}.", getattr(default, s.name))
             else:
-                kwargs[f.name] = remaining.pop(name) if name in remaining else getattr(default, f.name)
+                kwargs[s.name] = remaining.pop(name) if name in remaining else getattr(default, s.name)
         try:
             return cls(**kwargs)
         except ParameterError as exc:
@@ -252,15 +272,14 @@ class FlatParams:
     def to_flat(self) -> dict[str, float | int | bool | str | list[float]]:
         """Flat dotted names -> ROS 2 parameter values (tuples and value types become lists)."""
         out: dict[str, float | int | bool | str | list[float]] = {}
-        for f in dataclasses.fields(self):  # type: ignore[arg-type]
-            value = getattr(self, f.name)
-            name = _flat_name(f)
-            if f.metadata.get("nested"):
-                out.update({f"{name}.{k}": v for k, v in value.to_flat().items()})
-            elif f.metadata.get("export") is not None:
-                out[name] = f.metadata["export"](value)
+        for s in _slots(type(self)):
+            value = getattr(self, s.name)
+            if s.nested:
+                out.update({f"{s.flat}.{k}": v for k, v in value.to_flat().items()})
+            elif s.field.metadata.get("export") is not None:
+                out[s.flat] = s.field.metadata["export"](value)
             else:
-                out[name] = list(value) if isinstance(value, tuple) else value
+                out[s.flat] = list(value) if isinstance(value, tuple) else value
         return out
 
     @classmethod
