@@ -287,7 +287,8 @@ def run_loop(
     # eq (15) terms per step: GimbalPlant.unbalance_inputs where the acceleration's bits change, held
     changed = np.ones(n, dtype=bool)
     bits = lin.view(np.int64)
-    changed[1:] = np.any(bits[1:] != bits[:-1], axis=1)
+    differs = bits[1:] != bits[:-1]
+    changed[1:] = differs[:, 0] | differs[:, 1] | differs[:, 2]  # any(axis=1) of 3 columns: ~15x the time
     terms = [plant.unbalance_inputs(tuple(lin[k].tolist())) for k in np.flatnonzero(changed)]
     unb = np.zeros((n, pk.N_UNBALANCE))
     unb[:, : pk.U_TX_AZ] = np.array(terms, dtype=float).reshape(-1, pk.U_TX_AZ)[np.cumsum(changed) - 1]
