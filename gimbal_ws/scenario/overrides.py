@@ -13,6 +13,8 @@ import importlib
 from collections.abc import Mapping
 from typing import Any
 
+from gimbal_common.exceptions import PicklableError
+
 from gimbal_ws.common.memo import flat_defaults, params
 from gimbal_ws.scenario import units
 
@@ -29,7 +31,7 @@ RESERVED = {"controller": {"structure": "loop", "mode": "mode"}}
 Path = tuple[str | int, ...]
 
 
-class OverrideError(ValueError):
+class OverrideError(ValueError, PicklableError):
     def __init__(self, path: Path, message: str) -> None:
         self.path = path
         self.message = message

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NoReturn, TypeVar
 
+from gimbal_common.exceptions import PicklableError
 from pydantic import BaseModel, ConfigDict, ValidationError
 
 from gimbal_ws.common.errors import UserError
@@ -40,7 +41,7 @@ def integer(v: Any) -> int:
     return v
 
 
-class FieldError(UserError):
+class FieldError(UserError, PicklableError):
     """A mistake in a file: ``file``, ``line`` (or None), ``field`` (dotted path), ``expected``;
     ``errors``: every mistake found in the file (this one first), one line each in ``str()``."""
 

@@ -5,11 +5,12 @@ from __future__ import annotations
 from typing import Any
 
 import yaml
+from gimbal_common.exceptions import PicklableError
 
 Path = tuple[str | int, ...]
 
 
-class YamlSourceError(ValueError):
+class YamlSourceError(ValueError, PicklableError):
     def __init__(self, line: int | None, message: str, path: Path = ()) -> None:
         self.line = line
         self.path = path

@@ -29,6 +29,8 @@ from typing import Any, TypeVar
 
 import yaml
 
+from gimbal_common.exceptions import PicklableError
+
 __all__ = [
     "FlatParams",
     "ParameterError",
@@ -45,7 +47,7 @@ T = TypeVar("T", bound="FlatParams")
 RULES = ("positive", "nonnegative", "fraction", "angle", "count")
 
 
-class ParameterError(ValueError):
+class ParameterError(ValueError, PicklableError):
     """A refused parameter: ``<source>: <field.path>: <rule>``."""
 
     def __init__(self, field: str, rule: str, source: str | None = None) -> None:
