@@ -29,7 +29,7 @@ from pathlib import Path
 
 import rclpy
 from gimbal_common.ros import ports, scheduling
-from gimbal_common.ros.process import STOP_POLL_S, StopFlag, exit_process
+from gimbal_common.ros.process import STOP_POLL_S, StopFlag, exit_process, spin_while
 from gimbal_common.ros.typesupport import skip_generator
 from gimbal_common.ros.wire import stamp_ns
 from rclpy.experimental import EventsExecutor
@@ -80,6 +80,11 @@ class RecorderNode(Node):
         self._exclude = set(exclude) | (set(ports.DERIVED) if derive_tf else set())
         self._include = None if include is None else set(include)
         self._stamped: dict[str, bool] = {}
+        # A stamped topic's writer sink once registered (``RunWriter.stamped_sink``: one append a
+        # message, its stamp and its /tf made with the batch), as the composed graph hands them
+        # over: the per-message write (a stamp read, checks, /tf derived message by message) was
+        # most of this node's Python a step of the per-node graph (bench/README.md).
+        self._sinks: dict[str, Callable[[bytes], None]] = {}
         self._types: dict[str, str] = {}
         self._subs: dict[str, object] = {}
         # ``arrivals``: each DDS-delivered topic's latest receive time (rmw's received_timestamp,
@@ -166,9 +171,14 @@ class RecorderNode(Node):
                 self.last_received_ns[topic] = info["received_timestamp"]
                 self._on_message(topic, raw)
         else:
+            sinks = self._sinks
 
             def callback(raw: bytes, topic: str = topic) -> None:  # type: ignore[misc]
-                self._on_message(topic, raw)
+                sink = sinks.get(topic)
+                if sink is None:
+                    self._on_message(topic, raw)
+                else:
+                    sink(raw)
 
         self._subs[topic] = self.create_subscription(_import_type(type_name), topic, callback, qos, raw=True)
         return True
@@ -203,6 +213,8 @@ class RecorderNode(Node):
                 topic, self._types[topic], self._offered(topic, self.get_publishers_info_by_topic(topic))
             )
         self._write(topic, raw)
+        if self._stamped[topic]:  # from the next message on (``arrivals`` keeps this path)
+            self._sinks[topic] = self.writer.stamped_sink(topic)
 
     def _write(self, topic: str, raw: bytes) -> None:
         """One message into the bag, logged at its header stamp (its receive time if it has none)."""
@@ -395,8 +407,9 @@ def main(argv: list[str] | None = None) -> int:
     # its Fast DDS threads wake on every message of the graph: never at the cost of a running node
     scheduling.batch_middleware_threads()
     try:
-        while not stop.should_stop():
-            executor.spin_once(timeout_sec=STOP_POLL_S)
+        # in the executor's own C++ loop, the stop flag checked on a timer (``spin_while``): a loop
+        # of spin_once calls ran Python between every two of the graph's messages
+        spin_while(executor, node, lambda: not stop.should_stop(), STOP_POLL_S)
         expected = json.loads(args.expect.read_text()) if args.expect and args.expect.exists() else None
         # Orphaned (the runner died): its publishers die with it, so what is in flight comes soon.
         max_s = min(args.drain_max, ORPHAN_DRAIN_MAX_S) if stop.lifeline.parent_gone() else args.drain_max
