@@ -189,15 +189,45 @@ def run_chunk(study: Study, indices: list[int]) -> list[dict[str, Any]]:
 
 def chunk_file(study: Study, indices: list[int]) -> bytes:
     """A chunk of runs as the bytes of its Parquet file (the unit of work sent to a worker, which
-    builds the file too: the client only writes it)."""
-    import io
+    builds the file too: the client only writes it). Built by pyarrow from the rows' columns (a
+    worker need not import pandas: half a second of a worker process's start); ``Partial.frame``
+    reads them as the frame pandas would have made of the rows."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
 
+    rows = run_chunk(study, indices)
+    table = pa.table({c: _arrow_column([row[c] for row in rows]) for c in columns(study)})
+    sink = pa.BufferOutputStream()
+    pq.write_table(table, sink)
+    return sink.getvalue().to_pybytes()
+
+
+def _arrow_column(values: list):
+    """A column of a chunk's table, typed as pandas types a column of these values (text as the
+    large strings pandas writes, so a chunk of an earlier interrupted run joins the others); built
+    from its buffers: ``pyarrow.array`` of a list imports pandas, to check whether it is a pandas
+    object (half a second of a worker process's start). Other values are typed by pandas itself."""
+    import numpy as np
+    import pyarrow as pa
+
+    n = len(values)
+    if all(isinstance(v, str) for v in values):
+        data = [v.encode() for v in values]
+        offsets = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum([len(b) for b in data], out=offsets[1:])
+        buffers = [None, pa.py_buffer(offsets), pa.py_buffer(b"".join(data))]
+        return pa.Array.from_buffers(pa.large_string(), n, buffers)
+    numbers = all(
+        not isinstance(v, bool | np.bool_) and (not isinstance(v, int | np.integer) or -(2**63) <= v < 2**63)
+        for v in values
+    )  # no flag, every integer an int64
+    if numbers and all(isinstance(v, int | np.integer) for v in values):
+        return pa.Array.from_buffers(pa.int64(), n, [None, pa.py_buffer(np.asarray(values, dtype=np.int64))])
+    if numbers and all(isinstance(v, int | float | np.integer | np.floating) for v in values):
+        return pa.Array.from_buffers(pa.float64(), n, [None, pa.py_buffer(np.asarray(values, dtype=float))])
     import pandas as pd
 
-    frame = pd.DataFrame(run_chunk(study, indices), columns=columns(study))
-    buffer = io.BytesIO()
-    frame.to_parquet(buffer, index=False)
-    return buffer.getvalue()
+    return pa.array(pd.Series(values), from_pandas=True)
 
 
 def evaluate_graph(study: Study, indices: list[int], out: Path, timeout: float = 5.0) -> list[dict[str, Any]]:

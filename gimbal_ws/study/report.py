@@ -174,9 +174,8 @@ def figures(frame, study: Study, out: Path, offload: Offload = here) -> Callable
     Both are started at once by ``offload`` (in a worker process); the returned function writes
     them and returns their paths: what the caller does in between runs beside the drawing."""
     cols = _figure_metrics(frame, study)
-    ok = frame[frame["status"] == "ok"]
     keys = numeric_keys(frame, study)
-    drawn = offload(figure_pngs, ok, study, cols, keys) if cols else None
+    drawn = offload(figure_pngs, ok_values(frame, study, [*cols, *keys]), study, cols, keys) if cols else None
 
     def finish() -> list[Path]:
         if drawn is None:
@@ -191,13 +190,25 @@ def figures(frame, study: Study, out: Path, offload: Offload = here) -> Callable
     return finish
 
 
-def figure_pngs(ok, study: Study, cols: list[str], keys: list[str]) -> tuple[bytes, bytes | None]:
+OkValues = dict[str, dict[str, np.ndarray]]  # loop -> column -> its values in the loop's ok rows
+
+
+def ok_values(frame, study: Study, names: list[str]) -> OkValues:
+    """The figures' data: each loop's ok rows' values of ``names`` (float arrays), what is sent to
+    the process that draws them (plain arrays: it need not import pandas to read them)."""
+    ok = (frame["status"] == "ok").to_numpy()
+    loops = frame["loop"].to_numpy()
+    values = {c: frame[c].to_numpy(dtype=float) for c in dict.fromkeys(names)}
+    return {lp: {c: v[ok & (loops == lp)] for c, v in values.items()} for lp in study.loops}
+
+
+def figure_pngs(ok: OkValues, study: Study, cols: list[str], keys: list[str]) -> tuple[bytes, bytes | None]:
     """The PNG files' bytes of the histograms and of the scatter matrix (None without numeric
     varied values)."""
     return histograms_png(ok, study, cols), scatter_matrix_png(ok, study, cols, keys) if keys else None
 
 
-def histograms_png(ok, study: Study, cols: list[str]) -> bytes:
+def histograms_png(ok: OkValues, study: Study, cols: list[str]) -> bytes:
     import io
 
     from matplotlib.figure import Figure
@@ -210,7 +221,7 @@ def histograms_png(ok, study: Study, cols: list[str]) -> bytes:
     for ax, c in zip(axes.flat, cols, strict=False):
         data = {}
         for loop in study.loops:
-            v = ok[ok["loop"] == loop][c].to_numpy(dtype=float)
+            v = ok[loop][c]
             data[loop] = v[np.isfinite(v)]
         for loop, v in data.items():
             if v.size:  # a filled step outline: one artist where ax.hist draws a patch per bin
@@ -225,7 +236,7 @@ def histograms_png(ok, study: Study, cols: list[str]) -> bytes:
         ax.legend(fontsize=7)
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)
-    fig.suptitle(f"{study.name}: distributions ({len(ok)} ok rows)")
+    fig.suptitle(f"{study.name}: distributions ({sum(len(v[cols[0]]) for v in ok.values())} ok rows)")
     # a fixed layout (tight_layout measures every tick label's text)
     fig.subplots_adjust(left=0.5 / (4 * ncol), right=0.99, bottom=0.35 / (3 * nrow),
                         top=1.0 - 0.6 / (3 * nrow), wspace=0.2, hspace=0.35)  # fmt: skip
@@ -242,7 +253,7 @@ def _span(v: np.ndarray) -> tuple[float, float]:
     return (lo - 0.5, hi + 0.5) if hi == lo else (lo, hi)
 
 
-def scatter_matrix_png(ok, study: Study, cols: list[str], keys: list[str]) -> bytes:
+def scatter_matrix_png(ok: OkValues, study: Study, cols: list[str], keys: list[str]) -> bytes:
     """Each metric (a row) against each varied parameter (a column), every cell scaled to the range
     of its parameter and metric over all ok rows (printed at the cell edges), drawn in one Axes:
     a line of points per loop and one outline of the cells; the PNG file's bytes."""
@@ -251,8 +262,8 @@ def scatter_matrix_png(ok, study: Study, cols: list[str], keys: list[str]) -> by
     from matplotlib.figure import Figure
 
     nr, nc, pad = len(cols), len(keys), 0.05
-    xspan = {k: _span(ok[k].to_numpy(dtype=float)) for k in keys}
-    yspan = {c: _span(ok[c].to_numpy(dtype=float)) for c in cols}
+    xspan = {k: _span(np.concatenate([v[k] for v in ok.values()])) for k in keys}
+    yspan = {c: _span(np.concatenate([v[c] for v in ok.values()])) for c in cols}
     fig = Figure(figsize=(1.9 * nc + 1.8, 1.5 * nr + 1.1))
     ax = fig.add_axes((1.6 / (1.9 * nc + 1.8), 0.6 / (1.5 * nr + 1.1), 1.9 * nc / (1.9 * nc + 1.8),
                        1.5 * nr / (1.5 * nr + 1.1)))  # fmt: skip
@@ -260,14 +271,14 @@ def scatter_matrix_png(ok, study: Study, cols: list[str], keys: list[str]) -> by
     ax.set_xlim(-0.01, nc + 0.01)
     ax.set_ylim(-0.01, nr + 0.01)
     for loop in study.loops:
-        sub = ok[ok["loop"] == loop]
+        sub = ok[loop]
         xs, ys = [], []
         for i, c in enumerate(cols):
-            y = sub[c].to_numpy(dtype=float)
+            y = sub[c]
             ylo, yhi = yspan[c]
             for j, k in enumerate(keys):
                 xlo, xhi = xspan[k]
-                xs.append(j + pad + (1 - 2 * pad) * (sub[k].to_numpy(dtype=float) - xlo) / (xhi - xlo))
+                xs.append(j + pad + (1 - 2 * pad) * (sub[k] - xlo) / (xhi - xlo))
                 ys.append(nr - 1 - i + pad + (1 - 2 * pad) * (y - ylo) / (yhi - ylo))
         if xs:
             ax.plot(np.concatenate(xs), np.concatenate(ys), ".", ms=2, alpha=0.5, color=COLORS.get(loop),

@@ -13,8 +13,7 @@ from __future__ import annotations
 import contextlib
 
 import distributed  # noqa: F401 - the worker process's own code
-import pandas  # noqa: F401 - each chunk's rows and Parquet file (study.execute.chunk_file)
-import pyarrow.parquet  # noqa: F401
+import pyarrow.parquet  # noqa: F401 - each chunk's Parquet file (study.execute.chunk_file)
 import scipy.special  # noqa: F401 - a run's sampled values (spec.Distribution.ppf): 0.4 s of its first
 
 from gimbal_ws.engine import jit
