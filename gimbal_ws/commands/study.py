@@ -116,9 +116,19 @@ def run(args: argparse.Namespace) -> int:
     # the report is written while the cluster is up (a worker draws the figures, warmed meanwhile)
     return run_study(
         study, out, workers=args.workers, scheduler=args.scheduler, progress=progress(not args.no_progress),
-        meanwhile=lambda offload: offload(warm_figures),
+        meanwhile=lambda offload: _meanwhile(offload, warm_figures),
         finish=lambda frame, offload: _report(study, out, frame, offload, time.perf_counter() - t0),
     )  # fmt: skip
+
+
+def _meanwhile(offload, warm_figures):
+    """While the runs go on: the figures' imports in the worker that will draw them, and pandas
+    here (the results frame's: the chunks' files are made without it; imported after the runs, it
+    would delay the figures, which are drawn from the frame)."""
+    drawing = offload(warm_figures)
+    import pandas  # noqa: F401
+
+    return drawing
 
 
 def _report(study, out: Path, frame, offload, wall: float) -> int:
