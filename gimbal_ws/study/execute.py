@@ -322,7 +322,9 @@ class Partial:
         tables = []
         for path in sorted(self.dir.glob("chunk-*.parquet")):
             data = self.written.get(int(path.stem.split("-")[1]))
-            tables.append(pq.read_table(path if data is None else pa.BufferReader(data)))
+            # one file's reader, in this thread: a third of read_table's CPU for a small file
+            with pq.ParquetFile(path if data is None else pa.BufferReader(data)) as source:
+                tables.append(source.read(use_threads=False))
         frame = pa.concat_tables(tables, promote_options="default").to_pandas()
         order = {lp: i for i, lp in enumerate(self.study.loops)}
         frame = frame.sort_values(["run", "loop"], key=lambda s: s.map(order) if s.name == "loop" else s)
