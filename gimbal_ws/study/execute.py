@@ -190,7 +190,7 @@ def run_chunk(study: Study, indices: list[int]) -> list[dict[str, Any]]:
 def chunk_file(study: Study, indices: list[int]) -> bytes:
     """A chunk of runs as the bytes of its Parquet file (the unit of work sent to a worker, which
     builds the file too: the client only writes it). Built by pyarrow from the rows' columns (a
-    worker need not import pandas: half a second of a worker process's start); ``Partial.frame``
+    worker need not import pandas: 0.2-0.3 s of CPU before its first chunk); ``Partial.frame``
     reads them as the frame pandas would have made of the rows."""
     import pyarrow as pa
     import pyarrow.parquet as pq
@@ -206,7 +206,7 @@ def _arrow_column(values: list):
     """A column of a chunk's table, typed as pandas types a column of these values (text as the
     large strings pandas writes, so a chunk of an earlier interrupted run joins the others); built
     from its buffers: ``pyarrow.array`` of a list imports pandas, to check whether it is a pandas
-    object (half a second of a worker process's start). Other values are typed by pandas itself."""
+    object (0.2-0.3 s of CPU in a worker). Other values are typed by pandas itself."""
     import numpy as np
     import pyarrow as pa
 
