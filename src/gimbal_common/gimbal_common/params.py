@@ -160,11 +160,10 @@ def _section_names(cls: type, prefix: str) -> frozenset[str]:
     """Every flat name of ``cls`` under ``prefix`` (those of its nested sections too), once per
     class and prefix."""
     out: set[str] = set()
-    hints = _type_hints(cls)
-    for f in dataclasses.fields(cls):  # type: ignore[arg-type]
-        name = f"{prefix}{_flat_name(f)}"
-        if f.metadata.get("nested"):
-            out |= _section_names(hints[f.name], f"{name}.")
+    for s in _slots(cls):
+        name = f"{prefix}{s.flat}"
+        if s.nested:
+            out |= _section_names(s.hint, f"{name}.")
         else:
             out.add(name)
     return frozenset(out)
