@@ -181,3 +181,13 @@ def test_workers_import_the_installed_code_not_a_package_in_the_working_director
     assert out.returncode == 0, out.stderr
     assert not marker.exists(), "a worker imported the working directory's gimbal_ws"
     assert "Nanny failed" not in out.stderr, out.stderr[-2000:]
+
+
+def test_the_fork_server_leaves_without_the_interpreters_teardown() -> None:
+    """What the local workers are forked from ends at once when its command has gone (the
+    interpreter's teardown of numba, Dask and scipy ran on after the command had ended): an exit
+    handler registered before its preload's, as the teardown's own are, is never reached."""
+    code = "import atexit; atexit.register(print, 'teardown'); import gimbal_ws.study.worker_start"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "teardown" not in out.stdout

@@ -10,11 +10,13 @@ the fork, deadlocked there: a LocalCluster waited for it for 300 s).
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 
 import distributed  # noqa: F401 - the worker process's own code
 import pyarrow.parquet  # noqa: F401 - each chunk's Parquet file (study.execute.chunk_file)
 import scipy.special  # noqa: F401 - a run's sampled values (spec.Distribution.ppf): 0.4 s of its first
+from gimbal_common.process_exit import leave_now
 
 from gimbal_ws.engine import jit
 from gimbal_ws.engine import run as engine  # noqa: F401 - a run's modules
@@ -25,3 +27,8 @@ from gimbal_ws.study import execute  # noqa: F401 - the chunks' code (metrics, r
 # supported the engine runs interpreted in the workers too
 with contextlib.suppress(jit.Unsupported):
     jit.loop()
+
+# The fork server's own end (the command that started it gone): without the interpreter's teardown
+# of what it imported (numba, Dask, scipy), which ran on for a quarter of a second of CPU after
+# the command had ended. The workers forked from it never run it: they leave through os._exit.
+atexit.register(leave_now, 0)
