@@ -180,7 +180,7 @@ def markdown(r: dict[str, Any]) -> str:
                 f"{k} A {v['A']['median']:.3g}"
                 + (f", B {v['B']['median']:.3g}, A/B {_ratio(v)}" if "B" in v else "")
                 for k, v in c.items()
-                if k in ("step_rtf", "run_rtf", "cpu_per_step_us", "tree_rss_mib")
+                if k in ("step_rtf", "run_rtf", "cpu_per_step_us", "tree_rss_mib", "two_over_one")
             ]
             row.append("; ".join(extra))
             rows.append(row)

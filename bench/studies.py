@@ -3,7 +3,7 @@ workers, runs, results, summary, report and figures) at its 1000 runs with one w
 and two (a local Dask cluster), and ``gimbal-ws freqresp`` of four frequencies; study-scale: the same
 study at 10,000 runs on two workers, with the resident memory of its whole process tree, and a
 sample of its runs done again one at a time (``gimbal-ws study --only INDEX``), which must give the
-same rows, value for value."""
+same rows, value for value, and on one worker. Both report two workers' speed-up over one."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ import subprocess
 from pathlib import Path
 
 from .commands import scenario
-from .harness import BenchError, Case, Group, Tree
+from .harness import BenchError, Case, Group, Sample, Tree
 
 
 def _study_files(samples: int, files: dict[str, Path]):
@@ -97,6 +97,16 @@ def _same(written: str | None, alone) -> bool:
     return float(written) == float(alone)
 
 
+def _scaling(one: str, two: str):
+    """A group's ``derived``: two workers' speed-up over one on the same study, the round's own
+    (``two_over_one``: one worker's wall time over two workers')."""
+
+    def derived(got: dict[str, Sample]) -> dict[str, dict[str, float]]:
+        return {two: {"two_over_one": got[one].wall_s / got[two].wall_s}}
+
+    return derived
+
+
 def groups(quick: bool) -> list[Group]:
     samples = 4 if quick else 1000
     freqs = "1" if quick else "0.5,1,2,5"
@@ -126,6 +136,7 @@ def groups(quick: bool) -> list[Group]:
                 ),
             ],
             prepare=_study_files(samples, files),
+            derived=_scaling("study 1 worker", "study 2 workers"),
         )
     ]
 
@@ -133,12 +144,16 @@ def groups(quick: bool) -> list[Group]:
 def scale_groups(quick: bool) -> list[Group]:
     samples = 40 if quick else 10_000
     files: dict[str, Path] = {}
-    case = Case(
-        "study 10k 2 workers",
-        f"{samples}-run Monte Carlo, both loops, 2 workers (tree RSS: client and workers)",
-        _study(files, 2),
-        timeout_s=1800.0,
-        tree_rss=True,
-        check=_rows_alone(files, 4 if quick else 12),
-    )
-    return [Group([case], prepare=_study_files(samples, files))]
+    one, two = "study 10k 1 worker", "study 10k 2 workers"
+    cases = [
+        Case(
+            two,
+            f"{samples}-run Monte Carlo, both loops, 2 workers (tree RSS: client and workers)",
+            _study(files, 2),
+            timeout_s=1800.0,
+            tree_rss=True,
+            check=_rows_alone(files, 4 if quick else 12),
+        ),
+        Case(one, f"{samples}-run Monte Carlo, both loops, 1 worker", _study(files, 1), timeout_s=1800.0),
+    ]
+    return [Group(cases, prepare=_study_files(samples, files), derived=_scaling(one, two))]
