@@ -124,8 +124,10 @@ def _get(asker, args) -> int:
 def _set(asker, args) -> int:
     import yaml
 
+    from gimbal_common import yamltext
+
     try:
-        value = yaml.safe_load(args.value)
+        value = yamltext.load(args.value)
     except yaml.YAMLError as exc:
         raise UserError(f"{args.name}: value {args.value!r} is not valid YAML: {exc}") from exc
     successful, reason = asker.set(args.name, value)
@@ -152,14 +154,13 @@ def _require_declared(asker, name: str) -> None:
 
 
 def _dump(asker, args) -> int:
-    import yaml
-
+    from gimbal_common import yamltext
     from gimbal_ws.live.params import TYPE_LABELS
 
     names = asker.names()
     values = asker.get(names)
     params = {n: v for n, (kind, v) in zip(names, values, strict=True) if kind in TYPE_LABELS}
-    text = yaml.safe_dump({asker_name(asker): {"ros__parameters": params}}, sort_keys=True)
+    text = yamltext.dump({asker_name(asker): {"ros__parameters": params}}, sort_keys=True)
     if args.output:
         with open(args.output, "w") as f:
             f.write(text)

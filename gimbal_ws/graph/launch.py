@@ -10,8 +10,9 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-import yaml
 from gimbal_common.ros import ports
+
+from gimbal_common import yamltext
 
 
 def executable(name: str) -> str:
@@ -58,4 +59,4 @@ def default_param_files(node_name: str) -> list[Path]:
 
 def write_params(path: Path, node_name: str, params: dict[str, Any]) -> None:
     """A ROS 2 parameter file holding ``params`` for node ``node_name``."""
-    path.write_text(yaml.safe_dump({f"/{node_name}": {"ros__parameters": params}}, sort_keys=True))
+    path.write_text(yamltext.dump({f"/{node_name}": {"ros__parameters": params}}, sort_keys=True))

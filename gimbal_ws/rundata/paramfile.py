@@ -16,6 +16,7 @@ import yaml
 from gimbal_common.params import flatten, unflatten
 from gimbal_control.params import ROS_NAMES as CONTROLLER_ROS_NAMES
 
+from gimbal_common import yamltext
 from gimbal_ws.common.errors import UserError
 from gimbal_ws.rundata.runconfig import PICKOFF_TO_CONTROLLER
 from gimbal_ws.scenario import settings as st
@@ -46,7 +47,7 @@ def param_file_text(values: dict[str, Any], header: str = "") -> str:
         nodes.setdefault(node, {})[name] = value.item() if hasattr(value, "item") else value
     doc = {node: {"ros__parameters": unflatten(flat)} for node, flat in nodes.items()}
     comments = "".join(f"# {ln}\n" if ln else "#\n" for ln in header.splitlines())
-    return comments + yaml.safe_dump(doc, sort_keys=False, default_flow_style=False)
+    return comments + yamltext.dump(doc, sort_keys=False, default_flow_style=False)
 
 
 def settings_from_param_file(path: str | Path, source: str | None = None) -> list[st.Setting]:
@@ -54,7 +55,7 @@ def settings_from_param_file(path: str | Path, source: str | None = None) -> lis
     ``plant`` and ``gyro`` sections (``--set FILE``)."""
     source = source or f"--set {path}"
     try:
-        doc = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
+        doc = yamltext.load(Path(path).read_text(encoding="utf-8"))
     except OSError as exc:
         raise UserError(f"{source}: cannot read: {exc.strerror or exc}") from None
     except yaml.YAMLError as exc:

@@ -230,10 +230,10 @@ def paper_scenario_paths(directory: str | Path = SCENARIO_DIR) -> list[Path]:
 def _effective_text(data: Any, source: str, settings: list[st.Setting]) -> str:
     """The scenario as run: the file's data with the settings applied, as YAML (recorded as the
     run's scenario text, so a recording says exactly what ran)."""
-    import yaml
+    from gimbal_common import yamltext
 
     head = f"# {source}, with settings:\n" + "".join(f"#   {s.key} = {s.value!r}\n" for s in settings)
-    return head + yaml.safe_dump(data, sort_keys=False, allow_unicode=True)
+    return head + yamltext.dump(data, sort_keys=False, allow_unicode=True)
 
 
 # --- semantic checks and resolution ---------------------------------------------------------------

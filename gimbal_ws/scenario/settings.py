@@ -21,6 +21,7 @@ from typing import Any
 
 import yaml
 
+from gimbal_common import yamltext
 from gimbal_ws.common.errors import UserError
 from gimbal_ws.common.memo import flat_defaults
 from gimbal_ws.scenario import overrides as ovr
@@ -52,7 +53,7 @@ def parse_assignment(text: str) -> Setting:
     if not sep or not key:
         raise SettingError(f'{label}: expected KEY=VALUE, e.g. --set duration="20 s" (docs/scenarios.md)')
     try:
-        value = yaml.safe_load(raw) if raw.strip() else None
+        value = yamltext.load(raw) if raw.strip() else None
     except yaml.YAMLError as exc:
         raise SettingError(f"{label}: {key}: not a YAML value: {str(exc).splitlines()[0]}") from None
     if value is None:

@@ -7,6 +7,8 @@ from typing import Any
 import yaml
 from gimbal_common.exceptions import PicklableError
 
+from gimbal_common import yamltext
+
 Path = tuple[str | int, ...]
 
 
@@ -21,7 +23,7 @@ class YamlSourceError(ValueError, PicklableError):
 def load_with_lines(text: str) -> tuple[Any, dict[Path, int]]:
     """Parse ``text``; return the data and {path: 1-based line}. Duplicate keys are refused."""
     try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        node = yamltext.compose(text)
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line = mark.line + 1 if mark is not None else None
@@ -33,14 +35,11 @@ def load_with_lines(text: str) -> tuple[Any, dict[Path, int]]:
         return None, {}
     lines: dict[Path, int] = {(): node.start_mark.line + 1}
     _walk(node, (), lines)
-    loader = yaml.SafeLoader("")
     try:
-        data = loader.construct_document(node)
+        data = yamltext.construct(node)
     except yaml.constructor.ConstructorError as exc:
         mark = exc.problem_mark
         raise YamlSourceError(mark.line + 1 if mark else None, f"not valid YAML: {exc.problem}") from None
-    finally:
-        loader.dispose()
     return data, lines
 
 

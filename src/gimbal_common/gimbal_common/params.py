@@ -29,6 +29,7 @@ from typing import Any, TypeVar
 
 import yaml
 
+from gimbal_common import yamltext
 from gimbal_common.exceptions import PicklableError
 
 __all__ = [
@@ -373,7 +374,7 @@ def read_ros_params(path: str | Path, empty_ok: bool = False) -> dict[str, objec
     except OSError as exc:
         raise ParameterError("<file>", f"cannot read: {exc.strerror or exc}", source) from None
     try:
-        doc = yaml.safe_load(text)
+        doc = yamltext.load(text)
     except yaml.YAMLError as exc:
         raise ParameterError("<file>", f"not valid YAML: {str(exc).splitlines()[0]}", source) from None
     if doc is None and empty_ok:
@@ -391,4 +392,4 @@ def read_ros_params(path: str | Path, empty_ok: bool = False) -> dict[str, objec
 
 def to_ros_yaml(params: FlatParams, node: str = "/**") -> str:
     """A ROS 2 parameter YAML text for ``params`` (nested sections for dotted names)."""
-    return yaml.safe_dump({node: {"ros__parameters": params.to_dict()}}, sort_keys=False)
+    return yamltext.dump({node: {"ros__parameters": params.to_dict()}}, sort_keys=False)

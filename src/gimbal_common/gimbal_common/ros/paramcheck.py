@@ -17,6 +17,8 @@ from pathlib import Path
 
 import yaml
 
+from gimbal_common import yamltext
+
 WILDCARDS = ("/**", "**", "/*", "*")
 
 
@@ -46,7 +48,7 @@ def params_file_problems(argv: Sequence[str], node_names: Sequence[str] = ()) ->
             problems.append(f"--params-file {name}: no such file")
             continue
         try:
-            data = yaml.safe_load(path.read_text())
+            data = yamltext.load(path.read_text())
         except OSError as exc:
             problems.append(f"--params-file {name}: cannot read it: {exc.strerror}")
             continue
