@@ -309,6 +309,24 @@ def test_validate_cli_exit_codes_and_one_line_errors(tmp_path: Path) -> None:
     assert sorted(p.name for p in tmp_path.iterdir()) == before  # nothing written
 
 
+def test_validate_applies_the_settings_a_run_would_be_given_to_each_file(tmp_path: Path) -> None:
+    good = tmp_path / "good.yaml"
+    good.write_text(GOOD)
+    ok = _cli(str(good), "--set", 'duration="0.5 s"', "--set", "plant.motor.elevation.rotor_inertia=2e-5")
+    assert ok.returncode == 0 and ", 0.5 s at 1000 Hz)" in ok.stdout, ok.stderr
+    res = _cli(str(good), str(good), "--set", "plant.inner.inertia=[1, 1, 5, 0, 0, 0]")
+    assert res.returncode == 2 and res.stdout == ""
+    lines = res.stderr.strip().splitlines()
+    assert lines[0].startswith("gimbal-ws validate: error: --set plant.inner.inertia=[1, 1, 5, 0, 0, 0]: ")
+    assert "triangle inequality" in lines[0] and lines[-1] == "gimbal-ws validate: 2 of 2 files refused"
+    bad_key = _cli(str(good), "--set", "duration")
+    assert (
+        bad_key.returncode == 2
+        and "expected KEY=VALUE" in bad_key.stderr
+        and "Traceback" not in bad_key.stderr
+    )
+
+
 def test_no_installed_package_is_a_pydantic_plugin() -> None:
     """gimbal_ws.scenario.schema skips pydantic's look-up of plugins: none may be installed."""
     from importlib.metadata import entry_points

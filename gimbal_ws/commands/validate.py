@@ -1,5 +1,6 @@
-"""``gimbal-ws validate FILE [FILE ...]``: check scenario files; print OK, or each mistake of a file
-on its own line (file:line: field: what was expected).
+"""``gimbal-ws validate FILE [FILE ...] [--set KEY=VALUE ...]``: check scenario files (with the
+settings a run would be given, applied to each); print OK, or each mistake of a file on its own
+line (file:line: field: what was expected).
 
 Exit 0 when every file is valid, 2 otherwise. Nothing is written.
 """
@@ -9,6 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from gimbal_ws.commands import options as opt
 from gimbal_ws.common import startup
 from gimbal_ws.common.errors import UserError, error_lines
 
@@ -17,6 +19,7 @@ HELP = "check scenario files against the schema (file, line, field and what was 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("files", nargs="+", metavar="SCENARIO.yaml", help="scenario files to check")
+    opt.add_set(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -24,10 +27,11 @@ def run(args: argparse.Namespace) -> int:
         startup.import_numpy()
         from gimbal_ws.scenario import load_scenario
 
+    settings = opt.parse_settings(args.settings)  # a malformed one: refused before any file
     failed = 0
     for file in args.files:
         try:
-            sc = load_scenario(file)
+            sc = load_scenario(file, settings=settings)
         except UserError as exc:
             failed += 1
             print(error_lines("gimbal-ws validate", exc), file=sys.stderr)
