@@ -66,6 +66,23 @@ def test_the_sources_follow_the_scenario(tmp_path: Path) -> None:
     assert [s.name for s in bd.error_sources(load_scenario(trad))] == ["gyro_quantization"]
 
 
+def test_a_base_motion_that_stays_zero_is_no_source(tmp_path: Path) -> None:
+    """An axis given as 0 deg/s (or a profile that never leaves 0) moves nothing: no base source,
+    and no unbalance made to act by it; the same axis moving is one."""
+    unbalanced = "overrides:\n  plant: {inner.cg_offset: 0.001, outer.cg_offset: 0.001}\n"
+    still = "base:\n  angular_rate: {i: 0 deg/s, j: {sinusoid: {amplitude: 0 deg/s, frequency: 2 Hz}}}\n"
+    still += "  linear_accel: {i: 0 g}\n"
+    names = [
+        s.name for s in bd.error_sources(load_scenario(_scenario(tmp_path, unbalanced + still, "still")))
+    ]
+    assert "base_angular_vibration" not in names and "static_unbalance" not in names
+    moving = still.replace("amplitude: 0 deg/s", "amplitude: 1 deg/s").replace("i: 0 g", "i: 1 g")
+    names = [
+        s.name for s in bd.error_sources(load_scenario(_scenario(tmp_path, unbalanced + moving, "moving")))
+    ]
+    assert names[:2] == ["base_angular_vibration", "static_unbalance"]
+
+
 def test_a_budget_of_arw_alone_equals_the_arw_run(tmp_path: Path) -> None:
     path = _scenario(tmp_path, ARW_ONLY)
     out = tmp_path / "out"

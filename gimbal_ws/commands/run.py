@@ -109,7 +109,8 @@ def summary_table(outcomes: list[RunOutcome]) -> str:
         limits = limit_note(o.metrics)
         if limits:
             rows.append(f"{'':34} limits: {limits}")
-    rows.append("RTF: simulated seconds per wall second of stepping; settle: 2 % band")
+    rows.append("OS: overshoot; settle: 2 % band; ss err: steady-state error (last 10 %); jit: LOS jitter")
+    rows.append("RTF: simulated seconds per wall second of stepping (docs/scenarios.md#metrics)")
     return "\n".join(rows)
 
 

@@ -52,6 +52,15 @@ def _nonzero(values: Any) -> bool:
     return any(float(v) != 0.0 for v in seq)
 
 
+def _moves(profiles: Any, scenario: Any) -> bool:
+    """Whether any of ``profiles`` (base-motion signals) is non-zero at a control step of the run:
+    an axis given as 0 deg/s, or a profile that stays at 0, moves nothing and is no error source."""
+    from gimbal_common.timebase import step_time
+
+    times = [step_time(k, scenario.dt) for k in range(scenario.n_steps + 1)]
+    return any(p.value(t) != 0.0 for p in profiles for t in times)
+
+
 def error_sources(scenario: Any) -> list[Source]:
     """The error sources the scenario turns on, in the budget's order, each with its off settings."""
     from gimbal_ws.rundata.runconfig import from_scenario
@@ -64,7 +73,8 @@ def error_sources(scenario: Any) -> list[Source]:
 
     pickoff = {**flat_defaults(params_class("pickoff")), **scenario.overrides.get("pickoff", {})}
     base = spec.base
-    turning = base.replay is not None or any(getattr(base.angular_rate, a) is not None for a in "ijk")
+    motion_profiles = scenario.base_motion()
+    turning = base.replay is not None or _moves(motion_profiles.omega_profiles, scenario)
     commanded = any(
         getattr(getattr(spec.commands, ch), k) is not None for ch in CHANNELS for k in ("rate", "angle")
     )
@@ -78,7 +88,7 @@ def error_sources(scenario: Any) -> list[Source]:
     elif turning:
         out.append(Source("base_angular_vibration", "base angular rate (base.angular_rate)",
                           (("base.angular_rate", {}),)))  # fmt: skip
-    linear = base.replay is not None or any(getattr(base.linear_accel, a) is not None for a in "ijk")
+    linear = base.replay is not None or _moves(motion_profiles.linear_accel_profiles, scenario)
     unbalanced = [
         b for b in ("inner", "outer") if _nonzero(plant[f"{b}.cg_offset"]) and _nonzero(plant[f"{b}.mass"])
     ]
