@@ -84,7 +84,7 @@ def _verb(args: argparse.Namespace) -> int:
         print(error_lines(f"gimbal-ws {args.verb}", exc), file=sys.stderr)
         return exc.exit_code
     except RunFailed as exc:
-        print(f"gimbal-ws {args.verb}: run failed: {exc}", file=sys.stderr)
+        print(f"gimbal-ws {args.verb}: failed: {exc}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
         if getattr(args._module, "STOPS_ON_CTRL_C", False):  # a verb that runs until Ctrl-C

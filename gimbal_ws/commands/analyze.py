@@ -12,7 +12,7 @@ from typing import Any
 from gimbal_ws.commands import options as opt
 from gimbal_ws.common.errors import UserError
 
-HELP = "Linear analysis (margins, bandwidths, isolation, tracking poles) of both loops, with Bode plots"
+HELP = "linear analysis (margins, bandwidths, isolation, tracking poles) of both loops, with Bode plots"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

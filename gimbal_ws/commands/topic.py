@@ -39,7 +39,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     echo.add_argument("--field", help="print only this field (dotted path, e.g. vector.y or position.0)")
     opt.add_timeout(echo, "to wait for a publisher")
     add_no_daemon(echo)
-    hz = sub.add_parser("hz", help="print a topic's receive rate", description="print the receive rate")
+    hz = sub.add_parser(
+        "hz", help="print a topic's receive rate (until Ctrl-C)",
+        description="print the receive rate every second, until Ctrl-C",
+    )  # fmt: skip
     hz.add_argument("topic", help="topic name, e.g. /gimbal/joint_states")
     hz.add_argument(
         "--window", type=int, default=10000, help="intervals the statistics cover (default 10000)"
