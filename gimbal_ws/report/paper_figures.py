@@ -79,8 +79,10 @@ def plot_figure(
         ax.set_xlabel("time (s)")
         ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=9, loc="best")
+        handles, labels = ax.get_legend_handles_labels()
+        if handles:  # the responses in the paper's order, then the command
+            order = sorted(range(len(labels)), key=lambda i: labels[i] == "command")
+            ax.legend([handles[i] for i in order], [labels[i] for i in order], fontsize=9, loc="best")
     fig.suptitle(f"Fig. {spec.number}. {spec.title}.{(' ' + note) if note else ''}", fontsize=12)
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
