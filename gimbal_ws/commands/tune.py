@@ -54,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
 
     from gimbal_ws.common.errors import UserError
     from gimbal_ws.tune import search
-    from gimbal_ws.tune.outputs import write_outputs
+    from gimbal_ws.tune.outputs import wall_text, write_outputs
     from gimbal_ws.tune.spec import load_tune
 
     tune = load_tune(args.tune)
@@ -68,9 +68,12 @@ def run(args: argparse.Namespace) -> int:
     written: dict = {}
     t0 = time.perf_counter()
 
-    def report(study) -> None:
+    def report(study, ran: int) -> None:
+        wall = time.perf_counter() - t0  # the trials' time, measured once: screen and report.md
         close()
-        written.update(write_outputs(tune, study, out, time.perf_counter() - t0))
+        n = len(search.finished(study.get_trials(deepcopy=False)))
+        written["wall"] = wall_text(wall, ran, n)
+        written.update(write_outputs(tune, study, out, written["wall"]))
 
     try:
         search.optimize(tune, out, trials, workers=args.workers, scheduler=args.scheduler,
@@ -81,18 +84,14 @@ def run(args: argparse.Namespace) -> int:
         raise
     finally:
         close()
-    b, start = written["best"], written["start"]
-    print(f"{written['n']} trials in {time.perf_counter() - t0:.1f} s; starting values: objective "
+    v = written["verdict"]
+    start = v.start
+    print(f"{written['n']} trials {written['wall']}; starting values: objective "
           f"{start.objective:.5g} ({'feasible' if start.feasible else 'infeasible'})")  # fmt: skip
-    if b is None:
-        print("no feasible trial: see report.md")
-    else:
-        r = b.user_attrs[search.RESULT]
-        print(
-            f"best: trial {b.user_attrs[search.SLOT]}, objective {r['objective']:.5g}: "
-            + ", ".join(
-                f"{k}={v:.5g}" if isinstance(v, float) else f"{k}={v}" for k, v in r["params"].items()
-            )
-        )
-    print(f"outputs: {out} (report.md, best.yaml, trials.csv, plots)")
-    return 0 if b is not None else 1
+    print(v.line())
+    if v.params is not None:
+        print("best.yaml: " + ", ".join(
+            f"{k}={p:.5g}" if isinstance(p, float) else f"{k}={p}" for k, p in v.params.items()
+        ))  # fmt: skip
+    print(f"outputs: {out} (report.md{', best.yaml' if v.params is not None else ''}, trials.csv, plots)")
+    return 0 if v.params is not None else 1

@@ -5,14 +5,17 @@ with the best trial's metrics and margins beside the starting values'."""
 from __future__ import annotations
 
 import math
+import shlex
 import warnings
 from pathlib import Path
 from typing import Any
 
+from gimbal_common import yamltext
 from gimbal_ws.rundata.paramfile import param_file_text
-from gimbal_ws.tune.evaluate import TrialResult, evaluate, starting_values
-from gimbal_ws.tune.search import RESULT, SLOT, best, finished
+from gimbal_ws.tune.evaluate import TrialResult
+from gimbal_ws.tune.search import RESULT, SLOT, finished, start_result
 from gimbal_ws.tune.spec import Tune
+from gimbal_ws.tune.verdict import Verdict, verdict
 
 PLOTS = {
     "history.png": "plot_optimization_history",
@@ -50,17 +53,42 @@ def trials_frame(tune: Tune, trials: list[Any]):
     return pd.DataFrame(rows)
 
 
-def best_yaml(tune: Tune, trial: Any, start: dict[str, Any]) -> str:
-    r = trial.user_attrs[RESULT]
-    scenario = tune.scenarios[0].path.name
+def best_yaml(tune: Tune, verdict: Verdict, out: Path) -> str:
+    """best.yaml: what the tuning hands back (``verdict.params``), its header saying which trial or
+    why the starting values, and commands that work from the directory the tuning ran in."""
+    if verdict.keeps_start:
+        what = f"the starting values ({verdict.finding()})"
+    else:
+        what = f"best feasible trial {verdict.best.user_attrs[SLOT]}"
+    here = str(out / "best.yaml")  # as the user gave --out: it works from where they are
+    run = ["gimbal-ws", "run", shown_path(tune.scenarios[0].path), "--loop", tune.loop,
+           *(a for s in tune.fixed for a in ("--set", set_argument(s.key, s.value))), "--set", here]  # fmt: skip
     header = "\n".join([
-        f"gimbal-ws tune {tune.path.name}: best feasible trial {trial.user_attrs[SLOT]} "
-        f"({tune.direction} {_terms(tune)} = {r['objective']:.6g}), {tune.loop} loop",
-        f"starting values: {', '.join(f'{k}={v!r}' for k, v in start.items())}",
-        f"a scenario: gimbal-ws run {scenario} --set best.yaml",
-        "the nodes:   ros2 run gimbal_control controller_node --ros-args --params-file best.yaml",
+        f"gimbal-ws tune {tune.path}: {what}, {tune.direction} {_terms(tune)} = {verdict.objective:.6g}, "
+        f"{tune.loop} loop",
+        f"starting values: {', '.join(f'{k}={v!r}' for k, v in verdict.start.params.items())}",
+        "from the directory the tuning ran in:",
+        f"  a scenario: {shlex.join(run)}",
+        f"  the nodes:  ros2 run gimbal_control controller_node --ros-args --params-file {shlex.quote(here)}",
     ])  # fmt: skip
-    return param_file_text(r["params"], header)
+    return param_file_text(verdict.params, header)
+
+
+def shown_path(path: Path) -> str:
+    """``path`` as a command typed in the current directory takes it: relative when below it (or
+    already relative), else absolute."""
+    if not path.is_absolute():
+        return str(path)
+    try:
+        return str(path.relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
+def set_argument(key: str, value: Any) -> str:
+    """``KEY=VALUE`` as ``--set`` reads it back (VALUE a YAML flow scalar or collection)."""
+    text = yamltext.dump(value, default_flow_style=True, width=1 << 30).strip()
+    return f"{key}={text.removesuffix('...').strip()}"
 
 
 def _terms(tune: Tune) -> str:
@@ -106,24 +134,26 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
-def report_md(tune: Tune, trials: list[Any], start: TrialResult, notes: dict[str, str], wall: float) -> str:
+def report_md(tune: Tune, trials: list[Any], v: Verdict, notes: dict[str, str], wall: str) -> str:
     done = finished(trials)
-    b = best(trials, tune.direction)
+    start, b = v.start, v.best
     n_feasible = sum(1 for t in done if t.user_attrs[RESULT]["feasible"])
     lines = [
         f"# Tuning {tune.name}",
         "",
         f"{len(done)} trials ({n_feasible} feasible), sampler {tune.sampler}, seed {tune.seed}, "
-        f"{tune.loop} loop, in {wall:.1f} s. Objective: {tune.direction} {_terms(tune)}"
+        f"{tune.loop} loop, {wall}. Objective: {tune.direction} {_terms(tune)}"
         + (" (weighted over the scenarios)" if len(tune.scenarios) > 1 else "")
         + ".",
         "",
+        f"**{v.line()[0].upper()}{v.line()[1:]}.**",
+        "",
     ]
-    if b is None:
-        lines += ["**No feasible trial**: no parameters met every constraint. Widen the ranges, relax the",
-                  "constraints or run more trials.", ""]  # fmt: skip
-    br = b.user_attrs[RESULT] if b is not None else None
-    cols = ["starting values", *([f"best (trial {b.user_attrs[SLOT]})"] if br else [])]
+    if b is None and not v.keeps_start:
+        lines += ["No parameters met every constraint. Widen the ranges, relax the constraints or run more",
+                  "trials.", ""]  # fmt: skip
+    br = v.best_result
+    cols = ["starting values", *([f"best trial ({b.user_attrs[SLOT]})"] if br else [])]
     lines += ["| | " + " | ".join(cols) + " |", "|---|" + "---|" * len(cols)]
 
     def row(label: str, a: Any, c: Any = None) -> None:
@@ -156,8 +186,9 @@ def report_md(tune: Tune, trials: list[Any], start: TrialResult, notes: dict[str
         lines.append(f"![{name}]({name})" if not notes.get(name) else f"{name}: {notes[name]}")
     lines += [
         "",
-        "Files: best.yaml (`--set best.yaml`, or `--params-file best.yaml` for the nodes), trials.csv, "
-        "tune.db (Optuna's storage: `--resume`).",
+        "Files: "
+        + ("best.yaml (`--set best.yaml`, or `--params-file best.yaml` for the nodes), " if v.params else "")
+        + "trials.csv, tune.db (Optuna's storage: `--resume`).",
         "",
     ]
     return "\n".join(lines)
@@ -170,22 +201,25 @@ def _limit(lim: Any) -> str:
     return " and ".join(parts)
 
 
-def write_outputs(tune: Tune, study: Any, out: Path, wall: float) -> dict[str, Any]:
-    """Every output file; returns {best: trial or None, start: TrialResult, files: [...]}."""
+def wall_text(seconds: float, ran: int, total: int) -> str:
+    """How long the trials took, said alike on screen and in report.md."""
+    return f"in {seconds:.1f} s" + (f" ({ran} of the trials run by this command)" if ran != total else "")
+
+
+def write_outputs(tune: Tune, study: Any, out: Path, wall: str) -> dict[str, Any]:
+    """Every output file; returns {verdict: Verdict, files: [...], n: trials finished}."""
     trials = study.get_trials(deepcopy=False)
-    start_params = starting_values(tune)
-    start = evaluate(tune, start_params)
+    v = verdict(tune.direction, trials, start_result(tune, trials))
     files = [out / "trials.csv"]
     trials_frame(tune, trials).to_csv(files[0], index=False)
-    b = best(trials, tune.direction)
     best_path = out / "best.yaml"
-    if b is not None:
-        best_path.write_text(best_yaml(tune, b, start_params), encoding="utf-8")
+    if v.params is not None:
+        best_path.write_text(best_yaml(tune, v, out), encoding="utf-8")
         files.append(best_path)
     elif best_path.exists():
         best_path.unlink()
     notes = plots(study, out)
     files += [out / n for n, why in notes.items() if not why]
-    (out / "report.md").write_text(report_md(tune, trials, start, notes, wall), encoding="utf-8")
+    (out / "report.md").write_text(report_md(tune, trials, v, notes, wall), encoding="utf-8")
     files.append(out / "report.md")
-    return {"best": b, "start": start, "files": files, "n": len(finished(trials))}
+    return {"verdict": v, "files": files, "n": len(finished(trials))}

@@ -63,6 +63,23 @@ def result_data(res: TrialResult) -> dict[str, Any]:
     return data
 
 
+def result_of(data: dict[str, Any]) -> TrialResult:
+    """The TrialResult a trial stored (``result_data``)."""
+    objective = math.nan if data["objective"] is None else data["objective"]
+    return TrialResult(objective, data["metrics"], data["margins"], data["violations"], data["params"],
+                       data["error"])  # fmt: skip
+
+
+def start_result(tune: Tune, trials: list[Any]) -> TrialResult:
+    """The starting values' result: trial 0's when they ran as trial 0, else evaluated here."""
+    start = start_values(tune)
+    if start is not None:
+        for t in finished(trials):
+            if t.user_attrs[SLOT] == 0 and t.user_attrs[RESULT]["params"] == start:
+                return result_of(t.user_attrs[RESULT])
+    return evaluate(tune, starting_values(tune))
+
+
 def run_trial(tune: Tune, storage: Any, slot: int) -> tuple[int, float | None, bool]:
     """Ask the study for slot ``slot``'s parameters, run them, tell the result; (slot, value, feasible).
     An infeasible trial is complete with its constraints set (TPE); CMA-ES has no constraints, so
@@ -163,10 +180,11 @@ def optimize(
     scheduler: str | None = None,
     resume: bool = False,
     progress: Callable[[int, int, Any], None] | None = None,
-    report: Callable[[Any], None] | None = None,
+    report: Callable[[Any, int], None] | None = None,
 ) -> None:
     """Run the tuning until ``trials`` trials have finished; ``progress(done, total, best value)``
-    after each; ``report(study)`` at the end, while the storage is open (it writes the outputs)."""
+    after each; ``report(study, ran)`` at the end (``ran``: the trials this call ran), while the
+    storage is open (it writes the outputs)."""
     import optuna
 
     if workers < 1:
@@ -181,9 +199,9 @@ def optimize(
     if scheduler is None and workers == 1:
         storage = optuna.storages.RDBStorage(storage_url(out))
         study = _open(tune, storage, resume, out)
-        _sequential(tune, storage, study, trials, progress)
+        ran = _sequential(tune, storage, study, trials, progress)
         if report:
-            report(optuna.load_study(study_name=tune.name, storage=storage))
+            report(optuna.load_study(study_name=tune.name, storage=storage), ran)
         return
     from gimbal_ws.study.cluster import dask_client
 
@@ -192,9 +210,9 @@ def optimize(
 
         storage = DaskStorage(storage_url(out), client=client)
         study = _open(tune, storage, resume, out)
-        _parallel(tune, client, storage, study, trials, progress)
+        ran = _parallel(tune, client, storage, study, trials, progress)
         if report:
-            report(study)
+            report(study, ran)
 
 
 def _state(study: Any, direction: str, trials: int) -> tuple[int, list[int], Any]:
@@ -212,7 +230,7 @@ def _better(a: float | None, b: float | None, direction: str) -> float | None:
     return min(a, b) if direction == "minimize" else max(a, b)
 
 
-def _sequential(tune: Tune, storage: Any, study: Any, trials: int, progress) -> None:
+def _sequential(tune: Tune, storage: Any, study: Any, trials: int, progress) -> int:
     done, todo, best_value = _state(study, tune.direction, trials)
     if progress:
         progress(done, trials, best_value)
@@ -222,9 +240,10 @@ def _sequential(tune: Tune, storage: Any, study: Any, trials: int, progress) -> 
         best_value = _better(best_value, value if feasible else None, tune.direction)
         if progress:
             progress(done, trials, best_value)
+    return len(todo)
 
 
-def _parallel(tune: Tune, client: Any, storage: Any, study: Any, trials: int, progress) -> None:
+def _parallel(tune: Tune, client: Any, storage: Any, study: Any, trials: int, progress) -> int:
     """As many trials in flight as the cluster has workers; a new one starts as one finishes."""
     from distributed import as_completed
 
@@ -249,3 +268,4 @@ def _parallel(tune: Tune, client: Any, storage: Any, study: Any, trials: int, pr
         nxt = next(slots, None)
         if nxt is not None:
             pending.add(client.submit(run_trial, remote, storage, nxt, pure=False))
+    return len(todo)
