@@ -62,6 +62,11 @@ def params_of(out: Path) -> list[tuple]:
     return [tuple(r) for r in frame[cols].itertuples(index=False)]
 
 
+def best_text(out: Path) -> str:
+    """best.yaml with its own directory (named in its header's commands) left out."""
+    return (out / "best.yaml").read_text().replace(str(out), "OUT")
+
+
 BAD = [
     ("parameters:", "paramters:", "7: paramters: unknown key 'paramters'; did you mean 'parameters'?"),
     ("low: 0.02, high: 0.5", "low: 0.5, high: 0.02",
@@ -108,7 +113,7 @@ def test_seeded_tuning_is_reproducible_and_resumes_to_the_same_trials(tmp_path: 
             == 0
         )
     assert params_of(a) == params_of(b)
-    assert (a / "best.yaml").read_text() == (b / "best.yaml").read_text()
+    assert best_text(a) == best_text(b)
     for name in ("history.png", "importances.png", "parallel.png", "report.md"):
         assert (a / name).stat().st_size > 0
     assert params_of(a)[0][1:3] == (0.09, 40.0)  # slot 0: the starting values
@@ -139,7 +144,7 @@ def test_seeded_tuning_is_reproducible_and_resumes_to_the_same_trials(tmp_path: 
     assert main(["tune", str(tmp_path / "tiny.yaml"), "--trials", "5", "--out", str(d), "--resume",
                  "--no-progress"]) == 0  # fmt: skip
     assert params_of(d) == params_of(a)  # the same five trials, as if never interrupted
-    assert (d / "best.yaml").read_text() == (a / "best.yaml").read_text()
+    assert best_text(d) == best_text(a)
 
 
 def test_infeasible_trials_are_marked_and_match_the_linear_margins(tmp_path: Path) -> None:

@@ -96,7 +96,9 @@ def test_a_trial_that_beats_the_start_is_best_and_says_so(tmp_path: Path, monkey
     assert [(s.key, s.value) for s in settings_from_param_file("tune_out/start/best.yaml")] == [(KP, 0.3)]
 
 
-def test_nothing_feasible_is_said_in_one_line_and_writes_no_best_yaml(tmp_path: Path, monkeypatch, capsys) -> None:
+def test_nothing_feasible_is_said_in_one_line_and_writes_no_best_yaml(
+    tmp_path: Path, monkeypatch, capsys
+) -> None:
     path = layout(tmp_path, False, WORSE)
     path.write_text(path.read_text().replace("phase_margin_deg: {min: 30}", "phase_margin_deg: {min: 89}"))
     monkeypatch.chdir(tmp_path)
@@ -104,7 +106,8 @@ def test_nothing_feasible_is_said_in_one_line_and_writes_no_best_yaml(tmp_path: 
     out = capsys.readouterr().out
     assert "no feasible trial, and the starting values are infeasible too: no best.yaml" in out, out
     assert not Path("tune_out/start/best.yaml").exists()
-    assert "No feasible trial, and the starting values are infeasible too" in Path("tune_out/start/report.md").read_text()
+    report = Path("tune_out/start/report.md").read_text()
+    assert "No feasible trial, and the starting values are infeasible too" in report
 
 
 def test_one_wall_time_alike_on_screen_and_in_the_report(tmp_path: Path, monkeypatch, capsys) -> None:

@@ -12,7 +12,6 @@ from typing import Any
 
 from gimbal_common import yamltext
 from gimbal_ws.rundata.paramfile import param_file_text
-from gimbal_ws.tune.evaluate import TrialResult
 from gimbal_ws.tune.search import RESULT, SLOT, finished, start_result
 from gimbal_ws.tune.spec import Tune
 from gimbal_ws.tune.verdict import Verdict, verdict
@@ -61,8 +60,8 @@ def best_yaml(tune: Tune, verdict: Verdict, out: Path) -> str:
     else:
         what = f"best feasible trial {verdict.best.user_attrs[SLOT]}"
     here = str(out / "best.yaml")  # as the user gave --out: it works from where they are
-    run = ["gimbal-ws", "run", shown_path(tune.scenarios[0].path), "--loop", tune.loop,
-           *(a for s in tune.fixed for a in ("--set", set_argument(s.key, s.value))), "--set", here]  # fmt: skip
+    fixed = [a for s in tune.fixed for a in ("--set", set_argument(s.key, s.value))]
+    run = ["gimbal-ws", "run", shown_path(tune.scenarios[0].path), "--loop", tune.loop, *fixed, "--set", here]
     header = "\n".join([
         f"gimbal-ws tune {tune.path}: {what}, {tune.direction} {_terms(tune)} = {verdict.objective:.6g}, "
         f"{tune.loop} loop",

@@ -59,7 +59,8 @@ class Verdict:
         if self.best is None:
             return "no feasible trial, and the starting values are infeasible too"
         against = f"starting values {start}" if self.start.feasible else "the starting values are infeasible"
-        return f"best: trial {self.best.user_attrs[SLOT]}, objective {self.best_result['objective']:.5g} ({against})"
+        value = self.best_result["objective"]
+        return f"best: trial {self.best.user_attrs[SLOT]}, objective {value:.5g} ({against})"
 
     def line(self) -> str:
         """One line: the finding and what best.yaml holds."""
