@@ -85,15 +85,15 @@ def test_a_search_that_cannot_beat_the_start_hands_back_the_starting_values(
 
 
 def test_a_trial_that_beats_the_start_is_best_and_says_so(tmp_path: Path, monkeypatch, capsys) -> None:
-    tune = load_tune(layout(tmp_path, True, [0.09, 0.3]))
-    start, other = evaluate(tune, {KP: 0.09}), evaluate(tune, {KP: 0.3})
+    tune = load_tune(layout(tmp_path, True, [0.09, 0.12]))
+    start, other = evaluate(tune, {KP: 0.09}), evaluate(tune, {KP: 0.12})
     assert other.feasible and other.objective < start.objective  # the precondition
     monkeypatch.chdir(tmp_path)
     assert main(["tune", "studies/start.yaml", "--trials", "4", "--no-progress"]) == 0
     out = capsys.readouterr().out
     assert f"objective {other.objective:.5g} (starting values {start.objective:.5g})" in out, out
     assert "beat" not in out
-    assert [(s.key, s.value) for s in settings_from_param_file("tune_out/start/best.yaml")] == [(KP, 0.3)]
+    assert [(s.key, s.value) for s in settings_from_param_file("tune_out/start/best.yaml")] == [(KP, 0.12)]
 
 
 def test_nothing_feasible_is_said_in_one_line_and_writes_no_best_yaml(
@@ -107,7 +107,7 @@ def test_nothing_feasible_is_said_in_one_line_and_writes_no_best_yaml(
     assert "no feasible trial, and the starting values are infeasible too: no best.yaml" in out, out
     assert not Path("tune_out/start/best.yaml").exists()
     report = Path("tune_out/start/report.md").read_text()
-    assert "No feasible trial, and the starting values are infeasible too" in report
+    assert "**Result:** no feasible trial, and the starting values are infeasible too" in report
 
 
 def test_one_wall_time_alike_on_screen_and_in_the_report(tmp_path: Path, monkeypatch, capsys) -> None:

@@ -145,12 +145,12 @@ def report_md(tune: Tune, trials: list[Any], v: Verdict, notes: dict[str, str], 
         + (" (weighted over the scenarios)" if len(tune.scenarios) > 1 else "")
         + ".",
         "",
-        f"**{v.line()[0].upper()}{v.line()[1:]}.**",
+        f"**Result:** {v.line()}.",
         "",
     ]
-    if b is None and not v.keeps_start:
-        lines += ["No parameters met every constraint. Widen the ranges, relax the constraints or run more",
-                  "trials.", ""]  # fmt: skip
+    if b is None:
+        lines += ["**No feasible trial**: no parameters met every constraint. Widen the ranges, relax the",
+                  "constraints or run more trials.", ""]  # fmt: skip
     br = v.best_result
     cols = ["starting values", *([f"best trial ({b.user_attrs[SLOT]})"] if br else [])]
     lines += ["| | " + " | ".join(cols) + " |", "|---|" + "---|" * len(cols)]
