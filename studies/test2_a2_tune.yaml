@@ -11,7 +11,7 @@ loop: cascade
 seed: 1
 trials: 200
 sampler: tpe
-start_trial: false   # the search starts from nothing: the paper's gains are only compared against
+start_trial: false   # the search starts from nothing: the paper's gains are compared against (kept if none beats them)
 parameters:
   # Outer PI (rate command per LOS-rate error, (rad/s)/(rad/s) and 1/s): paper 0.09/12.5 (EL), 0.5/12.5 (AZ).
   controller.elevation.outer.kp: {low: 0.01, high: 2.0, log: true}

@@ -79,7 +79,7 @@ def test_a_search_that_cannot_beat_the_start_hands_back_the_starting_values(
         line += f" (trial 0, objective {start.objective:.5g})"
     assert f"{line}" in out and "best.yaml holds the starting values" in out, out
     assert f"{line}" in (best.parent / "report.md").read_text()
-    assert "the starting values (no trial beat the starting values" in header(best)[0], header(best)
+    assert f"{line}" in header(best)[0] and header(best)[1].startswith("the starting values: minimize")
     settings = settings_from_param_file(best)
     assert [(s.key, s.value) for s in settings] == [(KP, 0.09)]
 

@@ -55,22 +55,20 @@ def trials_frame(tune: Tune, trials: list[Any]):
 def best_yaml(tune: Tune, verdict: Verdict, out: Path) -> str:
     """best.yaml: what the tuning hands back (``verdict.params``), its header saying which trial or
     why the starting values, and commands that work from the directory the tuning ran in."""
-    if verdict.keeps_start:
-        what = f"the starting values ({verdict.finding()})"
-    else:
-        what = f"best feasible trial {verdict.best.user_attrs[SLOT]}"
     here = str(out / "best.yaml")  # as the user gave --out: it works from where they are
     fixed = [a for s in tune.fixed for a in ("--set", set_argument(s.key, s.value))]
     run = ["gimbal-ws", "run", shown_path(tune.scenarios[0].path), "--loop", tune.loop, *fixed, "--set", here]
-    header = "\n".join([
-        f"gimbal-ws tune {tune.path}: {what}, {tune.direction} {_terms(tune)} = {verdict.objective:.6g}, "
-        f"{tune.loop} loop",
-        f"starting values: {', '.join(f'{k}={v!r}' for k, v in verdict.start.params.items())}",
+    which = "the starting values" if verdict.keeps_start else f"trial {verdict.best.user_attrs[SLOT]}"
+    header = [
+        f"gimbal-ws tune {tune.path}, {tune.loop} loop: {verdict.line()}",
+        f"{which}: {tune.direction} {_terms(tune)} = {verdict.objective:.6g}",
+        *([] if verdict.keeps_start else [
+            f"starting values: {', '.join(f'{k}={v!r}' for k, v in verdict.start.params.items())}"]),
         "from the directory the tuning ran in:",
         f"  a scenario: {shlex.join(run)}",
         f"  the nodes:  ros2 run gimbal_control controller_node --ros-args --params-file {shlex.quote(here)}",
-    ])  # fmt: skip
-    return param_file_text(verdict.params, header)
+    ]  # fmt: skip
+    return param_file_text(verdict.params, "\n".join(header))
 
 
 def shown_path(path: Path) -> str:
