@@ -25,6 +25,7 @@ from gimbal_ws.common.errors import UserError
 from gimbal_ws.scenario import overrides as ovr
 from gimbal_ws.scenario import replay, units
 from gimbal_ws.scenario import settings as st
+from gimbal_ws.scenario.events import timed_events
 from gimbal_ws.scenario.schema import GYRO_AXES, SCHEMA_VERSION, ScenarioSpec
 from gimbal_ws.scenario.strict import FieldError, parse_yaml, raise_all, read_text, validate
 from gimbal_ws.scenario.yamlsrc import format_path, line_of
@@ -175,7 +176,21 @@ def load_scenario_data(
         )
     spec = validate(ScenarioSpec, data, lines, SCHEMA_VERSION, fail)
 
+    def fail_after_end(loc: tuple, t: float) -> ScenarioError:
+        """An event at ``loc`` starting at ``t``, at or after the end: the duration's setting's
+        mistake when a setting moved the end before the file's event."""
+        end = spec.duration
+        s = st.origin_of(origins, ("duration",))
+        if s is not None and st.origin_of(origins, loc) is None:
+            where = f"{source}:{line_of(lines, loc)}"
+            return fail(
+                ("duration",),
+                f"{end:g} s ends the run before {format_path(loc)} ({t:g} s at {where}): it would never happen",
+            )
+        return fail(loc, f"{t:g} s is not before the run's end (duration {end:g} s): it would never happen")
+
     found = _semantic_checks(spec, fail)
+    found += [fail_after_end(loc, t) for loc, t in timed_events(spec) if t >= spec.duration]
     resolved: dict[str, dict[str, Any]] = {}
     for section in ovr.SECTIONS:
         tree = getattr(spec.overrides, section)
@@ -187,6 +202,8 @@ def load_scenario_data(
         found += _controller_rate_checks(spec, resolved["controller"], fail)
     delays, refused = _delay_samples(spec, resolved, fail)
     found += refused
+    if "plant" in resolved and not refused:
+        found += _plant_rate_checks(spec, {**resolved["plant"], **delays.get("plant", {})}, fail)
     try:
         base = _base_motion(spec, base_dir or Path.cwd(), fail)
     except ScenarioError as exc:
@@ -265,6 +282,32 @@ def _controller_rate_checks(
     return []
 
 
+def _plant_rate_checks(
+    spec: ScenarioSpec, plant: dict[str, Any], fail: Callable[[tuple, str], ScenarioError]
+) -> list[ScenarioError]:
+    """The plant's substep against its stiffest spring-damper (gimbal_plant.plant.checked_substep,
+    the check the plant makes as it is built): refused where the part it names is written in the
+    overrides (``limits.elevation``, ``cable.azimuth``, ``structure.elevation``), else at
+    control_rate. ``plant``: the run's plant parameters other than the defaults."""
+    from gimbal_plant.params import PlantParams
+    from gimbal_plant.plant import checked_substep
+
+    from gimbal_ws.common.memo import flat_defaults, params
+
+    try:
+        checked_substep(
+            params(PlantParams, {**flat_defaults(PlantParams), **plant}, "plant"), period_s(spec.control_rate)
+        )
+    except ValueError as exc:
+        field, rule = getattr(exc, "field", ""), getattr(exc, "rule", str(exc))
+        paths = ovr.with_paths("plant", spec.overrides.plant)
+        written = [path for name, (_, path) in paths.items() if name.startswith(f"{field}.")]
+        if written:
+            return [fail(written[0], f"{field}: {rule}")]
+        return [fail(("control_rate",), f"overrides.plant.{field}: {rule}")]
+    return []
+
+
 # What each field of ``delays:`` sets, per axis: (overrides section, flat parameter name), in samples
 DELAY_PARAMETERS: dict[str, dict[str, tuple[str, str]]] = {
     "gyro": {a: ("gyro", f"delay_samples.{a}") for a in GYRO_AXES},
@@ -339,10 +382,6 @@ def _semantic_checks(spec: ScenarioSpec, fail: Callable[[tuple, str], ScenarioEr
         found.append(fail(("inner_feedback",), "only the cascade loop has an inner loop: remove it"))
     killed = False
     for i, f in enumerate(spec.faults):
-        if f.at >= spec.duration:
-            found.append(
-                fail(("faults", i, "at"), f"{f.at:g} s is not before the run's end ({spec.duration:g} s)")
-            )
         if f.kind == "node_kill":
             if killed:
                 found.append(

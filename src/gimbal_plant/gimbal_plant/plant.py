@@ -237,6 +237,15 @@ def check_stop_stability(params: PlantParams, h: float) -> None:
             )
 
 
+def checked_substep(params: PlantParams, dt: float, packed: tuple[float, ...] | None = None) -> float:
+    """The substep h of a control step dt (kernels.substep_length) for a plant of ``params``
+    (``packed``: its pack_params, when the caller has them), refused by check_stop_stability: the
+    plant's check, also for a caller that has not built the plant (a scenario's load)."""
+    h = kernels.substep_length(packed if packed is not None else pack_params(params), dt)
+    check_stop_stability(params, h)
+    return h
+
+
 class GimbalPlant:
     """Two-axis gimbal plant core (no ROS): holds the parameters (``kernel_params``), the state and the
     ETDRK4 coefficients, and calls the kernels (gimbal_plant.kernels) for the outputs and the step:
@@ -260,7 +269,7 @@ class GimbalPlant:
             ),
         )
         self.last_applied_voltage = (0.0, 0.0)
-        self._checked_h: set[float] = set()
+        self._checked_dt: dict[float, float] = {}  # control step dt -> its checked substep h
         # per substep length h: (coefficients per grid point or None, whether each is filled)
         self._tables: dict[float, tuple[list, list[bool]]] = {}
         self._unb_in: object = None  # last base linear acceleration seen, and its eq (15) terms
@@ -403,10 +412,9 @@ class GimbalPlant:
 
     def substep_length(self, dt: float) -> float:
         """The substep h for a control step dt; ParameterError if a hard stop is too stiff for it."""
-        h = kernels.substep_length(self.kernel_params, dt)
-        if h not in self._checked_h:
-            check_stop_stability(self.params, h)
-            self._checked_h.add(h)
+        h = self._checked_dt.get(dt)
+        if h is None:
+            h = self._checked_dt[dt] = checked_substep(self.params, dt, self.kernel_params)
         return h
 
     def step(
