@@ -176,21 +176,8 @@ def load_scenario_data(
         )
     spec = validate(ScenarioSpec, data, lines, SCHEMA_VERSION, fail)
 
-    def fail_after_end(loc: tuple, t: float) -> ScenarioError:
-        """An event at ``loc`` starting at ``t``, at or after the end: the duration's setting's
-        mistake when a setting moved the end before the file's event."""
-        end = spec.duration
-        s = st.origin_of(origins, ("duration",))
-        if s is not None and st.origin_of(origins, loc) is None:
-            where = f"{source}:{line_of(lines, loc)}"
-            return fail(
-                ("duration",),
-                f"{end:g} s ends the run before {format_path(loc)} ({t:g} s at {where}): it would never happen",
-            )
-        return fail(loc, f"{t:g} s is not before the run's end (duration {end:g} s): it would never happen")
-
     found = _semantic_checks(spec, fail)
-    found += [fail_after_end(loc, t) for loc, t in timed_events(spec) if t >= spec.duration]
+    found += _events_after_end(spec, fail, origins, lambda loc: f"{source}:{line_of(lines, loc)}")
     resolved: dict[str, dict[str, Any]] = {}
     for section in ovr.SECTIONS:
         tree = getattr(spec.overrides, section)
@@ -388,6 +375,33 @@ def _semantic_checks(spec: ScenarioSpec, fail: Callable[[tuple, str], ScenarioEr
                     fail(("faults", i, "kind"), "one node_kill per scenario (the run fails at the first)")
                 )
             killed = True
+    return found
+
+
+def _events_after_end(
+    spec: ScenarioSpec,
+    fail: Callable[[tuple, str], ScenarioError],
+    origins: dict,
+    where: Callable[[tuple], str],
+) -> list[ScenarioError]:
+    """Every timed event starting at or after the run's end (it would never happen), at its line; the
+    duration's setting's mistake where a setting (``origins``) moved the end before an event of the
+    file (``where``: the file and line of a field path)."""
+    end = spec.duration
+    moved = st.origin_of(origins, ("duration",)) is not None
+    found = []
+    for loc, t in timed_events(spec):
+        if t < end:
+            continue
+        if moved and st.origin_of(origins, loc) is None:
+            path = format_path(loc)
+            found.append(
+                fail(("duration",), f"{end:g} s ends the run before {path} ({t:g} s at {where(loc)})")
+            )
+        else:
+            found.append(
+                fail(loc, f"{t:g} s is not before the run's end (duration {end:g} s): it would never happen")
+            )
     return found
 
 
