@@ -153,3 +153,19 @@ def test_validate_and_run_refuse_a_slow_control_rate_with_exit_2(
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and f"{path}:4: control_rate: " in err
     assert not (tmp_path / "out").exists()  # refused before anything ran
+
+
+def test_a_stabilized_start_at_gimbal_lock_is_refused_at_start() -> None:
+    lock = (
+        "version: 1\nname: lock\nduration: 1 s\nstart: stabilized\nbase:\n  angular_rate:\n    i: 5 deg/s\n"
+    )
+    lock += "overrides:\n  plant:\n    initial.elevation: 1.5707963267948966\n"
+    with pytest.raises(ScenarioError) as info:
+        load_scenario_text(lock, source="lock.yaml")
+    assert str(info.value) == (
+        "lock.yaml:4: start: stabilized: a stabilized start is undefined at elevation ±90 deg (gimbal lock):"
+        " initial.elevation is 1.5708 rad"
+    )
+    turned = load_scenario_text(lock.replace("1.5707963267948966", "0.5"))
+    assert turned.start_rates is not None and turned.start_rates[0] != 0.0  # the rates the run starts at
+    assert load_scenario_text(lock.replace("stabilized", "locked")).start_rates is None

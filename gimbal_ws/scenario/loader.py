@@ -18,8 +18,11 @@ from typing import Any
 from gimbal_common.names import CHANNELS, LOOPS, loops_of
 from gimbal_common.timebase import period_s
 from gimbal_plant.base import BaseMotion, CommandProfile, DisturbanceTorque
+from gimbal_plant.kinematics import stabilized_joint_rates
+from gimbal_plant.params import PlantParams
 from gimbal_plant.profiles import Constant
 
+from gimbal_ws.common import memo
 from gimbal_ws.common.catalog import PAPER_SCENARIOS, REPO, SCENARIO_DIR  # noqa: F401 (re-exported)
 from gimbal_ws.common.errors import UserError
 from gimbal_ws.scenario import overrides as ovr
@@ -47,6 +50,8 @@ class Scenario:
     _base: BaseMotion = field(repr=False)
     # the parameters ``delays:`` sets, in samples: section -> {flat name: count} (DELAY_PARAMETERS)
     delays: dict[str, dict[str, int]] = field(default_factory=dict)
+    # ``start: stabilized``: the initial joint rates (azimuth, elevation; rad/s); None: locked
+    start_rates: tuple[float, float] | None = None
 
     @property
     def name(self) -> str:
@@ -189,15 +194,27 @@ def load_scenario_data(
         found += _controller_rate_checks(spec, resolved["controller"], fail)
     delays, refused = _delay_samples(spec, resolved, fail)
     found += refused
-    if "plant" in resolved and not refused:
-        found += _plant_rate_checks(spec, {**resolved["plant"], **delays.get("plant", {})}, fail)
+    plant = _plant_params(resolved, delays) if "plant" in resolved and not refused else None
+    if plant is not None:
+        found += _plant_rate_checks(spec, plant, fail)
+    start_rates = None
     try:
         base = _base_motion(spec, base_dir or Path.cwd(), fail)
+        if spec.start == "stabilized" and plant is not None:
+            start_rates = _stabilized_start(plant, base, fail)
     except ScenarioError as exc:
         found.append(exc)
     if found:  # in file order (a setting's own file or --set first)
         raise_all(sorted(found, key=lambda e: (e.file == source, e.line or 0)))
-    return Scenario(spec=spec, text=text, path=path, overrides=resolved, _base=base, delays=delays)
+    return Scenario(
+        spec=spec,
+        text=text,
+        path=path,
+        overrides=resolved,
+        _base=base,
+        delays=delays,
+        start_rates=start_rates,
+    )
 
 
 def load_scenario_set(paths: Iterable[str | Path]) -> list[Scenario]:
@@ -255,11 +272,9 @@ def _controller_rate_checks(
         from gimbal_control.params import ControllerParams
     except ImportError:  # the core package is missing: only the value types are checked
         return []
-    from gimbal_ws.common.memo import flat_defaults
-
-    params = ControllerParams.from_flat({**flat_defaults(ControllerParams), **controller})
+    controller_params = ControllerParams.from_flat({**memo.flat_defaults(ControllerParams), **controller})
     try:
-        GimbalController(params, 1.0 / spec.control_rate)
+        GimbalController(controller_params, 1.0 / spec.control_rate)
     except ValueError as exc:
         field, rule = getattr(exc, "field", ""), getattr(exc, "rule", str(exc))
         paths = ovr.with_paths("controller", spec.overrides.controller)
@@ -269,22 +284,27 @@ def _controller_rate_checks(
     return []
 
 
+def _plant_params(resolved: dict[str, dict[str, Any]], delays: dict[str, dict[str, int]]) -> PlantParams:
+    """The run's plant parameters: the defaults, the overrides and the drive delays ``delays:`` sets
+    (as gimbal_ws.rundata.runconfig.from_scenario gives the plant, but a stabilized start's rates)."""
+    return memo.params(
+        PlantParams,
+        {**memo.flat_defaults(PlantParams), **resolved["plant"], **delays.get("plant", {})},
+        "plant",
+    )
+
+
 def _plant_rate_checks(
-    spec: ScenarioSpec, plant: dict[str, Any], fail: Callable[[tuple, str], ScenarioError]
+    spec: ScenarioSpec, plant: PlantParams, fail: Callable[[tuple, str], ScenarioError]
 ) -> list[ScenarioError]:
     """The plant's substep against its stiffest spring-damper (gimbal_plant.plant.checked_substep,
     the check the plant makes as it is built): refused where the part it names is written in the
     overrides (``limits.elevation``, ``cable.azimuth``, ``structure.elevation``), else at
-    control_rate. ``plant``: the run's plant parameters other than the defaults."""
-    from gimbal_plant.params import PlantParams
+    control_rate."""
     from gimbal_plant.plant import checked_substep
 
-    from gimbal_ws.common.memo import flat_defaults, params
-
     try:
-        checked_substep(
-            params(PlantParams, {**flat_defaults(PlantParams), **plant}, "plant"), period_s(spec.control_rate)
-        )
+        checked_substep(plant, period_s(spec.control_rate))
     except ValueError as exc:
         field, rule = getattr(exc, "field", ""), getattr(exc, "rule", str(exc))
         paths = ovr.with_paths("plant", spec.overrides.plant)
@@ -293,6 +313,18 @@ def _plant_rate_checks(
             return [fail(written[0], f"{field}: {rule}")]
         return [fail(("control_rate",), f"overrides.plant.{field}: {rule}")]
     return []
+
+
+def _stabilized_start(
+    plant: PlantParams, base: BaseMotion, fail: Callable[[tuple, str], ScenarioError]
+) -> tuple[float, float]:
+    """The joint rates (azimuth, elevation; rad/s) of ``start: stabilized`` from the plant's initial
+    angles on the base's rate at t = 0; refused at ``start`` where they are undefined (gimbal lock)."""
+    ini = plant.initial
+    try:
+        return stabilized_joint_rates(ini.azimuth, ini.elevation, base.sample(0.0).omega)
+    except ValueError as exc:
+        raise fail(("start",), f"stabilized: {exc}: initial.elevation is {ini.elevation:g} rad") from None
 
 
 # What each field of ``delays:`` sets, per axis: (overrides section, flat parameter name), in samples
