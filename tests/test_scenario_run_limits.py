@@ -166,6 +166,5 @@ def test_a_stabilized_start_at_gimbal_lock_is_refused_at_start() -> None:
         "lock.yaml:4: start: stabilized: a stabilized start is undefined at elevation ±90 deg (gimbal lock):"
         " initial.elevation is 1.5708 rad"
     )
-    turned = load_scenario_text(lock.replace("1.5707963267948966", "0.5"))
-    assert turned.start_rates is not None and turned.start_rates[0] != 0.0  # the rates the run starts at
-    assert load_scenario_text(lock.replace("stabilized", "locked")).start_rates is None
+    assert load_scenario_text(lock.replace("1.5707963267948966", "0.5")).spec.start == "stabilized"
+    assert load_scenario_text(lock.replace("stabilized", "locked")).spec.start == "locked"

@@ -21,6 +21,7 @@ from gimbal_common.ros import ports, topics
 from gimbal_common.timebase import period_ns, period_s, step_count
 from gimbal_control.params import ROS_NAMES as CONTROLLER_ROS_NAMES
 from gimbal_control.params import ControllerParams
+from gimbal_plant.kinematics import stabilized_joint_rates
 from gimbal_plant.params import PlantParams
 from gimbal_sensors.params import GyroParams
 
@@ -185,8 +186,14 @@ def from_scenario(scenario: Any, loop: str, split_controllers: bool = False) -> 
         controller[PICKOFF_TO_CONTROLLER.get(key, key)] = value
     spec = scenario.spec
     plant = {**_defaults(PlantParams), **overrides.get("plant", {})}
-    if scenario.start_rates is not None:  # start: stabilized (the load's, from these angles)
-        plant["initial.azimuth_rate"], plant["initial.elevation_rate"] = scenario.start_rates
+    if spec.start == "stabilized":
+        omega0 = scenario.base_motion().sample(0.0).omega
+        eta0, eps0 = float(plant["initial.azimuth"]), float(plant["initial.elevation"])
+        try:
+            eta_d, eps_d = stabilized_joint_rates(eta0, eps0, omega0)
+        except ValueError as exc:
+            raise UserError(f"{scenario.name}: start: stabilized: {exc}") from exc
+        plant["initial.azimuth_rate"], plant["initial.elevation_rate"] = eta_d, eps_d
     return RunConfig(
         scenario=scenario.name,
         loop=loop,

@@ -50,8 +50,6 @@ class Scenario:
     _base: BaseMotion = field(repr=False)
     # the parameters ``delays:`` sets, in samples: section -> {flat name: count} (DELAY_PARAMETERS)
     delays: dict[str, dict[str, int]] = field(default_factory=dict)
-    # ``start: stabilized``: the initial joint rates (azimuth, elevation; rad/s); None: locked
-    start_rates: tuple[float, float] | None = None
 
     @property
     def name(self) -> str:
@@ -197,24 +195,15 @@ def load_scenario_data(
     plant = _plant_params(resolved, delays) if "plant" in resolved and not refused else None
     if plant is not None:
         found += _plant_rate_checks(spec, plant, fail)
-    start_rates = None
     try:
         base = _base_motion(spec, base_dir or Path.cwd(), fail)
         if spec.start == "stabilized" and plant is not None:
-            start_rates = _stabilized_start(plant, base, fail)
+            _check_stabilized_start(plant, base, fail)
     except ScenarioError as exc:
         found.append(exc)
     if found:  # in file order (a setting's own file or --set first)
         raise_all(sorted(found, key=lambda e: (e.file == source, e.line or 0)))
-    return Scenario(
-        spec=spec,
-        text=text,
-        path=path,
-        overrides=resolved,
-        _base=base,
-        delays=delays,
-        start_rates=start_rates,
-    )
+    return Scenario(spec=spec, text=text, path=path, overrides=resolved, _base=base, delays=delays)
 
 
 def load_scenario_set(paths: Iterable[str | Path]) -> list[Scenario]:
@@ -315,14 +304,16 @@ def _plant_rate_checks(
     return []
 
 
-def _stabilized_start(
+def _check_stabilized_start(
     plant: PlantParams, base: BaseMotion, fail: Callable[[tuple, str], ScenarioError]
-) -> tuple[float, float]:
-    """The joint rates (azimuth, elevation; rad/s) of ``start: stabilized`` from the plant's initial
-    angles on the base's rate at t = 0; refused at ``start`` where they are undefined (gimbal lock)."""
+) -> None:
+    """``start: stabilized`` needs joint rates that hold the LOS still from the plant's initial angles
+    on the base's rate at t = 0 (gimbal_plant.kinematics.stabilized_joint_rates, which the run's
+    configuration then computes: gimbal_ws.rundata.runconfig.from_scenario); refused at ``start``
+    where they are undefined (gimbal lock)."""
     ini = plant.initial
     try:
-        return stabilized_joint_rates(ini.azimuth, ini.elevation, base.sample(0.0).omega)
+        stabilized_joint_rates(ini.azimuth, ini.elevation, base.sample(0.0).omega)
     except ValueError as exc:
         raise fail(("start",), f"stabilized: {exc}: initial.elevation is {ini.elevation:g} rad") from None
 
