@@ -35,6 +35,7 @@ class RunOutcome:
     total_s: float = float("nan")  # wall time of the whole run: start-up, stepping, recording, traces
 
     interrupted: bool = False  # stopped (or never started) by SIGINT/SIGTERM
+    progressed: int = 0  # the last step the plant reported done (a graph run's progress)
     realtime: Any = None  # RealtimeReport of a realtime graph run (gimbal_ws.graph.realtime_report)
 
     @property
@@ -45,6 +46,24 @@ class RunOutcome:
     @property
     def ok(self) -> bool:
         return self.error is None
+
+    @property
+    def reached_s(self) -> float | None:
+        """Simulated seconds the run reached: its duration if it completed; else the steps its
+        recording holds (the plant's last progress where there is no readable recording); None for a
+        run that never stepped (not started, or failed before its first step)."""
+        if self.ok:
+            return self.config.duration
+        from gimbal_ws.rundata.extent import recorded_steps
+
+        steps = recorded_steps(self.bag) if self.bag.exists() else None
+        steps = self.progressed if steps is None else steps
+        return steps * self.config.dt if steps or self.bag.exists() else None
+
+    @property
+    def simulated_s(self) -> float:
+        """``reached_s``, 0 for a run that never stepped."""
+        return self.reached_s or 0.0
 
     @property
     def real_time_factor(self) -> float:
@@ -184,6 +203,16 @@ def execute(
     jobs = jobs or default_jobs()
     outcomes = [RunOutcome(c, out_dir / c.run_name) for c in configs]
     progress = _Progress(sum(c.n_steps for c in configs), show_progress)
+
+    def progressed(outcome: RunOutcome) -> Callable[[int, int], None]:
+        """A graph run's progress callback: the bar, and the step the outcome reached."""
+
+        def report(k: int, _n: int) -> None:
+            outcome.progressed = max(outcome.progressed, k)
+            progress.update(outcome.config.run_name, k)
+
+        return report
+
     if engine != "graph" and (jobs == 1 or len(configs) == 1):
         # In this process, one run after the other: a worker process would cost its start and
         # the traces' way back, for no parallelism. SIGINT: the running run finishes (as a worker
@@ -224,7 +253,7 @@ def execute(
                 fut = pool.submit(
                     _graph_job, c, out_dir, mode, loader, composed=composed, localhost_only=localhost_only,
                     timeout=timeout, executor=executor, pin_cpus=pin_cpus, stop=stop,
-                    progress=lambda k, _n, key=c.run_name: progress.update(key, k),
+                    progress=progressed(outcome),
                 )  # fmt: skip
             else:
                 fut = pool.submit(_engine_job, c, outcome.bag)

@@ -7,8 +7,10 @@ bag of a folder is overlaid."""
 from __future__ import annotations
 
 import argparse
+import sys
 
 from gimbal_ws.commands import options as opt
+from gimbal_ws.commands.inspect import SKIPPED_EXIT
 from gimbal_ws.common.errors import UserError
 
 HELP = "plot recorded runs (LOS rate vs command, error, voltage, disturbance, joint angles) to a PNG"
@@ -26,14 +28,26 @@ def run(args: argparse.Namespace) -> int:
 
     if args.out.suffix.lower() != ".png":
         raise UserError(f"{args.out}: output must be a .png file")
-    runs = []
-    for file in args.files:
-        for rec in find_recordings(file):
+    found = [rec for file in args.files for rec in find_recordings(file)]
+    runs, skipped = [], []
+    for rec in found:
+        try:
             traces = load_traces(rec.mcap)
-            runs.append((run_label(traces, rec.name), traces))
+        except UserError as exc:
+            if len(found) == 1:
+                raise
+            skipped.append(f"{rec.name}: {exc}")
+            continue
+        label = run_label(traces, rec.name)
+        cut = traces.metadata["source"]["extent"].line()
+        runs.append((f"{label} ({cut})" if cut else label, traces))
+    if not runs:
+        raise UserError(f"none of the {len(found)} recordings can be plotted:\n" + "\n".join(skipped))
     try:
         plot_runs(runs, args.out)
     except OSError as exc:
         raise UserError(f"{args.out}: cannot write ({exc.strerror})") from None
     print(args.out)
-    return 0
+    for line in skipped:
+        print(f"gimbal-ws plot: skipped {line}", file=sys.stderr)
+    return SKIPPED_EXIT if skipped else 0

@@ -89,6 +89,8 @@ def summary_table(outcomes: list[RunOutcome]) -> str:
     for o in outcomes:
         if not o.ok:
             what = "INTERRUPTED" if o.interrupted else "FAILED"
+            if o.reached_s is not None:  # a run that stepped: where it stopped
+                what += f" at {o.reached_s:.6g} of {o.config.duration:g} s"
             rows.append(f"{o.config.run_name:34} {what}: {o.error.splitlines()[0]}")
             continue
         unit = "deg" if o.config.kind == "angle" else "deg/s"
@@ -115,19 +117,22 @@ def summary_table(outcomes: list[RunOutcome]) -> str:
 
 
 def wall_line(outcomes: list[RunOutcome], wall_s: float) -> str:
-    """The command's wall time against the simulated time of its runs; of real-time runs, how well
-    real time held over all of them instead (a speed-up means nothing there)."""
+    """The command's wall time against the simulated time its runs reached (of runs interrupted or
+    failed, what their recordings hold, beside what was planned); of real-time runs, how well real
+    time held over all of them instead (a speed-up means nothing there)."""
     from gimbal_ws.common.timing import real_time_factor
 
-    sim = sum(o.config.duration for o in outcomes)
+    planned = sum(o.config.duration for o in outcomes)
+    sim = sum(o.simulated_s for o in outcomes) if any(not o.ok for o in outcomes) else planned
+    simulated = f"{sim:g} s" if sim == planned else f"{sim:.6g} of {planned:g} s"
     reports = [o.realtime for o in outcomes if o.realtime is not None]
     if not reports:
         rtf = real_time_factor(sim, wall_s)
-        return f"wall time {wall_s:.1f} s for {sim:g} s simulated ({rtf:.1f}x real time)"
+        return f"wall time {wall_s:.1f} s for {simulated} simulated ({rtf:.1f}x real time)"
     from gimbal_ws.graph.realtime_report import format_us
 
     ticks, overruns = sum(r.ticks for r in reports), sum(r.overruns for r in reports)
-    line = f"wall time {wall_s:.1f} s for {len(reports)} real-time run(s) of {sim:g} s simulated: "
+    line = f"wall time {wall_s:.1f} s for {len(reports)} real-time run(s) of {simulated} simulated: "
     line += f"{overruns} of {ticks} ticks overran"
     for what, key in (("lateness", "lateness_us"), ("sample to command", "latency_us")):
         p99 = [getattr(r, key)["p99"] for r in reports if "p99" in getattr(r, key)]

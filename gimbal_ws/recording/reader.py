@@ -204,6 +204,28 @@ def read_summary(path: Path | str) -> RunSummary:
     )
 
 
+class NoStep(UserError):
+    """A recording without one message of the step topic: nothing to read as a run."""
+
+    def __init__(self, path: Path, why: str) -> None:
+        super().__init__(f"{path}: {why}")
+        self.path, self.why = path, why
+
+
+def _no_step(summary: RunSummary, has_step_channel: bool) -> str:
+    """Why a recording holds no step, from what its metadata says was planned, and which topics do
+    carry messages (its channels are only what was set up, not what was recorded)."""
+    carried = [f"{t.name} ({t.count})" for t in summary.topics if t.count]
+    with_messages = f"messages only on {_names(carried)}" if carried else "no message at all"
+    run = summary.metadata.get("run", {})
+    if has_step_channel and run.get("n_steps"):
+        planned = f"{run['n_steps']} steps planned"
+        if run.get("duration_s"):
+            planned += f", {run['duration_s']} s"
+        return f"holds no step: the run was stopped before its first step ({planned}; {with_messages})"
+    return f"not a gimbal run: no {ports.STEP_TOPIC} messages ({with_messages})"
+
+
 def require_gimbal_run(summary: RunSummary) -> None:
     """A ``UserError`` unless the file is a ros2/cdr recording holding the gimbal's step topic."""
     if summary.profile != "ros2":
@@ -211,8 +233,7 @@ def require_gimbal_run(summary: RunSummary) -> None:
     names = {t.name: t for t in summary.topics}
     step = names.get(ports.STEP_TOPIC)
     if step is None or step.count == 0:
-        found = ", ".join(sorted(names)) or "no topics"
-        raise UserError(f"{summary.path}: not a gimbal run: no {ports.STEP_TOPIC} messages (found {found})")
+        raise NoStep(summary.path, _no_step(summary, step is not None))
     for name, row in names.items():
         expected = ports.RECORDED.get(name)
         if expected and row.type != expected:

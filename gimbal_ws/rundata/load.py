@@ -45,6 +45,7 @@ from gimbal_ws.recording.reader import (
     require_gimbal_run,
 )
 from gimbal_ws.rundata import layout as schema
+from gimbal_ws.rundata.extent import extent_of
 from gimbal_ws.rundata.layout import STEP_TOPIC
 from gimbal_ws.rundata.traces import RunTraces
 
@@ -322,7 +323,13 @@ def load_traces(path: Path | str) -> RunTraces:
     traces.metadata = run_metadata(summary.metadata)
     # Which traced topics the bag has (a `gimbal-ws record` of a few topics lacks the others: metrics
     # of a topic not recorded are NaN, not "missing for the whole run").
-    traces.metadata["source"] = {"path": str(summary.path), "dt_ns": dt_ns, "topics": present}
+    # ``extent``: the steps recorded against those planned (a run cut short says so: rundata.extent).
+    traces.metadata["source"] = {
+        "path": str(summary.path),
+        "dt_ns": dt_ns,
+        "topics": present,
+        "extent": extent_of(summary),
+    }
     return traces
 
 
