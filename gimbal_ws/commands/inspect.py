@@ -131,7 +131,8 @@ def _text(rep: dict[str, Any]) -> str:
 
 
 def _fmt(v: Any) -> str:
-    return f"{v:.4g}" if isinstance(v, float) else str(v)
+    """A metric's value: None (withheld of a run cut short, or not recorded) as a dash."""
+    return "—" if v is None else f"{v:.4g}" if isinstance(v, float) else str(v)
 
 
 def _metrics_for(summary: RunSummary, args: argparse.Namespace) -> tuple[list[dict] | None, str | None]:

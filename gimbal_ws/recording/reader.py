@@ -221,9 +221,16 @@ def _no_step(summary: RunSummary, has_step_channel: bool) -> str:
     if has_step_channel and run.get("n_steps"):
         planned = f"{run['n_steps']} steps planned"
         if run.get("duration_s"):
-            planned += f", {run['duration_s']} s"
+            planned += f", {_seconds(run['duration_s'])} s"
         return f"holds no step: the run was stopped before its first step ({planned}; {with_messages})"
     return f"not a gimbal run: no {ports.STEP_TOPIC} messages ({with_messages})"
+
+
+def _seconds(text: str) -> str:
+    try:
+        return f"{float(text):g}"
+    except ValueError:
+        return text
 
 
 def require_gimbal_run(summary: RunSummary) -> None:
