@@ -204,14 +204,6 @@ def read_summary(path: Path | str) -> RunSummary:
     )
 
 
-class NoStep(UserError):
-    """A recording without one message of the step topic: nothing to read as a run."""
-
-    def __init__(self, path: Path, why: str) -> None:
-        super().__init__(f"{path}: {why}")
-        self.path, self.why = path, why
-
-
 def _no_step(summary: RunSummary, has_step_channel: bool) -> str:
     """Why a recording holds no step, from what its metadata says was planned, and which topics do
     carry messages (its channels are only what was set up, not what was recorded)."""
@@ -240,7 +232,7 @@ def require_gimbal_run(summary: RunSummary) -> None:
     names = {t.name: t for t in summary.topics}
     step = names.get(ports.STEP_TOPIC)
     if step is None or step.count == 0:
-        raise NoStep(summary.path, _no_step(summary, step is not None))
+        raise UserError(f"{summary.path}: {_no_step(summary, step is not None)}")
     for name, row in names.items():
         expected = ports.RECORDED.get(name)
         if expected and row.type != expected:
