@@ -216,3 +216,17 @@ def test_a_graph_run_killed_part_way_reads_as_cut_short(ros_domain, tmp_path, ca
     assert rep["cut_short"] == f"cut short: {steps} of {STEPS} steps, {reached}"
     assert all(m[k] is None for m in rep["metrics"] for k in WHOLE_RUN_METRICS)
     assert main(["plot", str(tmp_path / "out"), "-o", str(tmp_path / "k.png")]) == 0
+
+
+def test_a_run_without_a_readable_recording_or_progress_says_no_time(runs, tmp_path):
+    """A recording whose writer was killed before it closed the file (no summary): the summary says
+    nothing of where the run stopped rather than 0."""
+    config = _config()
+    bag = tmp_path / "killed" / "test2_a1__cascade"
+    bag.mkdir(parents=True)
+    whole = find_recordings(runs / "complete" / "test2_a1__cascade")[0].mcap.read_bytes()
+    (bag / "test2_a1__cascade_0.mcap").write_bytes(whole[: len(whole) // 2])  # no summary section
+    killed = RunOutcome(config, bag, error="killed")
+    assert killed.reached_s is None and "FAILED: killed" in summary_table([killed])
+    killed.progressed = 250
+    assert "FAILED at 0.25 of 0.5 s: killed" in summary_table([killed])

@@ -50,15 +50,16 @@ class RunOutcome:
     @property
     def reached_s(self) -> float | None:
         """Simulated seconds the run reached: its duration if it completed; else the steps its
-        recording holds (the plant's last progress where there is no readable recording); None for a
-        run that never stepped (not started, or failed before its first step)."""
+        recording holds (the plant's last progress where there is no readable recording); None when
+        neither says (not started, failed before its first progress report and recording)."""
         if self.ok:
             return self.config.duration
         from gimbal_ws.rundata.extent import recorded_steps
 
         steps = recorded_steps(self.bag) if self.bag.exists() else None
-        steps = self.progressed if steps is None else steps
-        return steps * self.config.dt if steps or self.bag.exists() else None
+        if steps is None:
+            steps = self.progressed or None
+        return None if steps is None else steps * self.config.dt
 
     @property
     def simulated_s(self) -> float:
