@@ -13,6 +13,8 @@ bench/ measures both), spinning in its own C++ loop between two checks of the st
 
 from __future__ import annotations
 
+import contextlib
+import faulthandler
 import signal
 import sys
 import time
@@ -46,16 +48,26 @@ def make_executor(kind: str = "events") -> Executor:
     raise ValueError(f"executor must be one of {EXECUTORS}, got {kind!r}")
 
 
+# A node process still alive this long after its stop signal writes every thread's stack to its
+# stderr (faulthandler), so that a stop that hangs names where: before its runner's shortest grace
+# ends it (gimbal_ws.common.process.INTERRUPT_GRACE_S, 5 s; a test keeps it so). Normal stops take
+# under 2.2 s, loaded.
+STACKS_AFTER_STOP_S = 4.0
+
+
 class StopFlag:
     """SIGINT/SIGTERM set ``signalled`` (the first signal's number) and count; a second signal asks
     for a shorter stop (e.g. the composed recorder's drain gives up). ``lifeline``: the tie to the
-    runner that started this process (a re-parented process stops itself)."""
+    runner that started this process (a re-parented process stops itself). ``stacks_after_s``:
+    once signalled, the process's threads' stacks are written to stderr if it still runs this many
+    seconds later (None: never; a process that drains a recording takes longer by design)."""
 
-    def __init__(self) -> None:
+    def __init__(self, stacks_after_s: float | None = None) -> None:
         self.signalled = 0
         self.count = 0
         self.lifeline: Lifeline = Lifeline(None)
         self._next_check = 0.0
+        self.stacks_after_s = stacks_after_s
 
     def install(self) -> None:
         signal.signal(signal.SIGINT, self._handler)
@@ -64,6 +76,9 @@ class StopFlag:
         protocol.channel()  # take the reports' pipe (if a runner gave one) before anything opens files
 
     def _handler(self, signum: int, _frame) -> None:
+        if not self.signalled and self.stacks_after_s is not None:
+            with contextlib.suppress(RuntimeError, ValueError):  # no stderr to write to
+                faulthandler.dump_traceback_later(self.stacks_after_s, exit=False)
         self.signalled = self.signalled or signum
         self.count += 1
 
@@ -201,7 +216,7 @@ def run_nodes(
         for line in problems:
             print(f"error: {line}", file=sys.stderr)
         return 2
-    stop = stop or StopFlag()
+    stop = stop or StopFlag(stacks_after_s=STACKS_AFTER_STOP_S)
     stop.install()
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
