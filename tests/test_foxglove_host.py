@@ -67,3 +67,24 @@ def test_the_bridge_warns_when_it_listens_beyond_loopback(ros_procs):
     local = _bridge_lines(ros_procs, "127.0.0.1")
     assert any(line.startswith("foxglove bridge: serving on ws://127.0.0.1:") for line in local), local
     assert not any("warning" in line for line in local)
+
+
+def test_the_bridges_listener_takes_every_event_the_sdk_reports() -> None:
+    """A subscription to a latched topic asks for it again; an unsubscribe, or any other event,
+    is taken without an error (the SDK calls each of its listener's hooks)."""
+    import threading
+    import types
+
+    from foxglove.websocket import ServerListener
+
+    from gimbal_ws.live.foxglove_bridge import listener
+
+    bridge = types.SimpleNamespace(resend=threading.Event())
+    got = listener(bridge)
+    hooks = [name for name in dir(ServerListener) if name.startswith("on_")]
+    assert "on_unsubscribe" in hooks and all(callable(getattr(got, name)) for name in hooks)
+    got.on_subscribe(None, types.SimpleNamespace(topic="/tf"))
+    assert not bridge.resend.is_set()
+    got.on_unsubscribe(None, types.SimpleNamespace(topic="/tf_static"))
+    got.on_subscribe(None, types.SimpleNamespace(topic="/tf_static"))
+    assert bridge.resend.is_set()

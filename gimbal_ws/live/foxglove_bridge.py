@@ -99,15 +99,18 @@ class Bridge:
                     self.latched[derived] = (data, stamp)
 
 
-class _Listener:
-    """Sends the latched topics again when a client subscribes to one."""
+def listener(bridge: Bridge) -> Any:
+    """The server's listener: the latched topics sent again when a client subscribes to one; every
+    other event the SDK reports (an unsubscribe, a client's own channel, ...) as its base class
+    takes it (the SDK calls each of them: a listener without one logged an AttributeError)."""
+    from foxglove.websocket import ServerListener
 
-    def __init__(self, bridge: Bridge) -> None:
-        self.bridge = bridge
+    class Listener(ServerListener):
+        def on_subscribe(self, client: Any, channel: Any) -> None:
+            if channel.topic in DERIVED and DERIVED[channel.topic].latched:
+                bridge.resend.set()
 
-    def on_subscribe(self, _client: Any, channel: Any) -> None:
-        if channel.topic in DERIVED and DERIVED[channel.topic].latched:
-            self.bridge.resend.set()
+    return Listener()
 
 
 def _loopback(host: str) -> bool:
@@ -151,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
         bridge = Bridge(node)
         try:
             server = foxglove.start_server(
-                name="gimbal_sim", host=args.host, port=args.port, server_listener=_Listener(bridge)
+                name="gimbal_sim", host=args.host, port=args.port, server_listener=listener(bridge)
             )
         except Exception as exc:  # noqa: BLE001 - e.g. the port is taken: one line, exit 2
             where = f"{_url_host(args.host)}:{args.port}"
