@@ -6,6 +6,9 @@ joint states). It says ``subscribed to TOPIC`` once it listens and ``receiving T
 first message of TOPIC is in. Ctrl-C (or SIGTERM) stops it: it takes every message that had arrived
 before the stop (a recorder behind a fast graph holds thousands in its readers; at most
 STOP_DRAIN_MAX_S, a second Ctrl-C cuts it short), finalizes the bag and prints the per-topic counts.
+Exit 1 when nothing at all came (each topic asked for that had no message is named: a wrong
+ROS_DOMAIN_ID, no graph up) or when the drain's bound stopped it before every arrived message was
+taken; 0 otherwise.
 Log and publish times are each message's header stamp (the plant's simulation time), else the
 receive time.
 """
@@ -13,6 +16,8 @@ receive time.
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 import time
 from pathlib import Path
 
@@ -84,6 +89,7 @@ def run(args: argparse.Namespace) -> int:
             )
             if not done:
                 print("stopped before every message that had arrived was taken", flush=True)
+            cut = not done and not stop.hurry.is_set()  # its bound, not the user's second Ctrl-C
         finally:
             counts = node.close()
             node.destroy_node()
@@ -91,4 +97,11 @@ def run(args: argparse.Namespace) -> int:
     for topic, n in sorted(counts.items()):
         print(f"{topic}: {n} messages")
     print(f"bag: {out}")
-    return 0
+    domain = os.environ.get("ROS_DOMAIN_ID", "0")
+    for topic in args.topics:
+        if not counts.get(topic):
+            print(f"{topic}: no message came (no publisher of it in ROS domain {domain}?)", file=sys.stderr)
+    if not any(counts.values()):
+        print(f"gimbal-ws record: nothing recorded: no message came in ROS domain {domain}", file=sys.stderr)
+        return 1
+    return 1 if cut else 0
