@@ -127,6 +127,37 @@ def test_a_signal_before_the_fork_reaches_the_child(tmp_path):
         server.close(10.0)
 
 
+@pytest.mark.slow
+def test_a_sigint_as_the_child_is_forked_is_not_lost(tmp_path):
+    # The runner's SIGINT to a run stopped at start-up reaches each child as soon as the server has
+    # forked it, before the child has replaced the server's SIG_IGN with its own handlers: the
+    # server holds it blocked across the fork (without, every one of these children ran on).
+    sleeper = _script(tmp_path, "sleeper.py", """
+        import time
+        time.sleep(120)
+    """)  # fmt: skip
+    server = Spawner(tmp_path / "spawner.log")
+    spawned = []
+    try:
+        for i in range(6):
+            child, reports = server.spawn(f"s{i}", sleeper, dict(os.environ), tmp_path / f"s{i}.log")
+            child.send_signal(signal.SIGINT)
+            spawned.append((child, reports))
+        deadline = time.monotonic() + 60.0
+        codes = []
+        for child, _ in spawned:
+            with contextlib.suppress(Exception):
+                child.wait(max(0.0, deadline - time.monotonic()))
+            codes.append(child.poll())
+        assert codes == [-signal.SIGINT] * len(spawned)  # ended by it, no traceback
+        logs = [tmp_path / f"s{i}.log" for i in range(len(spawned))]
+        assert not [log.read_text() for log in logs if log.exists() and log.read_text()]
+    finally:
+        server.close(10.0)
+        for _, reports in spawned:
+            reports.started()
+
+
 @pytest.mark.ros
 @pytest.mark.slow
 def test_runs_of_one_command_share_one_server_and_leave_nothing(ros_domain, tmp_path):

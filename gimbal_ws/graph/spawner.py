@@ -79,6 +79,7 @@ NODE_TYPES = (
 )
 KILL_AFTER_S = 5.0  # after a SIGTERM to the server: SIGKILL for the children still alive
 _SPAWNED, _EXITED = "SPAWNED", "EXITED"
+_HELD_ACROSS_FORK = {signal.SIGINT, signal.SIGTERM, signal.SIGALRM, signal.SIGCHLD}
 
 
 def fork_available() -> bool:
@@ -120,7 +121,7 @@ def _child(request: dict, report_fd: int, own_fds: Sequence[int], execute: bool)
         for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGALRM, signal.SIGCHLD):
             signal.signal(signum, signal.SIG_DFL)
         signal.signal(signal.SIGINT, signal.default_int_handler)
-        signal.pthread_sigmask(signal.SIG_SETMASK, set())
+        signal.pthread_sigmask(signal.SIG_SETMASK, set())  # a signal held since the fork comes now
         for fd in own_fds:  # the server's socket and wake-up pipe
             with contextlib.suppress(OSError):
                 os.close(fd)
@@ -147,6 +148,12 @@ def _child(request: dict, report_fd: int, own_fds: Sequence[int], execute: bool)
         code = _run_argv(argv)
     except SystemExit as exc:
         code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    except KeyboardInterrupt:  # SIGINT before the command took it over: ended by it, as Python does
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(Exception):
+                stream.flush()
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        os.kill(os.getpid(), signal.SIGINT)
     except BaseException:  # noqa: BLE001  (the child must end here, whatever happened)
         traceback.print_exc()
         code = 1
@@ -327,9 +334,10 @@ def serve(sock_fd: int, cpus: Sequence[int] = (), preload: Sequence[str] = PRELO
                 continue
             sys.stdout.flush()
             sys.stderr.flush()
-            blocked = signal.pthread_sigmask(
-                signal.SIG_BLOCK, {signal.SIGTERM, signal.SIGALRM, signal.SIGCHLD}
-            )
+            # Blocked across the fork, so the child keeps what comes before it has its own
+            # handlers: SIGINT is ignored here, and a blocked signal is held, not discarded (the
+            # runner signals a child as soon as it knows its pid, e.g. a run stopped at start-up).
+            blocked = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD_ACROSS_FORK)
             hooks.before()
             pid = os.fork()
             hooks.after(child=pid == 0)
