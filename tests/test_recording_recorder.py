@@ -116,6 +116,36 @@ def test_records_and_finalizes_on_signal(ros_procs, publisher, tmp_path, sig):
         assert len(qos) == 1 and qos[0].reliability.name == "RELIABLE"
 
 
+def test_a_publisher_that_goes_on_does_not_hold_the_stop_past_the_runners_grace(
+    ros_procs, publisher, tmp_path
+):
+    # An interrupted run's node that ignores its signal keeps the recorder's quiet drain from ever
+    # being quiet: the drain ends within its bound and the bag is closed before the runner's
+    # SIGKILL (INTERRUPT_GRACE_S), with what it has.
+    from gimbal_ws.common.process import INTERRUPT_GRACE_S
+
+    _node, pubs = publisher
+    bag = tmp_path / "busy"
+    proc = _start(ros_procs, bag)
+    _wait_subscribed(pubs, proc)
+    _publish(pubs, range(N))
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGINT)
+    signalled, k = time.monotonic(), N
+    while proc.poll() is None and time.monotonic() - signalled < 3 * INTERRUPT_GRACE_S:
+        _publish(pubs, [k])  # every 5 ms, on and on
+        k += 1
+        time.sleep(0.005)
+    took = time.monotonic() - signalled
+    out, _ = proc.communicate(timeout=10)
+    assert proc.returncode == 0, out
+    assert took < INTERRUPT_GRACE_S, f"the recorder took {took:.1f} s to stop"
+    with (bag / "busy_0.mcap").open("rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None and summary.statistics.message_count >= 2 * N
+    assert (bag / "metadata.yaml").exists()
+
+
 def test_sigkill_leaves_file_readable_up_to_last_chunk(ros_procs, publisher, tmp_path):
     _node, pubs = publisher
     bag = tmp_path / "killed"

@@ -30,13 +30,7 @@ from gimbal_common.ros.process import StopFlag, exit_process, run_nodes
 
 from gimbal_common import protocol
 from gimbal_ws.graph.launch import node_class, ros_args
-from gimbal_ws.recording.recorder_node import (
-    DRAIN_MAX_S,
-    DRAIN_S,
-    ORPHAN_DRAIN_MAX_S,
-    RecorderNode,
-    drain,
-)
+from gimbal_ws.recording.recorder_node import DRAIN_MAX_S, DRAIN_S, RecorderNode, drain, stop_drain_s
 
 # Every node class of the table, imported with this module (the fork server preloads it).
 NODE_CLASSES = {role: node_class(role) for role in ports.NODES}
@@ -88,8 +82,8 @@ def main(argv: list[str] | None = None) -> int:
         def drain_and_close() -> None:
             delivery.close()  # the graph steps no further; the recorder has every message already
             expected = json.loads(args.expect.read_text()) if args.expect and args.expect.exists() else None
-            orphaned = stop.lifeline.parent_gone()  # the runner died: its 2 s, not the full drain
-            max_s = min(DRAIN_MAX_S, ORPHAN_DRAIN_MAX_S) if orphaned else DRAIN_MAX_S
+            # within the runner's grace (the runner dead: its 2 s)
+            max_s = stop_drain_s(expected, DRAIN_MAX_S, stop.lifeline.parent_gone())
             drain(recorder, executor, expected, quiet_s=DRAIN_S, max_s=max_s, give_up=lambda: stop.hurry)
             recorder.add_closing_metadata(args.closing_metadata_json)
             recorded.append(recorder.close())

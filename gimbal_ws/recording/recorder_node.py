@@ -37,6 +37,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from gimbal_common import protocol
+from gimbal_ws.common.process import INTERRUPT_GRACE_S, STOP_GRACE_S
 from gimbal_ws.recording import msgdefs
 from gimbal_ws.recording.qos import Qos, completed, offered
 from gimbal_ws.recording.writer import RunWriter
@@ -46,7 +47,13 @@ from gimbal_ws.recording.writer_process import ProcessWriter
 DEFAULT_EXCLUDE = ("/rosout", "/parameter_events", *ports.unrecorded())
 DRAIN_S = 0.2  # quiet at stop without expected counts (a stopped graph's last messages come in ms)
 SETTLE_S = 0.1  # then this long on a wait-set executor
-DRAIN_MAX_S = 15.0
+# A drain ends early enough that the bag is closed within the grace the runner gives the recorder
+# before its SIGKILL (a killed recorder leaves an MCAP without its summary). Measured with 16 busy
+# processes on 2 cores: 0.35 s from the signal to a closed bag (the quiet drain, then a close of
+# 0.01-0.05 s); the margin is for a loaded machine's scheduling.
+CLOSE_MARGIN_S = 2.0
+DRAIN_MAX_S = STOP_GRACE_S - CLOSE_MARGIN_S  # a completed run's drain until its expected counts
+UNEXPECTED_DRAIN_MAX_S = INTERRUPT_GRACE_S - CLOSE_MARGIN_S  # an interrupted or failed run's
 ORPHAN_DRAIN_MAX_S = 1.0  # the runner is dead: finalize within its 2 s
 
 
@@ -302,6 +309,15 @@ def drain(
             switch()
 
 
+def stop_drain_s(expected: dict[str, int] | None, drain_max: float, orphaned: bool) -> float:
+    """The longest drain at a stop: ``drain_max`` with the expected counts of a completed run (the
+    runner's stop gives the recorder STOP_GRACE_S), else at most UNEXPECTED_DRAIN_MAX_S (an
+    interrupted or failed run: INTERRUPT_GRACE_S, however long a node that ignored its signal goes
+    on publishing), and ORPHAN_DRAIN_MAX_S once the runner is gone."""
+    bound = drain_max if expected is not None else min(drain_max, UNEXPECTED_DRAIN_MAX_S)
+    return min(bound, ORPHAN_DRAIN_MAX_S) if orphaned else bound
+
+
 def drain_arrived(
     node: RecorderNode,
     executor,
@@ -412,7 +428,7 @@ def main(argv: list[str] | None = None) -> int:
         spin_while(executor, node, lambda: not stop.should_stop(), STOP_POLL_S)
         expected = json.loads(args.expect.read_text()) if args.expect and args.expect.exists() else None
         # Orphaned (the runner died): its publishers die with it, so what is in flight comes soon.
-        max_s = min(args.drain_max, ORPHAN_DRAIN_MAX_S) if stop.lifeline.parent_gone() else args.drain_max
+        max_s = stop_drain_s(expected, args.drain_max, stop.lifeline.parent_gone())
         drain(node, executor, expected, quiet_s=args.drain, max_s=max_s, give_up=lambda: stop.hurry)
         # Drained: nothing is taken after this, so the counts are the bag's. Reported now, the
         # runner stops the publishers while the bag is closed (gimbal_ws.graph.stopping).
