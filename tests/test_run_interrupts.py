@@ -96,3 +96,30 @@ def test_paper_interrupted_prints_the_summary_and_exits_130(tmp_path):
     assert "test1_S1__traditional" in out and "INTERRUPTED" in out
     assert "test1_S1__cascade" in out and "not started" in out
     assert_finalized(tmp_path / "paper" / "test1_S1__traditional")
+
+
+@pytest.mark.parametrize("composed", [False, True], ids=["multiprocess", "composed"])
+def test_an_earlier_runs_expected_counts_do_not_hold_an_interrupted_stop(ros_domain, tmp_path, composed):
+    # The log directory of a run whose bag was removed still holds its expected counts: the run
+    # interrupted here must not drain for them (past the runner's grace, until its SIGKILL).
+    from gimbal_ws.common.errors import RunInterrupted
+    from gimbal_ws.common.interrupt import RunStop
+    from gimbal_ws.graph.handover import RecorderHandover
+    from gimbal_ws.graph.runner import run_graph
+    from gimbal_ws.rundata.runconfig import from_scenario
+    from gimbal_ws.scenario.loader import load_scenario
+
+    config = from_scenario(load_scenario(long_scenario(tmp_path)), "cascade")
+    log_dir = tmp_path / "out" / "logs" / config.run_name
+    log_dir.mkdir(parents=True)
+    RecorderHandover(log_dir).write(False, {"/gimbal/los_rate": 10**6}, config.duration, None)
+    stop = RunStop(said=None)
+
+    def progress(k: int, _n: int) -> None:
+        if k >= 100:
+            stop.request(signal.SIGINT)
+
+    with pytest.raises(RunInterrupted):
+        run_graph(config, tmp_path / "out", composed=composed, progress=progress, stop=stop)
+    counts = assert_finalized(tmp_path / "out" / config.run_name)
+    assert counts.get("/gimbal/los_rate", 0) >= 100

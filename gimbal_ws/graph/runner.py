@@ -157,6 +157,9 @@ def run_graph(
     hurry = stop.hurry if stop is not None else None
     try:
         handover = RecorderHandover(log_dir)  # written once the plant is done (below)
+        # An earlier run's in this log directory (its bag removed): read at an interrupted run's
+        # stop, its counts would hold the recorder's drain past the grace.
+        handover.clear()
         if composed:
             commands = {
                 "composed": python_module(
