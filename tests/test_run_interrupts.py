@@ -123,3 +123,43 @@ def test_an_earlier_runs_expected_counts_do_not_hold_an_interrupted_stop(ros_dom
         run_graph(config, tmp_path / "out", composed=composed, progress=progress, stop=stop)
     counts = assert_finalized(tmp_path / "out" / config.run_name)
     assert counts.get("/gimbal/los_rate", 0) >= 100
+
+
+@pytest.mark.parametrize("composed", [False, True], ids=["multiprocess", "composed"])
+def test_a_recorder_the_machine_does_not_run_for_a_while_still_closes_its_bag(ros_domain, tmp_path, composed):
+    # The process that records is stopped (SIGSTOP: a loaded machine that does not schedule it) as
+    # the run is interrupted, and resumed 6 s later, past every node's INTERRUPT_GRACE_S: the
+    # runner waits for it on its own, longer bound, and its bag is finalized.
+    import threading
+    from pathlib import Path
+
+    from gimbal_ws.common.errors import RunInterrupted
+    from gimbal_ws.common.interrupt import RunStop
+    from gimbal_ws.common.process import INTERRUPT_GRACE_S
+    from gimbal_ws.graph.runner import run_graph
+    from gimbal_ws.rundata.runconfig import from_scenario
+    from gimbal_ws.scenario.loader import load_scenario
+
+    config = from_scenario(load_scenario(long_scenario(tmp_path)), "cascade")
+    module = "gimbal_ws.graph.composed" if composed else "gimbal_ws.recording.recorder_node"
+    stop = RunStop(said=None)
+    resumed: list[threading.Timer] = []
+
+    def progress(k: int, _n: int) -> None:
+        if k < 100 or stop.requested.is_set():
+            return
+        (pid,) = [p for p in children_of(os.getpid()) if module in Path(f"/proc/{p}/cmdline").read_text()]
+        os.kill(pid, signal.SIGSTOP)
+        resumed.append(threading.Timer(INTERRUPT_GRACE_S + 1.0, os.kill, (pid, signal.SIGCONT)))
+        resumed[0].start()
+        stop.request(signal.SIGINT)
+
+    try:
+        with pytest.raises(RunInterrupted):
+            run_graph(config, tmp_path / "out", composed=composed, progress=progress, stop=stop, spawn="exec")
+    finally:
+        for timer in resumed:
+            timer.join()
+    assert resumed, "the run was not interrupted"
+    counts = assert_finalized(tmp_path / "out" / config.run_name)
+    assert counts.get("/gimbal/los_rate", 0) >= 100

@@ -182,13 +182,13 @@ def run_graph(
             procs[name] = NodeProcess.launch(name, argv, env, log, lines, cpus.get(name), server)
         plant = "composed" if composed else "plant"
         done, failure = supervise(procs, plant, lines, config.n_steps, timeout, progress, stop)
+        recorder = "recorder" if "recorder" in procs else plant
         if failure == INTERRUPTED:
-            stop_interrupted(procs, hurry)
+            stop_interrupted(procs, recorder, hurry)
             raise RunInterrupted(
                 f"{config.run_name}: interrupted by {signal.Signals(stop.signum).name} "
                 f"(logs: {log_dir}; recording so far: {bag})"
             )
-        recorder = "recorder" if "recorder" in procs else plant
         if failure is None:  # the plant's timing in real time is reported before Done
             handover.write(realtime, plan.expected, config.duration, procs[plant].realtime)
         if failure is not None:

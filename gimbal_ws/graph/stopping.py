@@ -10,7 +10,10 @@
   the plant (the time source) stops first, then everything else at once; the recorder drains
   until quiet.
 * An interrupted run (``stop_interrupted``): everything at once (each node stops within a spin,
-  the recorder drains until quiet and finalizes the bag), INTERRUPT_GRACE_S each.
+  the recorder drains until quiet and finalizes the bag), INTERRUPT_GRACE_S each, but the recorder
+  STOP_GRACE_S: its drain ends within INTERRUPT_GRACE_S (``recorder_node.stop_drain_s``), and the
+  rest of its grace is for the bag's close on a loaded machine (a recorder killed before it has
+  closed leaves an MCAP without its summary).
 """
 
 from __future__ import annotations
@@ -65,11 +68,17 @@ def stop_failed(
         code = proc.poll()
         if name not in out.codes and code is not None:
             out.codes[name], out.took[name] = code, 0.0
-    out.update(stop_interrupted({n: p for n, p in procs.items() if n not in out.codes}, hurry))
+    out.update(stop_interrupted({n: p for n, p in procs.items() if n not in out.codes}, recorder, hurry))
     return out
 
 
-def stop_interrupted(procs: Mapping[str, NodeProcess], hurry: threading.Event | None = None) -> Stopped:
-    """SIGINT to every process at once, INTERRUPT_GRACE_S each (a second signal: passed on, and
-    HURRY_GRACE_S), then SIGKILL."""
-    return process.stop(procs.values(), INTERRUPT_GRACE_S, hurry)
+def stop_interrupted(
+    procs: Mapping[str, NodeProcess], recorder: str, hurry: threading.Event | None = None
+) -> Stopped:
+    """SIGINT to every process at once, INTERRUPT_GRACE_S each and STOP_GRACE_S the recorder
+    (process ``recorder``; a second signal: passed on, and HURRY_GRACE_S), then SIGKILL."""
+    t0 = time.monotonic()
+    for proc in procs.values():
+        proc.signal(signal.SIGINT)
+    grace = {name: STOP_GRACE_S if name == recorder else INTERRUPT_GRACE_S for name in procs}
+    return process.await_exit({p: t0 + grace[n] for n, p in procs.items()}, hurry, since=t0)
