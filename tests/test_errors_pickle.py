@@ -1,21 +1,17 @@
-"""Errors that a worker process sends back (pickled) arrive as themselves: a run refused in an
-engine worker of `run --jobs 2` reports its ParameterError, not a pool whose worker "terminated
+"""Errors that a worker process sends back (pickled) arrive as themselves: a ParameterError raised
+in an engine worker of `run --jobs 2` is reported as itself, not as a pool whose worker "terminated
 abruptly" (unpickling an exception whose __init__ takes a field and a rule raised in the parent)."""
 
 from __future__ import annotations
 
 import pickle
-from pathlib import Path
 
 import pytest
 from gimbal_common.params import ParameterError
 
-from gimbal_ws.cli import main
 from gimbal_ws.scenario.overrides import OverrideError
 from gimbal_ws.scenario.strict import FieldError
 from gimbal_ws.scenario.yamlsrc import YamlSourceError
-
-REPO = Path(__file__).resolve().parents[1]
 
 
 def _fields_error() -> FieldError:
@@ -45,13 +41,17 @@ def test_an_error_pickles_to_itself(make) -> None:
         assert back.errors[0] is back and [str(e) for e in back.errors] == [str(e) for e in exc.errors]
 
 
-def test_a_run_refused_in_a_worker_process_reports_its_error(tmp_path, capsys) -> None:
-    # a structural mode too fast for the substep: refused as each run builds its plant
-    args = ["run", str(REPO / "scenarios" / "tracking_a2.yaml"), "--engine", "core", "--no-progress"]
-    args += ["--loop", "both", "--jobs", "2", "--out", str(tmp_path / "out")]
-    args += ["--set", "plant.structure.elevation.frequency=60 Hz", "--set", 'duration="0.05 s"']
-    assert main(args) == 1
-    out = capsys.readouterr().out
-    assert "BrokenProcessPool" not in out
-    assert out.count("FAILED: ParameterError: structure.elevation: two-inertia plant") == 2
-    assert "set integrator.substeps >= 2" in out
+def test_a_parameter_error_raised_in_a_run_worker_arrives_as_itself() -> None:
+    """Raised in a worker of the pool `run --jobs N` runs its engine runs in (the same start and
+    initializer), it comes back as the ParameterError it was, not as a broken pool."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    from gimbal_plant.params import PlantParams
+
+    from gimbal_ws.batch.runs import worker_init
+
+    with ProcessPoolExecutor(max_workers=1, initializer=worker_init) as pool:
+        future = pool.submit(PlantParams.from_flat, {"motor.azimuth.resistance": -1.0}, "plant.yaml")
+        with pytest.raises(ParameterError) as info:
+            future.result(timeout=120)
+    assert str(info.value) == "plant.yaml: motor.azimuth.resistance: must be > 0, got -1.0"
