@@ -265,12 +265,24 @@ def _controller_rate_checks(
     try:
         GimbalController(controller_params, 1.0 / spec.control_rate)
     except ValueError as exc:
-        field, rule = getattr(exc, "field", ""), getattr(exc, "rule", str(exc))
-        paths = ovr.with_paths("controller", spec.overrides.controller)
-        if field in paths:
-            return [fail(paths[field][1], rule)]
-        return [fail(("control_rate",), f"overrides.controller.{field}: {rule}")]
+        return [_rate_refusal("controller", exc, spec, fail)]
     return []
+
+
+def _rate_refusal(
+    section: str, exc: ValueError, spec: ScenarioSpec, fail: Callable[[tuple, str], ScenarioError]
+) -> ScenarioError:
+    """A ``section`` parameter refused against the control rate (``exc``: a ParameterError of its
+    field and rule), where the file writes it: at the override of that parameter, or of the part it
+    names (``limits.elevation``: its first override written), else at control_rate."""
+    field, rule = getattr(exc, "field", ""), getattr(exc, "rule", str(exc))
+    paths = ovr.with_paths(section, getattr(spec.overrides, section))
+    if field in paths:
+        return fail(paths[field][1], rule)
+    within = [path for name, (_, path) in paths.items() if name.startswith(f"{field}.")]
+    if within:
+        return fail(within[0], f"{field}: {rule}")
+    return fail(("control_rate",), f"overrides.{section}.{field}: {rule}")
 
 
 def _plant_params(resolved: dict[str, dict[str, Any]], delays: dict[str, dict[str, int]]) -> PlantParams:
@@ -295,12 +307,7 @@ def _plant_rate_checks(
     try:
         checked_substep(plant, period_s(spec.control_rate))
     except ValueError as exc:
-        field, rule = getattr(exc, "field", ""), getattr(exc, "rule", str(exc))
-        paths = ovr.with_paths("plant", spec.overrides.plant)
-        written = [path for name, (_, path) in paths.items() if name.startswith(f"{field}.")]
-        if written:
-            return [fail(written[0], f"{field}: {rule}")]
-        return [fail(("control_rate",), f"overrides.plant.{field}: {rule}")]
+        return [_rate_refusal("plant", exc, spec, fail)]
     return []
 
 
