@@ -167,14 +167,17 @@ def stop(
     grace: float = STOP_GRACE_S,
     hurry: threading.Event | None = None,
     signum: int = signal.SIGINT,
+    graces: Mapping[str, float] | None = None,
 ) -> Stopped:
     """Stop these processes together: ``signum`` to all at once, each ``grace`` s to exit (see
-    ``await_exit``). One that has exited already keeps its code."""
+    ``await_exit``; ``graces``: a longer or shorter one for a process by name). One that has
+    exited already keeps its code."""
     t0 = time.monotonic()
     group = list(procs)
     for proc in group:
         proc.signal(signum)
-    return await_exit({proc: t0 + grace for proc in group}, hurry, signum, since=t0)
+    graces = graces or {}
+    return await_exit({proc: t0 + graces.get(proc.name, grace) for proc in group}, hurry, signum, since=t0)
 
 
 def stop_in_stages(

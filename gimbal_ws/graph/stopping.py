@@ -77,8 +77,4 @@ def stop_interrupted(
 ) -> Stopped:
     """SIGINT to every process at once, INTERRUPT_GRACE_S each and STOP_GRACE_S the recorder
     (process ``recorder``; a second signal: passed on, and HURRY_GRACE_S), then SIGKILL."""
-    t0 = time.monotonic()
-    for proc in procs.values():
-        proc.signal(signal.SIGINT)
-    grace = {name: STOP_GRACE_S if name == recorder else INTERRUPT_GRACE_S for name in procs}
-    return process.await_exit({p: t0 + grace[n] for n, p in procs.items()}, hurry, since=t0)
+    return process.stop(procs.values(), INTERRUPT_GRACE_S, hurry, graces={recorder: STOP_GRACE_S})
