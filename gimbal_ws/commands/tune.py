@@ -54,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
 
     from gimbal_ws.common.errors import UserError
     from gimbal_ws.tune import search
-    from gimbal_ws.tune.outputs import wall_text, write_outputs
+    from gimbal_ws.tune.outputs import write_outputs
     from gimbal_ws.tune.spec import load_tune
 
     tune = load_tune(args.tune)
@@ -71,9 +71,7 @@ def run(args: argparse.Namespace) -> int:
     def report(study, ran: int) -> None:
         wall = time.perf_counter() - t0  # the trials' time, measured once: screen and report.md
         close()
-        n = len(search.finished(study.get_trials(deepcopy=False)))
-        written["wall"] = wall_text(wall, ran, n)
-        written.update(write_outputs(tune, study, out, written["wall"]))
+        written.update(write_outputs(tune, study, out, wall, ran))
 
     try:
         search.optimize(tune, out, trials, workers=args.workers, scheduler=args.scheduler,

@@ -203,9 +203,12 @@ def wall_text(seconds: float, ran: int, total: int) -> str:
     return f"in {seconds:.1f} s" + (f" ({ran} of the trials run by this command)" if ran != total else "")
 
 
-def write_outputs(tune: Tune, study: Any, out: Path, wall: str) -> dict[str, Any]:
-    """Every output file; returns {verdict: Verdict, files: [...], n: trials finished}."""
+def write_outputs(tune: Tune, study: Any, out: Path, wall_s: float, ran: int) -> dict[str, Any]:
+    """Every output file, ``wall_s`` the time of the ``ran`` trials this command ran; returns
+    {verdict: Verdict, files: [...], n: trials finished, wall: the time as said (``wall_text``)}."""
     trials = study.get_trials(deepcopy=False)
+    n = len(finished(trials))
+    wall = wall_text(wall_s, ran, n)
     v = verdict(tune.direction, trials, start_result(tune, trials))
     files = [out / "trials.csv"]
     trials_frame(tune, trials).to_csv(files[0], index=False)
@@ -219,4 +222,4 @@ def write_outputs(tune: Tune, study: Any, out: Path, wall: str) -> dict[str, Any
     files += [out / n for n, why in notes.items() if not why]
     (out / "report.md").write_text(report_md(tune, trials, v, notes, wall), encoding="utf-8")
     files.append(out / "report.md")
-    return {"verdict": v, "files": files, "n": len(finished(trials))}
+    return {"verdict": v, "files": files, "n": n, "wall": wall}

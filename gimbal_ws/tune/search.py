@@ -70,14 +70,19 @@ def result_of(data: dict[str, Any]) -> TrialResult:
                        data["error"])  # fmt: skip
 
 
+def is_start_trial(trial: Any, start: dict[str, Any]) -> bool:
+    """Whether ``trial`` is slot 0 run with the starting values ``start`` (``start_values``)."""
+    return trial.user_attrs[SLOT] == 0 and trial.user_attrs[RESULT]["params"] == start
+
+
 def start_result(tune: Tune, trials: list[Any]) -> TrialResult:
     """The starting values' result: trial 0's when they ran as trial 0, else evaluated here."""
-    start = start_values(tune)
-    if start is not None:
+    values = starting_values(tune)
+    if _as_start_trial(tune, values) is not None:
         for t in finished(trials):
-            if t.user_attrs[SLOT] == 0 and t.user_attrs[RESULT]["params"] == start:
+            if is_start_trial(t, values):
                 return result_of(t.user_attrs[RESULT])
-    return evaluate(tune, starting_values(tune))
+    return evaluate(tune, values)
 
 
 def run_trial(tune: Tune, storage: Any, slot: int) -> tuple[int, float | None, bool]:
@@ -146,11 +151,15 @@ def _open(tune: Tune, storage: Any, resume: bool, where: Path) -> Any:
 
 
 def start_values(tune: Tune) -> dict[str, Any] | None:
-    """The starting values as slot 0's parameters, or None (not asked for, or outside the ranges)."""
+    """The scenario's starting values (``starting_values``) as slot 0's parameters, or None."""
+    return _as_start_trial(tune, starting_values(tune)) if tune.start_trial else None
+
+
+def _as_start_trial(tune: Tune, values: dict[str, Any]) -> dict[str, Any] | None:
+    """The starting ``values`` as slot 0's parameters, or None (not asked for, or outside the ranges)."""
     if not tune.start_trial:
         return None
-    start = starting_values(tune)
-    return start if all(tune.parameters[k].holds(v) for k, v in start.items()) else None
+    return values if all(tune.parameters[k].holds(v) for k, v in values.items()) else None
 
 
 def _reopen(tune: Tune, storage: Any, resume: bool, where: Path) -> Any:

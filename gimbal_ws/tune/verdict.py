@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from gimbal_ws.tune.evaluate import TrialResult
-from gimbal_ws.tune.search import RESULT, SLOT, best
+from gimbal_ws.tune.search import RESULT, SLOT, best, is_start_trial
 
 
 @dataclass
@@ -52,7 +52,7 @@ class Verdict:
         if self.keeps_start:
             if self.best is None:
                 return f"no feasible trial; the starting values are feasible (objective {start})"
-            if self.best.user_attrs[SLOT] == 0 and self.best_result["params"] == self.start.params:
+            if is_start_trial(self.best, self.start.params):
                 return f"no trial beat the starting values (trial 0, objective {start})"
             return (f"no trial beat the starting values (objective {start}; the best feasible trial, "
                     f"{self.best.user_attrs[SLOT]}, gives {self.best_result['objective']:.5g})")  # fmt: skip
