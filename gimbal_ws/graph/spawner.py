@@ -79,7 +79,9 @@ NODE_TYPES = (
 )
 KILL_AFTER_S = 5.0  # after a SIGTERM to the server: SIGKILL for the children still alive
 _SPAWNED, _EXITED = "SPAWNED", "EXITED"
-_HELD_ACROSS_FORK = {signal.SIGINT, signal.SIGTERM, signal.SIGALRM, signal.SIGCHLD}
+# The signals the server handles or ignores: held blocked across a fork (a signal that comes before
+# the child has its own handlers is kept, not discarded), then reset to their defaults in the child.
+_SERVER_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGALRM, signal.SIGCHLD)
 
 
 def fork_available() -> bool:
@@ -118,7 +120,7 @@ def _child(request: dict, report_fd: int, own_fds: Sequence[int], execute: bool)
     try:
         os.setsid()  # a session of its own, as the runner's direct starts (Ctrl-C reaches the runner)
         signal.set_wakeup_fd(-1)
-        for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGALRM, signal.SIGCHLD):
+        for signum in _SERVER_SIGNALS:
             signal.signal(signum, signal.SIG_DFL)
         signal.signal(signal.SIGINT, signal.default_int_handler)
         signal.pthread_sigmask(signal.SIG_SETMASK, set())  # a signal held since the fork comes now
@@ -337,7 +339,7 @@ def serve(sock_fd: int, cpus: Sequence[int] = (), preload: Sequence[str] = PRELO
             # Blocked across the fork, so the child keeps what comes before it has its own
             # handlers: SIGINT is ignored here, and a blocked signal is held, not discarded (the
             # runner signals a child as soon as it knows its pid, e.g. a run stopped at start-up).
-            blocked = signal.pthread_sigmask(signal.SIG_BLOCK, _HELD_ACROSS_FORK)
+            blocked = signal.pthread_sigmask(signal.SIG_BLOCK, set(_SERVER_SIGNALS))
             hooks.before()
             pid = os.fork()
             hooks.after(child=pid == 0)
