@@ -16,7 +16,6 @@ receive time.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 from pathlib import Path
@@ -97,7 +96,9 @@ def run(args: argparse.Namespace) -> int:
     for topic, n in sorted(counts.items()):
         print(f"{topic}: {n} messages")
     print(f"bag: {out}")
-    domain = os.environ.get("ROS_DOMAIN_ID", "0")
+    from gimbal_ws.live.discovery import domain_label
+
+    domain = domain_label()
     for topic in args.topics:
         if not counts.get(topic):
             print(f"{topic}: no message came (no publisher of it in ROS domain {domain}?)", file=sys.stderr)

@@ -270,7 +270,7 @@ def bring_up(
             for name, argv in {**extra, **commands}.items():  # recorder and bridge first: they miss nothing
                 procs[name] = launch(name, argv, env, out, lock, reported.get(name))
             with lock:
-                domain = os.environ.get("ROS_DOMAIN_ID", "0")
+                domain = discovery.domain_label()
                 names = ", ".join(procs)
                 out.write(f"gimbal-ws up: {names} running in ROS domain {domain} ({mode}); Ctrl-C stops\n")
                 for line in graph.said:
